@@ -1,0 +1,167 @@
+"""Synchronous data exchange with graph neighbours over typed ROS 2 messages.
+
+Each agent publishes on ``/<its namespace>/communicator`` and subscribes to its
+in-neighbours' topics. A round is tagged with a number that every agent derives from
+the shared clock, so agents started at different times still agree on it. The wait
+for a round is bounded; data are validated before they reach the caller.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from choirbot_interfaces.msg import NeighborData
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+#: Topic of agent j's outgoing data; ``{}`` is the agent id.
+TOPIC_PATTERN = "/agent_{}/communicator"
+
+QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@dataclass
+class _Received:
+    round: int
+    data: np.ndarray
+
+
+class Communicator:
+    """Neighbour exchange for one agent, owned by (and named after) its guidance node.
+
+    It uses a private node ``communicator`` in the guidance's namespace, spun only while
+    a round waits, so the guidance's own executor never re-enters itself.
+
+    :param node: the owning node (its context, namespace and clock are used).
+    :param agent_id: this agent's id.
+    :param in_neighbors: agents whose data this one receives.
+    :param timeout_sec: longest wall-clock wait for one round.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        agent_id: int,
+        in_neighbors: Sequence[int],
+        *,
+        timeout_sec: float = 0.5,
+        topic_pattern: str = TOPIC_PATTERN,
+    ) -> None:
+        self.agent_id = agent_id
+        self.timeout_sec = timeout_sec
+        self.rejected = 0
+        self._owner = node
+        self._round = -1
+        self._latest: dict[int, _Received] = {}
+        self._node = Node(
+            "communicator",
+            namespace=node.get_namespace(),
+            context=node.context,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(self._node)
+        self._publisher = self._node.create_publisher(NeighborData, topic_pattern.format(agent_id), QOS)
+        for j in in_neighbors:
+            self._node.create_subscription(
+                NeighborData, topic_pattern.format(j), lambda msg, j=j: self._on_data(j, msg), QOS
+            )
+
+    def neighbors_exchange(
+        self,
+        data: np.ndarray | Mapping[int, np.ndarray],
+        in_neighbors: Sequence[int],
+        out_neighbors: Sequence[int],
+        singleton: bool = True,
+        *,
+        round_number: int | None = None,
+    ) -> dict[int, np.ndarray]:
+        """Send ``data`` to the out-neighbours and collect the in-neighbours' data.
+
+        :param data: an array sent to every out-neighbour (``singleton=True``), or
+            ``{j: array}`` with one entry per out-neighbour (``singleton=False``).
+        :param round_number: this round's number, normally from the shared clock;
+            defaults to one more than the last round.
+        :return: ``{j: data_j}`` for each in-neighbour whose data for this round (or a
+            newer one) arrived within ``timeout_sec``; missing neighbours are absent.
+        """
+        self._round = self._round + 1 if round_number is None else round_number
+        self.neighbors_send(data, out_neighbors, singleton)
+        return self.neighbors_receive(in_neighbors)
+
+    def neighbors_send(
+        self, data: np.ndarray | Mapping[int, np.ndarray], out_neighbors: Sequence[int], singleton: bool = True
+    ) -> None:
+        """Publish this round's data (see :meth:`neighbors_exchange`)."""
+        stamp = self._owner.get_clock().now().to_msg()
+        if singleton:
+            self._publisher.publish(self._message(np.asarray(data, dtype=float), -1, stamp))
+            return
+        missing = set(out_neighbors) - set(data)
+        if missing:
+            raise ValueError(f"agent {self.agent_id}: no data given for out-neighbours {sorted(missing)}")
+        for j in out_neighbors:
+            self._publisher.publish(self._message(np.asarray(data[j], dtype=float), j, stamp))
+
+    def neighbors_receive(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
+        """Wait (bounded) for this round's data from ``in_neighbors``."""
+        deadline = time.monotonic() + self.timeout_sec
+        while not self._complete(in_neighbors):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                break
+            self._executor.spin_once(timeout_sec=remaining)
+        return {
+            j: self._latest[j].data for j in in_neighbors if j in self._latest and self._latest[j].round >= self._round
+        }
+
+    def destroy(self) -> None:
+        self._executor.remove_node(self._node)
+        self._executor.shutdown(timeout_sec=0)
+        self._node.destroy_node()
+
+    def _complete(self, in_neighbors: Sequence[int]) -> bool:
+        return all(j in self._latest and self._latest[j].round >= self._round for j in in_neighbors)
+
+    def _message(self, array: np.ndarray, recipient: int, stamp) -> NeighborData:
+        return NeighborData(
+            sender=self.agent_id,
+            recipient=recipient,
+            round=max(self._round, 0),
+            stamp=stamp,
+            shape=list(array.shape),
+            payload=array.ravel().tolist(),
+        )
+
+    def _on_data(self, j: int, msg: NeighborData) -> None:
+        if msg.recipient not in (-1, self.agent_id):
+            return  # meant for another out-neighbour of j
+        problem = self._problem(j, msg)
+        if problem:
+            self.rejected += 1
+            self._owner.get_logger().warning(
+                f"dropped data on {TOPIC_PATTERN.format(j)}: {problem} ({self.rejected} dropped so far)",
+                throttle_duration_sec=5.0,
+            )
+            return
+        last = self._latest.get(j)
+        if last is not None and msg.round <= last.round:
+            return  # duplicate or out of order
+        shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
+        self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape))
+
+    @staticmethod
+    def _problem(j: int, msg: NeighborData) -> str:
+        if msg.sender != j:
+            return f"sender {msg.sender} on agent {j}'s topic"
+        expected = int(np.prod(msg.shape)) if len(msg.shape) else len(msg.payload)
+        if expected != len(msg.payload):
+            return f"payload of {len(msg.payload)} values for shape {list(msg.shape)}"
+        if not np.all(np.isfinite(msg.payload)):
+            return "payload holds NaN or inf"
+        return ""

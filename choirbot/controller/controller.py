@@ -1,0 +1,75 @@
+"""Controller level: turn the guidance's input into commands for the robot."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import Twist, Vector3
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..params import declare, require_positive
+from ..pose import Pose, pose_subscribe
+from ..unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
+
+
+class Controller(Node):
+    """Base ROS node of the controller level.
+
+    ROS parameter ``agent_id`` (int). Attribute ``current_pose`` is kept up to date
+    from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`.
+    """
+
+    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
+        super().__init__("controller", **node_kwargs)
+        self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
+        self.current_pose = Pose()
+        if pos_handler is not None:
+            self.subscription = pose_subscribe(pos_handler, pos_topic or "odom", self, self.current_pose)
+
+
+class UnicycleVelocityController(Controller):
+    """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame), publishes ``cmd_vel``.
+
+    The map is :func:`choirbot.unicycle.create_si_to_uni_map` with the ROS parameters
+    ``linear_gain`` (k, default 0.5) and ``angular_gain`` (s, rad/s, default pi/8),
+    clamped to ``max_linear_speed`` (m/s) and ``max_angular_speed`` (rad/s), which
+    default to the TurtleBot3 Burger's 0.22 and 2.84.
+    """
+
+    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
+        super().__init__(pos_handler, pos_topic, **node_kwargs)
+        gains = {
+            name: require_positive(self, name, declare(self, name, default, text))
+            for name, default, text in (
+                ("linear_gain", 0.5, "k: v = k * (velocity along the heading)"),
+                ("angular_gain", np.pi / 8, "s (rad/s): w = s * heading error / (pi/2)"),
+                ("max_linear_speed", BURGER.max_linear, "linear speed limit (m/s)"),
+                ("max_angular_speed", BURGER.max_angular, "angular speed limit (rad/s)"),
+            )
+        }
+        limits = UnicycleLimits(
+            gains["max_linear_speed"], gains["max_angular_speed"], BURGER.wheel_radius, BURGER.wheel_separation
+        )
+        self._si_to_uni = create_si_to_uni_map(
+            linear_gain=gains["linear_gain"], angular_gain=gains["angular_gain"], limits=limits
+        )
+        self.publisher_ = self.create_publisher(Twist, "cmd_vel", 10)
+        self.create_subscription(Vector3, "velocity", self.control_callback, 10)
+
+    def control_callback(self, msg: Vector3) -> None:
+        if self.current_pose.orientation is None:
+            return
+        u = np.array([[msg.x, msg.y]])
+        if not np.all(np.isfinite(u)):
+            self.get_logger().warning("dropped a velocity with NaN/inf; commanding zero", throttle_duration_sec=5.0)
+            u = np.zeros((1, 2))
+        v, w = self._si_to_uni(u, np.array([self.current_pose.yaw]))[0]
+        self.send_input(v, w)
+
+    def send_input(self, v: float, w: float) -> None:
+        msg = Twist()
+        msg.linear.x = float(v)
+        msg.angular.z = float(w)
+        self.publisher_.publish(msg)

@@ -1,0 +1,71 @@
+"""Base guidance node: who this agent is, who its neighbours are, where it is."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..communicator import Communicator
+from ..errors import ParameterError
+from ..params import declare
+from ..pose import Pose, pose_subscribe
+
+
+class Guidance(Node):
+    """Base ROS node of the guidance level (extend it, do not instantiate it).
+
+    ROS parameters (read-only): ``agent_id`` (int, 0..N-1), ``N`` (int, team size),
+    ``in_neigh`` and ``out_neigh`` (lists of agent ids), plus
+    ``exchange_timeout_sec`` (float, longest wait for neighbours in one round).
+
+    Attributes: ``agent_id``, ``n_agents``, ``in_neighbors``, ``out_neighbors``,
+    ``current_pose`` (:class:`~choirbot.Pose`), ``communicator``.
+
+    :param pos_handler: pose source (see :func:`~choirbot.pose.pose_subscribe`); None
+        for no pose subscription.
+    :param pos_topic: topic of the pose source, relative to the agent's namespace.
+    :param node_kwargs: passed to :class:`rclpy.node.Node` (namespace,
+        parameter_overrides, context...), so several agents can share a process.
+    """
+
+    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
+        super().__init__("guidance", **node_kwargs)
+        self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
+        self.n_agents: int = declare(self, "N", Parameter.Type.INTEGER, "number of agents", read_only=True)
+        self.in_neighbors: list[int] = list(
+            declare(self, "in_neigh", Parameter.Type.INTEGER_ARRAY, "ids this agent hears", read_only=True)
+        )
+        self.out_neighbors: list[int] = list(
+            declare(self, "out_neigh", Parameter.Type.INTEGER_ARRAY, "ids this agent sends to", read_only=True)
+        )
+        timeout = declare(self, "exchange_timeout_sec", 0.5, "longest wait for neighbours in one round (s)")
+        self._check_ids()
+        self.current_pose = Pose()
+        if pos_handler is not None:
+            self.subscription = pose_subscribe(pos_handler, pos_topic or "odom", self, self.current_pose)
+        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, timeout_sec=timeout)
+
+    def destroy_node(self) -> None:
+        if getattr(self, "communicator", None) is not None:
+            self.communicator.destroy()
+            self.communicator = None
+        super().destroy_node()
+
+    def _check_ids(self) -> None:
+        name = self.get_fully_qualified_name()
+        if self.n_agents < 1:
+            raise ParameterError(f"{name}: parameter 'N' must be at least 1, got {self.n_agents}")
+        if not 0 <= self.agent_id < self.n_agents:
+            raise ParameterError(f"{name}: parameter 'agent_id' must be in 0..{self.n_agents - 1}, got {self.agent_id}")
+        for field in ("in_neigh", "out_neigh"):
+            ids = self.in_neighbors if field == "in_neigh" else self.out_neighbors
+            for j in ids:
+                if not 0 <= j < self.n_agents or j == self.agent_id:
+                    raise ParameterError(
+                        f"{name}: parameter '{field}' holds {j}, which is not another agent's id "
+                        f"(0..{self.n_agents - 1}, not {self.agent_id})"
+                    )
+            if len(set(ids)) != len(ids):
+                raise ParameterError(f"{name}: parameter '{field}' lists an agent twice: {ids}")

@@ -1,0 +1,57 @@
+"""Keep each run on its own DDS domain, so that two runs on one machine never cross.
+
+The user's ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` win, as with every
+ROS 2 tool. Otherwise a free domain is claimed with a lock file held for the run, and
+discovery is kept on this machine (``LOCALHOST``).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import random
+import tempfile
+from pathlib import Path
+from typing import IO
+
+#: Domains that cannot collide with ephemeral ports on Linux (ROS 2 docs: 0-101).
+DOMAINS = range(1, 102)
+
+
+class DomainClaim:
+    """A DDS domain held for the lifetime of this object (see :func:`claim_domain`)."""
+
+    def __init__(self, domain_id: int, lock: IO[str] | None) -> None:
+        self.domain_id = domain_id
+        self._lock = lock
+
+    def release(self) -> None:
+        if self._lock is not None:
+            self._lock.close()
+            self._lock = None
+
+
+def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
+    """Use ``ROS_DOMAIN_ID`` from ``env`` if set, else lock a domain nobody here holds."""
+    env = os.environ if env is None else env
+    if env.get("ROS_DOMAIN_ID"):
+        return DomainClaim(int(env["ROS_DOMAIN_ID"]), None)
+    lock_dir = Path(tempfile.gettempdir()) / "choirbot-domains"
+    lock_dir.mkdir(exist_ok=True)
+    for domain in random.sample(DOMAINS, len(DOMAINS)):
+        handle = open(lock_dir / f"{domain}.lock", "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        return DomainClaim(domain, handle)
+    raise RuntimeError(f"every DDS domain in {DOMAINS.start}..{DOMAINS.stop - 1} is in use on this machine")
+
+
+def isolated_env(domain_id: int, env: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment for a run's processes: its domain, and localhost discovery by default."""
+    out = dict(os.environ if env is None else env)
+    out["ROS_DOMAIN_ID"] = str(domain_id)
+    out.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    return out

@@ -1,0 +1,82 @@
+"""Child processes of a run: started in their own process groups, always stopped.
+
+rclpy nodes shut down cleanly on SIGINT; a process still alive after the grace period
+gets SIGTERM, then SIGKILL (a process stuck in an executor was seen ignoring SIGTERM).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+
+@dataclass
+class Child:
+    name: str
+    argv: list[str]
+    process: subprocess.Popen
+    log_path: Path
+    _log: IO[bytes] = field(repr=False)
+
+    @property
+    def returncode(self) -> int | None:
+        return self.process.poll()
+
+    def log_tail(self, lines: int = 5) -> str:
+        self._log.flush()
+        text = self.log_path.read_text(errors="replace").strip().splitlines()
+        return "\n".join(text[-lines:])
+
+
+class ProcessGroup:
+    """The processes of one run, each logging to ``<log_dir>/<name>.log``."""
+
+    def __init__(self, log_dir: Path, env: dict[str, str]) -> None:
+        self.log_dir = log_dir
+        self.env = env
+        self.children: list[Child] = []
+        log_dir.mkdir(parents=True, exist_ok=True)
+
+    def start(self, name: str, argv: list[str]) -> Child:
+        log_path = self.log_dir / f"{name}.log"
+        log = open(log_path, "wb")
+        process = subprocess.Popen(
+            argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=self.env, start_new_session=True
+        )
+        child = Child(name, argv, process, log_path, log)
+        self.children.append(child)
+        return child
+
+    def failed(self) -> list[Child]:
+        """Children that ended with a non-zero exit code."""
+        return [c for c in self.children if c.returncode not in (None, 0)]
+
+    def stop(self, children: list[Child], grace_sec: float = 5.0) -> None:
+        """SIGINT, then SIGTERM, then SIGKILL, each to the whole process group."""
+        for sig, wait_sec in ((signal.SIGINT, grace_sec), (signal.SIGTERM, 2.0), (signal.SIGKILL, 2.0)):
+            alive = [c for c in children if c.returncode is None]
+            if not alive:
+                break
+            for c in alive:
+                try:
+                    os.killpg(c.process.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + wait_sec
+            while time.monotonic() < deadline and any(c.returncode is None for c in alive):
+                time.sleep(0.05)
+        for c in children:
+            try:  # reap anything left in the group, even if the leader has exited
+                os.killpg(c.process.pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
+            c.process.wait()
+            c._log.close()
+
+    def stop_all(self, grace_sec: float = 5.0) -> None:
+        self.stop(self.children, grace_sec)

@@ -1,0 +1,86 @@
+"""From a desired planar velocity to unicycle commands, within the robot's limits.
+
+Plain numpy, Robotarium style (``rps.utilities.transformations``): a ``create_*``
+factory checks its gains once and returns a map over arrays with one row per robot.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ParameterError
+
+
+@dataclass(frozen=True)
+class UnicycleLimits:
+    """Speed limits and wheel geometry of a differential-drive robot (SI units)."""
+
+    max_linear: float  # m/s
+    max_angular: float  # rad/s
+    wheel_radius: float  # m
+    wheel_separation: float  # m
+
+
+#: TurtleBot3 Burger (ROBOTIS e-Manual; turtlebot3_node's limits).
+BURGER = UnicycleLimits(max_linear=0.22, max_angular=2.84, wheel_radius=0.033, wheel_separation=0.160)
+
+SiToUniMap = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+def create_si_to_uni_map(
+    *, linear_gain: float = 0.5, angular_gain: float = np.pi / 8, limits: UnicycleLimits = BURGER
+) -> SiToUniMap:
+    """Robotarium's single-integrator-to-unicycle map followed by the robot's clamps.
+
+    For a heading t and desired velocity (ux, uy) in the world frame:
+    ``v = k (cos t ux + sin t uy)`` and
+    ``w = s atan2(-sin t ux + cos t uy, cos t ux + sin t uy) / (pi/2)``,
+    i.e. w steers by the angle between the heading and u (ChoiRbot passed the world
+    ux as the second atan2 argument, which is only right for t = 0).
+    The defaults k = 0.5, s = pi/8 are ChoiRbot's.
+
+    :param linear_gain: k (dimensionless).
+    :param angular_gain: s (rad/s); |w| before clamping is at most 2 s.
+    :return: ``f(u, yaw) -> commands``: u of shape (N, 2) or (N, 3) (z ignored), yaw of
+        shape (N,) in rad; commands of shape (N, 2) holding (v m/s, w rad/s).
+    :raises ParameterError: for a non-positive or non-finite gain.
+    """
+    for name, value in (("linear_gain", linear_gain), ("angular_gain", angular_gain)):
+        if not np.isfinite(value) or value <= 0:
+            raise ParameterError(f"{name} must be a positive number, got {value}")
+
+    def si_to_uni(u: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
+        if u.shape[1] < 2 or u.shape[0] != yaw.shape[0]:
+            raise ValueError(f"expected u of shape (N, 2 or 3) and yaw of shape (N,), got {u.shape} and {yaw.shape}")
+        c, s = np.cos(yaw), np.sin(yaw)
+        forward = c * u[:, 0] + s * u[:, 1]
+        lateral = -s * u[:, 0] + c * u[:, 1]
+        v = linear_gain * forward
+        w = angular_gain * np.arctan2(lateral, forward) / (np.pi / 2)
+        return clamp_unicycle(np.column_stack([v, w]), limits)
+
+    return si_to_uni
+
+
+def clamp_unicycle(commands: np.ndarray, limits: UnicycleLimits = BURGER) -> np.ndarray:
+    """Clip (v, w) rows to the robot's linear and angular speed limits."""
+    out = np.array(commands, dtype=float, copy=True)
+    np.clip(out[..., 0], -limits.max_linear, limits.max_linear, out=out[..., 0])
+    np.clip(out[..., 1], -limits.max_angular, limits.max_angular, out=out[..., 1])
+    return out
+
+
+def wheel_speeds(v: float, w: float, limits: UnicycleLimits = BURGER) -> tuple[float, float]:
+    """Left and right wheel angular speeds (rad/s) of a differential drive."""
+    half = limits.wheel_separation / 2
+    return (v - w * half) / limits.wheel_radius, (v + w * half) / limits.wheel_radius
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Heading (rad) of a quaternion (x, y, z, w), for a robot moving in the plane."""
+    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))

@@ -1,0 +1,1 @@
+"""Runnable examples of the choirbot toolbox and their entry points."""

@@ -1,0 +1,15 @@
+# One agent's contribution to a round of neighbour exchange.
+# Sent by the Communicator; never pickled, always this fixed layout.
+
+# Id of the sending agent (0..N-1).
+int32 sender
+# Id of the intended recipient, or -1 for every out-neighbour.
+int32 recipient
+# Exchange round: the control tick this data belongs to (from the shared clock).
+uint64 round
+# When the data was sent (sender's clock; sim time when use_sim_time is set).
+builtin_interfaces/Time stamp
+# Shape of the payload array (row-major); empty means a flat vector.
+uint32[] shape
+# The data itself, e.g. a position [x, y, z] in metres.
+float64[] payload

@@ -1,0 +1,267 @@
+#!/usr/bin/env python3
+"""Run the seed's formation-control scenario end to end, in place of ``ros2 launch``.
+
+Starts the pybullet simulator (paused), spawns one TurtleBot3 per agent, starts every
+agent's guidance and controller, waits until the ROS graph is complete, unpauses,
+watches the team until it converges (max edge error under ``--tol`` for ``--hold``
+seconds of sim time) or ``--duration`` runs out, stops everything, and writes a
+results folder. Exit code 0 only when the formation converged.
+
+Processes: this one (a monitor node), the simulator, and one per agent (its guidance
+and controller nodes). Every run gets its own DDS domain unless ``ROS_DOMAIN_ID`` is set.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from choirbot.errors import ChoirbotError
+from choirbot.formation import max_edge_error, min_pairwise_distance
+from choirbot.isolation import claim_domain, isolated_env
+from choirbot.metrics import ConvergenceWatch, summarize
+from choirbot.processes import Child, ProcessGroup
+from choirbot.report import plot_run, write_metrics, write_trajectories
+from choirbot.rosparams import write_params_file
+from choirbot.scenario import FormationScenario, seed_hexagon
+
+COLLISION_M = 0.25  # two robots closer than this count as a collision in the report
+
+
+class RunError(ChoirbotError):
+    """Raised when a run cannot go on: a child died, or the graph never came up."""
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--L", type=float, default=3.0, help="hexagon side (m), default 3.0")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the start perturbation, default 1")
+    parser.add_argument("--tol", type=float, default=0.05, help="max edge error for convergence (m), default 0.05")
+    parser.add_argument("--hold", type=float, default=2.0, help="sim seconds the error must stay under --tol")
+    parser.add_argument("--duration", type=float, default=120.0, help="give up after this many sim seconds")
+    parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor of the simulator, default 1.0")
+    parser.add_argument("--out", type=Path, default=None, help="results folder (default results/formation-<time>)")
+    parser.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds allowed for start-up")
+    args = parser.parse_args(argv)
+    for name in ("tol", "hold", "duration", "rtf", "startup_timeout"):
+        if not getattr(args, name) > 0:
+            parser.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
+    return args
+
+
+def node_parameters(scenario: FormationScenario, rtf: float) -> dict[str, dict]:
+    """Every node's ROS parameters, keyed by fully qualified node name."""
+    params: dict[str, dict] = {"/simulator": {"paused": True, "real_time_factor": float(rtf)}}
+    for i, ns in enumerate(scenario.namespaces):
+        in_neigh, out_neigh = scenario.neighbors(i)
+        params[f"/{ns}/guidance"] = {
+            "use_sim_time": True,
+            "agent_id": i,
+            "N": scenario.n,
+            "in_neigh": in_neigh,
+            "out_neigh": out_neigh,
+            "weights": [float(w) for w in scenario.weights[i]],
+            "update_frequency": float(scenario.guidance_rate_hz),
+            "gain": float(scenario.gain),
+        }
+        params[f"/{ns}/controller"] = {"use_sim_time": True, "agent_id": i}
+    return params
+
+
+def module_argv(module: str, *ros_args: str) -> list[str]:
+    return [sys.executable, "-m", module, "--ros-args", *ros_args]
+
+
+class Run:
+    """One orchestrated run: its processes, its monitor node, its results folder."""
+
+    def __init__(self, args: argparse.Namespace, scenario: FormationScenario, folder: Path) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        from choirbot.monitor import TeamMonitor
+
+        self.args, self.scenario, self.folder = args, scenario, folder
+        self.params_file = write_params_file(folder / "params.yaml", node_parameters(scenario, args.rtf))
+        self.procs = ProcessGroup(folder / "logs", dict(os.environ))
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.monitor = TeamMonitor(scenario.namespaces, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.monitor)
+        self.sim: Child | None = None
+        self.agents: list[Child] = []
+
+    def close(self) -> None:
+        self.procs.stop(self.agents)  # robots first, so nothing drives them meanwhile
+        self.procs.stop_all()
+        self.executor.shutdown(timeout_sec=0)
+        self.monitor.destroy_node()
+        self.context.try_shutdown()
+
+    def check_children(self) -> None:
+        for child in self.procs.failed():
+            raise RunError(f"{child.name} exited with code {child.returncode}:\n{child.log_tail()}")
+
+    def spin_until(self, done, timeout_sec: float, what: str) -> None:
+        deadline = time.monotonic() + timeout_sec
+        while not done():
+            self.check_children()
+            if time.monotonic() > deadline:
+                raise RunError(f"timed out after {timeout_sec:g} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def start(self) -> float:
+        """Bring the whole system up; return the wall time it took."""
+        from choirbot_interfaces.srv import SpawnRobot
+        from std_srvs.srv import Empty
+
+        t0 = time.monotonic()
+        timeout = self.args.startup_timeout
+        self.sim = self.procs.start(
+            "simulator", module_argv("sim_bridge.simulator", "--params-file", str(self.params_file))
+        )
+        spawn = self.monitor.create_client(SpawnRobot, "/spawn_robot")
+        self.spin_until(spawn.service_is_ready, timeout, "the simulator's /spawn_robot service")
+        spawners = []
+        for ns, p, yaw in zip(self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws):
+            spawners.append(
+                self.procs.start(
+                    f"spawner_{ns}",
+                    module_argv(
+                        "choirbot_examples.turtlebot_spawner",
+                        "-p", f"namespace:={ns}",
+                        "-p", f"position:=[{float(p[0])!r}, {float(p[1])!r}, {float(p[2])!r}]",
+                        "-p", f"yaw:={float(yaw)!r}",
+                    ),
+                )
+            )  # fmt: skip
+        self.spin_until(lambda: all(s.returncode is not None for s in spawners), timeout, "the robots to spawn")
+        self.check_children()
+        for ns in self.scenario.namespaces:
+            argv = module_argv(
+                "choirbot_examples.formationcontrol.agent", "-r", f"__ns:=/{ns}", "--params-file", str(self.params_file)
+            )
+            self.agents.append(self.procs.start(ns, argv))
+        self.spin_until(self.graph_complete, timeout, "every agent's nodes and topics")
+        unpause = self.monitor.create_client(Empty, "/unpause_physics")
+        self.spin_until(unpause.service_is_ready, timeout, "/unpause_physics")
+        future = unpause.call_async(Empty.Request())
+        self.spin_until(future.done, timeout, "the simulator to unpause")
+        return time.monotonic() - t0
+
+    def graph_complete(self) -> bool:
+        """Every agent's topics have the publishers and subscribers the run needs."""
+        m = self.monitor
+        for i, ns in enumerate(self.scenario.namespaces):
+            _, out_neigh = self.scenario.neighbors(i)
+            if (
+                m.count_subscribers(f"/{ns}/odom") < 3  # guidance, controller, this monitor
+                or m.count_publishers(f"/{ns}/velocity") < 1
+                or m.count_subscribers(f"/{ns}/velocity") < 1
+                or m.count_publishers(f"/{ns}/cmd_vel") < 1
+                or m.count_subscribers(f"/{ns}/cmd_vel") < 1
+                or m.count_subscribers(f"/{ns}/communicator") < len(out_neigh)
+            ):
+                return False
+        return True
+
+    def watch(self) -> tuple[bool, str]:
+        """Spin until convergence or the end of the run; return (converged, why it ended)."""
+        watch = ConvergenceWatch(self.args.tol, self.args.hold)
+        recording, weights = self.monitor.recording, self.scenario.weights
+        t_start = wall_start = None
+        next_print = time.monotonic()
+        while True:
+            self.check_children()
+            self.executor.spin_once(timeout_sec=0.05)
+            if not recording.times:
+                continue
+            if t_start is None:
+                t_start, wall_start = recording.times[0], time.monotonic()
+            t = recording.times[-1] - t_start
+            positions = recording.states[-1][:, :2]
+            error = max_edge_error(positions, weights)
+            if self.monitor.new_samples:
+                self.monitor.new_samples = 0
+                if watch.update(t, error):
+                    return True, f"converged: max edge error under {self.args.tol:g} m for {self.args.hold:g} s"
+            if t >= self.args.duration:
+                return False, f"not converged within --duration {self.args.duration:g} s of sim time"
+            if time.monotonic() >= next_print:
+                next_print += 1.0
+                wall = time.monotonic() - wall_start
+                print(
+                    f"  t = {t:6.1f} s   max edge error {error:7.4f} m   min distance "
+                    f"{min_pairwise_distance(positions):5.2f} m   real-time factor {t / max(wall, 1e-9):4.2f}",
+                    flush=True,
+                )
+
+    def results(self, metrics_extra: dict) -> dict:
+        if not self.monitor.recording.times:
+            metrics: dict = {"samples": 0}
+        else:
+            times, states = self.monitor.recording.arrays()
+            args = self.args
+            metrics = summarize(
+                times, states[:, :, :2], self.scenario.weights, self.scenario.target, args.tol, args.hold
+            )
+            write_trajectories(self.folder, times, states, self.scenario.namespaces)
+            plot_run(self.folder, times, states, self.scenario.weights, self.scenario.target, args.tol, COLLISION_M)
+        metrics.update(metrics_extra)
+        write_metrics(self.folder, metrics)
+        return metrics
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        scenario = seed_hexagon(args.L, args.seed)
+    except ChoirbotError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    folder = args.out or Path("results") / datetime.now().strftime("formation-%Y%m%d-%H%M%S")
+    folder.mkdir(parents=True, exist_ok=True)
+    domain = claim_domain()
+    os.environ.update(isolated_env(domain.domain_id))
+    print(f"formation run: N = {scenario.n}, L = {args.L:g} m, seed {args.seed}; results in {folder}")
+    print(f"DDS: ROS_DOMAIN_ID={domain.domain_id}, discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+    wall_start = time.monotonic()
+    run = Run(args, scenario, folder)
+    extra: dict = {"complete": False, "ros_domain_id": domain.domain_id, "processes": 2 + scenario.n}
+    converged = False
+    try:
+        startup = run.start()
+        extra["startup_wall_time_s"] = round(startup, 3)
+        print(f"all {scenario.n} agents up after {startup:.1f} s; running")
+        converged, why = run.watch()
+        extra.update(complete=True, end_reason=why)
+        print(why)
+    except KeyboardInterrupt:
+        extra["end_reason"] = "interrupted"
+        print("interrupted: stopping every process", file=sys.stderr)
+    except RunError as exc:
+        extra["end_reason"] = str(exc)
+        print(f"error: {exc}", file=sys.stderr)
+    finally:
+        run.close()
+        extra["wall_time_s"] = round(time.monotonic() - wall_start, 3)
+        metrics = run.results(extra)
+        domain.release()
+    if metrics.get("samples"):
+        print(
+            f"final max edge error {metrics['final_max_edge_error_m']:.4f} m, min distance "
+            f"{metrics['min_pairwise_distance_m']:.3f} m, shape error (Procrustes) "
+            f"{metrics['final_shape_error_procrustes_m']:.4f} m, sim {metrics['sim_time_s']:.1f} s, "
+            f"wall {metrics['wall_time_s']:.1f} s"
+        )
+    print(f"results: {folder}")
+    return 0 if converged and metrics.get("converged") else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""choirbot: one pip-installable project holding the library, the examples and the simulator.
+
+``pip install .`` also builds the rosidl interface package in ``choirbot_interfaces/``
+(CMake, through scikit-build-core) and installs it into the same environment prefix.
+"""
+
+from pathlib import Path
+
+from setuptools import find_packages, setup
+
+HERE = Path(__file__).resolve().parent
+INTERFACES = (HERE / "choirbot_interfaces").as_uri()
+
+setup(
+    name="choirbot",
+    version="0.1.0",
+    description="Distributed control of robot teams over ROS 2 Jazzy, with a pybullet TurtleBot3 world",
+    long_description=(HERE / "README.md").read_text(encoding="utf-8"),
+    long_description_content_type="text/markdown",
+    license="GPL-3.0-only",
+    python_requires=">=3.10",
+    packages=find_packages(
+        include=["choirbot", "choirbot.*", "choirbot_examples", "choirbot_examples.*", "sim_bridge"]
+    ),
+    package_data={"sim_bridge": ["urdf/*.urdf"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/choirbot"]),
+        ("share/choirbot", ["package.xml"]),
+    ],
+    install_requires=[
+        f"ros-choirbot-interfaces @ {INTERFACES}",
+        "ros-jazzy-rclpy[fastrtps]",
+        "ros-jazzy-common-interfaces",
+        "numpy",
+        "pybullet",
+        "matplotlib",
+        "pyyaml",
+    ],
+    extras_require={"test": ["pytest", "ruff"]},
+    entry_points={
+        "console_scripts": [
+            "choirbot_formationcontrol_guidance = choirbot_examples.formationcontrol.guidance:main",
+            "choirbot_formationcontrol_controller = choirbot_examples.formationcontrol.controller:main",
+            "choirbot_formationcontrol_agent = choirbot_examples.formationcontrol.agent:main",
+            "choirbot_turtlebot_spawner = choirbot_examples.turtlebot_spawner:main",
+            "choirbot_simulator = sim_bridge.simulator:main",
+        ],
+    },
+)

@@ -1,0 +1,163 @@
+"""The simulator node: one pybullet world, any number of robots, ROS 2 topics like Gazebo's.
+
+Per robot ``<ns>``: subscribes ``/<ns>/cmd_vel`` (geometry_msgs/Twist), publishes
+``/<ns>/odom`` (nav_msgs/Odometry, frame ``odom``, child ``base_footprint``, pose in
+the world frame, twist in the body frame). Publishes ``/clock``; offers
+``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and Gazebo's
+``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty).
+
+The node steps on a steady wall-clock timer, ``real_time_factor`` sim seconds per wall
+second; the sim clock it publishes is what every other node runs on.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from typing import Any
+
+from builtin_interfaces.msg import Time
+from choirbot_interfaces.srv import SpawnRobot
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidNamespaceException
+from rclpy.node import Node
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+from rclpy.validate_namespace import validate_namespace
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_srvs.srv import Empty
+
+from choirbot.params import declare, require_positive
+from choirbot.spin import run_nodes
+
+from .world import FOOTPRINT_RADIUS, DiffDriveWorld
+
+CLOCK_QOS = QoSProfile(depth=1, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class Simulator(Node):
+    """ROS node around :class:`~sim_bridge.world.DiffDriveWorld` (see module docstring).
+
+    Parameters: ``physics_rate_hz`` (200), ``clock_rate_hz`` (100; /clock and the
+    command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
+    (false: start stepping at once).
+    """
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__("simulator", **node_kwargs)
+        rates = {
+            name: require_positive(self, name, declare(self, name, default, text))
+            for name, default, text in (
+                ("physics_rate_hz", 200.0, "physics steps per sim second"),
+                ("clock_rate_hz", 100.0, "/clock messages (and command updates) per sim second"),
+                ("odom_rate_hz", 50.0, "odometry messages per robot per sim second"),
+                ("real_time_factor", 1.0, "sim seconds per wall second"),
+            )
+        }
+        self.paused: bool = declare(self, "paused", False, "start with physics paused (see /unpause_physics)")
+        self._substeps = max(1, round(rates["physics_rate_hz"] / rates["clock_rate_hz"]))
+        self._tick_ns = round(1e9 / rates["clock_rate_hz"])
+        self._odom_every = max(1, round(rates["clock_rate_hz"] / rates["odom_rate_hz"]))
+        self.world = DiffDriveWorld(physics_dt_sec=self._tick_ns * 1e-9 / self._substeps)
+        self.sim_time_ns = 0
+        self._ticks = 0
+        self._odom_pubs: dict[str, Any] = {}
+        self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        self.create_service(SpawnRobot, "/spawn_robot", self._spawn)
+        self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
+        self.create_service(Empty, "/unpause_physics", lambda req, res: self._set_paused(False, res))
+        wall_period = self._tick_ns * 1e-9 / rates["real_time_factor"]
+        self.create_timer(wall_period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._publish_clock()
+        self.get_logger().info(
+            f"world ready: physics {rates['physics_rate_hz']:g} Hz, clock {rates['clock_rate_hz']:g} Hz, "
+            f"odom {rates['odom_rate_hz']:g} Hz, real-time factor {rates['real_time_factor']:g}"
+            + (", paused" if self.paused else "")
+        )
+
+    def destroy_node(self) -> None:
+        self.world.close()
+        super().destroy_node()
+
+    def _set_paused(self, paused: bool, response: Empty.Response) -> Empty.Response:
+        self.paused = paused
+        self.get_logger().info(f"physics {'paused' if paused else 'running'} at t = {self.sim_time_ns * 1e-9:.3f} s")
+        return response
+
+    def _spawn(self, request: SpawnRobot.Request, response: SpawnRobot.Response) -> SpawnRobot.Response:
+        response.success, response.message = False, self._spawn_problem(request)
+        if response.message:
+            self.get_logger().error(f"spawn refused: {response.message}")
+            return response
+        name = request.robot_namespace.strip("/")
+        self.world.add_robot(name, request.x, request.y, request.yaw)
+        self._odom_pubs[name] = self.create_publisher(Odometry, f"/{name}/odom", 10)
+        self.create_subscription(Twist, f"/{name}/cmd_vel", lambda msg, name=name: self._on_cmd_vel(name, msg), 10)
+        self._publish_odom(name)
+        response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
+        self.get_logger().info(response.message)
+        return response
+
+    def _spawn_problem(self, request: SpawnRobot.Request) -> str:
+        name = request.robot_namespace.strip("/")
+        if not all(math.isfinite(v) for v in (request.x, request.y, request.yaw)):
+            return f"pose of {name!r} must be finite, got ({request.x}, {request.y}, {request.yaw})"
+        try:
+            validate_namespace("/" + name)
+        except InvalidNamespaceException as exc:
+            return f"robot_namespace {request.robot_namespace!r} is not a valid ROS namespace: {exc}"
+        if name in self._odom_pubs:
+            return f"a robot with namespace {name!r} already exists"
+        for other in self.world.names:
+            s = self.world.state(other)
+            gap = math.hypot(s.x - request.x, s.y - request.y)
+            if gap < 2 * FOOTPRINT_RADIUS:
+                return (
+                    f"{name!r} at ({request.x:.3f}, {request.y:.3f}) would overlap {other!r} "
+                    f"({gap:.3f} m apart, less than two footprint radii = {2 * FOOTPRINT_RADIUS} m)"
+                )
+        return ""
+
+    def _on_cmd_vel(self, name: str, msg: Twist) -> None:
+        v, w = msg.linear.x, msg.angular.z
+        if not (math.isfinite(v) and math.isfinite(w)):
+            self.get_logger().warning(f"dropped cmd_vel with NaN/inf for {name}", throttle_duration_sec=5.0)
+            return
+        self.world.set_command(name, v, w)
+
+    def _tick(self) -> None:
+        if self.paused:
+            return
+        self.world.step(self._substeps)
+        self.sim_time_ns += self._tick_ns
+        self._ticks += 1
+        self._publish_clock()
+        if self._ticks % self._odom_every == 0:
+            for name in self._odom_pubs:
+                self._publish_odom(name)
+
+    def _stamp(self) -> Time:
+        return Time(sec=self.sim_time_ns // 10**9, nanosec=self.sim_time_ns % 10**9)
+
+    def _publish_clock(self) -> None:
+        self._clock_pub.publish(ClockMsg(clock=self._stamp()))
+
+    def _publish_odom(self, name: str) -> None:
+        s = self.world.state(name)
+        msg = Odometry()
+        msg.header.stamp = self._stamp()
+        msg.header.frame_id = "odom"
+        msg.child_frame_id = "base_footprint"
+        msg.pose.pose.position.x, msg.pose.pose.position.y = s.x, s.y
+        msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(s.yaw / 2), math.cos(s.yaw / 2)
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = s.v, s.w
+        self._odom_pubs[name].publish(msg)
+
+
+def main(args: list[str] | None = None) -> int:
+    return run_nodes([Simulator], args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

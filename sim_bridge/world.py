@@ -1,0 +1,122 @@
+"""A pybullet world of differential-drive robots, driven by (v, w) commands.
+
+No rclpy here: :mod:`sim_bridge.simulator` wraps it in a ROS node. Every pybullet call
+passes this world's client id, so several worlds can live in one process.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+import pybullet as pb
+
+from choirbot.unicycle import BURGER, UnicycleLimits, clamp_unicycle, wheel_speeds, yaw_from_quaternion
+
+#: Radius of the Burger's footprint (m): two robots closer than twice this collide.
+FOOTPRINT_RADIUS = 0.105
+
+WHEEL_TORQUE_NM = 0.1  # below what the tyres' friction carries, so wheels do not slip
+
+
+@dataclass
+class RobotState:
+    """Ground-truth state: pose in the world frame, twist in the body frame."""
+
+    x: float
+    y: float
+    yaw: float
+    v: float  # m/s, forward
+    w: float  # rad/s
+
+
+@dataclass
+class _Robot:
+    body: int
+    left: int
+    right: int
+    command: tuple[float, float] = (0.0, 0.0)
+
+
+def urdf_path() -> str:
+    return str(resources.files("sim_bridge") / "urdf" / "turtlebot3_burger.urdf")
+
+
+class DiffDriveWorld:
+    """Robots on a flat floor, stepped at a fixed physics rate.
+
+    :param physics_dt_sec: physics step (s).
+    :param limits: speed limits applied to every command.
+    """
+
+    def __init__(self, physics_dt_sec: float = 1 / 200, limits: UnicycleLimits = BURGER) -> None:
+        self.dt = physics_dt_sec
+        self.limits = limits
+        self.clamped_commands = 0
+        self._robots: dict[str, _Robot] = {}
+        self._client = pb.connect(pb.DIRECT)
+        pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
+        pb.setTimeStep(physics_dt_sec, physicsClientId=self._client)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=self._client)
+        self._floor = pb.createMultiBody(0, plane, physicsClientId=self._client)
+        pb.changeDynamics(self._floor, -1, lateralFriction=1.0, physicsClientId=self._client)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._robots)
+
+    def add_robot(self, name: str, x: float, y: float, yaw: float) -> None:
+        """Place a robot with its footprint at (x, y), heading ``yaw`` (rad)."""
+        if name in self._robots:
+            raise ValueError(f"a robot named {name!r} already exists")
+        body = pb.loadURDF(
+            urdf_path(),
+            [x, y, 0.001],
+            pb.getQuaternionFromEuler([0, 0, yaw]),
+            physicsClientId=self._client,
+        )
+        joints = {
+            pb.getJointInfo(body, k, physicsClientId=self._client)[1].decode(): k
+            for k in range(pb.getNumJoints(body, physicsClientId=self._client))
+        }
+        left, right = joints["wheel_left_joint"], joints["wheel_right_joint"]
+        for link in (left, right):
+            pb.changeDynamics(body, link, lateralFriction=1.0, physicsClientId=self._client)
+        pb.changeDynamics(body, joints["caster_back_joint"], lateralFriction=0.0, physicsClientId=self._client)
+        self._robots[name] = _Robot(body, left, right)
+        self.set_command(name, 0.0, 0.0)
+
+    def set_command(self, name: str, v: float, w: float) -> tuple[float, float]:
+        """Drive a robot at (v m/s, w rad/s), clamped to the limits; returns what is applied."""
+        robot = self._robots[name]
+        clamped = clamp_unicycle(np.array([v, w]), self.limits)
+        if clamped[0] != v or clamped[1] != w:
+            self.clamped_commands += 1
+        robot.command = (float(clamped[0]), float(clamped[1]))
+        left, right = wheel_speeds(*robot.command, self.limits)
+        pb.setJointMotorControlArray(
+            robot.body,
+            [robot.left, robot.right],
+            pb.VELOCITY_CONTROL,
+            targetVelocities=[left, right],
+            forces=[WHEEL_TORQUE_NM, WHEEL_TORQUE_NM],
+            physicsClientId=self._client,
+        )
+        return robot.command
+
+    def step(self, steps: int = 1) -> None:
+        for _ in range(steps):
+            pb.stepSimulation(physicsClientId=self._client)
+
+    def state(self, name: str) -> RobotState:
+        body = self._robots[name].body
+        pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=self._client)
+        lin, ang = pb.getBaseVelocity(body, physicsClientId=self._client)
+        yaw = yaw_from_quaternion(*quat)
+        v = float(np.cos(yaw) * lin[0] + np.sin(yaw) * lin[1])
+        return RobotState(float(pos[0]), float(pos[1]), yaw, v, float(ang[2]))
+
+    def close(self) -> None:
+        if pb.isConnected(self._client):
+            pb.disconnect(self._client)
