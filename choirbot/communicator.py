@@ -120,6 +120,11 @@ class Communicator:
             j: self._latest[j].data for j in in_neighbors if j in self._latest and self._latest[j].round >= self._round
         }
 
+    @property
+    def subscriber_count(self) -> int:
+        """How many agents currently subscribe to this agent's data (for readiness checks)."""
+        return self._publisher.get_subscription_count()
+
     def destroy(self) -> None:
         self._executor.remove_node(self._node)
         self._executor.shutdown(timeout_sec=0)

@@ -39,7 +39,7 @@ def summarize(
     errors = np.array([max_edge_error(p, distances) for p in positions])
     watch = ConvergenceWatch(tol, hold_sec)
     converged = False
-    for t, e in zip(times, errors):
+    for t, e in zip(times, errors, strict=True):
         converged = watch.update(float(t), float(e))
     return {
         "converged": bool(converged),

@@ -128,7 +128,9 @@ class Run:
         spawn = self.monitor.create_client(SpawnRobot, "/spawn_robot")
         self.spin_until(spawn.service_is_ready, timeout, "the simulator's /spawn_robot service")
         spawners = []
-        for ns, p, yaw in zip(self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws):
+        for ns, p, yaw in zip(
+            self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws, strict=True
+        ):
             spawners.append(
                 self.procs.start(
                     f"spawner_{ns}",

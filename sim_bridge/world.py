@@ -22,7 +22,7 @@ WHEEL_TORQUE_NM = 0.1  # below what the tyres' friction carries, so wheels do no
 
 @dataclass
 class RobotState:
-    """Ground-truth state: pose in the world frame, twist in the body frame."""
+    """Pose in the world frame (ground truth), twist in the body frame (from the wheels)."""
 
     x: float
     y: float
@@ -105,17 +105,24 @@ class DiffDriveWorld:
         )
         return robot.command
 
+    def command(self, name: str) -> tuple[float, float]:
+        """The (v, w) a robot is currently driven at, after clamping."""
+        return self._robots[name].command
+
     def step(self, steps: int = 1) -> None:
         for _ in range(steps):
             pb.stepSimulation(physicsClientId=self._client)
 
     def state(self, name: str) -> RobotState:
-        body = self._robots[name].body
-        pos, quat = pb.getBasePositionAndOrientation(body, physicsClientId=self._client)
-        lin, ang = pb.getBaseVelocity(body, physicsClientId=self._client)
-        yaw = yaw_from_quaternion(*quat)
-        v = float(np.cos(yaw) * lin[0] + np.sin(yaw) * lin[1])
-        return RobotState(float(pos[0]), float(pos[1]), yaw, v, float(ang[2]))
+        """Pose from the physics engine; twist from the wheel speeds, as the robot's encoders see it."""
+        robot = self._robots[name]
+        pos, quat = pb.getBasePositionAndOrientation(robot.body, physicsClientId=self._client)
+        (_, left, *_), (_, right, *_) = pb.getJointStates(
+            robot.body, [robot.left, robot.right], physicsClientId=self._client
+        )
+        r, sep = self.limits.wheel_radius, self.limits.wheel_separation
+        v, w = r * (left + right) / 2, r * (right - left) / sep
+        return RobotState(float(pos[0]), float(pos[1]), yaw_from_quaternion(*quat), float(v), float(w))
 
     def close(self) -> None:
         if pb.isConnected(self._client):

@@ -1,0 +1,51 @@
+"""Shared test set-up: a DDS domain of this test session's own, and rclpy contexts.
+
+The domain is claimed before any test creates a node, so in-process nodes and the
+processes tests start share it, and no other run on the machine hears them.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Iterator
+
+import pytest
+
+from choirbot.isolation import claim_domain, isolated_env
+
+_DOMAIN = claim_domain()
+os.environ.update(isolated_env(_DOMAIN.domain_id))
+
+
+@pytest.fixture
+def context() -> Iterator:
+    """A fresh rclpy context, shut down after the test."""
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    try:
+        yield ctx
+    finally:
+        ctx.try_shutdown()
+
+
+@pytest.fixture
+def executor(context) -> Iterator:
+    from rclpy.executors import SingleThreadedExecutor
+
+    ex = SingleThreadedExecutor(context=context)
+    try:
+        yield ex
+    finally:
+        ex.shutdown(timeout_sec=0)
+
+
+def spin_until(executor, predicate: Callable[[], bool], timeout_sec: float, what: str = "condition") -> None:
+    """Spin ``executor`` until ``predicate()`` holds; fail the test after ``timeout_sec``."""
+    deadline = time.monotonic() + timeout_sec
+    while not predicate():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout_sec:g} s waiting for {what}")
+        executor.spin_once(timeout_sec=0.02)

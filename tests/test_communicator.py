@@ -1,0 +1,88 @@
+"""Neighbour exchange among real nodes over DDS (one process, one thread per agent)."""
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from choirbot_interfaces.msg import NeighborData
+from conftest import spin_until
+from rclpy.node import Node
+
+from choirbot.communicator import QOS, TOPIC_PATTERN, Communicator
+
+# A triangle: every agent hears the two others.
+NEIGHBORS = {0: [1, 2], 1: [0, 2], 2: [0, 1]}
+
+
+@pytest.fixture
+def agents(context, executor):
+    """Three agents' owner nodes and communicators, connected to one another."""
+    owners = [Node("owner", namespace=f"agent_{i}", context=context) for i in NEIGHBORS]
+    comms = [Communicator(owners[i], i, NEIGHBORS[i], timeout_sec=2.0) for i in NEIGHBORS]
+    for node in owners:
+        executor.add_node(node)
+    spin_until(
+        executor, lambda: all(c.subscriber_count == 2 for c in comms), 10.0, "communicators to discover each other"
+    )
+    yield owners, comms
+    for c in comms:
+        c.destroy()
+
+
+def exchange_all(comms, payloads, round_number, in_neighbors=NEIGHBORS):
+    results = {}
+
+    def run(i):
+        results[i] = comms[i].neighbors_exchange(
+            payloads[i], in_neighbors[i], NEIGHBORS[i], True, round_number=round_number
+        )
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(len(comms))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=10.0)
+    assert not any(t.is_alive() for t in threads), "an exchange did not return"
+    return results
+
+
+def test_three_agents_exchange_positions(agents):
+    _, comms = agents
+    payloads = {i: np.array([float(i), 10.0 + i, 0.5]) for i in NEIGHBORS}
+    for round_number in (1, 2, 3):
+        results = exchange_all(comms, payloads, round_number)
+        for i, received in results.items():
+            assert sorted(received) == NEIGHBORS[i]
+            for j, data in received.items():
+                np.testing.assert_array_equal(data, payloads[j])
+        payloads = {i: p + 1.0 for i, p in payloads.items()}
+
+
+def test_missing_neighbour_returns_within_the_timeout(agents):
+    _, comms = agents
+    comms[0].timeout_sec = 0.3
+    start = time.monotonic()
+    received = comms[0].neighbors_exchange(np.zeros(3), [1, 2], [1, 2], round_number=50)
+    assert received == {}
+    assert time.monotonic() - start < 1.0
+
+
+def test_old_rounds_and_malformed_data_never_reach_the_caller(agents, context):
+    _, comms = agents
+    rogue = Node("rogue", context=context)
+    pub = rogue.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS)
+    spin_until(comms[0]._executor, lambda: pub.get_subscription_count() >= 2, 10.0, "rogue publisher to match")
+    bad = [
+        NeighborData(sender=2, round=9, payload=[1.0, 2.0, 3.0]),  # wrong sender for agent 1's topic
+        NeighborData(sender=1, round=9, payload=[float("nan"), 0.0, 0.0]),
+        NeighborData(sender=1, round=9, shape=[3], payload=[1.0, 2.0]),
+        NeighborData(sender=1, round=3, payload=[7.0, 7.0, 7.0]),  # older than the round asked for
+    ]
+    for msg in bad:
+        pub.publish(msg)
+    comms[0].timeout_sec = 0.5
+    received = comms[0].neighbors_exchange(np.zeros(3), [1], [1], round_number=9)
+    assert received == {}
+    assert comms[0].rejected == 3
+    rogue.destroy_node()

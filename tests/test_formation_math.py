@@ -1,0 +1,119 @@
+"""The formation law, its metrics and the seed scenario, checked against hand-computed values."""
+
+import re
+
+import numpy as np
+import pytest
+
+from choirbot.errors import ScenarioError
+from choirbot.formation import (
+    edge_errors,
+    edges,
+    formation_velocity,
+    max_edge_error,
+    min_pairwise_distance,
+    procrustes_error,
+    team_velocities,
+    validate_distances,
+)
+from choirbot.integrators import simulate_formation, unicycle_step
+from choirbot.metrics import ConvergenceWatch, summarize
+from choirbot.scenario import hexagon_corners, seed_hexagon
+from choirbot.unicycle import create_si_to_uni_map
+
+
+def test_law_single_neighbour_by_hand():
+    # x_j - x_i = (2, 0): |e|^2 = 4, d = 1 -> u = 0.1 * (4 - 1) * (2, 0) = (0.6, 0)
+    u = formation_velocity(np.zeros(2), {1: np.array([2.0, 0.0])}, np.array([0.0, 1.0]), 0.1)
+    np.testing.assert_allclose(u, [0.6, 0.0])
+
+
+def test_law_sums_neighbours_and_vanishes_at_desired_distances():
+    x = np.zeros(3)
+    neigh = {1: np.array([0.0, 1.0, 0.0]), 2: np.array([3.0, 4.0, 0.0])}
+    d = np.array([0.0, 2.0, 5.0])
+    # neighbour 1: (1 - 4) * (0, 1, 0) = (0, -3, 0); neighbour 2: (25 - 25) * ... = 0
+    np.testing.assert_allclose(formation_velocity(x, neigh, d, 1.0), [0.0, -3.0, 0.0])
+
+
+def test_team_velocities_match_per_agent_law():
+    sc = seed_hexagon()
+    pos = sc.initial_positions[:, :2]
+    team = team_velocities(pos, sc.weights, sc.gain)
+    for i in range(sc.n):
+        in_neigh, _ = sc.neighbors(i)
+        u = formation_velocity(pos[i], {j: pos[j] for j in in_neigh}, sc.weights[i], sc.gain)
+        np.testing.assert_allclose(team[i], u)
+
+
+def test_seed_hexagon_matches_the_seed_launch_file():
+    sc = seed_hexagon(3.0, 1)
+    a, b = 1.5, np.sqrt(3) * 1.5
+    corners = np.array([[-b, a, 0], [0, 2 * a, 0], [b, a, 0], [b, -a, 0], [0, -2 * a, 0], [-b, -a, 0]])
+    np.random.seed(1)
+    np.testing.assert_allclose(sc.initial_positions, corners + np.random.uniform(-1, 1, (6, 3)))
+    assert sc.adjacency[0].tolist() == [0, 1, 0, 1, 0, 1]
+    assert sc.adjacency[1].tolist() == [1, 0, 1, 0, 1, 0]
+    assert len(edges(sc.weights)) == 9
+    assert max_edge_error(corners, sc.weights) == pytest.approx(0.0, abs=1e-12)
+    assert sc.neighbors(0) == ([1, 3, 5], [1, 3, 5])
+
+
+def test_edge_errors_and_min_distance():
+    pos = np.array([[0.0, 0.0], [3.5, 0.0], [0.0, 4.0]])
+    d = np.array([[0, 3, 0], [3, 0, 5], [0, 5, 0]], dtype=float)
+    np.testing.assert_allclose(edge_errors(pos, d), [0.5, np.hypot(3.5, 4) - 5])
+    assert min_pairwise_distance(pos) == pytest.approx(3.5)
+
+
+def test_procrustes_ignores_rotation_translation_and_reflection():
+    target = hexagon_corners(3.0)[:, :2]
+    th = 0.7
+    rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+    moved = (target * [1, -1]) @ rot.T + [5.0, -2.0]
+    assert procrustes_error(moved, target) == pytest.approx(0.0, abs=1e-9)
+    distorted = moved.copy()
+    distorted[0] += [0.3, 0.0]
+    assert procrustes_error(distorted, target) > 0.1
+
+
+@pytest.mark.parametrize(
+    ("adjacency", "weights", "message"),
+    [
+        (np.ones((2, 3)), np.ones((2, 3)), "square"),
+        (np.array([[0, 1], [0, 0]]), np.array([[0, 1.0], [0, 0]]), "symmetric"),
+        (np.array([[1, 0], [0, 0]]), np.zeros((2, 2)), "adjacency[0][0]"),
+        (np.array([[0, 1], [1, 0]]), np.array([[0, -1.0], [-1.0, 0]]), "weights[0][1]"),
+        (np.array([[0, 1], [1, 0]]), np.zeros((3, 3)), "shape"),
+    ],
+)
+def test_invalid_graphs_are_named(adjacency, weights, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        validate_distances(adjacency, weights)
+
+
+def test_unicycle_step_is_exact_on_a_circle():
+    pose = np.array([[1.0, 0.0, np.pi / 2]])
+    out = unicycle_step(pose, np.array([[np.pi / 2, np.pi / 2]]), 1.0)  # quarter turn of radius 1
+    np.testing.assert_allclose(out, [[0.0, 1.0, np.pi]], atol=1e-12)
+
+
+def test_numpy_closed_loop_reaches_the_hexagon_edges():
+    sc = seed_hexagon()
+    poses = np.column_stack([sc.initial_positions[:, :2], sc.initial_yaws])
+    traj = simulate_formation(poses, sc.weights, sc.gain, create_si_to_uni_map(), duration_sec=30.0)
+    times = np.arange(len(traj)) * 0.01
+    metrics = summarize(times, traj[:, :, :2], sc.weights, sc.target, tol=0.05, hold_sec=2.0)
+    assert metrics["converged"]
+    assert metrics["final_max_edge_error_m"] < 0.02
+    assert 5.0 < metrics["convergence_time_s"] < 20.0
+    assert metrics["min_pairwise_distance_m"] > 1.0
+
+
+def test_convergence_watch_needs_the_error_held():
+    watch = ConvergenceWatch(tol=0.1, hold_sec=1.0)
+    assert not watch.update(0.0, 0.05)
+    assert not watch.update(0.5, 0.2)  # went back above: start again
+    assert not watch.update(1.0, 0.05)
+    assert watch.update(2.0, 0.05)
+    assert watch.since == 1.0

@@ -1,0 +1,87 @@
+"""Guidance and controller nodes: their parameters and what they publish."""
+
+import math
+
+import pytest
+from conftest import spin_until
+from geometry_msgs.msg import Twist, Vector3
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from choirbot.controller import UnicycleVelocityController
+from choirbot.errors import ParameterError
+from choirbot.guidance import FormationControlGuidance
+
+GOOD = {"agent_id": 0, "N": 3, "in_neigh": [1, 2], "out_neigh": [1, 2], "weights": [0.0, 3.0, 3.0]}
+
+
+def make_guidance(context, **params):
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return FormationControlGuidance(
+        100.0, 0.1, "pubsub", "odom", namespace="agent_0", context=context, parameter_overrides=overrides
+    )
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"agent_id": None}, "parameter 'agent_id' (id of this agent) is missing; it must be an integer"),
+        ({"N": "six"}, "parameter 'N' (number of agents) must be an integer, got 'six' (string)"),
+        ({"agent_id": 3}, "parameter 'agent_id' must be in 0..2, got 3"),
+        ({"in_neigh": [1, 5]}, "parameter 'in_neigh' holds 5, which is not another agent's id"),
+        ({"out_neigh": [0]}, "parameter 'out_neigh' holds 0"),
+        ({"weights": [0, 3, 3]}, "parameter 'weights' (desired distance to each agent (m)) must be a list of floats"),
+        ({"weights": [0.0, 3.0]}, "parameter 'weights' must hold N = 3 distances, got 2"),
+        ({"weights": [0.0, 3.0, 0.0]}, "parameter 'weights' entry 2 (desired distance to neighbour 2)"),
+        ({"gain": -1.0}, "parameter 'gain' must be positive, got -1.0"),
+    ],
+)
+def test_bad_parameters_are_named(context, change, message):
+    params = {k: v for k, v in {**GOOD, **change}.items() if v is not None}
+    with pytest.raises(ParameterError) as err:
+        make_guidance(context, **params)
+    assert "/agent_0/guidance" in str(err.value)
+    assert message in str(err.value)
+
+
+def test_entry_point_reports_a_missing_parameter_without_traceback(tmp_path):
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "-m", "choirbot_examples.formationcontrol.guidance", "--ros-args", "-p", "N:=6"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2
+    assert "error: /guidance: parameter 'agent_id' (id of this agent) is missing" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_controller_maps_world_velocity_to_unicycle_commands(context, executor):
+    controller = UnicycleVelocityController(
+        "pubsub", "odom", namespace="agent_0", context=context, parameter_overrides=[Parameter("agent_id", value=0)]
+    )
+    peer = Node("peer", context=context)
+    for node in (controller, peer):
+        executor.add_node(node)
+    odom_pub = peer.create_publisher(Odometry, "/agent_0/odom", 10)
+    vel_pub = peer.create_publisher(Vector3, "/agent_0/velocity", 10)
+    got = []
+    peer.create_subscription(Twist, "/agent_0/cmd_vel", got.append, 10)
+    spin_until(executor, lambda: odom_pub.get_subscription_count() and vel_pub.get_subscription_count(), 10.0, "match")
+    odom = Odometry()
+    odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = math.sin(math.pi / 4), math.cos(math.pi / 4)
+    odom_pub.publish(odom)  # facing +y
+    spin_until(executor, lambda: controller.current_pose.orientation is not None, 5.0, "odometry")
+    vel_pub.publish(Vector3(x=0.0, y=0.2, z=0.0))  # straight ahead
+    vel_pub.publish(Vector3(x=1.0, y=0.0, z=0.0))  # to the robot's right, fast
+    spin_until(executor, lambda: len(got) >= 2, 5.0, "two cmd_vel messages")
+    assert got[0].linear.x == pytest.approx(0.5 * 0.2)
+    assert got[0].angular.z == pytest.approx(0.0, abs=1e-9)
+    assert got[1].linear.x == pytest.approx(0.0, abs=1e-9)
+    assert got[1].angular.z == pytest.approx(-math.pi / 8)
+    controller.destroy_node()
+    peer.destroy_node()

@@ -1,0 +1,89 @@
+"""The real orchestrator, end to end: six robots reach the hexagon over ROS 2.
+
+While the run goes on, a node of this test process (same DDS domain, another
+process) checks that every agent's topics exist with their standard types.
+"""
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from rclpy.node import Node
+
+ROOT = Path(__file__).resolve().parents[1]
+
+EXPECTED_TYPES = {
+    "odom": "nav_msgs/msg/Odometry",
+    "cmd_vel": "geometry_msgs/msg/Twist",
+    "velocity": "geometry_msgs/msg/Vector3",
+}
+
+
+def agent_topics():
+    return {f"/agent_{i}/{name}": t for i in range(6) for name, t in EXPECTED_TYPES.items()}
+
+
+def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        observer = Node("observer", context=context)
+        wanted = agent_topics()
+        seen: dict = {}
+        deadline = time.monotonic() + 90.0
+        while time.monotonic() < deadline and proc.poll() is None:
+            seen = dict(observer.get_topic_names_and_types())
+            if all(topic in seen for topic in wanted):
+                break
+            time.sleep(0.2)
+        missing = {t for t in wanted if t not in seen}
+        assert not missing, f"topics not visible from another process: {sorted(missing)}"
+        for topic, msg_type in wanted.items():
+            assert seen[topic] == [msg_type], topic
+        assert "/clock" in seen
+        observer.destroy_node()
+        output, _ = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["complete"] and metrics["converged"]
+    assert metrics["final_max_edge_error_m"] <= 0.05
+    assert len(metrics["final_edge_errors_m"]) == 9
+    assert metrics["min_pairwise_distance_m"] > 0.25
+    assert metrics["initial_max_edge_error_m"] > 1.0
+    for name in ("trajectories.csv", "plot.png", "params.yaml"):
+        assert (out / name).stat().st_size > 0, name
+    leftovers = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
+    assert not leftovers, f"processes of the run still alive: {leftovers}"
+
+
+def test_invalid_scenario_fails_before_anything_starts(tmp_path):
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--L", "-1", "--out", str(tmp_path / "x")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2
+    assert "L (hexagon side) must be a positive number of metres, got -1.0" in out.stderr
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("flag", ["--tol", "--duration", "--rtf"])
+def test_non_positive_options_are_refused(flag):
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "run_formation.py"), flag, "0"], capture_output=True, text=True
+    )
+    assert out.returncode == 2
+    assert f"{flag} must be positive, got 0.0" in out.stderr

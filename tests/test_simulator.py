@@ -1,0 +1,102 @@
+"""The pybullet TurtleBot3 stand-in, driven over real ROS topics."""
+
+import math
+
+import pytest
+from choirbot_interfaces.srv import SpawnRobot
+from conftest import spin_until
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Empty
+
+from choirbot.unicycle import yaw_from_quaternion
+from sim_bridge.simulator import Simulator
+
+
+@pytest.fixture
+def world(context, executor):
+    sim = Simulator(
+        context=context,
+        parameter_overrides=[Parameter("paused", value=True), Parameter("real_time_factor", value=5.0)],
+    )
+    client = Node("sim_test_client", context=context)
+    executor.add_node(sim)
+    executor.add_node(client)
+    yield sim, client
+    sim.destroy_node()
+    client.destroy_node()
+
+
+def call(executor, client_node, srv_type, name, request):
+    client = client_node.create_client(srv_type, name)
+    spin_until(executor, client.service_is_ready, 10.0, f"service {name}")
+    future = client.call_async(request)
+    spin_until(executor, future.done, 10.0, f"answer from {name}")
+    return future.result()
+
+
+def drive(executor, sim, client, ns, x, y, yaw, v, w, duration):
+    """Spawn a robot, command (v, w), run ``duration`` sim seconds; return the odometry at the end."""
+    result = call(
+        executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace=ns, x=x, y=y, yaw=yaw)
+    )
+    assert result.success, result.message
+    odoms = {}
+
+    def on_odom(msg):
+        odoms[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = msg
+
+    client.create_subscription(Odometry, f"/{ns}/odom", on_odom, 10)
+    pub = client.create_publisher(Twist, f"/{ns}/cmd_vel", 10)
+    spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0, "simulator to subscribe cmd_vel")
+    cmd = Twist()
+    cmd.linear.x, cmd.angular.z = v, w
+    pub.publish(cmd)
+    spin_until(executor, lambda: sim.world.command(ns) != (0.0, 0.0), 5.0, "command to reach the simulator")
+    start_ns = sim.sim_time_ns
+    call(executor, client, Empty, "/unpause_physics", Empty.Request())
+    end_ns = start_ns + round(duration * 1e9)
+    spin_until(executor, lambda: end_ns in odoms, 30.0, f"odometry at t = {end_ns * 1e-9:g} s")
+    call(executor, client, Empty, "/pause_physics", Empty.Request())
+    return odoms[end_ns]
+
+
+def test_straight_line_0p1_mps_for_2_s(world, executor):
+    sim, client = world
+    odom = drive(executor, sim, client, "bot", 1.0, -0.5, 0.3, 0.1, 0.0, 2.0)
+    p = odom.pose.pose.position
+    dx, dy = p.x - 1.0, p.y + 0.5
+    assert math.hypot(dx, dy) == pytest.approx(0.2, abs=0.02)
+    assert math.atan2(dy, dx) == pytest.approx(0.3, abs=0.05)  # along its heading
+    assert odom.twist.twist.linear.x == pytest.approx(0.1, abs=0.01)  # body frame
+    assert odom.header.frame_id == "odom"
+    assert odom.child_frame_id == "base_footprint"
+
+
+def test_turn_in_place(world, executor):
+    sim, client = world
+    odom = drive(executor, sim, client, "spinner", 0.0, 0.0, 0.0, 0.0, 1.0, 1.5)
+    q = odom.pose.pose.orientation
+    assert yaw_from_quaternion(q.x, q.y, q.z, q.w) == pytest.approx(1.5, abs=0.08)
+    assert math.hypot(odom.pose.pose.position.x, odom.pose.pose.position.y) < 0.02
+    assert odom.twist.twist.angular.z == pytest.approx(1.0, abs=0.05)
+
+
+def test_commands_beyond_the_burger_are_clamped(world, executor):
+    sim, client = world
+    odom = drive(executor, sim, client, "racer", 0.0, 0.0, 0.0, 1.0, 0.0, 1.0)
+    assert sim.world.command("racer") == (0.22, 0.0)
+    assert odom.twist.twist.linear.x == pytest.approx(0.22, abs=0.01)
+    assert sim.world.clamped_commands >= 1
+
+
+def test_spawn_refuses_duplicates_and_overlaps(world, executor):
+    _, client = world
+    ok = call(executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace="a", x=0.0, y=0.0))
+    assert ok.success
+    dup = call(executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace="a", x=5.0, y=0.0))
+    assert not dup.success and "already exists" in dup.message
+    near = call(executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace="b", x=0.1, y=0.0))
+    assert not near.success and "overlap 'a'" in near.message

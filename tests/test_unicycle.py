@@ -1,0 +1,73 @@
+"""The single-integrator-to-unicycle map, its clamps and the wheel kinematics."""
+
+import numpy as np
+import pytest
+
+from choirbot.errors import ParameterError
+from choirbot.unicycle import BURGER, clamp_unicycle, create_si_to_uni_map, wheel_speeds, yaw_from_quaternion
+
+K, S = 0.5, np.pi / 8
+
+
+@pytest.fixture
+def si_to_uni():
+    return create_si_to_uni_map(linear_gain=K, angular_gain=S)
+
+
+def test_aligned_input_drives_straight(si_to_uni):
+    ((v, w),) = si_to_uni(np.array([[0.2, 0.0]]), np.array([0.0]))
+    assert v == pytest.approx(K * 0.2)
+    assert w == pytest.approx(0.0)
+
+
+def test_heading_is_used_in_both_atan2_arguments(si_to_uni):
+    # Facing +y and asked to go +y: no turn. ChoiRbot's atan2(..., ux) would see
+    # atan2(1, 0) = pi/2 here and turn at full rate.
+    ((v, w),) = si_to_uni(np.array([[0.0, 0.2]]), np.array([np.pi / 2]))
+    assert v == pytest.approx(K * 0.2)
+    assert w == pytest.approx(0.0, abs=1e-12)
+
+
+def test_sideways_input_turns_without_driving(si_to_uni):
+    ((v, w),) = si_to_uni(np.array([[0.0, 1.0]]), np.array([0.0]))  # u to the left
+    assert v == pytest.approx(0.0, abs=1e-12)
+    assert w == pytest.approx(S)  # s * (pi/2) / (pi/2)
+    ((v, w),) = si_to_uni(np.array([[0.0, -1.0]]), np.array([0.0]))
+    assert w == pytest.approx(-S)
+
+
+def test_input_behind_reverses_and_turns_hard(si_to_uni):
+    ((v, w),) = si_to_uni(np.array([[-0.1, 0.01]]), np.array([0.0]))
+    assert v == pytest.approx(-K * 0.1)
+    assert w == pytest.approx(S * np.arctan2(0.01, -0.1) / (np.pi / 2))
+
+
+def test_large_inputs_are_clamped_to_the_burger():
+    fast = create_si_to_uni_map(linear_gain=10.0, angular_gain=10.0)
+    cmds = fast(np.array([[5.0, 0.0], [0.0, 5.0], [-5.0, 0.0]]), np.zeros(3))
+    assert cmds[0, 0] == pytest.approx(BURGER.max_linear)
+    assert cmds[1, 1] == pytest.approx(BURGER.max_angular)
+    assert cmds[2, 0] == pytest.approx(-BURGER.max_linear)
+    assert np.all(np.abs(cmds[:, 1]) <= 2.84)
+
+
+def test_clamp_leaves_commands_within_limits_alone():
+    np.testing.assert_array_equal(clamp_unicycle(np.array([0.1, -1.0])), [0.1, -1.0])
+    np.testing.assert_array_equal(clamp_unicycle(np.array([0.5, -4.0])), [0.22, -2.84])
+
+
+def test_bad_gain_is_named():
+    with pytest.raises(ParameterError, match="linear_gain"):
+        create_si_to_uni_map(linear_gain=0.0)
+
+
+def test_wheel_speeds():
+    left, right = wheel_speeds(0.22, 0.0)
+    assert left == right == pytest.approx(0.22 / 0.033)
+    left, right = wheel_speeds(0.0, 1.0)  # spin: wheels at -+0.08 m/s
+    assert right == pytest.approx(0.08 / 0.033)
+    assert left == pytest.approx(-right)
+
+
+def test_yaw_from_quaternion():
+    assert yaw_from_quaternion(0, 0, np.sin(0.4), np.cos(0.4)) == pytest.approx(0.8)
