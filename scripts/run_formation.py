@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import time
 from datetime import datetime
@@ -34,6 +35,15 @@ COLLISION_M = 0.25  # two robots closer than this count as a collision in the re
 
 class RunError(ChoirbotError):
     """Raised when a run cannot go on: a child died, or the graph never came up."""
+
+
+class Interrupted(ChoirbotError):
+    """Raised at the next safe point after SIGINT or SIGTERM."""
+
+
+#: Set by the signal handler; checked by every loop of the run. Raising from the
+#: handler itself could land inside rclpy's C++ code and come out as another error.
+STOP_SIGNAL: list[str] = []
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -82,6 +92,7 @@ class Run:
     def __init__(self, args: argparse.Namespace, scenario: FormationScenario, folder: Path) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
 
         from choirbot.monitor import TeamMonitor
 
@@ -89,7 +100,8 @@ class Run:
         self.params_file = write_params_file(folder / "params.yaml", node_parameters(scenario, args.rtf))
         self.procs = ProcessGroup(folder / "logs", dict(os.environ))
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
+        # Signals are this script's to handle (see main): it must stop its children first.
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = TeamMonitor(scenario.namespaces, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
@@ -103,14 +115,17 @@ class Run:
         self.monitor.destroy_node()
         self.context.try_shutdown()
 
-    def check_children(self) -> None:
+    def check(self) -> None:
+        """Raise if the user asked to stop or a child process failed."""
+        if STOP_SIGNAL:
+            raise Interrupted(STOP_SIGNAL[0])
         for child in self.procs.failed():
             raise RunError(f"{child.name} exited with code {child.returncode}:\n{child.log_tail()}")
 
     def spin_until(self, done, timeout_sec: float, what: str) -> None:
         deadline = time.monotonic() + timeout_sec
         while not done():
-            self.check_children()
+            self.check()
             if time.monotonic() > deadline:
                 raise RunError(f"timed out after {timeout_sec:g} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
@@ -143,7 +158,7 @@ class Run:
                 )
             )  # fmt: skip
         self.spin_until(lambda: all(s.returncode is not None for s in spawners), timeout, "the robots to spawn")
-        self.check_children()
+        self.check()
         for ns in self.scenario.namespaces:
             argv = module_argv(
                 "choirbot_examples.formationcontrol.agent", "-r", f"__ns:=/{ns}", "--params-file", str(self.params_file)
@@ -179,7 +194,7 @@ class Run:
         t_start = wall_start = None
         next_print = time.monotonic()
         while True:
-            self.check_children()
+            self.check()
             self.executor.spin_once(timeout_sec=0.05)
             if not recording.times:
                 continue
@@ -219,8 +234,15 @@ class Run:
         return metrics
 
 
+def request_stop(signum: int, _frame) -> None:
+    """SIGINT and SIGTERM both end the run the same orderly way."""
+    STOP_SIGNAL.append(signal.Signals(signum).name)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
     try:
         scenario = seed_hexagon(args.L, args.seed)
     except ChoirbotError as exc:
@@ -243,14 +265,14 @@ def main(argv: list[str] | None = None) -> int:
         converged, why = run.watch()
         extra.update(complete=True, end_reason=why)
         print(why)
-    except KeyboardInterrupt:
-        extra["end_reason"] = "interrupted"
-        print("interrupted: stopping every process", file=sys.stderr)
+    except Interrupted as exc:
+        extra["end_reason"] = f"interrupted ({exc})"
+        print(f"{extra['end_reason']}: stopping every process", file=sys.stderr)
     except RunError as exc:
         extra["end_reason"] = str(exc)
         print(f"error: {exc}", file=sys.stderr)
     finally:
-        run.close()
+        run.close()  # further signals only append to STOP_SIGNAL: the clean-up runs to its end
         extra["wall_time_s"] = round(time.monotonic() - wall_start, 3)
         metrics = run.results(extra)
         domain.release()

@@ -5,6 +5,7 @@ process) checks that every agent's topics exist with their standard types.
 """
 
 import json
+import signal
 import subprocess
 import sys
 import time
@@ -87,3 +88,32 @@ def test_non_positive_options_are_refused(flag):
     )
     assert out.returncode == 2
     assert f"{flag} must be positive, got 0.0" in out.stderr
+
+
+def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        for line in proc.stdout:
+            if "t =    1." in line:  # running, one sim second in
+                break
+        assert proc.poll() is None, "the run ended before it could be interrupted"
+        proc.send_signal(signal.SIGTERM)
+        output, _ = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 1, output
+    assert "interrupted (SIGTERM): stopping every process" in output, output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["complete"] is False
+    assert metrics["end_reason"] == "interrupted (SIGTERM)"
+    assert metrics["samples"] > 0
+    leftovers = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
+    assert not leftovers, f"processes of the run still alive: {leftovers}"
