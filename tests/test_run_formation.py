@@ -9,6 +9,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -23,19 +25,35 @@ EXPECTED_TYPES = {
 }
 
 
+@contextmanager
+def orchestrator(out: Path, *options: str) -> Iterator[subprocess.Popen]:
+    """The real orchestrator as a child process, killed if the test leaves it running."""
+    proc = subprocess.Popen(
+        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out), *options],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+def assert_nothing_left(out: Path) -> None:
+    leftovers = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
+    assert not leftovers, f"processes of the run still alive: {leftovers}"
+
+
 def agent_topics():
     return {f"/agent_{i}/{name}": t for i in range(6) for name, t in EXPECTED_TYPES.items()}
 
 
 def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
+    with orchestrator(out) as proc:
         observer = Node("observer", context=context)
         wanted = agent_topics()
         seen: dict = {}
@@ -52,10 +70,6 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
         assert "/clock" in seen
         observer.destroy_node()
         output, _ = proc.communicate(timeout=300)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 0, output
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["complete"] and metrics["converged"]
@@ -65,8 +79,7 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert metrics["initial_max_edge_error_m"] > 1.0
     for name in ("trajectories.csv", "plot.png", "params.yaml"):
         assert (out / name).stat().st_size > 0, name
-    leftovers = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
-    assert not leftovers, f"processes of the run still alive: {leftovers}"
+    assert_nothing_left(out)
 
 
 def test_invalid_scenario_fails_before_anything_starts(tmp_path):
@@ -92,28 +105,17 @@ def test_non_positive_options_are_refused(flag):
 
 def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
     out = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
+    with orchestrator(out) as proc:
         for line in proc.stdout:
             if "t =    1." in line:  # running, one sim second in
                 break
         assert proc.poll() is None, "the run ended before it could be interrupted"
         proc.send_signal(signal.SIGTERM)
         output, _ = proc.communicate(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.communicate()
     assert proc.returncode == 1, output
     assert "interrupted (SIGTERM): stopping every process" in output, output
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["complete"] is False
     assert metrics["end_reason"] == "interrupted (SIGTERM)"
     assert metrics["samples"] > 0
-    leftovers = subprocess.run(["pgrep", "-f", str(out)], capture_output=True, text=True).stdout.split()
-    assert not leftovers, f"processes of the run still alive: {leftovers}"
+    assert_nothing_left(out)
