@@ -90,7 +90,10 @@ class Communicator:
         :return: ``{j: data_j}`` for each in-neighbour whose data for this round (or a
             newer one) arrived within ``timeout_sec``; missing neighbours are absent.
         """
-        self._round = self._round + 1 if round_number is None else round_number
+        round_number = self._round + 1 if round_number is None else round_number
+        if round_number < self._round:  # the clock went back (a reset): what we hold is from another run
+            self._latest.clear()
+        self._round = round_number
         self.neighbors_send(data, out_neighbors, singleton)
         return self.neighbors_receive(in_neighbors)
 

@@ -21,7 +21,7 @@ class ConvergenceWatch:
     since: float | None = field(default=None)
 
     def update(self, t: float, error: float) -> bool:
-        if error >= self.tol:
+        if not error < self.tol:  # NaN included
             self.since = None
         elif self.since is None:
             self.since = t

@@ -2,10 +2,12 @@
 
 rclpy nodes shut down cleanly on SIGINT; a process still alive after the grace period
 gets SIGTERM, then SIGKILL (a process stuck in an executor was seen ignoring SIGTERM).
+Children also get SIGTERM from the kernel if the parent dies without cleaning up (Linux).
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
@@ -13,6 +15,14 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
+
+_PR_SET_PDEATHSIG = 1
+_prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up before any fork
+
+
+def _die_with_parent() -> None:
+    """In the child, before exec: get SIGTERM if the orchestrator dies, even by SIGKILL."""
+    _prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
 @dataclass
@@ -44,17 +54,27 @@ class ProcessGroup:
 
     def start(self, name: str, argv: list[str]) -> Child:
         log_path = self.log_dir / f"{name}.log"
-        log = open(log_path, "wb")
-        process = subprocess.Popen(
-            argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=self.env, start_new_session=True
-        )
+        log = open(log_path, "wb")  # closed in stop()
+        try:
+            process = subprocess.Popen(
+                argv,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                env=self.env,
+                start_new_session=True,
+                preexec_fn=_die_with_parent,
+            )
+        except OSError:
+            log.close()
+            raise
         child = Child(name, argv, process, log_path, log)
         self.children.append(child)
         return child
 
-    def failed(self) -> list[Child]:
-        """Children that ended with a non-zero exit code."""
-        return [c for c in self.children if c.returncode not in (None, 0)]
+    def failed(self, must_run: list[Child]) -> list[Child]:
+        """Children that ended with a non-zero exit code, and those of ``must_run`` that ended at all."""
+        return [c for c in self.children if c.returncode not in (None, 0) or (c in must_run and c.returncode == 0)]
 
     def stop(self, children: list[Child], grace_sec: float = 5.0) -> None:
         """SIGINT, then SIGTERM, then SIGKILL, each to the whole process group."""
@@ -71,10 +91,6 @@ class ProcessGroup:
             while time.monotonic() < deadline and any(c.returncode is None for c in alive):
                 time.sleep(0.05)
         for c in children:
-            try:  # reap anything left in the group, even if the leader has exited
-                os.killpg(c.process.pid, signal.SIGKILL)
-            except (ProcessLookupError, PermissionError):
-                pass
             c.process.wait()
             c._log.close()
 

@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from .errors import ChoirbotError
@@ -21,7 +22,11 @@ NodeFactory = Callable[[], Node]
 
 def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -> int:
     """Create the nodes in one executor and spin until shutdown; return the exit code."""
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except _rclpy.RCLError as exc:  # e.g. a malformed --ros-args or an unreadable --params-file
+        print(f"error: cannot start ROS: {exc}".splitlines()[0], file=sys.stderr)
+        return 2
     nodes: list[Node] = []
     executor = SingleThreadedExecutor()
     try:

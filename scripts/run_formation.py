@@ -31,6 +31,8 @@ from choirbot.rosparams import write_params_file
 from choirbot.scenario import FormationScenario, seed_hexagon
 
 COLLISION_M = 0.25  # two robots closer than this count as a collision in the report
+STALL_SEC = 15.0  # wall seconds without a new sample before the run is declared stuck
+RESULT_FILES = ("metrics.json", "trajectories.csv", "plot.png")
 
 
 class RunError(ChoirbotError):
@@ -109,25 +111,41 @@ class Run:
         self.agents: list[Child] = []
 
     def close(self) -> None:
-        self.procs.stop(self.agents)  # robots first, so nothing drives them meanwhile
+        self.pause_physics()  # robots stand still while their nodes go down
+        self.procs.stop(self.agents)
         self.procs.stop_all()
         self.executor.shutdown(timeout_sec=0)
         self.monitor.destroy_node()
         self.context.try_shutdown()
 
+    def pause_physics(self) -> None:
+        """Best effort, bounded: the simulator may already be gone."""
+        from std_srvs.srv import Empty
+
+        if self.sim is None or self.sim.returncode is not None:
+            return
+        client = self.monitor.create_client(Empty, "/pause_physics")
+        future = client.call_async(Empty.Request()) if client.wait_for_service(timeout_sec=1.0) else None
+        deadline = time.monotonic() + 2.0
+        while future is not None and not future.done() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+
     def check(self) -> None:
         """Raise if the user asked to stop or a child process failed."""
         if STOP_SIGNAL:
             raise Interrupted(STOP_SIGNAL[0])
-        for child in self.procs.failed():
+        for child in self.procs.failed(must_run=[self.sim, *self.agents] if self.sim else []):
             raise RunError(f"{child.name} exited with code {child.returncode}:\n{child.log_tail()}")
 
-    def spin_until(self, done, timeout_sec: float, what: str) -> None:
-        deadline = time.monotonic() + timeout_sec
+    def spin_until(self, done, deadline: float, what: str) -> None:
+        """Spin until ``done()``; raise once the monotonic clock passes ``deadline``."""
         while not done():
             self.check()
             if time.monotonic() > deadline:
-                raise RunError(f"timed out after {timeout_sec:g} s waiting for {what}")
+                raise RunError(
+                    f"start-up took longer than --startup-timeout {self.args.startup_timeout:g} s: "
+                    f"still waiting for {what}"
+                )
             self.executor.spin_once(timeout_sec=0.05)
 
     def start(self) -> float:
@@ -136,7 +154,7 @@ class Run:
         from std_srvs.srv import Empty
 
         t0 = time.monotonic()
-        timeout = self.args.startup_timeout
+        timeout = t0 + self.args.startup_timeout  # one deadline for the whole start-up
         self.sim = self.procs.start(
             "simulator", module_argv("sim_bridge.simulator", "--params-file", str(self.params_file))
         )
@@ -192,28 +210,34 @@ class Run:
         watch = ConvergenceWatch(self.args.tol, self.args.hold)
         recording, weights = self.monitor.recording, self.scenario.weights
         t_start = wall_start = None
-        next_print = time.monotonic()
+        next_print = last_sample = time.monotonic()
         while True:
             self.check()
             self.executor.spin_once(timeout_sec=0.05)
+            new, self.monitor.new_samples = self.monitor.new_samples, 0
+            if new:
+                last_sample = time.monotonic()
+            elif last_sample + STALL_SEC < time.monotonic():
+                raise RunError(
+                    f"sim time has not advanced for {STALL_SEC:g} s of wall time (simulator paused or stuck?)"
+                )
             if not recording.times:
                 continue
             if t_start is None:
                 t_start, wall_start = recording.times[0], time.monotonic()
+            for k in range(len(recording.times) - new, len(recording.times)):
+                error = max_edge_error(recording.states[k][:, :2], weights)
+                if watch.update(recording.times[k] - t_start, error):
+                    return True, f"converged: max edge error under {self.args.tol:g} m for {self.args.hold:g} s"
             t = recording.times[-1] - t_start
             positions = recording.states[-1][:, :2]
-            error = max_edge_error(positions, weights)
-            if self.monitor.new_samples:
-                self.monitor.new_samples = 0
-                if watch.update(t, error):
-                    return True, f"converged: max edge error under {self.args.tol:g} m for {self.args.hold:g} s"
             if t >= self.args.duration:
                 return False, f"not converged within --duration {self.args.duration:g} s of sim time"
             if time.monotonic() >= next_print:
                 next_print += 1.0
                 wall = time.monotonic() - wall_start
                 print(
-                    f"  t = {t:6.1f} s   max edge error {error:7.4f} m   min distance "
+                    f"  t = {t:6.1f} s   max edge error {max_edge_error(positions, weights):7.4f} m   min distance "
                     f"{min_pairwise_distance(positions):5.2f} m   real-time factor {t / max(wall, 1e-9):4.2f}",
                     flush=True,
                 )
@@ -243,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
+    signal.signal(signal.SIGHUP, request_stop)  # the terminal went away
     try:
         scenario = seed_hexagon(args.L, args.seed)
     except ChoirbotError as exc:
@@ -250,6 +275,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     folder = args.out or Path("results") / datetime.now().strftime("formation-%Y%m%d-%H%M%S")
     folder.mkdir(parents=True, exist_ok=True)
+    for name in RESULT_FILES:  # a reused --out must not mix this run's results with an older one's
+        (folder / name).unlink(missing_ok=True)
     domain = claim_domain()
     os.environ.update(isolated_env(domain.domain_id))
     print(f"formation run: N = {scenario.n}, L = {args.L:g} m, seed {args.seed}; results in {folder}")

@@ -28,6 +28,7 @@ from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Empty
 
+from choirbot.errors import ParameterError
 from choirbot.params import declare, require_positive
 from choirbot.spin import run_nodes
 
@@ -41,7 +42,8 @@ class Simulator(Node):
 
     Parameters: ``physics_rate_hz`` (200), ``clock_rate_hz`` (100; /clock and the
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
-    (false: start stepping at once).
+    (false: start stepping at once), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
+    cmd_vel stops a robot). Each rate must be a whole multiple of the next.
     """
 
     def __init__(self, **node_kwargs: Any) -> None:
@@ -56,13 +58,21 @@ class Simulator(Node):
             )
         }
         self.paused: bool = declare(self, "paused", False, "start with physics paused (see /unpause_physics)")
-        self._substeps = max(1, round(rates["physics_rate_hz"] / rates["clock_rate_hz"]))
+        timeout = require_positive(
+            self,
+            "cmd_vel_timeout_sec",
+            declare(self, "cmd_vel_timeout_sec", 0.5, "stop a robot whose cmd_vel stops for this long (sim s)"),
+        )
+        self._watchdog_ns = round(timeout * 1e9)
+        self._substeps = self._ratio(rates, "physics_rate_hz", "clock_rate_hz")
+        self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
-        self._odom_every = max(1, round(rates["clock_rate_hz"] / rates["odom_rate_hz"]))
         self.world = DiffDriveWorld(physics_dt_sec=self._tick_ns * 1e-9 / self._substeps)
         self.sim_time_ns = 0
         self._ticks = 0
         self._odom_pubs: dict[str, Any] = {}
+        self._last_cmd_ns: dict[str, int] = {}
+        self.watchdog_stops = 0
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn)
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
@@ -75,6 +85,16 @@ class Simulator(Node):
             f"odom {rates['odom_rate_hz']:g} Hz, real-time factor {rates['real_time_factor']:g}"
             + (", paused" if self.paused else "")
         )
+
+    def _ratio(self, rates: dict[str, float], fast: str, slow: str) -> int:
+        """``fast / slow`` as an integer: the steps of one happen on a whole number of the other's."""
+        ratio = rates[fast] / rates[slow]
+        if ratio < 1 or abs(ratio - round(ratio)) > 1e-9:
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter '{fast}' ({rates[fast]:g}) must be a whole "
+                f"multiple of '{slow}' ({rates[slow]:g})"
+            )
+        return round(ratio)
 
     def destroy_node(self) -> None:
         self.world.close()
@@ -92,6 +112,7 @@ class Simulator(Node):
             return response
         name = request.robot_namespace.strip("/")
         self.world.add_robot(name, request.x, request.y, request.yaw)
+        self._last_cmd_ns[name] = self.sim_time_ns
         self._odom_pubs[name] = self.create_publisher(Odometry, f"/{name}/odom", 10)
         self.create_subscription(Twist, f"/{name}/cmd_vel", lambda msg, name=name: self._on_cmd_vel(name, msg), 10)
         self._publish_odom(name)
@@ -125,10 +146,12 @@ class Simulator(Node):
             self.get_logger().warning(f"dropped cmd_vel with NaN/inf for {name}", throttle_duration_sec=5.0)
             return
         self.world.set_command(name, v, w)
+        self._last_cmd_ns[name] = self.sim_time_ns
 
     def _tick(self) -> None:
         if self.paused:
             return
+        self._watchdog()
         self.world.step(self._substeps)
         self.sim_time_ns += self._tick_ns
         self._ticks += 1
@@ -136,6 +159,16 @@ class Simulator(Node):
         if self._ticks % self._odom_every == 0:
             for name in self._odom_pubs:
                 self._publish_odom(name)
+
+    def _watchdog(self) -> None:
+        """Stop robots whose commands stopped arriving, as the TurtleBot3 firmware does."""
+        for name, last_ns in self._last_cmd_ns.items():
+            if self.sim_time_ns - last_ns > self._watchdog_ns and self.world.command(name) != (0.0, 0.0):
+                self.world.set_command(name, 0.0, 0.0)
+                self.watchdog_stops += 1
+                self.get_logger().warning(
+                    f"no cmd_vel for {name} in {self._watchdog_ns * 1e-9:g} s of sim time: stopped it"
+                )
 
     def _stamp(self) -> Time:
         return Time(sec=self.sim_time_ns // 10**9, nanosec=self.sim_time_ns % 10**9)

@@ -37,8 +37,11 @@ def call(executor, client_node, srv_type, name, request):
     return future.result()
 
 
-def drive(executor, sim, client, ns, x, y, yaw, v, w, duration):
-    """Spawn a robot, command (v, w), run ``duration`` sim seconds; return the odometry at the end."""
+def drive(executor, sim, client, ns, x, y, yaw, v, w, duration, repeat=True):
+    """Spawn a robot, command (v, w), run ``duration`` sim seconds; return the odometry at the end.
+
+    The command is repeated at 50 Hz of wall time (as a controller would), or sent once.
+    """
     result = call(
         executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace=ns, x=x, y=y, yaw=yaw)
     )
@@ -54,6 +57,8 @@ def drive(executor, sim, client, ns, x, y, yaw, v, w, duration):
     cmd = Twist()
     cmd.linear.x, cmd.angular.z = v, w
     pub.publish(cmd)
+    if repeat:
+        client.create_timer(0.02, lambda: pub.publish(cmd))
     spin_until(executor, lambda: sim.world.command(ns) != (0.0, 0.0), 5.0, "command to reach the simulator")
     start_ns = sim.sim_time_ns
     call(executor, client, Empty, "/unpause_physics", Empty.Request())
@@ -100,3 +105,12 @@ def test_spawn_refuses_duplicates_and_overlaps(world, executor):
     assert not dup.success and "already exists" in dup.message
     near = call(executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace="b", x=0.1, y=0.0))
     assert not near.success and "overlap 'a'" in near.message
+
+
+def test_watchdog_stops_a_robot_whose_commands_stop(world, executor):
+    sim, client = world
+    odom = drive(executor, sim, client, "orphan", 0.0, 0.0, 0.0, 0.1, 0.0, 2.0, repeat=False)
+    # one command, then silence: 0.5 s of sim time at 0.1 m/s, then the watchdog stops it
+    assert odom.pose.pose.position.x == pytest.approx(0.05, abs=0.01)
+    assert odom.twist.twist.linear.x == pytest.approx(0.0, abs=1e-3)
+    assert sim.watchdog_stops == 1

@@ -9,7 +9,7 @@ from rclpy.parameter import Parameter
 
 from ..communicator import Communicator
 from ..errors import ParameterError
-from ..params import declare
+from ..params import declare, require_positive
 from ..pose import Pose, pose_subscribe
 
 
@@ -40,7 +40,11 @@ class Guidance(Node):
         self.out_neighbors: list[int] = list(
             declare(self, "out_neigh", Parameter.Type.INTEGER_ARRAY, "ids this agent sends to", read_only=True)
         )
-        timeout = declare(self, "exchange_timeout_sec", 0.5, "longest wait for neighbours in one round (s)")
+        timeout = require_positive(
+            self,
+            "exchange_timeout_sec",
+            declare(self, "exchange_timeout_sec", 0.5, "longest wait for neighbours in one round (s)"),
+        )
         self._check_ids()
         self.current_pose = Pose()
         if pos_handler is not None:
