@@ -54,6 +54,11 @@ class Communicator:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
         self.rejected = 0
+        #: Shape every neighbour's data must have (None: any); other data are dropped.
+        self.expected_shape: tuple[int, ...] | None = None
+        #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
+        self.missing: set[int] = set()
+        self._taken = 0
         self._owner = node
         self._round = -1
         self._latest: dict[int, _Received] = {}
@@ -112,16 +117,38 @@ class Communicator:
             self._publisher.publish(self._message(np.asarray(data[j], dtype=float), j, stamp))
 
     def neighbors_receive(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
-        """Wait (bounded) for this round's data from ``in_neighbors``."""
+        """Wait (bounded) for this round's data from ``in_neighbors``.
+
+        Neighbours that missed the previous round (``missing``) are not waited for: what
+        they sent is taken without blocking, so a lost neighbour costs one timeout, not
+        one per round, and a neighbour that comes back is heard at once.
+        """
+        expected = [j for j in in_neighbors if j not in self.missing]
         deadline = time.monotonic() + self.timeout_sec
-        while not self._complete(in_neighbors):
+        while not self._complete(expected):
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 break
             self._executor.spin_once(timeout_sec=remaining)
-        return {
-            j: self._latest[j].data for j in in_neighbors if j in self._latest and self._latest[j].round >= self._round
+        if not self._complete(in_neighbors):
+            self._drain()
+        received = {j: self._latest[j].data for j in in_neighbors if self._fresh(j)}
+        # Missing: silent for more than a round. A neighbour heard late (last round's data
+        # just arrived) is waited for again, so a returning neighbour is always re-admitted.
+        self.missing = {
+            j
+            for j in in_neighbors
+            if j not in received and (j not in self._latest or self._latest[j].round < self._round - 1)
         }
+        return received
+
+    def _drain(self, max_messages: int = 100) -> None:
+        """Take the messages already queued, without waiting for more."""
+        for _ in range(max_messages):
+            taken = self._taken
+            self._executor.spin_once(timeout_sec=0)
+            if self._taken == taken:
+                return
 
     @property
     def subscriber_count(self) -> int:
@@ -133,8 +160,11 @@ class Communicator:
         self._executor.shutdown(timeout_sec=0)
         self._node.destroy_node()
 
+    def _fresh(self, j: int) -> bool:
+        return j in self._latest and self._latest[j].round >= self._round
+
     def _complete(self, in_neighbors: Sequence[int]) -> bool:
-        return all(j in self._latest and self._latest[j].round >= self._round for j in in_neighbors)
+        return all(self._fresh(j) for j in in_neighbors)
 
     def _message(self, array: np.ndarray, recipient: int, stamp) -> NeighborData:
         return NeighborData(
@@ -147,6 +177,7 @@ class Communicator:
         )
 
     def _on_data(self, j: int, msg: NeighborData) -> None:
+        self._taken += 1
         if msg.recipient not in (-1, self.agent_id):
             return  # meant for another out-neighbour of j
         problem = self._problem(j, msg)
@@ -163,13 +194,15 @@ class Communicator:
         shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
         self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape))
 
-    @staticmethod
-    def _problem(j: int, msg: NeighborData) -> str:
+    def _problem(self, j: int, msg: NeighborData) -> str:
         if msg.sender != j:
             return f"sender {msg.sender} on agent {j}'s topic"
         expected = int(np.prod(msg.shape)) if len(msg.shape) else len(msg.payload)
         if expected != len(msg.payload):
             return f"payload of {len(msg.payload)} values for shape {list(msg.shape)}"
+        shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
+        if self.expected_shape is not None and shape != self.expected_shape:
+            return f"payload of shape {shape}, expected {self.expected_shape}"
         if not np.all(np.isfinite(msg.payload)):
             return "payload holds NaN or inf"
         return ""

@@ -55,6 +55,23 @@ def summarize(
     }
 
 
+def held_since(velocities: list[tuple[float, float]], after: float) -> float | None:
+    """First time after ``after`` from which every commanded velocity was zero, or None.
+
+    ``velocities`` holds (time, |u|) pairs in time order; None also when nothing was
+    commanded after ``after`` (a silent guidance proves nothing).
+    """
+    later = [(t, u) for t, u in velocities if t >= after]
+    if not later or later[-1][1] != 0.0:
+        return None
+    since = later[-1][0]
+    for t, u in reversed(later):
+        if u != 0.0:
+            break
+        since = t
+    return since
+
+
 def max_edge_error_series(positions: np.ndarray, distances: np.ndarray) -> np.ndarray:
     """Absolute error of every edge over time, shape (T, E)."""
     return np.abs(np.array([edge_errors(p, distances) for p in positions]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -36,8 +37,11 @@ class TeamMonitor(Node):
         self.latest = np.full((len(namespaces), 5), np.nan)
         self.recording = Recording()
         self.new_samples = 0
+        #: Per agent, (sim time, |velocity|) of every message on its guidance's ``velocity``.
+        self.velocities: list[list[tuple[float, float]]] = [[] for _ in namespaces]
         for i, ns in enumerate(namespaces):
             self.create_subscription(Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), 10)
+            self.create_subscription(Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), 10)
         self.create_timer(1.0 / sample_rate_hz, self._sample)
 
     @property
@@ -53,6 +57,9 @@ class TeamMonitor(Node):
             msg.twist.twist.linear.x,
             msg.twist.twist.angular.z,
         )
+
+    def _on_velocity(self, i: int, msg: Vector3) -> None:
+        self.velocities[i].append((self.sim_time, float(np.linalg.norm([msg.x, msg.y, msg.z]))))
 
     def _sample(self) -> None:
         if np.isnan(self.latest).any():

@@ -8,6 +8,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .formation import neighbors, validate_distances
+from .unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS_M
 
 
 @dataclass
@@ -52,6 +53,21 @@ class FormationScenario:
                 raise ScenarioError(f"{name} has {value.shape[0]} rows but N = {n}")
         if len(self.namespaces) != n:
             raise ScenarioError(f"namespaces has {len(self.namespaces)} entries but N = {n}")
+        if len(set(self.namespaces)) != n:
+            dup = next(ns for ns in self.namespaces if self.namespaces.count(ns) > 1)
+            raise ScenarioError(f"namespaces must be distinct: {dup!r} appears {self.namespaces.count(dup)} times")
+        for name in ("initial_positions", "initial_yaws", "target"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ScenarioError(f"{name} must hold finite numbers, got {getattr(self, name).tolist()}")
+        xy = self.initial_positions[:, :2]
+        for i in range(n):
+            for j in range(i + 1, n):
+                gap = float(np.linalg.norm(xy[i] - xy[j]))
+                if gap < 2 * FOOTPRINT_RADIUS_M:
+                    raise ScenarioError(
+                        f"initial_positions of {self.namespaces[i]} and {self.namespaces[j]} are {gap:.3f} m apart: "
+                        f"robots would overlap (less than two footprint radii, {2 * FOOTPRINT_RADIUS_M} m)"
+                    )
         for name in ("gain", "guidance_rate_hz"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:

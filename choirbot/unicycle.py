@@ -27,6 +27,9 @@ class UnicycleLimits:
 #: TurtleBot3 Burger (ROBOTIS e-Manual; turtlebot3_node's limits).
 BURGER = UnicycleLimits(max_linear=0.22, max_angular=2.84, wheel_radius=0.033, wheel_separation=0.160)
 
+#: Radius of the Burger's footprint (m): two robots closer than twice this overlap.
+BURGER_FOOTPRINT_RADIUS_M = 0.105
+
 SiToUniMap = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 

@@ -24,7 +24,7 @@ from pathlib import Path
 from choirbot.errors import ChoirbotError
 from choirbot.formation import max_edge_error, min_pairwise_distance
 from choirbot.isolation import claim_domain, isolated_env
-from choirbot.metrics import ConvergenceWatch, summarize
+from choirbot.metrics import ConvergenceWatch, held_since, summarize
 from choirbot.processes import Child, ProcessGroup
 from choirbot.report import plot_run, write_metrics, write_trajectories
 from choirbot.rosparams import write_params_file
@@ -58,7 +58,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor of the simulator, default 1.0")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default results/formation-<time>)")
     parser.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds allowed for start-up")
+    parser.add_argument("--keep-going", action="store_true", help="report a crashed agent and go on with the rest")
+    faults = parser.add_argument_group("fault injection")
+    faults.add_argument("--kill-agent", type=int, metavar="ID", help="SIGKILL this agent's process during the run")
+    faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
     args = parser.parse_args(argv)
+    if args.kill_agent is not None and not 0 <= args.kill_agent < 6:
+        parser.error(f"--kill-agent must be an agent id in 0..5, got {args.kill_agent}")
     for name in ("tol", "hold", "duration", "rtf", "startup_timeout"):
         if not getattr(args, name) > 0:
             parser.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
@@ -109,6 +115,8 @@ class Run:
         self.executor.add_node(self.monitor)
         self.sim: Child | None = None
         self.agents: list[Child] = []
+        self.crashes: list[str] = []  # what --keep-going let through
+        self.killed_at: float | None = None  # sim time of the injected fault
 
     def close(self) -> None:
         self.pause_physics()  # robots stand still while their nodes go down
@@ -135,7 +143,45 @@ class Run:
         if STOP_SIGNAL:
             raise Interrupted(STOP_SIGNAL[0])
         for child in self.procs.failed(must_run=[self.sim, *self.agents] if self.sim else []):
-            raise RunError(f"{child.name} exited with code {child.returncode}:\n{child.log_tail()}")
+            if child.name in self.crashes or self.killed(child):
+                continue
+            report = f"{child.name} exited with code {child.returncode}:\n{child.log_tail()}"
+            if child is self.sim or not self.args.keep_going:
+                raise RunError(report)
+            self.crashes.append(child.name)
+            print(f"warning (--keep-going): {report}", file=sys.stderr)
+
+    def killed(self, child: Child) -> bool:
+        return self.killed_at is not None and child is self.agents[self.args.kill_agent]
+
+    def inject_fault(self, t: float) -> None:
+        """SIGKILL the ``--kill-agent`` process once sim time reaches ``--at``."""
+        if self.args.kill_agent is None or self.killed_at is not None or t < self.args.at:
+            return
+        victim = self.agents[self.args.kill_agent]
+        os.killpg(victim.process.pid, signal.SIGKILL)
+        self.killed_at = self.monitor.recording.times[-1]
+        print(f"fault injected: killed {victim.name} (SIGKILL) at t = {t:.2f} s", flush=True)
+
+    def fault_report(self) -> dict:
+        """Who held after the injected fault, who kept going, and whether the orphan robot stopped."""
+        victim, t0 = self.args.kill_agent, self.monitor.recording.times[0]
+        report: dict = {"killed": self.scenario.namespaces[victim], "at_s": round(self.killed_at - t0, 3)}
+        report["neighbors"], report["others"] = {}, {}
+        for i, ns in enumerate(self.scenario.namespaces):
+            if i == victim:
+                continue
+            log = self.monitor.velocities[i]
+            if victim in self.scenario.neighbors(i)[0]:  # i hears the victim: it must hold
+                since = held_since(log, self.killed_at)
+                report["neighbors"][ns] = {
+                    "held": since is not None,
+                    "held_after_s": None if since is None else round(since - self.killed_at, 3),
+                }
+            else:
+                report["others"][ns] = {"kept_going": any(u > 0 for t, u in log if t > self.killed_at)}
+        report["killed_robot_final_speed_mps"] = float(abs(self.monitor.recording.states[-1][victim, 3]))
+        return report
 
     def spin_until(self, done, deadline: float, what: str) -> None:
         """Spin until ``done()``; raise once the monotonic clock passes ``deadline``."""
@@ -231,6 +277,7 @@ class Run:
                     return True, f"converged: max edge error under {self.args.tol:g} m for {self.args.hold:g} s"
             t = recording.times[-1] - t_start
             positions = recording.states[-1][:, :2]
+            self.inject_fault(t)
             if t >= self.args.duration:
                 return False, f"not converged within --duration {self.args.duration:g} s of sim time"
             if time.monotonic() >= next_print:
@@ -254,6 +301,10 @@ class Run:
             write_trajectories(self.folder, times, states, self.scenario.namespaces)
             plot_run(self.folder, times, states, self.scenario.weights, self.scenario.target, args.tol, COLLISION_M)
         metrics.update(metrics_extra)
+        if self.crashes:
+            metrics["crashed"] = self.crashes
+        if self.killed_at is not None:
+            metrics["fault"] = self.fault_report()
         write_metrics(self.folder, metrics)
         return metrics
 
@@ -309,6 +360,18 @@ def main(argv: list[str] | None = None) -> int:
             f"{metrics['min_pairwise_distance_m']:.3f} m, shape error (Procrustes) "
             f"{metrics['final_shape_error_procrustes_m']:.4f} m, sim {metrics['sim_time_s']:.1f} s, "
             f"wall {metrics['wall_time_s']:.1f} s"
+        )
+    fault = metrics.get("fault")
+    if fault:
+        held = ", ".join(
+            f"{ns} after {r['held_after_s']} s" if r["held"] else f"{ns} DID NOT"
+            for ns, r in fault["neighbors"].items()
+        )
+        going = ", ".join(ns for ns, r in fault["others"].items() if r["kept_going"])
+        print(
+            f"fault report: {fault['killed']} killed at t = {fault['at_s']:.2f} s; its neighbours held: {held}; "
+            f"kept going: {going or 'nobody'}; {fault['killed']}'s robot final speed "
+            f"{fault['killed_robot_final_speed_mps']:.3f} m/s"
         )
     print(f"results: {folder}")
     return 0 if converged and metrics.get("converged") else 1

@@ -31,8 +31,9 @@ from std_srvs.srv import Empty
 from choirbot.errors import ParameterError
 from choirbot.params import declare, require_positive
 from choirbot.spin import run_nodes
+from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 
-from .world import FOOTPRINT_RADIUS, DiffDriveWorld
+from .world import DiffDriveWorld
 
 CLOCK_QOS = QoSProfile(depth=1, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -73,6 +74,7 @@ class Simulator(Node):
         self._odom_pubs: dict[str, Any] = {}
         self._last_cmd_ns: dict[str, int] = {}
         self.watchdog_stops = 0
+        self.rejected_commands = 0
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn)
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
@@ -97,6 +99,10 @@ class Simulator(Node):
         return round(ratio)
 
     def destroy_node(self) -> None:
+        self.get_logger().info(
+            f"at t = {self.sim_time_ns * 1e-9:.2f} s: {self.world.clamped_commands} commands clamped to the "
+            f"Burger's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
+        )
         self.world.close()
         super().destroy_node()
 
@@ -143,7 +149,10 @@ class Simulator(Node):
     def _on_cmd_vel(self, name: str, msg: Twist) -> None:
         v, w = msg.linear.x, msg.angular.z
         if not (math.isfinite(v) and math.isfinite(w)):
-            self.get_logger().warning(f"dropped cmd_vel with NaN/inf for {name}", throttle_duration_sec=5.0)
+            self.rejected_commands += 1
+            self.get_logger().warning(
+                f"dropped cmd_vel with NaN/inf for {name} ({self.rejected_commands} so far)", throttle_duration_sec=5.0
+            )
             return
         self.world.set_command(name, v, w)
         self._last_cmd_ns[name] = self.sim_time_ns

@@ -12,10 +12,13 @@ from importlib import resources
 import numpy as np
 import pybullet as pb
 
-from choirbot.unicycle import BURGER, UnicycleLimits, clamp_unicycle, wheel_speeds, yaw_from_quaternion
-
-#: Radius of the Burger's footprint (m): two robots closer than twice this collide.
-FOOTPRINT_RADIUS = 0.105
+from choirbot.unicycle import (
+    BURGER,
+    UnicycleLimits,
+    clamp_unicycle,
+    wheel_speeds,
+    yaw_from_quaternion,
+)
 
 WHEEL_TORQUE_NM = 0.1  # below what the tyres' friction carries, so wheels do not slip
 

@@ -30,15 +30,16 @@ def agents(context, executor):
         c.destroy()
 
 
-def exchange_all(comms, payloads, round_number, in_neighbors=NEIGHBORS):
+def exchange_all(comms, payloads, round_number, ids=tuple(NEIGHBORS)):
+    """One round among the agents ``ids`` (the others stay silent), each in its own thread."""
     results = {}
 
     def run(i):
         results[i] = comms[i].neighbors_exchange(
-            payloads[i], in_neighbors[i], NEIGHBORS[i], True, round_number=round_number
+            payloads[i], NEIGHBORS[i], NEIGHBORS[i], True, round_number=round_number
         )
 
-    threads = [threading.Thread(target=run, args=(i,)) for i in range(len(comms))]
+    threads = [threading.Thread(target=run, args=(i,)) for i in ids]
     for t in threads:
         t.start()
     for t in threads:
@@ -66,6 +67,33 @@ def test_missing_neighbour_returns_within_the_timeout(agents):
     received = comms[0].neighbors_exchange(np.zeros(3), [1, 2], [1, 2], round_number=50)
     assert received == {}
     assert time.monotonic() - start < 1.0
+
+
+def test_a_lost_neighbour_costs_one_timeout_and_is_heard_again(agents):
+    _, comms = agents
+    for c in comms:
+        c.timeout_sec = 0.5
+    payloads = {i: np.full(3, float(i)) for i in NEIGHBORS}
+    start = time.monotonic()
+    assert sorted(exchange_all(comms, payloads, 1, ids=(0, 1))[0]) == [1]  # agent 2 silent
+    assert 0.4 < time.monotonic() - start < 1.5
+    assert comms[0].missing == {2}
+    start = time.monotonic()
+    for round_number in (2, 3):
+        assert sorted(exchange_all(comms, payloads, round_number, ids=(0, 1))[0]) == [1]
+    assert time.monotonic() - start < 0.4, "a known-missing neighbour must not be waited for every round"
+    heard = [sorted(exchange_all(comms, payloads, r)[0]) for r in range(4, 8)]  # agent 2 is back
+    assert heard[-1] == [1, 2], heard
+    assert comms[0].missing == set()
+
+
+def test_wrong_shape_is_dropped_when_a_shape_is_expected(agents):
+    _, comms = agents
+    for c in comms:
+        c.expected_shape = (3,)
+    received = exchange_all(comms, {0: np.zeros(3), 1: np.zeros(2), 2: np.zeros(3)}, 1)
+    assert sorted(received[0]) == [2]
+    assert comms[0].rejected == 1
 
 
 def test_old_rounds_and_malformed_data_never_reach_the_caller(agents, context):

@@ -18,7 +18,7 @@ from choirbot.formation import (
 )
 from choirbot.integrators import simulate_formation, unicycle_step
 from choirbot.metrics import ConvergenceWatch, summarize
-from choirbot.scenario import hexagon_corners, seed_hexagon
+from choirbot.scenario import FormationScenario, hexagon_corners, seed_hexagon
 from choirbot.unicycle import create_si_to_uni_map
 
 
@@ -117,3 +117,28 @@ def test_convergence_watch_needs_the_error_held():
     assert not watch.update(1.0, 0.05)
     assert watch.update(2.0, 0.05)
     assert watch.since == 1.0
+
+
+def hexagon(**changes):
+    sc = seed_hexagon()
+    fields = dict(adjacency=sc.adjacency, weights=sc.weights, initial_positions=sc.initial_positions, target=sc.target)
+    fields.update(changes)
+    return FormationScenario(**fields)
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"namespaces": ["a", "b", "c", "d", "e", "a"]}, "namespaces must be distinct: 'a' appears 2 times"),
+        ({"namespaces": ["a", "b"]}, "namespaces has 2 entries but N = 6"),
+        ({"initial_positions": np.zeros((5, 3))}, "initial_positions has 5 rows but N = 6"),
+        ({"initial_positions": hexagon_corners(0.1)}, "initial_positions of agent_0 and agent_1 are 0.100 m apart"),
+        ({"initial_positions": np.full((6, 3), np.nan)}, "initial_positions must hold finite numbers"),
+        ({"gain": 0.0}, "gain must be positive, got 0.0"),
+        ({"guidance_rate_hz": -100.0}, "guidance_rate_hz must be positive, got -100.0"),
+        ({"weights": np.zeros((6, 6))}, "weights[0][1] (desired distance of edge 0-1) must be a positive number"),
+    ],
+)
+def test_invalid_scenarios_are_named(changes, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        hexagon(**changes)

@@ -119,3 +119,41 @@ def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
     assert metrics["end_reason"] == "interrupted (SIGTERM)"
     assert metrics["samples"] > 0
     assert_nothing_left(out)
+
+
+def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path):
+    out = tmp_path / "run"
+    with orchestrator(out, "--kill-agent", "3", "--at", "5", "--duration", "10") as proc:
+        output, _ = proc.communicate(timeout=240)
+    assert proc.returncode == 1, output  # agent 3 is gone: the hexagon cannot form
+    assert "fault report: agent_3 killed at t = 5.0" in output, output
+    fault = json.loads((out / "metrics.json").read_text())["fault"]
+    assert fault["killed"] == "agent_3"
+    assert sorted(fault["neighbors"]) == ["agent_0", "agent_2", "agent_4"]
+    for ns, report in fault["neighbors"].items():
+        assert report["held"], (ns, fault)
+        assert report["held_after_s"] < 0.5, (ns, fault)  # 10 control periods, plus a margin
+    assert all(r["kept_going"] for r in fault["others"].values()), fault
+    assert fault["killed_robot_final_speed_mps"] < 0.01  # the simulator's watchdog stopped it
+    assert "no data from neighbours [3]: holding position" in (out / "logs" / "agent_0.log").read_text()
+    assert_nothing_left(out)
+
+
+def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
+    out = tmp_path / "run"
+    with orchestrator(out) as proc:
+        for line in proc.stdout:
+            if "t =    1." in line:
+                break
+        pid = subprocess.run(
+            ["pgrep", "-f", f"__ns:=/agent_2 --params-file {out}"], capture_output=True, text=True
+        ).stdout.split()
+        assert len(pid) == 1, pid
+        subprocess.run(["kill", "-9", pid[0]], check=True)
+        output, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 1
+    assert "error: agent_2 exited with code -9" in output, output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["complete"] is False
+    assert metrics["end_reason"].startswith("agent_2 exited with code -9")
+    assert_nothing_left(out)

@@ -17,9 +17,11 @@ from .guidance import Guidance
 class DistributedControlGuidance(Guidance):
     """At ``update_frequency``: exchange positions, ``evaluate_velocity``, ``send_input``.
 
-    Subclasses implement :meth:`evaluate_velocity`. While any in-neighbour's data for
-    the current round is missing the agent commands zero (it holds rather than act on
-    stale positions), says so once, and resumes by itself when the data return.
+    Subclasses implement :meth:`evaluate_velocity`. A round waits at most
+    ``exchange_timeout_periods`` control periods (ROS parameter, default 10; wall time).
+    While any in-neighbour's data for the current round is missing the agent commands
+    zero (it holds rather than act on stale positions), says so once, and resumes by
+    itself when the data return.
 
     :param update_frequency: control rate (Hz), on the node's clock (sim time when
         ``use_sim_time`` is set); the default of the ROS parameter ``update_frequency``.
@@ -38,6 +40,13 @@ class DistributedControlGuidance(Guidance):
         self.update_frequency: float = require_positive(
             self, "update_frequency", declare(self, "update_frequency", float(update_frequency), "control rate (Hz)")
         )
+        periods = require_positive(
+            self,
+            "exchange_timeout_periods",
+            declare(self, "exchange_timeout_periods", 10.0, "longest wait for neighbours, in control periods"),
+        )
+        self.communicator.timeout_sec = periods / self.update_frequency
+        self.communicator.expected_shape = (3,)  # positions
         self._period_ns = round(1e9 / self.update_frequency)
         self.publisher_ = self.create_publisher(Vector3, input_topic, 10)
         self.holding: set[int] = set()

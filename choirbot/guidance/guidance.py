@@ -9,7 +9,7 @@ from rclpy.parameter import Parameter
 
 from ..communicator import Communicator
 from ..errors import ParameterError
-from ..params import declare, require_positive
+from ..params import declare
 from ..pose import Pose, pose_subscribe
 
 
@@ -17,8 +17,7 @@ class Guidance(Node):
     """Base ROS node of the guidance level (extend it, do not instantiate it).
 
     ROS parameters (read-only): ``agent_id`` (int, 0..N-1), ``N`` (int, team size),
-    ``in_neigh`` and ``out_neigh`` (lists of agent ids), plus
-    ``exchange_timeout_sec`` (float, longest wait for neighbours in one round).
+    ``in_neigh`` and ``out_neigh`` (lists of agent ids).
 
     Attributes: ``agent_id``, ``n_agents``, ``in_neighbors``, ``out_neighbors``,
     ``current_pose`` (:class:`~choirbot.Pose`), ``communicator``.
@@ -40,16 +39,11 @@ class Guidance(Node):
         self.out_neighbors: list[int] = list(
             declare(self, "out_neigh", Parameter.Type.INTEGER_ARRAY, "ids this agent sends to", read_only=True)
         )
-        timeout = require_positive(
-            self,
-            "exchange_timeout_sec",
-            declare(self, "exchange_timeout_sec", 0.5, "longest wait for neighbours in one round (s)"),
-        )
         self._check_ids()
         self.current_pose = Pose()
         if pos_handler is not None:
             self.subscription = pose_subscribe(pos_handler, pos_topic or "odom", self, self.current_pose)
-        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, timeout_sec=timeout)
+        self.communicator = Communicator(self, self.agent_id, self.in_neighbors)
 
     def destroy_node(self) -> None:
         if getattr(self, "communicator", None) is not None:
