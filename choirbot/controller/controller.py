@@ -55,6 +55,7 @@ class UnicycleVelocityController(Controller):
         self._si_to_uni = create_si_to_uni_map(
             linear_gain=gains["linear_gain"], angular_gain=gains["angular_gain"], limits=limits
         )
+        self.rejected_velocities = 0
         self.publisher_ = self.create_publisher(Twist, "cmd_vel", 10)
         self.create_subscription(Vector3, "velocity", self.control_callback, 10)
 
@@ -63,8 +64,11 @@ class UnicycleVelocityController(Controller):
             return
         u = np.array([[msg.x, msg.y]])
         if not np.all(np.isfinite(u)):
-            self.get_logger().warning("dropped a velocity with NaN/inf; commanding zero", throttle_duration_sec=5.0)
-            u = np.zeros((1, 2))
+            self.rejected_velocities += 1
+            self.get_logger().warning(
+                f"dropped a velocity with NaN/inf ({self.rejected_velocities} so far)", throttle_duration_sec=5.0
+            )
+            return
         v, w = self._si_to_uni(u, np.array([self.current_pose.yaw]))[0]
         self.send_input(v, w)
 

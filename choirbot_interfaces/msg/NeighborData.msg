@@ -4,7 +4,7 @@
 # Id of the sending agent (0..N-1).
 int32 sender
 # Id of the intended recipient, or -1 for every out-neighbour.
-int32 recipient
+int32 recipient -1
 # Exchange round: the control tick this data belongs to (from the shared clock).
 uint64 round
 # When the data was sent (sender's clock; sim time when use_sim_time is set).

@@ -1,0 +1,129 @@
+"""Poisoned input against a live system: two agents and the simulator in one process.
+
+Each agent's guidance and controller spin in an executor of their own (a thread), as
+they would in their own processes; a rogue node floods every topic with NaN and
+malformed messages. Everything it sends must be dropped and counted, and the two
+robots must still reach their desired distance.
+"""
+
+import math
+import threading
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from choirbot_interfaces.msg import NeighborData
+from choirbot_interfaces.srv import SpawnRobot
+from conftest import spin_until
+from geometry_msgs.msg import Twist, Vector3
+from nav_msgs.msg import Odometry
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_srvs.srv import Empty
+
+from choirbot.communicator import QOS, TOPIC_PATTERN
+from choirbot_examples.formationcontrol import make_controller, make_guidance
+from sim_bridge.simulator import Simulator
+
+DISTANCE = 1.0
+
+
+class Spinner:
+    """Nodes spinning in an executor on a thread of their own until stopped."""
+
+    def __init__(self, context, nodes: list[Node]) -> None:
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        assert not self._thread.is_alive(), "an executor thread did not stop"
+        self.executor.shutdown(timeout_sec=0)
+
+
+def agent_nodes(context, i: int) -> list[Node]:
+    common = [Parameter("use_sim_time", value=True), Parameter("agent_id", value=i)]
+    guidance = make_guidance(
+        namespace=f"agent_{i}",
+        context=context,
+        parameter_overrides=[
+            *common,
+            Parameter("N", value=2),
+            Parameter("in_neigh", value=[1 - i]),
+            Parameter("out_neigh", value=[1 - i]),
+            Parameter("weights", value=[0.0, DISTANCE] if i == 0 else [DISTANCE, 0.0]),
+            Parameter("gain", value=1.0),
+        ],
+    )
+    return [guidance, make_controller(namespace=f"agent_{i}", context=context, parameter_overrides=common)]
+
+
+@pytest.fixture
+def system(context, executor) -> Iterator:
+    sim = Simulator(context=context, parameter_overrides=[Parameter("paused", value=True)])
+    client = Node("test_client", context=context)
+    executor.add_node(client)
+    sim_spinner = Spinner(context, [sim])
+    spawn = client.create_client(SpawnRobot, "/spawn_robot")
+    spin_until(executor, spawn.service_is_ready, 10.0, "/spawn_robot")
+    for i, (x, yaw) in enumerate([(0.0, 0.0), (1.6, math.pi)]):  # facing each other, 1.6 m apart
+        future = spawn.call_async(SpawnRobot.Request(robot_namespace=f"agent_{i}", x=x, y=0.0, yaw=yaw))
+        spin_until(executor, future.done, 10.0, "spawn")
+        assert future.result().success
+    agents = [agent_nodes(context, i) for i in (0, 1)]
+    spinners = [Spinner(context, nodes) for nodes in agents]
+    yield sim, agents, client
+    for s in [*spinners, sim_spinner]:
+        s.stop()
+    for node in [sim, client, *agents[0], *agents[1]]:
+        node.destroy_node()
+
+
+def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, executor):
+    sim, agents, client = system
+    (guidance0, controller0), (guidance1, _) = agents
+    nan = float("nan")
+    bad_odom = Odometry()
+    bad_odom.pose.pose.position.x = nan
+    bad_cmd = Twist()
+    bad_cmd.linear.x = nan
+    floods = [
+        (client.create_publisher(Odometry, "/agent_0/odom", 10), bad_odom),
+        (client.create_publisher(Vector3, "/agent_0/velocity", 10), Vector3(x=nan, y=0.0, z=0.0)),
+        (client.create_publisher(Twist, "/agent_1/cmd_vel", 10), bad_cmd),
+        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(0), QOS),
+         NeighborData(sender=0, round=10**9, payload=[nan, 0.0, 0.0])),
+        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(0), QOS),
+         NeighborData(sender=1, round=10**9, payload=[0.0, 0.0, 0.0])),  # impostor
+        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS),
+         NeighborData(sender=1, round=10**9, payload=[1.0, 2.0])),  # wrong size
+    ]  # fmt: skip
+    spin_until(executor, lambda: all(pub.get_subscription_count() for pub, _ in floods), 10.0, "rogue publishers")
+    client.create_timer(0.01, lambda: [pub.publish(msg) for pub, msg in floods])
+
+    unpause = client.create_client(Empty, "/unpause_physics")
+    spin_until(executor, unpause.service_is_ready, 10.0, "/unpause_physics")
+    spin_until(executor, unpause.call_async(Empty.Request()).done, 10.0, "unpause")
+
+    def distance() -> float:
+        a, b = sim.world.state("agent_0"), sim.world.state("agent_1")
+        return math.hypot(a.x - b.x, a.y - b.y)
+
+    spin_until(executor, lambda: sim.sim_time_ns > 6e9, 60.0, "6 s of sim time")
+    assert distance() == pytest.approx(DISTANCE, abs=0.03)
+    assert guidance0.rejected_poses > 0
+    assert controller0.rejected_velocities > 0
+    assert sim.rejected_commands > 0
+    assert guidance1.communicator.rejected > 0  # NaN payload and impostor on agent 0's topic
+    assert guidance0.communicator.rejected > 0  # wrong size on agent 1's topic
+    assert np.all(np.isfinite(guidance0.current_pose.position))
