@@ -38,7 +38,6 @@ class Child:
         return self.process.poll()
 
     def log_tail(self, lines: int = 5) -> str:
-        self._log.flush()
         text = self.log_path.read_text(errors="replace").strip().splitlines()
         return "\n".join(text[-lines:])
 

@@ -157,3 +157,20 @@ def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
     assert metrics["complete"] is False
     assert metrics["end_reason"].startswith("agent_2 exited with code -9")
     assert_nothing_left(out)
+
+
+def test_keep_going_reports_a_crash_and_runs_on(tmp_path):
+    out = tmp_path / "run"
+    with orchestrator(out, "--keep-going", "--duration", "4") as proc:
+        for line in proc.stdout:
+            if "t =    1." in line:
+                break
+        pid = subprocess.run(["pgrep", "-f", f"__ns:=/agent_5 --params-file {out}"], capture_output=True, text=True)
+        subprocess.run(["kill", "-9", pid.stdout.split()[0]], check=True)
+        output, _ = proc.communicate(timeout=60)
+    assert "warning (--keep-going): agent_5 exited with code -9" in output, output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["complete"] is True
+    assert metrics["crashed"] == ["agent_5"]
+    assert metrics["end_reason"] == "not converged within --duration 4 s of sim time"
+    assert_nothing_left(out)
