@@ -92,6 +92,30 @@ def distances_from_shape(adjacency: np.ndarray, shape: np.ndarray) -> np.ndarray
     return np.where(adjacency > 0, np.linalg.norm(diff, axis=2), 0.0)
 
 
+def rigidity_matrix(positions: np.ndarray, edge_list: list[tuple[int, int]]) -> np.ndarray:
+    """The rigidity matrix (E, 2N) of a planar framework: row (i, j) holds p_i - p_j at
+    robot i's columns and p_j - p_i at robot j's."""
+    n = len(positions)
+    matrix = np.zeros((len(edge_list), 2 * n))
+    for k, (i, j) in enumerate(edge_list):
+        d = positions[i, :2] - positions[j, :2]
+        matrix[k, 2 * i : 2 * i + 2] = d
+        matrix[k, 2 * j : 2 * j + 2] = -d
+    return matrix
+
+
+def rigidity(positions: np.ndarray, distances: np.ndarray) -> dict:
+    """Whether the graph of ``distances`` is infinitesimally rigid at ``positions`` (2-D).
+
+    It is when the rigidity matrix has rank 2N - 3: then meeting every edge length
+    fixes the shape up to rotation, translation and reflection.
+    """
+    n = len(positions)
+    rank = int(np.linalg.matrix_rank(rigidity_matrix(positions, edges(distances))))
+    required = 2 * n - 3
+    return {"rank": rank, "required": required, "edges": len(edges(distances)), "rigid": rank >= required}
+
+
 def neighbors(adjacency: np.ndarray, agent_id: int) -> tuple[list[int], list[int]]:
     """In- and out-neighbours of one agent, as the seed's launch file defines them.
 

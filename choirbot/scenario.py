@@ -1,10 +1,18 @@
-"""The seed's hexagon scenario, computed exactly as its launch file does."""
+"""Formation scenarios: the seed's hexagon in code, and any scenario from a YAML file.
+
+A scenario file holds what the seed's launch file computes (see
+``choirbot_examples/scenarios/hexagon.yaml`` for the commented layout). Every field is
+checked before anything starts; errors name the file and the field.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import yaml
 
 from .errors import ScenarioError
 from .formation import neighbors, validate_distances
@@ -27,6 +35,11 @@ class FormationScenario:
     gain: float = 0.1
     guidance_rate_hz: float = 100.0
     namespaces: list[str] = field(default_factory=list)
+    name: str = "formation"
+    robot: str = "turtlebot3_burger"
+    tolerance_m: float = 0.05
+    hold_sec: float = 2.0
+    duration_sec: float = 120.0
 
     def __post_init__(self) -> None:
         n = self.adjacency.shape[0]
@@ -68,10 +81,15 @@ class FormationScenario:
                         f"initial_positions of {self.namespaces[i]} and {self.namespaces[j]} are {gap:.3f} m apart: "
                         f"robots would overlap (less than two footprint radii, {2 * FOOTPRINT_RADIUS_M} m)"
                     )
-        for name in ("gain", "guidance_rate_hz"):
+        if self.robot not in ROBOTS:
+            raise ScenarioError(f"robot must be one of {ROBOTS}, got {self.robot!r}")
+        for name in ("gain", "guidance_rate_hz", "tolerance_m", "hold_sec", "duration_sec"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ScenarioError(f"{name} must be positive, got {value}")
+
+
+ROBOTS = ("turtlebot3_burger",)
 
 
 def hexagon_corners(side: float) -> np.ndarray:
@@ -107,3 +125,132 @@ def seed_hexagon(side: float = 3.0, seed: int = 1) -> FormationScenario:
     np.random.seed(seed)
     start = corners + np.random.uniform(-side / 3, side / 3, (6, 3))
     return FormationScenario(adjacency=adjacency, weights=weights, initial_positions=start, target=corners)
+
+
+def load_scenario(path: str | Path, *, side: float | None = None, seed: int | None = None) -> FormationScenario:
+    """Read a scenario file; ``side`` and ``seed`` override a hexagon target's side and
+    the start perturbation's seed (the seed launch file's ``L`` and ``seed``).
+
+    :raises ScenarioError: naming the file and the field.
+    """
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+    try:
+        return scenario_from_dict(doc, side=side, seed=seed)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
+
+
+def scenario_from_dict(doc: Any, *, side: float | None = None, seed: int | None = None) -> FormationScenario:
+    """Build a scenario from a parsed scenario file (see :func:`load_scenario`)."""
+    if not isinstance(doc, dict):
+        raise ScenarioError("a scenario must be a mapping of fields")
+    known = {"name", "robot", "N", "target", "graph", "distances", "initial", "gain", "guidance_rate_hz",
+             "tolerance_m", "hold_s", "duration_s", "namespaces"}  # fmt: skip
+    unknown = sorted(set(doc) - known)
+    if unknown:
+        raise ScenarioError(f"unknown field(s) {unknown}; expected some of {sorted(known)}")
+    target, default_amplitude = _target(_get(doc, "target", dict), side)
+    n = len(target)
+    if "N" in doc and doc["N"] != n:
+        raise ScenarioError(f"N = {doc['N']} but target has {n} positions")
+    adjacency = _adjacency(_get(doc, "graph", dict), n)
+    distances = doc.get("distances", "from_target")
+    if distances == "from_target":
+        from .formation import distances_from_shape
+
+        weights = distances_from_shape(adjacency, target[:, :2])
+    else:
+        weights = _matrix("distances", distances)
+    positions, yaws = _initial(_get(doc, "initial", dict), target, default_amplitude, seed)
+    extra = {k: doc[k] for k in ("name", "robot", "namespaces") if k in doc}
+    for key, attr in (("gain", "gain"), ("guidance_rate_hz", "guidance_rate_hz"), ("tolerance_m", "tolerance_m"),
+                      ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):  # fmt: skip
+        if key in doc:
+            extra[attr] = _number(key, doc[key])
+    return FormationScenario(
+        adjacency=adjacency, weights=weights, initial_positions=positions, initial_yaws=yaws, target=target, **extra
+    )
+
+
+def _get(doc: dict, key: str, kind: type) -> Any:
+    if key not in doc:
+        raise ScenarioError(f"missing field '{key}'")
+    if not isinstance(doc[key], kind):
+        raise ScenarioError(f"'{key}' must be a {kind.__name__}, got {doc[key]!r}")
+    return doc[key]
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(f"'{name}' must be a number, got {value!r}")
+    return float(value)
+
+
+def _matrix(name: str, value: Any, columns: int | None = None) -> np.ndarray:
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ScenarioError(f"'{name}' must be a list of rows of numbers, got {value!r}") from None
+    if array.ndim != 2 or (columns is not None and array.shape[1] not in columns):
+        raise ScenarioError(f"'{name}' must be a list of rows of numbers, got shape {array.shape}")
+    return array
+
+
+def _target(spec: dict, side: float | None) -> tuple[np.ndarray, float | None]:
+    """Target positions (N, 3) and the default perturbation amplitude (side / 3 for a hexagon)."""
+    if "hexagon" in spec:
+        side = _number("target.hexagon.side", spec["hexagon"].get("side")) if side is None else side
+        if not np.isfinite(side) or side <= 0:
+            raise ScenarioError(f"target.hexagon.side (L) must be a positive number of metres, got {side}")
+        return hexagon_corners(side), side / 3
+    if side is not None:
+        raise ScenarioError("a hexagon side (--L) was given but the target is not a hexagon")
+    if "positions" in spec:
+        xy = _matrix("target.positions", spec["positions"], columns=(2, 3))
+        return np.column_stack([xy[:, :2], np.zeros(len(xy))]), None
+    raise ScenarioError(f"target must hold 'hexagon: {{side: ...}}' or 'positions: [[x, y], ...]', got {spec!r}")
+
+
+def _adjacency(spec: dict, n: int) -> np.ndarray:
+    if "adjacency" in spec:
+        adjacency = _matrix("graph.adjacency", spec["adjacency"])
+        if adjacency.shape != (n, n):
+            raise ScenarioError(f"graph.adjacency must be {n} x {n} (N = {n}), got shape {adjacency.shape}")
+        return adjacency.astype(int)
+    if "edges" in spec:
+        adjacency = np.zeros((n, n), dtype=int)
+        for edge in spec["edges"]:
+            if len(edge) != 2 or not all(isinstance(k, int) and 0 <= k < n for k in edge) or edge[0] == edge[1]:
+                raise ScenarioError(f"graph.edges entry {edge!r} must be two different agent ids in 0..{n - 1}")
+            adjacency[edge[0], edge[1]] = adjacency[edge[1], edge[0]] = 1
+        return adjacency
+    raise ScenarioError(f"graph must hold 'adjacency' (N x N) or 'edges' ([[i, j], ...]), got {spec!r}")
+
+
+def _initial(
+    spec: dict, target: np.ndarray, amplitude: float | None, seed: int | None
+) -> tuple[np.ndarray, np.ndarray]:
+    n = len(target)
+    yaws = np.array(spec.get("yaws", np.zeros(n)), dtype=float)
+    if yaws.shape != (n,):
+        raise ScenarioError(f"initial.yaws must hold N = {n} headings (rad), got {spec.get('yaws')!r}")
+    if "positions" in spec:
+        if seed is not None:
+            raise ScenarioError("a seed (--seed) was given but initial positions are given explicitly")
+        xy = _matrix("initial.positions", spec["positions"], columns=(2, 3))
+        return np.column_stack([xy, np.zeros(len(xy))])[:, :3], yaws
+    if "perturbation" in spec:
+        p = spec["perturbation"]
+        amplitude = _number("initial.perturbation.amplitude_m", p["amplitude_m"]) if "amplitude_m" in p else amplitude
+        if amplitude is None:
+            raise ScenarioError("initial.perturbation.amplitude_m is required unless the target is a hexagon")
+        seed = int(p.get("seed", 1)) if seed is None else seed
+        np.random.seed(seed)  # the seed launch file's global-RNG semantics, reproduced exactly
+        return target + np.random.uniform(-amplitude, amplitude, (n, 3)), yaws
+    raise ScenarioError(f"initial must hold 'positions' or 'perturbation: {{seed: ...}}', got {spec!r}")

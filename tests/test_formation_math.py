@@ -1,25 +1,30 @@
 """The formation law, its metrics and the seed scenario, checked against hand-computed values."""
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from choirbot.errors import ScenarioError
 from choirbot.formation import (
+    distances_from_shape,
     edge_errors,
     edges,
     formation_velocity,
     max_edge_error,
     min_pairwise_distance,
     procrustes_error,
+    rigidity,
     team_velocities,
     validate_distances,
 )
 from choirbot.integrators import simulate_formation, unicycle_step
 from choirbot.metrics import ConvergenceWatch, summarize
-from choirbot.scenario import FormationScenario, hexagon_corners, seed_hexagon
+from choirbot.scenario import FormationScenario, hexagon_corners, load_scenario, seed_hexagon
 from choirbot.unicycle import create_si_to_uni_map
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
 
 
 def test_law_single_neighbour_by_hand():
@@ -142,3 +147,66 @@ def hexagon(**changes):
 def test_invalid_scenarios_are_named(changes, message):
     with pytest.raises(ScenarioError, match=re.escape(message)):
         hexagon(**changes)
+
+
+def test_seed_hexagon_is_not_rigid_and_one_short_diagonal_makes_it_rigid():
+    sc = seed_hexagon()
+    assert rigidity(sc.target, sc.weights) == {"rank": 8, "required": 9, "edges": 9, "rigid": False}
+    rigid = load_scenario(SCENARIOS / "hexagon_rigid.yaml")
+    assert rigidity(rigid.target, rigid.weights) == {"rank": 9, "required": 9, "edges": 10, "rigid": True}
+    triangle = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    assert rigidity(triangle, distances_from_shape(np.ones((3, 3)) - np.eye(3), triangle))["rigid"]
+
+
+def test_default_scenario_file_is_the_seed_hexagon():
+    from_file = load_scenario(SCENARIOS / "hexagon.yaml")
+    seed = seed_hexagon()
+    np.testing.assert_array_equal(from_file.adjacency, seed.adjacency)
+    np.testing.assert_allclose(from_file.weights, seed.weights, atol=1e-12)
+    np.testing.assert_array_equal(from_file.initial_positions, seed.initial_positions)
+    assert (from_file.gain, from_file.guidance_rate_hz, from_file.tolerance_m) == (0.1, 100.0, 0.05)
+    other = load_scenario(SCENARIOS / "hexagon.yaml", side=4.0, seed=7)
+    np.testing.assert_array_equal(other.initial_positions, seed_hexagon(4.0, 7).initial_positions)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "target: {hexagon: {side: 3.0}}\ngraph: {edges: [[0, 9]]}\ninitial: {perturbation: {seed: 1}}",
+            "graph.edges entry [0, 9] must be two different agent ids in 0..5",
+        ),
+        (
+            "target: {hexagon: {side: 3.0}}\ngraph: {adjacency: [[0, 1], [1, 0]]}\ninitial: {perturbation: {}}",
+            "graph.adjacency must be 6 x 6 (N = 6), got shape (2, 2)",
+        ),
+        ("N: 5\ntarget: {hexagon: {side: 3.0}}", "N = 5 but target has 6 positions"),
+        ("target: {hexagon: {side: -3}}", "target.hexagon.side (L) must be a positive number of metres, got -3.0"),
+        (
+            "target: {positions: [[0, 0], [1, 0]]}\ngraph: {edges: [[0, 1]]}\ndistances: [[0, 1], [0, 0]]\n"
+            "initial: {positions: [[0, 0], [2, 0]]}",
+            "weights must be symmetric: weights[0][1] = 1.0 but weights[1][0] = 0.0",
+        ),
+        (
+            "target: {positions: [[0, 0], [1, 0]]}\ngraph: {adjacency: [[0, 1], [0, 0]]}\n"
+            "initial: {positions: [[0, 0], [2, 0]]}",
+            "adjacency must be symmetric (the formation law needs an undirected graph)",
+        ),
+        (
+            "target: {positions: [[0, 0], [1, 0]]}\ngraph: {edges: [[0, 1]]}\ninitial: {positions: [[0, 0], [0.1, 0]]}",
+            "initial_positions of agent_0 and agent_1 are 0.100 m apart",
+        ),
+        (
+            "target: {hexagon: {side: 3.0}}\ngraph: {edges: [[0, 1]]}\ninitial: {perturbation: {}}\ngain: fast",
+            "'gain' must be a number, got 'fast'",
+        ),
+        ("colour: red", "unknown field(s) ['colour']"),
+    ],
+)
+def test_invalid_scenario_files_name_the_file_and_field(tmp_path, text, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    assert str(err.value).startswith(f"{path}: ")
+    assert message in str(err.value)
