@@ -127,6 +127,27 @@ def seed_hexagon(side: float = 3.0, seed: int = 1) -> FormationScenario:
     return FormationScenario(adjacency=adjacency, weights=weights, initial_positions=start, target=corners)
 
 
+def save_scenario(scenario: FormationScenario, path: Path) -> Path:
+    """Write a scenario with every value explicit (positions, matrices), so that
+    :func:`load_scenario` reads back exactly the same scenario."""
+    doc = {
+        "name": scenario.name,
+        "robot": scenario.robot,
+        "namespaces": list(scenario.namespaces),
+        "target": {"positions": scenario.target[:, :2].tolist()},
+        "graph": {"adjacency": scenario.adjacency.astype(int).tolist()},
+        "distances": scenario.weights.tolist(),
+        "initial": {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()},
+        "gain": scenario.gain,
+        "guidance_rate_hz": scenario.guidance_rate_hz,
+        "tolerance_m": scenario.tolerance_m,
+        "hold_s": scenario.hold_sec,
+        "duration_s": scenario.duration_sec,
+    }
+    path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+    return path
+
+
 def load_scenario(path: str | Path, *, side: float | None = None, seed: int | None = None) -> FormationScenario:
     """Read a scenario file; ``side`` and ``seed`` override a hexagon target's side and
     the start perturbation's seed (the seed launch file's ``L`` and ``seed``).

@@ -1,13 +1,14 @@
 """Run nodes the Jazzy way: init, spin, and shut down cleanly on Ctrl-C or SIGTERM.
 
-Every entry point of the toolbox goes through :func:`run_nodes`, whatever number of
-nodes its process hosts; a configuration error ends the process with its message and
-exit code 2, not a traceback.
+Every entry point of the toolbox goes through :func:`run_node_groups`, whatever number
+of nodes its process hosts; a configuration error ends the process with its message
+and exit code 2, not a traceback.
 """
 
 from __future__ import annotations
 
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -22,26 +23,50 @@ NodeFactory = Callable[[], Node]
 
 def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -> int:
     """Create the nodes in one executor and spin until shutdown; return the exit code."""
+    return run_node_groups([factories], args)
+
+
+def run_node_groups(groups: Sequence[Sequence[NodeFactory]], args: list[str] | None = None) -> int:
+    """Like :func:`run_nodes`, with one executor (and thread) per group of nodes.
+
+    An agent's guidance blocks while it waits for its neighbours; agents sharing a
+    process therefore each need an executor of their own.
+    """
     try:
         rclpy.init(args=args)
     except _rclpy.RCLError as exc:  # e.g. a malformed --ros-args or an unreadable --params-file
         print(f"error: cannot start ROS: {exc}".splitlines()[0], file=sys.stderr)
         return 2
     nodes: list[Node] = []
-    executor = SingleThreadedExecutor()
+    executors = [SingleThreadedExecutor() for _ in groups]
+    threads = [threading.Thread(target=_spin, args=(ex,), daemon=True) for ex in executors[1:]]
     try:
-        for factory in factories:
-            nodes.append(factory())
-            executor.add_node(nodes[-1])
-        executor.spin()
+        for executor, group in zip(executors, groups, strict=True):
+            for factory in group:
+                nodes.append(factory())
+                executor.add_node(nodes[-1])
+        for thread in threads:
+            thread.start()
+        executors[0].spin()
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown(timeout_sec=0)
+        rclpy.try_shutdown()  # stops the other executors' loops
+        for thread in threads:
+            if thread.is_alive():
+                thread.join(timeout=2.0)
+        for executor in executors:
+            executor.shutdown(timeout_sec=0)
         for node in nodes:
             node.destroy_node()
-        rclpy.try_shutdown()
     return 0
+
+
+def _spin(executor: SingleThreadedExecutor) -> None:
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass

@@ -1,14 +1,18 @@
 #!/usr/bin/env python3
-"""Run the seed's formation-control scenario end to end, in place of ``ros2 launch``.
+"""Run a formation-control scenario end to end, in place of ``ros2 launch``.
 
-Starts the pybullet simulator (paused), spawns one TurtleBot3 per agent, starts every
-agent's guidance and controller, waits until the ROS graph is complete, unpauses,
-watches the team until it converges (max edge error under ``--tol`` for ``--hold``
-seconds of sim time) or ``--duration`` runs out, stops everything, and writes a
-results folder. Exit code 0 only when the formation converged.
+Loads the scenario (default: the seed's hexagon) and reports whether its target is
+infinitesimally rigid, starts the pybullet simulator (paused), spawns one TurtleBot3
+per agent, starts every agent's guidance and controller, waits until the ROS graph is
+complete, unpauses, watches the team until it converges (max edge error under the
+tolerance for the hold time, in sim seconds) or the duration runs out, stops
+everything, and writes a results folder. Exit code 0 only when the formation converged.
 
-Processes: this one (a monitor node), the simulator, and one per agent (its guidance
-and controller nodes). Every run gets its own DDS domain unless ``ROS_DOMAIN_ID`` is set.
+Process layouts (``--layout``): ``per-agent`` (default: the simulator, and one process
+per agent holding its guidance and controller), ``per-node`` (every node its own
+process, as ChoiRbot's launch file does), ``single`` (the simulator and every agent in
+one process, each agent in an executor thread of its own). This process runs a
+monitor node. Every run gets its own DDS domain unless ``ROS_DOMAIN_ID`` is set.
 """
 
 from __future__ import annotations
@@ -19,17 +23,22 @@ import signal
 import sys
 import time
 from datetime import datetime
+from importlib import resources
 from pathlib import Path
 
 from choirbot.errors import ChoirbotError
-from choirbot.formation import max_edge_error, min_pairwise_distance
+from choirbot.formation import max_edge_error, min_pairwise_distance, rigidity
 from choirbot.isolation import claim_domain, isolated_env
 from choirbot.metrics import ConvergenceWatch, held_since, summarize
 from choirbot.processes import Child, ProcessGroup
 from choirbot.report import plot_run, write_metrics, write_trajectories
 from choirbot.rosparams import write_params_file
-from choirbot.scenario import FormationScenario, seed_hexagon
+from choirbot.scenario import FormationScenario, load_scenario, save_scenario
+from choirbot_examples.formationcontrol.parameters import node_parameters
 
+DEFAULT_SCENARIO = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
+LAYOUTS = ("per-agent", "per-node", "single")
+AGENT = "choirbot_examples.formationcontrol.agent"
 COLLISION_M = 0.25  # two robots closer than this count as a collision in the report
 STALL_SEC = 15.0  # wall seconds without a new sample before the run is declared stuck
 RESULT_FILES = ("metrics.json", "trajectories.csv", "plot.png")
@@ -50,11 +59,13 @@ STOP_SIGNAL: list[str] = []
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--L", type=float, default=3.0, help="hexagon side (m), default 3.0")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the start perturbation, default 1")
-    parser.add_argument("--tol", type=float, default=0.05, help="max edge error for convergence (m), default 0.05")
-    parser.add_argument("--hold", type=float, default=2.0, help="sim seconds the error must stay under --tol")
-    parser.add_argument("--duration", type=float, default=120.0, help="give up after this many sim seconds")
+    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="scenario file (default: the seed)")
+    parser.add_argument("--layout", choices=LAYOUTS, default="per-agent", help="how nodes map onto processes")
+    parser.add_argument("--L", type=float, help="hexagon side (m); the seed's is 3.0")
+    parser.add_argument("--seed", type=int, help="seed of the start perturbation; the seed's is 1")
+    parser.add_argument("--tol", type=float, help="max edge error for convergence (m); scenario's by default")
+    parser.add_argument("--hold", type=float, help="sim seconds the error must stay under --tol (scenario's)")
+    parser.add_argument("--duration", type=float, help="give up after this many sim seconds (scenario's)")
     parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor of the simulator, default 1.0")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default results/formation-<time>)")
     parser.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds allowed for start-up")
@@ -63,31 +74,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     faults.add_argument("--kill-agent", type=int, metavar="ID", help="SIGKILL this agent's process during the run")
     faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
     args = parser.parse_args(argv)
-    if args.kill_agent is not None and not 0 <= args.kill_agent < 6:
-        parser.error(f"--kill-agent must be an agent id in 0..5, got {args.kill_agent}")
+    if args.kill_agent is not None and args.layout == "single":
+        parser.error("--kill-agent needs agents in processes of their own: use --layout per-agent or per-node")
     for name in ("tol", "hold", "duration", "rtf", "startup_timeout"):
-        if not getattr(args, name) > 0:
+        if getattr(args, name) is not None and not getattr(args, name) > 0:
             parser.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
     return args
-
-
-def node_parameters(scenario: FormationScenario, rtf: float) -> dict[str, dict]:
-    """Every node's ROS parameters, keyed by fully qualified node name."""
-    params: dict[str, dict] = {"/simulator": {"paused": True, "real_time_factor": float(rtf)}}
-    for i, ns in enumerate(scenario.namespaces):
-        in_neigh, out_neigh = scenario.neighbors(i)
-        params[f"/{ns}/guidance"] = {
-            "use_sim_time": True,
-            "agent_id": i,
-            "N": scenario.n,
-            "in_neigh": in_neigh,
-            "out_neigh": out_neigh,
-            "weights": [float(w) for w in scenario.weights[i]],
-            "update_frequency": float(scenario.guidance_rate_hz),
-            "gain": float(scenario.gain),
-        }
-        params[f"/{ns}/controller"] = {"use_sim_time": True, "agent_id": i}
-    return params
 
 
 def module_argv(module: str, *ros_args: str) -> list[str]:
@@ -106,6 +98,7 @@ class Run:
 
         self.args, self.scenario, self.folder = args, scenario, folder
         self.params_file = write_params_file(folder / "params.yaml", node_parameters(scenario, args.rtf))
+        self.scenario_file = save_scenario(scenario, folder / "scenario.yaml")
         self.procs = ProcessGroup(folder / "logs", dict(os.environ))
         self.context = rclpy.Context()
         # Signals are this script's to handle (see main): it must stop its children first.
@@ -113,14 +106,14 @@ class Run:
         self.monitor = TeamMonitor(scenario.namespaces, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
-        self.sim: Child | None = None
-        self.agents: list[Child] = []
+        self.sim: Child | None = None  # the process hosting the simulator
+        self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes
         self.crashes: list[str] = []  # what --keep-going let through
         self.killed_at: float | None = None  # sim time of the injected fault
 
     def close(self) -> None:
         self.pause_physics()  # robots stand still while their nodes go down
-        self.procs.stop(self.agents)
+        self.procs.stop([c for children in self.agents.values() for c in children])
         self.procs.stop_all()
         self.executor.shutdown(timeout_sec=0)
         self.monitor.destroy_node()
@@ -142,7 +135,8 @@ class Run:
         """Raise if the user asked to stop or a child process failed."""
         if STOP_SIGNAL:
             raise Interrupted(STOP_SIGNAL[0])
-        for child in self.procs.failed(must_run=[self.sim, *self.agents] if self.sim else []):
+        must_run = [c for children in self.agents.values() for c in children] + ([self.sim] if self.sim else [])
+        for child in self.procs.failed(must_run=must_run):
             if child.name in self.crashes or self.killed(child):
                 continue
             report = f"{child.name} exited with code {child.returncode}:\n{child.log_tail()}"
@@ -152,16 +146,18 @@ class Run:
             print(f"warning (--keep-going): {report}", file=sys.stderr)
 
     def killed(self, child: Child) -> bool:
-        return self.killed_at is not None and child is self.agents[self.args.kill_agent]
+        return self.killed_at is not None and child in self.agents[self.args.kill_agent]
 
     def inject_fault(self, t: float) -> None:
         """SIGKILL the ``--kill-agent`` process once sim time reaches ``--at``."""
         if self.args.kill_agent is None or self.killed_at is not None or t < self.args.at:
             return
-        victim = self.agents[self.args.kill_agent]
-        os.killpg(victim.process.pid, signal.SIGKILL)
+        victims = self.agents[self.args.kill_agent]
+        for victim in victims:
+            os.killpg(victim.process.pid, signal.SIGKILL)
         self.killed_at = self.monitor.recording.times[-1]
-        print(f"fault injected: killed {victim.name} (SIGKILL) at t = {t:.2f} s", flush=True)
+        names = ", ".join(v.name for v in victims)
+        print(f"fault injected: killed {names} (SIGKILL) at t = {t:.2f} s", flush=True)
 
     def fault_report(self) -> dict:
         """Who held after the injected fault, who kept going, and whether the orphan robot stopped."""
@@ -201,9 +197,7 @@ class Run:
 
         t0 = time.monotonic()
         timeout = t0 + self.args.startup_timeout  # one deadline for the whole start-up
-        self.sim = self.procs.start(
-            "simulator", module_argv("sim_bridge.simulator", "--params-file", str(self.params_file))
-        )
+        self.start_simulator()
         spawn = self.monitor.create_client(SpawnRobot, "/spawn_robot")
         self.spin_until(spawn.service_is_ready, timeout, "the simulator's /spawn_robot service")
         spawners = []
@@ -223,17 +217,40 @@ class Run:
             )  # fmt: skip
         self.spin_until(lambda: all(s.returncode is not None for s in spawners), timeout, "the robots to spawn")
         self.check()
-        for ns in self.scenario.namespaces:
-            argv = module_argv(
-                "choirbot_examples.formationcontrol.agent", "-r", f"__ns:=/{ns}", "--params-file", str(self.params_file)
-            )
-            self.agents.append(self.procs.start(ns, argv))
+        self.start_agents()
         self.spin_until(self.graph_complete, timeout, "every agent's nodes and topics")
         unpause = self.monitor.create_client(Empty, "/unpause_physics")
         self.spin_until(unpause.service_is_ready, timeout, "/unpause_physics")
         future = unpause.call_async(Empty.Request())
         self.spin_until(future.done, timeout, "the simulator to unpause")
         return time.monotonic() - t0
+
+    def start_simulator(self) -> None:
+        """The simulator's process: its own, or (``single``) the one hosting every node."""
+        params = ("--params-file", str(self.params_file))
+        if self.args.layout != "single":
+            self.sim = self.procs.start("simulator", module_argv("sim_bridge.simulator", *params))
+            return
+        ids = [arg for i in range(self.scenario.n) for arg in ("--id", str(i))]
+        scenario = ("--scenario", str(self.scenario_file), "--with-simulator", *ids)
+        self.sim = self.procs.start("team", [sys.executable, "-m", AGENT, *scenario, "--ros-args", *params])
+
+    def start_agents(self) -> None:
+        """Each agent's processes, by layout (``single``: already running with the simulator)."""
+        for i, ns in enumerate(self.scenario.namespaces):
+            ros = ("-r", f"__ns:=/{ns}", "--params-file", str(self.params_file))
+            if self.args.layout == "per-agent":
+                self.agents[i] = [self.procs.start(ns, module_argv(AGENT, *ros))]
+            elif self.args.layout == "per-node":
+                self.agents[i] = [
+                    self.procs.start(f"{ns}_{node}", module_argv(f"choirbot_examples.formationcontrol.{node}", *ros))
+                    for node in ("guidance", "controller")
+                ]
+
+    @property
+    def process_count(self) -> int:
+        """Long-lived processes of the run, this one included."""
+        return 1 + (self.sim is not None) + sum(len(children) for children in self.agents.values())
 
     def graph_complete(self) -> bool:
         """Every agent's topics have the publishers and subscribers the run needs."""
@@ -314,31 +331,58 @@ def request_stop(signum: int, _frame) -> None:
     STOP_SIGNAL.append(signal.Signals(signum).name)
 
 
+def resolve(args: argparse.Namespace) -> FormationScenario:
+    """The scenario, with the command line's overrides; fills in the options it decides."""
+    scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
+    for option, attr in (("tol", "tolerance_m"), ("hold", "hold_sec"), ("duration", "duration_sec")):
+        if getattr(args, option) is None:
+            setattr(args, option, getattr(scenario, attr))
+        else:
+            setattr(scenario, attr, getattr(args, option))
+    if args.kill_agent is not None and not 0 <= args.kill_agent < scenario.n:
+        raise ChoirbotError(f"--kill-agent must be an agent id in 0..{scenario.n - 1}, got {args.kill_agent}")
+    return scenario
+
+
+def rigidity_line(rigid: dict) -> str:
+    verdict = (
+        "infinitesimally rigid: meeting every distance means reaching the target shape"
+        if rigid["rigid"]
+        else "NOT infinitesimally rigid: robots can meet every distance and still stop in a distorted shape"
+    )
+    return (
+        f"rigidity at the target: rank {rigid['rank']} of {rigid['required']} (2N-3), {rigid['edges']} edges: {verdict}"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     signal.signal(signal.SIGINT, request_stop)
     signal.signal(signal.SIGTERM, request_stop)
     signal.signal(signal.SIGHUP, request_stop)  # the terminal went away
     try:
-        scenario = seed_hexagon(args.L, args.seed)
+        scenario = resolve(args)
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    rigid = rigidity(scenario.target, scenario.weights)
+    print(rigidity_line(rigid))
     folder = args.out or Path("results") / datetime.now().strftime("formation-%Y%m%d-%H%M%S")
     folder.mkdir(parents=True, exist_ok=True)
     for name in RESULT_FILES:  # a reused --out must not mix this run's results with an older one's
         (folder / name).unlink(missing_ok=True)
     domain = claim_domain()
     os.environ.update(isolated_env(domain.domain_id))
-    print(f"formation run: N = {scenario.n}, L = {args.L:g} m, seed {args.seed}; results in {folder}")
+    print(f"formation run: {scenario.name}, N = {scenario.n}, layout {args.layout}; results in {folder}")
     print(f"DDS: ROS_DOMAIN_ID={domain.domain_id}, discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
     wall_start = time.monotonic()
     run = Run(args, scenario, folder)
-    extra: dict = {"complete": False, "ros_domain_id": domain.domain_id, "processes": 2 + scenario.n}
+    extra: dict = {"complete": False, "scenario": scenario.name, "layout": args.layout, "rigidity": rigid}
+    extra["ros_domain_id"] = domain.domain_id
     converged = False
     try:
         startup = run.start()
-        extra["startup_wall_time_s"] = round(startup, 3)
+        extra.update(startup_wall_time_s=round(startup, 3), processes=run.process_count)
         print(f"all {scenario.n} agents up after {startup:.1f} s; running")
         converged, why = run.watch()
         extra.update(complete=True, end_reason=why)

@@ -21,7 +21,7 @@ from choirbot.formation import (
 )
 from choirbot.integrators import simulate_formation, unicycle_step
 from choirbot.metrics import ConvergenceWatch, summarize
-from choirbot.scenario import FormationScenario, hexagon_corners, load_scenario, seed_hexagon
+from choirbot.scenario import FormationScenario, hexagon_corners, load_scenario, save_scenario, seed_hexagon
 from choirbot.unicycle import create_si_to_uni_map
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
@@ -210,3 +210,11 @@ def test_invalid_scenario_files_name_the_file_and_field(tmp_path, text, message)
         load_scenario(path)
     assert str(err.value).startswith(f"{path}: ")
     assert message in str(err.value)
+
+
+def test_saved_scenario_reads_back_the_same(tmp_path):
+    original = load_scenario(SCENARIOS / "hexagon_rigid.yaml", side=2.5, seed=3)
+    again = load_scenario(save_scenario(original, tmp_path / "s.yaml"))
+    for name in ("adjacency", "weights", "initial_positions", "initial_yaws", "target"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(original, name))
+    assert (again.tolerance_m, again.namespaces, again.name) == (0.02, original.namespaces, "hexagon_rigid")

@@ -1,18 +1,74 @@
-"""``choirbot_formationcontrol_agent``: one agent's guidance and controller in one process.
+"""``choirbot_formationcontrol_agent``: one or more agents' guidance and controller.
 
-Both nodes live in the namespace given by ``--ros-args -r __ns:=/agent_i`` and read
-their sections (``/agent_i/guidance``, ``/agent_i/controller``) of ``--params-file``.
+Two ways to start it:
+
+- as a ROS node process: ``--ros-args -r __ns:=/agent_i --params-file FILE`` (both nodes
+  read their sections, ``/agent_i/guidance`` and ``/agent_i/controller``);
+- from a scenario file, on any machine of the team:
+  ``--scenario FILE --id 3 [--id 4 ...]`` (parameters computed from the scenario, as the
+  orchestrator does; each agent spins in an executor of its own). ``--with-simulator``
+  also hosts the simulator in this process (the ``single`` layout).
 """
 
-import sys
+from __future__ import annotations
 
-from choirbot.spin import run_nodes
+import argparse
+import sys
+from functools import partial
+
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+
+from choirbot.errors import ChoirbotError
+from choirbot.scenario import load_scenario
+from choirbot.spin import NodeFactory, run_node_groups, run_nodes
 
 from . import make_controller, make_guidance
+from .parameters import node_parameters
 
 
-def main(args: list[str] | None = None) -> int:
-    return run_nodes([make_guidance, make_controller], args)
+def scenario_groups(args: argparse.Namespace) -> list[list[NodeFactory]]:
+    """One group (guidance, controller) per requested agent, plus the simulator if asked."""
+    scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
+    params = node_parameters(scenario)
+    groups: list[list[NodeFactory]] = []
+    if args.with_simulator:
+        from sim_bridge.simulator import Simulator
+
+        groups.append([Simulator])
+    for i in args.id:
+        if not 0 <= i < scenario.n:
+            raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")
+        ns = scenario.namespaces[i]
+        group = []
+        for make, node in ((make_guidance, "guidance"), (make_controller, "controller")):
+            overrides = [Parameter(k, value=v) for k, v in params[f"/{ns}/{node}"].items()]
+            group.append(partial(make, namespace=ns, parameter_overrides=overrides))
+        groups.append(group)
+    return groups
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(prog="choirbot_formationcontrol_agent", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", help="scenario file (YAML) to take the agents' parameters from")
+    parser.add_argument("--id", type=int, action="append", default=[], help="agent id to start (repeatable)")
+    parser.add_argument("--L", type=float, help="override the scenario's hexagon side (m)")
+    parser.add_argument("--seed", type=int, help="override the scenario's start perturbation seed")
+    parser.add_argument("--with-simulator", action="store_true", help="host the simulator in this process too")
+    args = parser.parse_args(remove_ros_args(argv)[1:])
+    if args.scenario is None:
+        if args.id or args.with_simulator:
+            parser.error("--id and --with-simulator need --scenario")
+        return run_nodes([make_guidance, make_controller], argv)
+    if not args.id and not args.with_simulator:
+        parser.error("give at least one --id (or --with-simulator)")
+    try:
+        groups = scenario_groups(args)
+    except ChoirbotError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return run_node_groups(groups, argv)
 
 
 if __name__ == "__main__":
