@@ -350,9 +350,8 @@ def rigidity_line(rigid: dict) -> str:
         if rigid["rigid"]
         else "NOT infinitesimally rigid: robots can meet every distance and still stop in a distorted shape"
     )
-    return (
-        f"rigidity at the target: rank {rigid['rank']} of {rigid['required']} (2N-3), {rigid['edges']} edges: {verdict}"
-    )
+    rank = f"rank {rigid['rank']} of {rigid['required']} (2N-3) with {rigid['edges']} edges"
+    return f"rigidity at the target: {rank}: {verdict}"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -71,8 +71,11 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
         observer.destroy_node()
         output, _ = proc.communicate(timeout=300)
     assert proc.returncode == 0, output
+    assert output.startswith("rigidity at the target: rank 8 of 9 (2N-3) with 9 edges: NOT infinitesimally rigid")
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["complete"] and metrics["converged"]
+    assert metrics["processes"] == 8
+    assert metrics["rigidity"] == {"rank": 8, "required": 9, "edges": 9, "rigid": False}
     assert metrics["final_max_edge_error_m"] <= 0.05
     assert len(metrics["final_edge_errors_m"]) == 9
     assert metrics["min_pairwise_distance_m"] > 0.25
@@ -80,6 +83,31 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     for name in ("trajectories.csv", "plot.png", "params.yaml"):
         assert (out / name).stat().st_size > 0, name
     assert_nothing_left(out)
+
+
+@pytest.mark.parametrize("layout", ["single", "per-node"])
+def test_flagship_converges_in_other_layouts(tmp_path, layout):
+    out = tmp_path / "run"
+    with orchestrator(out, "--layout", layout) as proc:
+        output, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0, output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
+    assert metrics["layout"] == layout
+    assert metrics["processes"] == {"single": 2, "per-node": 14}[layout]
+    assert_nothing_left(out)
+
+
+def test_rigid_hexagon_reaches_the_shape_and_the_seed_graph_is_reported_not_rigid(tmp_path):
+    out = tmp_path / "run"
+    scenario = ROOT / "choirbot_examples" / "scenarios" / "hexagon_rigid.yaml"
+    with orchestrator(out, "--scenario", str(scenario)) as proc:
+        output, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0, output
+    assert output.startswith("rigidity at the target: rank 9 of 9 (2N-3) with 10 edges: infinitesimally rigid")
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["rigidity"]["rigid"]
+    assert metrics["final_shape_error_procrustes_m"] <= 0.02
 
 
 def test_invalid_scenario_fails_before_anything_starts(tmp_path):
@@ -90,7 +118,7 @@ def test_invalid_scenario_fails_before_anything_starts(tmp_path):
         timeout=60,
     )
     assert out.returncode == 2
-    assert "L (hexagon side) must be a positive number of metres, got -1.0" in out.stderr
+    assert "hexagon.yaml: target.hexagon.side (L) must be a positive number of metres, got -1.0" in out.stderr
     assert not (tmp_path / "x").exists()
 
 
