@@ -69,12 +69,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor of the simulator, default 1.0")
     parser.add_argument("--out", type=Path, default=None, help="results folder (default results/formation-<time>)")
     parser.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds allowed for start-up")
+    parser.add_argument(
+        "--external-agents",
+        action="store_true",
+        help="start no agent: wait for agents started elsewhere (choirbot_formationcontrol_agent --scenario F --id I)",
+    )
     parser.add_argument("--keep-going", action="store_true", help="report a crashed agent and go on with the rest")
     faults = parser.add_argument_group("fault injection")
     faults.add_argument("--kill-agent", type=int, metavar="ID", help="SIGKILL this agent's process during the run")
     faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
     args = parser.parse_args(argv)
-    if args.kill_agent is not None and args.layout == "single":
+    if args.kill_agent is not None and (args.layout == "single" or args.external_agents):
         parser.error("--kill-agent needs agents in processes of their own: use --layout per-agent or per-node")
     for name in ("tol", "hold", "duration", "rtf", "startup_timeout"):
         if getattr(args, name) is not None and not getattr(args, name) > 0:
@@ -228,7 +233,7 @@ class Run:
     def start_simulator(self) -> None:
         """The simulator's process: its own, or (``single``) the one hosting every node."""
         params = ("--params-file", str(self.params_file))
-        if self.args.layout != "single":
+        if self.args.layout != "single" or self.args.external_agents:
             self.sim = self.procs.start("simulator", module_argv("sim_bridge.simulator", *params))
             return
         ids = [arg for i in range(self.scenario.n) for arg in ("--id", str(i))]
@@ -237,6 +242,9 @@ class Run:
 
     def start_agents(self) -> None:
         """Each agent's processes, by layout (``single``: already running with the simulator)."""
+        if self.args.external_agents:
+            print(f"waiting for the {self.scenario.n} agents to be started elsewhere", flush=True)
+            return
         for i, ns in enumerate(self.scenario.namespaces):
             ros = ("-r", f"__ns:=/{ns}", "--params-file", str(self.params_file))
             if self.args.layout == "per-agent":

@@ -1,0 +1,56 @@
+"""Agents on three hosts (Linux network namespaces joined by a bridge) find each other over DDS.
+
+Host A runs the orchestrator with the simulator (``--external-agents``); agents 0-2 run
+on B and 3-5 on C, each started from the scenario file as a user would on a real
+machine. Discovery by multicast, and by ``ROS_STATIC_PEERS`` where multicast is blocked.
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import netns_hosts
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIO = ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml"
+WHY_NOT = netns_hosts.cannot_create_namespaces()
+
+
+@pytest.mark.skipif(bool(WHY_NOT), reason=WHY_NOT)
+@pytest.mark.parametrize("discovery", ["multicast", "static-peers"])
+def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
+    block = discovery == "static-peers"
+    with netns_hosts.hosts(["A", "B", "C"], block_multicast=block) as net:
+        env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
+        if block:
+            env["ROS_STATIC_PEERS"] = ";".join(address for _, address in net.values())
+        agents = []
+        for host, ids in (("B", (0, 1, 2)), ("C", (3, 4, 5))):
+            argv = [sys.executable, "-m", "choirbot_examples.formationcontrol.agent", "--scenario", str(SCENARIO)]
+            argv += [arg for i in ids for arg in ("--id", str(i))]
+            log = open(tmp_path / f"agents_{host}.log", "w")
+            agents.append((subprocess.Popen(["ip", "netns", "exec", net[host][0], *argv], stdout=log,
+                                            stderr=subprocess.STDOUT, env=env), log))  # fmt: skip
+        out = tmp_path / "run"
+        orchestrator = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--external-agents"]
+        result = subprocess.run(
+            ["ip", "netns", "exec", net["A"][0], *orchestrator, "--out", str(out)],
+            capture_output=True, text=True, env=env, timeout=300,
+        )  # fmt: skip
+        for proc, _ in agents:
+            proc.send_signal(signal.SIGINT)
+        for proc, log in agents:
+            proc.wait(timeout=20)
+            log.close()
+        left = netns_hosts.leftover_pids([ns for ns, _ in net.values()])
+    assert result.returncode == 0, result.stdout + result.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
+    assert not left, f"processes left in the hosts: {left}"
+    assert all(proc.returncode == 0 for proc, _ in agents), [proc.returncode for proc, _ in agents]
+    remaining = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    assert f"cb{os.getpid() % 10000:04d}" not in remaining
