@@ -107,13 +107,15 @@ def rigidity_matrix(positions: np.ndarray, edge_list: list[tuple[int, int]]) -> 
 def rigidity(positions: np.ndarray, distances: np.ndarray) -> dict:
     """Whether the graph of ``distances`` is infinitesimally rigid at ``positions`` (2-D).
 
-    It is when the rigidity matrix has rank 2N - 3: then meeting every edge length
-    fixes the shape up to rotation, translation and reflection.
+    It is when the rigidity matrix has rank 2N - 3: then, near the target, meeting every
+    edge length fixes the shape up to rotation, translation and reflection (locally:
+    far from it, another shape may fit the same lengths unless the graph is globally
+    rigid).
     """
-    n = len(positions)
-    rank = int(np.linalg.matrix_rank(rigidity_matrix(positions, edges(distances))))
-    required = 2 * n - 3
-    return {"rank": rank, "required": required, "edges": len(edges(distances)), "rigid": rank >= required}
+    edge_list = edges(distances)
+    rank = int(np.linalg.matrix_rank(rigidity_matrix(positions, edge_list)))
+    required = 2 * len(positions) - 3
+    return {"rank": rank, "required": required, "edges": len(edge_list), "rigid": rank >= required}
 
 
 def neighbors(adjacency: np.ndarray, agent_id: int) -> tuple[list[int], list[int]]:

@@ -30,18 +30,23 @@ class TeamMonitor(Node):
     It runs on sim time, so samples are evenly spaced in the simulation's seconds.
     """
 
-    def __init__(self, namespaces: list[str], sample_rate_hz: float = 20.0, **node_kwargs) -> None:
+    def __init__(
+        self, namespaces: list[str], sample_rate_hz: float = 20.0, *, record_velocities: bool = False, **node_kwargs
+    ) -> None:
         overrides = [Parameter("use_sim_time", value=True)]
         super().__init__("run_monitor", parameter_overrides=overrides, **node_kwargs)
         self.namespaces = namespaces
         self.latest = np.full((len(namespaces), 5), np.nan)
         self.recording = Recording()
         self.new_samples = 0
-        #: Per agent, (sim time, |velocity|) of every message on its guidance's ``velocity``.
+        #: Per agent, (sim time, |velocity|) of every message on its guidance's ``velocity``
+        #: (only with ``record_velocities``: it costs a message per agent per control tick).
         self.velocities: list[list[tuple[float, float]]] = [[] for _ in namespaces]
+        self.records_velocities = record_velocities
         for i, ns in enumerate(namespaces):
             self.create_subscription(Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), 10)
-            self.create_subscription(Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), 10)
+            if record_velocities:
+                self.create_subscription(Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), 10)
         self.create_timer(1.0 / sample_rate_hz, self._sample)
 
     @property

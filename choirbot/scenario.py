@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 from .errors import ScenarioError
-from .formation import neighbors, validate_distances
+from .formation import distances_from_shape, neighbors, validate_distances
 from .unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS_M
 
 
@@ -34,7 +34,6 @@ class FormationScenario:
     initial_yaws: np.ndarray = field(default=None)  # type: ignore[assignment]
     gain: float = 0.1
     guidance_rate_hz: float = 100.0
-    namespaces: list[str] = field(default_factory=list)
     name: str = "formation"
     robot: str = "turtlebot3_burger"
     tolerance_m: float = 0.05
@@ -45,9 +44,12 @@ class FormationScenario:
         n = self.adjacency.shape[0]
         if self.initial_yaws is None:
             self.initial_yaws = np.zeros(n)
-        if not self.namespaces:
-            self.namespaces = [f"agent_{i}" for i in range(n)]
         self.validate()
+
+    @property
+    def namespaces(self) -> list[str]:
+        """Robot i lives in ``agent_i``: the communicator addresses neighbours by id."""
+        return [f"agent_{i}" for i in range(self.n)]
 
     @property
     def n(self) -> int:
@@ -64,11 +66,9 @@ class FormationScenario:
             value = getattr(self, name)
             if value.shape[0] != n:
                 raise ScenarioError(f"{name} has {value.shape[0]} rows but N = {n}")
-        if len(self.namespaces) != n:
-            raise ScenarioError(f"namespaces has {len(self.namespaces)} entries but N = {n}")
-        if len(set(self.namespaces)) != n:
-            dup = next(ns for ns in self.namespaces if self.namespaces.count(ns) > 1)
-            raise ScenarioError(f"namespaces must be distinct: {dup!r} appears {self.namespaces.count(dup)} times")
+        for i in range(n):
+            if not np.any(self.adjacency[i]):
+                raise ScenarioError(f"agent {i} has no neighbour in the graph: it could never move in formation")
         for name in ("initial_positions", "initial_yaws", "target"):
             if not np.all(np.isfinite(getattr(self, name))):
                 raise ScenarioError(f"{name} must hold finite numbers, got {getattr(self, name).tolist()}")
@@ -133,7 +133,6 @@ def save_scenario(scenario: FormationScenario, path: Path) -> Path:
     doc = {
         "name": scenario.name,
         "robot": scenario.robot,
-        "namespaces": list(scenario.namespaces),
         "target": {"positions": scenario.target[:, :2].tolist()},
         "graph": {"adjacency": scenario.adjacency.astype(int).tolist()},
         "distances": scenario.weights.tolist(),
@@ -172,24 +171,22 @@ def scenario_from_dict(doc: Any, *, side: float | None = None, seed: int | None 
     if not isinstance(doc, dict):
         raise ScenarioError("a scenario must be a mapping of fields")
     known = {"name", "robot", "N", "target", "graph", "distances", "initial", "gain", "guidance_rate_hz",
-             "tolerance_m", "hold_s", "duration_s", "namespaces"}  # fmt: skip
+             "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ScenarioError(f"unknown field(s) {unknown}; expected some of {sorted(known)}")
-    target, default_amplitude = _target(_get(doc, "target", dict), side)
+    target, default_amplitude = _field("target", _target, _get(doc, "target", dict), side)
     n = len(target)
     if "N" in doc and doc["N"] != n:
         raise ScenarioError(f"N = {doc['N']} but target has {n} positions")
-    adjacency = _adjacency(_get(doc, "graph", dict), n)
+    adjacency = _field("graph", _adjacency, _get(doc, "graph", dict), n)
     distances = doc.get("distances", "from_target")
     if distances == "from_target":
-        from .formation import distances_from_shape
-
         weights = distances_from_shape(adjacency, target[:, :2])
     else:
         weights = _matrix("distances", distances)
-    positions, yaws = _initial(_get(doc, "initial", dict), target, default_amplitude, seed)
-    extra = {k: doc[k] for k in ("name", "robot", "namespaces") if k in doc}
+    positions, yaws = _field("initial", _initial, _get(doc, "initial", dict), target, default_amplitude, seed)
+    extra = {k: doc[k] for k in ("name", "robot") if k in doc}
     for key, attr in (("gain", "gain"), ("guidance_rate_hz", "guidance_rate_hz"), ("tolerance_m", "tolerance_m"),
                       ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):  # fmt: skip
         if key in doc:
@@ -197,6 +194,14 @@ def scenario_from_dict(doc: Any, *, side: float | None = None, seed: int | None 
     return FormationScenario(
         adjacency=adjacency, weights=weights, initial_positions=positions, initial_yaws=yaws, target=target, **extra
     )
+
+
+def _field(name: str, parse: Any, spec: dict, *args: Any) -> Any:
+    """Run one section's parser; a value of the wrong kind deep inside becomes a named error."""
+    try:
+        return parse(spec, *args)
+    except (TypeError, ValueError, AttributeError, KeyError) as exc:
+        raise ScenarioError(f"'{name}' is malformed ({type(exc).__name__}: {exc}): {spec!r}") from None
 
 
 def _get(doc: dict, key: str, kind: type) -> Any:

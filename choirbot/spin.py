@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 import threading
+import traceback
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -39,7 +40,8 @@ def run_node_groups(groups: Sequence[Sequence[NodeFactory]], args: list[str] | N
         return 2
     nodes: list[Node] = []
     executors = [SingleThreadedExecutor() for _ in groups]
-    threads = [threading.Thread(target=_spin, args=(ex,), daemon=True) for ex in executors[1:]]
+    failures: list[BaseException] = []
+    threads = [threading.Thread(target=_spin, args=(ex, failures), daemon=True) for ex in executors[1:]]
     try:
         for executor, group in zip(executors, groups, strict=True):
             for factory in group:
@@ -48,6 +50,8 @@ def run_node_groups(groups: Sequence[Sequence[NodeFactory]], args: list[str] | N
         for thread in threads:
             thread.start()
         executors[0].spin()
+        if failures:  # an agent's thread died: the whole process fails, so that its parent sees it
+            return 1
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
@@ -65,8 +69,12 @@ def run_node_groups(groups: Sequence[Sequence[NodeFactory]], args: list[str] | N
     return 0
 
 
-def _spin(executor: SingleThreadedExecutor) -> None:
+def _spin(executor: SingleThreadedExecutor, failures: list[BaseException]) -> None:
     try:
         executor.spin()
     except ExternalShutdownException:
         pass
+    except BaseException as exc:  # noqa: BLE001 - a callback raised: report it and stop the process
+        failures.append(exc)
+        traceback.print_exc()
+        rclpy.try_shutdown()

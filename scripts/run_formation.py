@@ -108,7 +108,9 @@ class Run:
         self.context = rclpy.Context()
         # Signals are this script's to handle (see main): it must stop its children first.
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = TeamMonitor(scenario.namespaces, context=self.context)
+        self.monitor = TeamMonitor(
+            scenario.namespaces, record_velocities=args.kill_agent is not None, context=self.context
+        )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
         self.sim: Child | None = None  # the process hosting the simulator
@@ -159,7 +161,8 @@ class Run:
             return
         victims = self.agents[self.args.kill_agent]
         for victim in victims:
-            os.killpg(victim.process.pid, signal.SIGKILL)
+            if victim.returncode is None:  # it may have crashed already (--keep-going)
+                os.killpg(victim.process.pid, signal.SIGKILL)
         self.killed_at = self.monitor.recording.times[-1]
         names = ", ".join(v.name for v in victims)
         print(f"fault injected: killed {names} (SIGKILL) at t = {t:.2f} s", flush=True)
@@ -268,7 +271,7 @@ class Run:
             if (
                 m.count_subscribers(f"/{ns}/odom") < 3  # guidance, controller, this monitor
                 or m.count_publishers(f"/{ns}/velocity") < 1
-                or m.count_subscribers(f"/{ns}/velocity") < 1
+                or m.count_subscribers(f"/{ns}/velocity") < 1 + m.records_velocities  # controller (+ monitor)
                 or m.count_publishers(f"/{ns}/cmd_vel") < 1
                 or m.count_subscribers(f"/{ns}/cmd_vel") < 1
                 or m.count_subscribers(f"/{ns}/communicator") < len(out_neigh)
@@ -298,7 +301,8 @@ class Run:
                 t_start, wall_start = recording.times[0], time.monotonic()
             for k in range(len(recording.times) - new, len(recording.times)):
                 error = max_edge_error(recording.states[k][:, :2], weights)
-                if watch.update(recording.times[k] - t_start, error):
+                fault_pending = self.args.kill_agent is not None and self.killed_at is None
+                if watch.update(recording.times[k] - t_start, error) and not fault_pending:
                     return True, f"converged: max edge error under {self.args.tol:g} m for {self.args.hold:g} s"
             t = recording.times[-1] - t_start
             positions = recording.states[-1][:, :2]
@@ -349,12 +353,14 @@ def resolve(args: argparse.Namespace) -> FormationScenario:
             setattr(scenario, attr, getattr(args, option))
     if args.kill_agent is not None and not 0 <= args.kill_agent < scenario.n:
         raise ChoirbotError(f"--kill-agent must be an agent id in 0..{scenario.n - 1}, got {args.kill_agent}")
+    if args.kill_agent is not None and not 0 <= args.at < args.duration:
+        raise ChoirbotError(f"--at {args.at:g} must be within the run's duration (0 to {args.duration:g} s)")
     return scenario
 
 
 def rigidity_line(rigid: dict) -> str:
     verdict = (
-        "infinitesimally rigid: meeting every distance means reaching the target shape"
+        "infinitesimally rigid: near the target, meeting every distance means reaching its shape"
         if rigid["rigid"]
         else "NOT infinitesimally rigid: robots can meet every distance and still stop in a distorted shape"
     )

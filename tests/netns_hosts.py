@@ -70,4 +70,6 @@ def hosts(names: list[str], *, block_multicast: bool = False) -> Iterator[dict[s
             for pid in leftover_pids([ns]):
                 subprocess.run(["kill", "-9", pid], capture_output=True)
             subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+        for name in names:  # a veth still in the root namespace if set-up stopped half-way
+            subprocess.run(["ip", "link", "del", f"{tag}v{name}b"], capture_output=True)
         subprocess.run(["ip", "link", "del", bridge], capture_output=True)

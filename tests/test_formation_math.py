@@ -134,8 +134,7 @@ def hexagon(**changes):
 @pytest.mark.parametrize(
     ("changes", "message"),
     [
-        ({"namespaces": ["a", "b", "c", "d", "e", "a"]}, "namespaces must be distinct: 'a' appears 2 times"),
-        ({"namespaces": ["a", "b"]}, "namespaces has 2 entries but N = 6"),
+        ({"adjacency": np.zeros((6, 6), dtype=int)}, "agent 0 has no neighbour in the graph"),
         ({"initial_positions": np.zeros((5, 3))}, "initial_positions has 5 rows but N = 6"),
         ({"initial_positions": hexagon_corners(0.1)}, "initial_positions of agent_0 and agent_1 are 0.100 m apart"),
         ({"initial_positions": np.full((6, 3), np.nan)}, "initial_positions must hold finite numbers"),
@@ -201,6 +200,12 @@ def test_default_scenario_file_is_the_seed_hexagon():
             "'gain' must be a number, got 'fast'",
         ),
         ("colour: red", "unknown field(s) ['colour']"),
+        ("target: {hexagon: 3}", "'target' is malformed"),
+        ("target: {hexagon: {side: 3.0}}\ngraph: {edges: 5}", "'graph' is malformed"),
+        (
+            "target: {hexagon: {side: 3.0}}\ngraph: {edges: [[0, 1]]}\ninitial: {perturbation: {seed: x}}",
+            "'initial' is malformed",
+        ),
     ],
 )
 def test_invalid_scenario_files_name_the_file_and_field(tmp_path, text, message):
@@ -217,4 +222,4 @@ def test_saved_scenario_reads_back_the_same(tmp_path):
     again = load_scenario(save_scenario(original, tmp_path / "s.yaml"))
     for name in ("adjacency", "weights", "initial_positions", "initial_yaws", "target"):
         np.testing.assert_array_equal(getattr(again, name), getattr(original, name))
-    assert (again.tolerance_m, again.namespaces, again.name) == (0.02, original.namespaces, "hexagon_rigid")
+    assert (again.tolerance_m, again.name) == (0.02, "hexagon_rigid")

@@ -5,6 +5,7 @@ process) checks that every agent's topics exist with their standard types.
 """
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -104,7 +105,7 @@ def test_rigid_hexagon_reaches_the_shape_and_the_seed_graph_is_reported_not_rigi
     with orchestrator(out, "--scenario", str(scenario)) as proc:
         output, _ = proc.communicate(timeout=300)
     assert proc.returncode == 0, output
-    assert output.startswith("rigidity at the target: rank 9 of 9 (2N-3) with 10 edges: infinitesimally rigid")
+    assert output.startswith("rigidity at the target: rank 9 of 9 (2N-3) with 10 edges: infinitesimally rigid:")
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["rigidity"]["rigid"]
     assert metrics["final_shape_error_procrustes_m"] <= 0.02
@@ -163,7 +164,8 @@ def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path):
         assert report["held_after_s"] < 0.5, (ns, fault)  # 10 control periods, plus a margin
     assert all(r["kept_going"] for r in fault["others"].values()), fault
     assert fault["killed_robot_final_speed_mps"] < 0.01  # the simulator's watchdog stopped it
-    assert "no data from neighbours [3]: holding position" in (out / "logs" / "agent_0.log").read_text()
+    log = (out / "logs" / "agent_0.log").read_text()
+    assert re.search(r"no data from neighbours \[(\d, )*3(, \d)*\]: holding position", log), log
     assert_nothing_left(out)
 
 

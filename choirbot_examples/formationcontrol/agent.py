@@ -36,6 +36,8 @@ def scenario_groups(args: argparse.Namespace) -> list[list[NodeFactory]]:
         from sim_bridge.simulator import Simulator
 
         groups.append([Simulator])
+    if len(set(args.id)) != len(args.id):
+        raise ChoirbotError(f"--id lists an agent twice: {args.id}; each agent must run once")
     for i in args.id:
         if not 0 <= i < scenario.n:
             raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")

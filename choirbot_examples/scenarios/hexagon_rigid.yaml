@@ -1,6 +1,7 @@
 # The seed's hexagon made infinitesimally rigid by one short diagonal (agents 1-3,
-# length sqrt(3) L): rigidity-matrix rank 9 = 2N-3 at the target, so meeting every
-# distance means reaching the hexagon itself (up to rotation, translation and mirror).
+# length sqrt(3) L): rigidity-matrix rank 9 = 2N-3 at the target, so near the target
+# meeting every distance means reaching the hexagon itself (up to rotation,
+# translation and mirror). Rigidity is local: the graph is not redundantly rigid.
 # A tighter tolerance than the seed's, since here the edge error bounds the shape error.
 name: hexagon_rigid
 robot: turtlebot3_burger
