@@ -200,6 +200,8 @@ def _field(name: str, parse: Any, spec: dict, *args: Any) -> Any:
     """Run one section's parser; a value of the wrong kind deep inside becomes a named error."""
     try:
         return parse(spec, *args)
+    except ScenarioError:
+        raise
     except (TypeError, ValueError, AttributeError, KeyError) as exc:
         raise ScenarioError(f"'{name}' is malformed ({type(exc).__name__}: {exc}): {spec!r}") from None
 
