@@ -44,6 +44,7 @@ setup(
             "choirbot_formationcontrol_agent = choirbot_examples.formationcontrol.agent:main",
             "choirbot_turtlebot_spawner = choirbot_examples.turtlebot_spawner:main",
             "choirbot_simulator = sim_bridge.simulator:main",
+            "choirbot = choirbot.cli:main",
         ],
     },
 )

@@ -18,6 +18,7 @@ monitor node. Every run gets its own DDS domain unless ``ROS_DOMAIN_ID`` is set.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import signal
 import sys
@@ -26,6 +27,7 @@ from datetime import datetime
 from importlib import resources
 from pathlib import Path
 
+from choirbot.cli import ROS_ENV_FILE
 from choirbot.errors import ChoirbotError
 from choirbot.formation import max_edge_error, min_pairwise_distance, rigidity
 from choirbot.isolation import claim_domain, isolated_env
@@ -386,8 +388,15 @@ def main(argv: list[str] | None = None) -> int:
         (folder / name).unlink(missing_ok=True)
     domain = claim_domain()
     os.environ.update(isolated_env(domain.domain_id))
+    ros_env = {
+        k: os.environ[k]
+        for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS")
+        if k in os.environ
+    }
+    (folder / ROS_ENV_FILE).write_text(json.dumps(ros_env) + "\n")  # for `choirbot --run FOLDER ...`
     print(f"formation run: {scenario.name}, N = {scenario.n}, layout {args.layout}; results in {folder}")
-    print(f"DDS: ROS_DOMAIN_ID={domain.domain_id}, discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}")
+    print(f"DDS: ROS_DOMAIN_ID={domain.domain_id}, discovery {os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE']}; "
+          f"look inside with: choirbot --run {folder} topic list")  # fmt: skip
     wall_start = time.monotonic()
     run = Run(args, scenario, folder)
     extra: dict = {"complete": False, "scenario": scenario.name, "layout": args.layout, "rigidity": rigid}

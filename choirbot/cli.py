@@ -1,0 +1,223 @@
+"""``choirbot``: ros2cli's everyday verbs for machines without a ROS install.
+
+    choirbot topic list [-t]            choirbot topic echo TOPIC [TYPE] [--once]
+    choirbot topic info TOPIC [-v]      choirbot topic hz TOPIC [--window N]
+    choirbot node list                  choirbot topic bw TOPIC [--window N]
+
+Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
+DDS domain of a run of ``run_formation.py`` (it writes ``DIR/ros_env.json``), or
+``--domain-id`` a given domain; otherwise ``ROS_DOMAIN_ID`` applies as usual.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections import deque
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+
+from .errors import ChoirbotError
+
+ROS_ENV_FILE = "ros_env.json"
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="choirbot", description=__doc__.split("\n\n")[0])
+    p.add_argument("--run", type=Path, help="join the DDS domain of this results folder's run")
+    p.add_argument("--domain-id", type=int, help="join this ROS_DOMAIN_ID")
+    p.add_argument("--spin-time", type=float, default=1.0, help="seconds to discover the graph first (1.0)")
+    groups = p.add_subparsers(dest="group", required=True)
+    topic = groups.add_parser("topic", help="topics").add_subparsers(dest="verb", required=True)
+    lst = topic.add_parser("list", help="list topics")
+    lst.add_argument("-t", "--show-types", action="store_true", help="also show each topic's type")
+    info = topic.add_parser("info", help="type, publishers and subscribers of a topic")
+    info.add_argument("topic")
+    info.add_argument("-v", "--verbose", action="store_true", help="nodes and QoS of every endpoint")
+    echo = topic.add_parser("echo", help="print messages")
+    echo.add_argument("topic")
+    echo.add_argument("type", nargs="?", help="message type (default: the topic's)")
+    echo.add_argument("--once", action="store_true", help="print one message and exit")
+    for name in ("hz", "bw"):
+        verb = topic.add_parser(name, help="message rate" if name == "hz" else "bandwidth")
+        verb.add_argument("topic")
+        verb.add_argument("--window", "-w", type=int, default=10000, help="messages in the sliding window")
+        verb.add_argument("--max-reports", type=int, help="exit after this many reports (one a second)")
+        verb.add_argument("--use-sim-time", action="store_true", help="time messages on /clock, not the wall")
+    groups.add_parser("node", help="nodes").add_subparsers(dest="verb", required=True).add_parser(
+        "list", help="list nodes"
+    )
+    return p
+
+
+def join_domain(args: argparse.Namespace) -> None:
+    """Set the DDS environment before rclpy starts, from ``--run`` or ``--domain-id``."""
+    if args.run is not None:
+        path = args.run / ROS_ENV_FILE
+        try:
+            os.environ.update(json.loads(path.read_text()))
+        except OSError:
+            raise ChoirbotError(f"{path} not found: is {args.run} the results folder of a run?") from None
+    if args.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        join_domain(args)
+        import rclpy
+
+        rclpy.init()
+        node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
+        try:
+            return VERBS[(args.group, args.verb)](node, args)
+        finally:
+            node.destroy_node()
+            rclpy.try_shutdown()
+    except ChoirbotError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 0
+
+
+def discover(node, args: argparse.Namespace) -> None:
+    """Let discovery run for ``--spin-time`` seconds, as ros2cli's daemon-less mode does."""
+    import rclpy
+
+    deadline = time.monotonic() + args.spin_time
+    while time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def topic_list(node, args: argparse.Namespace) -> int:
+    discover(node, args)
+    for name, types in sorted(node.get_topic_names_and_types()):
+        print(f"{name} [{', '.join(types)}]" if args.show_types else name)
+    return 0
+
+
+def wait_for_type(node, args: argparse.Namespace) -> str:
+    """The topic's type, once discovery has seen it (a late joiner may need a few seconds)."""
+    from .introspection import IntrospectionError, topic_type
+
+    discover(node, args)
+    deadline = time.monotonic() + max(args.spin_time, 5.0)
+    while True:
+        try:
+            return topic_type(node, args.topic)
+        except IntrospectionError:
+            if time.monotonic() > deadline:
+                raise
+            discover(node, argparse.Namespace(spin_time=0.2))
+
+
+def topic_info(node, args: argparse.Namespace) -> int:
+    print(f"Type: {wait_for_type(node, args)}\n")
+    for kind, infos in (
+        ("Publisher", node.get_publishers_info_by_topic(args.topic)),
+        ("Subscription", node.get_subscriptions_info_by_topic(args.topic)),
+    ):
+        print(f"{kind} count: {len(infos)}")
+        for info in infos if args.verbose else []:
+            qos = info.qos_profile
+            print(f"\nNode name: {info.node_name}\nNode namespace: {info.node_namespace}")
+            print(f"Topic type: {info.topic_type}\nEndpoint type: {info.endpoint_type.name}")
+            print(f"QoS profile:\n  Reliability: {qos.reliability.name}\n  History (Depth): {qos.history.name} "
+                  f"({qos.depth})\n  Durability: {qos.durability.name}")  # fmt: skip
+        print()
+    return 0
+
+
+def subscribe(node, args: argparse.Namespace, callback: Callable, *, raw: bool) -> type:
+    """Subscribe to ``args.topic`` with the publishers' QoS; wait for the topic to appear."""
+    from .introspection import matching_qos, message_class
+
+    cls = message_class(getattr(args, "type", None) or wait_for_type(node, args))
+    node.create_subscription(cls, args.topic, callback, matching_qos(node, args.topic), raw=raw)
+    return cls
+
+
+def topic_echo(node, args: argparse.Namespace) -> int:
+    import rclpy
+
+    from .introspection import message_to_data
+
+    received: list = []
+
+    def on_message(msg) -> None:
+        print(yaml.safe_dump(message_to_data(msg), sort_keys=False, default_flow_style=False), end="")
+        print("---", flush=True)
+        received.append(1)
+
+    subscribe(node, args, on_message, raw=False)
+    while rclpy.ok() and not (args.once and received):
+        rclpy.spin_once(node, timeout_sec=0.1)
+    return 0
+
+
+def topic_rate(node, args: argparse.Namespace) -> int:
+    """``hz`` and ``bw``: a report a second over a sliding window of arrivals."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from .introspection import IntrospectionError, bandwidth_stats, human_bytes, rate_stats
+
+    if args.use_sim_time:
+        node.set_parameters([Parameter("use_sim_time", value=True)])
+    stamps: deque[float] = deque(maxlen=args.window)
+    sizes: deque[int] = deque(maxlen=args.window)
+
+    def on_message(raw: bytes) -> None:
+        stamps.append(node.get_clock().now().nanoseconds * 1e-9)
+        sizes.append(len(raw))
+
+    subscribe(node, args, on_message, raw=True)
+    reports, next_report = 0, time.monotonic() + 1.0
+    while rclpy.ok() and (args.max_reports is None or reports < args.max_reports):
+        rclpy.spin_once(node, timeout_sec=0.05)
+        if time.monotonic() < next_report:
+            continue
+        next_report += 1.0
+        try:
+            if args.verb == "hz":
+                s = rate_stats(stamps)
+                print(f"average rate: {s['rate']:.3f}\n\tmin: {s['min']:.3f}s max: {s['max']:.3f}s "
+                      f"std dev: {s['std_dev']:.5f}s window: {s['window'] + 1}", flush=True)  # fmt: skip
+            else:
+                s = bandwidth_stats(stamps, sizes)
+                print(f"{human_bytes(s['bytes_per_sec'])}/s from {s['window']} messages\n\tMessage size mean: "
+                      f"{human_bytes(s['mean'])} min: {human_bytes(s['min'])} max: {human_bytes(s['max'])}",
+                      flush=True)  # fmt: skip
+            reports += 1
+        except IntrospectionError:
+            continue  # not enough messages yet
+    return 0
+
+
+def node_list(node, args: argparse.Namespace) -> int:
+    discover(node, args)
+    names = {f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()}
+    for name in sorted(names - {"/choirbot_cli"}):
+        print(name)
+    return 0
+
+
+VERBS = {
+    ("topic", "list"): topic_list,
+    ("topic", "info"): topic_info,
+    ("topic", "echo"): topic_echo,
+    ("topic", "hz"): topic_rate,
+    ("topic", "bw"): topic_rate,
+    ("node", "list"): node_list,
+}
+
+
+if __name__ == "__main__":
+    sys.exit(main())

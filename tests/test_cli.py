@@ -1,0 +1,105 @@
+"""The ros2cli-style ``choirbot`` command, as separate processes against a live run."""
+
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from geometry_msgs.msg import Twist
+
+from choirbot.introspection import IntrospectionError, bandwidth_stats, message_class, message_to_data, rate_stats
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_rate_and_bandwidth_statistics():
+    s = rate_stats([0.0, 0.02, 0.04, 0.07])
+    assert s["rate"] == pytest.approx(3 / 0.07)
+    assert (s["min"], s["max"], s["window"]) == (pytest.approx(0.02), pytest.approx(0.03), 3)
+    b = bandwidth_stats([0.0, 1.0, 2.0], [100, 100, 300])
+    assert b["bytes_per_sec"] == pytest.approx(200.0)
+    with pytest.raises(IntrospectionError):
+        rate_stats([1.0])
+
+
+def test_types_by_name_and_messages_as_data():
+    assert message_class("geometry_msgs/msg/Twist") is Twist
+    assert message_class("geometry_msgs/Twist") is Twist
+    with pytest.raises(IntrospectionError, match="unknown message type 'nope_msgs/msg/X'"):
+        message_class("nope_msgs/msg/X")
+    msg = Twist()
+    msg.linear.x = 0.5
+    assert message_to_data(msg)["linear"] == {"x": 0.5, "y": 0.0, "z": 0.0}
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory):
+    """A flagship run kept going (tolerance it cannot reach) while the CLI looks at it."""
+    out = tmp_path_factory.mktemp("cli") / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out),
+         "--tol", "1e-6", "--duration", "300"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+    for line in proc.stdout:
+        if "running" in line:
+            break
+    assert proc.poll() is None, "the run ended early"
+    yield out
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=30)
+
+
+def cli(run: Path, *args: str, spin_time: float = 1.0, timeout: float = 60) -> str:
+    argv = [sys.executable, "-m", "choirbot.cli", "--run", str(run), "--spin-time", str(spin_time), *args]
+    result = subprocess.run(argv, capture_output=True, text=True, timeout=timeout)
+    assert result.returncode == 0, result.stderr
+    return result.stdout
+
+
+def test_topic_list_shows_every_agent_topic_with_its_type(live_run):
+    listed = set(cli(live_run, "topic", "list", "-t", spin_time=4.0).splitlines())  # a late joiner: 0-3 s
+    for i in range(6):
+        assert f"/agent_{i}/odom [nav_msgs/msg/Odometry]" in listed
+        assert f"/agent_{i}/cmd_vel [geometry_msgs/msg/Twist]" in listed
+        assert f"/agent_{i}/velocity [geometry_msgs/msg/Vector3]" in listed
+        assert f"/agent_{i}/communicator [choirbot_interfaces/msg/NeighborData]" in listed
+    assert "/clock [rosgraph_msgs/msg/Clock]" in listed
+    nodes = cli(live_run, "node", "list", spin_time=4.0).splitlines()
+    assert {"/simulator", "/agent_3/guidance", "/agent_3/controller", "/run_monitor"} <= set(nodes)
+
+
+def test_topic_echo_once_prints_one_message(live_run):
+    out = cli(live_run, "topic", "echo", "/agent_2/odom", "--once")
+    assert out.count("---") == 1
+    assert "frame_id: odom" in out and "child_frame_id: base_footprint" in out
+
+
+def test_topic_info_counts_endpoints(live_run):
+    out = cli(live_run, "topic", "info", "/agent_1/cmd_vel", "-v")
+    assert "Type: geometry_msgs/msg/Twist" in out
+    assert "Publisher count: 1" in out and "Subscription count: 1" in out
+    assert "Node name: controller" in out and "Node name: simulator" in out
+
+
+def test_topic_hz_reports_the_odom_rate(live_run):
+    out = cli(live_run, "topic", "hz", "/agent_0/odom", "--use-sim-time", "--max-reports", "3")
+    rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", out)]
+    assert len(rates) == 3
+    assert rates[-1] == pytest.approx(50.0, rel=0.10)  # odom_rate_hz, in sim time
+
+
+def test_topic_bw_reports_bytes(live_run):
+    out = cli(live_run, "topic", "bw", "/agent_0/cmd_vel", "--max-reports", "1")
+    assert re.search(r"[0-9.]+ KB/s from \d+ messages", out), out
+    assert "Message size mean: 52.00 B" in out  # a CDR-serialised Twist
+
+
+def test_unknown_run_folder_is_a_clear_error(tmp_path):
+    result = subprocess.run(
+        [sys.executable, "-m", "choirbot.cli", "--run", str(tmp_path), "topic", "list"], capture_output=True, text=True
+    )
+    assert result.returncode == 1
+    assert f"{tmp_path}/ros_env.json not found" in result.stderr
