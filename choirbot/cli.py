@@ -3,6 +3,7 @@
     choirbot topic list [-t]            choirbot topic echo TOPIC [TYPE] [--once]
     choirbot topic info TOPIC [-v]      choirbot topic hz TOPIC [--window N]
     choirbot node list                  choirbot topic bw TOPIC [--window N]
+    choirbot plot RUN                   PNGs of a run's results folder
 
 Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
 DDS domain of a run of ``run_formation.py`` (it writes ``DIR/ros_env.json``), or
@@ -49,6 +50,9 @@ def parser() -> argparse.ArgumentParser:
         verb.add_argument("--window", "-w", type=int, default=10000, help="messages in the sliding window")
         verb.add_argument("--max-reports", type=int, help="exit after this many reports (one a second)")
         verb.add_argument("--use-sim-time", action="store_true", help="time messages on /clock, not the wall")
+    plot = groups.add_parser("plot", help="PNGs of a run: trajectories, edge errors, distances, commands")
+    plot.add_argument("run_folder", type=Path, help="a results folder of run_formation.py")
+    plot.add_argument("--out", type=Path, help="where to write the PNGs (default: the results folder)")
     groups.add_parser("node", help="nodes").add_subparsers(dest="verb", required=True).add_parser(
         "list", help="list nodes"
     )
@@ -70,6 +74,8 @@ def join_domain(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     try:
+        if args.group == "plot":
+            return plot(args)
         join_domain(args)
         import rclpy
 
@@ -85,6 +91,16 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 0
+
+
+def plot(args: argparse.Namespace) -> int:
+    from .report import plot_run, read_run
+
+    out = args.out or args.run_folder
+    out.mkdir(parents=True, exist_ok=True)
+    for path in plot_run(out, read_run(args.run_folder)):
+        print(path)
+    return 0
 
 
 def discover(node, args: argparse.Namespace) -> None:

@@ -1,8 +1,9 @@
-"""A run's results folder: metrics JSON, trajectories CSV, and a PNG plot."""
+"""A run's results folder: metrics JSON, trajectories CSV, and PNG plots."""
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -11,8 +12,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .errors import ChoirbotError
 from .formation import align_target, edges, min_pairwise_distance
 from .metrics import max_edge_error_series
+from .unicycle import BURGER, UnicycleLimits
 
 
 def write_metrics(folder: Path, metrics: dict) -> Path:
@@ -30,41 +33,103 @@ def write_trajectories(folder: Path, times: np.ndarray, states: np.ndarray, name
     return path
 
 
-def plot_run(
-    folder: Path,
-    times: np.ndarray,
-    states: np.ndarray,
-    distances: np.ndarray,
-    target: np.ndarray,
-    tol: float,
-    collision_m: float,
-) -> Path:
-    """Trajectories with the aligned target, edge errors and minimum distance over time."""
-    positions = states[:, :, :2]
-    fig, (ax_xy, ax_err, ax_min) = plt.subplots(1, 3, figsize=(16, 5))
+#: Two robots closer than this (m) count as a collision in the plots (Burger: 2 x 0.105 m, plus margin).
+COLLISION_M = 0.25
+
+
+@dataclass
+class RunData:
+    """What the plots need: samples ``times`` (T,) and ``states`` (T, N, 5: x, y, yaw, v, w)
+    plus the scenario's desired distances and target, and the run's tolerances."""
+
+    times: np.ndarray
+    states: np.ndarray
+    distances: np.ndarray
+    target: np.ndarray
+    tol: float
+    collision_m: float = COLLISION_M
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.times - self.times[0]
+
+
+def read_run(folder: Path) -> RunData:
+    """A results folder's samples and scenario, for plotting it again."""
+    from .scenario import load_scenario
+
+    for name in ("trajectories.csv", "scenario.yaml"):
+        if not (folder / name).exists():
+            raise ChoirbotError(f"{folder / name} not found: is {folder} the results folder of a run?")
+    rows = np.atleast_2d(np.loadtxt(folder / "trajectories.csv", delimiter=",", skiprows=1))
+    scenario = load_scenario(folder / "scenario.yaml")
+    states = rows[:, 1:].reshape(len(rows), -1, 5)
+    return RunData(rows[:, 0], states, scenario.weights, scenario.target, scenario.tolerance_m)
+
+
+def draw_trajectories(ax, run: RunData) -> None:
+    positions = run.states[:, :, :2]
     for i in range(positions.shape[1]):
-        (line,) = ax_xy.plot(positions[:, i, 0], positions[:, i, 1], lw=1.2, label=f"agent {i}")
-        ax_xy.plot(*positions[0, i], "o", color=line.get_color(), mfc="none")
-        ax_xy.plot(*positions[-1, i], "o", color=line.get_color())
-    aligned = align_target(positions[-1], target[:, :2])
-    for i, j in edges(distances):
-        ax_xy.plot(*aligned[[i, j]].T, "k--", lw=0.6)
-    ax_xy.plot(*aligned.T, "kx", label="target (aligned)")
-    ax_xy.set(aspect="equal", title="trajectories (o start, ● end)", xlabel="x (m)", ylabel="y (m)")
-    ax_xy.legend(fontsize=7)
-    t = times - times[0]
-    errors = max_edge_error_series(positions, distances)
-    for k, (i, j) in enumerate(edges(distances)):
-        ax_err.semilogy(t, errors[:, k], lw=0.9, label=f"{i}-{j}")
-    ax_err.axhline(tol, color="k", ls=":", label=f"tol {tol:g} m")
-    ax_err.set(title="| |x_i - x_j| - d_ij | per edge", xlabel="sim time (s)", ylabel="m")
-    ax_err.legend(fontsize=7, ncol=2)
-    ax_min.plot(t, [min_pairwise_distance(p) for p in positions])
-    ax_min.axhline(collision_m, color="r", ls=":", label=f"{collision_m:g} m")
-    ax_min.set(title="minimum distance between robots", xlabel="sim time (s)", ylabel="m")
-    ax_min.legend(fontsize=7)
-    fig.tight_layout()
-    path = folder / "plot.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+        (line,) = ax.plot(positions[:, i, 0], positions[:, i, 1], lw=1.2, label=f"agent {i}")
+        ax.plot(*positions[0, i], "o", color=line.get_color(), mfc="none")
+        ax.plot(*positions[-1, i], "o", color=line.get_color())
+    aligned = align_target(positions[-1], run.target[:, :2])
+    for i, j in edges(run.distances):
+        ax.plot(*aligned[[i, j]].T, "k--", lw=0.6)
+    ax.plot(*aligned.T, "kx", label="target (aligned)")
+    ax.set(aspect="equal", title="trajectories (o start, ● end)", xlabel="x (m)", ylabel="y (m)")
+    ax.legend(fontsize=7)
+
+
+def draw_edge_errors(ax, run: RunData) -> None:
+    errors = max_edge_error_series(run.states[:, :, :2], run.distances)
+    for k, (i, j) in enumerate(edges(run.distances)):
+        ax.semilogy(run.t, errors[:, k], lw=0.9, label=f"{i}-{j}")
+    ax.axhline(run.tol, color="k", ls=":", label=f"tol {run.tol:g} m")
+    ax.set(title="| |x_i - x_j| - d_ij | per edge", xlabel="sim time (s)", ylabel="m")
+    ax.legend(fontsize=7, ncol=2)
+
+
+def draw_min_distance(ax, run: RunData) -> None:
+    ax.plot(run.t, [min_pairwise_distance(p) for p in run.states[:, :, :2]])
+    ax.axhline(run.collision_m, color="r", ls=":", label=f"collision {run.collision_m:g} m")
+    ax.set(title="minimum distance between robots", xlabel="sim time (s)", ylabel="m", ylim=(0, None))
+    ax.legend(fontsize=7)
+
+
+def draw_commands(axes, run: RunData, limits: UnicycleLimits = BURGER) -> None:
+    """Each robot's measured v and w, against the robot's limits."""
+    for k, (name, unit, limit) in enumerate((("v", "m/s", limits.max_linear), ("w", "rad/s", limits.max_angular))):
+        ax = axes[k]
+        for i in range(run.states.shape[1]):
+            ax.plot(run.t, run.states[:, i, 3 + k], lw=0.8, label=f"agent {i}")
+        for sign in (1, -1):
+            ax.axhline(sign * limit, color="r", ls=":", label=f"limit {limit:g} {unit}" if sign > 0 else None)
+        ax.set(title=f"{name} of each robot", xlabel="sim time (s)", ylabel=unit)
+        ax.legend(fontsize=7, ncol=2)
+
+
+def plot_run(folder: Path, run: RunData) -> list[Path]:
+    """Write the summary ``plot.png`` and one PNG per view; return their paths."""
+    paths = []
+    summary, axes = plt.subplots(1, 3, figsize=(16, 5))
+    for ax, draw in zip(axes, (draw_trajectories, draw_edge_errors, draw_min_distance), strict=True):
+        draw(ax, run)
+    figures = {"plot.png": summary}
+    for name, draw, size in (
+        ("trajectories.png", draw_trajectories, (7, 7)),
+        ("edge_errors.png", draw_edge_errors, (8, 5)),
+        ("min_distance.png", draw_min_distance, (8, 4)),
+    ):
+        fig, ax = plt.subplots(figsize=size)
+        draw(ax, run)
+        figures[name] = fig
+    fig, axes = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
+    draw_commands(axes, run)
+    figures["commands.png"] = fig
+    for name, fig in figures.items():
+        fig.tight_layout()
+        fig.savefig(folder / name, dpi=110)
+        plt.close(fig)
+        paths.append(folder / name)
+    return paths

@@ -33,7 +33,7 @@ from choirbot.formation import max_edge_error, min_pairwise_distance, rigidity
 from choirbot.isolation import claim_domain, isolated_env
 from choirbot.metrics import ConvergenceWatch, held_since, summarize
 from choirbot.processes import Child, ProcessGroup
-from choirbot.report import plot_run, write_metrics, write_trajectories
+from choirbot.report import RunData, plot_run, write_metrics, write_trajectories
 from choirbot.rosparams import write_params_file
 from choirbot.scenario import FormationScenario, load_scenario, save_scenario
 from choirbot_examples.formationcontrol.parameters import node_parameters
@@ -41,9 +41,9 @@ from choirbot_examples.formationcontrol.parameters import node_parameters
 DEFAULT_SCENARIO = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
 LAYOUTS = ("per-agent", "per-node", "single")
 AGENT = "choirbot_examples.formationcontrol.agent"
-COLLISION_M = 0.25  # two robots closer than this count as a collision in the report
 STALL_SEC = 15.0  # wall seconds without a new sample before the run is declared stuck
-RESULT_FILES = ("metrics.json", "trajectories.csv", "plot.png")
+RESULT_FILES = ("metrics.json", "trajectories.csv", "plot.png", "trajectories.png", "edge_errors.png",
+                "min_distance.png", "commands.png")  # fmt: skip
 
 
 class RunError(ChoirbotError):
@@ -57,6 +57,20 @@ class Interrupted(ChoirbotError):
 #: Set by the signal handler; checked by every loop of the run. Raising from the
 #: handler itself could land inside rclpy's C++ code and come out as another error.
 STOP_SIGNAL: list[str] = []
+
+
+#: On a terminal, progress is one line redrawn in place; in a log, a line a second.
+LIVE = sys.stdout.isatty()
+
+
+def progress(t: float, duration: float, error: float, min_distance: float, rtf: float) -> None:
+    status = (f"t = {t:6.1f} s   max edge error {error:7.4f} m   min distance {min_distance:5.2f} m   "
+              f"real-time factor {rtf:4.2f}")  # fmt: skip
+    if not LIVE:
+        print(f"  {status}", flush=True)
+        return
+    done = min(int(20 * t / duration), 20)
+    print(f"\r[{'#' * done}{'.' * (20 - done)}] {status}", end="", flush=True)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -312,25 +326,19 @@ class Run:
             if t >= self.args.duration:
                 return False, f"not converged within --duration {self.args.duration:g} s of sim time"
             if time.monotonic() >= next_print:
-                next_print += 1.0
-                wall = time.monotonic() - wall_start
-                print(
-                    f"  t = {t:6.1f} s   max edge error {max_edge_error(positions, weights):7.4f} m   min distance "
-                    f"{min_pairwise_distance(positions):5.2f} m   real-time factor {t / max(wall, 1e-9):4.2f}",
-                    flush=True,
-                )
+                next_print += 1.0 if not LIVE else 0.2
+                error, rtf = max_edge_error(positions, weights), t / max(time.monotonic() - wall_start, 1e-9)
+                progress(t, self.args.duration, error, min_pairwise_distance(positions), rtf)
 
     def results(self, metrics_extra: dict) -> dict:
         if not self.monitor.recording.times:
             metrics: dict = {"samples": 0}
         else:
             times, states = self.monitor.recording.arrays()
-            args = self.args
-            metrics = summarize(
-                times, states[:, :, :2], self.scenario.weights, self.scenario.target, args.tol, args.hold
-            )
-            write_trajectories(self.folder, times, states, self.scenario.namespaces)
-            plot_run(self.folder, times, states, self.scenario.weights, self.scenario.target, args.tol, COLLISION_M)
+            sc, args = self.scenario, self.args
+            metrics = summarize(times, states[:, :, :2], sc.weights, sc.target, args.tol, args.hold)
+            write_trajectories(self.folder, times, states, sc.namespaces)
+            plot_run(self.folder, RunData(times, states, sc.weights, sc.target, args.tol))
         metrics.update(metrics_extra)
         if self.crashes:
             metrics["crashed"] = self.crashes
@@ -407,6 +415,8 @@ def main(argv: list[str] | None = None) -> int:
         extra.update(startup_wall_time_s=round(startup, 3), processes=run.process_count)
         print(f"all {scenario.n} agents up after {startup:.1f} s; running")
         converged, why = run.watch()
+        if LIVE:
+            print()  # end the progress line
         extra.update(complete=True, end_reason=why)
         print(why)
     except Interrupted as exc:

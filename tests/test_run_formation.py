@@ -81,8 +81,15 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert len(metrics["final_edge_errors_m"]) == 9
     assert metrics["min_pairwise_distance_m"] > 0.25
     assert metrics["initial_max_edge_error_m"] > 1.0
-    for name in ("trajectories.csv", "plot.png", "params.yaml"):
+    for name in ("trajectories.csv", "plot.png", "params.yaml", "scenario.yaml", "ros_env.json"):
         assert (out / name).stat().st_size > 0, name
+    plots = subprocess.run(
+        [sys.executable, "-m", "choirbot.cli", "plot", str(out), "--out", str(tmp_path / "plots")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert plots.returncode == 0, plots.stderr
+    for name in ("trajectories.png", "edge_errors.png", "min_distance.png", "commands.png"):
+        assert (tmp_path / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     assert_nothing_left(out)
 
 
