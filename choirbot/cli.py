@@ -4,6 +4,7 @@
     choirbot topic info TOPIC [-v]      choirbot topic hz TOPIC [--window N]
     choirbot node list                  choirbot topic bw TOPIC [--window N]
     choirbot plot RUN                   PNGs of a run's results folder
+    choirbot bag record -o FILE.mcap [-a | TOPIC ...]      choirbot bag info FILE.mcap
 
 Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
 DDS domain of a run of ``run_formation.py`` (it writes ``DIR/ros_env.json``), or
@@ -53,6 +54,12 @@ def parser() -> argparse.ArgumentParser:
     plot = groups.add_parser("plot", help="PNGs of a run: trajectories, edge errors, distances, commands")
     plot.add_argument("run_folder", type=Path, help="a results folder of run_formation.py")
     plot.add_argument("--out", type=Path, help="where to write the PNGs (default: the results folder)")
+    bag = groups.add_parser("bag", help="record and inspect MCAP bags").add_subparsers(dest="verb", required=True)
+    record = bag.add_parser("record", help="record topics to a rosbag2-compatible MCAP file")
+    record.add_argument("topics", nargs="*", help="topics to record")
+    record.add_argument("-a", "--all", action="store_true", help="record every topic, as it appears")
+    record.add_argument("-o", "--output", type=Path, required=True, help="the .mcap file to write")
+    bag.add_parser("info", help="summarise a bag").add_argument("bag_file", type=Path)
     groups.add_parser("node", help="nodes").add_subparsers(dest="verb", required=True).add_parser(
         "list", help="list nodes"
     )
@@ -76,10 +83,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.group == "plot":
             return plot(args)
+        if (args.group, args.verb) == ("bag", "info"):
+            return bag_info(args)
         join_domain(args)
         import rclpy
 
         rclpy.init()
+        if (args.group, args.verb) == ("bag", "record"):
+            return bag_record(args)
         node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
         try:
             return VERBS[(args.group, args.verb)](node, args)
@@ -100,6 +111,39 @@ def plot(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for path in plot_run(out, read_run(args.run_folder)):
         print(path)
+    return 0
+
+
+def bag_record(args: argparse.Namespace) -> int:
+    """Record until Ctrl-C or SIGTERM, then close the file with its summary and index."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    from .bag import BagRecorder
+
+    if not args.all and not args.topics:
+        raise ChoirbotError("give the topics to record, or -a for all of them")
+    recorder = BagRecorder(args.output, [] if args.all else args.topics)
+    try:
+        rclpy.spin(recorder)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        recorder.close()
+        recorder.destroy_node()
+        rclpy.try_shutdown()
+    print(f"recorded {sum(recorder.counts.values())} messages on {len(recorder.counts)} topics to {args.output}")
+    return 0
+
+
+def bag_info(args: argparse.Namespace) -> int:
+    from .bag import bag_summary
+
+    info = bag_summary(args.bag_file)
+    print(f"Files:             {args.bag_file}\nStorage id:        mcap\nDuration:          {info['duration_s']:.3f}s")
+    print(f"Messages:          {info['messages']}\nTopic information:")
+    for topic, t in info["topics"].items():
+        print(f"  Topic: {topic} | Type: {t['type']} | Count: {t['count']} | Serialization Format: cdr")
     return 0
 
 

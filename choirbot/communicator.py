@@ -9,6 +9,7 @@ for a round is bounded; data are validated before they reach the caller.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -54,6 +55,7 @@ class Communicator:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
         self.rejected = 0
+        self.published: Counter[str] = Counter()
         #: Shape every neighbour's data must have (None: any); other data are dropped.
         self.expected_shape: tuple[int, ...] | None = None
         #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
@@ -109,12 +111,14 @@ class Communicator:
         stamp = self._owner.get_clock().now().to_msg()
         if singleton:
             self._publisher.publish(self._message(np.asarray(data, dtype=float), -1, stamp))
+            self.published[self._publisher.topic_name] += 1
             return
         missing = set(out_neighbors) - set(data)
         if missing:
             raise ValueError(f"agent {self.agent_id}: no data given for out-neighbours {sorted(missing)}")
         for j in out_neighbors:
             self._publisher.publish(self._message(np.asarray(data[j], dtype=float), j, stamp))
+            self.published[self._publisher.topic_name] += 1
 
     def neighbors_receive(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
         """Wait (bounded) for this round's data from ``in_neighbors``.

@@ -7,6 +7,7 @@ and exit code 2, not a traceback.
 
 from __future__ import annotations
 
+import json
 import sys
 import threading
 import traceback
@@ -20,6 +21,23 @@ from rclpy.node import Node
 from .errors import ChoirbotError
 
 NodeFactory = Callable[[], Node]
+
+#: How a node reports, when it shuts down, how many messages it published per topic;
+#: the orchestrator reconciles these with what a recording holds.
+PUBLISHED_PREFIX = "published message counts: "
+
+
+def log_published(node: Node, counts: dict[str, int]) -> None:
+    node.get_logger().info(PUBLISHED_PREFIX + json.dumps(dict(sorted(counts.items()))))
+
+
+def read_published(log_text: str) -> dict[str, int]:
+    """The counts of every :func:`log_published` line in a log."""
+    counts: dict[str, int] = {}
+    for line in log_text.splitlines():
+        if PUBLISHED_PREFIX in line:
+            counts.update(json.loads(line.split(PUBLISHED_PREFIX, 1)[1]))
+    return counts
 
 
 def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -> int:

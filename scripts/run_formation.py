@@ -90,6 +90,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         action="store_true",
         help="start no agent: wait for agents started elsewhere (choirbot_formationcontrol_agent --scenario F --id I)",
     )
+    parser.add_argument("--record", type=Path, metavar="FILE.mcap", help="record every agent topic and /clock")
     parser.add_argument("--keep-going", action="store_true", help="report a crashed agent and go on with the rest")
     faults = parser.add_argument_group("fault injection")
     faults.add_argument("--kill-agent", type=int, metavar="ID", help="SIGKILL this agent's process during the run")
@@ -130,14 +131,18 @@ class Run:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
         self.sim: Child | None = None  # the process hosting the simulator
+        self.recorder: Child | None = None
         self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes
         self.crashes: list[str] = []  # what --keep-going let through
         self.killed_at: float | None = None  # sim time of the injected fault
 
     def close(self) -> None:
-        self.pause_physics()  # robots stand still while their nodes go down
+        self.pause_physics()  # robots stand still, and nothing publishes, while the nodes go down
+        if self.recorder is not None:
+            time.sleep(0.5)  # what is in flight reaches the recorder
         self.procs.stop([c for children in self.agents.values() for c in children])
-        self.procs.stop_all()
+        self.procs.stop([self.sim] if self.sim else [])
+        self.procs.stop_all()  # the recorder last: it closes its file
         self.executor.shutdown(timeout_sec=0)
         self.monitor.destroy_node()
         self.context.try_shutdown()
@@ -158,7 +163,8 @@ class Run:
         """Raise if the user asked to stop or a child process failed."""
         if STOP_SIGNAL:
             raise Interrupted(STOP_SIGNAL[0])
-        must_run = [c for children in self.agents.values() for c in children] + ([self.sim] if self.sim else [])
+        must_run = [c for children in self.agents.values() for c in children]
+        must_run += [c for c in (self.sim, self.recorder) if c is not None]
         for child in self.procs.failed(must_run=must_run):
             if child.name in self.crashes or self.killed(child):
                 continue
@@ -222,6 +228,9 @@ class Run:
         t0 = time.monotonic()
         timeout = t0 + self.args.startup_timeout  # one deadline for the whole start-up
         self.start_simulator()
+        if self.args.record:
+            argv = [sys.executable, "-m", "choirbot.cli", "bag", "record", "-o", str(self.args.record), *self.recorded]
+            self.recorder = self.procs.start("recorder", argv)
         spawn = self.monitor.create_client(SpawnRobot, "/spawn_robot")
         self.spin_until(spawn.service_is_ready, timeout, "the simulator's /spawn_robot service")
         spawners = []
@@ -275,6 +284,27 @@ class Run:
                 ]
 
     @property
+    def recorded(self) -> list[str]:
+        """Topics ``--record`` writes: /clock and every agent's topics."""
+        names = ("odom", "cmd_vel", "velocity", "communicator")
+        return ["/clock"] + [f"/{ns}/{name}" for ns in self.scenario.namespaces for name in names]
+
+    def recording_report(self) -> dict:
+        """Per recorded topic: messages in the bag against messages its publishers sent."""
+        from choirbot.bag import bag_summary
+        from choirbot.spin import read_published
+
+        published: dict[str, int] = {}
+        for child in self.procs.children:
+            published.update(read_published(child.log_path.read_text(errors="replace")))
+        in_bag = bag_summary(self.args.record)["topics"]
+        topics = {
+            t: {"recorded": in_bag.get(t, {}).get("count", 0), "published": published.get(t)} for t in self.recorded
+        }
+        lost = sum(max(0, (r["published"] or 0) - r["recorded"]) for r in topics.values())
+        return {"file": str(self.args.record), "topics": topics, "lost": lost}
+
+    @property
     def process_count(self) -> int:
         """Long-lived processes of the run, this one included."""
         return 1 + (self.sim is not None) + sum(len(children) for children in self.agents.values())
@@ -293,6 +323,10 @@ class Run:
                 or m.count_subscribers(f"/{ns}/communicator") < len(out_neigh)
             ):
                 return False
+        if self.recorder is not None:  # nothing may be published before the recorder listens
+            for topic in self.recorded:
+                if not any(i.node_name == "bag_recorder" for i in m.get_subscriptions_info_by_topic(topic)):
+                    return False
         return True
 
     def watch(self) -> tuple[bool, str]:
@@ -344,6 +378,8 @@ class Run:
             metrics["crashed"] = self.crashes
         if self.killed_at is not None:
             metrics["fault"] = self.fault_report()
+        if self.recorder is not None and self.args.record.exists():
+            metrics["recording"] = self.recording_report()
         write_metrics(self.folder, metrics)
         return metrics
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections import Counter
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -30,7 +31,7 @@ from std_srvs.srv import Empty
 
 from choirbot.errors import ParameterError
 from choirbot.params import declare, require_positive
-from choirbot.spin import run_nodes
+from choirbot.spin import log_published, run_nodes
 from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 
 from .world import DiffDriveWorld
@@ -74,6 +75,7 @@ class Simulator(Node):
         self._odom_pubs: dict[str, Any] = {}
         self._last_cmd_ns: dict[str, int] = {}
         self.watchdog_stops = 0
+        self.published: Counter[str] = Counter()
         self.rejected_commands = 0
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn)
@@ -103,6 +105,7 @@ class Simulator(Node):
             f"at t = {self.sim_time_ns * 1e-9:.2f} s: {self.world.clamped_commands} commands clamped to the "
             f"Burger's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
         )
+        log_published(self, self.published)
         self.world.close()
         super().destroy_node()
 
@@ -121,7 +124,6 @@ class Simulator(Node):
         self._last_cmd_ns[name] = self.sim_time_ns
         self._odom_pubs[name] = self.create_publisher(Odometry, f"/{name}/odom", 10)
         self.create_subscription(Twist, f"/{name}/cmd_vel", lambda msg, name=name: self._on_cmd_vel(name, msg), 10)
-        self._publish_odom(name)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
         self.get_logger().info(response.message)
         return response
@@ -184,6 +186,7 @@ class Simulator(Node):
 
     def _publish_clock(self) -> None:
         self._clock_pub.publish(ClockMsg(clock=self._stamp()))
+        self.published["/clock"] += 1
 
     def _publish_odom(self, name: str) -> None:
         s = self.world.state(name)
@@ -195,6 +198,7 @@ class Simulator(Node):
         msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(s.yaw / 2), math.cos(s.yaw / 2)
         msg.twist.twist.linear.x, msg.twist.twist.angular.z = s.v, s.w
         self._odom_pubs[name].publish(msg)
+        self.published[self._odom_pubs[name].topic_name] += 1
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,5 +1,6 @@
 """The ros2cli-style ``choirbot`` command, as separate processes against a live run."""
 
+import json
 import re
 import signal
 import subprocess
@@ -103,3 +104,37 @@ def test_unknown_run_folder_is_a_clear_error(tmp_path):
     )
     assert result.returncode == 1
     assert f"{tmp_path}/ros_env.json not found" in result.stderr
+
+
+def test_recorded_flagship_reads_back_with_another_reader_and_nothing_is_lost(tmp_path):
+    from collections import Counter
+
+    from mcap_ros2.reader import read_ros2_messages
+
+    out, bag = tmp_path / "run", tmp_path / "flagship.mcap"
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(out), "--record", str(bag)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    counts: Counter = Counter()
+    frames = set()
+    for message in read_ros2_messages(str(bag)):  # decodes every message with the bag's own schemas
+        counts[message.channel.topic] += 1
+        if message.channel.topic.endswith("/odom"):
+            frames.add((message.ros_msg.header.frame_id, message.ros_msg.child_frame_id))
+    assert frames == {("odom", "base_footprint")}
+    recording = json.loads((out / "metrics.json").read_text())["recording"]
+    assert len(recording["topics"]) == 1 + 6 * 4  # /clock, and odom, cmd_vel, velocity, communicator per agent
+    for topic, numbers in recording["topics"].items():
+        assert numbers["published"] > 0, topic
+        assert counts[topic] == numbers["published"], (topic, counts[topic], numbers)
+    assert recording["lost"] == 0
+    info = cli_offline("bag", "info", str(bag))
+    assert "Topic: /agent_0/odom | Type: nav_msgs/msg/Odometry | Count: " in info
+
+
+def cli_offline(*args: str) -> str:
+    result = subprocess.run([sys.executable, "-m", "choirbot.cli", *args], capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    return result.stdout

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,7 @@ from rclpy.parameter import Parameter
 
 from ..params import declare, require_positive
 from ..pose import Pose, pose_subscribe
+from ..spin import log_published
 from ..unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 
 
@@ -56,6 +58,7 @@ class UnicycleVelocityController(Controller):
             linear_gain=gains["linear_gain"], angular_gain=gains["angular_gain"], limits=limits
         )
         self.rejected_velocities = 0
+        self.published: Counter[str] = Counter()
         self.publisher_ = self.create_publisher(Twist, "cmd_vel", 10)
         self.create_subscription(Vector3, "velocity", self.control_callback, 10)
 
@@ -77,3 +80,9 @@ class UnicycleVelocityController(Controller):
         msg.linear.x = float(v)
         msg.angular.z = float(w)
         self.publisher_.publish(msg)
+        self.published[self.publisher_.topic_name] += 1
+
+    def destroy_node(self) -> None:
+        if hasattr(self, "published"):
+            log_published(self, self.published)
+        super().destroy_node()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,7 @@ from rclpy.parameter import Parameter
 from ..errors import ParameterError
 from ..formation import formation_velocity
 from ..params import declare, require_positive
+from ..spin import log_published
 from .guidance import Guidance
 
 
@@ -49,6 +51,7 @@ class DistributedControlGuidance(Guidance):
         self.communicator.expected_shape = (3,)  # positions
         self._period_ns = round(1e9 / self.update_frequency)
         self.publisher_ = self.create_publisher(Vector3, input_topic, 10)
+        self.published: Counter[str] = Counter()
         self.holding: set[int] = set()
         self.timer = self.create_timer(1.0 / self.update_frequency, self.control)
         self.get_logger().info(f"Guidance {self.agent_id} started")
@@ -74,11 +77,17 @@ class DistributedControlGuidance(Guidance):
         """Velocity (3,) in m/s from ``{j: position_j}``; implemented by subclasses."""
         raise NotImplementedError
 
+    def destroy_node(self) -> None:
+        if hasattr(self, "published"):
+            log_published(self, self.published + self.communicator.published)
+        super().destroy_node()
+
     def send_input(self, u: np.ndarray) -> None:
         if not np.all(np.isfinite(u)):
             self.get_logger().error(f"law returned a non-finite velocity {u}; commanding zero")
             u = np.zeros(3)
         self.publisher_.publish(Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])))
+        self.published[self.publisher_.topic_name] += 1
 
     def _report_holding(self, missing: set[int]) -> None:
         lost, back = missing - self.holding, self.holding - missing
