@@ -1,6 +1,7 @@
 """The ros2cli-style ``choirbot`` command, as separate processes against a live run."""
 
 import json
+import os
 import re
 import signal
 import subprocess
@@ -37,12 +38,17 @@ def test_types_by_name_and_messages_as_data():
 
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
-    """A flagship run kept going (tolerance it cannot reach) while the CLI looks at it."""
+    """A flagship run kept going (tolerance it cannot reach) while the CLI looks at it.
+
+    It runs while other tests start runs of their own, so it claims a DDS domain of its
+    own (no ROS_DOMAIN_ID given); the CLI joins it with ``--run``.
+    """
     out = tmp_path_factory.mktemp("cli") / "run"
+    env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     proc = subprocess.Popen(
         [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out),
          "--tol", "1e-6", "--duration", "300"],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
     )  # fmt: skip
     for line in proc.stdout:
         if "running" in line:
