@@ -85,7 +85,7 @@ def test_topic_echo_once_prints_one_message(live_run):
 
 
 def test_topic_info_counts_endpoints(live_run):
-    out = cli(live_run, "topic", "info", "/agent_1/cmd_vel", "-v")
+    out = cli(live_run, "topic", "info", "/agent_1/cmd_vel", "-v", spin_time=4.0)  # both ends discovered
     assert "Type: geometry_msgs/msg/Twist" in out
     assert "Publisher count: 1" in out and "Subscription count: 1" in out
     assert "Node name: controller" in out and "Node name: simulator" in out
