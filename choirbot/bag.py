@@ -14,6 +14,7 @@ from collections import Counter
 from pathlib import Path
 from typing import BinaryIO
 
+import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
@@ -109,6 +110,36 @@ class BagRecorder(Node):
     def close(self) -> None:
         self._writer.finish()
         self._file.close()
+
+
+def odometry_samples(path: Path, namespaces: list[str], rate_hz: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+    """Every robot's state from a bag's ``/<ns>/odom``, sampled as the monitor does.
+
+    :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 5: x, y, yaw, v, w).
+    """
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message
+
+    from .unicycle import yaw_from_quaternion
+
+    index = {f"/{ns}/odom": i for i, ns in enumerate(namespaces)}
+    latest = np.full((len(namespaces), 5), np.nan)
+    times, states, next_t = [], [], None
+    with open(path, "rb") as f:
+        for _, channel, message in make_reader(f).iter_messages(topics=list(index), log_time_order=True):
+            msg = deserialize_message(message.data, Odometry)
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+            latest[index[channel.topic]] = (p.x, p.y, yaw, msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            if np.isnan(latest).any() or (next_t is not None and t < next_t):
+                continue
+            times.append(t)
+            states.append(latest.copy())
+            next_t = t + 1.0 / rate_hz
+    if not times:
+        raise ChoirbotError(f"{path} holds no odometry of {namespaces[0]}..{namespaces[-1]}")
+    return np.array(times), np.array(states)
 
 
 def bag_summary(path: Path) -> dict:

@@ -3,7 +3,7 @@
     choirbot topic list [-t]            choirbot topic echo TOPIC [TYPE] [--once]
     choirbot topic info TOPIC [-v]      choirbot topic hz TOPIC [--window N]
     choirbot node list                  choirbot topic bw TOPIC [--window N]
-    choirbot plot RUN                   PNGs of a run's results folder
+    choirbot plot RUN                   PNGs of a run's results folder (or of a bag)
     choirbot bag record -o FILE.mcap [-a | TOPIC ...]      choirbot bag info FILE.mcap
 
 Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
@@ -52,7 +52,8 @@ def parser() -> argparse.ArgumentParser:
         verb.add_argument("--max-reports", type=int, help="exit after this many reports (one a second)")
         verb.add_argument("--use-sim-time", action="store_true", help="time messages on /clock, not the wall")
     plot = groups.add_parser("plot", help="PNGs of a run: trajectories, edge errors, distances, commands")
-    plot.add_argument("run_folder", type=Path, help="a results folder of run_formation.py")
+    plot.add_argument("run", type=Path, help="a results folder of run_formation.py, or a bag (.mcap)")
+    plot.add_argument("--scenario", type=Path, help="for a bag: its scenario (default: scenario.yaml beside it)")
     plot.add_argument("--out", type=Path, help="where to write the PNGs (default: the results folder)")
     bag = groups.add_parser("bag", help="record and inspect MCAP bags").add_subparsers(dest="verb", required=True)
     record = bag.add_parser("record", help="record topics to a rosbag2-compatible MCAP file")
@@ -105,11 +106,12 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def plot(args: argparse.Namespace) -> int:
-    from .report import plot_run, read_run
+    from .report import plot_run, read_bag, read_run
 
-    out = args.out or args.run_folder
+    is_bag = args.run.suffix == ".mcap"
+    out = args.out or (args.run.parent if is_bag else args.run)
     out.mkdir(parents=True, exist_ok=True)
-    for path in plot_run(out, read_run(args.run_folder)):
+    for path in plot_run(out, read_bag(args.run, args.scenario) if is_bag else read_run(args.run)):
         print(path)
     return 0
 

@@ -54,6 +54,19 @@ class RunData:
         return self.times - self.times[0]
 
 
+def read_bag(path: Path, scenario_file: Path | None = None) -> RunData:
+    """A recording's odometry, with the scenario (default: ``scenario.yaml`` beside the bag)."""
+    from .bag import odometry_samples
+    from .scenario import load_scenario
+
+    scenario_file = scenario_file or path.parent / "scenario.yaml"
+    if not scenario_file.exists():
+        raise ChoirbotError(f"{scenario_file} not found: give the run's scenario with --scenario")
+    scenario = load_scenario(scenario_file)
+    times, states = odometry_samples(path, scenario.namespaces)
+    return RunData(times, states, scenario.weights, scenario.target, scenario.tolerance_m)
+
+
 def read_run(folder: Path) -> RunData:
     """A results folder's samples and scenario, for plotting it again."""
     from .scenario import load_scenario

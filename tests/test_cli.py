@@ -138,6 +138,9 @@ def test_recorded_flagship_reads_back_with_another_reader_and_nothing_is_lost(tm
     assert recording["lost"] == 0
     info = cli_offline("bag", "info", str(bag))
     assert "Topic: /agent_0/odom | Type: nav_msgs/msg/Odometry | Count: " in info
+    plots = cli_offline("plot", str(bag), "--scenario", str(out / "scenario.yaml"), "--out", str(tmp_path / "plots"))
+    assert len(plots.split()) == 5
+    assert (tmp_path / "plots" / "trajectories.png").read_bytes()[:4] == b"\x89PNG"
 
 
 def cli_offline(*args: str) -> str:
