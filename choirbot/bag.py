@@ -84,7 +84,7 @@ class BagRecorder(Node):
         self.wanted = set(topics)
         self.counts: Counter[str] = Counter()
         self._file: BinaryIO = open(path, "wb")
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        self._writer = Writer(self._file, compression=CompressionType.NONE)  # CPU goes to keeping up
         self._writer.start(profile="ros2", library="choirbot")
         self._channels: dict[str, int] = {}
         self.create_timer(0.1, self.subscribe_new_topics)

@@ -19,10 +19,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from .qos import PUBLISHER_DEPTH
+
 #: Topic of agent j's outgoing data; ``{}`` is the agent id.
 TOPIC_PATTERN = "/agent_{}/communicator"
 
-QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+QOS = QoSProfile(depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @dataclass

@@ -76,14 +76,17 @@ def run_node_groups(groups: Sequence[Sequence[NodeFactory]], args: list[str] | N
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        rclpy.try_shutdown()  # stops the other executors' loops
+        for executor in executors:  # ends the other threads' spin loops too
+            executor.shutdown(timeout_sec=1.0)
         for thread in threads:
             if thread.is_alive():
                 thread.join(timeout=2.0)
-        for executor in executors:
-            executor.shutdown(timeout_sec=0)
         for node in nodes:
             node.destroy_node()
+        try:
+            rclpy.try_shutdown()
+        except _rclpy.RCLError:  # rclpy's signal handler shut the context down at the same moment
+            pass
     return 0
 
 

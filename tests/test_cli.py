@@ -115,7 +115,8 @@ def test_unknown_run_folder_is_a_clear_error(tmp_path):
 def test_recorded_flagship_reads_back_with_another_reader_and_nothing_is_lost(tmp_path):
     from collections import Counter
 
-    from mcap_ros2.reader import read_ros2_messages
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
 
     out, bag = tmp_path / "run", tmp_path / "flagship.mcap"
     proc = subprocess.run(
@@ -125,10 +126,11 @@ def test_recorded_flagship_reads_back_with_another_reader_and_nothing_is_lost(tm
     assert proc.returncode == 0, proc.stdout + proc.stderr
     counts: Counter = Counter()
     frames = set()
-    for message in read_ros2_messages(str(bag)):  # decodes every message with the bag's own schemas
-        counts[message.channel.topic] += 1
-        if message.channel.topic.endswith("/odom"):
-            frames.add((message.ros_msg.header.frame_id, message.ros_msg.child_frame_id))
+    with open(bag, "rb") as f:  # decodes every message with the bag's own schemas
+        for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            counts[channel.topic] += 1
+            if channel.topic.endswith("/odom"):
+                frames.add((msg.header.frame_id, msg.child_frame_id))
     assert frames == {("odom", "base_footprint")}
     recording = json.loads((out / "metrics.json").read_text())["recording"]
     assert len(recording["topics"]) == 1 + 6 * 4  # /clock, and odom, cmd_vel, velocity, communicator per agent

@@ -12,6 +12,7 @@ from rclpy.parameter import Parameter
 
 from ..params import declare, require_positive
 from ..pose import Pose, pose_subscribe
+from ..qos import PUBLISHER_DEPTH
 from ..spin import log_published
 from ..unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 
@@ -59,7 +60,7 @@ class UnicycleVelocityController(Controller):
         )
         self.rejected_velocities = 0
         self.published: Counter[str] = Counter()
-        self.publisher_ = self.create_publisher(Twist, "cmd_vel", 10)
+        self.publisher_ = self.create_publisher(Twist, "cmd_vel", PUBLISHER_DEPTH)
         self.create_subscription(Vector3, "velocity", self.control_callback, 10)
 
     def control_callback(self, msg: Vector3) -> None:

@@ -12,6 +12,7 @@ from rclpy.parameter import Parameter
 from ..errors import ParameterError
 from ..formation import formation_velocity
 from ..params import declare, require_positive
+from ..qos import PUBLISHER_DEPTH
 from ..spin import log_published
 from .guidance import Guidance
 
@@ -50,7 +51,7 @@ class DistributedControlGuidance(Guidance):
         self.communicator.timeout_sec = periods / self.update_frequency
         self.communicator.expected_shape = (3,)  # positions
         self._period_ns = round(1e9 / self.update_frequency)
-        self.publisher_ = self.create_publisher(Vector3, input_topic, 10)
+        self.publisher_ = self.create_publisher(Vector3, input_topic, PUBLISHER_DEPTH)
         self.published: Counter[str] = Counter()
         self.holding: set[int] = set()
         self.timer = self.create_timer(1.0 / self.update_frequency, self.control)
