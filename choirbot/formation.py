@@ -118,6 +118,49 @@ def rigidity(positions: np.ndarray, distances: np.ndarray) -> dict:
     return {"rank": rank, "required": required, "edges": len(edge_list), "rigid": rank >= required}
 
 
+def polygon(n: int, side: float) -> np.ndarray:
+    """The corners (n, 2) of a regular polygon with the given side (m), centred at the origin."""
+    radius = side / (2 * np.sin(np.pi / n))
+    angles = 2 * np.pi * np.arange(n) / n
+    return radius * np.column_stack([np.cos(angles), np.sin(angles)])
+
+
+def grid(rows: int, cols: int, spacing: float) -> np.ndarray:
+    """Points (rows * cols, 2) of a grid, row by row, centred at the origin."""
+    r, c = np.divmod(np.arange(rows * cols), cols)
+    return spacing * np.column_stack([c - (cols - 1) / 2, r - (rows - 1) / 2])
+
+
+def henneberg_graph(n: int) -> np.ndarray:
+    """Adjacency of a minimally rigid graph with degree at most 4: a triangle, then each
+    robot k >= 3 tied to k-1 and k-2 (Henneberg steps of type I).
+
+    It is infinitesimally rigid at any positions where no robot is collinear with its
+    two predecessors, e.g. the corners of a convex polygon in order.
+    """
+    adjacency = np.zeros((n, n), dtype=int)
+    for k in range(1, n):
+        for j in (k - 1, k - 2):
+            if j >= 0:
+                adjacency[k, j] = adjacency[j, k] = 1
+    return adjacency
+
+
+def triangulated_grid_graph(rows: int, cols: int) -> np.ndarray:
+    """Adjacency of a grid with its right, down and down-right links: triangles all over,
+    so rigid, with degree at most 6."""
+    n = rows * cols
+    adjacency = np.zeros((n, n), dtype=int)
+    for r in range(rows):
+        for c in range(cols):
+            i = r * cols + c
+            for dr, dc in ((0, 1), (1, 0), (1, 1)):
+                if r + dr < rows and c + dc < cols:
+                    j = (r + dr) * cols + c + dc
+                    adjacency[i, j] = adjacency[j, i] = 1
+    return adjacency
+
+
 def neighbors(adjacency: np.ndarray, agent_id: int) -> tuple[list[int], list[int]]:
     """In- and out-neighbours of one agent, as the seed's launch file defines them.
 

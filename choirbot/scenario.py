@@ -15,7 +15,15 @@ import numpy as np
 import yaml
 
 from .errors import ScenarioError
-from .formation import distances_from_shape, neighbors, validate_distances
+from .formation import (
+    distances_from_shape,
+    grid,
+    henneberg_graph,
+    neighbors,
+    polygon,
+    triangulated_grid_graph,
+    validate_distances,
+)
 from .unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS_M
 
 
@@ -179,7 +187,10 @@ def scenario_from_dict(doc: Any, *, side: float | None = None, seed: int | None 
     n = len(target)
     if "N" in doc and doc["N"] != n:
         raise ScenarioError(f"N = {doc['N']} but target has {n} positions")
-    adjacency = _field("graph", _adjacency, _get(doc, "graph", dict), n)
+    if doc.get("graph") == "generated":
+        adjacency = _generated_graph(doc["target"], n)
+    else:
+        adjacency = _field("graph", _adjacency, _get(doc, "graph", dict), n)
     distances = doc.get("distances", "from_target")
     if distances == "from_target":
         weights = distances_from_shape(adjacency, target[:, :2])
@@ -239,10 +250,32 @@ def _target(spec: dict, side: float | None) -> tuple[np.ndarray, float | None]:
         return hexagon_corners(side), side / 3
     if side is not None:
         raise ScenarioError("a hexagon side (--L) was given but the target is not a hexagon")
-    if "positions" in spec:
-        xy = _matrix("target.positions", spec["positions"], columns=(2, 3))
-        return np.column_stack([xy[:, :2], np.zeros(len(xy))]), None
-    raise ScenarioError(f"target must hold 'hexagon: {{side: ...}}' or 'positions: [[x, y], ...]', got {spec!r}")
+    if "polygon" in spec:
+        n, side = int(spec["polygon"]["n"]), _number("target.polygon.side", spec["polygon"]["side"])
+        if n < 3 or not side > 0:
+            raise ScenarioError(f"target.polygon needs n >= 3 and a positive side, got n = {n}, side = {side}")
+        xy = polygon(n, side)
+    elif "grid" in spec:
+        g = spec["grid"]
+        rows, cols, spacing = int(g["rows"]), int(g["cols"]), _number("target.grid.spacing", g["spacing"])
+        if rows < 2 or cols < 2 or not spacing > 0:
+            raise ScenarioError(f"target.grid needs rows, cols >= 2 and a positive spacing, got {g!r}")
+        xy = grid(rows, cols, spacing)
+    elif "positions" in spec:
+        xy = _matrix("target.positions", spec["positions"], columns=(2, 3))[:, :2]
+    else:
+        raise ScenarioError(
+            f"target must hold 'hexagon: {{side}}', 'polygon: {{n, side}}', 'grid: {{rows, cols, spacing}}' "
+            f"or 'positions: [[x, y], ...]', got {spec!r}"
+        )
+    return np.column_stack([xy, np.zeros(len(xy))]), None
+
+
+def _generated_graph(target_spec: dict, n: int) -> np.ndarray:
+    """``graph: generated``: a rigid graph of bounded degree suited to the target."""
+    if "grid" in target_spec:
+        return triangulated_grid_graph(int(target_spec["grid"]["rows"]), int(target_spec["grid"]["cols"]))
+    return henneberg_graph(n)
 
 
 def _adjacency(spec: dict, n: int) -> np.ndarray:

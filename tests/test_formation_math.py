@@ -223,3 +223,50 @@ def test_saved_scenario_reads_back_the_same(tmp_path):
     for name in ("adjacency", "weights", "initial_positions", "initial_yaws", "target"):
         np.testing.assert_array_equal(getattr(again, name), getattr(original, name))
     assert (again.tolerance_m, again.name) == (0.02, "hexagon_rigid")
+
+
+@pytest.mark.parametrize("n", [6, 24, 100])
+def test_generated_polygon_teams_are_rigid_with_bounded_degree(n):
+    from choirbot.formation import henneberg_graph, polygon
+
+    target = polygon(n, 1.0)
+    assert np.linalg.norm(target[1] - target[0]) == pytest.approx(1.0)
+    adjacency = henneberg_graph(n)
+    assert rigidity(target, distances_from_shape(adjacency, target)) == {
+        "rank": 2 * n - 3, "required": 2 * n - 3, "edges": 2 * n - 3, "rigid": True,
+    }  # fmt: skip
+    assert adjacency.sum(axis=1).max() <= 4
+
+
+def test_generated_grid_team_is_rigid_with_bounded_degree():
+    from choirbot.formation import grid, triangulated_grid_graph
+
+    target, adjacency = grid(10, 10, 1.0), triangulated_grid_graph(10, 10)
+    assert rigidity(target, distances_from_shape(adjacency, target))["rigid"]
+    assert adjacency.sum(axis=1).max() <= 6
+
+
+def test_generated_team_scenario_files():
+    for text, n in (
+        (
+            "target: {polygon: {n: 24, side: 1.0}}\ngraph: generated\n"
+            "initial: {perturbation: {seed: 2, amplitude_m: 0.2}}",
+            24,
+        ),
+        (
+            "target: {grid: {rows: 10, cols: 10, spacing: 1.0}}\ngraph: generated\n"
+            "initial: {perturbation: {seed: 3, amplitude_m: 0.2}}",
+            100,
+        ),
+    ):
+        sc = scenario_from_text(text)
+        assert sc.n == n
+        assert rigidity(sc.target, sc.weights)["rigid"]
+
+
+def scenario_from_text(text):
+    import yaml
+
+    from choirbot.scenario import scenario_from_dict
+
+    return scenario_from_dict(yaml.safe_load(text))
