@@ -35,7 +35,7 @@ from choirbot.qos import PUBLISHER_DEPTH
 from choirbot.spin import log_published, run_nodes
 from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 
-from .world import DiffDriveWorld
+from .world import WORLDS
 
 CLOCK_QOS = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)  # late joiners: latest time
 
@@ -46,7 +46,9 @@ class Simulator(Node):
     Parameters: ``physics_rate_hz`` (200), ``clock_rate_hz`` (100; /clock and the
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
     (false: start stepping at once), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
-    cmd_vel stops a robot). Each rate must be a whole multiple of the next.
+    cmd_vel stops a robot), ``mode`` (``dynamic``: wheels and contacts; ``kinematic``:
+    unicycles integrated exactly, for large teams). Each rate must be a whole multiple
+    of the next.
     """
 
     def __init__(self, **node_kwargs: Any) -> None:
@@ -70,7 +72,12 @@ class Simulator(Node):
         self._substeps = self._ratio(rates, "physics_rate_hz", "clock_rate_hz")
         self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
-        self.world = DiffDriveWorld(physics_dt_sec=self._tick_ns * 1e-9 / self._substeps)
+        mode = declare(self, "mode", "dynamic", "dynamic (wheels and contacts) or kinematic (unicycles, large teams)")
+        if mode not in WORLDS:
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'mode' must be one of {sorted(WORLDS)}, got {mode!r}"
+            )
+        self.world = WORLDS[mode](physics_dt_sec=self._tick_ns * 1e-9 / self._substeps)
         self.sim_time_ns = 0
         self._ticks = 0
         self._odom_pubs: dict[str, Any] = {}

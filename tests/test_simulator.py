@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 from choirbot_interfaces.srv import SpawnRobot
 from conftest import spin_until
@@ -114,3 +115,45 @@ def test_watchdog_stops_a_robot_whose_commands_stop(world, executor):
     assert odom.pose.pose.position.x == pytest.approx(0.05, abs=0.01)
     assert odom.twist.twist.linear.x == pytest.approx(0.0, abs=1e-3)
     assert sim.watchdog_stops == 1
+
+
+def test_kinematic_mode_integrates_the_unicycle_exactly(context, executor):
+    sim = Simulator(
+        context=context,
+        parameter_overrides=[
+            Parameter("paused", value=True),
+            Parameter("real_time_factor", value=5.0),
+            Parameter("mode", value="kinematic"),
+        ],
+    )
+    client = Node("kinematic_client", context=context)
+    for node in (sim, client):
+        executor.add_node(node)
+    odom = drive(executor, sim, client, "k", 1.0, 2.0, math.pi / 2, 0.1, 0.0, 2.0)
+    assert (odom.pose.pose.position.x, odom.pose.pose.position.y) == (pytest.approx(1.0, abs=1e-9), pytest.approx(2.2))
+    assert odom.twist.twist.linear.x == pytest.approx(0.1)
+    sim.destroy_node()
+    client.destroy_node()
+
+
+def test_kinematic_world_reports_overlapping_robots():
+    from sim_bridge.world import KinematicWorld
+
+    world = KinematicWorld()
+    world.add_robot("a", 0.0, 0.0, 0.0)
+    world.add_robot("b", 0.5, 0.0, np.pi)
+    assert world.touching() == []
+    for name in ("a", "b"):
+        world.set_command(name, 0.2, 0.0)  # towards each other
+    world.step(300)  # 1.5 s: each has covered 0.3 m
+    assert world.touching() == [("a", "b")]
+    world.close()
+
+
+def test_unknown_mode_is_named(context):
+    from choirbot.errors import ParameterError
+
+    with pytest.raises(
+        ParameterError, match="parameter 'mode' must be one of \\['dynamic', 'kinematic'\\], got 'fast'"
+    ):
+        Simulator(context=context, parameter_overrides=[Parameter("mode", value="fast")])
