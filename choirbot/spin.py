@@ -76,23 +76,27 @@ def run_node_groups(groups: Sequence[Sequence[NodeFactory]], args: list[str] | N
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        for executor in executors:  # ends the other threads' spin loops too
-            executor.shutdown(timeout_sec=1.0)
-        for thread in threads:
-            if thread.is_alive():
-                thread.join(timeout=2.0)
-        for node in nodes:
-            node.destroy_node()
+        # First end every thread's spin loop (a shut-down context does), and only then
+        # tear down executors and nodes: destroying what another thread still waits on crashes.
         try:
             rclpy.try_shutdown()
         except _rclpy.RCLError:  # rclpy's signal handler shut the context down at the same moment
             pass
+        for thread in threads:
+            thread.join(timeout=5.0)
+        for executor in executors:
+            executor.shutdown(timeout_sec=0)
+        for node in nodes:
+            node.destroy_node()
     return 0
 
 
 def _spin(executor: SingleThreadedExecutor, failures: list[BaseException]) -> None:
+    """A group's loop. It wakes at least every 0.1 s to see whether the context is gone:
+    after shutdown nothing may ever wake its wait again (sim-time timers, silent peers)."""
     try:
-        executor.spin()
+        while executor.context.ok():
+            executor.spin_once(timeout_sec=0.1)
     except ExternalShutdownException:
         pass
     except BaseException as exc:  # noqa: BLE001 - a callback raised: report it and stop the process
