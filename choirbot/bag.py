@@ -120,7 +120,7 @@ def odometry_samples(path: Path, namespaces: list[str], rate_hz: float = 20.0) -
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message
 
-    from .unicycle import yaw_from_quaternion
+    from .monitor import odometry_state
 
     index = {f"/{ns}/odom": i for i, ns in enumerate(namespaces)}
     latest = np.full((len(namespaces), 5), np.nan)
@@ -128,9 +128,7 @@ def odometry_samples(path: Path, namespaces: list[str], rate_hz: float = 20.0) -
     with open(path, "rb") as f:
         for _, channel, message in make_reader(f).iter_messages(topics=list(index), log_time_order=True):
             msg = deserialize_message(message.data, Odometry)
-            p, q = msg.pose.pose.position, msg.pose.pose.orientation
-            yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-            latest[index[channel.topic]] = (p.x, p.y, yaw, msg.twist.twist.linear.x, msg.twist.twist.angular.z)
+            latest[index[channel.topic]] = odometry_state(msg)
             t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
             if np.isnan(latest).any() or (next_t is not None and t < next_t):
                 continue

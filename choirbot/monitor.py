@@ -13,6 +13,12 @@ from rclpy.parameter import Parameter
 from .unicycle import yaw_from_quaternion
 
 
+def odometry_state(msg: Odometry) -> tuple[float, float, float, float, float]:
+    """A robot's (x, y, yaw, v, w) from its odometry: the columns of every recording."""
+    p, q = msg.pose.pose.position, msg.pose.pose.orientation
+    return p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w), msg.twist.twist.linear.x, msg.twist.twist.angular.z
+
+
 @dataclass
 class Recording:
     """Samples of every robot: ``times`` (T,), ``states`` (T, N, 5) as x, y, yaw, v, w."""
@@ -54,14 +60,7 @@ class TeamMonitor(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_odom(self, i: int, msg: Odometry) -> None:
-        p, q = msg.pose.pose.position, msg.pose.pose.orientation
-        self.latest[i] = (
-            p.x,
-            p.y,
-            yaw_from_quaternion(q.x, q.y, q.z, q.w),
-            msg.twist.twist.linear.x,
-            msg.twist.twist.angular.z,
-        )
+        self.latest[i] = odometry_state(msg)
 
     def _on_velocity(self, i: int, msg: Vector3) -> None:
         self.velocities[i].append((self.sim_time, float(np.linalg.norm([msg.x, msg.y, msg.z]))))
