@@ -4,13 +4,19 @@ Each agent publishes on ``/<its namespace>/communicator`` and subscribes to its
 in-neighbours' topics. A round is tagged with a number that every agent derives from
 the shared clock, so agents started at different times still agree on it. The wait
 for a round is bounded; data are validated before they reach the caller.
+
+Two ways to wait: :meth:`Communicator.neighbors_exchange` blocks (ChoiRbot's API: a
+private node is spun meanwhile), or, with ``blocking=False``, the owner sends with
+:meth:`~Communicator.neighbors_send`, hears of each arrival through ``on_receive`` and
+collects the round with :meth:`~Communicator.round_result`, so that one executor (of
+any kind) can carry many agents without nesting.
 """
 
 from __future__ import annotations
 
 import time
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,7 +25,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from .qos import PUBLISHER_DEPTH
+from .node import LeanNode
+from .qos import PUBLISHER_DEPTH, wait_for_subscribers
 
 #: Topic of agent j's outgoing data; ``{}`` is the agent id.
 TOPIC_PATTERN = "/agent_{}/communicator"
@@ -36,13 +43,15 @@ class _Received:
 class Communicator:
     """Neighbour exchange for one agent, owned by (and named after) its guidance node.
 
-    It uses a private node ``communicator`` in the guidance's namespace, spun only while
-    a round waits, so the guidance's own executor never re-enters itself.
+    Blocking, it uses a private node ``communicator`` in the guidance's namespace, spun
+    only while a round waits, so the guidance's own executor never re-enters itself.
+    Non-blocking, its subscriptions belong to the owner node and are spun with it.
 
     :param node: the owning node (its context, namespace and clock are used).
     :param agent_id: this agent's id.
     :param in_neighbors: agents whose data this one receives.
     :param timeout_sec: longest wall-clock wait for one round.
+    :param blocking: whether :meth:`neighbors_exchange` waits (see the module docstring).
     """
 
     def __init__(
@@ -53,6 +62,7 @@ class Communicator:
         *,
         timeout_sec: float = 0.5,
         topic_pattern: str = TOPIC_PATTERN,
+        blocking: bool = True,
     ) -> None:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
@@ -63,18 +73,23 @@ class Communicator:
         #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
         self.missing: set[int] = set()
         self._taken = 0
+        self._matched = False  # whether the out-neighbours' subscriptions were awaited once
         self._owner = node
         self._round = -1
         self._latest: dict[int, _Received] = {}
-        self._node = Node(
-            "communicator",
-            namespace=node.get_namespace(),
-            context=node.context,
-            start_parameter_services=False,
-            enable_rosout=False,
-        )
-        self._executor = SingleThreadedExecutor(context=node.context)
-        self._executor.add_node(self._node)
+        #: Called after each accepted message (non-blocking use: see whether the round is complete).
+        self.on_receive: Callable[[], None] | None = None
+        self._node, self._executor = node, None
+        if blocking:
+            self._node = LeanNode(
+                "communicator",
+                namespace=node.get_namespace(),
+                context=node.context,
+                start_parameter_services=False,
+                enable_rosout=False,
+            )
+            self._executor = SingleThreadedExecutor(context=node.context)
+            self._executor.add_node(self._node)
         self._publisher = self._node.create_publisher(NeighborData, topic_pattern.format(agent_id), QOS)
         for j in in_neighbors:
             self._node.create_subscription(
@@ -99,17 +114,29 @@ class Communicator:
         :return: ``{j: data_j}`` for each in-neighbour whose data for this round (or a
             newer one) arrived within ``timeout_sec``; missing neighbours are absent.
         """
+        self.neighbors_send(data, out_neighbors, singleton, round_number=round_number)
+        return self.neighbors_receive(in_neighbors)
+
+    def neighbors_send(
+        self,
+        data: np.ndarray | Mapping[int, np.ndarray],
+        out_neighbors: Sequence[int],
+        singleton: bool = True,
+        *,
+        round_number: int | None = None,
+    ) -> None:
+        """Start a round: publish its data (arguments as for :meth:`neighbors_exchange`).
+
+        The first time, it waits (at most ``timeout_sec``) until every out-neighbour's
+        subscription is matched, so that the first round is not lost to discovery.
+        """
         round_number = self._round + 1 if round_number is None else round_number
         if round_number < self._round:  # the clock went back (a reset): what we hold is from another run
             self._latest.clear()
         self._round = round_number
-        self.neighbors_send(data, out_neighbors, singleton)
-        return self.neighbors_receive(in_neighbors)
-
-    def neighbors_send(
-        self, data: np.ndarray | Mapping[int, np.ndarray], out_neighbors: Sequence[int], singleton: bool = True
-    ) -> None:
-        """Publish this round's data (see :meth:`neighbors_exchange`)."""
+        if not self._matched:
+            self._matched = True
+            wait_for_subscribers(self._publisher, len(out_neighbors), self.timeout_sec)
         stamp = self._owner.get_clock().now().to_msg()
         if singleton:
             self._publisher.publish(self._message(np.asarray(data, dtype=float), -1, stamp))
@@ -129,6 +156,8 @@ class Communicator:
         they sent is taken without blocking, so a lost neighbour costs one timeout, not
         one per round, and a neighbour that comes back is heard at once.
         """
+        if self._executor is None:
+            raise RuntimeError(f"agent {self.agent_id}: a non-blocking communicator has no neighbors_receive")
         expected = [j for j in in_neighbors if j not in self.missing]
         deadline = time.monotonic() + self.timeout_sec
         while not self._complete(expected):
@@ -138,6 +167,17 @@ class Communicator:
             self._executor.spin_once(timeout_sec=remaining)
         if not self._complete(in_neighbors):
             self._drain()
+        return self._close_round(in_neighbors)
+
+    def round_result(self, in_neighbors: Sequence[int], final: bool) -> dict[int, np.ndarray] | None:
+        """Non-blocking counterpart of :meth:`neighbors_receive`: the round's data once
+        every neighbour not known missing has sent it, else None; with ``final`` (the
+        owner's wait ran out) whatever arrived."""
+        if not final and not self._complete([j for j in in_neighbors if j not in self.missing]):
+            return None
+        return self._close_round(in_neighbors)
+
+    def _close_round(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
         received = {j: self._latest[j].data for j in in_neighbors if self._fresh(j)}
         # Missing: silent for more than a round. A neighbour heard late (last round's data
         # just arrived) is waited for again, so a returning neighbour is always re-admitted.
@@ -162,9 +202,10 @@ class Communicator:
         return self._publisher.get_subscription_count()
 
     def destroy(self) -> None:
-        self._executor.remove_node(self._node)
-        self._executor.shutdown(timeout_sec=0)
-        self._node.destroy_node()
+        if self._executor is not None:
+            self._executor.remove_node(self._node)
+            self._executor.shutdown(timeout_sec=0)
+            self._node.destroy_node()
 
     def _fresh(self, j: int) -> bool:
         return j in self._latest and self._latest[j].round >= self._round
@@ -199,6 +240,8 @@ class Communicator:
             return  # duplicate or out of order
         shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
         self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape))
+        if self.on_receive is not None:
+            self.on_receive()
 
     def _problem(self, j: int, msg: NeighborData) -> str:
         if msg.sender != j:

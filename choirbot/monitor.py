@@ -7,9 +7,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from .node import LeanNode
+from .pose import read_odometry
 from .unicycle import yaw_from_quaternion
 
 
@@ -30,10 +31,14 @@ class Recording:
         return np.array(self.times), np.array(self.states).reshape(len(self.times), -1, 5)
 
 
-class TeamMonitor(Node):
-    """Subscribes ``/<ns>/odom`` of each robot and samples the team at ``sample_rate_hz``.
+class TeamMonitor(LeanNode):
+    """Subscribes ``/<ns>/odom`` of each robot and records the team at ``sample_rate_hz``.
 
-    It runs on sim time, so samples are evenly spaced in the simulation's seconds.
+    A sample is the odometry of every robot with one stamp (the simulator publishes
+    them together), taken when at least a sample period of sim time has passed since
+    the last one: a recording depends only on the stamps, not on when messages arrive.
+    It reads every robot's odometry at every step, serialized (see
+    :func:`~choirbot.pose.read_odometry`).
     """
 
     def __init__(
@@ -42,32 +47,39 @@ class TeamMonitor(Node):
         overrides = [Parameter("use_sim_time", value=True)]
         super().__init__("run_monitor", parameter_overrides=overrides, **node_kwargs)
         self.namespaces = namespaces
-        self.latest = np.full((len(namespaces), 5), np.nan)
         self.recording = Recording()
+        self._period_ns = round(1e9 / sample_rate_hz)
+        self._pending: dict[int, np.ndarray] = {}  # stamp -> states, while robots of that stamp are missing
+        self._last_ns: int | None = None
         self.new_samples = 0
         #: Per agent, (sim time, |velocity|) of every message on its guidance's ``velocity``
         #: (only with ``record_velocities``: it costs a message per agent per control tick).
         self.velocities: list[list[tuple[float, float]]] = [[] for _ in namespaces]
         self.records_velocities = record_velocities
         for i, ns in enumerate(namespaces):
-            self.create_subscription(Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), 10)
+            self.create_subscription(Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), 10, raw=True)
             if record_velocities:
                 self.create_subscription(Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), 10)
-        self.create_timer(1.0 / sample_rate_hz, self._sample)
 
     @property
     def sim_time(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _on_odom(self, i: int, msg: Odometry) -> None:
-        self.latest[i] = odometry_state(msg)
+    def _on_odom(self, i: int, data: bytes) -> None:
+        stamp, values = read_odometry(data)
+        if self._last_ns is not None and stamp < self._last_ns + self._period_ns - self._period_ns // 100:
+            return  # too soon after the last sample (or older)
+        if stamp not in self._pending and len(self._pending) >= 100:  # a robot stopped reporting: forget old stamps
+            del self._pending[min(self._pending)]
+        states = self._pending.setdefault(stamp, np.full((len(self.namespaces), 5), np.nan))
+        states[i] = (*values[0:2], yaw_from_quaternion(*values[3:7]), values[7], values[12])
+        if np.isnan(states).any():
+            return
+        self._last_ns = stamp
+        self.recording.times.append(stamp * 1e-9)
+        self.recording.states.append(states)
+        self.new_samples += 1
+        self._pending = {t: s for t, s in self._pending.items() if t > stamp}
 
     def _on_velocity(self, i: int, msg: Vector3) -> None:
         self.velocities[i].append((self.sim_time, float(np.linalg.norm([msg.x, msg.y, msg.z]))))
-
-    def _sample(self) -> None:
-        if np.isnan(self.latest).any():
-            return
-        self.recording.times.append(self.sim_time)
-        self.recording.states.append(self.latest.copy())
-        self.new_samples += 1

@@ -47,6 +47,7 @@ class FormationScenario:
     tolerance_m: float = 0.05
     hold_sec: float = 2.0
     duration_sec: float = 120.0
+    simulator_mode: str = "dynamic"
 
     def __post_init__(self) -> None:
         n = self.adjacency.shape[0]
@@ -91,6 +92,8 @@ class FormationScenario:
                     )
         if self.robot not in ROBOTS:
             raise ScenarioError(f"robot must be one of {ROBOTS}, got {self.robot!r}")
+        if self.simulator_mode not in SIMULATOR_MODES:
+            raise ScenarioError(f"simulator_mode must be one of {SIMULATOR_MODES}, got {self.simulator_mode!r}")
         for name in ("gain", "guidance_rate_hz", "tolerance_m", "hold_sec", "duration_sec"):
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
@@ -98,6 +101,8 @@ class FormationScenario:
 
 
 ROBOTS = ("turtlebot3_burger",)
+#: The simulator's worlds (``sim_bridge.world.WORLDS``): wheels and contacts, or unicycles.
+SIMULATOR_MODES = ("dynamic", "kinematic")
 
 
 def hexagon_corners(side: float) -> np.ndarray:
@@ -135,6 +140,38 @@ def seed_hexagon(side: float = 3.0, seed: int = 1) -> FormationScenario:
     return FormationScenario(adjacency=adjacency, weights=weights, initial_positions=start, target=corners)
 
 
+#: Teams of more robots than this run in the kinematic world, at a lower guidance rate
+#: (measured: ``scripts/bench_formation.py``).
+LARGE_TEAM = 24
+
+
+def team_scenario(n: int, *, spacing: float = 2.0, seed: int = 1) -> FormationScenario:
+    """A generated N-robot scenario: a grid target as square as N allows (a regular
+    polygon when N is prime), a rigid graph of bounded degree, starts perturbed by up to
+    a quarter of the spacing. Large teams (N > ``LARGE_TEAM``) get the kinematic world
+    and a 10 Hz guidance; smaller ones wheels and 100 Hz, as the seed."""
+    if n < 3:
+        raise ScenarioError(f"a formation needs at least 3 robots, got N = {n}")
+    rows = max(r for r in range(1, int(np.sqrt(n)) + 1) if n % r == 0)
+    if rows > 1:
+        target: dict = {"grid": {"rows": rows, "cols": n // rows, "spacing": spacing}}
+        name = f"grid{rows}x{n // rows}"
+    else:
+        target, name = {"polygon": {"n": n, "side": spacing}}, f"polygon{n}"
+    large = n > LARGE_TEAM
+    return scenario_from_dict(
+        {
+            "name": name,
+            "target": target,
+            "graph": "generated",
+            "initial": {"perturbation": {"seed": seed, "amplitude_m": spacing / 4}},
+            "guidance_rate_hz": 10.0 if large else 100.0,
+            "simulator_mode": "kinematic" if large else "dynamic",
+            "duration_s": 120.0,
+        }
+    )
+
+
 def save_scenario(scenario: FormationScenario, path: Path) -> Path:
     """Write a scenario with every value explicit (positions, matrices), so that
     :func:`load_scenario` reads back exactly the same scenario."""
@@ -150,6 +187,7 @@ def save_scenario(scenario: FormationScenario, path: Path) -> Path:
         "tolerance_m": scenario.tolerance_m,
         "hold_s": scenario.hold_sec,
         "duration_s": scenario.duration_sec,
+        "simulator_mode": scenario.simulator_mode,
     }
     path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
     return path
@@ -179,7 +217,7 @@ def scenario_from_dict(doc: Any, *, side: float | None = None, seed: int | None 
     if not isinstance(doc, dict):
         raise ScenarioError("a scenario must be a mapping of fields")
     known = {"name", "robot", "N", "target", "graph", "distances", "initial", "gain", "guidance_rate_hz",
-             "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
+             "tolerance_m", "hold_s", "duration_s", "simulator_mode"}  # fmt: skip
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ScenarioError(f"unknown field(s) {unknown}; expected some of {sorted(known)}")
@@ -197,7 +235,7 @@ def scenario_from_dict(doc: Any, *, side: float | None = None, seed: int | None 
     else:
         weights = _matrix("distances", distances)
     positions, yaws = _field("initial", _initial, _get(doc, "initial", dict), target, default_amplitude, seed)
-    extra = {k: doc[k] for k in ("name", "robot") if k in doc}
+    extra = {k: doc[k] for k in ("name", "robot", "simulator_mode") if k in doc}
     for key, attr in (("gain", "gain"), ("guidance_rate_hz", "guidance_rate_hz"), ("tolerance_m", "tolerance_m"),
                       ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):  # fmt: skip
         if key in doc:

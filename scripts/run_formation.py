@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import signal
 import sys
 import time
@@ -35,11 +36,11 @@ from choirbot.metrics import ConvergenceWatch, held_since, summarize
 from choirbot.processes import Child, ProcessGroup
 from choirbot.report import RunData, plot_run, write_metrics, write_trajectories
 from choirbot.rosparams import write_params_file
-from choirbot.scenario import FormationScenario, load_scenario, save_scenario
+from choirbot.scenario import SIMULATOR_MODES, FormationScenario, load_scenario, save_scenario, team_scenario
 from choirbot_examples.formationcontrol.parameters import node_parameters
 
 DEFAULT_SCENARIO = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
-LAYOUTS = ("per-agent", "per-node", "single")
+LAYOUTS = ("single", "per-agent", "per-node")
 AGENT = "choirbot_examples.formationcontrol.agent"
 STALL_SEC = 15.0  # wall seconds without a new sample before the run is declared stuck
 RESULT_FILES = ("metrics.json", "trajectories.csv", "plot.png", "trajectories.png", "edge_errors.png",
@@ -75,14 +76,26 @@ def progress(t: float, duration: float, error: float, min_distance: float, rtf: 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="scenario file (default: the seed)")
-    parser.add_argument("--layout", choices=LAYOUTS, default="per-agent", help="how nodes map onto processes")
+    team = parser.add_mutually_exclusive_group()
+    team.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="scenario file (default: the seed)")
+    team.add_argument(
+        "--robots", type=int, metavar="N", help="a generated team of N robots (grid target, rigid graph) instead"
+    )
+    parser.add_argument("--layout", choices=LAYOUTS, default="single", help="how nodes map onto processes")
     parser.add_argument("--L", type=float, help="hexagon side (m); the seed's is 3.0")
     parser.add_argument("--seed", type=int, help="seed of the start perturbation; the seed's is 1")
     parser.add_argument("--tol", type=float, help="max edge error for convergence (m); scenario's by default")
     parser.add_argument("--hold", type=float, help="sim seconds the error must stay under --tol (scenario's)")
     parser.add_argument("--duration", type=float, help="give up after this many sim seconds (scenario's)")
-    parser.add_argument("--rtf", type=float, default=1.0, help="real-time factor of the simulator, default 1.0")
+    parser.add_argument("--rate", type=float, metavar="HZ", help="guidance rate (scenario's)")
+    parser.add_argument("--mode", choices=SIMULATOR_MODES, help="simulator world (scenario's): wheels or unicycles")
+    parser.add_argument(
+        "--rtf",
+        type=real_time_factor,
+        default=0.0,
+        metavar="max|X",
+        help="pace: 'max' (default) steps as fast as the slowest node allows; X caps it at X sim s per wall s",
+    )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default results/formation-<time>)")
     parser.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds allowed for start-up")
     parser.add_argument(
@@ -98,10 +111,23 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.kill_agent is not None and (args.layout == "single" or args.external_agents):
         parser.error("--kill-agent needs agents in processes of their own: use --layout per-agent or per-node")
-    for name in ("tol", "hold", "duration", "rtf", "startup_timeout"):
+    for name in ("tol", "hold", "duration", "rate", "startup_timeout"):
         if getattr(args, name) is not None and not getattr(args, name) > 0:
             parser.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
     return args
+
+
+def real_time_factor(text: str) -> float:
+    """``--rtf``: 'max' is 0 (no cap), as the simulator's ``real_time_factor`` takes it."""
+    if text == "max":
+        return 0.0
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be 'max' or a positive number, got {text!r}") from None
+    if not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be 'max' or a positive number, got {text!r}")
+    return value
 
 
 def module_argv(module: str, *ros_args: str) -> list[str]:
@@ -135,6 +161,10 @@ class Run:
         self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes
         self.crashes: list[str] = []  # what --keep-going let through
         self.killed_at: float | None = None  # sim time of the injected fault
+        self.end_sample: int | None = None  # the monitor's sample that ended the run
+        self.unpaused_at = 0.0  # wall (monotonic) time sim time started
+        self.stepped = (0.0, 0.0)  # sim time and wall time from the unpause to the end sample
+        self._next_poll = 0.0
 
     def close(self) -> None:
         self.pause_physics()  # robots stand still, and nothing publishes, while the nodes go down
@@ -163,6 +193,9 @@ class Run:
         """Raise if the user asked to stop or a child process failed."""
         if STOP_SIGNAL:
             raise Interrupted(STOP_SIGNAL[0])
+        if time.monotonic() < self._next_poll:
+            return
+        self._next_poll = time.monotonic() + 0.2  # polling children costs: a fast run spins often
         must_run = [c for children in self.agents.values() for c in children]
         must_run += [c for c in (self.sim, self.recorder) if c is not None]
         for child in self.procs.failed(must_run=must_run):
@@ -233,22 +266,18 @@ class Run:
             self.recorder = self.procs.start("recorder", argv)
         spawn = self.monitor.create_client(SpawnRobot, "/spawn_robot")
         self.spin_until(spawn.service_is_ready, timeout, "the simulator's /spawn_robot service")
-        spawners = []
-        for ns, p, yaw in zip(
-            self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws, strict=True
-        ):
-            spawners.append(
-                self.procs.start(
-                    f"spawner_{ns}",
-                    module_argv(
-                        "choirbot_examples.turtlebot_spawner",
-                        "-p", f"namespace:={ns}",
-                        "-p", f"position:=[{float(p[0])!r}, {float(p[1])!r}, {float(p[2])!r}]",
-                        "-p", f"yaw:={float(yaw)!r}",
-                    ),
-                )
-            )  # fmt: skip
-        self.spin_until(lambda: all(s.returncode is not None for s in spawners), timeout, "the robots to spawn")
+        # One service call per robot, as choirbot_turtlebot_spawner makes (a process each
+        # would cost a second of CPU per robot).
+        futures = [
+            spawn.call_async(SpawnRobot.Request(robot_namespace=ns, x=float(p[0]), y=float(p[1]), yaw=float(yaw)))
+            for ns, p, yaw in zip(
+                self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws, strict=True
+            )
+        ]
+        self.spin_until(lambda: all(f.done() for f in futures), timeout, "the robots to spawn")
+        refused = [f.result().message for f in futures if not f.result().success]
+        if refused:
+            raise RunError("the simulator refused to spawn: " + "; ".join(refused))
         self.check()
         self.start_agents()
         self.spin_until(self.graph_complete, timeout, "every agent's nodes and topics")
@@ -256,7 +285,8 @@ class Run:
         self.spin_until(unpause.service_is_ready, timeout, "/unpause_physics")
         future = unpause.call_async(Empty.Request())
         self.spin_until(future.done, timeout, "the simulator to unpause")
-        return time.monotonic() - t0
+        self.unpaused_at = time.monotonic()
+        return self.unpaused_at - t0
 
     def start_simulator(self) -> None:
         """The simulator's process: its own, or (``single``) the one hosting every node."""
@@ -304,6 +334,37 @@ class Run:
         lost = sum(max(0, (r["published"] or 0) - r["recorded"]) for r in topics.values())
         return {"file": str(self.args.record), "topics": topics, "lost": lost}
 
+    def performance(self) -> dict:
+        """Speed of the run, from the end sample and what each process logged at shutdown
+        (call after :meth:`close`): the real-time factor, the achieved guidance rate,
+        messages per wall second, the CPU of every process, late robots (lockstep)."""
+        from choirbot.spin import read_published
+        from sim_bridge.simulator import LATE_PREFIX
+
+        sim_s, wall_s = self.stepped
+        published: dict[str, int] = {}
+        late: dict[str, int] = {}
+        for child in self.procs.children:
+            text = child.log_path.read_text(errors="replace")
+            published.update(read_published(text))
+            for line in text.splitlines():
+                if LATE_PREFIX in line:
+                    late.update(json.loads(line.split(LATE_PREFIX, 1)[1]))
+        stepped_s = (published.get("/clock", 1) - 1) / self.scenario.guidance_rate_hz  # the simulator's steps
+        velocities = [published.get(f"/{ns}/velocity", 0) for ns in self.scenario.namespaces]
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu_s = children.ru_utime + children.ru_stime + time.process_time()
+        return {
+            "sim_time_s": round(sim_s, 3),
+            "stepping_wall_time_s": round(wall_s, 3),
+            "real_time_factor": round(sim_s / wall_s, 3) if wall_s > 0 else None,
+            "guidance_rate_hz": round(sum(velocities) / len(velocities) / stepped_s, 2) if stepped_s > 0 else None,
+            "messages_published": sum(published.values()),
+            "messages_per_wall_s": round(sum(published.values()) / wall_s, 1) if wall_s > 0 else None,
+            "cpu_s": round(cpu_s, 2),
+            "late_steps": late,
+        }
+
     @property
     def process_count(self) -> int:
         """Long-lived processes of the run, this one included."""
@@ -330,10 +391,13 @@ class Run:
         return True
 
     def watch(self) -> tuple[bool, str]:
-        """Spin until convergence or the end of the run; return (converged, why it ended)."""
+        """Spin until convergence or the end of the run; return (converged, why it ended).
+
+        The run ends at the sample that decides it, whatever came in after it: in
+        lockstep, the same scenario ends at the same sim time with the same positions.
+        """
         watch = ConvergenceWatch(self.args.tol, self.args.hold)
         recording, weights = self.monitor.recording, self.scenario.weights
-        t_start = wall_start = None
         next_print = last_sample = time.monotonic()
         while True:
             self.check()
@@ -347,21 +411,20 @@ class Run:
                 )
             if not recording.times:
                 continue
-            if t_start is None:
-                t_start, wall_start = recording.times[0], time.monotonic()
             for k in range(len(recording.times) - new, len(recording.times)):
-                error = max_edge_error(recording.states[k][:, :2], weights)
+                t, error = recording.times[k], max_edge_error(recording.states[k][:, :2], weights)  # t = 0 at unpause
+                self.end_sample, self.stepped = k, (t, time.monotonic() - self.unpaused_at)
                 fault_pending = self.args.kill_agent is not None and self.killed_at is None
-                if watch.update(recording.times[k] - t_start, error) and not fault_pending:
+                if watch.update(t, error) and not fault_pending:
                     return True, f"converged: max edge error under {self.args.tol:g} m for {self.args.hold:g} s"
-            t = recording.times[-1] - t_start
+                if t >= self.args.duration:
+                    return False, f"not converged within --duration {self.args.duration:g} s of sim time"
+            t = recording.times[-1]
             positions = recording.states[-1][:, :2]
             self.inject_fault(t)
-            if t >= self.args.duration:
-                return False, f"not converged within --duration {self.args.duration:g} s of sim time"
             if time.monotonic() >= next_print:
                 next_print += 1.0 if not LIVE else 0.2
-                error, rtf = max_edge_error(positions, weights), t / max(time.monotonic() - wall_start, 1e-9)
+                error, rtf = max_edge_error(positions, weights), t / max(self.stepped[1], 1e-9)
                 progress(t, self.args.duration, error, min_pairwise_distance(positions), rtf)
 
     def results(self, metrics_extra: dict) -> dict:
@@ -369,11 +432,14 @@ class Run:
             metrics: dict = {"samples": 0}
         else:
             times, states = self.monitor.recording.arrays()
+            if self.end_sample is not None:  # what the simulator did after the run's end is not the run's
+                times, states = times[: self.end_sample + 1], states[: self.end_sample + 1]
             sc, args = self.scenario, self.args
             metrics = summarize(times, states[:, :, :2], sc.weights, sc.target, args.tol, args.hold)
             write_trajectories(self.folder, times, states, sc.namespaces)
             plot_run(self.folder, RunData(times, states, sc.weights, sc.target, args.tol))
         metrics.update(metrics_extra)
+        metrics["performance"] = self.performance()
         if self.crashes:
             metrics["crashed"] = self.crashes
         if self.killed_at is not None:
@@ -391,7 +457,15 @@ def request_stop(signum: int, _frame) -> None:
 
 def resolve(args: argparse.Namespace) -> FormationScenario:
     """The scenario, with the command line's overrides; fills in the options it decides."""
-    scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
+    if args.robots is not None:
+        if args.L is not None:
+            raise ChoirbotError("--L is the hexagon's side: it does not apply to --robots")
+        scenario = team_scenario(args.robots, seed=1 if args.seed is None else args.seed)
+    else:
+        scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
+    for option, attr in (("rate", "guidance_rate_hz"), ("mode", "simulator_mode")):
+        if getattr(args, option) is not None:
+            setattr(scenario, attr, getattr(args, option))
     for option, attr in (("tol", "tolerance_m"), ("hold", "hold_sec"), ("duration", "duration_sec")):
         if getattr(args, option) is None:
             setattr(args, option, getattr(scenario, attr))

@@ -6,14 +6,20 @@ the world frame, twist in the body frame). Publishes ``/clock``; offers
 ``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and Gazebo's
 ``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty).
 
-The node steps on a steady wall-clock timer, ``real_time_factor`` sim seconds per wall
-second; the sim clock it publishes is what every other node runs on.
+The sim clock it publishes is what every other node runs on. Free-running (the
+default, like Gazebo) it steps on a steady wall-clock timer, ``real_time_factor`` sim
+seconds per wall second, whatever the robots' nodes manage. In ``lockstep`` it
+publishes a step's /clock and odometry, then waits until every robot's cmd_vel for that
+step has arrived before it integrates the next: trajectories then depend on the data
+alone, not on the machine's load. ``real_time_factor`` caps the pace (0: none).
 """
 
 from __future__ import annotations
 
+import json
 import math
 import sys
+import time
 from collections import Counter
 from typing import Any
 
@@ -23,13 +29,13 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
-from rclpy.node import Node
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
 from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Empty
 
 from choirbot.errors import ParameterError
+from choirbot.node import LeanNode
 from choirbot.params import declare, require_positive
 from choirbot.qos import PUBLISHER_DEPTH
 from choirbot.spin import log_published, run_nodes
@@ -37,18 +43,29 @@ from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 
 from .world import WORLDS
 
+#: How the simulator reports, at shutdown, the lockstep steps each robot was late for.
+LATE_PREFIX = "lockstep late steps: "
+
+#: Lockstep: wall seconds after which a step's odometry is sent again to robots that
+#: have not answered it.
+RESEND_SEC = 0.25
+
 CLOCK_QOS = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)  # late joiners: latest time
 
 
-class Simulator(Node):
+class Simulator(LeanNode):
     """ROS node around :class:`~sim_bridge.world.DiffDriveWorld` (see module docstring).
 
     Parameters: ``physics_rate_hz`` (200), ``clock_rate_hz`` (100; /clock and the
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
     (false: start stepping at once), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
     cmd_vel stops a robot), ``mode`` (``dynamic``: wheels and contacts; ``kinematic``:
-    unicycles integrated exactly, for large teams). Each rate must be a whole multiple
-    of the next.
+    unicycles integrated exactly, for large teams), ``lockstep`` (false; see the module
+    docstring: the robots' nodes must send one cmd_vel per clock step, so odometry is
+    then published every step) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
+    later than this is counted late and no longer waited for, until its commands come
+    back; its last command is kept until the watchdog stops it). Each rate must be a
+    whole multiple of the next.
     """
 
     def __init__(self, **node_kwargs: Any) -> None:
@@ -59,9 +76,22 @@ class Simulator(Node):
                 ("physics_rate_hz", 200.0, "physics steps per sim second"),
                 ("clock_rate_hz", 100.0, "/clock messages (and command updates) per sim second"),
                 ("odom_rate_hz", 50.0, "odometry messages per robot per sim second"),
-                ("real_time_factor", 1.0, "sim seconds per wall second"),
             )
         }
+        self.lockstep: bool = declare(self, "lockstep", False, "advance only when every robot's command is in")
+        rtf = declare(self, "real_time_factor", 1.0, "sim seconds per wall second (lockstep: at most; 0: no cap)")
+        if not (rtf > 0 or (self.lockstep and rtf == 0)) or math.isinf(rtf):
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'real_time_factor' must be positive "
+                f"(or 0, no cap, with lockstep), got {rtf}"
+            )
+        self._late_after_sec = require_positive(
+            self,
+            "lockstep_timeout_sec",
+            declare(self, "lockstep_timeout_sec", 2.0, "longest wall-time wait for a robot's command (lockstep)"),
+        )
+        if self.lockstep:
+            rates["odom_rate_hz"] = rates["clock_rate_hz"]  # nodes compute every step from that step's odometry
         self.paused: bool = declare(self, "paused", False, "start with physics paused (see /unpause_physics)")
         timeout = require_positive(
             self,
@@ -80,21 +110,37 @@ class Simulator(Node):
         self.world = WORLDS[mode](physics_dt_sec=self._tick_ns * 1e-9 / self._substeps)
         self.sim_time_ns = 0
         self._ticks = 0
+        # Lockstep: robots waited for, those whose command for this step is in, when the
+        # step was published (wall, monotonic), and how often each robot was late.
+        self._waiting_for: set[str] = set()
+        self._arrived: set[str] = set()
+        self._late: set[str] = set()
+        self._step_published_at: float | None = None
+        self._next_due = 0.0
+        self._resent = 0
+        self._wall_per_tick = self._tick_ns * 1e-9 / rtf if rtf > 0 else 0.0
+        self.late_steps: Counter[str] = Counter()
         self._odom_pubs: dict[str, Any] = {}
         self._last_cmd_ns: dict[str, int] = {}
         self.watchdog_stops = 0
         self.published: Counter[str] = Counter()
         self.rejected_commands = 0
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
-        self.create_service(SpawnRobot, "/spawn_robot", self._spawn)
+        # A whole team's requests may arrive at once, before this node spins: keep them all.
+        self.create_service(SpawnRobot, "/spawn_robot", self._spawn, qos_profile=QoSProfile(depth=1000))
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
         self.create_service(Empty, "/unpause_physics", lambda req, res: self._set_paused(False, res))
-        wall_period = self._tick_ns * 1e-9 / rates["real_time_factor"]
-        self.create_timer(wall_period, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        if self.lockstep:  # steps come from the commands; this timer paces and catches late robots
+            self.create_timer(min(self._wall_per_tick or 0.05, 0.05), self._lockstep_timer, clock=steady)
+        else:
+            self.create_timer(self._wall_per_tick, self._tick, clock=steady)
         self._publish_clock()
+        pace = "no cap" if rtf == 0 else f"{rtf:g}"
         self.get_logger().info(
             f"world ready: physics {rates['physics_rate_hz']:g} Hz, clock {rates['clock_rate_hz']:g} Hz, "
-            f"odom {rates['odom_rate_hz']:g} Hz, real-time factor {rates['real_time_factor']:g}"
+            f"odom {rates['odom_rate_hz']:g} Hz, real-time factor {pace}"
+            + (", lockstep" if self.lockstep else "")
             + (", paused" if self.paused else "")
         )
 
@@ -113,12 +159,16 @@ class Simulator(Node):
             f"at t = {self.sim_time_ns * 1e-9:.2f} s: {self.world.clamped_commands} commands clamped to the "
             f"Burger's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
         )
+        if self.lockstep:
+            self.get_logger().info(LATE_PREFIX + json.dumps(dict(sorted(self.late_steps.items()))))
         log_published(self, self.published)
         self.world.close()
         super().destroy_node()
 
     def _set_paused(self, paused: bool, response: Empty.Response) -> Empty.Response:
         self.paused = paused
+        if not paused and self._step_published_at is not None:
+            self._step_published_at = time.monotonic()  # time paused is nobody's lateness
         self.get_logger().info(f"physics {'paused' if paused else 'running'} at t = {self.sim_time_ns * 1e-9:.3f} s")
         return response
 
@@ -166,6 +216,58 @@ class Simulator(Node):
             return
         self.world.set_command(name, v, w)
         self._last_cmd_ns[name] = self.sim_time_ns
+        if self.lockstep:
+            self._arrived.add(name)
+            if name in self._late:
+                self._late.discard(name)
+                self.get_logger().info(f"lockstep: {name}'s commands are back; waiting for it again")
+            self._advance_if_ready()
+
+    def _lockstep_timer(self) -> None:
+        if self.paused:
+            return
+        if self._step_published_at is None:  # just unpaused (or spawned): show this step to the robots
+            self._publish_step()
+            return
+        overdue = sorted(self._waiting_for - self._arrived)
+        waited = time.monotonic() - self._step_published_at
+        if overdue and waited > self._resent * RESEND_SEC + RESEND_SEC:
+            # A robot whose nodes missed this step's odometry (discovery still settling
+            # at start-up) gets it again; nodes ignore a step they have done.
+            self._resent += 1
+            for name in overdue:
+                self._publish_odom(name)
+        if overdue and waited > self._late_after_sec:
+            for name in overdue:
+                self.late_steps[name] += 1
+            self._late.update(overdue)
+            self.get_logger().warning(
+                f"lockstep: no cmd_vel from {overdue} within {self._late_after_sec:g} s (wall) at "
+                f"t = {self.sim_time_ns * 1e-9:.3f} s: counted late, not waited for until they send again"
+            )
+            self._waiting_for -= set(overdue)
+        self._advance_if_ready()
+
+    def _advance_if_ready(self) -> None:
+        """Integrate the next step once every robot waited for has sent its command, and
+        the pace allows it."""
+        if self.paused or self._step_published_at is None or not self._waiting_for <= self._arrived:
+            return
+        now = time.monotonic()
+        if now < self._next_due:
+            return  # the timer comes back for it
+        self._next_due = max(self._next_due + self._wall_per_tick, now - 0.1)  # catch up, within reason
+        self._tick()
+
+    def _publish_step(self) -> None:
+        """Lockstep: the current step's /clock and odometry, then wait for the commands."""
+        self._publish_clock()
+        for name in self._odom_pubs:
+            self._publish_odom(name)
+        self._arrived.clear()
+        self._resent = 0
+        self._waiting_for = set(self._odom_pubs) - self._late
+        self._step_published_at = time.monotonic()
 
     def _tick(self) -> None:
         if self.paused:
@@ -174,6 +276,9 @@ class Simulator(Node):
         self.world.step(self._substeps)
         self.sim_time_ns += self._tick_ns
         self._ticks += 1
+        if self.lockstep:
+            self._publish_step()
+            return
         self._publish_clock()
         if self._ticks % self._odom_every == 0:
             for name in self._odom_pubs:

@@ -7,21 +7,22 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Twist, Vector3
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ..node import LeanNode
 from ..params import declare, require_positive
 from ..pose import Pose, pose_subscribe
-from ..qos import PUBLISHER_DEPTH
+from ..qos import PUBLISHER_DEPTH, wait_for_subscribers
 from ..spin import log_published
 from ..unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 
 
-class Controller(Node):
+class Controller(LeanNode):
     """Base ROS node of the controller level.
 
     ROS parameter ``agent_id`` (int). Attribute ``current_pose`` is kept up to date
-    from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`.
+    from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`;
+    :meth:`on_pose` is called after each update.
     """
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
@@ -29,7 +30,12 @@ class Controller(Node):
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
         self.current_pose = Pose()
         if pos_handler is not None:
-            self.subscription = pose_subscribe(pos_handler, pos_topic or "odom", self, self.current_pose)
+            self.subscription = pose_subscribe(
+                pos_handler, pos_topic or "odom", self, self.current_pose, callback=self.on_pose
+            )
+
+    def on_pose(self) -> None:
+        """Called after each new pose (nothing by default)."""
 
 
 class UnicycleVelocityController(Controller):
@@ -39,6 +45,12 @@ class UnicycleVelocityController(Controller):
     ``linear_gain`` (k, default 0.5) and ``angular_gain`` (s, rad/s, default pi/8),
     clamped to ``max_linear_speed`` (m/s) and ``max_angular_speed`` (rad/s), which
     default to the TurtleBot3 Burger's 0.22 and 2.84.
+
+    ROS parameter ``lockstep`` (default false): each velocity is turned into a command
+    with the first odometry newer than the one the previous command used, waiting for
+    it if need be, so that step k's command uses step k's heading (the guidance's
+    velocity for step k can overtake step k's odometry on its way here). Otherwise the
+    latest odometry is used.
     """
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
@@ -59,13 +71,14 @@ class UnicycleVelocityController(Controller):
             linear_gain=gains["linear_gain"], angular_gain=gains["angular_gain"], limits=limits
         )
         self.rejected_velocities = 0
+        self.lockstep: bool = declare(self, "lockstep", False, "pair each velocity with the next odometry")
+        self._used_stamp: int | None = None  # stamp of the odometry the last command used
+        self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
         self.published: Counter[str] = Counter()
         self.publisher_ = self.create_publisher(Twist, "cmd_vel", PUBLISHER_DEPTH)
         self.create_subscription(Vector3, "velocity", self.control_callback, 10)
 
     def control_callback(self, msg: Vector3) -> None:
-        if self.current_pose.orientation is None:
-            return
         u = np.array([[msg.x, msg.y]])
         if not np.all(np.isfinite(u)):
             self.rejected_velocities += 1
@@ -73,6 +86,20 @@ class UnicycleVelocityController(Controller):
                 f"dropped a velocity with NaN/inf ({self.rejected_velocities} so far)", throttle_duration_sec=5.0
             )
             return
+        if self.lockstep and (self.current_pose.stamp_ns is None or self.current_pose.stamp_ns == self._used_stamp):
+            self._pending = u  # its odometry is still on the way
+            return
+        self._command(u)
+
+    def on_pose(self) -> None:
+        if self._pending is not None:
+            u, self._pending = self._pending, None
+            self._command(u)
+
+    def _command(self, u: np.ndarray) -> None:
+        if self.current_pose.orientation is None:
+            return
+        self._used_stamp = self.current_pose.stamp_ns
         v, w = self._si_to_uni(u, np.array([self.current_pose.yaw]))[0]
         self.send_input(v, w)
 
@@ -80,6 +107,8 @@ class UnicycleVelocityController(Controller):
         msg = Twist()
         msg.linear.x = float(v)
         msg.angular.z = float(w)
+        if self.lockstep and not self.published:  # the simulator waits for this first command
+            wait_for_subscribers(self.publisher_, 1, 1.0)
         self.publisher_.publish(msg)
         self.published[self.publisher_.topic_name] += 1
 

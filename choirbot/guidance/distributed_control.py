@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Vector3
+from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 
 from ..errors import ParameterError
 from ..formation import formation_velocity
 from ..params import declare, require_positive
-from ..qos import PUBLISHER_DEPTH
+from ..qos import PUBLISHER_DEPTH, wait_for_subscribers
 from ..spin import log_published
 from .guidance import Guidance
 
@@ -21,10 +23,16 @@ class DistributedControlGuidance(Guidance):
     """At ``update_frequency``: exchange positions, ``evaluate_velocity``, ``send_input``.
 
     Subclasses implement :meth:`evaluate_velocity`. A round waits at most
-    ``exchange_timeout_periods`` control periods (ROS parameter, default 10; wall time).
+    ``exchange_timeout_sec`` (ROS parameter, wall seconds; default 10 control periods).
     While any in-neighbour's data for the current round is missing the agent commands
     zero (it holds rather than act on stale positions), says so once, and resumes by
     itself when the data return.
+
+    With ``lockstep`` (see :class:`~choirbot.guidance.Guidance`) there is no timer: each
+    odometry message starts the round its stamp falls on, so every agent computes round
+    k from the positions of the simulator's step k (see :mod:`sim_bridge.simulator`;
+    its clock rate must be ``update_frequency``), and the round completes when the last
+    neighbour's data arrive, without blocking the executor.
 
     :param update_frequency: control rate (Hz), on the node's clock (sim time when
         ``use_sim_time`` is set); the default of the ROS parameter ``update_frequency``.
@@ -43,29 +51,71 @@ class DistributedControlGuidance(Guidance):
         self.update_frequency: float = require_positive(
             self, "update_frequency", declare(self, "update_frequency", float(update_frequency), "control rate (Hz)")
         )
-        periods = require_positive(
+        self.communicator.timeout_sec = require_positive(
             self,
-            "exchange_timeout_periods",
-            declare(self, "exchange_timeout_periods", 10.0, "longest wait for neighbours, in control periods"),
+            "exchange_timeout_sec",
+            declare(self, "exchange_timeout_sec", 10.0 / self.update_frequency, "longest wait for neighbours (wall s)"),
         )
-        self.communicator.timeout_sec = periods / self.update_frequency
         self.communicator.expected_shape = (3,)  # positions
         self._period_ns = round(1e9 / self.update_frequency)
+        self._last_round: int | None = None
         self.publisher_ = self.create_publisher(Vector3, input_topic, PUBLISHER_DEPTH)
         self.published: Counter[str] = Counter()
         self.holding: set[int] = set()
-        self.timer = self.create_timer(1.0 / self.update_frequency, self.control)
-        self.get_logger().info(f"Guidance {self.agent_id} started")
+        self._open_since: float | None = None  # lockstep: wall time the open round started
+        if self.lockstep:
+            self.communicator.on_receive = lambda: self._collect(final=False)
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self.create_timer(min(0.1, self.communicator.timeout_sec / 4), self._check_timeout, clock=steady)
+        else:
+            self.timer = self.create_timer(1.0 / self.update_frequency, self.control)
+        self.get_logger().info(f"Guidance {self.agent_id} started" + (" (lockstep)" if self.lockstep else ""))
 
     def control(self) -> None:
-        if self.current_pose.position is None:
+        """One round on the timer: a blocking exchange at the node's clock."""
+        round_number = self._new_round(self.get_clock().now().nanoseconds)
+        if round_number is not None:
+            data = self.communicator.neighbors_exchange(
+                self.current_pose.position, self.in_neighbors, self.out_neighbors, True, round_number=round_number
+            )
+            self._act(data)
+
+    def on_pose(self) -> None:
+        """Lockstep: a new odometry message opens the round its stamp falls on."""
+        round_number = self._new_round(self.current_pose.stamp_ns) if self.lockstep else None
+        if round_number is not None:
+            self.communicator.neighbors_send(
+                self.current_pose.position, self.out_neighbors, True, round_number=round_number
+            )
+            self._open_since = time.monotonic()
+            self._collect(final=False)
+
+    def _collect(self, final: bool) -> None:
+        """Lockstep: close the open round once its data are in (or ``final``: the wait ran out)."""
+        if self._open_since is None:
             return
-        # The round is the tick of the shared clock, the same number at every agent.
-        now_ns = self.get_clock().now().nanoseconds
+        data = self.communicator.round_result(self.in_neighbors, final)
+        if data is not None:
+            self._open_since = None
+            self._act(data)
+
+    def _check_timeout(self) -> None:
+        if self._open_since is not None and time.monotonic() - self._open_since > self.communicator.timeout_sec:
+            self._collect(final=True)
+
+    def _new_round(self, now_ns: int) -> int | None:
+        """The round at sim time ``now_ns`` (the tick of the shared clock, the same number
+        at every agent), or None when there is no pose yet or the round is done."""
+        if self.current_pose.position is None:
+            return None
         round_number = (now_ns + self._period_ns // 2) // self._period_ns
-        data = self.communicator.neighbors_exchange(
-            self.current_pose.position, self.in_neighbors, self.out_neighbors, True, round_number=round_number
-        )
+        if round_number == self._last_round:
+            return None  # odometry faster than the control rate, or a repeated tick
+        self._last_round = round_number
+        return round_number
+
+    def _act(self, data: dict[int, np.ndarray]) -> None:
+        """Command the law's velocity, or zero while any neighbour's data are missing."""
         missing = set(self.in_neighbors) - set(data)
         if missing != self.holding:
             self._report_holding(missing)
@@ -87,6 +137,8 @@ class DistributedControlGuidance(Guidance):
         if not np.all(np.isfinite(u)):
             self.get_logger().error(f"law returned a non-finite velocity {u}; commanding zero")
             u = np.zeros(3)
+        if self.lockstep and not self.published:  # the first command must reach the controller
+            wait_for_subscribers(self.publisher_, 1, self.communicator.timeout_sec)
         self.publisher_.publish(Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])))
         self.published[self.publisher_.topic_name] += 1
 

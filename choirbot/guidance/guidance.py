@@ -4,20 +4,21 @@ from __future__ import annotations
 
 from typing import Any
 
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..communicator import Communicator
 from ..errors import ParameterError
+from ..node import LeanNode
 from ..params import declare
 from ..pose import Pose, pose_subscribe
 
 
-class Guidance(Node):
+class Guidance(LeanNode):
     """Base ROS node of the guidance level (extend it, do not instantiate it).
 
     ROS parameters (read-only): ``agent_id`` (int, 0..N-1), ``N`` (int, team size),
-    ``in_neigh`` and ``out_neigh`` (lists of agent ids).
+    ``in_neigh`` and ``out_neigh`` (lists of agent ids); ``lockstep`` (bool, default
+    false: compute on each simulator step's data rather than on a timer).
 
     Attributes: ``agent_id``, ``n_agents``, ``in_neighbors``, ``out_neighbors``,
     ``current_pose`` (:class:`~choirbot.Pose`), ``communicator``.
@@ -39,11 +40,18 @@ class Guidance(Node):
         self.out_neighbors: list[int] = list(
             declare(self, "out_neigh", Parameter.Type.INTEGER_ARRAY, "ids this agent sends to", read_only=True)
         )
+        self.lockstep: bool = declare(self, "lockstep", False, "compute on each simulator step's odometry")
         self._check_ids()
         self.current_pose = Pose()
         if pos_handler is not None:
-            self.subscription = pose_subscribe(pos_handler, pos_topic or "odom", self, self.current_pose)
-        self.communicator = Communicator(self, self.agent_id, self.in_neighbors)
+            self.subscription = pose_subscribe(
+                pos_handler, pos_topic or "odom", self, self.current_pose, callback=self.on_pose
+            )
+        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, blocking=not self.lockstep)
+
+    def on_pose(self) -> None:
+        """Called after each new pose; subclasses that compute on data rather than on a
+        timer override it."""
 
     def destroy_node(self) -> None:
         if getattr(self, "communicator", None) is not None:

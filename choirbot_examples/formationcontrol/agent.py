@@ -6,7 +6,7 @@ Two ways to start it:
   read their sections, ``/agent_i/guidance`` and ``/agent_i/controller``);
 - from a scenario file, on any machine of the team:
   ``--scenario FILE --id 3 [--id 4 ...]`` (parameters computed from the scenario, as the
-  orchestrator does; each agent spins in an executor of its own). ``--with-simulator``
+  orchestrator does; one executor carries them all, in lockstep). ``--with-simulator``
   also hosts the simulator in this process (the ``single`` layout).
 """
 
@@ -21,33 +21,32 @@ from rclpy.utilities import remove_ros_args
 
 from choirbot.errors import ChoirbotError
 from choirbot.scenario import load_scenario
-from choirbot.spin import NodeFactory, run_node_groups, run_nodes
+from choirbot.spin import NodeFactory, run_nodes
 
 from . import make_controller, make_guidance
 from .parameters import node_parameters
 
 
-def scenario_groups(args: argparse.Namespace) -> list[list[NodeFactory]]:
-    """One group (guidance, controller) per requested agent, plus the simulator if asked."""
+def scenario_nodes(args: argparse.Namespace) -> list[NodeFactory]:
+    """Guidance and controller of each requested agent, plus the simulator if asked; all
+    in lockstep, so one executor carries them all."""
     scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
     params = node_parameters(scenario)
-    groups: list[list[NodeFactory]] = []
+    nodes: list[NodeFactory] = []
     if args.with_simulator:
         from sim_bridge.simulator import Simulator
 
-        groups.append([Simulator])
+        nodes.append(Simulator)
     if len(set(args.id)) != len(args.id):
         raise ChoirbotError(f"--id lists an agent twice: {args.id}; each agent must run once")
     for i in args.id:
         if not 0 <= i < scenario.n:
             raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")
         ns = scenario.namespaces[i]
-        group = []
         for make, node in ((make_guidance, "guidance"), (make_controller, "controller")):
             overrides = [Parameter(k, value=v) for k, v in params[f"/{ns}/{node}"].items()]
-            group.append(partial(make, namespace=ns, parameter_overrides=overrides))
-        groups.append(group)
-    return groups
+            nodes.append(partial(make, namespace=ns, parameter_overrides=overrides))
+    return nodes
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,11 +65,11 @@ def main(argv: list[str] | None = None) -> int:
     if not args.id and not args.with_simulator:
         parser.error("give at least one --id (or --with-simulator)")
     try:
-        groups = scenario_groups(args)
+        nodes = scenario_nodes(args)
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    return run_node_groups(groups, argv)
+    return run_nodes(nodes, argv)
 
 
 if __name__ == "__main__":

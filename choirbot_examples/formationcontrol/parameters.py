@@ -2,27 +2,53 @@
 
 This is what the seed's launch file passes to each node; the orchestrator writes it as
 a standard ``--params-file``, and ``choirbot_formationcontrol_agent --scenario`` uses
-it directly.
+it directly. Runs are in lockstep: the simulator's clock ticks at the guidance rate,
+and waits for every robot's command before each step.
 """
 
 from __future__ import annotations
 
+import math
+
 from choirbot.scenario import FormationScenario
 
+#: Physics steps per sim second, at least (a whole number of them per clock step).
+PHYSICS_RATE_HZ = 200.0
+#: Wall seconds an agent waits for a neighbour's round before it holds, and (longer)
+#: the simulator for a robot's command before it counts the robot late. Generous:
+#: under lockstep sim time stands still meanwhile, and on a loaded machine a round can
+#: take a while; a lost neighbour costs it once, not every round.
+EXCHANGE_TIMEOUT_SEC = 1.0
+LOCKSTEP_TIMEOUT_SEC = 2.0
 
-def node_parameters(scenario: FormationScenario, real_time_factor: float = 1.0) -> dict[str, dict]:
-    params: dict[str, dict] = {"/simulator": {"paused": True, "real_time_factor": float(real_time_factor)}}
+
+def node_parameters(scenario: FormationScenario, real_time_factor: float = 0.0) -> dict[str, dict]:
+    """``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go)."""
+    rate = float(scenario.guidance_rate_hz)
+    params: dict[str, dict] = {
+        "/simulator": {
+            "paused": True,
+            "lockstep": True,
+            "lockstep_timeout_sec": LOCKSTEP_TIMEOUT_SEC,
+            "real_time_factor": float(real_time_factor),
+            "clock_rate_hz": rate,
+            "physics_rate_hz": rate * max(1, math.ceil(PHYSICS_RATE_HZ / rate)),
+            "mode": scenario.simulator_mode,
+        }
+    }
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
         params[f"/{ns}/guidance"] = {
-            "use_sim_time": True,
+            "use_sim_time": False,
+            "lockstep": True,
             "agent_id": i,
             "N": scenario.n,
             "in_neigh": in_neigh,
             "out_neigh": out_neigh,
             "weights": [float(w) for w in scenario.weights[i]],
-            "update_frequency": float(scenario.guidance_rate_hz),
+            "update_frequency": rate,
             "gain": float(scenario.gain),
+            "exchange_timeout_sec": EXCHANGE_TIMEOUT_SEC,
         }
-        params[f"/{ns}/controller"] = {"use_sim_time": True, "agent_id": i}
+        params[f"/{ns}/controller"] = {"use_sim_time": False, "lockstep": True, "agent_id": i}
     return params

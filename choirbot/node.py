@@ -1,0 +1,38 @@
+"""The base of the toolbox's nodes: an rclpy Node with a smaller wait set.
+
+rclpy gives every publisher and subscription two QoS-event handlers (incompatible QoS,
+incompatible type) that join the executor's wait set, which rclpy rebuilds on every
+wake-up: in a lockstep run that rebuilding, not the control law, was what limited the
+speed (``scripts/bench_formation.py``). The toolbox's nodes create theirs without
+them; QoS is still checked where it matters (the orchestrator's graph check, and
+``choirbot topic info -v`` shows every endpoint's profile). Parameter services are
+kept, so ``ros2 param`` works on every node.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+
+class LeanNode(Node):
+    """:class:`rclpy.node.Node` whose publishers and subscriptions (rclpy's own
+    /parameter_events and /clock included) have no default event handlers unless asked."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("start_parameter_services", False)
+        overrides = list(kwargs.get("parameter_overrides") or [])
+        overrides.append(Parameter("start_type_description_service", value=False))
+        kwargs["parameter_overrides"] = overrides
+        super().__init__(*args, **kwargs)
+
+    def create_publisher(self, *args: Any, **kwargs: Any):
+        kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))
+        return super().create_publisher(*args, **kwargs)
+
+    def create_subscription(self, *args: Any, **kwargs: Any):
+        kwargs.setdefault("event_callbacks", SubscriptionEventCallbacks(use_default_callbacks=False))
+        return super().create_subscription(*args, **kwargs)
