@@ -20,6 +20,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from builtin_interfaces.msg import Time
 from choirbot_interfaces.msg import NeighborData
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -124,8 +125,10 @@ class Communicator:
         singleton: bool = True,
         *,
         round_number: int | None = None,
+        stamp_ns: int | None = None,
     ) -> None:
-        """Start a round: publish its data (arguments as for :meth:`neighbors_exchange`).
+        """Start a round: publish its data (arguments as for :meth:`neighbors_exchange`),
+        stamped ``stamp_ns`` (default: now, on the owner's clock).
 
         The first time, it waits (at most ``timeout_sec``) until every out-neighbour's
         subscription is matched, so that the first round is not lost to discovery.
@@ -137,7 +140,8 @@ class Communicator:
         if not self._matched:
             self._matched = True
             wait_for_subscribers(self._publisher, len(out_neighbors), self.timeout_sec)
-        stamp = self._owner.get_clock().now().to_msg()
+        now = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
+        stamp = Time(sec=now // 10**9, nanosec=now % 10**9)
         if singleton:
             self._publisher.publish(self._message(np.asarray(data, dtype=float), -1, stamp))
             self.published[self._publisher.topic_name] += 1

@@ -50,7 +50,8 @@ LATE_PREFIX = "lockstep late steps: "
 #: have not answered it.
 RESEND_SEC = 0.25
 
-CLOCK_QOS = QoSProfile(depth=10, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)  # late joiners: latest time
+# Late joiners get the latest time; as for every topic, 100 samples kept for retransmission.
+CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
 class Simulator(LeanNode):

@@ -38,7 +38,8 @@ def test_types_by_name_and_messages_as_data():
 
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
-    """A flagship run kept going (tolerance it cannot reach) while the CLI looks at it.
+    """A flagship run kept going (tolerance it cannot reach), paced to the wall clock
+    (``--rtf 1``), while the CLI looks at it.
 
     It runs while other tests start runs of their own, so it claims a DDS domain of its
     own (no ROS_DOMAIN_ID given); the CLI joins it with ``--run``.
@@ -47,7 +48,7 @@ def live_run(tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     proc = subprocess.Popen(
         [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out),
-         "--tol", "1e-6", "--duration", "300"],
+         "--tol", "1e-6", "--duration", "300", "--rtf", "1"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
     )  # fmt: skip
     for line in proc.stdout:
@@ -95,7 +96,7 @@ def test_topic_hz_reports_the_odom_rate(live_run):
     out = cli(live_run, "topic", "hz", "/agent_0/odom", "--use-sim-time", "--max-reports", "3")
     rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", out)]
     assert len(rates) == 3
-    assert rates[-1] == pytest.approx(50.0, rel=0.10)  # odom_rate_hz, in sim time
+    assert rates[-1] == pytest.approx(100.0, rel=0.10)  # lockstep: every step of the 100 Hz clock, in sim time
 
 
 def test_topic_bw_reports_bytes(live_run):

@@ -75,7 +75,8 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert output.startswith("rigidity at the target: rank 8 of 9 (2N-3) with 9 edges: NOT infinitesimally rigid")
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["complete"] and metrics["converged"]
-    assert metrics["processes"] == 8
+    assert metrics["processes"] == 2  # this one, and the simulator with every agent's nodes
+    assert metrics["performance"]["guidance_rate_hz"] == pytest.approx(100.0, abs=1.0)  # lockstep: every step
     assert metrics["rigidity"] == {"rank": 8, "required": 9, "edges": 9, "rigid": False}
     assert metrics["final_max_edge_error_m"] <= 0.05
     assert len(metrics["final_edge_errors_m"]) == 9
@@ -93,7 +94,7 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert_nothing_left(out)
 
 
-@pytest.mark.parametrize("layout", ["single", "per-node"])
+@pytest.mark.parametrize("layout", ["per-agent", "per-node"])
 def test_flagship_converges_in_other_layouts(tmp_path, layout):
     out = tmp_path / "run"
     with orchestrator(out, "--layout", layout) as proc:
@@ -102,7 +103,7 @@ def test_flagship_converges_in_other_layouts(tmp_path, layout):
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
     assert metrics["layout"] == layout
-    assert metrics["processes"] == {"single": 2, "per-node": 14}[layout]
+    assert metrics["processes"] == {"per-agent": 8, "per-node": 14}[layout]
     assert_nothing_left(out)
 
 
@@ -130,7 +131,7 @@ def test_invalid_scenario_fails_before_anything_starts(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize("flag", ["--tol", "--duration", "--rtf"])
+@pytest.mark.parametrize("flag", ["--tol", "--duration", "--rate"])
 def test_non_positive_options_are_refused(flag):
     out = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "run_formation.py"), flag, "0"], capture_output=True, text=True
@@ -139,11 +140,20 @@ def test_non_positive_options_are_refused(flag):
     assert f"{flag} must be positive, got 0.0" in out.stderr
 
 
+@pytest.mark.parametrize("value", ["0", "-1", "fast", "inf"])
+def test_rtf_is_max_or_a_positive_number(value):
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--rtf", value], capture_output=True, text=True
+    )
+    assert out.returncode == 2
+    assert f"argument --rtf: must be 'max' or a positive number, got '{value}'" in out.stderr
+
+
 def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
     out = tmp_path / "run"
     with orchestrator(out) as proc:
         for line in proc.stdout:
-            if "t =    1." in line:  # running, one sim second in
+            if " t = " in line:  # running: the first progress line
                 break
         assert proc.poll() is None, "the run ended before it could be interrupted"
         proc.send_signal(signal.SIGTERM)
@@ -159,7 +169,7 @@ def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
 
 def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path):
     out = tmp_path / "run"
-    with orchestrator(out, "--kill-agent", "3", "--at", "5", "--duration", "10") as proc:
+    with orchestrator(out, "--layout", "per-agent", "--kill-agent", "3", "--at", "5", "--duration", "10") as proc:
         output, _ = proc.communicate(timeout=240)
     assert proc.returncode == 1, output  # agent 3 is gone: the hexagon cannot form
     assert "fault report: agent_3 killed at t = 5.0" in output, output
@@ -178,9 +188,9 @@ def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path):
 
 def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
     out = tmp_path / "run"
-    with orchestrator(out) as proc:
+    with orchestrator(out, "--layout", "per-agent") as proc:
         for line in proc.stdout:
-            if "t =    1." in line:
+            if " t = " in line:
                 break
         pid = subprocess.run(
             ["pgrep", "-f", f"__ns:=/agent_2 --params-file {out}"], capture_output=True, text=True
@@ -198,9 +208,9 @@ def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
 
 def test_keep_going_reports_a_crash_and_runs_on(tmp_path):
     out = tmp_path / "run"
-    with orchestrator(out, "--keep-going", "--duration", "4") as proc:
+    with orchestrator(out, "--layout", "per-agent", "--keep-going", "--duration", "4") as proc:
         for line in proc.stdout:
-            if "t =    1." in line:
+            if " t = " in line:
                 break
         pid = subprocess.run(["pgrep", "-f", f"__ns:=/agent_5 --params-file {out}"], capture_output=True, text=True)
         subprocess.run(["kill", "-9", pid.stdout.split()[0]], check=True)

@@ -85,7 +85,11 @@ class DistributedControlGuidance(Guidance):
         round_number = self._new_round(self.current_pose.stamp_ns) if self.lockstep else None
         if round_number is not None:
             self.communicator.neighbors_send(
-                self.current_pose.position, self.out_neighbors, True, round_number=round_number
+                self.current_pose.position,
+                self.out_neighbors,
+                True,
+                round_number=round_number,
+                stamp_ns=self.current_pose.stamp_ns,
             )
             self._open_since = time.monotonic()
             self._collect(final=False)

@@ -3,7 +3,9 @@
 This is what the seed's launch file passes to each node; the orchestrator writes it as
 a standard ``--params-file``, and ``choirbot_formationcontrol_agent --scenario`` uses
 it directly. Runs are in lockstep: the simulator's clock ticks at the guidance rate,
-and waits for every robot's command before each step.
+and waits for every robot's command before each step. The agents' nodes then compute
+from the stamps of their data, not from /clock: they do not subscribe to it
+(``use_sim_time`` false), which saves a callback per node and step.
 """
 
 from __future__ import annotations

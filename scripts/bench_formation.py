@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""Benchmark formation runs of N = 6, 24, 100 robots against the numpy limit.
+
+For each team it runs the real orchestrator (``run_formation.py``: the seed's hexagon
+for N = 6, a generated grid otherwise, default layout, ``--rtf max``), then, in this
+process right after it, integrates the same law on the same unicycles in plain numpy
+for the same sim time (:func:`choirbot.integrators.simulate_formation`). Machines here
+are shared and noisy, so every figure is measured side by side in one invocation, and
+the ratio to the numpy limit is the comparable number.
+
+Prints a table (wall and sim time, real-time factor, achieved guidance rate, messages
+per second, CPU, ratio to the limit) and writes ``bench.json`` and ``scaling.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+
+from choirbot.integrators import simulate_formation
+from choirbot.scenario import load_scenario
+from choirbot.unicycle import create_si_to_uni_map
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def run_team(n: int, folder: Path) -> dict:
+    """One orchestrated run; its metrics (``metrics.json``) and its exit code."""
+    team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
+    argv = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(folder), *team]
+    started = time.monotonic()
+    proc = subprocess.run([*argv, "--startup-timeout", "300"], capture_output=True, text=True)
+    metrics = json.loads((folder / "metrics.json").read_text())
+    metrics["exit_code"], metrics["orchestrator_wall_s"] = proc.returncode, time.monotonic() - started
+    if proc.returncode != 0:
+        print(proc.stdout[-2000:], proc.stderr[-2000:], sep="\n", file=sys.stderr)
+    return metrics
+
+
+def numpy_limit(folder: Path, sim_time_s: float) -> tuple[float, np.ndarray]:
+    """Wall time of the numpy closed loop over ``sim_time_s``, and its final positions."""
+    scenario = load_scenario(folder / "scenario.yaml")
+    poses = np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws])
+    started = time.perf_counter()
+    out = simulate_formation(
+        poses,
+        scenario.weights,
+        scenario.gain,
+        create_si_to_uni_map(),
+        duration_sec=sim_time_s,
+        control_period_sec=1.0 / scenario.guidance_rate_hz,
+    )
+    return time.perf_counter() - started, out[-1, :, :2]
+
+
+def measure(n: int, folder: Path) -> dict:
+    m = run_team(n, folder)
+    perf = m["performance"]
+    scenario = load_scenario(folder / "scenario.yaml")
+    limit_s, limit_final = numpy_limit(folder, perf["sim_time_s"])
+    final = np.array(m["final_positions_m"])
+    return {
+        "N": n,
+        "scenario": m["scenario"],
+        "simulator_mode": scenario.simulator_mode,
+        "guidance_rate_nominal_hz": scenario.guidance_rate_hz,
+        "converged": m.get("converged", False) and m["exit_code"] == 0,
+        "convergence_time_s": m.get("convergence_time_s"),
+        "startup_wall_s": m.get("startup_wall_time_s"),
+        "run_wall_s": m["wall_time_s"],
+        **perf,
+        "cpu_cores": round(perf["cpu_s"] / m["wall_time_s"], 2),
+        "numpy_limit_wall_s": round(limit_s, 4),
+        "ratio_to_numpy_limit": round(perf["stepping_wall_time_s"] / limit_s, 1),
+        # Kinematic runs integrate exactly what the limit integrates; dynamic ones add wheels.
+        "max_deviation_from_limit_m": float(np.abs(final - limit_final).max()),
+    }
+
+
+COLUMNS = (
+    ("N", "N", "{}"),
+    ("mode", "simulator_mode", "{}"),
+    ("conv", "converged", "{}"),
+    ("sim s", "sim_time_s", "{:.1f}"),
+    ("wall s", "stepping_wall_time_s", "{:.1f}"),
+    ("start-up s", "startup_wall_s", "{:.1f}"),
+    ("RTF", "real_time_factor", "{:.2f}"),
+    ("guidance Hz", "guidance_rate_hz", "{:.1f}"),
+    ("msgs/s", "messages_per_wall_s", "{:.0f}"),
+    ("CPU cores", "cpu_cores", "{:.2f}"),
+    ("numpy s", "numpy_limit_wall_s", "{:.3f}"),
+    ("x limit", "ratio_to_numpy_limit", "{:.0f}"),
+    ("vs limit m", "max_deviation_from_limit_m", "{:.2g}"),
+)
+
+
+def table(rows: list[dict]) -> str:
+    cells = [[name for name, _, _ in COLUMNS]]
+    cells += [[fmt.format(row[key]) if row[key] is not None else "-" for _, key, fmt in COLUMNS] for row in rows]
+    widths = [max(len(r[k]) for r in cells) for k in range(len(COLUMNS))]
+    return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in cells)
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = [r["N"] for r in rows]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
+    left.loglog(n, [r["stepping_wall_time_s"] / r["sim_time_s"] for r in rows], "o-", label="ROS 2 run")
+    left.loglog(n, [r["numpy_limit_wall_s"] / r["sim_time_s"] for r in rows], "s--", label="numpy limit")
+    left.set(xlabel="robots N", ylabel="wall seconds per sim second", title="cost of a sim second")
+    left.legend()
+    right.semilogx(n, [r["real_time_factor"] for r in rows], "o-")
+    for r in rows:
+        right.annotate(f"{r['guidance_rate_nominal_hz']:g} Hz, {r['simulator_mode']}", (r["N"], r["real_time_factor"]))
+    right.axhline(1.0, color="grey", lw=0.8)
+    right.set(xlabel="robots N", ylabel="real-time factor", title="speed of the ROS 2 run (--rtf max)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--robots", type=int, nargs="+", default=[6, 24, 100], metavar="N", help="team sizes")
+    parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
+    args = parser.parse_args(argv)
+    out = args.out or Path("results") / datetime.now().strftime("bench-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for n in args.robots:
+        print(f"N = {n} ...", flush=True)
+        rows.append(measure(n, out / f"N{n}"))
+    print(table(rows))
+    (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
+    plot(rows, out / "scaling.png")
+    print(f"results: {out}/bench.json, {out}/scaling.png")
+    return 0 if all(r["converged"] for r in rows) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,197 @@
+"""Lockstep simulation: the clock waits for every robot, and runs repeat exactly.
+
+In-process tests drive the real simulator and controller over DDS; the last one runs
+the real orchestrator twice, once beside processes that keep both cores busy.
+"""
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from choirbot_interfaces.srv import SpawnRobot
+from conftest import spin_until
+from geometry_msgs.msg import Twist, Vector3
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from std_srvs.srv import Empty
+from test_run_formation import orchestrator
+
+from choirbot.controller import UnicycleVelocityController
+from choirbot.formation import rigidity
+from choirbot.pose import read_odometry
+from choirbot.scenario import team_scenario
+from sim_bridge.simulator import Simulator
+
+
+def stamp_ns(msg) -> int:
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
+@pytest.fixture
+def lockstep_world(context, executor):
+    """A paused lockstep simulator with robots a and b, and a test node on their topics."""
+    sim = Simulator(
+        context=context,
+        parameter_overrides=[
+            Parameter("paused", value=True),
+            Parameter("lockstep", value=True),
+            Parameter("real_time_factor", value=0.0),
+            Parameter("lockstep_timeout_sec", value=1.0),
+        ],
+    )
+    node = Node("lockstep_test", context=context)
+    executor.add_node(sim)
+    executor.add_node(node)
+    client = node.create_client(SpawnRobot, "/spawn_robot")
+    spin_until(executor, client.service_is_ready, 10.0, "/spawn_robot")
+    for name, x in (("a", 0.0), ("b", 2.0)):
+        future = client.call_async(SpawnRobot.Request(robot_namespace=name, x=x, y=0.0, yaw=0.0))
+        spin_until(executor, future.done, 10.0, f"spawning {name}")
+        assert future.result().success
+    odoms: dict[str, list[Odometry]] = {"a": [], "b": []}
+    pubs = {}
+    for name in odoms:
+        node.create_subscription(Odometry, f"/{name}/odom", odoms[name].append, 100)
+        pubs[name] = node.create_publisher(Twist, f"/{name}/cmd_vel", 100)
+        spin_until(executor, lambda p=pubs[name]: p.get_subscription_count() > 0, 10.0, "cmd_vel matched")
+    spin_until(executor, lambda: sim.count_subscribers("/a/odom") > 0 and sim.count_subscribers("/b/odom") > 0,
+               10.0, "odom matched")  # fmt: skip
+    unpause = node.create_client(Empty, "/unpause_physics")
+    future = unpause.call_async(Empty.Request())
+    spin_until(executor, future.done, 10.0, "unpause")
+    yield sim, odoms, pubs
+    sim.destroy_node()
+    node.destroy_node()
+
+
+def command(pub, v: float) -> None:
+    msg = Twist()
+    msg.linear.x = v
+    pub.publish(msg)
+
+
+def test_the_clock_waits_for_every_robot_then_counts_the_late_one(lockstep_world, executor):
+    sim, odoms, pubs = lockstep_world
+    spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
+    assert stamp_ns(odoms["a"][0]) == 0
+    for step in range(1, 4):  # both robots answer: one step each time, never more
+        command(pubs["a"], 0.1)
+        command(pubs["b"], 0.1)
+        spin_until(executor, lambda s=step: stamp_ns(odoms["a"][-1]) == s * 10**7, 5.0, f"step {step}")
+        assert sim.sim_time_ns == step * 10**7
+    command(pubs["a"], 0.1)  # b stays silent: no step, until b is counted late after 1 s of wall time
+    started = time.monotonic()
+    spin_until(executor, lambda: sim.sim_time_ns == 4 * 10**7, 5.0, "the step after b's timeout")
+    assert time.monotonic() - started > 0.9
+    assert sim.late_steps == {"b": 1}
+    command(pubs["a"], 0.1)  # b is no longer waited for: a alone drives the clock now ...
+    spin_until(executor, lambda: sim.sim_time_ns == 5 * 10**7, 2.0, "a step without b")
+    command(pubs["b"], 0.1)  # ... until b's commands come back
+    spin_until(executor, lambda: "b" not in sim._late, 2.0, "b waited for again")
+
+
+def test_a_step_is_sent_again_to_a_robot_that_did_not_answer_it(lockstep_world, executor):
+    _, odoms, pubs = lockstep_world
+    spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
+    command(pubs["a"], 0.0)  # b does not answer: its step-0 odometry comes again, same stamp
+    spin_until(executor, lambda: len(odoms["b"]) >= 2, 2.0, "the resent odometry")
+    assert stamp_ns(odoms["b"][1]) == stamp_ns(odoms["b"][0]) == 0
+    assert len(odoms["a"]) == 1  # a answered: nothing resent to it
+
+
+def test_lockstep_controller_pairs_each_velocity_with_its_steps_odometry(context, executor):
+    """A velocity that overtakes its step's odometry waits for it, and uses its heading."""
+    controller = UnicycleVelocityController(
+        "pubsub", "odom", context=context,
+        parameter_overrides=[Parameter("agent_id", value=0), Parameter("lockstep", value=True)],
+    )  # fmt: skip
+    node = Node("pairing_test", context=context)
+    executor.add_node(controller)
+    executor.add_node(node)
+    commands: list[Twist] = []
+    node.create_subscription(Twist, "cmd_vel", commands.append, 10)
+    odom_pub = node.create_publisher(Odometry, "odom", 10)
+    vel_pub = node.create_publisher(Vector3, "velocity", 10)
+    for pub in (odom_pub, vel_pub):
+        spin_until(executor, lambda p=pub: p.get_subscription_count() > 0, 10.0, "controller subscribed")
+
+    def odom(step: int, yaw: float) -> None:
+        msg = Odometry()
+        msg.header.stamp.nanosec = step * 10**7
+        msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        odom_pub.publish(msg)
+
+    odom(0, 0.0)
+    spin_until(executor, lambda: controller.current_pose.stamp_ns == 0, 5.0, "odometry of step 0")
+    vel_pub.publish(Vector3(x=0.1))
+    spin_until(executor, lambda: len(commands) == 1, 5.0, "step 0's command")
+    assert commands[0].linear.x > 0 and abs(commands[0].angular.z) < 1e-9  # heading along u
+    vel_pub.publish(Vector3(x=0.1))  # step 1's velocity, before step 1's odometry
+    deadline = time.monotonic() + 0.3
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    assert len(commands) == 1, "a command was computed from the previous step's heading"
+    odom(1, math.pi / 2)  # now facing +y: u along +x is 90 degrees to the right
+    spin_until(executor, lambda: len(commands) == 2, 5.0, "step 1's command")
+    assert commands[1].angular.z < 0
+    controller.destroy_node()
+    node.destroy_node()
+
+
+def test_odometry_is_read_from_its_serialized_form_exactly():
+    rng = np.random.default_rng(0)
+    for frame, child in (("odom", "base_footprint"), ("", ""), ("a", "bc"), ("abcdefg", "x" * 13)):
+        msg = Odometry()
+        msg.header.frame_id, msg.child_frame_id = frame, child
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345
+        values = rng.normal(size=13)
+        p, q = msg.pose.pose.position, msg.pose.pose.orientation
+        p.x, p.y, p.z, q.x, q.y, q.z, q.w = values[:7]
+        lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
+        lin.x, lin.y, lin.z, ang.x, ang.y, ang.z = values[7:]
+        msg.pose.covariance = rng.normal(size=36).tolist()
+        msg.twist.covariance = rng.normal(size=36).tolist()
+        stamp, got = read_odometry(serialize_message(msg))
+        assert stamp == 12 * 10**9 + 345
+        np.testing.assert_array_equal(got, values)
+
+
+TEAMS = [(24, "grid4x6", "dynamic", 100.0), (100, "grid10x10", "kinematic", 10.0), (7, "polygon7", "dynamic", 100.0)]
+
+
+@pytest.mark.parametrize("n, name, mode, rate", TEAMS)
+def test_team_of_n_robots_is_one_option_away(n, name, mode, rate):
+    scenario = team_scenario(n)
+    assert (scenario.n, scenario.name, scenario.simulator_mode, scenario.guidance_rate_hz) == (n, name, mode, rate)
+    assert rigidity(scenario.target, scenario.weights)["rigid"]
+    assert scenario.adjacency.sum(axis=1).max() <= 6
+
+
+def cpu_hogs(count: int) -> list[subprocess.Popen]:
+    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+
+
+def test_two_flagship_runs_one_beside_a_cpu_hog_end_in_the_same_place(tmp_path):
+    finals = {}
+    for name in ("idle", "loaded"):
+        hogs = cpu_hogs(2) if name == "loaded" else []
+        try:
+            with orchestrator(tmp_path / name) as proc:
+                output, _ = proc.communicate(timeout=300)
+        finally:
+            for hog in hogs:
+                hog.kill()
+                hog.wait()
+        assert proc.returncode == 0, output
+        metrics = json.loads((tmp_path / name / "metrics.json").read_text())
+        assert metrics["performance"]["late_steps"] == {}, output
+        finals[name] = (metrics["sim_time_s"], np.array(metrics["final_positions_m"]))
+    (t_idle, idle), (t_loaded, loaded) = finals["idle"], finals["loaded"]
+    assert t_idle == t_loaded
+    assert np.abs(idle - loaded).max() <= 1e-9, (idle, loaded)
