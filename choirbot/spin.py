@@ -17,6 +17,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 
 from .errors import ChoirbotError
+from .executor import LeanExecutor
 
 NodeFactory = Callable[[], Node]
 
@@ -53,11 +54,12 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -
         print(f"error: cannot start ROS: {exc}".splitlines()[0], file=sys.stderr)
         return 2
     nodes: list[Node] = []
-    executor = SingleThreadedExecutor()
+    executor: SingleThreadedExecutor | None = None
     try:
-        for factory in factories:
-            nodes.append(factory())
-            executor.add_node(nodes[-1])
+        nodes.extend(factory() for factory in factories)
+        executor = LeanExecutor() if all(LeanExecutor.supports(n) for n in nodes) else SingleThreadedExecutor()
+        for node in nodes:
+            executor.add_node(node)
         executor.spin()
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -69,7 +71,8 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -
             rclpy.try_shutdown()
         except _rclpy.RCLError:  # rclpy's signal handler shut the context down at the same moment
             pass
-        executor.shutdown(timeout_sec=0)
+        if executor is not None:
+            executor.shutdown(timeout_sec=0)
         for node in nodes:
             node.destroy_node()
     return 0

@@ -267,13 +267,15 @@ class Run:
         spawn = self.monitor.create_client(SpawnRobot, "/spawn_robot")
         self.spin_until(spawn.service_is_ready, timeout, "the simulator's /spawn_robot service")
         # One service call per robot, as choirbot_turtlebot_spawner makes (a process each
-        # would cost a second of CPU per robot).
-        futures = [
-            spawn.call_async(SpawnRobot.Request(robot_namespace=ns, x=float(p[0]), y=float(p[1]), yaw=float(yaw)))
-            for ns, p, yaw in zip(
-                self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws, strict=True
-            )
-        ]
+        # would cost a second of CPU per robot); a few at a time, as the client's request
+        # writer keeps only its last 10 (the services' default QoS).
+        futures: list = []
+        for ns, p, yaw in zip(
+            self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws, strict=True
+        ):
+            self.spin_until(lambda: sum(not f.done() for f in futures) < 5, timeout, "the robots to spawn")
+            request = SpawnRobot.Request(robot_namespace=ns, x=float(p[0]), y=float(p[1]), yaw=float(yaw))
+            futures.append(spawn.call_async(request))
         self.spin_until(lambda: all(f.done() for f in futures), timeout, "the robots to spawn")
         refused = [f.result().message for f in futures if not f.result().success]
         if refused:

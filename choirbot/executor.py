@@ -1,0 +1,129 @@
+"""A single-threaded executor that costs less per callback than rclpy's.
+
+In a lockstep run every step is a chain of some fifty callbacks, and rclpy's
+``SingleThreadedExecutor`` spent half the process's time on its own machinery: it
+rebuilds the wait set from every node's entities at each wake-up and wraps each
+callback in a Task. This executor rebuilds the wait set only when the executor's guard
+condition says the set of entities changed (rclpy triggers it on every create and
+destroy), and calls callbacks directly. It serves subscriptions, timers, services,
+clients and guard conditions with their default semantics; nodes with waitables (QoS
+event handlers, actions) need rclpy's executors. ``scripts/bench_formation.py``
+measures what it buys.
+"""
+
+from __future__ import annotations
+
+from contextlib import ExitStack
+
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.subscription import Subscription
+
+
+class LeanExecutor(SingleThreadedExecutor):
+    """Drop-in for :class:`rclpy.executors.SingleThreadedExecutor` in :func:`spin` and
+    :func:`spin_once` (see the module docstring)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self._stack: ExitStack | None = None  # the entities' handles, held while they are in the wait set
+        self._entities: tuple = ()
+        self._wait_set = None
+
+    @staticmethod
+    def supports(node: Node) -> bool:
+        return not list(node.waitables)
+
+    def spin(self) -> None:
+        while self._context.ok() and not self._is_shutdown:
+            self.spin_once()
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        if self._stack is None:
+            self._collect()
+        subs, timers, services, clients, guards = self._entities
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for entity, add in ((subs, wait_set.add_subscription), (timers, wait_set.add_timer),
+                            (services, wait_set.add_service), (clients, wait_set.add_client),
+                            (guards, wait_set.add_guard_condition)):  # fmt: skip
+            for item in entity:
+                add(item.handle)
+        wait_set.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
+        if self._is_shutdown or not self._context.ok():
+            raise ExternalShutdownException()
+        ready = set(wait_set.get_ready_entities("guard_condition"))
+        if self._guard.handle.pointer in ready:
+            self._release()  # entities came or went: collect them again; what is ready stays ready
+            return
+        for gc in guards:
+            if gc.handle.pointer in ready and gc.callback is not None:
+                gc.callback()
+        ready = set(wait_set.get_ready_entities("timer"))
+        for tmr in timers:
+            if tmr.handle.pointer in ready and tmr.handle.is_timer_ready():
+                tmr.handle.call_timer()
+                tmr.callback()
+        ready = set(wait_set.get_ready_entities("subscription"))
+        for sub in subs:
+            if sub.handle.pointer in ready:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is not None:
+                    if sub._callback_type is Subscription.CallbackType.MessageOnly:
+                        sub.callback(taken[0])
+                    else:
+                        sub.callback(*taken)
+        ready = set(wait_set.get_ready_entities("service"))
+        for srv in services:
+            if srv.handle.pointer in ready:
+                request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                if header is not None:
+                    srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+        ready = set(wait_set.get_ready_entities("client"))
+        for client in clients:
+            if client.handle.pointer in ready:
+                header, response = client.handle.take_response(client.srv_type.Response)
+                if header is not None:
+                    try:
+                        future = client.get_pending_request(header.request_id.sequence_number)
+                    except KeyError:  # the request was cancelled
+                        continue
+                    future._set_executor(self)
+                    future.set_result(response)
+
+    def _collect(self) -> None:
+        nodes = self.get_nodes()
+        for node in nodes:
+            if not self.supports(node):
+                raise RuntimeError(f"LeanExecutor: node {node.get_fully_qualified_name()} has waitables")
+        subs = [s for n in nodes for s in n.subscriptions]
+        timers = [t for n in nodes for t in n.timers]
+        services = [s for n in nodes for s in n.services]
+        clients = [c for n in nodes for c in n.clients]
+        guards = [g for n in nodes for g in n.guards] + [self._guard, self._sigint_gc]
+        self._stack = ExitStack()
+        for entity in (*subs, *timers, *services, *clients, *guards):
+            self._stack.enter_context(entity.handle)
+        self._stack.enter_context(self._context.handle)
+        self._entities = (subs, timers, services, clients, guards)
+        self._wait_set = _rclpy.WaitSet(
+            len(subs), len(guards), len(timers), len(clients), len(services), 0, self._context.handle
+        )
+
+    def _release(self) -> None:
+        if self._stack is not None:
+            self._stack.close()
+        self._stack, self._wait_set = None, None
+
+    def add_node(self, node: Node) -> bool:
+        self._release()
+        return super().add_node(node)
+
+    def remove_node(self, node: Node) -> None:
+        self._release()
+        super().remove_node(node)
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        self._release()
+        return super().shutdown(timeout_sec)
