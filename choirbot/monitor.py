@@ -35,8 +35,9 @@ class TeamMonitor(LeanNode):
     """Subscribes ``/<ns>/odom`` of each robot and records the team at ``sample_rate_hz``.
 
     A sample is the odometry of every robot with one stamp (the simulator publishes
-    them together), taken when at least a sample period of sim time has passed since
-    the last one: a recording depends only on the stamps, not on when messages arrive.
+    them together): the first complete stamp of each sample period of sim time, so a
+    recording depends only on the stamps, not on when messages arrive (or on whether
+    the first ones were missed while discovery settled).
     It reads every robot's odometry at every step, serialized (see
     :func:`~choirbot.pose.read_odometry`).
     """
@@ -50,7 +51,7 @@ class TeamMonitor(LeanNode):
         self.recording = Recording()
         self._period_ns = round(1e9 / sample_rate_hz)
         self._pending: dict[int, np.ndarray] = {}  # stamp -> states, while robots of that stamp are missing
-        self._last_ns: int | None = None
+        self._last_period: int | None = None
         self.new_samples = 0
         #: Per agent, (sim time, |velocity|) of every message on its guidance's ``velocity``
         #: (only with ``record_velocities``: it costs a message per agent per control tick).
@@ -67,15 +68,15 @@ class TeamMonitor(LeanNode):
 
     def _on_odom(self, i: int, data: bytes) -> None:
         stamp, values = read_odometry(data)
-        if self._last_ns is not None and stamp < self._last_ns + self._period_ns - self._period_ns // 100:
-            return  # too soon after the last sample (or older)
+        if self._last_period is not None and stamp // self._period_ns <= self._last_period:
+            return  # this sample period has its sample (or the stamp is older)
         if stamp not in self._pending and len(self._pending) >= 100:  # a robot stopped reporting: forget old stamps
             del self._pending[min(self._pending)]
         states = self._pending.setdefault(stamp, np.full((len(self.namespaces), 5), np.nan))
         states[i] = (*values[0:2], yaw_from_quaternion(*values[3:7]), values[7], values[12])
         if np.isnan(states).any():
             return
-        self._last_ns = stamp
+        self._last_period = stamp // self._period_ns
         self.recording.times.append(stamp * 1e-9)
         self.recording.states.append(states)
         self.new_samples += 1

@@ -10,6 +10,8 @@ the ratio to the numpy limit is the comparable number.
 
 Prints a table (wall and sim time, real-time factor, achieved guidance rate, messages
 per second, CPU, ratio to the limit) and writes ``bench.json`` and ``scaling.png``.
+``--layouts`` runs the flagship in each process layout instead, side by side (what the
+default layout was chosen on).
 """
 
 from __future__ import annotations
@@ -29,12 +31,14 @@ from choirbot.scenario import load_scenario
 from choirbot.unicycle import create_si_to_uni_map
 
 ROOT = Path(__file__).resolve().parents[1]
+LAYOUTS = ("single", "per-agent", "per-node")
 
 
-def run_team(n: int, folder: Path) -> dict:
+def run_team(n: int, folder: Path, layout: str) -> dict:
     """One orchestrated run; its metrics (``metrics.json``) and its exit code."""
     team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
-    argv = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(folder), *team]
+    argv = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(folder), "--layout", layout]
+    argv += team
     started = time.monotonic()
     proc = subprocess.run([*argv, "--startup-timeout", "300"], capture_output=True, text=True)
     metrics = json.loads((folder / "metrics.json").read_text())
@@ -60,14 +64,16 @@ def numpy_limit(folder: Path, sim_time_s: float) -> tuple[float, np.ndarray]:
     return time.perf_counter() - started, out[-1, :, :2]
 
 
-def measure(n: int, folder: Path) -> dict:
-    m = run_team(n, folder)
+def measure(n: int, folder: Path, layout: str = "single") -> dict:
+    m = run_team(n, folder, layout)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
     limit_s, limit_final = numpy_limit(folder, perf["sim_time_s"])
     final = np.array(m["final_positions_m"])
     return {
         "N": n,
+        "layout": layout,
+        "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
         "guidance_rate_nominal_hz": scenario.guidance_rate_hz,
@@ -86,6 +92,8 @@ def measure(n: int, folder: Path) -> dict:
 
 COLUMNS = (
     ("N", "N", "{}"),
+    ("layout", "layout", "{}"),
+    ("procs", "processes", "{}"),
     ("mode", "simulator_mode", "{}"),
     ("conv", "converged", "{}"),
     ("sim s", "sim_time_s", "{:.1f}"),
@@ -133,18 +141,23 @@ def plot(rows: list[dict], path: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--robots", type=int, nargs="+", default=[6, 24, 100], metavar="N", help="team sizes")
+    parser.add_argument("--layouts", action="store_true", help="the flagship in every layout instead")
+    parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
     args = parser.parse_args(argv)
     out = args.out or Path("results") / datetime.now().strftime("bench-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
+    configs = [(6, layout) for layout in LAYOUTS] if args.layouts else [(n, "single") for n in args.robots]
     rows = []
-    for n in args.robots:
-        print(f"N = {n} ...", flush=True)
-        rows.append(measure(n, out / f"N{n}"))
+    for k in range(args.repeat):
+        for n, layout in configs:
+            print(f"N = {n}, layout {layout} ...", flush=True)
+            rows.append(measure(n, out / f"N{n}-{layout}-{k}", layout))
     print(table(rows))
     (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
-    plot(rows, out / "scaling.png")
-    print(f"results: {out}/bench.json, {out}/scaling.png")
+    if not args.layouts:
+        plot(rows, out / "scaling.png")
+    print(f"results: {out}/bench.json" + ("" if args.layouts else f", {out}/scaling.png"))
     return 0 if all(r["converged"] for r in rows) else 1
 
 

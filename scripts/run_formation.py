@@ -42,6 +42,7 @@ from choirbot_examples.formationcontrol.parameters import node_parameters
 DEFAULT_SCENARIO = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
 LAYOUTS = ("single", "per-agent", "per-node")
 AGENT = "choirbot_examples.formationcontrol.agent"
+RECORDER_SETTLE_SEC = 1.0
 STALL_SEC = 15.0  # wall seconds without a new sample before the run is declared stuck
 RESULT_FILES = ("metrics.json", "trajectories.csv", "plot.png", "trajectories.png", "edge_errors.png",
                 "min_distance.png", "commands.png")  # fmt: skip
@@ -283,6 +284,12 @@ class Run:
         self.check()
         self.start_agents()
         self.spin_until(self.graph_complete, timeout, "every agent's nodes and topics")
+        if self.recorder is not None:
+            # Discovery is pairwise: this process seeing the recorder's subscriptions does
+            # not mean every publisher does yet, and a volatile writer owes nothing to a
+            # reader it has not matched. Let it settle before the first message.
+            settle = time.monotonic() + RECORDER_SETTLE_SEC
+            self.spin_until(lambda: time.monotonic() > settle, timeout, "discovery to settle")
         unpause = self.monitor.create_client(Empty, "/unpause_physics")
         self.spin_until(unpause.service_is_ready, timeout, "/unpause_physics")
         future = unpause.call_async(Empty.Request())
