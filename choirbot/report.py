@@ -35,6 +35,7 @@ def write_trajectories(folder: Path, times: np.ndarray, states: np.ndarray, name
 
 #: Two robots closer than this (m) count as a collision in the plots (Burger: 2 x 0.105 m, plus margin).
 COLLISION_M = 0.25
+LEGEND_MAX = 12  # robots or edges named in a legend
 
 
 @dataclass
@@ -83,7 +84,9 @@ def read_run(folder: Path) -> RunData:
 def draw_trajectories(ax, run: RunData) -> None:
     positions = run.states[:, :, :2]
     for i in range(positions.shape[1]):
-        (line,) = ax.plot(positions[:, i, 0], positions[:, i, 1], lw=1.2, label=f"agent {i}")
+        (line,) = ax.plot(
+            positions[:, i, 0], positions[:, i, 1], lw=1.2, label=_label(f"agent {i}", positions.shape[1])
+        )
         ax.plot(*positions[0, i], "o", color=line.get_color(), mfc="none")
         ax.plot(*positions[-1, i], "o", color=line.get_color())
     aligned = align_target(positions[-1], run.target[:, :2])
@@ -94,10 +97,16 @@ def draw_trajectories(ax, run: RunData) -> None:
     ax.legend(fontsize=7)
 
 
+def _label(text: str, lines: int) -> str | None:
+    """A legend entry per robot or edge only while a legend of them stays readable."""
+    return text if lines <= LEGEND_MAX else None
+
+
 def draw_edge_errors(ax, run: RunData) -> None:
     errors = max_edge_error_series(run.states[:, :, :2], run.distances)
-    for k, (i, j) in enumerate(edges(run.distances)):
-        ax.semilogy(run.t, errors[:, k], lw=0.9, label=f"{i}-{j}")
+    pairs = edges(run.distances)
+    for k, (i, j) in enumerate(pairs):
+        ax.semilogy(run.t, errors[:, k], lw=0.9, label=_label(f"{i}-{j}", len(pairs)))
     ax.axhline(run.tol, color="k", ls=":", label=f"tol {run.tol:g} m")
     ax.set(title="| |x_i - x_j| - d_ij | per edge", xlabel="sim time (s)", ylabel="m")
     ax.legend(fontsize=7, ncol=2)
@@ -115,7 +124,7 @@ def draw_commands(axes, run: RunData, limits: UnicycleLimits = BURGER) -> None:
     for k, (name, unit, limit) in enumerate((("v", "m/s", limits.max_linear), ("w", "rad/s", limits.max_angular))):
         ax = axes[k]
         for i in range(run.states.shape[1]):
-            ax.plot(run.t, run.states[:, i, 3 + k], lw=0.8, label=f"agent {i}")
+            ax.plot(run.t, run.states[:, i, 3 + k], lw=0.8, label=_label(f"agent {i}", run.states.shape[1]))
         for sign in (1, -1):
             ax.axhline(sign * limit, color="r", ls=":", label=f"limit {limit:g} {unit}" if sign > 0 else None)
         ax.set(title=f"{name} of each robot", xlabel="sim time (s)", ylabel=unit)

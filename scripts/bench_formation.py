@@ -117,20 +117,30 @@ def table(rows: list[dict]) -> str:
 
 
 def plot(rows: list[dict], path: Path) -> None:
+    """Medians over repeats, per team size."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    n = [r["N"] for r in rows]
+    n = sorted({r["N"] for r in rows})
+
+    def median(key, per_sim_second=False):
+        return [
+            float(np.median([r[key] / (r["sim_time_s"] if per_sim_second else 1) for r in rows if r["N"] == k]))
+            for k in n
+        ]
+
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
-    left.loglog(n, [r["stepping_wall_time_s"] / r["sim_time_s"] for r in rows], "o-", label="ROS 2 run")
-    left.loglog(n, [r["numpy_limit_wall_s"] / r["sim_time_s"] for r in rows], "s--", label="numpy limit")
+    left.loglog(n, median("stepping_wall_time_s", True), "o-", label="ROS 2 run")
+    left.loglog(n, median("numpy_limit_wall_s", True), "s--", label="numpy limit")
     left.set(xlabel="robots N", ylabel="wall seconds per sim second", title="cost of a sim second")
     left.legend()
-    right.semilogx(n, [r["real_time_factor"] for r in rows], "o-")
-    for r in rows:
-        right.annotate(f"{r['guidance_rate_nominal_hz']:g} Hz, {r['simulator_mode']}", (r["N"], r["real_time_factor"]))
+    rtf = median("real_time_factor")
+    right.semilogx(n, rtf, "o-")
+    for k, value in zip(n, rtf, strict=True):
+        r = next(r for r in rows if r["N"] == k)
+        right.annotate(f" {r['guidance_rate_nominal_hz']:g} Hz, {r['simulator_mode']}", (k, value))
     right.axhline(1.0, color="grey", lw=0.8)
     right.set(xlabel="robots N", ylabel="real-time factor", title="speed of the ROS 2 run (--rtf max)")
     fig.tight_layout()
