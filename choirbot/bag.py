@@ -72,6 +72,10 @@ def message_definition(type_name: str) -> str:
     return "\n".join([main, *parts])
 
 
+#: Printed once every wanted topic's publishers are matched (``matched``).
+MATCHED_LINE = "recording: every topic's publishers matched"
+
+
 class BagRecorder(Node):
     """Subscribes (raw, the publishers' QoS, keep-all) to topics and writes them to MCAP.
 
@@ -87,6 +91,9 @@ class BagRecorder(Node):
         self._writer = Writer(self._file, compression=CompressionType.NONE)  # CPU goes to keeping up
         self._writer.start(profile="ros2", library="choirbot")
         self._channels: dict[str, int] = {}
+        self._subs: dict = {}
+        #: Every wanted topic's subscription has matched every publisher the graph shows.
+        self.matched = False
         self.create_timer(0.1, self.subscribe_new_topics)
 
     def subscribe_new_topics(self) -> None:
@@ -100,7 +107,19 @@ class BagRecorder(Node):
             qos = matching_qos(self, topic)
             qos.history = HistoryPolicy.KEEP_ALL
             cls = message_class(types[0])
-            self.create_subscription(cls, topic, lambda raw, topic=topic: self._write(topic, raw), qos, raw=True)
+            self._subs[topic] = self.create_subscription(
+                cls, topic, lambda raw, topic=topic: self._write(topic, raw), qos, raw=True
+            )
+        if (
+            not self.matched
+            and self.wanted
+            and all(
+                t in self._subs and self._subs[t].get_publisher_count() >= self.count_publishers(t) > 0
+                for t in self.wanted
+            )
+        ):
+            self.matched = True
+            print(MATCHED_LINE, flush=True)
 
     def _write(self, topic: str, raw: bytes) -> None:
         now = self.get_clock().now().nanoseconds

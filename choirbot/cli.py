@@ -89,9 +89,9 @@ def main(argv: list[str] | None = None) -> int:
         join_domain(args)
         import rclpy
 
-        rclpy.init()
         if (args.group, args.verb) == ("bag", "record"):
             return bag_record(args)
+        rclpy.init()
         node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
         try:
             return VERBS[(args.group, args.verb)](node, args)
@@ -117,25 +117,45 @@ def plot(args: argparse.Namespace) -> int:
 
 
 def bag_record(args: argparse.Namespace) -> int:
-    """Record until Ctrl-C or SIGTERM, then close the file with its summary and index."""
+    """Record until Ctrl-C or SIGTERM, then take what is still queued (a recorder may
+    run behind a fast run) and close the file with its summary and index."""
+    import signal
+
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from .bag import BagRecorder
 
     if not args.all and not args.topics:
         raise ChoirbotError("give the topics to record, or -a for all of them")
+    stop: list[int] = []
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # the signals are handled here
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda signum, _frame: stop.append(signum))
     recorder = BagRecorder(args.output, [] if args.all else args.topics)
+    executor = SingleThreadedExecutor()
+    executor.add_node(recorder)
     try:
-        rclpy.spin(recorder)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
+        quiet_since = time.monotonic()
+        while time.monotonic() - quiet_since < DRAIN_QUIET_SEC and len(stop) < 2:  # a second signal: now
+            taken = sum(recorder.counts.values())
+            executor.spin_once(timeout_sec=0.05)
+            if sum(recorder.counts.values()) != taken:
+                quiet_since = time.monotonic()
     finally:
         recorder.close()
+        executor.shutdown(timeout_sec=0)
         recorder.destroy_node()
         rclpy.try_shutdown()
     print(f"recorded {sum(recorder.counts.values())} messages on {len(recorder.counts)} topics to {args.output}")
     return 0
+
+
+#: After the stop signal, the recorder takes queued messages until none came for this long.
+DRAIN_QUIET_SEC = 0.5
 
 
 def bag_info(args: argparse.Namespace) -> int:

@@ -11,6 +11,7 @@ from rclpy.parameter import Parameter
 
 from .node import LeanNode
 from .pose import read_odometry
+from .qos import PUBLISHER_DEPTH
 from .unicycle import yaw_from_quaternion
 
 
@@ -58,9 +59,13 @@ class TeamMonitor(LeanNode):
         self.velocities: list[list[tuple[float, float]]] = [[] for _ in namespaces]
         self.records_velocities = record_velocities
         for i, ns in enumerate(namespaces):
-            self.create_subscription(Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), 10, raw=True)
+            self.create_subscription(
+                Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), PUBLISHER_DEPTH, raw=True
+            )
             if record_velocities:
-                self.create_subscription(Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), 10)
+                self.create_subscription(
+                    Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), PUBLISHER_DEPTH
+                )
 
     @property
     def sim_time(self) -> float:

@@ -1,10 +1,11 @@
 """Delivery of the toolbox's topics: history depth, and matching before the first message.
 
 QoS is otherwise the ROS default: reliable, volatile. A reliable writer only
-retransmits what is still in its history. With the last 100 samples kept, a subscriber
-that falls up to 100 messages behind (a recorder or a remote agent on a loaded machine,
-about 1 s at 100 Hz) still receives every message; depth does not affect QoS
-compatibility, so any ROS 2 subscriber matches as before.
+retransmits what is still in its history. With the last 1000 samples kept, a
+subscriber that falls up to 1000 messages behind (a recorder, or the orchestrator's
+monitor, on a loaded machine: about 3 s of a lockstep run at 100 Hz and a real-time
+factor of 3) still receives every message; depth does not affect QoS compatibility, so
+any ROS 2 subscriber matches as before.
 
 A volatile writer owes a sample only to the readers it has matched when it writes it,
 and DDS discovery is pairwise: one process seeing an endpoint says nothing of another.
@@ -18,7 +19,7 @@ import time
 
 from rclpy.publisher import Publisher
 
-PUBLISHER_DEPTH = 100
+PUBLISHER_DEPTH = 1000
 
 
 def wait_for_subscribers(publisher: Publisher, count: int, timeout_sec: float) -> bool:

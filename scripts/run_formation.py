@@ -287,7 +287,12 @@ class Run:
         if self.recorder is not None:
             # Discovery is pairwise: this process seeing the recorder's subscriptions does
             # not mean every publisher does yet, and a volatile writer owes nothing to a
-            # reader it has not matched. Let it settle before the first message.
+            # reader it has not matched. The recorder says when it has matched every
+            # publisher; the publishers' side follows, given time to settle.
+            from choirbot.bag import MATCHED_LINE
+
+            log = self.recorder.log_path
+            self.spin_until(lambda: MATCHED_LINE in log.read_text(errors="replace"), timeout, "the recorder")
             settle = time.monotonic() + RECORDER_SETTLE_SEC
             self.spin_until(lambda: time.monotonic() > settle, timeout, "discovery to settle")
         unpause = self.monitor.create_client(Empty, "/unpause_physics")
