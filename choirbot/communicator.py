@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .node import LeanNode
-from .qos import PUBLISHER_DEPTH, wait_for_subscribers
+from .qos import OVERRIDABLE, PUBLISHER_DEPTH, wait_for_subscribers
 
 #: Topic of agent j's outgoing data; ``{}`` is the agent id.
 TOPIC_PATTERN = "/agent_{}/communicator"
@@ -91,7 +91,9 @@ class Communicator:
             )
             self._executor = SingleThreadedExecutor(context=node.context)
             self._executor.add_node(self._node)
-        self._publisher = self._node.create_publisher(NeighborData, topic_pattern.format(agent_id), QOS)
+        self._publisher = self._node.create_publisher(
+            NeighborData, topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
+        )
         for j in in_neighbors:
             self._node.create_subscription(
                 NeighborData, topic_pattern.format(j), lambda msg, j=j: self._on_data(j, msg), QOS

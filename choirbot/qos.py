@@ -18,8 +18,15 @@ from __future__ import annotations
 import time
 
 from rclpy.publisher import Publisher
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 PUBLISHER_DEPTH = 1000
+
+#: The toolbox's data publishers take ROS 2's standard QoS-override parameters
+#: (``qos_overrides.<topic>.publisher.durability`` ...). The orchestrator uses them to
+#: make what it records transient-local: a recorder whose matching lags (discovery is
+#: pairwise, and under load was seen to lag by seconds) still gets every message.
+OVERRIDABLE = QoSOverridingOptions.with_default_policies()
 
 
 def wait_for_subscribers(publisher: Publisher, count: int, timeout_sec: float) -> bool:

@@ -146,7 +146,8 @@ class Run:
         from choirbot.monitor import TeamMonitor
 
         self.args, self.scenario, self.folder = args, scenario, folder
-        self.params_file = write_params_file(folder / "params.yaml", node_parameters(scenario, args.rtf))
+        params = node_parameters(scenario, args.rtf, latched=args.record is not None)
+        self.params_file = write_params_file(folder / "params.yaml", params)
         self.scenario_file = save_scenario(scenario, folder / "scenario.yaml")
         self.procs = ProcessGroup(folder / "logs", dict(os.environ))
         self.context = rclpy.Context()

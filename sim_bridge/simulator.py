@@ -37,7 +37,7 @@ from std_srvs.srv import Empty
 from choirbot.errors import ParameterError
 from choirbot.node import LeanNode
 from choirbot.params import declare, require_positive
-from choirbot.qos import PUBLISHER_DEPTH
+from choirbot.qos import OVERRIDABLE, PUBLISHER_DEPTH
 from choirbot.spin import log_published, run_nodes
 from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 
@@ -181,7 +181,9 @@ class Simulator(LeanNode):
         name = request.robot_namespace.strip("/")
         self.world.add_robot(name, request.x, request.y, request.yaw)
         self._last_cmd_ns[name] = self.sim_time_ns
-        self._odom_pubs[name] = self.create_publisher(Odometry, f"/{name}/odom", PUBLISHER_DEPTH)
+        self._odom_pubs[name] = self.create_publisher(
+            Odometry, f"/{name}/odom", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
+        )
         self.create_subscription(Twist, f"/{name}/cmd_vel", lambda msg, name=name: self._on_cmd_vel(name, msg), 10)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
         self.get_logger().info(response.message)

@@ -12,7 +12,7 @@ from rclpy.parameter import Parameter
 from ..node import LeanNode
 from ..params import declare, require_positive
 from ..pose import Pose, pose_subscribe
-from ..qos import PUBLISHER_DEPTH, wait_for_subscribers
+from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, wait_for_subscribers
 from ..spin import log_published
 from ..unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 
@@ -75,7 +75,7 @@ class UnicycleVelocityController(Controller):
         self._used_stamp: int | None = None  # stamp of the odometry the last command used
         self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
         self.published: Counter[str] = Counter()
-        self.publisher_ = self.create_publisher(Twist, "cmd_vel", PUBLISHER_DEPTH)
+        self.publisher_ = self.create_publisher(Twist, "cmd_vel", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
         self.create_subscription(Vector3, "velocity", self.control_callback, 10)
 
     def control_callback(self, msg: Vector3) -> None:

@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter
 from ..errors import ParameterError
 from ..formation import formation_velocity
 from ..params import declare, require_positive
-from ..qos import PUBLISHER_DEPTH, wait_for_subscribers
+from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, wait_for_subscribers
 from ..spin import log_published
 from .guidance import Guidance
 
@@ -59,7 +59,9 @@ class DistributedControlGuidance(Guidance):
         self.communicator.expected_shape = (3,)  # positions
         self._period_ns = round(1e9 / self.update_frequency)
         self._last_round: int | None = None
-        self.publisher_ = self.create_publisher(Vector3, input_topic, PUBLISHER_DEPTH)
+        self.publisher_ = self.create_publisher(
+            Vector3, input_topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
+        )
         self.published: Counter[str] = Counter()
         self.holding: set[int] = set()
         self._open_since: float | None = None  # lockstep: wall time the open round started

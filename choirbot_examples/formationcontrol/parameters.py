@@ -24,8 +24,12 @@ EXCHANGE_TIMEOUT_SEC = 1.0
 LOCKSTEP_TIMEOUT_SEC = 2.0
 
 
-def node_parameters(scenario: FormationScenario, real_time_factor: float = 0.0) -> dict[str, dict]:
-    """``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go)."""
+def node_parameters(
+    scenario: FormationScenario, real_time_factor: float = 0.0, *, latched: bool = False
+) -> dict[str, dict]:
+    """``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go);
+    ``latched``: every data topic transient-local (for a recording, see
+    :data:`choirbot.qos.OVERRIDABLE`)."""
     rate = float(scenario.guidance_rate_hz)
     params: dict[str, dict] = {
         "/simulator": {
@@ -38,6 +42,8 @@ def node_parameters(scenario: FormationScenario, real_time_factor: float = 0.0) 
             "mode": scenario.simulator_mode,
         }
     }
+    if latched:
+        params["/simulator"]["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
         params[f"/{ns}/guidance"] = {
@@ -53,4 +59,12 @@ def node_parameters(scenario: FormationScenario, real_time_factor: float = 0.0) 
             "exchange_timeout_sec": EXCHANGE_TIMEOUT_SEC,
         }
         params[f"/{ns}/controller"] = {"use_sim_time": False, "lockstep": True, "agent_id": i}
+        if latched:
+            params[f"/{ns}/guidance"]["qos_overrides"] = _latched([f"/{ns}/velocity", f"/agent_{i}/communicator"])
+            params[f"/{ns}/controller"]["qos_overrides"] = _latched([f"/{ns}/cmd_vel"])
     return params
+
+
+def _latched(topics) -> dict:
+    """ROS 2 QoS-override parameters making each topic's publisher transient-local."""
+    return {topic: {"publisher": {"durability": "transient_local"}} for topic in topics}
