@@ -136,27 +136,16 @@ def odometry_samples(path: Path, namespaces: list[str], rate_hz: float = 20.0) -
 
     :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 5: x, y, yaw, v, w).
     """
-    from nav_msgs.msg import Odometry
-    from rclpy.serialization import deserialize_message
-
-    from .monitor import odometry_state
+    from .monitor import Recording, odometry_state
 
     index = {f"/{ns}/odom": i for i, ns in enumerate(namespaces)}
-    latest = np.full((len(namespaces), 5), np.nan)
-    times, states, next_t = [], [], None
+    recording = Recording(len(namespaces), round(1e9 / rate_hz))
     with open(path, "rb") as f:
         for _, channel, message in make_reader(f).iter_messages(topics=list(index), log_time_order=True):
-            msg = deserialize_message(message.data, Odometry)
-            latest[index[channel.topic]] = odometry_state(msg)
-            t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            if np.isnan(latest).any() or (next_t is not None and t < next_t):
-                continue
-            times.append(t)
-            states.append(latest.copy())
-            next_t = t + 1.0 / rate_hz
-    if not times:
+            recording.add(index[channel.topic], *odometry_state(message.data))
+    if not recording.times:
         raise ChoirbotError(f"{path} holds no odometry of {namespaces[0]}..{namespaces[-1]}")
-    return np.array(times), np.array(states)
+    return recording.arrays()
 
 
 def bag_summary(path: Path) -> dict:

@@ -15,33 +15,55 @@ from .qos import PUBLISHER_DEPTH
 from .unicycle import yaw_from_quaternion
 
 
-def odometry_state(msg: Odometry) -> tuple[float, float, float, float, float]:
-    """A robot's (x, y, yaw, v, w) from its odometry: the columns of every recording."""
-    p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    return p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w), msg.twist.twist.linear.x, msg.twist.twist.angular.z
+def odometry_state(data: bytes) -> tuple[int, tuple[float, float, float, float, float]]:
+    """A robot's stamp (ns) and (x, y, yaw, v, w), the columns of every recording, from
+    its serialized odometry."""
+    stamp, v = read_odometry(data)
+    return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), v[7], v[12])
 
 
 @dataclass
 class Recording:
-    """Samples of every robot: ``times`` (T,), ``states`` (T, N, 5) as x, y, yaw, v, w."""
+    """Samples of every robot: ``times`` (T,), ``states`` (T, N, 5) as x, y, yaw, v, w.
 
+    :meth:`add` takes the robots' states one by one; a sample is the states of every
+    robot with one stamp (the simulator publishes them together), the first complete
+    stamp of each ``period_ns`` of sim time. So a recording depends only on the stamps,
+    not on when messages arrive (or on whether the first ones were missed while
+    discovery settled).
+    """
+
+    n: int
+    period_ns: int
     times: list[float] = field(default_factory=list)
     states: list[np.ndarray] = field(default_factory=list)
+    _pending: dict[int, np.ndarray] = field(default_factory=dict)  # stamp -> states, robots missing
+    _last_period: int | None = None
+
+    def add(self, i: int, stamp_ns: int, state: tuple) -> bool:
+        """Robot ``i``'s state at ``stamp_ns``; whether it completed a sample."""
+        if self._last_period is not None and stamp_ns // self.period_ns <= self._last_period:
+            return False  # this sample period has its sample (or the stamp is older)
+        if stamp_ns not in self._pending and len(self._pending) >= 100:  # a robot went silent: forget old stamps
+            del self._pending[min(self._pending)]
+        states = self._pending.setdefault(stamp_ns, np.full((self.n, 5), np.nan))
+        states[i] = state
+        if np.isnan(states).any():
+            return False
+        self._last_period = stamp_ns // self.period_ns
+        self.times.append(stamp_ns * 1e-9)
+        self.states.append(states)
+        self._pending = {t: s for t, s in self._pending.items() if t > stamp_ns}
+        return True
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
         return np.array(self.times), np.array(self.states).reshape(len(self.times), -1, 5)
 
 
 class TeamMonitor(LeanNode):
-    """Subscribes ``/<ns>/odom`` of each robot and records the team at ``sample_rate_hz``.
-
-    A sample is the odometry of every robot with one stamp (the simulator publishes
-    them together): the first complete stamp of each sample period of sim time, so a
-    recording depends only on the stamps, not on when messages arrive (or on whether
-    the first ones were missed while discovery settled).
-    It reads every robot's odometry at every step, serialized (see
-    :func:`~choirbot.pose.read_odometry`).
-    """
+    """Subscribes ``/<ns>/odom`` of each robot (serialized, see
+    :func:`~choirbot.pose.read_odometry`: it reads every robot at every step) and
+    records the team at ``sample_rate_hz`` of sim time (see :class:`Recording`)."""
 
     def __init__(
         self, namespaces: list[str], sample_rate_hz: float = 20.0, *, record_velocities: bool = False, **node_kwargs
@@ -49,10 +71,7 @@ class TeamMonitor(LeanNode):
         overrides = [Parameter("use_sim_time", value=True)]
         super().__init__("run_monitor", parameter_overrides=overrides, **node_kwargs)
         self.namespaces = namespaces
-        self.recording = Recording()
-        self._period_ns = round(1e9 / sample_rate_hz)
-        self._pending: dict[int, np.ndarray] = {}  # stamp -> states, while robots of that stamp are missing
-        self._last_period: int | None = None
+        self.recording = Recording(len(namespaces), round(1e9 / sample_rate_hz))
         self.new_samples = 0
         #: Per agent, (sim time, |velocity|) of every message on its guidance's ``velocity``
         #: (only with ``record_velocities``: it costs a message per agent per control tick).
@@ -72,20 +91,8 @@ class TeamMonitor(LeanNode):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_odom(self, i: int, data: bytes) -> None:
-        stamp, values = read_odometry(data)
-        if self._last_period is not None and stamp // self._period_ns <= self._last_period:
-            return  # this sample period has its sample (or the stamp is older)
-        if stamp not in self._pending and len(self._pending) >= 100:  # a robot stopped reporting: forget old stamps
-            del self._pending[min(self._pending)]
-        states = self._pending.setdefault(stamp, np.full((len(self.namespaces), 5), np.nan))
-        states[i] = (*values[0:2], yaw_from_quaternion(*values[3:7]), values[7], values[12])
-        if np.isnan(states).any():
-            return
-        self._last_period = stamp // self._period_ns
-        self.recording.times.append(stamp * 1e-9)
-        self.recording.states.append(states)
-        self.new_samples += 1
-        self._pending = {t: s for t, s in self._pending.items() if t > stamp}
+        if self.recording.add(i, *odometry_state(data)):
+            self.new_samples += 1
 
     def _on_velocity(self, i: int, msg: Vector3) -> None:
         self.velocities[i].append((self.sim_time, float(np.linalg.norm([msg.x, msg.y, msg.z]))))
