@@ -4,9 +4,10 @@ rclpy gives every publisher and subscription two QoS-event handlers (incompatibl
 incompatible type) that join the executor's wait set, which rclpy rebuilds on every
 wake-up: in a lockstep run that rebuilding, not the control law, was what limited the
 speed (``scripts/bench_formation.py``). The toolbox's nodes create theirs without
-them; QoS is still checked where it matters (the orchestrator's graph check, and
-``choirbot topic info -v`` shows every endpoint's profile). Parameter services are
-kept, so ``ros2 param`` works on every node.
+them; ``choirbot topic info -v`` still shows every endpoint's QoS profile. They also
+start no parameter services (six per node, and the type-description service): their
+parameters are read once at start, and each run writes them to ``params.yaml``, so
+``ros2 param`` does not reach these nodes.
 """
 
 from __future__ import annotations

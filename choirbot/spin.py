@@ -27,17 +27,22 @@ NodeFactory = Callable[[], Node]
 PUBLISHED_PREFIX = "published message counts: "
 
 
-def log_published(node: Node, counts: dict[str, int]) -> None:
-    node.get_logger().info(PUBLISHED_PREFIX + json.dumps(dict(sorted(counts.items()))))
+def log_counts(node: Node, prefix: str, counts: dict[str, int]) -> None:
+    """Log ``counts`` as one line, ``prefix`` then JSON, for :func:`read_counts`."""
+    node.get_logger().info(prefix + json.dumps(dict(sorted(counts.items()))))
 
 
-def read_published(log_text: str) -> dict[str, int]:
-    """The counts of every :func:`log_published` line in a log."""
+def read_counts(log_text: str, prefix: str) -> dict[str, int]:
+    """The counts of every :func:`log_counts` line of ``prefix`` in a log."""
     counts: dict[str, int] = {}
     for line in log_text.splitlines():
-        if PUBLISHED_PREFIX in line:
-            counts.update(json.loads(line.split(PUBLISHED_PREFIX, 1)[1]))
+        if prefix in line:
+            counts.update(json.loads(line.split(prefix, 1)[1]))
     return counts
+
+
+def log_published(node: Node, counts: dict[str, int]) -> None:
+    log_counts(node, PUBLISHED_PREFIX, counts)
 
 
 def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -> int:

@@ -337,11 +337,9 @@ class Run:
     def recording_report(self) -> dict:
         """Per recorded topic: messages in the bag against messages its publishers sent."""
         from choirbot.bag import bag_summary
-        from choirbot.spin import read_published
+        from choirbot.spin import PUBLISHED_PREFIX
 
-        published: dict[str, int] = {}
-        for child in self.procs.children:
-            published.update(read_published(child.log_path.read_text(errors="replace")))
+        published = self.logged_counts(PUBLISHED_PREFIX)
         in_bag = bag_summary(self.args.record)["topics"]
         topics = {
             t: {"recorded": in_bag.get(t, {}).get("count", 0), "published": published.get(t)} for t in self.recorded
@@ -349,22 +347,24 @@ class Run:
         lost = sum(max(0, (r["published"] or 0) - r["recorded"]) for r in topics.values())
         return {"file": str(self.args.record), "topics": topics, "lost": lost}
 
+    def logged_counts(self, prefix: str) -> dict[str, int]:
+        """What every process logged at shutdown under ``prefix`` (see :func:`choirbot.spin.log_counts`)."""
+        from choirbot.spin import read_counts
+
+        counts: dict[str, int] = {}
+        for child in self.procs.children:
+            counts.update(read_counts(child.log_path.read_text(errors="replace"), prefix))
+        return counts
+
     def performance(self) -> dict:
         """Speed of the run, from the end sample and what each process logged at shutdown
         (call after :meth:`close`): the real-time factor, the achieved guidance rate,
         messages per wall second, the CPU of every process, late robots (lockstep)."""
-        from choirbot.spin import read_published
+        from choirbot.spin import PUBLISHED_PREFIX
         from sim_bridge.simulator import LATE_PREFIX
 
         sim_s, wall_s = self.stepped
-        published: dict[str, int] = {}
-        late: dict[str, int] = {}
-        for child in self.procs.children:
-            text = child.log_path.read_text(errors="replace")
-            published.update(read_published(text))
-            for line in text.splitlines():
-                if LATE_PREFIX in line:
-                    late.update(json.loads(line.split(LATE_PREFIX, 1)[1]))
+        published, late = self.logged_counts(PUBLISHED_PREFIX), self.logged_counts(LATE_PREFIX)
         stepped_s = (published.get("/clock", 1) - 1) / self.scenario.guidance_rate_hz  # the simulator's steps
         velocities = [published.get(f"/{ns}/velocity", 0) for ns in self.scenario.namespaces]
         children = resource.getrusage(resource.RUSAGE_CHILDREN)

@@ -16,7 +16,6 @@ alone, not on the machine's load. ``real_time_factor`` caps the pace (0: none).
 
 from __future__ import annotations
 
-import json
 import math
 import sys
 import time
@@ -38,7 +37,7 @@ from choirbot.errors import ParameterError
 from choirbot.node import LeanNode
 from choirbot.params import declare, require_positive
 from choirbot.qos import OVERRIDABLE, PUBLISHER_DEPTH
-from choirbot.spin import log_published, run_nodes
+from choirbot.spin import log_counts, log_published, run_nodes
 from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 
 from .world import WORLDS
@@ -161,7 +160,7 @@ class Simulator(LeanNode):
             f"Burger's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
         )
         if self.lockstep:
-            self.get_logger().info(LATE_PREFIX + json.dumps(dict(sorted(self.late_steps.items()))))
+            log_counts(self, LATE_PREFIX, self.late_steps)
         log_published(self, self.published)
         self.world.close()
         super().destroy_node()
