@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+from choirbot.communicator import TOPIC_PATTERN
 from choirbot.scenario import FormationScenario
 
 #: Physics steps per sim second, at least (a whole number of them per clock step).
@@ -60,7 +61,7 @@ def node_parameters(
         }
         params[f"/{ns}/controller"] = {"use_sim_time": False, "lockstep": True, "agent_id": i}
         if latched:
-            params[f"/{ns}/guidance"]["qos_overrides"] = _latched([f"/{ns}/velocity", f"/agent_{i}/communicator"])
+            params[f"/{ns}/guidance"]["qos_overrides"] = _latched([f"/{ns}/velocity", TOPIC_PATTERN.format(i)])
             params[f"/{ns}/controller"]["qos_overrides"] = _latched([f"/{ns}/cmd_vel"])
     return params
 
