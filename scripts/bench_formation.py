@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from choirbot.integrators import simulate_formation
-from choirbot.scenario import load_scenario
+from choirbot.scenario import FormationScenario, load_scenario
 from choirbot.unicycle import create_si_to_uni_map
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -48,9 +48,8 @@ def run_team(n: int, folder: Path, layout: str) -> dict:
     return metrics
 
 
-def numpy_limit(folder: Path, sim_time_s: float) -> tuple[float, np.ndarray]:
+def numpy_limit(scenario: FormationScenario, sim_time_s: float) -> tuple[float, np.ndarray]:
     """Wall time of the numpy closed loop over ``sim_time_s``, and its final positions."""
-    scenario = load_scenario(folder / "scenario.yaml")
     poses = np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws])
     started = time.perf_counter()
     out = simulate_formation(
@@ -68,7 +67,7 @@ def measure(n: int, folder: Path, layout: str = "single") -> dict:
     m = run_team(n, folder, layout)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
-    limit_s, limit_final = numpy_limit(folder, perf["sim_time_s"])
+    limit_s, limit_final = numpy_limit(scenario, perf["sim_time_s"])
     final = np.array(m["final_positions_m"])
     return {
         "N": n,
