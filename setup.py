@@ -22,7 +22,11 @@ setup(
     packages=find_packages(
         include=["choirbot", "choirbot.*", "choirbot_examples", "choirbot_examples.*", "sim_bridge"]
     ),
-    package_data={"sim_bridge": ["urdf/*.urdf"], "choirbot_examples": ["scenarios/*.yaml"]},
+    package_data={
+        "choirbot": ["fastdds.xml"],
+        "sim_bridge": ["urdf/*.urdf"],
+        "choirbot_examples": ["scenarios/*.yaml"],
+    },
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/choirbot"]),
         ("share/choirbot", ["package.xml"]),

@@ -77,6 +77,9 @@ def join_domain(args: argparse.Namespace) -> None:
             raise ChoirbotError(f"{path} not found: is {args.run} the results folder of a run?") from None
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    from .qos import use_toolbox_dds_profile
+
+    use_toolbox_dds_profile(os.environ)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -119,20 +122,15 @@ def plot(args: argparse.Namespace) -> int:
 def bag_record(args: argparse.Namespace) -> int:
     """Record until Ctrl-C or SIGTERM, then take what is still queued (a recorder may
     run behind a fast run) and close the file with its summary and index."""
-    import signal
-
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
 
     from .bag import BagRecorder
+    from .spin import init_with_stop_signals
 
     if not args.all and not args.topics:
         raise ChoirbotError("give the topics to record, or -a for all of them")
-    stop: list[int] = []
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # the signals are handled here
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda signum, _frame: stop.append(signum))
+    stop = init_with_stop_signals()
     recorder = BagRecorder(args.output, [] if args.all else args.topics)
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)

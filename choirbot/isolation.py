@@ -14,6 +14,8 @@ import tempfile
 from pathlib import Path
 from typing import IO
 
+from .qos import use_toolbox_dds_profile
+
 #: Domains that cannot collide with ephemeral ports on Linux (ROS 2 docs: 0-101).
 DOMAINS = range(1, 102)
 
@@ -50,8 +52,10 @@ def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
 
 
 def isolated_env(domain_id: int, env: dict[str, str] | None = None) -> dict[str, str]:
-    """The environment for a run's processes: its domain, and localhost discovery by default."""
+    """The environment for a run's processes: its domain, and by default localhost
+    discovery and the toolbox's Fast DDS profile."""
     out = dict(os.environ if env is None else env)
     out["ROS_DOMAIN_ID"] = str(domain_id)
     out.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    use_toolbox_dds_profile(out)
     return out

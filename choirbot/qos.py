@@ -11,11 +11,16 @@ A volatile writer owes a sample only to the readers it has matched when it write
 and DDS discovery is pairwise: one process seeing an endpoint says nothing of another.
 A lockstep run's first messages must not be lost, so its publishers wait (bounded) for
 their readers before their first message.
+
+A reader that missed a sample gets it again at the writer's next heartbeat: the
+toolbox's Fast DDS profile (``fastdds.xml``) makes that 0.25 s instead of 3 s.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import MutableMapping
+from pathlib import Path
 
 from rclpy.publisher import Publisher
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -27,6 +32,23 @@ PUBLISHER_DEPTH = 1000
 #: make what it records transient-local: a recorder whose matching lags (discovery is
 #: pairwise, and under load was seen to lag by seconds) still gets every message.
 OVERRIDABLE = QoSOverridingOptions.with_default_policies()
+
+
+#: Fast DDS's own variable for its XML profiles file (Fast DDS 2.x, as in Jazzy).
+PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+FASTDDS_PROFILE = Path(__file__).with_name("fastdds.xml")
+
+
+def use_toolbox_dds_profile(env: MutableMapping[str, str]) -> None:
+    """Point Fast DDS at the toolbox's profile in ``env``, unless the user named one.
+
+    Measured on a recorded flagship beside two busy loops: with Fast DDS's 3 s
+    heartbeat, the recorder's streams stalled for 2-5 s and 3 runs in 3 lost messages;
+    with 0.1 s the longest stall was 0.4 s, and with 0.1, 0.25 or 0.5 s none of 10 runs
+    lost any. ``scripts/bench_formation.py --heartbeats`` measures the speed it costs.
+    Set it before ``rclpy.init``.
+    """
+    env.setdefault(PROFILES_VARIABLE, str(FASTDDS_PROFILE))
 
 
 def wait_for_subscribers(publisher: Publisher, count: int, timeout_sec: float) -> bool:

@@ -2,22 +2,29 @@
 
 Every entry point of the toolbox goes through :func:`run_nodes`, whatever number of
 nodes its process hosts; a configuration error ends the process with its message
-and exit code 2, not a traceback.
+and exit code 2, not a traceback. On the signal, a process first delivers what it
+published (:func:`deliver_published`), then shuts ROS down.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from .errors import ChoirbotError
 from .executor import LeanExecutor
+from .qos import use_toolbox_dds_profile
 
 NodeFactory = Callable[[], Node]
 
@@ -45,6 +52,48 @@ def log_published(node: Node, counts: dict[str, int]) -> None:
     log_counts(node, PUBLISHED_PREFIX, counts)
 
 
+#: How long a process going down waits for its subscribers to acknowledge what it
+#: published. A reader that missed a message gets it again at the writer's next
+#: heartbeat (every 0.25 s with the toolbox's Fast DDS profile, see
+#: :mod:`choirbot.qos`); the orchestrator gives a process 5 s to go down.
+DELIVER_TIMEOUT_SEC = 3.0
+
+
+def init_with_stop_signals(args: list[str] | None = None) -> list[int]:
+    """``rclpy.init``, with SIGINT and SIGTERM appended to the returned list instead of
+    handled by rclpy: rclpy's handler shuts the context down at once, and a process
+    whose context is down can no longer deliver what it published (see
+    :func:`deliver_published`)."""
+    use_toolbox_dds_profile(os.environ)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda signum, _frame: stop.append(signum))
+    return stop
+
+
+def deliver_published(nodes: Sequence[Node], timeout_sec: float, give_up: Callable[[], bool]) -> None:
+    """Wait until every reliable subscriber has acknowledged what ``nodes`` published.
+
+    A subscriber that runs behind (a recorder on a busy machine) would otherwise lose
+    the messages still in flight when their publisher's process exits. Gives up after
+    ``timeout_sec`` (a subscriber whose process died is only forgotten after its lease
+    expires) or when ``give_up()`` says so, and logs which topics were not acknowledged.
+    """
+    deadline = time.monotonic() + timeout_sec
+    for node in nodes:
+        unacked = []
+        for pub in node.publishers:
+            while not pub.wait_for_all_acked(Duration(seconds=max(0.0, min(0.1, deadline - time.monotonic())))):
+                if give_up() or time.monotonic() >= deadline:
+                    unacked.append(pub.topic_name)
+                    break
+        if unacked:
+            node.get_logger().warning(
+                f"going down before every subscriber acknowledged the last messages on {', '.join(unacked)}"
+            )
+
+
 def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -> int:
     """Create the nodes in one executor and spin until shutdown; return the exit code.
 
@@ -54,7 +103,7 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -
     blocks while it waits for its neighbours: give each such agent a process of its own.
     """
     try:
-        rclpy.init(args=args)
+        stop = init_with_stop_signals(args)
     except _rclpy.RCLError as exc:  # e.g. a malformed --ros-args or an unreadable --params-file
         print(f"error: cannot start ROS: {exc}".splitlines()[0], file=sys.stderr)
         return 2
@@ -65,17 +114,16 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -
         executor = LeanExecutor() if all(LeanExecutor.supports(n) for n in nodes) else SingleThreadedExecutor()
         for node in nodes:
             executor.add_node(node)
-        executor.spin()
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)  # a signal is seen within 0.1 s
+        deliver_published(nodes, DELIVER_TIMEOUT_SEC, give_up=lambda: len(stop) > 1)  # a second signal: now
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
-        try:
-            rclpy.try_shutdown()
-        except _rclpy.RCLError:  # rclpy's signal handler shut the context down at the same moment
-            pass
+        rclpy.try_shutdown()
         if executor is not None:
             executor.shutdown(timeout_sec=0)
         for node in nodes:

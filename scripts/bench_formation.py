@@ -11,13 +11,17 @@ the ratio to the numpy limit is the comparable number.
 Prints a table (wall and sim time, real-time factor, achieved guidance rate, messages
 per second, CPU, ratio to the limit) and writes ``bench.json`` and ``scaling.png``.
 ``--layouts`` runs the flagship in each process layout instead, side by side (what the
-default layout was chosen on).
+default layout was chosen on). ``--heartbeats 0.1 3`` runs every configuration with
+each writer heartbeat period in the toolbox's Fast DDS profile (what 0.1 s was chosen
+on; Fast DDS's own default is 3 s).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
 import subprocess
 import sys
 import time
@@ -27,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from choirbot.integrators import simulate_formation
+from choirbot.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
 from choirbot.scenario import FormationScenario, load_scenario
 from choirbot.unicycle import create_si_to_uni_map
 
@@ -34,13 +39,29 @@ ROOT = Path(__file__).resolve().parents[1]
 LAYOUTS = ("single", "per-agent", "per-node")
 
 
-def run_team(n: int, folder: Path, layout: str) -> dict:
-    """One orchestrated run; its metrics (``metrics.json``) and its exit code."""
+def heartbeat_profile(period_s: float, folder: Path) -> Path:
+    """The toolbox's Fast DDS profile with another writer heartbeat period."""
+    sec, nanosec = divmod(round(period_s * 1e9), 10**9)
+    text, count = re.subn(
+        r"<sec>\d+</sec>(\s*)<nanosec>\d+</nanosec>",
+        rf"<sec>{sec}</sec>\g<1><nanosec>{nanosec}</nanosec>",
+        FASTDDS_PROFILE.read_text(),
+    )
+    assert count == 1, f"{FASTDDS_PROFILE} no longer has one heartbeat period"
+    path = folder / f"fastdds-heartbeat-{period_s:g}s.xml"
+    path.write_text(text)
+    return path
+
+
+def run_team(n: int, folder: Path, layout: str, profile: Path | None = None) -> dict:
+    """One orchestrated run (with ``profile`` as its Fast DDS profile, if given); its
+    metrics (``metrics.json``) and its exit code."""
     team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
     argv = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(folder), "--layout", layout]
     argv += team
     started = time.monotonic()
-    proc = subprocess.run([*argv, "--startup-timeout", "300"], capture_output=True, text=True)
+    env = dict(os.environ, **({PROFILES_VARIABLE: str(profile)} if profile else {}))
+    proc = subprocess.run([*argv, "--startup-timeout", "300"], capture_output=True, text=True, env=env)
     metrics = json.loads((folder / "metrics.json").read_text())
     metrics["exit_code"], metrics["orchestrator_wall_s"] = proc.returncode, time.monotonic() - started
     if proc.returncode != 0:
@@ -63,8 +84,10 @@ def numpy_limit(scenario: FormationScenario, sim_time_s: float) -> tuple[float, 
     return time.perf_counter() - started, out[-1, :, :2]
 
 
-def measure(n: int, folder: Path, layout: str = "single") -> dict:
-    m = run_team(n, folder, layout)
+def measure(n: int, folder: Path, layout: str = "single", heartbeat_s: float | None = None) -> dict:
+    folder.mkdir(parents=True, exist_ok=True)
+    profile = None if heartbeat_s is None else heartbeat_profile(heartbeat_s, folder)
+    m = run_team(n, folder, layout, profile)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
     limit_s, limit_final = numpy_limit(scenario, perf["sim_time_s"])
@@ -72,6 +95,7 @@ def measure(n: int, folder: Path, layout: str = "single") -> dict:
     return {
         "N": n,
         "layout": layout,
+        "heartbeat_s": heartbeat_s,
         "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
@@ -93,6 +117,7 @@ COLUMNS = (
     ("N", "N", "{}"),
     ("layout", "layout", "{}"),
     ("procs", "processes", "{}"),
+    ("heartbeat s", "heartbeat_s", "{:g}"),
     ("mode", "simulator_mode", "{}"),
     ("conv", "converged", "{}"),
     ("sim s", "sim_time_s", "{:.1f}"),
@@ -151,6 +176,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--robots", type=int, nargs="+", default=[6, 24, 100], metavar="N", help="team sizes")
     parser.add_argument("--layouts", action="store_true", help="the flagship in every layout instead")
+    parser.add_argument(
+        "--heartbeats", type=float, nargs="+", metavar="S", help="writer heartbeat periods to compare (s)"
+    )
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
     args = parser.parse_args(argv)
@@ -160,8 +188,10 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for k in range(args.repeat):
         for n, layout in configs:
-            print(f"N = {n}, layout {layout} ...", flush=True)
-            rows.append(measure(n, out / f"N{n}-{layout}-{k}", layout))
+            for heartbeat in args.heartbeats or [None]:
+                tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
+                print(f"N = {n}, {tag} ...", flush=True)
+                rows.append(measure(n, out / f"N{n}-{tag}-{k}", layout, heartbeat))
     print(table(rows))
     (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
     if not args.layouts:

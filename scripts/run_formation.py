@@ -170,10 +170,9 @@ class Run:
 
     def close(self) -> None:
         self.pause_physics()  # robots stand still, and nothing publishes, while the nodes go down
-        if self.recorder is not None:
-            time.sleep(0.5)  # what is in flight reaches the recorder
-        self.procs.stop([c for children in self.agents.values() for c in children])
-        self.procs.stop([self.sim] if self.sim else [])
+        # Together: each waits (bounded) for its subscribers' acknowledgements, and a
+        # killed agent's subscriptions never acknowledge (choirbot.spin.deliver_published).
+        self.procs.stop([c for children in self.agents.values() for c in children] + ([self.sim] if self.sim else []))
         self.procs.stop_all()  # the recorder last: it closes its file
         self.executor.shutdown(timeout_sec=0)
         self.monitor.destroy_node()

@@ -7,8 +7,11 @@ processes tests start share it, and no other run on the machine hears them.
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import pytest
 
@@ -49,3 +52,15 @@ def spin_until(executor, predicate: Callable[[], bool], timeout_sec: float, what
         if time.monotonic() > deadline:
             pytest.fail(f"timed out after {timeout_sec:g} s waiting for {what}")
         executor.spin_once(timeout_sec=0.02)
+
+
+@contextmanager
+def cpu_hogs(count: int) -> Iterator[None]:
+    """``count`` busy loops, as much CPU as this 2-core machine has, for the block's time."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+    try:
+        yield
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()

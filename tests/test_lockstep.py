@@ -6,14 +6,12 @@ the real orchestrator twice, once beside processes that keep both cores busy.
 
 import json
 import math
-import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
 from choirbot_interfaces.srv import SpawnRobot
-from conftest import spin_until
+from conftest import cpu_hogs, spin_until
 from geometry_msgs.msg import Twist, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
@@ -173,21 +171,11 @@ def test_team_of_n_robots_is_one_option_away(n, name, mode, rate):
     assert scenario.adjacency.sum(axis=1).max() <= 6
 
 
-def cpu_hogs(count: int) -> list[subprocess.Popen]:
-    return [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
-
-
 def test_two_flagship_runs_one_beside_a_cpu_hog_end_in_the_same_place(tmp_path):
     finals = {}
     for name in ("idle", "loaded"):
-        hogs = cpu_hogs(2) if name == "loaded" else []
-        try:
-            with orchestrator(tmp_path / name) as proc:
-                output, _ = proc.communicate(timeout=300)
-        finally:
-            for hog in hogs:
-                hog.kill()
-                hog.wait()
+        with cpu_hogs(2 if name == "loaded" else 0), orchestrator(tmp_path / name) as proc:
+            output, _ = proc.communicate(timeout=300)
         assert proc.returncode == 0, output
         metrics = json.loads((tmp_path / name / "metrics.json").read_text())
         assert metrics["performance"]["late_steps"] == {}, output
