@@ -91,7 +91,10 @@ class Communicator:
             )
             self._executor = SingleThreadedExecutor(context=node.context)
             self._executor.add_node(self._node)
-        self._publisher = self._node.create_publisher(
+        # The owner's node publishes (only receiving needs the private node): its QoS
+        # overrides come from the owner's parameters, and its process delivers what it
+        # published before going down (choirbot.spin.deliver_published).
+        self._publisher = node.create_publisher(
             NeighborData, topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
         )
         for j in in_neighbors:

@@ -6,8 +6,9 @@
   A reliable reader that missed samples (a recorder or a neighbour starved of CPU
   for a moment, its shared-memory queue full) asks for them again only when the
   writer's next heartbeat comes, and delivers nothing of that writer until then.
-  Fast DDS sends one every 3 s by default; every 0.25 s here. Nothing on the wire
-  changes: any ROS 2 node matches these writers as before.
+  Fast DDS sends one every 3 s by default; every 0.25 s here. Only the timing
+  changes (more heartbeats and acknowledgements): any ROS 2 node matches these
+  writers as before.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

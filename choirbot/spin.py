@@ -20,6 +20,7 @@ from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
 from .errors import ChoirbotError
@@ -59,6 +60,9 @@ def log_published(node: Node, counts: dict[str, int]) -> None:
 DELIVER_TIMEOUT_SEC = 3.0
 
 
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def init_with_stop_signals(args: list[str] | None = None) -> list[int]:
     """``rclpy.init``, with SIGINT and SIGTERM appended to the returned list instead of
     handled by rclpy: rclpy's handler shuts the context down at once, and a process
@@ -67,35 +71,54 @@ def init_with_stop_signals(args: list[str] | None = None) -> list[int]:
     use_toolbox_dds_profile(os.environ)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop: list[int] = []
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, lambda signum, _frame: stop.append(signum))
+
+    def on_signal(signum: int, _frame) -> None:
+        stop.append(signum)
+        if len(stop) > 1:  # the second one cuts the delivery short; a third one ends the process
+            for s in STOP_SIGNALS:
+                signal.signal(s, signal.SIG_DFL)
+
+    for signum in STOP_SIGNALS:
+        signal.signal(signum, on_signal)
     return stop
 
 
-def deliver_published(nodes: Sequence[Node], timeout_sec: float, give_up: Callable[[], bool]) -> None:
-    """Wait until every reliable subscriber has acknowledged what ``nodes`` published.
+def deliver_published(
+    nodes: Sequence[Node], timeout_sec: float, give_up: Callable[[], bool] = lambda: False
+) -> list[str]:
+    """Wait until every reliable subscriber has acknowledged what ``nodes`` published;
+    return the topics that were not (each node also logs its own).
 
     A subscriber that runs behind (a recorder on a busy machine) would otherwise lose
     the messages still in flight when their publisher's process exits. Gives up after
     ``timeout_sec`` (a subscriber whose process died is only forgotten after its lease
-    expires) or when ``give_up()`` says so, and logs which topics were not acknowledged.
+    expires) or when ``give_up()`` says so.
     """
     deadline = time.monotonic() + timeout_sec
+    unacked: list[str] = []
     for node in nodes:
-        unacked = []
-        for pub in node.publishers:
-            while not pub.wait_for_all_acked(Duration(seconds=max(0.0, min(0.1, deadline - time.monotonic())))):
-                if give_up() or time.monotonic() >= deadline:
-                    unacked.append(pub.topic_name)
-                    break
-        if unacked:
+        mine = [pub.topic_name for pub in node.publishers if not _acked(pub, deadline, give_up)]
+        if mine:
             node.get_logger().warning(
-                f"going down before every subscriber acknowledged the last messages on {', '.join(unacked)}"
+                f"going down before every subscriber acknowledged the last messages on {', '.join(mine)}"
             )
+        unacked += mine
+    return unacked
+
+
+def _acked(pub: Publisher, deadline: float, give_up: Callable[[], bool]) -> bool:
+    try:
+        while not pub.wait_for_all_acked(Duration(seconds=max(0.0, min(0.1, deadline - time.monotonic())))):
+            if give_up() or time.monotonic() >= deadline:
+                return False
+    except _rclpy.RCLError:  # a middleware that cannot tell: as good as unacknowledged
+        return False
+    return True
 
 
 def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -> int:
-    """Create the nodes in one executor and spin until shutdown; return the exit code.
+    """Create the nodes in one executor and spin until SIGINT or SIGTERM; deliver what
+    they published, then shut down; return the exit code.
 
     One executor carries any number of agents as long as no callback blocks: lockstep
     guidance completes its rounds from callbacks (see

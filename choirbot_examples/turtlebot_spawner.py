@@ -6,6 +6,7 @@ the simulator). Exits 0 once the robot exists, 1 if the simulator refused or nev
 answered.
 """
 
+import os
 import sys
 
 import rclpy
@@ -15,6 +16,7 @@ from rclpy.parameter import Parameter
 
 from choirbot.errors import ParameterError
 from choirbot.params import declare
+from choirbot.qos import use_toolbox_dds_profile
 
 SERVICE = "/spawn_robot"
 
@@ -44,6 +46,7 @@ def spawn(node: Node) -> bool:
 
 
 def main(args: list[str] | None = None) -> int:
+    use_toolbox_dds_profile(os.environ)
     rclpy.init(args=args)
     node = Node("entity_spawner")
     try:

@@ -12,7 +12,7 @@ Prints a table (wall and sim time, real-time factor, achieved guidance rate, mes
 per second, CPU, ratio to the limit) and writes ``bench.json`` and ``scaling.png``.
 ``--layouts`` runs the flagship in each process layout instead, side by side (what the
 default layout was chosen on). ``--heartbeats 0.1 3`` runs every configuration with
-each writer heartbeat period in the toolbox's Fast DDS profile (what 0.1 s was chosen
+each writer heartbeat period in the toolbox's Fast DDS profile (what 0.25 s was chosen
 on; Fast DDS's own default is 3 s).
 """
 
@@ -182,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
     args = parser.parse_args(argv)
+    if args.heartbeats and min(args.heartbeats) <= 0:
+        parser.error(f"--heartbeats must be positive periods in seconds, got {args.heartbeats}")
     out = args.out or Path("results") / datetime.now().strftime("bench-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     configs = [(6, layout) for layout in LAYOUTS] if args.layouts else [(n, "single") for n in args.robots]
@@ -194,9 +196,10 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(measure(n, out / f"N{n}-{tag}-{k}", layout, heartbeat))
     print(table(rows))
     (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
-    if not args.layouts:
+    scaling = not (args.layouts or args.heartbeats)  # the plot is of team sizes alone
+    if scaling:
         plot(rows, out / "scaling.png")
-    print(f"results: {out}/bench.json" + ("" if args.layouts else f", {out}/scaling.png"))
+    print(f"results: {out}/bench.json" + (f", {out}/scaling.png" if scaling else ""))
     return 0 if all(r["converged"] for r in rows) else 1
 
 

@@ -55,8 +55,10 @@ def spin_until(executor, predicate: Callable[[], bool], timeout_sec: float, what
 
 
 @contextmanager
-def cpu_hogs(count: int) -> Iterator[None]:
-    """``count`` busy loops, as much CPU as this 2-core machine has, for the block's time."""
+def cpu_hogs(count: int | None = None) -> Iterator[None]:
+    """Busy loops for the block's time: by default one per core, as much CPU as the
+    machine has."""
+    count = (os.cpu_count() or 2) if count is None else count
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
     try:
         yield

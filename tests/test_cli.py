@@ -114,7 +114,7 @@ def test_unknown_run_folder_is_a_clear_error(tmp_path):
     assert f"{tmp_path}/ros_env.json not found" in result.stderr
 
 
-def test_recorded_flagship_beside_two_cpu_hogs_reads_back_with_another_reader_and_nothing_is_lost(tmp_path):
+def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_nothing_is_lost(tmp_path):
     """On a loaded machine the recorder falls behind and its shared-memory queue
     overflows: the run's publishers must repair that, and deliver before they exit."""
     from collections import Counter
@@ -123,7 +123,7 @@ def test_recorded_flagship_beside_two_cpu_hogs_reads_back_with_another_reader_an
     from mcap_ros2.decoder import DecoderFactory
 
     out, bag = tmp_path / "run", tmp_path / "flagship.mcap"
-    with cpu_hogs(2):
+    with cpu_hogs():
         proc = subprocess.run(
             [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(out), "--record", str(bag)],
             capture_output=True, text=True, timeout=300,

@@ -171,10 +171,10 @@ def test_team_of_n_robots_is_one_option_away(n, name, mode, rate):
     assert scenario.adjacency.sum(axis=1).max() <= 6
 
 
-def test_two_flagship_runs_one_beside_a_cpu_hog_end_in_the_same_place(tmp_path):
+def test_two_flagship_runs_one_beside_cpu_hogs_end_in_the_same_place(tmp_path):
     finals = {}
     for name in ("idle", "loaded"):
-        with cpu_hogs(2 if name == "loaded" else 0), orchestrator(tmp_path / name) as proc:
+        with cpu_hogs(None if name == "loaded" else 0), orchestrator(tmp_path / name) as proc:
             output, _ = proc.communicate(timeout=300)
         assert proc.returncode == 0, output
         metrics = json.loads((tmp_path / name / "metrics.json").read_text())

@@ -1,0 +1,69 @@
+"""Delivery on a loaded machine: the toolbox's Fast DDS profile is the one loaded, and a
+process going down waits for its subscribers' acknowledgements."""
+
+import os
+import subprocess
+import sys
+import time
+
+import pytest
+import rclpy
+from std_msgs.msg import String
+
+from choirbot.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
+from choirbot.spin import deliver_published
+
+#: A toolbox process: prints the profile it gave Fast DDS, after a writer exists.
+WRITER = (
+    "import os, rclpy; from std_msgs.msg import String; from choirbot.spin import init_with_stop_signals; "
+    "init_with_stop_signals(); rclpy.create_node('writer').create_publisher(String, 'x', 10); "
+    f"print(os.environ['{PROFILES_VARIABLE}'])"
+)
+READER = (
+    "import rclpy; from std_msgs.msg import String; rclpy.init(); n = rclpy.create_node('reader'); "
+    "n.create_subscription(String, '/delivery_test', lambda m: None, 10); rclpy.spin(n)"
+)
+
+
+def start_writer(profile: str | None) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != PROFILES_VARIABLE}
+    if profile is not None:
+        env[PROFILES_VARIABLE] = profile
+    return subprocess.run([sys.executable, "-c", WRITER], env=env, capture_output=True, text=True, timeout=60)
+
+
+def test_fast_dds_loads_the_toolbox_profile_unless_the_user_names_one(tmp_path):
+    ours = start_writer(None)
+    assert ours.returncode == 0, ours.stderr
+    assert ours.stdout.splitlines()[-1] == str(FASTDDS_PROFILE)
+    assert "XMLPARSER" not in ours.stdout + ours.stderr  # Fast DDS logs it when a profile does not parse
+    broken = tmp_path / "broken.xml"
+    broken.write_text(FASTDDS_PROFILE.read_text().replace("</dds>", ""))
+    theirs = start_writer(str(broken))
+    assert theirs.stdout.splitlines()[-1] == str(broken)
+    assert "XMLPARSER" in theirs.stdout + theirs.stderr
+
+
+def test_deliver_published_waits_for_a_live_reader_and_names_the_topic_of_a_dead_one(context):
+    node = rclpy.create_node("delivery_writer", context=context, start_parameter_services=False)
+    publisher = node.create_publisher(String, "/delivery_test", 10)
+    reader = subprocess.Popen([sys.executable, "-c", READER])
+    try:
+        deadline = time.monotonic() + 30
+        while publisher.get_subscription_count() < 1:
+            if time.monotonic() > deadline:
+                pytest.fail("the reader process never matched")
+            time.sleep(0.05)
+        for k in range(5):
+            publisher.publish(String(data=str(k)))
+        assert deliver_published([node], 10.0) == []
+        reader.kill()
+        reader.wait()
+        publisher.publish(String(data="to nobody alive"))  # the dead reader stays matched until its lease ends
+        started = time.monotonic()
+        assert deliver_published([node], 0.5) == ["/delivery_test"]
+        assert time.monotonic() - started >= 0.5  # it waited its time before naming the topic
+    finally:
+        reader.kill()
+        reader.wait()
+        node.destroy_node()
