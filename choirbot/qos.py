@@ -43,8 +43,8 @@ def use_toolbox_dds_profile(env: MutableMapping[str, str]) -> None:
     """Point Fast DDS at the toolbox's profile in ``env``, unless the user named one.
 
     Measured on a recorded flagship beside two busy loops: with Fast DDS's 3 s
-    heartbeat, the recorder's streams stalled for 2-5 s and 3 runs in 3 lost messages;
-    with 0.1 s the longest stall was 0.4 s, and with 0.1, 0.25 or 0.5 s none of 10 runs
+    heartbeat, the recorder's streams stalled for 2-5 s and 8 runs in 14 lost messages;
+    with 0.1 s the longest stall was 0.4 s, and with 0.1, 0.25 or 0.5 s none of 13 runs
     lost any. ``scripts/bench_formation.py --heartbeats`` measures the speed it costs.
     Set it before ``rclpy.init``.
     """
