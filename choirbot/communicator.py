@@ -27,7 +27,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from .node import LeanNode
-from .qos import OVERRIDABLE, PUBLISHER_DEPTH, wait_for_subscribers
+from .qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 
 #: Topic of agent j's outgoing data; ``{}`` is the agent id.
 TOPIC_PATTERN = "/agent_{}/communicator"
@@ -74,7 +74,6 @@ class Communicator:
         #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
         self.missing: set[int] = set()
         self._taken = 0
-        self._matched = False  # whether the out-neighbours' subscriptions were awaited once
         self._owner = node
         self._round = -1
         self._latest: dict[int, _Received] = {}
@@ -86,7 +85,6 @@ class Communicator:
                 "communicator",
                 namespace=node.get_namespace(),
                 context=node.context,
-                start_parameter_services=False,
                 enable_rosout=False,
             )
             self._executor = SingleThreadedExecutor(context=node.context)
@@ -142,21 +140,21 @@ class Communicator:
         if round_number < self._round:  # the clock went back (a reset): what we hold is from another run
             self._latest.clear()
         self._round = round_number
-        if not self._matched:
-            self._matched = True
-            wait_for_subscribers(self._publisher, len(out_neighbors), self.timeout_sec)
         now = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
         stamp = Time(sec=now // 10**9, nanosec=now % 10**9)
         if singleton:
-            self._publisher.publish(self._message(np.asarray(data, dtype=float), -1, stamp))
-            self.published[self._publisher.topic_name] += 1
+            self._publish(self._message(np.asarray(data, dtype=float), -1, stamp), out_neighbors)
             return
         missing = set(out_neighbors) - set(data)
         if missing:
             raise ValueError(f"agent {self.agent_id}: no data given for out-neighbours {sorted(missing)}")
         for j in out_neighbors:
-            self._publisher.publish(self._message(np.asarray(data[j], dtype=float), j, stamp))
-            self.published[self._publisher.topic_name] += 1
+            self._publish(self._message(np.asarray(data[j], dtype=float), j, stamp), out_neighbors)
+
+    def _publish(self, msg: NeighborData, out_neighbors: Sequence[int]) -> None:
+        publish_counted(
+            self._publisher, msg, self.published, first_readers=len(out_neighbors), timeout_sec=self.timeout_sec
+        )
 
     def neighbors_receive(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
         """Wait (bounded) for this round's data from ``in_neighbors``.

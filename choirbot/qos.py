@@ -19,8 +19,10 @@ toolbox's Fast DDS profile (``fastdds.xml``) makes that 0.25 s instead of 3 s.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from collections.abc import MutableMapping
 from pathlib import Path
+from typing import Any
 
 from rclpy.publisher import Publisher
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -60,3 +62,16 @@ def wait_for_subscribers(publisher: Publisher, count: int, timeout_sec: float) -
             return False
         time.sleep(0.005)
     return True
+
+
+def publish_counted(
+    publisher: Publisher, msg: Any, counts: Counter[str], *, first_readers: int = 0, timeout_sec: float = 0.0
+) -> None:
+    """Publish ``msg`` and count it in ``counts`` (what a node logs at shutdown, see
+    :func:`choirbot.spin.log_published`). Before the topic's first message, wait (at most
+    ``timeout_sec``) until ``first_readers`` subscriptions are matched."""
+    topic = publisher.topic_name
+    if not counts[topic]:
+        wait_for_subscribers(publisher, first_readers, timeout_sec)
+    publisher.publish(msg)
+    counts[topic] += 1

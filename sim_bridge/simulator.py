@@ -36,7 +36,7 @@ from std_srvs.srv import Empty
 from choirbot.errors import ParameterError
 from choirbot.node import LeanNode
 from choirbot.params import declare, require_positive
-from choirbot.qos import OVERRIDABLE, PUBLISHER_DEPTH
+from choirbot.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.spin import log_counts, log_published, run_nodes
 from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 
@@ -49,7 +49,7 @@ LATE_PREFIX = "lockstep late steps: "
 #: have not answered it.
 RESEND_SEC = 0.25
 
-# Late joiners get the latest time; as for every topic, 100 samples kept for retransmission.
+# Late joiners get the latest time; as for every topic, PUBLISHER_DEPTH samples kept for retransmission.
 CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 
 
@@ -300,8 +300,7 @@ class Simulator(LeanNode):
         return Time(sec=self.sim_time_ns // 10**9, nanosec=self.sim_time_ns % 10**9)
 
     def _publish_clock(self) -> None:
-        self._clock_pub.publish(ClockMsg(clock=self._stamp()))
-        self.published["/clock"] += 1
+        publish_counted(self._clock_pub, ClockMsg(clock=self._stamp()), self.published)
 
     def _publish_odom(self, name: str) -> None:
         s = self.world.state(name)
@@ -312,8 +311,7 @@ class Simulator(LeanNode):
         msg.pose.pose.position.x, msg.pose.pose.position.y = s.x, s.y
         msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(s.yaw / 2), math.cos(s.yaw / 2)
         msg.twist.twist.linear.x, msg.twist.twist.angular.z = s.v, s.w
-        self._odom_pubs[name].publish(msg)
-        self.published[self._odom_pubs[name].topic_name] += 1
+        publish_counted(self._odom_pubs[name], msg, self.published)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -12,7 +12,7 @@ from rclpy.parameter import Parameter
 from ..node import LeanNode
 from ..params import declare, require_positive
 from ..pose import Pose, pose_subscribe
-from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, wait_for_subscribers
+from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from ..spin import log_published
 from ..unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 
@@ -107,10 +107,8 @@ class UnicycleVelocityController(Controller):
         msg = Twist()
         msg.linear.x = float(v)
         msg.angular.z = float(w)
-        if self.lockstep and not self.published:  # the simulator waits for this first command
-            wait_for_subscribers(self.publisher_, 1, 1.0)
-        self.publisher_.publish(msg)
-        self.published[self.publisher_.topic_name] += 1
+        # In lockstep the simulator waits for this robot's first command: it must arrive.
+        publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
 
     def destroy_node(self) -> None:
         if hasattr(self, "published"):

@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter
 from ..errors import ParameterError
 from ..formation import formation_velocity
 from ..params import declare, require_positive
-from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, wait_for_subscribers
+from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from ..spin import log_published
 from .guidance import Guidance
 
@@ -143,10 +143,13 @@ class DistributedControlGuidance(Guidance):
         if not np.all(np.isfinite(u)):
             self.get_logger().error(f"law returned a non-finite velocity {u}; commanding zero")
             u = np.zeros(3)
-        if self.lockstep and not self.published:  # the first command must reach the controller
-            wait_for_subscribers(self.publisher_, 1, self.communicator.timeout_sec)
-        self.publisher_.publish(Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])))
-        self.published[self.publisher_.topic_name] += 1
+        publish_counted(  # in lockstep the first command must reach the controller
+            self.publisher_,
+            Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])),
+            self.published,
+            first_readers=int(self.lockstep),
+            timeout_sec=self.communicator.timeout_sec,
+        )
 
     def _report_holding(self, missing: set[int]) -> None:
         lost, back = missing - self.holding, self.holding - missing
