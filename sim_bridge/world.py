@@ -175,7 +175,8 @@ class KinematicWorld(World):
 
     def set_command(self, name: str, v: float, w: float) -> tuple[float, float]:
         """Drive a robot at (v m/s, w rad/s), clamped to the limits; returns what is applied."""
-        self._poses[name]
+        if name not in self._poses:
+            raise KeyError(name)  # as DiffDriveWorld's: only spawned robots take commands
         return self._clamp(name, v, w)
 
     def step(self, steps: int = 1) -> None:

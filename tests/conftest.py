@@ -55,11 +55,9 @@ def spin_until(executor, predicate: Callable[[], bool], timeout_sec: float, what
 
 
 @contextmanager
-def cpu_hogs(count: int | None = None) -> Iterator[None]:
-    """Busy loops for the block's time: by default one per core, as much CPU as the
-    machine has."""
-    count = (os.cpu_count() or 2) if count is None else count
-    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+def cpu_hogs() -> Iterator[None]:
+    """Busy loops for the block's time, one per core: as much CPU as the machine has."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 2)]
     try:
         yield
     finally:

@@ -7,6 +7,7 @@ the real orchestrator twice, once beside processes that keep both cores busy.
 import json
 import math
 import time
+from contextlib import nullcontext
 
 import numpy as np
 import pytest
@@ -174,7 +175,7 @@ def test_team_of_n_robots_is_one_option_away(n, name, mode, rate):
 def test_two_flagship_runs_one_beside_cpu_hogs_end_in_the_same_place(tmp_path):
     finals = {}
     for name in ("idle", "loaded"):
-        with cpu_hogs(None if name == "loaded" else 0), orchestrator(tmp_path / name) as proc:
+        with cpu_hogs() if name == "loaded" else nullcontext(), orchestrator(tmp_path / name) as proc:
             output, _ = proc.communicate(timeout=300)
         assert proc.returncode == 0, output
         metrics = json.loads((tmp_path / name / "metrics.json").read_text())
