@@ -22,10 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 from builtin_interfaces.msg import Time
 from choirbot_interfaces.msg import NeighborData
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from .executor import LeanExecutor
 from .node import LeanNode
 from .qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 
@@ -33,6 +33,11 @@ from .qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 TOPIC_PATTERN = "/agent_{}/communicator"
 
 QOS = QoSProfile(depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+
+#: Neighbour data more than this many seconds of rounds ahead of the agent's own round
+#: is dropped: agents share a clock, so it is an impostor (or a clock far off), and
+#: taken as the newest it would make every true message after it look out of date.
+MAX_ROUND_LEAD_SEC = 5.0
 
 
 @dataclass
@@ -71,9 +76,11 @@ class Communicator:
         self.published: Counter[str] = Counter()
         #: Shape every neighbour's data must have (None: any); other data are dropped.
         self.expected_shape: tuple[int, ...] | None = None
+        #: Most rounds a neighbour's data may be ahead of this agent's (None: any); data
+        #: further ahead are dropped (see MAX_ROUND_LEAD_SEC).
+        self.max_round_lead: int | None = None
         #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
         self.missing: set[int] = set()
-        self._taken = 0
         self._owner = node
         self._round = -1
         self._latest: dict[int, _Received] = {}
@@ -87,7 +94,7 @@ class Communicator:
                 context=node.context,
                 enable_rosout=False,
             )
-            self._executor = SingleThreadedExecutor(context=node.context)
+            self._executor = LeanExecutor(context=node.context)
             self._executor.add_node(self._node)
         # The owner's node publishes (only receiving needs the private node): its QoS
         # overrides come from the owner's parameters, and its process delivers what it
@@ -139,7 +146,9 @@ class Communicator:
         round_number = self._round + 1 if round_number is None else round_number
         if round_number < self._round:  # the clock went back (a reset): what we hold is from another run
             self._latest.clear()
-        self._round = round_number
+        first, self._round = self._round < 0, round_number
+        if first:  # what came before this agent had a round could not be checked against it
+            self._latest = {j: r for j, r in self._latest.items() if self._plausible(r.round)}
         now = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
         stamp = Time(sec=now // 10**9, nanosec=now % 10**9)
         if singleton:
@@ -195,13 +204,11 @@ class Communicator:
         }
         return received
 
-    def _drain(self, max_messages: int = 100) -> None:
-        """Take the messages already queued, without waiting for more."""
-        for _ in range(max_messages):
-            taken = self._taken
-            self._executor.spin_once(timeout_sec=0)
-            if self._taken == taken:
-                return
+    def _drain(self) -> None:
+        """Take every message already queued, without waiting for more: junk queued ahead
+        of a neighbour's data must not hold it back a round per message. Each pass takes
+        one message from every subscription with any, and none holds more than its depth."""
+        self._executor.spin_ready(QOS.depth)
 
     @property
     def subscriber_count(self) -> int:
@@ -213,6 +220,9 @@ class Communicator:
             self._executor.remove_node(self._node)
             self._executor.shutdown(timeout_sec=0)
             self._node.destroy_node()
+
+    def _plausible(self, round_number: int) -> bool:
+        return self.max_round_lead is None or self._round < 0 or round_number <= self._round + self.max_round_lead
 
     def _fresh(self, j: int) -> bool:
         return j in self._latest and self._latest[j].round >= self._round
@@ -231,7 +241,6 @@ class Communicator:
         )
 
     def _on_data(self, j: int, msg: NeighborData) -> None:
-        self._taken += 1
         if msg.recipient not in (-1, self.agent_id):
             return  # meant for another out-neighbour of j
         problem = self._problem(j, msg)
@@ -261,4 +270,6 @@ class Communicator:
             return f"payload of shape {shape}, expected {self.expected_shape}"
         if not np.all(np.isfinite(msg.payload)):
             return "payload holds NaN or inf"
+        if not self._plausible(msg.round):
+            return f"round {msg.round} is more than {self.max_round_lead} rounds ahead of this agent's {self._round}"
         return ""

@@ -116,7 +116,13 @@ def _acked(pub: Publisher, deadline: float, give_up: Callable[[], bool]) -> bool
     return True
 
 
-def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -> int:
+#: The signal on which a process removes the nodes it was told are a fault's victims
+#: (``run_nodes(..., doomed=...)``): the orchestrator's ``--kill-agent`` when the agent
+#: shares its process with others.
+KILL_NODES_SIGNAL = signal.SIGUSR1
+
+
+def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *, doomed: Sequence[int] = ()) -> int:
     """Create the nodes in one executor and spin until SIGINT or SIGTERM; deliver what
     they published, then shut down; return the exit code.
 
@@ -124,7 +130,14 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -
     guidance completes its rounds from callbacks (see
     :class:`~choirbot.guidance.DistributedControlGuidance`). A timer-driven guidance
     blocks while it waits for its neighbours: give each such agent a process of its own.
+
+    :param doomed: indices into ``factories`` of the nodes to destroy on
+        :data:`KILL_NODES_SIGNAL`, while the others go on: on the network, the same as
+        killing a process that held only those nodes (their topics go silent).
     """
+    kill: list[int] = []
+    if doomed:
+        signal.signal(KILL_NODES_SIGNAL, lambda signum, _frame: kill.append(signum))
     try:
         stop = init_with_stop_signals(args)
     except _rclpy.RCLError as exc:  # e.g. a malformed --ros-args or an unreadable --params-file
@@ -134,11 +147,15 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -
     executor: SingleThreadedExecutor | None = None
     try:
         nodes.extend(factory() for factory in factories)
+        victims = [nodes[k] for k in doomed]
         executor = LeanExecutor() if all(LeanExecutor.supports(n) for n in nodes) else SingleThreadedExecutor()
         for node in nodes:
             executor.add_node(node)
         while not stop:
             executor.spin_once(timeout_sec=0.1)  # a signal is seen within 0.1 s
+            if kill and victims:
+                _destroy(executor, victims, nodes)
+                victims = []
         deliver_published(nodes, DELIVER_TIMEOUT_SEC, give_up=lambda: len(stop) > 1)  # a second signal: now
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -152,3 +169,13 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None) -
         for node in nodes:
             node.destroy_node()
     return 0
+
+
+def _destroy(executor: SingleThreadedExecutor, victims: list[Node], nodes: list[Node]) -> None:
+    """Fault injection: destroy ``victims`` at once, without delivering what they published."""
+    names = ", ".join(n.get_fully_qualified_name() for n in victims)
+    victims[0].get_logger().warning(f"fault injection: destroying {names} (signal {KILL_NODES_SIGNAL.name})")
+    for node in victims:
+        executor.remove_node(node)
+        node.destroy_node()
+        nodes.remove(node)

@@ -8,11 +8,11 @@ complete, unpauses, watches the team until it converges (max edge error under th
 tolerance for the hold time, in sim seconds) or the duration runs out, stops
 everything, and writes a results folder. Exit code 0 only when the formation converged.
 
-Process layouts (``--layout``): ``per-agent`` (default: the simulator, and one process
-per agent holding its guidance and controller), ``per-node`` (every node its own
-process, as ChoiRbot's launch file does), ``single`` (the simulator and every agent in
-one process, each agent in an executor thread of its own). This process runs a
-monitor node. Every run gets its own DDS domain unless ``ROS_DOMAIN_ID`` is set.
+Process layouts (``--layout``): ``single`` (default: the simulator and every agent's
+nodes in one process, one executor), ``per-agent`` (the simulator, and one process per
+agent holding its guidance and controller), ``per-node`` (every node its own process,
+as ChoiRbot's launch file does). This process runs a monitor node. Every run gets its
+own DDS domain unless ``ROS_DOMAIN_ID`` is set.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ from choirbot.processes import Child, ProcessGroup
 from choirbot.report import RunData, plot_run, write_metrics, write_trajectories
 from choirbot.rosparams import write_params_file
 from choirbot.scenario import SIMULATOR_MODES, FormationScenario, load_scenario, save_scenario, team_scenario
+from choirbot.spin import KILL_NODES_SIGNAL
 from choirbot_examples.formationcontrol.parameters import node_parameters
 
 DEFAULT_SCENARIO = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
@@ -107,11 +108,16 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--record", type=Path, metavar="FILE.mcap", help="record every agent topic and /clock")
     parser.add_argument("--keep-going", action="store_true", help="report a crashed agent and go on with the rest")
     faults = parser.add_argument_group("fault injection")
-    faults.add_argument("--kill-agent", type=int, metavar="ID", help="SIGKILL this agent's process during the run")
+    faults.add_argument(
+        "--kill-agent",
+        type=int,
+        metavar="ID",
+        help="kill this agent during the run: SIGKILL its processes, or (layout single) destroy its nodes",
+    )
     faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
     args = parser.parse_args(argv)
-    if args.kill_agent is not None and (args.layout == "single" or args.external_agents):
-        parser.error("--kill-agent needs agents in processes of their own: use --layout per-agent or per-node")
+    if args.kill_agent is not None and args.external_agents:
+        parser.error("--kill-agent needs agents this run starts, not --external-agents")
     for name in ("tol", "hold", "duration", "rate", "startup_timeout"):
         if getattr(args, name) is not None and not getattr(args, name) > 0:
             parser.error(f"--{name.replace('_', '-')} must be positive, got {getattr(args, name)}")
@@ -209,19 +215,26 @@ class Run:
             print(f"warning (--keep-going): {report}", file=sys.stderr)
 
     def killed(self, child: Child) -> bool:
-        return self.killed_at is not None and child in self.agents[self.args.kill_agent]
+        return self.killed_at is not None and child in self.agents.get(self.args.kill_agent, [])
 
     def inject_fault(self, t: float) -> None:
-        """SIGKILL the ``--kill-agent`` process once sim time reaches ``--at``."""
+        """Kill the ``--kill-agent`` agent once sim time reaches ``--at``: SIGKILL its
+        processes, or, sharing the team's process (``single``), have that process destroy
+        its nodes. Either way its topics go silent."""
         if self.args.kill_agent is None or self.killed_at is not None or t < self.args.at:
             return
-        victims = self.agents[self.args.kill_agent]
-        for victim in victims:
-            if victim.returncode is None:  # it may have crashed already (--keep-going)
-                os.killpg(victim.process.pid, signal.SIGKILL)
+        ns = self.scenario.namespaces[self.args.kill_agent]
+        victims = self.agents.get(self.args.kill_agent)
+        if victims is None:  # single: its nodes live in the team's process
+            os.kill(self.sim.process.pid, KILL_NODES_SIGNAL)
+            how = f"destroyed {ns}'s nodes in the {self.sim.name} process ({KILL_NODES_SIGNAL.name})"
+        else:
+            for victim in victims:
+                if victim.returncode is None:  # it may have crashed already (--keep-going)
+                    os.killpg(victim.process.pid, signal.SIGKILL)
+            how = f"killed {', '.join(v.name for v in victims)} (SIGKILL)"
         self.killed_at = self.monitor.recording.times[-1]
-        names = ", ".join(v.name for v in victims)
-        print(f"fault injected: killed {names} (SIGKILL) at t = {t:.2f} s", flush=True)
+        print(f"fault injected: {how} at t = {t:.2f} s", flush=True)
 
     def fault_report(self) -> dict:
         """Who held after the injected fault, who kept going, and whether the orphan robot stopped."""
@@ -309,6 +322,8 @@ class Run:
             self.sim = self.procs.start("simulator", module_argv("sim_bridge.simulator", *params))
             return
         ids = [arg for i in range(self.scenario.n) for arg in ("--id", str(i))]
+        if self.args.kill_agent is not None:
+            ids += ["--doomed-agent", str(self.args.kill_agent)]
         scenario = ("--scenario", str(self.scenario_file), "--with-simulator", *ids)
         self.sim = self.procs.start("team", [sys.executable, "-m", AGENT, *scenario, "--ros-args", *params])
 

@@ -12,6 +12,7 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 
@@ -64,3 +65,21 @@ def cpu_hogs() -> Iterator[None]:
         for hog in hogs:
             hog.kill()
             hog.wait()
+
+
+#: Lines of each process log a failing test's report shows.
+LOG_TAIL_LINES = 60
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Iterator[pytest.TestReport]:
+    """A failing test shows the tail of every process log of the runs it started (any
+    ``logs/*.log`` under its folders: ``tmp_path``, or a fixture's results folder), so
+    that a failure in CI can be diagnosed from CI's output alone."""
+    report = yield
+    if report.failed:
+        folders = {value for value in getattr(item, "funcargs", {}).values() if isinstance(value, Path)}
+        for log in sorted({log for folder in folders for log in folder.rglob("logs/*.log")}):
+            lines = log.read_text(errors="replace").splitlines()[-LOG_TAIL_LINES:]
+            report.sections.append((f"{log} (last {len(lines)} lines)", "\n".join(lines)))
+    return report

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from choirbot_interfaces.msg import NeighborData
 from conftest import spin_until
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from choirbot.communicator import QOS, TOPIC_PATTERN, Communicator
@@ -114,3 +115,51 @@ def test_old_rounds_and_malformed_data_never_reach_the_caller(agents, context):
     assert received == {}
     assert comms[0].rejected == 3
     rogue.destroy_node()
+
+
+@pytest.fixture
+def rogue_on_agent_1s_topic(agents, context):
+    """A publisher on agent 1's topic, matched by both agents that hear agent 1."""
+    _, comms = agents
+    rogue = Node("rogue", context=context)
+    pub = rogue.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS)
+    spin_until(comms[0]._executor, lambda: pub.get_subscription_count() >= 2, 10.0, "rogue publisher to match")
+    yield pub
+    rogue.destroy_node()
+
+
+def delivered(pub) -> None:
+    """Every reader has acknowledged what ``pub`` published: it is queued there."""
+    assert pub.wait_for_all_acked(Duration(seconds=5.0)), f"{pub.topic_name}: not delivered"
+
+
+def test_junk_queued_ahead_of_a_neighbours_data_does_not_hold_it_back(agents, rogue_on_agent_1s_topic):
+    """A round that does not wait (the neighbour was missing) takes every queued message:
+    a flood of junk must not make a healthy neighbour look absent, round after round."""
+    _, comms = agents
+    comms[0].expected_shape = (3,)
+    comms[0].timeout_sec = 0.3
+    assert comms[0].neighbors_exchange(np.zeros(3), [1], [1], round_number=1) == {}  # agent 1 silent
+    assert comms[0].missing == {1}
+    for _ in range(50):
+        rogue_on_agent_1s_topic.publish(NeighborData(sender=1, round=2, payload=[1.0, 2.0]))  # wrong size
+    delivered(rogue_on_agent_1s_topic)
+    comms[1].neighbors_send(np.array([1.0, 2.0, 3.0]), [0, 2], round_number=2)
+    delivered(comms[1]._publisher)
+    received = comms[0].neighbors_exchange(np.zeros(3), [1], [1], round_number=2)
+    np.testing.assert_array_equal(received[1], [1.0, 2.0, 3.0])
+    assert comms[0].rejected == 50
+
+
+def test_data_from_a_round_far_ahead_is_dropped_not_taken_as_the_newest(agents, rogue_on_agent_1s_topic):
+    """Taken as the newest, one message from the far future would make every true message
+    after it look out of date."""
+    _, comms = agents
+    comms[0].max_round_lead = 10
+    rogue_on_agent_1s_topic.publish(NeighborData(sender=1, round=10**9, payload=[5.0, 5.0, 5.0]))
+    delivered(rogue_on_agent_1s_topic)
+    payloads = {i: np.full(3, float(i)) for i in NEIGHBORS}
+    for round_number in (1, 2):
+        received = exchange_all(comms, payloads, round_number)[0]
+        np.testing.assert_array_equal(received[1], payloads[1])
+    assert comms[0].rejected == 1

@@ -3,7 +3,9 @@
 Each agent's guidance and controller spin in an executor of their own (a thread), as
 they would in their own processes; a rogue node floods every topic with NaN and
 malformed messages. Everything it sends must be dropped and counted, and the two
-robots must still reach their desired distance.
+robots must still reach their desired distance: in lockstep (as every orchestrated run)
+at 6 s of sim time exactly, whatever the load; on timers (as on real robots, where a
+starved agent may hold for a round) within a generous bound of wall time.
 """
 
 import math
@@ -24,6 +26,7 @@ from std_srvs.srv import Empty
 
 from choirbot.communicator import QOS, TOPIC_PATTERN
 from choirbot_examples.formationcontrol import make_controller, make_guidance
+from choirbot_examples.formationcontrol.parameters import EXCHANGE_TIMEOUT_SEC
 from sim_bridge.simulator import Simulator
 
 DISTANCE = 1.0
@@ -51,8 +54,12 @@ class Spinner:
         self.executor.shutdown(timeout_sec=0)
 
 
-def agent_nodes(context, i: int) -> list[Node]:
-    common = [Parameter("use_sim_time", value=True), Parameter("agent_id", value=i)]
+def agent_nodes(context, i: int, lockstep: bool) -> list[Node]:
+    common = [
+        Parameter("use_sim_time", value=not lockstep),
+        Parameter("agent_id", value=i),
+        Parameter("lockstep", value=lockstep),
+    ]
     guidance = make_guidance(
         namespace=f"agent_{i}",
         context=context,
@@ -63,14 +70,23 @@ def agent_nodes(context, i: int) -> list[Node]:
             Parameter("out_neigh", value=[1 - i]),
             Parameter("weights", value=[0.0, DISTANCE] if i == 0 else [DISTANCE, 0.0]),
             Parameter("gain", value=1.0),
+            *([Parameter("exchange_timeout_sec", value=EXCHANGE_TIMEOUT_SEC)] if lockstep else []),
         ],
     )
     return [guidance, make_controller(namespace=f"agent_{i}", context=context, parameter_overrides=common)]
 
 
-@pytest.fixture
-def system(context, executor) -> Iterator:
-    sim = Simulator(context=context, parameter_overrides=[Parameter("paused", value=True)])
+@pytest.fixture(params=["lockstep", "timers"])
+def system(request, context, executor) -> Iterator:
+    lockstep = request.param == "lockstep"
+    sim = Simulator(
+        context=context,
+        parameter_overrides=[
+            Parameter("paused", value=True),
+            Parameter("lockstep", value=lockstep),
+            Parameter("real_time_factor", value=0.0 if lockstep else 1.0),
+        ],
+    )
     client = Node("test_client", context=context)
     executor.add_node(client)
     sim_spinner = Spinner(context, [sim])
@@ -80,7 +96,7 @@ def system(context, executor) -> Iterator:
         future = spawn.call_async(SpawnRobot.Request(robot_namespace=f"agent_{i}", x=x, y=0.0, yaw=yaw))
         spin_until(executor, future.done, 10.0, "spawn")
         assert future.result().success
-    agents = [agent_nodes(context, i) for i in (0, 1)]
+    agents = [agent_nodes(context, i, lockstep) for i in (0, 1)]
     spinners = [Spinner(context, nodes) for nodes in agents]
     yield sim, agents, client
     for s in [*spinners, sim_spinner]:
@@ -107,6 +123,8 @@ def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, e
          NeighborData(sender=1, round=10**9, payload=[0.0, 0.0, 0.0])),  # impostor
         (client.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS),
          NeighborData(sender=1, round=10**9, payload=[1.0, 2.0])),  # wrong size
+        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS),
+         NeighborData(sender=1, round=10**9, payload=[5.0, 5.0, 0.0])),  # from the far future
     ]  # fmt: skip
     spin_until(executor, lambda: all(pub.get_subscription_count() for pub, _ in floods), 10.0, "rogue publishers")
     client.create_timer(0.01, lambda: [pub.publish(msg) for pub, msg in floods])
@@ -119,11 +137,15 @@ def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, e
         a, b = sim.world.state("agent_0"), sim.world.state("agent_1")
         return math.hypot(a.x - b.x, a.y - b.y)
 
-    spin_until(executor, lambda: sim.sim_time_ns > 6e9, 60.0, "6 s of sim time")
-    assert distance() == pytest.approx(DISTANCE, abs=0.03)
+    if sim.lockstep:
+        spin_until(executor, lambda: sim.sim_time_ns >= 6e9, 120.0, "6 s of sim time")
+        assert distance() == pytest.approx(DISTANCE, abs=0.03)
+        assert not guidance0.holding and not guidance1.holding, "a healthy neighbour looks absent"
+    else:  # wall-time exchange timeouts beside a free-running clock: how soon depends on the load
+        spin_until(executor, lambda: abs(distance() - DISTANCE) < 0.03, 120.0, "the robots at their distance")
     assert guidance0.rejected_poses > 0
     assert controller0.rejected_velocities > 0
     assert sim.rejected_commands > 0
     assert guidance1.communicator.rejected > 0  # NaN payload and impostor on agent 0's topic
-    assert guidance0.communicator.rejected > 0  # wrong size on agent 1's topic
+    assert guidance0.communicator.rejected > 0  # wrong size and far-future round on agent 1's topic
     assert np.all(np.isfinite(guidance0.current_pose.position))

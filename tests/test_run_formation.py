@@ -167,9 +167,10 @@ def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
     assert_nothing_left(out)
 
 
-def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path):
+@pytest.mark.parametrize(("layout", "log"), [("single", "team"), ("per-agent", "agent_0")])
+def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path, layout, log):
     out = tmp_path / "run"
-    with orchestrator(out, "--layout", "per-agent", "--kill-agent", "3", "--at", "5", "--duration", "10") as proc:
+    with orchestrator(out, "--layout", layout, "--kill-agent", "3", "--at", "5", "--duration", "10") as proc:
         output, _ = proc.communicate(timeout=240)
     assert proc.returncode == 1, output  # agent 3 is gone: the hexagon cannot form
     assert "fault report: agent_3 killed at t = 5.0" in output, output
@@ -181,8 +182,8 @@ def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path):
         assert report["held_after_s"] < 0.5, (ns, fault)  # 10 control periods, plus a margin
     assert all(r["kept_going"] for r in fault["others"].values()), fault
     assert fault["killed_robot_final_speed_mps"] < 0.01  # the simulator's watchdog stopped it
-    log = (out / "logs" / "agent_0.log").read_text()
-    assert re.search(r"no data from neighbours \[(\d, )*3(, \d)*\]: holding position", log), log
+    text = (out / "logs" / f"{log}.log").read_text()
+    assert re.search(r"\[agent_0.guidance\]: no data from neighbours \[(\d, )*3(, \d)*\]: holding position", text), text
     assert_nothing_left(out)
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from typing import Any
@@ -11,6 +12,7 @@ from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 
+from ..communicator import MAX_ROUND_LEAD_SEC
 from ..errors import ParameterError
 from ..formation import formation_velocity
 from ..params import declare, require_positive
@@ -57,6 +59,7 @@ class DistributedControlGuidance(Guidance):
             declare(self, "exchange_timeout_sec", 10.0 / self.update_frequency, "longest wait for neighbours (wall s)"),
         )
         self.communicator.expected_shape = (3,)  # positions
+        self.communicator.max_round_lead = math.ceil(MAX_ROUND_LEAD_SEC * self.update_frequency)
         self._period_ns = round(1e9 / self.update_frequency)
         self._last_round: int | None = None
         self.publisher_ = self.create_publisher(

@@ -7,7 +7,9 @@ Two ways to start it:
 - from a scenario file, on any machine of the team:
   ``--scenario FILE --id 3 [--id 4 ...]`` (parameters computed from the scenario, as the
   orchestrator does; one executor carries them all, in lockstep). ``--with-simulator``
-  also hosts the simulator in this process (the ``single`` layout).
+  also hosts the simulator in this process (the ``single`` layout), and ``--doomed-agent
+  ID`` names an agent whose nodes it destroys on SIGUSR1 (the orchestrator's
+  ``--kill-agent`` in that layout).
 """
 
 from __future__ import annotations
@@ -27,12 +29,16 @@ from . import make_controller, make_guidance
 from .parameters import node_parameters
 
 
-def scenario_nodes(args: argparse.Namespace) -> list[NodeFactory]:
+def scenario_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]:
     """Guidance and controller of each requested agent, plus the simulator if asked; all
-    in lockstep, so one executor carries them all."""
+    in lockstep, so one executor carries them all. Also the indices of the doomed
+    agent's nodes (see :func:`choirbot.spin.run_nodes`)."""
     scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
     params = node_parameters(scenario)
     nodes: list[NodeFactory] = []
+    doomed: list[int] = []
+    if args.doomed_agent is not None and args.doomed_agent not in args.id:
+        raise ChoirbotError(f"--doomed-agent {args.doomed_agent} is not one of the agents started here ({args.id})")
     if args.with_simulator:
         from sim_bridge.simulator import Simulator
 
@@ -45,8 +51,10 @@ def scenario_nodes(args: argparse.Namespace) -> list[NodeFactory]:
         ns = scenario.namespaces[i]
         for make, node in ((make_guidance, "guidance"), (make_controller, "controller")):
             overrides = [Parameter(k, value=v) for k, v in params[f"/{ns}/{node}"].items()]
+            if i == args.doomed_agent:
+                doomed.append(len(nodes))
             nodes.append(partial(make, namespace=ns, parameter_overrides=overrides))
-    return nodes
+    return nodes, doomed
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,19 +65,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--L", type=float, help="override the scenario's hexagon side (m)")
     parser.add_argument("--seed", type=int, help="override the scenario's start perturbation seed")
     parser.add_argument("--with-simulator", action="store_true", help="host the simulator in this process too")
+    parser.add_argument(
+        "--doomed-agent", type=int, metavar="ID", help="destroy this agent's nodes on SIGUSR1 (fault injection)"
+    )
     args = parser.parse_args(remove_ros_args(argv)[1:])
     if args.scenario is None:
-        if args.id or args.with_simulator:
-            parser.error("--id and --with-simulator need --scenario")
+        if args.id or args.with_simulator or args.doomed_agent is not None:
+            parser.error("--id, --with-simulator and --doomed-agent need --scenario")
         return run_nodes([make_guidance, make_controller], argv)
     if not args.id and not args.with_simulator:
         parser.error("give at least one --id (or --with-simulator)")
     try:
-        nodes = scenario_nodes(args)
+        nodes, doomed = scenario_nodes(args)
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    return run_nodes(nodes, argv)
+    return run_nodes(nodes, argv, doomed=doomed)
 
 
 if __name__ == "__main__":
