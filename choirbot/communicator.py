@@ -102,10 +102,13 @@ class Communicator:
         self._publisher = node.create_publisher(
             NeighborData, topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
         )
-        for j in in_neighbors:
-            self._node.create_subscription(
+        self._subscriptions = {
+            j: self._node.create_subscription(
                 NeighborData, topic_pattern.format(j), lambda msg, j=j: self._on_data(j, msg), QOS
             )
+            for j in in_neighbors
+        }
+        self._draining = False
 
     def neighbors_exchange(
         self,
@@ -181,8 +184,6 @@ class Communicator:
             if remaining <= 0:
                 break
             self._executor.spin_once(timeout_sec=remaining)
-        if not self._complete(in_neighbors):
-            self._drain()
         return self._close_round(in_neighbors)
 
     def round_result(self, in_neighbors: Sequence[int], final: bool) -> dict[int, np.ndarray] | None:
@@ -194,6 +195,7 @@ class Communicator:
         return self._close_round(in_neighbors)
 
     def _close_round(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
+        self._drain([j for j in in_neighbors if not self._fresh(j)])
         received = {j: self._latest[j].data for j in in_neighbors if self._fresh(j)}
         # Missing: silent for more than a round. A neighbour heard late (last round's data
         # just arrived) is waited for again, so a returning neighbour is always re-admitted.
@@ -204,11 +206,22 @@ class Communicator:
         }
         return received
 
-    def _drain(self) -> None:
-        """Take every message already queued, without waiting for more: junk queued ahead
-        of a neighbour's data must not hold it back a round per message. Each pass takes
-        one message from every subscription with any, and none holds more than its depth."""
-        self._executor.spin_ready(QOS.depth)
+    def _drain(self, neighbors: Sequence[int]) -> None:
+        """Take every message already queued from ``neighbors``, before the round closes
+        without their data: a neighbour whose data wait behind junk (executors take one
+        message per subscription and wake-up) is late, not absent."""
+        self._draining = True  # the round is being closed: on_receive must not close it too
+        try:
+            for j in neighbors:
+                sub = self._subscriptions[j]
+                with sub.handle:
+                    for _ in range(QOS.depth):  # the most a subscription holds
+                        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                        if taken is None:
+                            break
+                        self._on_data(j, taken[0])
+        finally:
+            self._draining = False
 
     @property
     def subscriber_count(self) -> int:
@@ -256,7 +269,7 @@ class Communicator:
             return  # duplicate or out of order
         shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
         self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape))
-        if self.on_receive is not None:
+        if self.on_receive is not None and not self._draining:
             self.on_receive()
 
     def _problem(self, j: int, msg: NeighborData) -> str:

@@ -40,23 +40,6 @@ class LeanExecutor(SingleThreadedExecutor):
             self.spin_once()
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
-        self._spin(timeout_sec)
-
-    def spin_ready(self, max_passes: int) -> int:
-        """Run what is ready now, pass after pass until nothing is (at most ``max_passes``),
-        without waiting; return how many callbacks ran. A pass takes one message from
-        every subscription that has any, so this empties queues of up to ``max_passes``."""
-        ran = 0
-        for _ in range(max_passes):
-            count = self._spin(0.0)
-            if not count:
-                break
-            ran += count
-        return ran
-
-    def _spin(self, timeout_sec: float | None) -> int:
-        """Wait (at most ``timeout_sec``; None: for ever) until something is ready, run
-        it, and return how many callbacks ran."""
         if self._stack is None:
             self._collect()
         subs, timers, services, clients, guards = self._entities
@@ -73,18 +56,15 @@ class LeanExecutor(SingleThreadedExecutor):
         ready = set(wait_set.get_ready_entities("guard_condition"))
         if self._guard.handle.pointer in ready:
             self._release()  # entities came or went: collect them again; what is ready stays ready
-            return self._spin(0.0)
-        ran = 0
+            return
         for gc in guards:
             if gc.handle.pointer in ready and gc.callback is not None:
                 gc.callback()
-                ran += 1
         ready = set(wait_set.get_ready_entities("timer"))
         for tmr in timers:
             if tmr.handle.pointer in ready and tmr.handle.is_timer_ready():
                 tmr.handle.call_timer()
                 tmr.callback()
-                ran += 1
         ready = set(wait_set.get_ready_entities("subscription"))
         for sub in subs:
             if sub.handle.pointer in ready:
@@ -94,14 +74,12 @@ class LeanExecutor(SingleThreadedExecutor):
                         sub.callback(taken[0])
                     else:
                         sub.callback(*taken)
-                    ran += 1
         ready = set(wait_set.get_ready_entities("service"))
         for srv in services:
             if srv.handle.pointer in ready:
                 request, header = srv.handle.service_take_request(srv.srv_type.Request)
                 if header is not None:
                     srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
-                    ran += 1
         ready = set(wait_set.get_ready_entities("client"))
         for client in clients:
             if client.handle.pointer in ready:
@@ -113,8 +91,6 @@ class LeanExecutor(SingleThreadedExecutor):
                         continue
                     future._set_executor(self)
                     future.set_result(response)
-                    ran += 1
-        return ran
 
     def _collect(self) -> None:
         nodes = self.get_nodes()

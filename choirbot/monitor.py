@@ -1,4 +1,4 @@
-"""A node that watches a team's odometry and records it on the sim clock."""
+"""A node that watches a team's odometry and records it by its stamps (sim time)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Odometry
-from rclpy.parameter import Parameter
 
 from .node import LeanNode
 from .pose import read_odometry
@@ -63,13 +62,24 @@ class Recording:
 class TeamMonitor(LeanNode):
     """Subscribes ``/<ns>/odom`` of each robot (serialized, see
     :func:`~choirbot.pose.read_odometry`: it reads every robot at every step) and
-    records the team at ``sample_rate_hz`` of sim time (see :class:`Recording`)."""
+    records the team at ``sample_rate_hz`` of sim time (see :class:`Recording`).
+
+    With ``record_velocities`` it also logs every guidance's ``velocity``. A lockstep
+    guidance publishes one per step, the n-th for step n, so each is timed by its count
+    times ``step_period_s``: timed by arrival, a monitor running behind would time them
+    late.
+    """
 
     def __init__(
-        self, namespaces: list[str], sample_rate_hz: float = 20.0, *, record_velocities: bool = False, **node_kwargs
+        self,
+        namespaces: list[str],
+        sample_rate_hz: float = 20.0,
+        *,
+        record_velocities: bool = False,
+        step_period_s: float = 0.01,
+        **node_kwargs,
     ) -> None:
-        overrides = [Parameter("use_sim_time", value=True)]
-        super().__init__("run_monitor", parameter_overrides=overrides, **node_kwargs)
+        super().__init__("run_monitor", **node_kwargs)
         self.namespaces = namespaces
         self.recording = Recording(len(namespaces), round(1e9 / sample_rate_hz))
         self.new_samples = 0
@@ -77,6 +87,9 @@ class TeamMonitor(LeanNode):
         #: (only with ``record_velocities``: it costs a message per agent per control tick).
         self.velocities: list[list[tuple[float, float]]] = [[] for _ in namespaces]
         self.records_velocities = record_velocities
+        self.step_period_s = step_period_s
+        #: Per robot, the stamp (ns) of the latest odometry received.
+        self.latest_stamp_ns: list[int] = [-1] * len(namespaces)
         for i, ns in enumerate(namespaces):
             self.create_subscription(
                 Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), PUBLISHER_DEPTH, raw=True
@@ -86,13 +99,12 @@ class TeamMonitor(LeanNode):
                     Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), PUBLISHER_DEPTH
                 )
 
-    @property
-    def sim_time(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
-
     def _on_odom(self, i: int, data: bytes) -> None:
-        if self.recording.add(i, *odometry_state(data)):
+        stamp_ns, state = odometry_state(data)
+        self.latest_stamp_ns[i] = max(self.latest_stamp_ns[i], stamp_ns)
+        if self.recording.add(i, stamp_ns, state):
             self.new_samples += 1
 
     def _on_velocity(self, i: int, msg: Vector3) -> None:
-        self.velocities[i].append((self.sim_time, float(np.linalg.norm([msg.x, msg.y, msg.z]))))
+        t = len(self.velocities[i]) * self.step_period_s
+        self.velocities[i].append((t, float(np.linalg.norm([msg.x, msg.y, msg.z]))))

@@ -45,6 +45,7 @@ LAYOUTS = ("single", "per-agent", "per-node")
 AGENT = "choirbot_examples.formationcontrol.agent"
 RECORDER_SETTLE_SEC = 1.0
 STALL_SEC = 15.0  # wall seconds without a new sample before the run is declared stuck
+FAULT_TIMEOUT_SEC = 10.0  # wall seconds for an injected fault to take effect
 RESULT_FILES = ("metrics.json", "trajectories.csv", "plot.png", "trajectories.png", "edge_errors.png",
                 "min_distance.png", "commands.png")  # fmt: skip
 
@@ -152,7 +153,8 @@ class Run:
         from choirbot.monitor import TeamMonitor
 
         self.args, self.scenario, self.folder = args, scenario, folder
-        params = node_parameters(scenario, args.rtf, latched=args.record is not None)
+        pause_at = args.at if args.kill_agent is not None else None  # the fault's step: see inject_fault
+        params = node_parameters(scenario, args.rtf, latched=args.record is not None, pause_at_sec=pause_at)
         self.params_file = write_params_file(folder / "params.yaml", params)
         self.scenario_file = save_scenario(scenario, folder / "scenario.yaml")
         self.procs = ProcessGroup(folder / "logs", dict(os.environ))
@@ -160,7 +162,10 @@ class Run:
         # Signals are this script's to handle (see main): it must stop its children first.
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = TeamMonitor(
-            scenario.namespaces, record_velocities=args.kill_agent is not None, context=self.context
+            scenario.namespaces,
+            record_velocities=args.kill_agent is not None,
+            step_period_s=1.0 / scenario.guidance_rate_hz,
+            context=self.context,
         )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
@@ -217,23 +222,31 @@ class Run:
     def killed(self, child: Child) -> bool:
         return self.killed_at is not None and child in self.agents.get(self.args.kill_agent, [])
 
-    def inject_fault(self, t: float) -> None:
-        """Kill the ``--kill-agent`` agent once sim time reaches ``--at``: SIGKILL its
-        processes, or, sharing the team's process (``single``), have that process destroy
-        its nodes. Either way its topics go silent."""
-        if self.args.kill_agent is None or self.killed_at is not None or t < self.args.at:
+    def inject_fault(self) -> None:
+        """Kill the ``--kill-agent`` agent at ``--at``: SIGKILL its processes, or, sharing
+        the team's process (``single``), have that process destroy its nodes. Either way
+        its topics go silent. The simulator pauses at ``--at`` (``pause_at_sec``) and this
+        waits until every robot's odometry of that step is in: the fault lands on that
+        step however far behind this process runs. Then physics goes on."""
+        t = min(self.monitor.latest_stamp_ns) * 1e-9
+        if self.args.kill_agent is None or self.killed_at is not None or t < self.args.at - 1e-9:
             return
         ns = self.scenario.namespaces[self.args.kill_agent]
         victims = self.agents.get(self.args.kill_agent)
         if victims is None:  # single: its nodes live in the team's process
             os.kill(self.sim.process.pid, KILL_NODES_SIGNAL)
             how = f"destroyed {ns}'s nodes in the {self.sim.name} process ({KILL_NODES_SIGNAL.name})"
+            gone = lambda: f"/{ns}" not in {space for _, space in self.monitor.get_node_names_and_namespaces()}  # noqa: E731
         else:
             for victim in victims:
                 if victim.returncode is None:  # it may have crashed already (--keep-going)
                     os.killpg(victim.process.pid, signal.SIGKILL)
             how = f"killed {', '.join(v.name for v in victims)} (SIGKILL)"
-        self.killed_at = self.monitor.recording.times[-1]
+            gone = lambda: all(v.returncode is not None for v in victims)  # noqa: E731
+        deadline = time.monotonic() + FAULT_TIMEOUT_SEC
+        self.spin_until(gone, deadline, f"{ns} to be gone", f"the fault took longer than {FAULT_TIMEOUT_SEC:g} s")
+        self.killed_at = t
+        self.unpause(deadline)
         print(f"fault injected: {how} at t = {t:.2f} s", flush=True)
 
     def fault_report(self) -> dict:
@@ -256,21 +269,28 @@ class Run:
         report["killed_robot_final_speed_mps"] = float(abs(self.monitor.recording.states[-1][victim, 3]))
         return report
 
-    def spin_until(self, done, deadline: float, what: str) -> None:
-        """Spin until ``done()``; raise once the monotonic clock passes ``deadline``."""
+    def spin_until(self, done, deadline: float, what: str, bound: str | None = None) -> None:
+        """Spin until ``done()``; raise once the monotonic clock passes ``deadline``
+        (``bound`` says what set it: by default the start-up timeout)."""
         while not done():
             self.check()
             if time.monotonic() > deadline:
-                raise RunError(
-                    f"start-up took longer than --startup-timeout {self.args.startup_timeout:g} s: "
-                    f"still waiting for {what}"
-                )
+                bound = bound or f"start-up took longer than --startup-timeout {self.args.startup_timeout:g} s"
+                raise RunError(f"{bound}: still waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
+
+    def unpause(self, deadline: float) -> None:
+        from std_srvs.srv import Empty
+
+        client = self.monitor.create_client(Empty, "/unpause_physics")
+        self.spin_until(client.service_is_ready, deadline, "/unpause_physics")
+        future = client.call_async(Empty.Request())
+        self.spin_until(future.done, deadline, "the simulator to unpause")
+        self.monitor.destroy_client(client)
 
     def start(self) -> float:
         """Bring the whole system up; return the wall time it took."""
         from choirbot_interfaces.srv import SpawnRobot
-        from std_srvs.srv import Empty
 
         t0 = time.monotonic()
         timeout = t0 + self.args.startup_timeout  # one deadline for the whole start-up
@@ -308,10 +328,7 @@ class Run:
             self.spin_until(lambda: MATCHED_LINE in log.read_text(errors="replace"), timeout, "the recorder")
             settle = time.monotonic() + RECORDER_SETTLE_SEC
             self.spin_until(lambda: time.monotonic() > settle, timeout, "discovery to settle")
-        unpause = self.monitor.create_client(Empty, "/unpause_physics")
-        self.spin_until(unpause.service_is_ready, timeout, "/unpause_physics")
-        future = unpause.call_async(Empty.Request())
-        self.spin_until(future.done, timeout, "the simulator to unpause")
+        self.unpause(timeout)
         self.unpaused_at = time.monotonic()
         return self.unpaused_at - t0
 
@@ -450,7 +467,7 @@ class Run:
                     return False, f"not converged within --duration {self.args.duration:g} s of sim time"
             t = recording.times[-1]
             positions = recording.states[-1][:, :2]
-            self.inject_fault(t)
+            self.inject_fault()
             if time.monotonic() >= next_print:
                 next_print += 1.0 if not LIVE else 0.2
                 error, rtf = max_edge_error(positions, weights), t / max(self.stepped[1], 1e-9)

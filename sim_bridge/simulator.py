@@ -58,7 +58,8 @@ class Simulator(LeanNode):
 
     Parameters: ``physics_rate_hz`` (200), ``clock_rate_hz`` (100; /clock and the
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
-    (false: start stepping at once), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
+    (false: start stepping at once), ``pause_at_sec`` (pause once sim time reaches it;
+    negative, the default: never), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
     cmd_vel stops a robot), ``mode`` (``dynamic``: wheels and contacts; ``kinematic``:
     unicycles integrated exactly, for large teams), ``lockstep`` (false; see the module
     docstring: the robots' nodes must send one cmd_vel per clock step, so odometry is
@@ -93,6 +94,8 @@ class Simulator(LeanNode):
         if self.lockstep:
             rates["odom_rate_hz"] = rates["clock_rate_hz"]  # nodes compute every step from that step's odometry
         self.paused: bool = declare(self, "paused", False, "start with physics paused (see /unpause_physics)")
+        pause_at = declare(self, "pause_at_sec", -1.0, "pause physics once sim time reaches this (s); < 0: never")
+        self._pause_at_ns: int | None = round(pause_at * 1e9) if pause_at >= 0 else None
         timeout = require_positive(
             self,
             "cmd_vel_timeout_sec",
@@ -270,6 +273,14 @@ class Simulator(LeanNode):
         self._resent = 0
         self._waiting_for = set(self._odom_pubs) - self._late
         self._step_published_at = time.monotonic()
+        self._pause_if_due()
+
+    def _pause_if_due(self) -> None:
+        """``pause_at_sec``: stop once the step at that time has been published, so that a
+        fault can be injected at that step exactly, however far behind its injector runs."""
+        if self._pause_at_ns is not None and self.sim_time_ns >= self._pause_at_ns:
+            self._pause_at_ns = None
+            self._set_paused(True, Empty.Response())
 
     def _tick(self) -> None:
         if self.paused:
@@ -285,6 +296,7 @@ class Simulator(LeanNode):
         if self._ticks % self._odom_every == 0:
             for name in self._odom_pubs:
                 self._publish_odom(name)
+        self._pause_if_due()
 
     def _watchdog(self) -> None:
         """Stop robots whose commands stopped arriving, as the TurtleBot3 firmware does."""

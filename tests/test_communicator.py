@@ -133,22 +133,37 @@ def delivered(pub) -> None:
     assert pub.wait_for_all_acked(Duration(seconds=5.0)), f"{pub.topic_name}: not delivered"
 
 
-def test_junk_queued_ahead_of_a_neighbours_data_does_not_hold_it_back(agents, rogue_on_agent_1s_topic):
-    """A round that does not wait (the neighbour was missing) takes every queued message:
-    a flood of junk must not make a healthy neighbour look absent, round after round."""
-    _, comms = agents
-    comms[0].expected_shape = (3,)
-    comms[0].timeout_sec = 0.3
-    assert comms[0].neighbors_exchange(np.zeros(3), [1], [1], round_number=1) == {}  # agent 1 silent
-    assert comms[0].missing == {1}
+@pytest.mark.parametrize("blocking", [True, False])
+def test_junk_queued_ahead_of_a_neighbours_data_does_not_hold_it_back(context, blocking):
+    """A round that does not wait for a neighbour (it was missing) takes every message
+    queued on its topic before it closes: executors take one message per subscription
+    and wake-up, and a flood of junk must not make a healthy neighbour look absent."""
+    owner = Node("owner", namespace="agent_0", context=context)
+    comm = Communicator(owner, 0, [1], timeout_sec=0.3, blocking=blocking)  # nobody spins owner
+    comm.expected_shape = (3,)
+    pub = Node("peer", namespace="agent_1", context=context).create_publisher(
+        NeighborData, TOPIC_PATTERN.format(1), QOS
+    )
+    deadline = time.monotonic() + 10.0
+    while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)
+
+    def exchange(round_number: int, final: bool) -> dict | None:
+        if blocking:
+            return comm.neighbors_exchange(np.zeros(3), [1], [], round_number=round_number)
+        comm.neighbors_send(np.zeros(3), [], round_number=round_number)
+        return comm.round_result([1], final)
+
+    assert exchange(1, final=True) == {}  # agent 1 silent
+    assert comm.missing == {1}
     for _ in range(50):
-        rogue_on_agent_1s_topic.publish(NeighborData(sender=1, round=2, payload=[1.0, 2.0]))  # wrong size
-    delivered(rogue_on_agent_1s_topic)
-    comms[1].neighbors_send(np.array([1.0, 2.0, 3.0]), [0, 2], round_number=2)
-    delivered(comms[1]._publisher)
-    received = comms[0].neighbors_exchange(np.zeros(3), [1], [1], round_number=2)
+        pub.publish(NeighborData(sender=1, round=2, payload=[1.0, 2.0]))  # wrong size
+    pub.publish(NeighborData(sender=1, round=2, payload=[1.0, 2.0, 3.0]))
+    delivered(pub)
+    received = exchange(2, final=False)
     np.testing.assert_array_equal(received[1], [1.0, 2.0, 3.0])
-    assert comms[0].rejected == 50
+    assert comm.rejected == 50
+    comm.destroy()
 
 
 def test_data_from_a_round_far_ahead_is_dropped_not_taken_as_the_newest(agents, rogue_on_agent_1s_topic):

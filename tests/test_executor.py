@@ -56,24 +56,3 @@ def test_nodes_with_waitables_are_refused(context):
     node.create_publisher(Vector3, "x", 10)  # rclpy's default QoS-event handlers are waitables
     assert not LeanExecutor.supports(node)
     assert LeanExecutor.supports(LeanNode("without", context=context))
-
-
-def test_spin_ready_empties_every_queue_without_waiting(context, lean):
-    """rclpy's spin_once(timeout_sec=0) runs one callback at most, then times out."""
-    from rclpy.duration import Duration
-
-    node = LeanNode("lean_drain", context=context)
-    lean.add_node(node)
-    received: list = []
-    for topic in ("lean_a", "lean_b"):
-        node.create_subscription(Vector3, topic, received.append, 100)
-    pubs = [node.create_publisher(Vector3, topic, 100) for topic in ("lean_a", "lean_b")]
-    spin_until(lean, lambda: all(p.get_subscription_count() for p in pubs), 10.0, "matching")
-    for k in range(30):
-        for pub in pubs:
-            pub.publish(Vector3(x=float(k)))
-    assert all(pub.wait_for_all_acked(Duration(seconds=5.0)) for pub in pubs)
-    assert lean.spin_ready(max_passes=100) == 60
-    assert len(received) == 60
-    assert lean.spin_ready(max_passes=100) == 0  # nothing left, and nothing waited for
-    node.destroy_node()

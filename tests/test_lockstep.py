@@ -33,8 +33,10 @@ def stamp_ns(msg) -> int:
 
 
 @pytest.fixture
-def lockstep_world(context, executor):
-    """A paused lockstep simulator with robots a and b, and a test node on their topics."""
+def lockstep_world(request, context, executor):
+    """A paused lockstep simulator with robots a and b, and a test node on their topics
+    (indirect parameters: more simulator parameters)."""
+    extra = getattr(request, "param", {})
     sim = Simulator(
         context=context,
         parameter_overrides=[
@@ -42,6 +44,7 @@ def lockstep_world(context, executor):
             Parameter("lockstep", value=True),
             Parameter("real_time_factor", value=0.0),
             Parameter("lockstep_timeout_sec", value=1.0),
+            *(Parameter(name, value=value) for name, value in extra.items()),
         ],
     )
     node = Node("lockstep_test", context=context)
@@ -93,6 +96,27 @@ def test_the_clock_waits_for_every_robot_then_counts_the_late_one(lockstep_world
     spin_until(executor, lambda: sim.sim_time_ns == 5 * 10**7, 2.0, "a step without b")
     command(pubs["b"], 0.1)  # ... until b's commands come back
     spin_until(executor, lambda: "b" not in sim._late, 2.0, "b waited for again")
+
+
+@pytest.mark.parametrize("lockstep_world", [{"pause_at_sec": 0.02}], indirect=True)
+def test_the_simulator_pauses_at_the_step_asked_for(lockstep_world, executor):
+    """Fault injection relies on it: the step at ``pause_at_sec`` is published, then
+    sim time stands still, whatever the robots send, until it is unpaused."""
+    sim, odoms, pubs = lockstep_world
+    for step in range(1, 3):
+        spin_until(executor, lambda s=step: len(odoms["a"]) == s and len(odoms["b"]) == s, 5.0, f"step {step - 1}")
+        command(pubs["a"], 0.1)
+        command(pubs["b"], 0.1)
+    spin_until(executor, lambda: odoms["a"] and stamp_ns(odoms["a"][-1]) == 2 * 10**7, 5.0, "step 2")
+    assert sim.paused and sim.sim_time_ns == 2 * 10**7
+    command(pubs["a"], 0.1)
+    command(pubs["b"], 0.1)
+    deadline = time.monotonic() + 0.3
+    while time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.02)
+    assert sim.sim_time_ns == 2 * 10**7
+    sim._set_paused(False, Empty.Response())
+    spin_until(executor, lambda: sim.sim_time_ns == 3 * 10**7, 5.0, "the step after the pause")
 
 
 def test_a_step_is_sent_again_to_a_robot_that_did_not_answer_it(lockstep_world, executor):

@@ -26,11 +26,16 @@ LOCKSTEP_TIMEOUT_SEC = 2.0
 
 
 def node_parameters(
-    scenario: FormationScenario, real_time_factor: float = 0.0, *, latched: bool = False
+    scenario: FormationScenario,
+    real_time_factor: float = 0.0,
+    *,
+    latched: bool = False,
+    pause_at_sec: float | None = None,
 ) -> dict[str, dict]:
     """``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go);
     ``latched``: every data topic transient-local (for a recording, see
-    :data:`choirbot.qos.OVERRIDABLE`)."""
+    :data:`choirbot.qos.OVERRIDABLE`); ``pause_at_sec``: the simulator pauses once sim
+    time reaches it (for fault injection)."""
     rate = float(scenario.guidance_rate_hz)
     params: dict[str, dict] = {
         "/simulator": {
@@ -43,6 +48,8 @@ def node_parameters(
             "mode": scenario.simulator_mode,
         }
     }
+    if pause_at_sec is not None:
+        params["/simulator"]["pause_at_sec"] = float(pause_at_sec)
     if latched:
         params["/simulator"]["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
     for i, ns in enumerate(scenario.namespaces):
