@@ -23,7 +23,7 @@ setup(
         include=["choirbot", "choirbot.*", "choirbot_examples", "choirbot_examples.*", "sim_bridge"]
     ),
     package_data={
-        "choirbot": ["fastdds.xml"],
+        "choirbot.ros": ["fastdds.xml"],
         "sim_bridge": ["urdf/*.urdf"],
         "choirbot_examples": ["scenarios/*.yaml"],
     },

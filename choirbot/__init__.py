@@ -11,7 +11,7 @@ __all__ = ["Pose"]
 
 def __getattr__(name: str) -> Any:
     if name == "Pose":
-        from .pose import Pose
+        from choirbot.ros.pose import Pose
 
         return Pose
     raise AttributeError(f"module 'choirbot' has no attribute {name!r}")

@@ -25,9 +25,9 @@ from choirbot_interfaces.msg import NeighborData
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from .executor import LeanExecutor
-from .node import LeanNode
-from .qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.executor import LeanExecutor
+from choirbot.ros.node import LeanNode
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 
 #: Topic of agent j's outgoing data; ``{}`` is the agent id.
 TOPIC_PATTERN = "/agent_{}/communicator"
@@ -98,7 +98,7 @@ class Communicator:
             self._executor.add_node(self._node)
         # The owner's node publishes (only receiving needs the private node): its QoS
         # overrides come from the owner's parameters, and its process delivers what it
-        # published before going down (choirbot.spin.deliver_published).
+        # published before going down (choirbot.ros.spin.deliver_published).
         self._publisher = node.create_publisher(
             NeighborData, topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
         )

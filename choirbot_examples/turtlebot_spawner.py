@@ -15,8 +15,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from choirbot.errors import ParameterError
-from choirbot.params import declare
-from choirbot.qos import use_toolbox_dds_profile
+from choirbot.ros.params import declare
+from choirbot.ros.qos import use_toolbox_dds_profile
 
 SERVICE = "/spawn_robot"
 

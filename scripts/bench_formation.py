@@ -4,7 +4,7 @@
 For each team it runs the real orchestrator (``run_formation.py``: the seed's hexagon
 for N = 6, a generated grid otherwise, default layout, ``--rtf max``), then, in this
 process right after it, integrates the same law on the same unicycles in plain numpy
-for the same sim time (:func:`choirbot.integrators.simulate_formation`). Machines here
+for the same sim time (:func:`choirbot.core.integrators.simulate_formation`). Machines here
 are shared and noisy, so every figure is measured side by side in one invocation, and
 the ratio to the numpy limit is the comparable number.
 
@@ -30,10 +30,10 @@ from pathlib import Path
 
 import numpy as np
 
-from choirbot.integrators import simulate_formation
-from choirbot.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
-from choirbot.scenario import FormationScenario, load_scenario
-from choirbot.unicycle import create_si_to_uni_map
+from choirbot.core.integrators import simulate_formation
+from choirbot.core.scenario import FormationScenario, load_scenario
+from choirbot.core.unicycle import create_si_to_uni_map
+from choirbot.ros.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUTS = ("single", "per-agent", "per-node")

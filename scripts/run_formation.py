@@ -29,15 +29,15 @@ from importlib import resources
 from pathlib import Path
 
 from choirbot.cli import ROS_ENV_FILE
+from choirbot.core.formation import max_edge_error, min_pairwise_distance, rigidity
+from choirbot.core.metrics import ConvergenceWatch, held_since, summarize
+from choirbot.core.scenario import SIMULATOR_MODES, FormationScenario, load_scenario, save_scenario, team_scenario
 from choirbot.errors import ChoirbotError
-from choirbot.formation import max_edge_error, min_pairwise_distance, rigidity
-from choirbot.isolation import claim_domain, isolated_env
-from choirbot.metrics import ConvergenceWatch, held_since, summarize
-from choirbot.processes import Child, ProcessGroup
-from choirbot.report import RunData, plot_run, write_metrics, write_trajectories
-from choirbot.rosparams import write_params_file
-from choirbot.scenario import SIMULATOR_MODES, FormationScenario, load_scenario, save_scenario, team_scenario
-from choirbot.spin import KILL_NODES_SIGNAL
+from choirbot.ros.spin import KILL_NODES_SIGNAL
+from choirbot.runner.isolation import claim_domain, isolated_env
+from choirbot.runner.processes import Child, ProcessGroup
+from choirbot.runner.report import RunData, plot_run, write_metrics, write_trajectories
+from choirbot.runner.rosparams import write_params_file
 from choirbot_examples.formationcontrol.parameters import node_parameters
 
 DEFAULT_SCENARIO = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
@@ -150,7 +150,7 @@ class Run:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
-        from choirbot.monitor import TeamMonitor
+        from choirbot.runner.monitor import TeamMonitor
 
         self.args, self.scenario, self.folder = args, scenario, folder
         pause_at = args.at if args.kill_agent is not None else None  # the fault's step: see inject_fault
@@ -182,7 +182,7 @@ class Run:
     def close(self) -> None:
         self.pause_physics()  # robots stand still, and nothing publishes, while the nodes go down
         # Together: each waits (bounded) for its subscribers' acknowledgements, and a
-        # killed agent's subscriptions never acknowledge (choirbot.spin.deliver_published).
+        # killed agent's subscriptions never acknowledge (choirbot.ros.spin.deliver_published).
         self.procs.stop([c for children in self.agents.values() for c in children] + ([self.sim] if self.sim else []))
         self.procs.stop_all()  # the recorder last: it closes its file
         self.executor.shutdown(timeout_sec=0)
@@ -322,7 +322,7 @@ class Run:
             # not mean every publisher does yet, and a volatile writer owes nothing to a
             # reader it has not matched. The recorder says when it has matched every
             # publisher; the publishers' side follows, given time to settle.
-            from choirbot.bag import MATCHED_LINE
+            from choirbot.cli.bag import MATCHED_LINE
 
             log = self.recorder.log_path
             self.spin_until(lambda: MATCHED_LINE in log.read_text(errors="replace"), timeout, "the recorder")
@@ -367,8 +367,8 @@ class Run:
 
     def recording_report(self) -> dict:
         """Per recorded topic: messages in the bag against messages its publishers sent."""
-        from choirbot.bag import bag_summary
-        from choirbot.spin import PUBLISHED_PREFIX
+        from choirbot.cli.bag import bag_summary
+        from choirbot.ros.spin import PUBLISHED_PREFIX
 
         published = self.logged_counts(PUBLISHED_PREFIX)
         in_bag = bag_summary(self.args.record)["topics"]
@@ -379,8 +379,8 @@ class Run:
         return {"file": str(self.args.record), "topics": topics, "lost": lost}
 
     def logged_counts(self, prefix: str) -> dict[str, int]:
-        """What every process logged at shutdown under ``prefix`` (see :func:`choirbot.spin.log_counts`)."""
-        from choirbot.spin import read_counts
+        """What every process logged at shutdown under ``prefix`` (see :func:`choirbot.ros.spin.log_counts`)."""
+        from choirbot.ros.spin import read_counts
 
         counts: dict[str, int] = {}
         for child in self.procs.children:
@@ -391,7 +391,7 @@ class Run:
         """Speed of the run, from the end sample and what each process logged at shutdown
         (call after :meth:`close`): the real-time factor, the achieved guidance rate,
         messages per wall second, the CPU of every process, late robots (lockstep)."""
-        from choirbot.spin import PUBLISHED_PREFIX
+        from choirbot.ros.spin import PUBLISHED_PREFIX
         from sim_bridge.simulator import LATE_PREFIX
 
         sim_s, wall_s = self.stepped

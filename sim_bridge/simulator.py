@@ -33,12 +33,12 @@ from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Empty
 
+from choirbot.core.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
 from choirbot.errors import ParameterError
-from choirbot.node import LeanNode
-from choirbot.params import declare, require_positive
-from choirbot.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
-from choirbot.spin import log_counts, log_published, run_nodes
-from choirbot.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
+from choirbot.ros.node import LeanNode
+from choirbot.ros.params import declare, require_positive
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.spin import log_counts, log_published, run_nodes
 
 from .world import WORLDS
 

@@ -12,8 +12,8 @@ from importlib import resources
 import numpy as np
 import pybullet as pb
 
-from choirbot.integrators import unicycle_step
-from choirbot.unicycle import (
+from choirbot.core.integrators import unicycle_step
+from choirbot.core.unicycle import (
     BURGER,
     BURGER_FOOTPRINT_RADIUS_M,
     UnicycleLimits,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from choirbot.isolation import claim_domain, isolated_env
+from choirbot.runner.isolation import claim_domain, isolated_env
 
 _DOMAIN = claim_domain()
 os.environ.update(isolated_env(_DOMAIN.domain_id))

@@ -12,7 +12,7 @@ import pytest
 from conftest import cpu_hogs
 from geometry_msgs.msg import Twist
 
-from choirbot.introspection import IntrospectionError, bandwidth_stats, message_class, message_to_data, rate_stats
+from choirbot.cli.introspection import IntrospectionError, bandwidth_stats, message_class, message_to_data, rate_stats
 
 ROOT = Path(__file__).resolve().parents[1]
 

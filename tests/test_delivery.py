@@ -10,12 +10,12 @@ import pytest
 import rclpy
 from std_msgs.msg import String
 
-from choirbot.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
-from choirbot.spin import deliver_published
+from choirbot.ros.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
+from choirbot.ros.spin import deliver_published
 
 #: A toolbox process: prints the profile it gave Fast DDS, after a writer exists.
 WRITER = (
-    "import os, rclpy; from std_msgs.msg import String; from choirbot.spin import init_with_stop_signals; "
+    "import os, rclpy; from std_msgs.msg import String; from choirbot.ros.spin import init_with_stop_signals; "
     "init_with_stop_signals(); rclpy.create_node('writer').create_publisher(String, 'x', 10); "
     f"print(os.environ['{PROFILES_VARIABLE}'])"
 )

@@ -6,8 +6,8 @@ from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 from std_srvs.srv import Trigger
 
-from choirbot.executor import LeanExecutor
-from choirbot.node import LeanNode
+from choirbot.ros.executor import LeanExecutor
+from choirbot.ros.node import LeanNode
 
 
 @pytest.fixture

@@ -6,8 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from choirbot.errors import ScenarioError
-from choirbot.formation import (
+from choirbot.core.formation import (
     distances_from_shape,
     edge_errors,
     edges,
@@ -19,10 +18,11 @@ from choirbot.formation import (
     team_velocities,
     validate_distances,
 )
-from choirbot.integrators import simulate_formation, unicycle_step
-from choirbot.metrics import ConvergenceWatch, summarize
-from choirbot.scenario import FormationScenario, hexagon_corners, load_scenario, save_scenario, seed_hexagon
-from choirbot.unicycle import create_si_to_uni_map
+from choirbot.core.integrators import simulate_formation, unicycle_step
+from choirbot.core.metrics import ConvergenceWatch, summarize
+from choirbot.core.scenario import FormationScenario, hexagon_corners, load_scenario, save_scenario, seed_hexagon
+from choirbot.core.unicycle import create_si_to_uni_map
+from choirbot.errors import ScenarioError
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
 
@@ -227,7 +227,7 @@ def test_saved_scenario_reads_back_the_same(tmp_path):
 
 @pytest.mark.parametrize("n", [6, 24, 100])
 def test_generated_polygon_teams_are_rigid_with_bounded_degree(n):
-    from choirbot.formation import henneberg_graph, polygon
+    from choirbot.core.formation import henneberg_graph, polygon
 
     target = polygon(n, 1.0)
     assert np.linalg.norm(target[1] - target[0]) == pytest.approx(1.0)
@@ -239,7 +239,7 @@ def test_generated_polygon_teams_are_rigid_with_bounded_degree(n):
 
 
 def test_generated_grid_team_is_rigid_with_bounded_degree():
-    from choirbot.formation import grid, triangulated_grid_graph
+    from choirbot.core.formation import grid, triangulated_grid_graph
 
     target, adjacency = grid(10, 10, 1.0), triangulated_grid_graph(10, 10)
     assert rigidity(target, distances_from_shape(adjacency, target))["rigid"]
@@ -267,6 +267,6 @@ def test_generated_team_scenario_files():
 def scenario_from_text(text):
     import yaml
 
-    from choirbot.scenario import scenario_from_dict
+    from choirbot.core.scenario import scenario_from_dict
 
     return scenario_from_dict(yaml.safe_load(text))

@@ -22,9 +22,9 @@ from std_srvs.srv import Empty
 from test_run_formation import orchestrator
 
 from choirbot.controller import UnicycleVelocityController
-from choirbot.formation import rigidity
-from choirbot.pose import read_odometry
-from choirbot.scenario import team_scenario
+from choirbot.core.formation import rigidity
+from choirbot.core.scenario import team_scenario
+from choirbot.ros.pose import read_odometry
 from sim_bridge.simulator import Simulator
 
 
@@ -211,7 +211,7 @@ def test_two_flagship_runs_one_beside_cpu_hogs_end_in_the_same_place(tmp_path):
 
 
 def test_a_recording_samples_by_stamp_whatever_the_arrival_order():
-    from choirbot.monitor import Recording
+    from choirbot.runner.monitor import Recording
 
     steps = [(k * 10**7, i, (float(k), float(i), 0.0, 0.0, 0.0)) for k in range(20) for i in range(3)]
     in_order, shuffled = Recording(3, 5 * 10**7), Recording(3, 5 * 10**7)

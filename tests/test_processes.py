@@ -3,7 +3,7 @@
 import sys
 import time
 
-from choirbot.processes import ProcessGroup
+from choirbot.runner.processes import ProcessGroup
 
 STUBBORN = (
     "import signal, time; [signal.signal(s, signal.SIG_IGN) for s in (signal.SIGINT, signal.SIGTERM)]; "

@@ -12,7 +12,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_srvs.srv import Empty
 
-from choirbot.unicycle import yaw_from_quaternion
+from choirbot.core.unicycle import yaw_from_quaternion
 from sim_bridge.simulator import Simulator
 
 

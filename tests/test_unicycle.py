@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
+from choirbot.core.unicycle import BURGER, clamp_unicycle, create_si_to_uni_map, wheel_speeds, yaw_from_quaternion
 from choirbot.errors import ParameterError
-from choirbot.unicycle import BURGER, clamp_unicycle, create_si_to_uni_map, wheel_speeds, yaw_from_quaternion
 
 K, S = 0.5, np.pi / 8
 

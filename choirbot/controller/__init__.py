@@ -1,5 +1,5 @@
 """Controller level: per-agent nodes that turn guidance inputs into robot commands."""
 
-from .controller import Controller, UnicycleVelocityController
+from choirbot.controller.controller import Controller, UnicycleVelocityController
 
 __all__ = ["Controller", "UnicycleVelocityController"]

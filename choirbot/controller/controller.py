@@ -9,12 +9,12 @@ import numpy as np
 from geometry_msgs.msg import Twist, Vector3
 from rclpy.parameter import Parameter
 
-from ..node import LeanNode
-from ..params import declare, require_positive
-from ..pose import Pose, pose_subscribe
-from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
-from ..spin import log_published
-from ..unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
+from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
+from choirbot.ros.node import LeanNode
+from choirbot.ros.params import declare, require_positive
+from choirbot.ros.pose import Pose, pose_subscribe
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.spin import log_published
 
 
 class Controller(LeanNode):
@@ -41,7 +41,7 @@ class Controller(LeanNode):
 class UnicycleVelocityController(Controller):
     """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame), publishes ``cmd_vel``.
 
-    The map is :func:`choirbot.unicycle.create_si_to_uni_map` with the ROS parameters
+    The map is :func:`choirbot.core.unicycle.create_si_to_uni_map` with the ROS parameters
     ``linear_gain`` (k, default 0.5) and ``angular_gain`` (s, rad/s, default pi/8),
     clamped to ``max_linear_speed`` (m/s) and ``max_angular_speed`` (rad/s), which
     default to the TurtleBot3 Burger's 0.22 and 2.84.

@@ -12,13 +12,13 @@ from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
 
-from ..communicator import MAX_ROUND_LEAD_SEC
-from ..errors import ParameterError
-from ..formation import formation_velocity
-from ..params import declare, require_positive
-from ..qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
-from ..spin import log_published
-from .guidance import Guidance
+from choirbot.communicator import MAX_ROUND_LEAD_SEC
+from choirbot.core.formation import formation_velocity
+from choirbot.errors import ParameterError
+from choirbot.guidance.guidance import Guidance
+from choirbot.ros.params import declare, require_positive
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.spin import log_published
 
 
 class DistributedControlGuidance(Guidance):
@@ -166,7 +166,7 @@ class DistributedControlGuidance(Guidance):
 
 
 class FormationControlGuidance(DistributedControlGuidance):
-    """Distance-based formation control (see :func:`choirbot.formation.formation_velocity`).
+    """Distance-based formation control (see :func:`choirbot.core.formation.formation_velocity`).
 
     ROS parameter ``weights``: this agent's row of the desired-distance matrix
     (list of N floats, m; entry j is d_ij, positive for every in-neighbour); ``gain``

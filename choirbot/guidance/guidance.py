@@ -6,11 +6,11 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
-from ..communicator import Communicator
-from ..errors import ParameterError
-from ..node import LeanNode
-from ..params import declare
-from ..pose import Pose, pose_subscribe
+from choirbot.communicator import Communicator
+from choirbot.errors import ParameterError
+from choirbot.ros.node import LeanNode
+from choirbot.ros.params import declare
+from choirbot.ros.pose import Pose, pose_subscribe
 
 
 class Guidance(LeanNode):
@@ -23,7 +23,7 @@ class Guidance(LeanNode):
     Attributes: ``agent_id``, ``n_agents``, ``in_neighbors``, ``out_neighbors``,
     ``current_pose`` (:class:`~choirbot.Pose`), ``communicator``.
 
-    :param pos_handler: pose source (see :func:`~choirbot.pose.pose_subscribe`); None
+    :param pos_handler: pose source (see :func:`~choirbot.ros.pose.pose_subscribe`); None
         for no pose subscription.
     :param pos_topic: topic of the pose source, relative to the agent's namespace.
     :param node_kwargs: passed to :class:`rclpy.node.Node` (namespace,

@@ -21,9 +21,9 @@ from functools import partial
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
+from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
-from choirbot.scenario import load_scenario
-from choirbot.spin import NodeFactory, run_nodes
+from choirbot.ros.spin import NodeFactory, run_nodes
 
 from . import make_controller, make_guidance
 from .parameters import node_parameters
@@ -32,7 +32,7 @@ from .parameters import node_parameters
 def scenario_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]:
     """Guidance and controller of each requested agent, plus the simulator if asked; all
     in lockstep, so one executor carries them all. Also the indices of the doomed
-    agent's nodes (see :func:`choirbot.spin.run_nodes`)."""
+    agent's nodes (see :func:`choirbot.ros.spin.run_nodes`)."""
     scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
     params = node_parameters(scenario)
     nodes: list[NodeFactory] = []

@@ -2,7 +2,7 @@
 
 import sys
 
-from choirbot.spin import run_nodes
+from choirbot.ros.spin import run_nodes
 
 from . import make_controller
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from choirbot.communicator import TOPIC_PATTERN
-from choirbot.scenario import FormationScenario
+from choirbot.core.scenario import FormationScenario
 
 #: Physics steps per sim second, at least (a whole number of them per clock step).
 PHYSICS_RATE_HZ = 200.0
@@ -34,7 +34,7 @@ def node_parameters(
 ) -> dict[str, dict]:
     """``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go);
     ``latched``: every data topic transient-local (for a recording, see
-    :data:`choirbot.qos.OVERRIDABLE`); ``pause_at_sec``: the simulator pauses once sim
+    :data:`choirbot.ros.qos.OVERRIDABLE`); ``pause_at_sec``: the simulator pauses once sim
     time reaches it (for fault injection)."""
     rate = float(scenario.guidance_rate_hz)
     params: dict[str, dict] = {

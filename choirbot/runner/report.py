@@ -12,10 +12,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from .errors import ChoirbotError
-from .formation import align_target, edges, min_pairwise_distance
-from .metrics import max_edge_error_series
-from .unicycle import BURGER, UnicycleLimits
+from choirbot.core.formation import align_target, edges, min_pairwise_distance
+from choirbot.core.metrics import max_edge_error_series
+from choirbot.core.unicycle import BURGER, UnicycleLimits
+from choirbot.errors import ChoirbotError
 
 
 def write_metrics(folder: Path, metrics: dict) -> Path:
@@ -57,8 +57,8 @@ class RunData:
 
 def read_bag(path: Path, scenario_file: Path | None = None) -> RunData:
     """A recording's odometry, with the scenario (default: ``scenario.yaml`` beside the bag)."""
-    from .bag import odometry_samples
-    from .scenario import load_scenario
+    from choirbot.cli.bag import odometry_samples
+    from choirbot.core.scenario import load_scenario
 
     scenario_file = scenario_file or path.parent / "scenario.yaml"
     if not scenario_file.exists():
@@ -70,7 +70,7 @@ def read_bag(path: Path, scenario_file: Path | None = None) -> RunData:
 
 def read_run(folder: Path) -> RunData:
     """A results folder's samples and scenario, for plotting it again."""
-    from .scenario import load_scenario
+    from choirbot.core.scenario import load_scenario
 
     for name in ("trajectories.csv", "scenario.yaml"):
         if not (folder / name).exists():

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import yaml
 
-from .errors import ChoirbotError
+from choirbot.errors import ChoirbotError
 
 ROS_ENV_FILE = "ros_env.json"
 
@@ -77,7 +77,7 @@ def join_domain(args: argparse.Namespace) -> None:
             raise ChoirbotError(f"{path} not found: is {args.run} the results folder of a run?") from None
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-    from .qos import use_toolbox_dds_profile
+    from choirbot.ros.qos import use_toolbox_dds_profile
 
     use_toolbox_dds_profile(os.environ)
 
@@ -109,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def plot(args: argparse.Namespace) -> int:
-    from .report import plot_run, read_bag, read_run
+    from choirbot.runner.report import plot_run, read_bag, read_run
 
     is_bag = args.run.suffix == ".mcap"
     out = args.out or (args.run.parent if is_bag else args.run)
@@ -125,8 +125,8 @@ def bag_record(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from .bag import BagRecorder
-    from .spin import init_with_stop_signals
+    from choirbot.cli.bag import BagRecorder
+    from choirbot.ros.spin import init_with_stop_signals
 
     if not args.all and not args.topics:
         raise ChoirbotError("give the topics to record, or -a for all of them")
@@ -157,7 +157,7 @@ DRAIN_QUIET_SEC = 0.5
 
 
 def bag_info(args: argparse.Namespace) -> int:
-    from .bag import bag_summary
+    from choirbot.cli.bag import bag_summary
 
     info = bag_summary(args.bag_file)
     print(f"Files:             {args.bag_file}\nStorage id:        mcap\nDuration:          {info['duration_s']:.3f}s")
@@ -185,7 +185,7 @@ def topic_list(node, args: argparse.Namespace) -> int:
 
 def wait_for_type(node, args: argparse.Namespace) -> str:
     """The topic's type, once discovery has seen it (a late joiner may need a few seconds)."""
-    from .introspection import IntrospectionError, topic_type
+    from choirbot.cli.introspection import IntrospectionError, topic_type
 
     discover(node, args)
     deadline = time.monotonic() + max(args.spin_time, 5.0)
@@ -217,7 +217,7 @@ def topic_info(node, args: argparse.Namespace) -> int:
 
 def subscribe(node, args: argparse.Namespace, callback: Callable, *, raw: bool) -> type:
     """Subscribe to ``args.topic`` with the publishers' QoS; wait for the topic to appear."""
-    from .introspection import matching_qos, message_class
+    from choirbot.cli.introspection import matching_qos, message_class
 
     cls = message_class(getattr(args, "type", None) or wait_for_type(node, args))
     node.create_subscription(cls, args.topic, callback, matching_qos(node, args.topic), raw=raw)
@@ -227,7 +227,7 @@ def subscribe(node, args: argparse.Namespace, callback: Callable, *, raw: bool) 
 def topic_echo(node, args: argparse.Namespace) -> int:
     import rclpy
 
-    from .introspection import message_to_data
+    from choirbot.cli.introspection import message_to_data
 
     received: list = []
 
@@ -247,7 +247,7 @@ def topic_rate(node, args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.parameter import Parameter
 
-    from .introspection import IntrospectionError, bandwidth_stats, human_bytes, rate_stats
+    from choirbot.cli.introspection import IntrospectionError, bandwidth_stats, human_bytes, rate_stats
 
     if args.use_sim_time:
         node.set_parameters([Parameter("use_sim_time", value=True)])
@@ -297,7 +297,3 @@ VERBS = {
     ("topic", "bw"): topic_rate,
     ("node", "list"): node_list,
 }
-
-
-if __name__ == "__main__":
-    sys.exit(main())

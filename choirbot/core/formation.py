@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ScenarioError
+from choirbot.errors import ScenarioError
 
 
 def formation_velocity(

@@ -20,8 +20,8 @@ from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 
-from .errors import ChoirbotError
-from .introspection import matching_qos, message_class
+from choirbot.cli.introspection import matching_qos, message_class
+from choirbot.errors import ChoirbotError
 
 PRIMITIVES = {
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
@@ -136,7 +136,7 @@ def odometry_samples(path: Path, namespaces: list[str], rate_hz: float = 20.0) -
 
     :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 5: x, y, yaw, v, w).
     """
-    from .monitor import Recording, odometry_state
+    from choirbot.runner.monitor import Recording, odometry_state
 
     index = {f"/{ns}/odom": i for i, ns in enumerate(namespaces)}
     recording = Recording(len(namespaces), round(1e9 / rate_hz))

@@ -68,7 +68,7 @@ def publish_counted(
     publisher: Publisher, msg: Any, counts: Counter[str], *, first_readers: int = 0, timeout_sec: float = 0.0
 ) -> None:
     """Publish ``msg`` and count it in ``counts`` (what a node logs at shutdown, see
-    :func:`choirbot.spin.log_published`). Before the topic's first message, wait (at most
+    :func:`choirbot.ros.spin.log_published`). Before the topic's first message, wait (at most
     ``timeout_sec``) until ``first_readers`` subscriptions are matched."""
     topic = publisher.topic_name
     if not counts[topic]:

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ParameterError
+from choirbot.errors import ParameterError
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .formation import edge_errors, max_edge_error, min_pairwise_distance, procrustes_error
+from choirbot.core.formation import edge_errors, max_edge_error, min_pairwise_distance, procrustes_error
 
 
 @dataclass

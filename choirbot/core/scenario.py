@@ -14,8 +14,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .errors import ScenarioError
-from .formation import (
+from choirbot.core.formation import (
     distances_from_shape,
     grid,
     henneberg_graph,
@@ -24,7 +23,8 @@ from .formation import (
     triangulated_grid_graph,
     validate_distances,
 )
-from .unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS_M
+from choirbot.core.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS_M
+from choirbot.errors import ScenarioError
 
 
 @dataclass

@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  The toolbox's Fast DDS profile (choirbot/qos.py, use_toolbox_dds_profile): the
+  The toolbox's Fast DDS profile (choirbot/ros/qos.py, use_toolbox_dds_profile): the
   toolbox's processes load it unless FASTRTPS_DEFAULT_PROFILES_FILE names another.
 
   A reliable reader that missed samples (a recorder or a neighbour starved of CPU

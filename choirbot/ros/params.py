@@ -9,7 +9,7 @@ from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializ
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from .errors import ParameterError
+from choirbot.errors import ParameterError
 
 _TYPE_NAMES = {
     Parameter.Type.BOOL: "a bool",

@@ -23,9 +23,9 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 
-from .errors import ChoirbotError
-from .executor import LeanExecutor
-from .qos import use_toolbox_dds_profile
+from choirbot.errors import ChoirbotError
+from choirbot.ros.executor import LeanExecutor
+from choirbot.ros.qos import use_toolbox_dds_profile
 
 NodeFactory = Callable[[], Node]
 
@@ -56,7 +56,7 @@ def log_published(node: Node, counts: dict[str, int]) -> None:
 #: How long a process going down waits for its subscribers to acknowledge what it
 #: published. A reader that missed a message gets it again at the writer's next
 #: heartbeat (every 0.25 s with the toolbox's Fast DDS profile, see
-#: :mod:`choirbot.qos`); the orchestrator gives a process 5 s to go down.
+#: :mod:`choirbot.ros.qos`); the orchestrator gives a process 5 s to go down.
 DELIVER_TIMEOUT_SEC = 3.0
 
 

@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 from typing import IO
 
-from .qos import use_toolbox_dds_profile
+from choirbot.ros.qos import use_toolbox_dds_profile
 
 #: Domains that cannot collide with ephemeral ports on Linux (ROS 2 docs: 0-101).
 DOMAINS = range(1, 102)

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .formation import team_velocities
-from .unicycle import SiToUniMap
+from choirbot.core.formation import team_velocities
+from choirbot.core.unicycle import SiToUniMap
 
 
 def unicycle_step(poses: np.ndarray, commands: np.ndarray, dt: float) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-from .errors import ChoirbotError
+from choirbot.errors import ChoirbotError
 
 
 class IntrospectionError(ChoirbotError):

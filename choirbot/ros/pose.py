@@ -12,8 +12,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.subscription import Subscription
 
-from .errors import ParameterError
-from .unicycle import yaw_from_quaternion
+from choirbot.core.unicycle import yaw_from_quaternion
+from choirbot.errors import ParameterError
 
 
 @dataclass

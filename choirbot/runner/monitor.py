@@ -8,10 +8,10 @@ import numpy as np
 from geometry_msgs.msg import Vector3
 from nav_msgs.msg import Odometry
 
-from .node import LeanNode
-from .pose import read_odometry
-from .qos import PUBLISHER_DEPTH
-from .unicycle import yaw_from_quaternion
+from choirbot.core.unicycle import yaw_from_quaternion
+from choirbot.ros.node import LeanNode
+from choirbot.ros.pose import read_odometry
+from choirbot.ros.qos import PUBLISHER_DEPTH
 
 
 def odometry_state(data: bytes) -> tuple[int, tuple[float, float, float, float, float]]:
@@ -61,7 +61,7 @@ class Recording:
 
 class TeamMonitor(LeanNode):
     """Subscribes ``/<ns>/odom`` of each robot (serialized, see
-    :func:`~choirbot.pose.read_odometry`: it reads every robot at every step) and
+    :func:`~choirbot.ros.pose.read_odometry`: it reads every robot at every step) and
     records the team at ``sample_rate_hz`` of sim time (see :class:`Recording`).
 
     With ``record_velocities`` it also logs every guidance's ``velocity``. A lockstep
