@@ -2,6 +2,7 @@
 """Everything from a fresh clone with only Python installed.
 
     python3 run.py formation [options]   run the flagship (scripts/run_formation.py)
+    python3 run.py run SCENARIO.yaml [options]   run any scenario (choirbot run)
     python3 run.py test [pytest options] run the test suite
     python3 run.py python [args]         the project's Python, e.g. to run another script
 
@@ -27,6 +28,7 @@ PACKAGING = ["setup.py", "package.xml", "choirbot_interfaces"]
 
 COMMANDS = {
     "formation": [str(ROOT / "scripts" / "run_formation.py")],
+    "run": ["-m", "choirbot.cli", "run"],
     "test": ["-m", "pytest", str(ROOT / "tests")],
     "python": [],
 }

@@ -47,7 +47,8 @@ setup(
         "console_scripts": [
             "choirbot_formationcontrol_guidance = choirbot_examples.formationcontrol.guidance:main",
             "choirbot_formationcontrol_controller = choirbot_examples.formationcontrol.controller:main",
-            "choirbot_formationcontrol_agent = choirbot_examples.formationcontrol.agent:main",
+            "choirbot_agent = choirbot.runner.agents:main",
+            "choirbot_formationcontrol_agent = choirbot.runner.agents:main",
             "choirbot_turtlebot_spawner = choirbot_examples.turtlebot_spawner:main",
             "choirbot_simulator = sim_bridge.simulator:main",
             "choirbot = choirbot.cli:main",

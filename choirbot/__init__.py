@@ -1,7 +1,10 @@
 """choirbot: distributed control of robot teams over ROS 2 (ChoiRbot's API, pip-installable).
 
-The numpy core (``formation``, ``unicycle``, ``metrics``, ``integrators``, ``scenario``)
-imports no rclpy; ``Pose`` is loaded lazily so that importing the core stays ROS-free.
+Layers, each a subpackage: ``core`` (numpy: laws, graphs, robots, metrics, scenarios;
+no rclpy), ``ros`` (what every node shares), ``guidance``, ``controller`` and
+``communicator`` (ChoiRbot's public API), ``runner`` (what replaces ``ros2 launch``),
+``cli`` (the ``choirbot`` command). ``Pose`` is loaded lazily so that importing the
+core stays ROS-free.
 """
 
 from typing import Any

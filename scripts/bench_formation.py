@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from choirbot.core.integrators import simulate_formation
-from choirbot.core.scenario import FormationScenario, load_scenario
+from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.core.unicycle import create_si_to_uni_map
 from choirbot.ros.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
 
@@ -69,17 +69,17 @@ def run_team(n: int, folder: Path, layout: str, profile: Path | None = None) -> 
     return metrics
 
 
-def numpy_limit(scenario: FormationScenario, sim_time_s: float) -> tuple[float, np.ndarray]:
+def numpy_limit(scenario: Scenario, sim_time_s: float) -> tuple[float, np.ndarray]:
     """Wall time of the numpy closed loop over ``sim_time_s``, and its final positions."""
     poses = np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws])
     started = time.perf_counter()
     out = simulate_formation(
         poses,
-        scenario.weights,
-        scenario.gain,
+        scenario.parameter("weights"),
+        scenario.guidance.parameters["gain"],
         create_si_to_uni_map(),
         duration_sec=sim_time_s,
-        control_period_sec=1.0 / scenario.guidance_rate_hz,
+        control_period_sec=1.0 / scenario.rate_hz,
     )
     return time.perf_counter() - started, out[-1, :, :2]
 
@@ -99,7 +99,7 @@ def measure(n: int, folder: Path, layout: str = "single", heartbeat_s: float | N
         "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
-        "guidance_rate_nominal_hz": scenario.guidance_rate_hz,
+        "guidance_rate_nominal_hz": scenario.rate_hz,
         "converged": m.get("converged", False) and m["exit_code"] == 0,
         "convergence_time_s": m.get("convergence_time_s"),
         "startup_wall_s": m.get("startup_wall_time_s"),

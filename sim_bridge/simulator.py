@@ -1,10 +1,13 @@
-"""The simulator node: one pybullet world, any number of robots, ROS 2 topics like Gazebo's.
+"""The simulator node: one world, any number of robots, ROS 2 topics like Gazebo's.
 
-Per robot ``<ns>``: subscribes ``/<ns>/cmd_vel`` (geometry_msgs/Twist), publishes
-``/<ns>/odom`` (nav_msgs/Odometry, frame ``odom``, child ``base_footprint``, pose in
-the world frame, twist in the body frame). Publishes ``/clock``; offers
-``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and Gazebo's
-``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty).
+Per robot ``<ns>``: publishes ``/<ns>/odom`` (nav_msgs/Odometry, frame ``odom``, child
+``base_footprint``, pose in the world frame, twist in the body frame) and subscribes
+its command topic, by the ``robot`` model (:data:`choirbot.core.robots.ROBOTS`):
+``/<ns>/cmd_vel`` (geometry_msgs/Twist) for a TurtleBot3, ``/<ns>/velocity`` or
+``/<ns>/acceleration`` (geometry_msgs/Vector3, world frame) for a single or double
+integrator (whose odometry has yaw 0, so its twist is in the world frame too).
+Publishes ``/clock``; offers ``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and
+Gazebo's ``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty).
 
 The sim clock it publishes is what every other node runs on. Free-running (the
 default, like Gazebo) it steps on a steady wall-clock timer, ``real_time_factor`` sim
@@ -24,7 +27,7 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from choirbot_interfaces.srv import SpawnRobot
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
@@ -33,7 +36,7 @@ from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Empty
 
-from choirbot.core.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS
+from choirbot.core.robots import ROBOTS
 from choirbot.errors import ParameterError
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, require_positive
@@ -54,15 +57,17 @@ CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRA
 
 
 class Simulator(LeanNode):
-    """ROS node around :class:`~sim_bridge.world.DiffDriveWorld` (see module docstring).
+    """ROS node around one of :data:`sim_bridge.world.WORLDS` (see module docstring).
 
-    Parameters: ``physics_rate_hz`` (200), ``clock_rate_hz`` (100; /clock and the
+    Parameters: ``robot`` (the model, ``turtlebot3_burger`` by default), ``mode`` (its
+    world: for a TurtleBot3 ``dynamic``, wheels and contacts, the default, or
+    ``kinematic``, unicycles integrated exactly, for large teams; ``integrator`` for
+    the integrators), ``physics_rate_hz`` (200), ``clock_rate_hz`` (100; /clock and the
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
     (false: start stepping at once), ``pause_at_sec`` (pause once sim time reaches it;
     negative, the default: never), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
-    cmd_vel stops a robot), ``mode`` (``dynamic``: wheels and contacts; ``kinematic``:
-    unicycles integrated exactly, for large teams), ``lockstep`` (false; see the module
-    docstring: the robots' nodes must send one cmd_vel per clock step, so odometry is
+    a command stops a robot, whatever its command topic), ``lockstep`` (false; see the module
+    docstring: the robots' nodes must send one command per clock step, so odometry is
     then published every step) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
     later than this is counted late and no longer waited for, until its commands come
     back; its last command is kept until the watchdog stops it). Each rate must be a
@@ -105,12 +110,20 @@ class Simulator(LeanNode):
         self._substeps = self._ratio(rates, "physics_rate_hz", "clock_rate_hz")
         self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
-        mode = declare(self, "mode", "dynamic", "dynamic (wheels and contacts) or kinematic (unicycles, large teams)")
-        if mode not in WORLDS:
+        robot = declare(self, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
+        if robot not in ROBOTS:
             raise ParameterError(
-                f"{self.get_fully_qualified_name()}: parameter 'mode' must be one of {sorted(WORLDS)}, got {mode!r}"
+                f"{self.get_fully_qualified_name()}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}"
             )
-        self.world = WORLDS[mode](physics_dt_sec=self._tick_ns * 1e-9 / self._substeps)
+        self.model = ROBOTS[robot]
+        mode = declare(self, "mode", "", f"world: one of {list(self.model.modes)} (default: the first)")
+        mode = mode or self.model.modes[0]
+        if mode not in self.model.modes:
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'mode' must be one of {list(self.model.modes)} "
+                f"for a {robot}, got {mode!r}"
+            )
+        self.world = WORLDS[mode](self._tick_ns * 1e-9 / self._substeps, self.model)
         self.sim_time_ns = 0
         self._ticks = 0
         # Lockstep: robots waited for, those whose command for this step is in, when the
@@ -160,7 +173,7 @@ class Simulator(LeanNode):
     def destroy_node(self) -> None:
         self.get_logger().info(
             f"at t = {self.sim_time_ns * 1e-9:.2f} s: {self.world.clamped_commands} commands clamped to the "
-            f"Burger's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
+            f"robot's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
         )
         if self.lockstep:
             log_counts(self, LATE_PREFIX, self.late_steps)
@@ -186,7 +199,12 @@ class Simulator(LeanNode):
         self._odom_pubs[name] = self.create_publisher(
             Odometry, f"/{name}/odom", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
-        self.create_subscription(Twist, f"/{name}/cmd_vel", lambda msg, name=name: self._on_cmd_vel(name, msg), 10)
+        topic = f"/{name}/{self.model.command_topic}"
+        if self.model.unicycle:
+            on_twist = lambda msg, name=name: self._on_command(name, msg.linear.x, msg.angular.z)  # noqa: E731
+            self.create_subscription(Twist, topic, on_twist, 10)
+        else:
+            self.create_subscription(Vector3, topic, lambda msg, name=name: self._on_command(name, msg.x, msg.y), 10)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
         self.get_logger().info(response.message)
         return response
@@ -204,22 +222,23 @@ class Simulator(LeanNode):
         for other in self.world.names:
             s = self.world.state(other)
             gap = math.hypot(s.x - request.x, s.y - request.y)
-            if gap < 2 * FOOTPRINT_RADIUS:
+            if gap < 2 * self.model.footprint_radius:
                 return (
                     f"{name!r} at ({request.x:.3f}, {request.y:.3f}) would overlap {other!r} "
-                    f"({gap:.3f} m apart, less than two footprint radii = {2 * FOOTPRINT_RADIUS} m)"
+                    f"({gap:.3f} m apart, less than two footprint radii = {2 * self.model.footprint_radius:g} m)"
                 )
         return ""
 
-    def _on_cmd_vel(self, name: str, msg: Twist) -> None:
-        v, w = msg.linear.x, msg.angular.z
-        if not (math.isfinite(v) and math.isfinite(w)):
+    def _on_command(self, name: str, a: float, b: float) -> None:
+        """A robot's command: (v, w) of a cmd_vel, or the (x, y) of a velocity or acceleration."""
+        if not (math.isfinite(a) and math.isfinite(b)):
             self.rejected_commands += 1
             self.get_logger().warning(
-                f"dropped cmd_vel with NaN/inf for {name} ({self.rejected_commands} so far)", throttle_duration_sec=5.0
+                f"dropped {self.model.command_topic} with NaN/inf for {name} ({self.rejected_commands} so far)",
+                throttle_duration_sec=5.0,
             )
             return
-        self.world.set_command(name, v, w)
+        self.world.set_command(name, a, b)
         self._last_cmd_ns[name] = self.sim_time_ns
         if self.lockstep:
             self._arrived.add(name)
@@ -247,7 +266,7 @@ class Simulator(LeanNode):
                 self.late_steps[name] += 1
             self._late.update(overdue)
             self.get_logger().warning(
-                f"lockstep: no cmd_vel from {overdue} within {self._late_after_sec:g} s (wall) at "
+                f"lockstep: no {self.model.command_topic} from {overdue} within {self._late_after_sec:g} s (wall) at "
                 f"t = {self.sim_time_ns * 1e-9:.3f} s: counted late, not waited for until they send again"
             )
             self._waiting_for -= set(overdue)
@@ -301,11 +320,11 @@ class Simulator(LeanNode):
     def _watchdog(self) -> None:
         """Stop robots whose commands stopped arriving, as the TurtleBot3 firmware does."""
         for name, last_ns in self._last_cmd_ns.items():
-            if self.sim_time_ns - last_ns > self._watchdog_ns and self.world.command(name) != (0.0, 0.0):
-                self.world.set_command(name, 0.0, 0.0)
+            if self.sim_time_ns - last_ns > self._watchdog_ns and self.world.stop(name):
                 self.watchdog_stops += 1
                 self.get_logger().warning(
-                    f"no cmd_vel for {name} in {self._watchdog_ns * 1e-9:g} s of sim time: stopped it"
+                    f"no {self.model.command_topic} for {name} in {self._watchdog_ns * 1e-9:g} s of sim time: "
+                    "stopped it"
                 )
 
     def _stamp(self) -> Time:
@@ -322,7 +341,7 @@ class Simulator(LeanNode):
         msg.child_frame_id = "base_footprint"
         msg.pose.pose.position.x, msg.pose.pose.position.y = s.x, s.y
         msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(s.yaw / 2), math.cos(s.yaw / 2)
-        msg.twist.twist.linear.x, msg.twist.twist.angular.z = s.v, s.w
+        msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = s.v, s.vy, s.w
         publish_counted(self._odom_pubs[name], msg, self.published)
 
 

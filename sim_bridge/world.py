@@ -1,7 +1,8 @@
-"""A pybullet world of differential-drive robots, driven by (v, w) commands.
+"""The simulator's worlds: differential-drive robots in pybullet, driven by (v, w)
+commands, and integrators (points driven by a velocity or an acceleration) in numpy.
 
-No rclpy here: :mod:`sim_bridge.simulator` wraps it in a ROS node. Every pybullet call
-passes this world's client id, so several worlds can live in one process.
+No rclpy here: :mod:`sim_bridge.simulator` wraps a world in a ROS node. Every pybullet
+call passes its world's client id, so several worlds can live in one process.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 import pybullet as pb
 
 from choirbot.core.integrators import unicycle_step
+from choirbot.core.robots import RobotModel
 from choirbot.core.unicycle import (
     BURGER,
     BURGER_FOOTPRINT_RADIUS_M,
@@ -34,6 +36,7 @@ class RobotState:
     yaw: float
     v: float  # m/s, forward
     w: float  # rad/s
+    vy: float = 0.0  # m/s, to the left (integrators; a unicycle has none)
 
 
 @dataclass
@@ -79,6 +82,13 @@ class World:
     def _check_new(self, name: str) -> None:
         if name in self._commands:
             raise ValueError(f"a robot named {name!r} already exists")
+
+    def stop(self, name: str) -> bool:
+        """Command the robot to stop (the watchdog); whether that changed anything."""
+        if self._commands[name] == (0.0, 0.0):
+            return False
+        self.set_command(name, 0.0, 0.0)
+        return True
 
     def close(self) -> None:
         if pb.isConnected(self._client):
@@ -209,4 +219,106 @@ class KinematicWorld(World):
         ]
 
 
-WORLDS = {"dynamic": DiffDriveWorld, "kinematic": KinematicWorld}
+class IntegratorWorld:
+    """Points driven by a velocity (``order`` 1, ChoiRbot's SingleIntegrator) or an
+    acceleration (``order`` 2, its DoubleIntegrator) in the plane, integrated exactly
+    for a command held over each step; no physics engine. Commands are clamped to the
+    model's speed (and acceleration) limits; a stopped double integrator brakes at its
+    largest acceleration until it stands still.
+
+    :param physics_dt_sec: step (s).
+    :param model: the robot model (its order and limits).
+    """
+
+    def __init__(self, physics_dt_sec: float, model: RobotModel) -> None:
+        self.dt = physics_dt_sec
+        self.order = 2 if model.input == "acceleration" else 1
+        self.model = model
+        self.clamped_commands = 0
+        self._index: dict[str, int] = {}
+        self._position = np.zeros((0, 2))
+        self._velocity = np.zeros((0, 2))
+        self._command = np.zeros((0, 2))
+        self._braking = np.zeros(0, dtype=bool)
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._index)
+
+    def add_robot(self, name: str, x: float, y: float, yaw: float) -> None:
+        """Place a robot at (x, y); a point has no heading, so ``yaw`` is not kept."""
+        if name in self._index:
+            raise ValueError(f"a robot named {name!r} already exists")
+        self._index[name] = len(self._index)
+        self._position = np.vstack([self._position, [x, y]])
+        self._velocity = np.vstack([self._velocity, [0.0, 0.0]])
+        self._command = np.vstack([self._command, [0.0, 0.0]])
+        self._braking = np.append(self._braking, False)
+
+    def command(self, name: str) -> tuple[float, float]:
+        return tuple(float(c) for c in self._command[self._index[name]])
+
+    def set_command(self, name: str, ux: float, uy: float) -> tuple[float, float]:
+        """Drive a robot at a velocity (order 1) or an acceleration (order 2), in the
+        world frame, clamped to the model's limit; returns what is applied."""
+        k = self._index[name]
+        u = _clamp_norm(np.array([ux, uy]), self.model.max_speed if self.order == 1 else self.model.max_acceleration)
+        if u[0] != ux or u[1] != uy:
+            self.clamped_commands += 1
+        self._command[k], self._braking[k] = u, False
+        return self.command(name)
+
+    def stop(self, name: str) -> bool:
+        k = self._index[name]
+        if self.order == 1:
+            changed = bool(np.any(self._command[k]))
+            self._command[k] = 0.0
+            return changed
+        changed = not self._braking[k]
+        self._braking[k] = True
+        return changed
+
+    def step(self, steps: int = 1) -> None:
+        dt = self.dt
+        for _ in range(steps):
+            if self.order == 1:
+                self._velocity = self._command.copy()
+                self._position += dt * self._velocity
+                continue
+            a = self._command.copy()
+            if self._braking.any():  # as hard as allowed, and no further than standing still
+                brake = -self._velocity[self._braking] / dt
+                a[self._braking] = _clamp_rows(brake, self.model.max_acceleration)
+            v = self._velocity + dt * a
+            over = np.linalg.norm(v, axis=1) > self.model.max_speed
+            if over.any():  # the speed limit: the velocity is capped, the step uses the mean
+                v[over] = _clamp_rows(v[over], self.model.max_speed)
+            self._position += dt * (self._velocity + v) / 2
+            self._velocity = v
+
+    def state(self, name: str) -> RobotState:
+        """Position, no heading (yaw 0: the body frame is the world frame), velocity."""
+        k = self._index[name]
+        (x, y), (vx, vy) = self._position[k], self._velocity[k]
+        return RobotState(float(x), float(y), 0.0, float(vx), 0.0, float(vy))
+
+    def close(self) -> None:
+        """Nothing to release (the other worlds hold a pybullet client)."""
+
+
+def _clamp_norm(u: np.ndarray, limit: float) -> np.ndarray:
+    norm = float(np.hypot(*u))
+    return u * (limit / norm) if norm > limit else u
+
+
+def _clamp_rows(u: np.ndarray, limit: float) -> np.ndarray:
+    norm = np.linalg.norm(u, axis=1, keepdims=True)
+    return np.where(norm > limit, u * (limit / np.maximum(norm, 1e-300)), u)
+
+
+#: The worlds by the simulator's ``mode``; each takes (physics_dt_sec, model).
+WORLDS = {
+    "dynamic": lambda dt, model: DiffDriveWorld(dt),
+    "kinematic": lambda dt, model: KinematicWorld(dt),
+    "integrator": IntegratorWorld,
+}

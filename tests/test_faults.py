@@ -25,8 +25,8 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Empty
 
 from choirbot.communicator import QOS, TOPIC_PATTERN
+from choirbot.runner.parameters import EXCHANGE_TIMEOUT_SEC
 from choirbot_examples.formationcontrol import make_controller, make_guidance
-from choirbot_examples.formationcontrol.parameters import EXCHANGE_TIMEOUT_SEC
 from sim_bridge.simulator import Simulator
 
 DISTANCE = 1.0

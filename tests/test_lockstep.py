@@ -25,6 +25,7 @@ from choirbot.controller import UnicycleVelocityController
 from choirbot.core.formation import rigidity
 from choirbot.core.scenario import team_scenario
 from choirbot.ros.pose import read_odometry
+from choirbot.runner.laws import resolve_law
 from sim_bridge.simulator import Simulator
 
 
@@ -191,8 +192,9 @@ TEAMS = [(24, "grid4x6", "dynamic", 100.0), (100, "grid10x10", "kinematic", 10.0
 @pytest.mark.parametrize("n, name, mode, rate", TEAMS)
 def test_team_of_n_robots_is_one_option_away(n, name, mode, rate):
     scenario = team_scenario(n)
-    assert (scenario.n, scenario.name, scenario.simulator_mode, scenario.guidance_rate_hz) == (n, name, mode, rate)
-    assert rigidity(scenario.target, scenario.weights)["rigid"]
+    assert (scenario.n, scenario.name, scenario.simulator_mode, scenario.rate_hz) == (n, name, mode, rate)
+    resolve_law(scenario)
+    assert rigidity(scenario.target, scenario.parameter("weights"))["rigid"]
     assert scenario.adjacency.sum(axis=1).max() <= 6
 
 

@@ -30,7 +30,7 @@ def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
             env["ROS_STATIC_PEERS"] = ";".join(address for _, address in net.values())
         agents = []
         for host, ids in (("B", (0, 1, 2)), ("C", (3, 4, 5))):
-            argv = [sys.executable, "-m", "choirbot_examples.formationcontrol.agent", "--scenario", str(SCENARIO)]
+            argv = [sys.executable, "-m", "choirbot.runner.agents", "--scenario", str(SCENARIO)]
             argv += [arg for i in ids for arg in ("--id", str(i))]
             log = open(tmp_path / f"agents_{host}.log", "w")
             agents.append((subprocess.Popen(["ip", "netns", "exec", net[host][0], *argv], stdout=log,

@@ -194,7 +194,7 @@ def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
             if " t = " in line:
                 break
         pid = subprocess.run(
-            ["pgrep", "-f", f"__ns:=/agent_2 --params-file {out}"], capture_output=True, text=True
+            ["pgrep", "-f", "--", f"--id 2 --ros-args --params-file {out}"], capture_output=True, text=True
         ).stdout.split()
         assert len(pid) == 1, pid
         subprocess.run(["kill", "-9", pid[0]], check=True)
@@ -213,7 +213,9 @@ def test_keep_going_reports_a_crash_and_runs_on(tmp_path):
         for line in proc.stdout:
             if " t = " in line:
                 break
-        pid = subprocess.run(["pgrep", "-f", f"__ns:=/agent_5 --params-file {out}"], capture_output=True, text=True)
+        pid = subprocess.run(
+            ["pgrep", "-f", "--", f"--id 5 --ros-args --params-file {out}"], capture_output=True, text=True
+        )
         subprocess.run(["kill", "-9", pid.stdout.split()[0]], check=True)
         output, _ = proc.communicate(timeout=60)
     assert "warning (--keep-going): agent_5 exited with code -9" in output, output

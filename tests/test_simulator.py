@@ -1,6 +1,7 @@
 """The pybullet TurtleBot3 stand-in, driven over real ROS topics."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -154,6 +155,55 @@ def test_unknown_mode_is_named(context):
     from choirbot.errors import ParameterError
 
     with pytest.raises(
-        ParameterError, match="parameter 'mode' must be one of \\['dynamic', 'kinematic'\\], got 'fast'"
+        ParameterError,
+        match=re.escape("parameter 'mode' must be one of ['dynamic', 'kinematic'] for a turtlebot3_burger, got 'fast'"),
     ):
         Simulator(context=context, parameter_overrides=[Parameter("mode", value="fast")])
+
+
+def test_integrators_are_integrated_exactly_within_their_limits():
+    from choirbot.core.robots import ROBOTS
+    from sim_bridge.world import IntegratorWorld
+
+    single = IntegratorWorld(0.01, ROBOTS["single_integrator"])
+    single.add_robot("a", 1.0, 2.0, 0.7)
+    assert single.set_command("a", 0.3, -0.4) == (0.3, -0.4)
+    single.step(100)
+    s = single.state("a")
+    assert (s.x, s.y, s.yaw, s.v, s.vy) == pytest.approx((1.3, 1.6, 0.0, 0.3, -0.4))
+    assert single.set_command("a", 3.0, 4.0) == pytest.approx((0.6, 0.8))  # 5 m/s: clamped to 1 m/s
+    assert single.clamped_commands == 1
+    double = IntegratorWorld(0.01, ROBOTS["double_integrator"])
+    double.add_robot("b", 0.0, 0.0, 0.0)
+    double.set_command("b", 0.5, 0.0)
+    double.step(100)  # 1 s at 0.5 m/s^2: x = a t^2 / 2
+    assert (double.state("b").x, double.state("b").v) == pytest.approx((0.25, 0.5))
+    double.step(200)  # at the speed limit, 1 m/s, from t = 2 s (x = 1 m) to t = 3 s
+    assert (double.state("b").x, double.state("b").v) == pytest.approx((2.0, 1.0))
+    assert double.stop("b") and not double.stop("b")  # the watchdog brakes it, once
+    double.step(150)  # at 1 m/s^2 it stands still after 1 s, 0.5 m further
+    assert (double.state("b").x, double.state("b").v) == pytest.approx((2.5, 0.0))
+
+
+@pytest.mark.parametrize(("robot", "topic"), [("single_integrator", "velocity"), ("double_integrator", "acceleration")])
+def test_integrator_robots_take_their_command_topic_and_report_a_world_frame_twist(context, executor, robot, topic):
+    from geometry_msgs.msg import Vector3
+
+    sim = Simulator(context=context, parameter_overrides=[Parameter("robot", value=robot)])
+    client = Node("integrator_client", context=context)
+    executor.add_node(sim)
+    executor.add_node(client)
+    assert call(executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace="p", x=1.0)).success
+    odoms: list[Odometry] = []
+    client.create_subscription(Odometry, "/p/odom", odoms.append, 100)
+    pub = client.create_publisher(Vector3, f"/p/{topic}", 10)
+    spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0, f"/p/{topic} matched")
+    pub.publish(Vector3(x=float("nan"), y=0.0))  # refused
+    client.create_timer(0.02, lambda: pub.publish(Vector3(x=0.0, y=0.4)))  # along +y
+    spin_until(executor, lambda: odoms and odoms[-1].twist.twist.linear.y > 0.1, 10.0, "moving along +y")
+    msg = odoms[-1]
+    assert msg.pose.pose.orientation.w == 1.0 and msg.twist.twist.linear.x == 0.0
+    assert msg.pose.pose.position.x == 1.0 and msg.pose.pose.position.y > 0.0
+    assert sim.rejected_commands == 1
+    sim.destroy_node()
+    client.destroy_node()

@@ -1,5 +1,6 @@
-"""``choirbot``: ros2cli's everyday verbs for machines without a ROS install.
+"""``choirbot``: run a scenario, and ros2cli's everyday verbs for machines without a ROS install.
 
+    choirbot run SCENARIO.yaml [options]   run it end to end (``choirbot run --help``)
     choirbot topic list [-t]            choirbot topic echo TOPIC [TYPE] [--once]
     choirbot topic info TOPIC [-v]      choirbot topic hz TOPIC [--window N]
     choirbot node list                  choirbot topic bw TOPIC [--window N]
@@ -7,7 +8,7 @@
     choirbot bag record -o FILE.mcap [-a | TOPIC ...]      choirbot bag info FILE.mcap
 
 Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
-DDS domain of a run of ``run_formation.py`` (it writes ``DIR/ros_env.json``), or
+DDS domain of a run (the runner writes ``DIR/ros_env.json``), or
 ``--domain-id`` a given domain; otherwise ``ROS_DOMAIN_ID`` applies as usual.
 """
 
@@ -35,6 +36,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--domain-id", type=int, help="join this ROS_DOMAIN_ID")
     p.add_argument("--spin-time", type=float, default=1.0, help="seconds to discover the graph first (1.0)")
     groups = p.add_subparsers(dest="group", required=True)
+    run = groups.add_parser("run", help="run a scenario end to end (options: choirbot run --help)", add_help=False)
+    run.add_argument("options", nargs=argparse.REMAINDER, help="the scenario file, then the runner's options")
     topic = groups.add_parser("topic", help="topics").add_subparsers(dest="verb", required=True)
     lst = topic.add_parser("list", help="list topics")
     lst.add_argument("-t", "--show-types", action="store_true", help="also show each topic's type")
@@ -51,8 +54,8 @@ def parser() -> argparse.ArgumentParser:
         verb.add_argument("--window", "-w", type=int, default=10000, help="messages in the sliding window")
         verb.add_argument("--max-reports", type=int, help="exit after this many reports (one a second)")
         verb.add_argument("--use-sim-time", action="store_true", help="time messages on /clock, not the wall")
-    plot = groups.add_parser("plot", help="PNGs of a run: trajectories, edge errors, distances, commands")
-    plot.add_argument("run", type=Path, help="a results folder of run_formation.py, or a bag (.mcap)")
+    plot = groups.add_parser("plot", help="PNGs of a run: trajectories, its law's metric, distances, commands")
+    plot.add_argument("run", type=Path, help="a run's results folder, or a bag (.mcap)")
     plot.add_argument("--scenario", type=Path, help="for a bag: its scenario (default: scenario.yaml beside it)")
     plot.add_argument("--out", type=Path, help="where to write the PNGs (default: the results folder)")
     bag = groups.add_parser("bag", help="record and inspect MCAP bags").add_subparsers(dest="verb", required=True)
@@ -84,6 +87,10 @@ def join_domain(args: argparse.Namespace) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if args.group == "run":
+        from choirbot.runner.orchestrator import main as run
+
+        return run(args.options)
     try:
         if args.group == "plot":
             return plot(args)

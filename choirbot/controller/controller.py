@@ -9,9 +9,10 @@ import numpy as np
 from geometry_msgs.msg import Twist, Vector3
 from rclpy.parameter import Parameter
 
+from choirbot.core.parameters import LawParameter
 from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, require_positive
+from choirbot.ros.params import declare, declare_law_parameters
 from choirbot.ros.pose import Pose, pose_subscribe
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_published
@@ -20,14 +21,17 @@ from choirbot.ros.spin import log_published
 class Controller(LeanNode):
     """Base ROS node of the controller level.
 
-    ROS parameter ``agent_id`` (int). Attribute ``current_pose`` is kept up to date
-    from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`;
+    ROS parameter ``agent_id`` (int), and the class's
+    :class:`~choirbot.core.parameters.LawParameter` attributes (which a scenario sets
+    under ``controller: {parameters: ...}``). Attribute ``current_pose`` is kept up to
+    date from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`;
     :meth:`on_pose` is called after each update.
     """
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__("controller", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
+        declare_law_parameters(self)
         self.current_pose = Pose()
         if pos_handler is not None:
             self.subscription = pose_subscribe(
@@ -53,22 +57,18 @@ class UnicycleVelocityController(Controller):
     latest odometry is used.
     """
 
+    linear_gain = LawParameter(0.5, "k: v = k * (velocity along the heading)", positive=True)
+    angular_gain = LawParameter(np.pi / 8, "s (rad/s): w = s * heading error / (pi/2)", positive=True)
+    max_linear_speed = LawParameter(BURGER.max_linear, "linear speed limit (m/s)", positive=True)
+    max_angular_speed = LawParameter(BURGER.max_angular, "angular speed limit (rad/s)", positive=True)
+
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
-        gains = {
-            name: require_positive(self, name, declare(self, name, default, text))
-            for name, default, text in (
-                ("linear_gain", 0.5, "k: v = k * (velocity along the heading)"),
-                ("angular_gain", np.pi / 8, "s (rad/s): w = s * heading error / (pi/2)"),
-                ("max_linear_speed", BURGER.max_linear, "linear speed limit (m/s)"),
-                ("max_angular_speed", BURGER.max_angular, "angular speed limit (rad/s)"),
-            )
-        }
         limits = UnicycleLimits(
-            gains["max_linear_speed"], gains["max_angular_speed"], BURGER.wheel_radius, BURGER.wheel_separation
+            self.max_linear_speed, self.max_angular_speed, BURGER.wheel_radius, BURGER.wheel_separation
         )
         self._si_to_uni = create_si_to_uni_map(
-            linear_gain=gains["linear_gain"], angular_gain=gains["angular_gain"], limits=limits
+            linear_gain=self.linear_gain, angular_gain=self.angular_gain, limits=limits
         )
         self.rejected_velocities = 0
         self.lockstep: bool = declare(self, "lockstep", False, "pair each velocity with the next odometry")

@@ -7,8 +7,11 @@ Nothing here imports rclpy, so the math is tested and reused without ROS.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
+from choirbot.core.graphs import edges
 from choirbot.errors import ScenarioError
 
 
@@ -40,12 +43,6 @@ def team_velocities(positions: np.ndarray, distances: np.ndarray, gain: float) -
     return gain * np.einsum("ij,ijk->ik", weight, diff)
 
 
-def edges(distances: np.ndarray) -> list[tuple[int, int]]:
-    """The undirected edges (i < j) of a desired-distance matrix."""
-    n = distances.shape[0]
-    return [(i, j) for i in range(n) for j in range(i + 1, n) if distances[i, j] > 0]
-
-
 def edge_errors(positions: np.ndarray, distances: np.ndarray) -> np.ndarray:
     """``|x_i - x_j| - d_ij`` for every edge, in the order of :func:`edges` (m)."""
     pairs = edges(distances)
@@ -56,34 +53,6 @@ def edge_errors(positions: np.ndarray, distances: np.ndarray) -> np.ndarray:
 def max_edge_error(positions: np.ndarray, distances: np.ndarray) -> float:
     """Largest absolute edge-length error (m)."""
     return float(np.max(np.abs(edge_errors(positions, distances))))
-
-
-def min_pairwise_distance(positions: np.ndarray) -> float:
-    """Smallest distance between any two robots (m)."""
-    diff = positions[:, None, :] - positions[None, :, :]
-    dist = np.linalg.norm(diff, axis=2)
-    return float(np.min(dist[np.triu_indices(len(positions), k=1)]))
-
-
-def procrustes_error(positions: np.ndarray, target: np.ndarray) -> float:
-    """Shape error after the best rotation and translation of the target onto the team.
-
-    Reflections are allowed too: a distance-based law cannot tell a shape from its
-    mirror image. Returns the largest per-robot residual (m).
-    """
-    p = positions - positions.mean(axis=0)
-    q = target - target.mean(axis=0)
-    u, _, vt = np.linalg.svd(q.T @ p)
-    aligned = q @ (u @ vt)
-    return float(np.max(np.linalg.norm(aligned - p, axis=1)))
-
-
-def align_target(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The target shape moved (rotation, reflection, translation) onto the team."""
-    mean = positions.mean(axis=0)
-    q = target - target.mean(axis=0)
-    u, _, vt = np.linalg.svd(q.T @ (positions - mean))
-    return q @ (u @ vt) + mean
 
 
 def distances_from_shape(adjacency: np.ndarray, shape: np.ndarray) -> np.ndarray:
@@ -118,66 +87,13 @@ def rigidity(positions: np.ndarray, distances: np.ndarray) -> dict:
     return {"rank": rank, "required": required, "edges": len(edge_list), "rigid": rank >= required}
 
 
-def polygon(n: int, side: float) -> np.ndarray:
-    """The corners (n, 2) of a regular polygon with the given side (m), centred at the origin."""
-    radius = side / (2 * np.sin(np.pi / n))
-    angles = 2 * np.pi * np.arange(n) / n
-    return radius * np.column_stack([np.cos(angles), np.sin(angles)])
-
-
-def grid(rows: int, cols: int, spacing: float) -> np.ndarray:
-    """Points (rows * cols, 2) of a grid, row by row, centred at the origin."""
-    r, c = np.divmod(np.arange(rows * cols), cols)
-    return spacing * np.column_stack([c - (cols - 1) / 2, r - (rows - 1) / 2])
-
-
-def henneberg_graph(n: int) -> np.ndarray:
-    """Adjacency of a minimally rigid graph with degree at most 4: a triangle, then each
-    robot k >= 3 tied to k-1 and k-2 (Henneberg steps of type I).
-
-    It is infinitesimally rigid at any positions where no robot is collinear with its
-    two predecessors, e.g. the corners of a convex polygon in order.
-    """
-    adjacency = np.zeros((n, n), dtype=int)
-    for k in range(1, n):
-        for j in (k - 1, k - 2):
-            if j >= 0:
-                adjacency[k, j] = adjacency[j, k] = 1
-    return adjacency
-
-
-def triangulated_grid_graph(rows: int, cols: int) -> np.ndarray:
-    """Adjacency of a grid with its right, down and down-right links: triangles all over,
-    so rigid, with degree at most 6."""
-    n = rows * cols
-    adjacency = np.zeros((n, n), dtype=int)
-    for r in range(rows):
-        for c in range(cols):
-            i = r * cols + c
-            for dr, dc in ((0, 1), (1, 0), (1, 1)):
-                if r + dr < rows and c + dc < cols:
-                    j = (r + dr) * cols + c + dc
-                    adjacency[i, j] = adjacency[j, i] = 1
-    return adjacency
-
-
-def neighbors(adjacency: np.ndarray, agent_id: int) -> tuple[list[int], list[int]]:
-    """In- and out-neighbours of one agent, as the seed's launch file defines them.
-
-    ``adjacency[j, i] != 0`` means j sends to i (j is an in-neighbour of i).
-    """
-    in_neigh = np.nonzero(adjacency[:, agent_id])[0].tolist()
-    out_neigh = np.nonzero(adjacency[agent_id, :])[0].tolist()
-    return in_neigh, out_neigh
-
-
 def validate_distances(adjacency: np.ndarray, distances: np.ndarray) -> None:
-    """Check that the graph and its desired distances fit the undirected law.
+    """Check that the graph and its desired distances fit the undirected law: a
+    symmetric graph where every agent has a neighbour, and a positive, symmetric
+    distance on every edge.
 
     :raises ScenarioError: naming the field and the offending entry.
     """
-    if adjacency.ndim != 2 or adjacency.shape[0] != adjacency.shape[1]:
-        raise ScenarioError(f"adjacency must be a square matrix, got shape {adjacency.shape}")
     if distances.shape != adjacency.shape:
         raise ScenarioError(
             f"weights (desired distances) must have the adjacency's shape {adjacency.shape}, got {distances.shape}"
@@ -188,9 +104,9 @@ def validate_distances(adjacency: np.ndarray, distances: np.ndarray) -> None:
             f"adjacency must be symmetric (the formation law needs an undirected graph): "
             f"adjacency[{i}][{j}] = {adjacency[i, j]} but adjacency[{j}][{i}] = {adjacency[j, i]}"
         )
-    if np.any(np.diag(adjacency) != 0):
-        i = int(np.nonzero(np.diag(adjacency))[0][0])
-        raise ScenarioError(f"adjacency[{i}][{i}] must be 0: an agent is not its own neighbour")
+    for i in range(len(adjacency)):
+        if not np.any(adjacency[i]):
+            raise ScenarioError(f"agent {i} has no neighbour in the graph: it could never move in formation")
     for i, j in zip(*np.nonzero(adjacency), strict=False):
         d = distances[i, j]
         if not np.isfinite(d) or d <= 0:
@@ -201,3 +117,24 @@ def validate_distances(adjacency: np.ndarray, distances: np.ndarray) -> None:
             raise ScenarioError(
                 f"weights must be symmetric: weights[{i}][{j}] = {d} but weights[{j}][{i}] = {distances[j, i]}"
             )
+
+
+def target_distances(scenario: Any) -> np.ndarray:
+    """The desired distances of a scenario without any: its target's edge lengths.
+
+    :raises ScenarioError: when it has no target either.
+    """
+    if scenario.target is None:
+        raise ScenarioError("guidance.parameters.weights (desired distances) is missing, and there is no target")
+    return distances_from_shape(scenario.adjacency, scenario.target[:, :2])
+
+
+def rigidity_line(rigid: dict) -> str:
+    """What :func:`rigidity` found, in a sentence."""
+    verdict = (
+        "infinitesimally rigid: near the target, meeting every distance means reaching its shape"
+        if rigid["rigid"]
+        else "NOT infinitesimally rigid: robots can meet every distance and still stop in a distorted shape"
+    )
+    rank = f"rank {rigid['rank']} of {rigid['required']} (2N-3) with {rigid['edges']} edges"
+    return f"rigidity at the target: {rank}: {verdict}"

@@ -1,17 +1,46 @@
-"""What a formation run achieved, computed from its recorded samples (plain numpy)."""
+"""What a run achieved, computed from its recorded samples (plain numpy), and how a law
+says it is judged (:class:`Convergence`)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from choirbot.core.formation import edge_errors, max_edge_error, min_pairwise_distance, procrustes_error
+#: A metric of the team: positions (N, 2) and the scenario -> a number (m).
+Metric = Callable[[np.ndarray, Any], float]
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """How a law is judged: ``metric`` of the team's positions, converged once it has
+    stayed under ``tolerance_m`` for ``hold_s`` of sim time. A guidance class names its
+    own (``convergence = Convergence(...)``); the runner stops on it, writes it to
+    ``metrics.json`` and plots it.
+
+    :param name: what it is, in words ("max edge error"): progress lines, plots.
+    :param key: its name in ``metrics.json``: ``initial_<key>`` and ``final_<key>``.
+    :param components: its parts over the team, for the plot: positions and scenario ->
+        (values (K,), labels); the metric is their largest.
+    :param report: more entries for ``metrics.json`` from the final positions.
+    :param plot_file: the PNG of the metric over time, in the results folder.
+    """
+
+    name: str
+    key: str
+    metric: Metric
+    tolerance_m: float
+    hold_s: float = 2.0
+    components: Callable[[np.ndarray, Any], tuple[np.ndarray, list[str]]] | None = None
+    report: Callable[[np.ndarray, Any], dict] | None = None
+    plot_file: str = "convergence.png"
 
 
 @dataclass
 class ConvergenceWatch:
-    """Tracks whether the max edge error has stayed under ``tol`` for ``hold_sec``.
+    """Tracks whether an error has stayed under ``tol`` for ``hold_sec``.
 
     ``since`` is the time the error last went (and stayed) under the tolerance.
     """
@@ -28,31 +57,68 @@ class ConvergenceWatch:
         return self.since is not None and t - self.since >= self.hold_sec
 
 
+def min_pairwise_distance(positions: np.ndarray) -> float:
+    """Smallest distance between any two robots (m)."""
+    diff = positions[:, None, :] - positions[None, :, :]
+    dist = np.linalg.norm(diff, axis=2)
+    return float(np.min(dist[np.triu_indices(len(positions), k=1)]))
+
+
+def procrustes_error(positions: np.ndarray, target: np.ndarray) -> float:
+    """Shape error after the best rotation and translation of the target onto the team.
+
+    Reflections are allowed too: a distance-based law cannot tell a shape from its
+    mirror image. Returns the largest per-robot residual (m).
+    """
+    p = positions - positions.mean(axis=0)
+    q = target - target.mean(axis=0)
+    u, _, vt = np.linalg.svd(q.T @ p)
+    aligned = q @ (u @ vt)
+    return float(np.max(np.linalg.norm(aligned - p, axis=1)))
+
+
+def align_target(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The target shape moved (rotation, reflection, translation) onto the team."""
+    mean = positions.mean(axis=0)
+    q = target - target.mean(axis=0)
+    u, _, vt = np.linalg.svd(q.T @ (positions - mean))
+    return q @ (u @ vt) + mean
+
+
 def summarize(
-    times: np.ndarray, positions: np.ndarray, distances: np.ndarray, target: np.ndarray, tol: float, hold_sec: float
+    times: np.ndarray,
+    positions: np.ndarray,
+    scenario: Any,
+    convergence: Convergence | None,
+    tol: float | None = None,
+    hold_sec: float | None = None,
 ) -> dict:
     """Metrics of a run from samples ``times`` (T,) and ``positions`` (T, N, 2).
 
-    Convergence time is when the max edge error went under ``tol`` for good, provided
-    it then stayed there for ``hold_sec``; None otherwise.
+    With a convergence metric: its initial and final values, and the convergence time
+    (when the metric went under ``tol`` for good, provided it then stayed there for
+    ``hold_sec``; None otherwise). With a target: the final shape error after alignment.
     """
-    errors = np.array([max_edge_error(p, distances) for p in positions])
-    watch = ConvergenceWatch(tol, hold_sec)
-    converged = False
-    for t, e in zip(times, errors, strict=True):
-        converged = watch.update(float(t), float(e))
-    return {
-        "converged": bool(converged),
-        "initial_max_edge_error_m": float(errors[0]),
-        "final_max_edge_error_m": float(errors[-1]),
-        "final_edge_errors_m": edge_errors(positions[-1], distances).tolist(),
-        "convergence_time_s": float(watch.since - times[0]) if converged else None,
-        "min_pairwise_distance_m": float(min(min_pairwise_distance(p) for p in positions)),
-        "final_shape_error_procrustes_m": procrustes_error(positions[-1], target[:, :2]),
-        "final_positions_m": positions[-1].tolist(),
-        "sim_time_s": float(times[-1] - times[0]),
-        "samples": len(times),
-    }
+    out: dict = {}
+    if convergence is not None:
+        tol = convergence.tolerance_m if tol is None else tol
+        hold_sec = convergence.hold_s if hold_sec is None else hold_sec
+        errors = np.array([convergence.metric(p, scenario) for p in positions])
+        watch = ConvergenceWatch(tol, hold_sec)
+        converged = False
+        for t, e in zip(times, errors, strict=True):
+            converged = watch.update(float(t), float(e))
+        out["converged"] = bool(converged)
+        out[f"initial_{convergence.key}"] = float(errors[0])
+        out[f"final_{convergence.key}"] = float(errors[-1])
+        if convergence.report is not None:
+            out.update(convergence.report(positions[-1], scenario))
+        out["convergence_time_s"] = float(watch.since - times[0]) if converged else None
+    out["min_pairwise_distance_m"] = float(min(min_pairwise_distance(p) for p in positions))
+    if scenario.target is not None:
+        out["final_shape_error_procrustes_m"] = procrustes_error(positions[-1], scenario.target[:, :2])
+    out.update(final_positions_m=positions[-1].tolist(), sim_time_s=float(times[-1] - times[0]), samples=len(times))
+    return out
 
 
 def held_since(velocities: list[tuple[float, float]], after: float) -> float | None:
@@ -70,8 +136,3 @@ def held_since(velocities: list[tuple[float, float]], after: float) -> float | N
             break
         since = t
     return since
-
-
-def max_edge_error_series(positions: np.ndarray, distances: np.ndarray) -> np.ndarray:
-    """Absolute error of every edge over time, shape (T, E)."""
-    return np.abs(np.array([edge_errors(p, distances) for p in positions]))

@@ -1,8 +1,12 @@
-"""Formation scenarios: the seed's hexagon in code, and any scenario from a YAML file.
+"""Scenarios: a team, its graph, its start, and the law it runs, from a YAML file.
 
-A scenario file holds what the seed's launch file computes (see
-``choirbot_examples/scenarios/hexagon.yaml`` for the commented layout). Every field is
-checked before anything starts; errors name the file and the field.
+A scenario file says which robots (``robot``), how many and where they start
+(``target``, ``initial``), who hears whom (``graph``), which guidance class runs at
+which rate with which parameters (``guidance``), optionally which controller
+(``controller``), and how long the run may take. ``choirbot_examples/scenarios/`` holds
+commented examples (``hexagon.yaml``, the seed). Every field is checked here before
+anything starts, and errors name the file and the field; the law's own parameters are
+checked against its class by the runner (:mod:`choirbot.runner.laws`).
 """
 
 from __future__ import annotations
@@ -14,46 +18,66 @@ from typing import Any
 import numpy as np
 import yaml
 
-from choirbot.core.formation import (
-    distances_from_shape,
-    grid,
-    henneberg_graph,
-    neighbors,
-    polygon,
-    triangulated_grid_graph,
-    validate_distances,
-)
-from choirbot.core.unicycle import BURGER_FOOTPRINT_RADIUS_M as FOOTPRINT_RADIUS_M
+from choirbot.core import graphs
+from choirbot.core.robots import ROBOTS, RobotModel
+from choirbot.core.shapes import grid, hexagon_corners, polygon
 from choirbot.errors import ScenarioError
+
+#: The law of the seed's flagship, and of ``--robots N`` teams.
+FORMATION_LAW = "choirbot.guidance:FormationControlGuidance"
 
 
 @dataclass
-class FormationScenario:
-    """Everything a formation run needs to know before it starts.
+class NodeSpec:
+    """A node class a scenario names (``module:Class``, or ``file.py:Class`` relative to
+    the scenario file) and the parameters it gives it; ``rate_hz`` for a guidance."""
 
-    Arrays have one row per robot; ``weights[i, j]`` is the desired distance d_ij (m,
-    0 where i and j are not neighbours); ``initial_positions`` are (x, y, z) in metres.
+    cls: str
+    parameters: dict[str, Any] = field(default_factory=dict)
+    rate_hz: float | None = None
+
+
+@dataclass
+class Scenario:
+    """Everything a run needs to know before it starts.
+
+    Arrays have one row per robot; ``adjacency[j, i] = 1`` when j sends to i;
+    ``initial_positions`` are (x, y, z) in metres, ``target`` (optional) likewise.
+    ``controller`` None: the robot takes the guidance's input itself (integrators).
+    ``edge_probability`` below 1 makes the graph time-varying (see
+    :func:`choirbot.core.graphs.active_in_neighbors`); ``tolerance_m`` and ``hold_sec``
+    None: the law's own (its :class:`~choirbot.core.metrics.Convergence`).
+    ``folder``: where the scenario file is, where law modules are looked for first.
     """
 
     adjacency: np.ndarray
-    weights: np.ndarray
     initial_positions: np.ndarray
-    target: np.ndarray
+    guidance: NodeSpec
     initial_yaws: np.ndarray = field(default=None)  # type: ignore[assignment]
-    gain: float = 0.1
-    guidance_rate_hz: float = 100.0
-    name: str = "formation"
+    target: np.ndarray | None = None
+    controller: NodeSpec | None = None
+    name: str = "scenario"
     robot: str = "turtlebot3_burger"
-    tolerance_m: float = 0.05
-    hold_sec: float = 2.0
+    simulator_mode: str = ""
+    edge_probability: float = 1.0
+    edge_seed: int = 0
+    tolerance_m: float | None = None
+    hold_sec: float | None = None
     duration_sec: float = 120.0
-    simulator_mode: str = "dynamic"
+    folder: Path | None = None
 
     def __post_init__(self) -> None:
-        n = self.adjacency.shape[0]
         if self.initial_yaws is None:
-            self.initial_yaws = np.zeros(n)
+            self.initial_yaws = np.zeros(self.n)
+        if not self.simulator_mode and self.robot in ROBOTS:
+            self.simulator_mode = ROBOTS[self.robot].modes[0]
+        if self.guidance.rate_hz is None:
+            self.guidance.rate_hz = 100.0
         self.validate()
+
+    @property
+    def n(self) -> int:
+        return int(self.adjacency.shape[0])
 
     @property
     def namespaces(self) -> list[str]:
@@ -61,83 +85,96 @@ class FormationScenario:
         return [f"agent_{i}" for i in range(self.n)]
 
     @property
-    def n(self) -> int:
-        return int(self.adjacency.shape[0])
+    def model(self) -> RobotModel:
+        return ROBOTS[self.robot]
+
+    @property
+    def rate_hz(self) -> float:
+        """The guidance rate, which is also the lockstep clock's."""
+        return float(self.guidance.rate_hz)
 
     def neighbors(self, agent_id: int) -> tuple[list[int], list[int]]:
-        return neighbors(self.adjacency, agent_id)
+        return graphs.neighbors(self.adjacency, agent_id)
+
+    def parameter(self, name: str) -> np.ndarray:
+        """A guidance parameter as an array (e.g. the formation law's ``weights``)."""
+        if name not in self.guidance.parameters:
+            raise ScenarioError(f"guidance.parameters.{name} is not set (has the law been resolved?)")
+        return np.asarray(self.guidance.parameters[name], dtype=float)
 
     def validate(self) -> None:
         """:raises ScenarioError: naming the inconsistent field and value."""
-        validate_distances(self.adjacency, self.weights)
+        graphs.validate_adjacency(self.adjacency)
         n = self.n
         for name in ("initial_positions", "target"):
             value = getattr(self, name)
-            if value.shape[0] != n:
+            if value is not None and value.shape[0] != n:
                 raise ScenarioError(f"{name} has {value.shape[0]} rows but N = {n}")
-        for i in range(n):
-            if not np.any(self.adjacency[i]):
-                raise ScenarioError(f"agent {i} has no neighbour in the graph: it could never move in formation")
         for name in ("initial_positions", "initial_yaws", "target"):
-            if not np.all(np.isfinite(getattr(self, name))):
-                raise ScenarioError(f"{name} must hold finite numbers, got {getattr(self, name).tolist()}")
+            value = getattr(self, name)
+            if value is not None and not np.all(np.isfinite(value)):
+                raise ScenarioError(f"{name} must hold finite numbers, got {value.tolist()}")
+        if self.robot not in ROBOTS:
+            raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {self.robot!r}")
+        model = self.model
+        if self.simulator_mode not in model.modes:
+            raise ScenarioError(
+                f"simulator_mode must be one of {list(model.modes)} for {self.robot}, got {self.simulator_mode!r}"
+            )
+        radius = model.footprint_radius
         xy = self.initial_positions[:, :2]
         for i in range(n):
             for j in range(i + 1, n):
                 gap = float(np.linalg.norm(xy[i] - xy[j]))
-                if gap < 2 * FOOTPRINT_RADIUS_M:
+                if gap < 2 * radius:
                     raise ScenarioError(
                         f"initial_positions of {self.namespaces[i]} and {self.namespaces[j]} are {gap:.3f} m apart: "
-                        f"robots would overlap (less than two footprint radii, {2 * FOOTPRINT_RADIUS_M} m)"
+                        f"robots would overlap (less than two footprint radii of {self.robot}, {2 * radius:g} m)"
                     )
-        if self.robot not in ROBOTS:
-            raise ScenarioError(f"robot must be one of {ROBOTS}, got {self.robot!r}")
-        if self.simulator_mode not in SIMULATOR_MODES:
-            raise ScenarioError(f"simulator_mode must be one of {SIMULATOR_MODES}, got {self.simulator_mode!r}")
-        for name in ("gain", "guidance_rate_hz", "tolerance_m", "hold_sec", "duration_sec"):
+        if self.controller is None and model.needs_controller:
+            raise ScenarioError(f"a {self.robot} needs a controller (it takes {model.command_topic})")
+        if self.controller is not None and not model.needs_controller:
+            raise ScenarioError(f"a {self.robot} takes the guidance's {model.input} itself: give it no controller")
+        if not 0 < self.edge_probability <= 1:
+            raise ScenarioError(f"graph.time_varying.p must be in (0, 1], got {self.edge_probability}")
+        for name in ("tolerance_m", "hold_sec", "duration_sec"):
             value = getattr(self, name)
-            if not np.isfinite(value) or value <= 0:
+            if value is not None and (not np.isfinite(value) or value <= 0):
                 raise ScenarioError(f"{name} must be positive, got {value}")
+        if not np.isfinite(self.rate_hz) or self.rate_hz <= 0:
+            raise ScenarioError(f"guidance.rate_hz must be positive, got {self.rate_hz}")
 
 
-ROBOTS = ("turtlebot3_burger",)
-#: The simulator's worlds (``sim_bridge.world.WORLDS``): wheels and contacts, or unicycles.
-SIMULATOR_MODES = ("dynamic", "kinematic")
+SIMULATOR_MODES = tuple(sorted({mode for model in ROBOTS.values() for mode in model.modes}))
 
 
-def hexagon_corners(side: float) -> np.ndarray:
-    """The seed's hexagon corners (6, 3), in its order, centred at the origin."""
-    a = side / 2
-    b = np.sqrt(3) * a
-    return np.array([[-b, a, 0], [0, 2 * a, 0], [b, a, 0], [b, -a, 0], [0, -2 * a, 0], [-b, -a, 0]])
-
-
-def seed_hexagon(side: float = 3.0, seed: int = 1) -> FormationScenario:
+def seed_hexagon(side: float = 3.0, seed: int = 1) -> Scenario:
     """The seed's flagship: six robots, hexagon sides and long diagonals as edges.
 
     Start positions are the corners perturbed by ``np.random.seed(seed);
     np.random.uniform(-L/3, L/3, (6, 3))``, as in the seed's launch file (z included,
-    though a ground robot ignores it).
+    though a ground robot ignores it). The desired distances are the seed's matrix.
     """
     if not np.isfinite(side) or side <= 0:
         raise ScenarioError(f"L (hexagon side) must be a positive number of metres, got {side}")
     adjacency = np.array([[(i + j) % 2 for j in range(6)] for i in range(6)])
     L = side
-    weights = np.array(
-        [
-            [0, L, 0, 2 * L, 0, L],
-            [L, 0, L, 0, 2 * L, 0],
-            [0, L, 0, L, 0, 2 * L],
-            [2 * L, 0, L, 0, L, 0],
-            [0, 2 * L, 0, L, 0, L],
-            [L, 0, 2 * L, 0, L, 0],
-        ],
-        dtype=float,
-    )
+    weights = [
+        [0, L, 0, 2 * L, 0, L],
+        [L, 0, L, 0, 2 * L, 0],
+        [0, L, 0, L, 0, 2 * L],
+        [2 * L, 0, L, 0, L, 0],
+        [0, 2 * L, 0, L, 0, L],
+        [L, 0, 2 * L, 0, L, 0],
+    ]
     corners = hexagon_corners(side)
     np.random.seed(seed)
     start = corners + np.random.uniform(-side / 3, side / 3, (6, 3))
-    return FormationScenario(adjacency=adjacency, weights=weights, initial_positions=start, target=corners)
+    guidance = NodeSpec(FORMATION_LAW, {"gain": 0.1, "weights": [[float(w) for w in row] for row in weights]}, 100.0)
+    return Scenario(
+        adjacency=adjacency, initial_positions=start, target=corners, guidance=guidance, name="hexagon",
+        controller=NodeSpec(ROBOTS["turtlebot3_burger"].default_controller),
+    )  # fmt: skip
 
 
 #: Teams of more robots than this run in the kinematic world, at a lower guidance rate
@@ -145,8 +182,8 @@ def seed_hexagon(side: float = 3.0, seed: int = 1) -> FormationScenario:
 LARGE_TEAM = 24
 
 
-def team_scenario(n: int, *, spacing: float = 2.0, seed: int = 1) -> FormationScenario:
-    """A generated N-robot scenario: a grid target as square as N allows (a regular
+def team_scenario(n: int, *, spacing: float = 2.0, seed: int = 1) -> Scenario:
+    """A generated N-robot formation: a grid target as square as N allows (a regular
     polygon when N is prime), a rigid graph of bounded degree, starts perturbed by up to
     a quarter of the spacing. Large teams (N > ``LARGE_TEAM``) get the kinematic world
     and a 10 Hz guidance; smaller ones wheels and 100 Hz, as the seed."""
@@ -165,35 +202,47 @@ def team_scenario(n: int, *, spacing: float = 2.0, seed: int = 1) -> FormationSc
             "target": target,
             "graph": "generated",
             "initial": {"perturbation": {"seed": seed, "amplitude_m": spacing / 4}},
-            "guidance_rate_hz": 10.0 if large else 100.0,
+            "guidance": {"class": FORMATION_LAW, "rate_hz": 10.0 if large else 100.0, "parameters": {"gain": 0.1}},
             "simulator_mode": "kinematic" if large else "dynamic",
             "duration_s": 120.0,
         }
     )
 
 
-def save_scenario(scenario: FormationScenario, path: Path) -> Path:
-    """Write a scenario with every value explicit (positions, matrices), so that
-    :func:`load_scenario` reads back exactly the same scenario."""
-    doc = {
-        "name": scenario.name,
-        "robot": scenario.robot,
-        "target": {"positions": scenario.target[:, :2].tolist()},
-        "graph": {"adjacency": scenario.adjacency.astype(int).tolist()},
-        "distances": scenario.weights.tolist(),
-        "initial": {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()},
-        "gain": scenario.gain,
-        "guidance_rate_hz": scenario.guidance_rate_hz,
-        "tolerance_m": scenario.tolerance_m,
-        "hold_s": scenario.hold_sec,
-        "duration_s": scenario.duration_sec,
-        "simulator_mode": scenario.simulator_mode,
-    }
-    path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+def save_scenario(scenario: Scenario, path: Path) -> Path:
+    """Write a scenario with every value explicit (positions, matrices, the law's
+    parameters as given), so that :func:`load_scenario` reads back the same scenario."""
+    doc: dict[str, Any] = {"name": scenario.name, "robot": scenario.robot, "simulator_mode": scenario.simulator_mode}
+    if scenario.target is not None:
+        doc["target"] = {"positions": scenario.target[:, :2].tolist()}
+    doc["graph"] = {"adjacency": scenario.adjacency.astype(int).tolist()}
+    if scenario.edge_probability < 1:
+        doc["graph"]["time_varying"] = {"p": scenario.edge_probability, "seed": scenario.edge_seed}
+    doc["initial"] = {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()}
+    g = scenario.guidance
+    doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
+    c = scenario.controller
+    doc["controller"] = "none" if c is None else {"class": c.cls, "parameters": c.parameters}
+    for key, attr in (("tolerance_m", "tolerance_m"), ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):
+        if getattr(scenario, attr) is not None:
+            doc[key] = getattr(scenario, attr)
+    path.write_text(plain_yaml(doc))
     return path
 
 
-def load_scenario(path: str | Path, *, side: float | None = None, seed: int | None = None) -> FormationScenario:
+class _PlainDumper(yaml.SafeDumper):
+    """No anchors and aliases: rcl's parameter-file parser refuses them."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
+def plain_yaml(doc: Any) -> str:
+    """YAML for a file ROS 2 or a person reads: key order kept, short lists inline, no aliases."""
+    return yaml.dump(doc, Dumper=_PlainDumper, sort_keys=False, default_flow_style=None)
+
+
+def load_scenario(path: str | Path, *, side: float | None = None, seed: int | None = None) -> Scenario:
     """Read a scenario file; ``side`` and ``seed`` override a hexagon target's side and
     the start perturbation's seed (the seed launch file's ``L`` and ``seed``).
 
@@ -207,45 +256,59 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
     try:
-        return scenario_from_dict(doc, side=side, seed=seed)
+        return scenario_from_dict(doc, side=side, seed=seed, folder=path.resolve().parent)
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 
 
-def scenario_from_dict(doc: Any, *, side: float | None = None, seed: int | None = None) -> FormationScenario:
+FIELDS = {"name", "robot", "simulator_mode", "N", "target", "graph", "initial", "guidance", "controller",
+          "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
+
+
+def scenario_from_dict(
+    doc: Any, *, side: float | None = None, seed: int | None = None, folder: Path | None = None
+) -> Scenario:
     """Build a scenario from a parsed scenario file (see :func:`load_scenario`)."""
     if not isinstance(doc, dict):
         raise ScenarioError("a scenario must be a mapping of fields")
-    known = {"name", "robot", "N", "target", "graph", "distances", "initial", "gain", "guidance_rate_hz",
-             "tolerance_m", "hold_s", "duration_s", "simulator_mode"}  # fmt: skip
-    unknown = sorted(set(doc) - known)
+    unknown = sorted(set(doc) - FIELDS)
     if unknown:
-        raise ScenarioError(f"unknown field(s) {unknown}; expected some of {sorted(known)}")
-    target, default_amplitude = _field("target", _target, _get(doc, "target", dict), side)
-    n = len(target)
-    if "N" in doc and doc["N"] != n:
-        raise ScenarioError(f"N = {doc['N']} but target has {n} positions")
-    if doc.get("graph") == "generated":
-        adjacency = _generated_graph(doc["target"], n)
-    else:
-        adjacency = _field("graph", _adjacency, _get(doc, "graph", dict), n)
-    distances = doc.get("distances", "from_target")
-    if distances == "from_target":
-        weights = distances_from_shape(adjacency, target[:, :2])
-    else:
-        weights = _matrix("distances", distances)
-    positions, yaws = _field("initial", _initial, _get(doc, "initial", dict), target, default_amplitude, seed)
-    extra = {k: doc[k] for k in ("name", "robot", "simulator_mode") if k in doc}
-    for key, attr in (("gain", "gain"), ("guidance_rate_hz", "guidance_rate_hz"), ("tolerance_m", "tolerance_m"),
-                      ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):  # fmt: skip
+        hint = ""
+        if {"gain", "guidance_rate_hz", "distances"} & set(unknown):
+            hint = (
+                " (a scenario names its law now: guidance: {class: choirbot.guidance:FormationControlGuidance, "
+                "rate_hz: 100, parameters: {gain: 0.1}})"
+            )
+        raise ScenarioError(f"unknown field(s) {unknown}; expected some of {sorted(FIELDS)}{hint}")
+    target, amplitude = (None, None)
+    if "target" in doc:
+        target, amplitude = _field("target", _target, _get(doc, "target", dict), side)
+    elif side is not None:
+        raise ScenarioError("a hexagon side (--L) was given but the scenario has no target")
+    n = _team_size(doc, target)
+    adjacency = _field("graph", _graph, doc.get("graph"), n, doc.get("target"))
+    probability, edge_seed = _field("graph", _time_varying, doc.get("graph"))
+    positions, yaws = _field("initial", _initial, _get(doc, "initial", dict), n, target, amplitude, seed)
+    robot = doc.get("robot", "turtlebot3_burger")
+    extra: dict[str, Any] = {k: doc[k] for k in ("name", "robot", "simulator_mode") if k in doc}
+    for key, attr in (("tolerance_m", "tolerance_m"), ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):
         if key in doc:
             extra[attr] = _number(key, doc[key])
-    return FormationScenario(
-        adjacency=adjacency, weights=weights, initial_positions=positions, initial_yaws=yaws, target=target, **extra
+    return Scenario(
+        adjacency=adjacency,
+        initial_positions=positions,
+        initial_yaws=yaws,
+        target=target,
+        guidance=_field("guidance", _guidance, _get(doc, "guidance", dict)),
+        controller=_controller(doc.get("controller"), robot),
+        edge_probability=probability,
+        edge_seed=edge_seed,
+        folder=folder,
+        **extra,
     )
 
 
-def _field(name: str, parse: Any, spec: dict, *args: Any) -> Any:
+def _field(name: str, parse: Any, spec: Any, *args: Any) -> Any:
     """Run one section's parser; a value of the wrong kind deep inside becomes a named error."""
     try:
         return parse(spec, *args)
@@ -269,7 +332,7 @@ def _number(name: str, value: Any) -> float:
     return float(value)
 
 
-def _matrix(name: str, value: Any, columns: int | None = None) -> np.ndarray:
+def _matrix(name: str, value: Any, columns: tuple[int, ...] | None = None) -> np.ndarray:
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
@@ -277,6 +340,26 @@ def _matrix(name: str, value: Any, columns: int | None = None) -> np.ndarray:
     if array.ndim != 2 or (columns is not None and array.shape[1] not in columns):
         raise ScenarioError(f"'{name}' must be a list of rows of numbers, got shape {array.shape}")
     return array
+
+
+def _team_size(doc: dict, target: np.ndarray | None) -> int:
+    """N: from the target, else ``N``, else the initial positions; all must agree."""
+    initial = doc.get("initial")
+    given = initial.get("positions") if isinstance(initial, dict) else None
+    counts = {"target": None if target is None else len(target), "N": doc.get("N")}
+    counts["initial.positions"] = len(given) if isinstance(given, list) else None
+    known = {k: v for k, v in counts.items() if v is not None}
+    if not known:
+        raise ScenarioError("the team size is unknown: give 'N', a 'target' or 'initial.positions'")
+    if "N" in known and (isinstance(known["N"], bool) or not isinstance(known["N"], int) or known["N"] < 1):
+        raise ScenarioError(f"N must be a positive integer, got {known['N']!r}")
+    if len(set(known.values())) > 1:
+        first, *rest = known.items()
+        other = next((k, v) for k, v in rest if v != first[1])
+        if first[0] == "target":
+            first, other = other, first
+        raise ScenarioError(f"{first[0]} = {first[1]} but {other[0]} has {other[1]} positions")
+    return next(iter(known.values()))
 
 
 def _target(spec: dict, side: float | None) -> tuple[np.ndarray, float | None]:
@@ -309,33 +392,58 @@ def _target(spec: dict, side: float | None) -> tuple[np.ndarray, float | None]:
     return np.column_stack([xy, np.zeros(len(xy))]), None
 
 
-def _generated_graph(target_spec: dict, n: int) -> np.ndarray:
-    """``graph: generated``: a rigid graph of bounded degree suited to the target."""
-    if "grid" in target_spec:
-        return triangulated_grid_graph(int(target_spec["grid"]["rows"]), int(target_spec["grid"]["cols"]))
-    return henneberg_graph(n)
+GRAPHS = ("adjacency", "edges", "generated", "ring", "complete", "random")
 
 
-def _adjacency(spec: dict, n: int) -> np.ndarray:
-    if "adjacency" in spec:
-        adjacency = _matrix("graph.adjacency", spec["adjacency"])
+def _graph(spec: Any, n: int, target_spec: Any) -> np.ndarray:
+    """The adjacency of ``graph``: a name (``ring``, ``complete``, ``generated``) or a
+    mapping with one of :data:`GRAPHS` (and optionally ``time_varying``)."""
+    if spec is None:
+        raise ScenarioError("missing field 'graph'")
+    if isinstance(spec, str):
+        spec = {spec: True}
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"graph must be one of {list(GRAPHS)} or a mapping, got {spec!r}")
+    kinds = [k for k in spec if k != "time_varying"]
+    if len(kinds) != 1 or kinds[0] not in GRAPHS:
+        raise ScenarioError(
+            f"graph must hold one of {list(GRAPHS)} (and optionally time_varying: {{p, seed}}), got {spec!r}"
+        )
+    kind, value = kinds[0], spec[kinds[0]]
+    if kind == "adjacency":
+        adjacency = _matrix("graph.adjacency", value)
         if adjacency.shape != (n, n):
             raise ScenarioError(f"graph.adjacency must be {n} x {n} (N = {n}), got shape {adjacency.shape}")
         return adjacency.astype(int)
-    if "edges" in spec:
-        adjacency = np.zeros((n, n), dtype=int)
-        for edge in spec["edges"]:
+    if kind == "edges":
+        for edge in value:
             if len(edge) != 2 or not all(isinstance(k, int) and 0 <= k < n for k in edge) or edge[0] == edge[1]:
                 raise ScenarioError(f"graph.edges entry {edge!r} must be two different agent ids in 0..{n - 1}")
-            adjacency[edge[0], edge[1]] = adjacency[edge[1], edge[0]] = 1
-        return adjacency
-    raise ScenarioError(f"graph must hold 'adjacency' (N x N) or 'edges' ([[i, j], ...]), got {spec!r}")
+        return graphs._from_edges(n, value)
+    if kind == "random":
+        p, seed = _number("graph.random.p", value["p"]), int(value.get("seed", 0))
+        return graphs.random_connected(n, p, seed)
+    if kind == "ring":
+        return graphs.ring(n)
+    if kind == "complete":
+        return graphs.complete(n)
+    # generated: a rigid graph of bounded degree suited to the target
+    if isinstance(target_spec, dict) and "grid" in target_spec:
+        return graphs.triangulated_grid_graph(int(target_spec["grid"]["rows"]), int(target_spec["grid"]["cols"]))
+    return graphs.henneberg_graph(n)
+
+
+def _time_varying(spec: Any) -> tuple[float, int]:
+    """``graph.time_varying: {p, seed}``: each edge up in a round with probability p."""
+    if not isinstance(spec, dict) or "time_varying" not in spec:
+        return 1.0, 0
+    value = spec["time_varying"]
+    return _number("graph.time_varying.p", value["p"]), int(value.get("seed", 0))
 
 
 def _initial(
-    spec: dict, target: np.ndarray, amplitude: float | None, seed: int | None
+    spec: dict, n: int, target: np.ndarray | None, amplitude: float | None, seed: int | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    n = len(target)
     yaws = np.array(spec.get("yaws", np.zeros(n)), dtype=float)
     if yaws.shape != (n,):
         raise ScenarioError(f"initial.yaws must hold N = {n} headings (rad), got {spec.get('yaws')!r}")
@@ -345,6 +453,8 @@ def _initial(
         xy = _matrix("initial.positions", spec["positions"], columns=(2, 3))
         return np.column_stack([xy, np.zeros(len(xy))])[:, :3], yaws
     if "perturbation" in spec:
+        if target is None:
+            raise ScenarioError("initial.perturbation perturbs the target, but it has no target")
         p = spec["perturbation"]
         amplitude = _number("initial.perturbation.amplitude_m", p["amplitude_m"]) if "amplitude_m" in p else amplitude
         if amplitude is None:
@@ -353,3 +463,37 @@ def _initial(
         np.random.seed(seed)  # the seed launch file's global-RNG semantics, reproduced exactly
         return target + np.random.uniform(-amplitude, amplitude, (n, 3)), yaws
     raise ScenarioError(f"initial must hold 'positions' or 'perturbation: {{seed: ...}}', got {spec!r}")
+
+
+def _guidance(spec: dict) -> NodeSpec:
+    unknown = sorted(set(spec) - {"class", "rate_hz", "parameters"})
+    if unknown:
+        raise ScenarioError(f"guidance: unknown field(s) {unknown}; expected class, rate_hz, parameters")
+    node = _node_spec("guidance", spec)
+    node.rate_hz = _number("guidance.rate_hz", spec.get("rate_hz", 100.0))
+    return node
+
+
+def _controller(spec: Any, robot: str) -> NodeSpec | None:
+    """``controller``: a class and parameters, ``none``, or absent (the robot's default)."""
+    if spec == "none":
+        return None
+    if spec is None:
+        default = ROBOTS[robot].default_controller if robot in ROBOTS else None
+        return None if default is None else NodeSpec(default)
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"controller must be a mapping (class, parameters) or 'none', got {spec!r}")
+    unknown = sorted(set(spec) - {"class", "parameters"})
+    if unknown:
+        raise ScenarioError(f"controller: unknown field(s) {unknown}; expected class, parameters")
+    return _node_spec("controller", spec)
+
+
+def _node_spec(section: str, spec: dict) -> NodeSpec:
+    cls = spec.get("class")
+    if not isinstance(cls, str) or cls.count(":") != 1 or not all(cls.split(":")):
+        raise ScenarioError(f"{section}.class must be 'module:Class' (or 'file.py:Class'), got {cls!r}")
+    parameters = spec.get("parameters", {}) or {}
+    if not isinstance(parameters, dict):
+        raise ScenarioError(f"{section}.parameters must be a mapping of names to values, got {parameters!r}")
+    return NodeSpec(cls, dict(parameters))

@@ -1,6 +1,13 @@
-"""Guidance level: per-agent nodes that compute what the robot should do."""
+"""Guidance level: per-agent nodes that compute what the robot should do.
 
-from choirbot.guidance.distributed_control import DistributedControlGuidance, FormationControlGuidance
+A law subclasses :class:`DistributedControlGuidance`, declares its parameters as
+:class:`LawParameter` attributes and, optionally, how it is judged (:class:`Convergence`).
+"""
+
+from choirbot.core.metrics import Convergence
+from choirbot.core.parameters import LawParameter
+from choirbot.guidance.distributed_control import DistributedControlGuidance
+from choirbot.guidance.formation import FormationControlGuidance
 from choirbot.guidance.guidance import Guidance
 
-__all__ = ["DistributedControlGuidance", "FormationControlGuidance", "Guidance"]
+__all__ = ["Convergence", "DistributedControlGuidance", "FormationControlGuidance", "Guidance", "LawParameter"]

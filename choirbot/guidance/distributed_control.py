@@ -1,24 +1,35 @@
-"""Guidance for distributed control laws: exchange positions, compute, publish."""
+"""Guidance for distributed control laws: exchange positions, compute, publish.
+
+A law is a subclass of :class:`DistributedControlGuidance` that overrides
+:meth:`~DistributedControlGuidance.evaluate_velocity`; it may declare the parameters a
+scenario gives it (:class:`~choirbot.core.parameters.LawParameter` class attributes)
+and how its runs are judged (``convergence``, a
+:class:`~choirbot.core.metrics.Convergence`). The runner needs nothing else of it.
+"""
 
 from __future__ import annotations
 
 import math
 import time
 from collections import Counter
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, ClassVar
 
 import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
-from rclpy.parameter import Parameter
 
 from choirbot.communicator import MAX_ROUND_LEAD_SEC
-from choirbot.core.formation import formation_velocity
+from choirbot.core.graphs import active_in_neighbors
+from choirbot.core.metrics import Convergence
 from choirbot.errors import ParameterError
 from choirbot.guidance.guidance import Guidance
-from choirbot.ros.params import declare, require_positive
+from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_published
+
+#: Braking gain (1/s) of an acceleration-commanded robot that holds.
+HOLD_BRAKE_GAIN = 2.0
 
 
 class DistributedControlGuidance(Guidance):
@@ -26,9 +37,12 @@ class DistributedControlGuidance(Guidance):
 
     Subclasses implement :meth:`evaluate_velocity`. A round waits at most
     ``exchange_timeout_sec`` (ROS parameter, wall seconds; default 10 control periods).
-    While any in-neighbour's data for the current round is missing the agent commands
-    zero (it holds rather than act on stale positions), says so once, and resumes by
-    itself when the data return.
+    While any in-neighbour's data for the current round is missing the agent holds
+    (:meth:`hold_input`: zero velocity, or braking for an acceleration input) rather
+    than act on stale positions, says so once, and resumes by itself when the data
+    return. On a time-varying graph (ROS parameter ``edge_probability`` below 1, with
+    ``edge_seed``) :meth:`evaluate_velocity` sees only the neighbours whose edge is up
+    this round (:func:`choirbot.core.graphs.active_in_neighbors`).
 
     With ``lockstep`` (see :class:`~choirbot.guidance.Guidance`) there is no timer: each
     odometry message starts the round its stamp falls on, so every agent computes round
@@ -38,8 +52,13 @@ class DistributedControlGuidance(Guidance):
 
     :param update_frequency: control rate (Hz), on the node's clock (sim time when
         ``use_sim_time`` is set); the default of the ROS parameter ``update_frequency``.
-    :param input_topic: where the velocity is published (geometry_msgs/Vector3).
+    :param input_topic: the default of the ROS parameter ``input_topic``: where the
+        input is published (geometry_msgs/Vector3), ``velocity`` or ``acceleration``.
+    :param law_defaults: defaults of the law's parameters that replace the class's.
     """
+
+    #: How runs of this law are judged (None: they run for their duration).
+    convergence: ClassVar[Convergence | None] = None
 
     def __init__(
         self,
@@ -47,9 +66,27 @@ class DistributedControlGuidance(Guidance):
         pos_handler: str | None = None,
         pos_topic: str | None = None,
         input_topic: str = "velocity",
+        *,
+        law_defaults: Mapping[str, Any] | None = None,
         **node_kwargs: Any,
     ) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
+        declare_law_parameters(self, law_defaults)
+        input_topic = declare(self, "input_topic", input_topic, "what the law computes: velocity or acceleration")
+        if input_topic not in ("velocity", "acceleration"):
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'input_topic' must be 'velocity' or "
+                f"'acceleration', got {input_topic!r}"
+            )
+        #: What the law computes: ``velocity`` or (a double integrator) ``acceleration``.
+        self.input_topic: str = input_topic
+        self.edge_probability: float = declare(self, "edge_probability", 1.0, "chance an edge is up in a round")
+        if not 0 < self.edge_probability <= 1:
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'edge_probability' must be in (0, 1], "
+                f"got {self.edge_probability}"
+            )
+        self.edge_seed: int = declare(self, "edge_seed", 0, "seed of the edges' draws (time-varying graph)")
         self.update_frequency: float = require_positive(
             self, "update_frequency", declare(self, "update_frequency", float(update_frequency), "control rate (Hz)")
         )
@@ -62,6 +99,7 @@ class DistributedControlGuidance(Guidance):
         self.communicator.max_round_lead = math.ceil(MAX_ROUND_LEAD_SEC * self.update_frequency)
         self._period_ns = round(1e9 / self.update_frequency)
         self._last_round: int | None = None
+        self.round_number = 0  # the round being computed (the shared clock's tick)
         self.publisher_ = self.create_publisher(
             Vector3, input_topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
@@ -120,22 +158,43 @@ class DistributedControlGuidance(Guidance):
         round_number = (now_ns + self._period_ns // 2) // self._period_ns
         if round_number == self._last_round:
             return None  # odometry faster than the control rate, or a repeated tick
-        self._last_round = round_number
+        self._last_round = self.round_number = round_number
         return round_number
 
     def _act(self, data: dict[int, np.ndarray]) -> None:
-        """Command the law's velocity, or zero while any neighbour's data are missing."""
+        """Command the law's input, or hold while any neighbour's data are missing."""
         missing = set(self.in_neighbors) - set(data)
         if missing != self.holding:
             self._report_holding(missing)
         if missing:
-            self.send_input(np.zeros(3))
+            self.send_input(self.hold_input())
             return
+        if self.edge_probability < 1:
+            up = active_in_neighbors(
+                self.agent_id, self.in_neighbors, self.n_agents, self.round_number,
+                self.edge_probability, self.edge_seed,
+            )  # fmt: skip
+            data = {j: data[j] for j in up}
         self.send_input(self.evaluate_velocity(data))
 
     def evaluate_velocity(self, neigh_data: dict[int, np.ndarray]) -> np.ndarray:
-        """Velocity (3,) in m/s from ``{j: position_j}``; implemented by subclasses."""
+        """The input u_i (3,) from ``{j: position_j}``: a velocity in m/s, or for a double
+        integrator (``input_topic`` acceleration) an acceleration in m/s^2, in the
+        world frame. Implemented by subclasses; ``self.current_pose`` is this robot's."""
         raise NotImplementedError
+
+    def hold_input(self) -> np.ndarray:
+        """What the robot is commanded while it holds: zero velocity, or, for an
+        acceleration input, a brake (``-HOLD_BRAKE_GAIN`` times its velocity)."""
+        if self.input_topic == "acceleration" and self.current_pose.velocity is not None:
+            return -HOLD_BRAKE_GAIN * self.current_pose.world_velocity
+        return np.zeros(3)
+
+    @classmethod
+    def scenario_notes(cls, scenario: Any) -> tuple[list[str], dict]:
+        """What the runner should say about a scenario of this law before it starts:
+        lines to print, and entries for ``metrics.json`` (nothing, by default)."""
+        return [], {}
 
     def destroy_node(self) -> None:
         if hasattr(self, "published"):
@@ -143,9 +202,14 @@ class DistributedControlGuidance(Guidance):
         super().destroy_node()
 
     def send_input(self, u: np.ndarray) -> None:
-        if not np.all(np.isfinite(u)):
-            self.get_logger().error(f"law returned a non-finite velocity {u}; commanding zero")
-            u = np.zeros(3)
+        u = np.asarray(u, dtype=float)
+        if u.shape == (2,):  # a planar law
+            u = np.append(u, 0.0)
+        if u.shape != (3,) or not np.all(np.isfinite(u)):
+            self.get_logger().error(
+                f"law returned {u!r}, not 2 or 3 finite numbers; holding", throttle_duration_sec=5.0
+            )
+            u = self.hold_input()
         publish_counted(  # in lockstep the first command must reach the controller
             self.publisher_,
             Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])),
@@ -163,45 +227,3 @@ class DistributedControlGuidance(Guidance):
         if not missing:
             self.get_logger().info("all neighbours present: resuming")
         self.holding = missing
-
-
-class FormationControlGuidance(DistributedControlGuidance):
-    """Distance-based formation control (see :func:`choirbot.core.formation.formation_velocity`).
-
-    ROS parameter ``weights``: this agent's row of the desired-distance matrix
-    (list of N floats, m; entry j is d_ij, positive for every in-neighbour); ``gain``
-    (the constructor's ``gain`` is its default).
-    """
-
-    def __init__(
-        self,
-        update_frequency: float,
-        gain: float = 0.1,
-        pos_handler: str | None = None,
-        pos_topic: str | None = None,
-        **node_kwargs: Any,
-    ) -> None:
-        super().__init__(update_frequency, pos_handler, pos_topic, **node_kwargs)
-        self.formation_control_gain: float = require_positive(
-            self, "gain", declare(self, "gain", float(gain), "formation control gain (1/(m^2 s))")
-        )
-        self.weights = np.array(
-            declare(self, "weights", Parameter.Type.DOUBLE_ARRAY, "desired distance to each agent (m)", read_only=True)
-        )
-        self._check_weights()
-
-    def evaluate_velocity(self, neigh_data: dict[int, np.ndarray]) -> np.ndarray:
-        return formation_velocity(self.current_pose.position, neigh_data, self.weights, self.formation_control_gain)
-
-    def _check_weights(self) -> None:
-        name = self.get_fully_qualified_name()
-        if len(self.weights) != self.n_agents:
-            raise ParameterError(
-                f"{name}: parameter 'weights' must hold N = {self.n_agents} distances, got {len(self.weights)}"
-            )
-        for j in self.in_neighbors:
-            if not np.isfinite(self.weights[j]) or self.weights[j] <= 0:
-                raise ParameterError(
-                    f"{name}: parameter 'weights' entry {j} (desired distance to neighbour {j}) must be a "
-                    f"positive number of metres, got {self.weights[j]}"
-                )

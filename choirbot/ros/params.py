@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from choirbot.core.parameters import law_parameters
 from choirbot.errors import ParameterError
 
 _TYPE_NAMES = {
@@ -57,3 +60,40 @@ def require_positive(node: Node, name: str, value: float) -> float:
     if not value > 0 or value == float("inf"):
         raise ParameterError(f"{node.get_fully_qualified_name()}: parameter '{name}' must be positive, got {value}")
     return value
+
+
+_KIND_TYPES = {
+    "float": Parameter.Type.DOUBLE,
+    "int": Parameter.Type.INTEGER,
+    "bool": Parameter.Type.BOOL,
+    "str": Parameter.Type.STRING,
+    "floats": Parameter.Type.DOUBLE_ARRAY,
+    "matrix": Parameter.Type.DOUBLE_ARRAY,
+}
+
+
+def declare_law_parameters(node: Node, defaults: Mapping[str, Any] | None = None) -> None:
+    """Declare every :class:`~choirbot.core.parameters.LawParameter` of the node's class
+    as a ROS parameter and set the attribute of that name to its value (arrays for lists
+    of floats and matrices).
+
+    :param defaults: defaults that replace the class's (a constructor's arguments).
+    :raises ParameterError: for a missing, ill-typed, ill-shaped or non-positive value.
+    """
+    defaults = defaults or {}
+    for name, spec in law_parameters(type(node)).items():
+        default = defaults.get(name, spec.default)
+        raw = declare(
+            node,
+            name,
+            _KIND_TYPES[spec.kind] if default is None else spec.ros_value(default, name),
+            spec.description,
+            read_only=True,
+        )
+        value = spec.from_ros(raw)
+        where = f"{node.get_fully_qualified_name()}: parameter '{name}'"
+        if spec.kind == "matrix" and len(raw) % spec.columns:
+            raise ParameterError(f"{where} must hold rows of {spec.columns} values, got {len(raw)} values")
+        if spec.positive and not (np.all(np.asarray(value) > 0) and np.all(np.isfinite(value))):
+            raise ParameterError(f"{where} must be positive, got {raw}")
+        setattr(node, name, value)

@@ -38,6 +38,15 @@ class Pose:
             raise ValueError("no pose received yet")
         return yaw_from_quaternion(*self.orientation)
 
+    @property
+    def world_velocity(self) -> np.ndarray:
+        """The linear velocity (3,) in the odom frame (odometry carries it in the body frame)."""
+        if self.velocity is None:
+            raise ValueError("no pose received yet")
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        vx, vy, vz = self.velocity
+        return np.array([c * vx - s * vy, s * vx + c * vy, vz])
+
 
 POSE_HANDLERS = ("pubsub",)
 

@@ -16,9 +16,11 @@ from choirbot.ros.qos import PUBLISHER_DEPTH
 
 def odometry_state(data: bytes) -> tuple[int, tuple[float, float, float, float, float]]:
     """A robot's stamp (ns) and (x, y, yaw, v, w), the columns of every recording, from
-    its serialized odometry."""
+    its serialized odometry: v is the forward speed (twist.linear.x), or, for a robot
+    that also moves sideways (an integrator), the speed |twist.linear|."""
     stamp, v = read_odometry(data)
-    return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), v[7], v[12])
+    speed = v[7] if v[8] == 0.0 else float(np.hypot(v[7], v[8]))
+    return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12])
 
 
 @dataclass
@@ -64,10 +66,10 @@ class TeamMonitor(LeanNode):
     :func:`~choirbot.ros.pose.read_odometry`: it reads every robot at every step) and
     records the team at ``sample_rate_hz`` of sim time (see :class:`Recording`).
 
-    With ``record_velocities`` it also logs every guidance's ``velocity``. A lockstep
-    guidance publishes one per step, the n-th for step n, so each is timed by its count
-    times ``step_period_s``: timed by arrival, a monitor running behind would time them
-    late.
+    With ``record_inputs`` (a topic: ``velocity`` or ``acceleration``) it also logs
+    every guidance's input. A lockstep guidance publishes one per step, the n-th for
+    step n, so each is timed by its count times ``step_period_s``: timed by arrival, a
+    monitor running behind would time them late.
     """
 
     def __init__(
@@ -75,7 +77,7 @@ class TeamMonitor(LeanNode):
         namespaces: list[str],
         sample_rate_hz: float = 20.0,
         *,
-        record_velocities: bool = False,
+        record_inputs: str | None = None,
         step_period_s: float = 0.01,
         **node_kwargs,
     ) -> None:
@@ -83,10 +85,10 @@ class TeamMonitor(LeanNode):
         self.namespaces = namespaces
         self.recording = Recording(len(namespaces), round(1e9 / sample_rate_hz))
         self.new_samples = 0
-        #: Per agent, (sim time, |velocity|) of every message on its guidance's ``velocity``
-        #: (only with ``record_velocities``: it costs a message per agent per control tick).
-        self.velocities: list[list[tuple[float, float]]] = [[] for _ in namespaces]
-        self.records_velocities = record_velocities
+        #: Per agent, (sim time, |u|) of every input its guidance published (only with
+        #: ``record_inputs``: it costs a message per agent per control tick).
+        self.inputs: list[list[tuple[float, float]]] = [[] for _ in namespaces]
+        self.records_inputs = record_inputs
         self.step_period_s = step_period_s
         #: Per robot, the stamp (ns) of the latest odometry received.
         self.latest_stamp_ns: list[int] = [-1] * len(namespaces)
@@ -94,9 +96,9 @@ class TeamMonitor(LeanNode):
             self.create_subscription(
                 Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), PUBLISHER_DEPTH, raw=True
             )
-            if record_velocities:
+            if record_inputs:
                 self.create_subscription(
-                    Vector3, f"/{ns}/velocity", lambda msg, i=i: self._on_velocity(i, msg), PUBLISHER_DEPTH
+                    Vector3, f"/{ns}/{record_inputs}", lambda msg, i=i: self._on_input(i, msg), PUBLISHER_DEPTH
                 )
 
     def _on_odom(self, i: int, data: bytes) -> None:
@@ -105,6 +107,6 @@ class TeamMonitor(LeanNode):
         if self.recording.add(i, stamp_ns, state):
             self.new_samples += 1
 
-    def _on_velocity(self, i: int, msg: Vector3) -> None:
-        t = len(self.velocities[i]) * self.step_period_s
-        self.velocities[i].append((t, float(np.linalg.norm([msg.x, msg.y, msg.z]))))
+    def _on_input(self, i: int, msg: Vector3) -> None:
+        t = len(self.inputs[i]) * self.step_period_s
+        self.inputs[i].append((t, float(np.linalg.norm([msg.x, msg.y, msg.z]))))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import yaml
+from choirbot.core.scenario import plain_yaml
 
 
 def write_params_file(path: Path, nodes: dict[str, dict[str, Any]]) -> Path:
@@ -14,5 +14,5 @@ def write_params_file(path: Path, nodes: dict[str, dict[str, Any]]) -> Path:
     Floats stay floats (``3.0``), so a full ROS 2 install reads the same types.
     """
     doc = {node: {"ros__parameters": params} for node, params in nodes.items()}
-    path.write_text(yaml.safe_dump(doc, sort_keys=False, default_flow_style=None))
+    path.write_text(plain_yaml(doc))
     return path

@@ -20,17 +20,24 @@ graph:
     - [0, 1, 0, 1, 0, 1]
     - [1, 0, 1, 0, 1, 0]
 
-# Desired distance of every edge: "from_target" (edge lengths of the target), or an
-# N x N matrix in metres (0 where there is no edge).
-distances: from_target
-
 # Start: the target perturbed by np.random.seed(seed); uniform(-a, a, (N, 3)), with
 # a = amplitude_m (default for a hexagon: L / 3). Or give "positions: [[x, y], ...]".
 initial:
   perturbation: {seed: 1}
 
-gain: 0.1                         # 1/(m^2 s)
-guidance_rate_hz: 100.0
-tolerance_m: 0.05                 # converged: max edge error under this ...
+# The law: a guidance class ("module:Class"; a module next to this file is found
+# first), its rate, and its parameters (checked against the class before the run).
+guidance:
+  class: choirbot.guidance:FormationControlGuidance
+  rate_hz: 100.0
+  parameters:
+    gain: 0.1                     # 1/(m^2 s)
+    # weights: the desired distance of every edge, an N x N matrix in metres (0 where
+    # there is no edge); without it, the target's edge lengths.
+
+# A TurtleBot3 needs a controller from velocity to cmd_vel; by default
+# choirbot.controller:UnicycleVelocityController with its default gains.
+
+tolerance_m: 0.05                 # converged: max edge error (the law's metric) under this ...
 hold_s: 2.0                       # ... for this many seconds of sim time
 duration_s: 120.0                 # give up after this many seconds of sim time

@@ -14,13 +14,14 @@ graph:
           [0, 3], [1, 4], [2, 5],                           # long diagonals
           [1, 3]]                                           # one short diagonal
 
-distances: from_target
-
 initial:
   perturbation: {seed: 1}
 
-gain: 0.1
-guidance_rate_hz: 100.0
+guidance:
+  class: choirbot.guidance:FormationControlGuidance
+  rate_hz: 100.0
+  parameters: {gain: 0.1}
+
 tolerance_m: 0.02
 hold_s: 2.0
 duration_s: 120.0

@@ -1,0 +1,77 @@
+"""Robot models: what each kind of robot takes as its command, and its limits.
+
+A scenario names its model (``robot:``); the simulator, the runner and the plots take
+everything model-specific from here. Every model has the same contract on the wire:
+``nav_msgs/Odometry`` on ``odom`` out, one command topic in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from choirbot.core.unicycle import BURGER, BURGER_FOOTPRINT_RADIUS_M
+
+
+@dataclass(frozen=True)
+class RobotModel:
+    """One kind of robot.
+
+    ``input``: what a guidance computes for it, and the topic it publishes that on:
+    ``velocity`` (m/s, world frame) or ``acceleration`` (m/s^2, world frame).
+    ``command_topic``: what the robot itself takes: ``cmd_vel`` (geometry_msgs/Twist:
+    a controller turns the guidance's velocity into it) or the guidance's own topic
+    (geometry_msgs/Vector3: no controller, as ChoiRbot's integrators).
+    """
+
+    name: str
+    input: str
+    command_topic: str
+    max_speed: float  # m/s
+    footprint_radius: float  # m: two robots closer than twice this overlap
+    modes: tuple[str, ...]  # the simulator's worlds for it, the default first
+    max_angular: float | None = None  # rad/s (unicycles)
+    max_acceleration: float | None = None  # m/s^2 (double integrators)
+    default_controller: str | None = None  # "module:Class", for robots that need one
+
+    @property
+    def unicycle(self) -> bool:
+        return self.command_topic == "cmd_vel"
+
+    @property
+    def needs_controller(self) -> bool:
+        return self.command_topic != self.input
+
+
+ROBOTS = {
+    model.name: model
+    for model in (
+        RobotModel(
+            "turtlebot3_burger",
+            input="velocity",
+            command_topic="cmd_vel",
+            max_speed=BURGER.max_linear,
+            max_angular=BURGER.max_angular,
+            footprint_radius=BURGER_FOOTPRINT_RADIUS_M,
+            modes=("dynamic", "kinematic"),
+            default_controller="choirbot.controller:UnicycleVelocityController",
+        ),
+        # ChoiRbot's SingleIntegrator and DoubleIntegrator, with limits a lab robot has.
+        RobotModel(
+            "single_integrator",
+            input="velocity",
+            command_topic="velocity",
+            max_speed=1.0,
+            footprint_radius=0.1,
+            modes=("integrator",),
+        ),
+        RobotModel(
+            "double_integrator",
+            input="acceleration",
+            command_topic="acceleration",
+            max_speed=1.0,
+            max_acceleration=1.0,
+            footprint_radius=0.1,
+            modes=("integrator",),
+        ),
+    )
+}

@@ -1,0 +1,90 @@
+"""``choirbot_agent``: start agents of a scenario, on any machine of the team.
+
+    choirbot_agent --scenario FILE --id 3 [--id 4 ...] [--ros-args ...]
+
+builds each agent's guidance (and controller, if its robot needs one) from the
+classes and parameters the scenario names, computed as the orchestrator computes them
+(:mod:`choirbot.runner.parameters`), and spins them all in one executor, in lockstep.
+The orchestrator starts its agents this way in every layout: ``--node guidance`` (or
+``controller``) starts only that node of each agent (the ``per-node`` layout);
+``--with-simulator`` also hosts the simulator in this process (the ``single``
+layout), and ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
+(the orchestrator's ``--kill-agent`` in that layout). A ``--params-file`` among the
+ROS arguments adds to the parameters (the simulator's, QoS overrides).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from functools import partial
+
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+
+from choirbot.core.scenario import load_scenario
+from choirbot.errors import ChoirbotError
+from choirbot.ros.spin import NodeFactory, run_nodes
+from choirbot.runner.laws import resolve_law
+from choirbot.runner.parameters import node_parameters
+
+ROLES = ("guidance", "controller")
+
+
+def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]:
+    """The requested nodes of each requested agent, plus the simulator if asked; and the
+    indices of the doomed agent's nodes (see :func:`choirbot.ros.spin.run_nodes`)."""
+    scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
+    law = resolve_law(scenario)
+    params = node_parameters(scenario, law)
+    if len(set(args.id)) != len(args.id):
+        raise ChoirbotError(f"--id lists an agent twice: {args.id}; each agent must run once")
+    if args.doomed_agent is not None and args.doomed_agent not in args.id:
+        raise ChoirbotError(f"--doomed-agent {args.doomed_agent} is not one of the agents started here ({args.id})")
+    nodes: list[NodeFactory] = []
+    if args.with_simulator:
+        from sim_bridge.simulator import Simulator
+
+        nodes.append(Simulator)
+    doomed: list[int] = []
+    classes = {"guidance": partial(law.guidance, scenario.rate_hz), "controller": law.controller}
+    for i in args.id:
+        if not 0 <= i < scenario.n:
+            raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")
+        ns = scenario.namespaces[i]
+        for role in ROLES if args.node is None else (args.node,):
+            if classes[role] is None:
+                continue  # a robot that takes the guidance's input itself
+            overrides = [Parameter(k, value=v) for k, v in params[f"/{ns}/{role}"].items()]
+            if i == args.doomed_agent:
+                doomed.append(len(nodes))
+            nodes.append(partial(classes[role], pos_handler="pubsub", pos_topic="odom", namespace=ns,
+                                 parameter_overrides=overrides))  # fmt: skip
+    return nodes, doomed
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv if argv is None else argv
+    parser = argparse.ArgumentParser(prog="choirbot_agent", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scenario", required=True, help="scenario file (YAML): the agents' classes and parameters")
+    parser.add_argument("--id", type=int, action="append", default=[], help="agent id to start (repeatable)")
+    parser.add_argument("--node", choices=ROLES, help="start only this node of each agent")
+    parser.add_argument("--L", type=float, help="override the scenario's hexagon side (m)")
+    parser.add_argument("--seed", type=int, help="override the scenario's start perturbation seed")
+    parser.add_argument("--with-simulator", action="store_true", help="host the simulator in this process too")
+    parser.add_argument(
+        "--doomed-agent", type=int, metavar="ID", help="destroy this agent's nodes on SIGUSR1 (fault injection)"
+    )
+    args = parser.parse_args(remove_ros_args(argv)[1:])
+    if not args.id and not args.with_simulator:
+        parser.error("give at least one --id (or --with-simulator)")
+    try:
+        nodes, doomed = agent_nodes(args)
+    except ChoirbotError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return run_nodes(nodes, argv, doomed=doomed)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

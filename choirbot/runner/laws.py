@@ -1,0 +1,135 @@
+"""The classes a scenario names, found and checked before anything starts.
+
+``guidance: {class: "module:Class"}``: the module is looked for next to the scenario
+file first (``module.py`` there), then among installed packages; ``file.py:Class``
+names a file relative to the scenario file. The law's parameters are checked against
+its :class:`~choirbot.core.parameters.LawParameter` declarations and completed
+(defaults, values derived from the scenario), so that the scenario the run saves holds
+every value, and its class as a reference that works from anywhere (a file's absolute
+path).
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+import traceback
+import zlib
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+from choirbot.core.metrics import Convergence
+from choirbot.core.parameters import law_parameters, resolve_parameters
+from choirbot.core.scenario import NodeSpec, Scenario
+from choirbot.errors import ScenarioError
+
+#: ROS parameters the toolbox's own guidance and controller nodes declare: a law's
+#: parameters must be named otherwise.
+RESERVED = {
+    "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
+                 "input_topic", "edge_probability", "edge_seed", "use_sim_time"},
+    "controller": {"agent_id", "lockstep", "use_sim_time"},
+}  # fmt: skip
+
+
+@dataclass
+class Law:
+    """A scenario's node classes, resolved (see :func:`resolve_law`)."""
+
+    guidance: type
+    controller: type | None
+
+    @property
+    def convergence(self) -> Convergence | None:
+        return self.guidance.convergence
+
+
+def resolve_law(scenario: Scenario) -> Law:
+    """Load the scenario's guidance (and controller) class, check and complete their
+    parameters in place, and make their references absolute.
+
+    :raises ScenarioError: naming the field: a class not found or of the wrong kind, or
+        a parameter unknown, missing or of the wrong type.
+    """
+    from choirbot.controller import Controller
+    from choirbot.guidance import DistributedControlGuidance
+
+    guidance = _resolve(scenario.guidance, scenario, "guidance", DistributedControlGuidance)
+    controller = None
+    if scenario.controller is not None:
+        controller = _resolve(scenario.controller, scenario, "controller", Controller)
+    return Law(guidance, controller)
+
+
+def _resolve(spec: NodeSpec, scenario: Scenario, section: str, base: type) -> type:
+    cls, spec.cls = load_class(spec.cls, scenario.folder, section)
+    if not (isinstance(cls, type) and issubclass(cls, base)):
+        raise ScenarioError(
+            f"{section}.class {spec.cls!r} is not a {base.__name__} (a {section} class subclasses "
+            f"{base.__module__.rsplit('.', 1)[0]}.{base.__name__})"
+        )
+    specs = law_parameters(cls)
+    clash = sorted(set(specs) & RESERVED[section])
+    if clash:
+        raise ScenarioError(f"{section}.class {spec.cls!r} declares parameter(s) {clash}: the toolbox uses those names")
+    spec.parameters = resolve_parameters(specs, spec.parameters, scenario, f"{section}.parameters")
+    return cls
+
+
+def load_class(reference: str, folder: Path | None, section: str = "guidance") -> tuple[type, str]:
+    """The class a ``module:Class`` or ``file.py:Class`` reference names, and the
+    reference to save for it (absolute, for a file).
+
+    :raises ScenarioError: when the module or class cannot be found or imported.
+    """
+    module_name, _, class_name = reference.partition(":")
+    where = f"{section}.class {reference!r}"
+    path = None
+    if module_name.endswith(".py"):
+        path = Path(module_name) if folder is None else folder / module_name
+        if not path.is_file():
+            raise ScenarioError(f"{where}: no file {path}")
+    elif folder is not None and (folder / f"{module_name.replace('.', '/')}.py").is_file():
+        path = folder / f"{module_name.replace('.', '/')}.py"
+    try:
+        module = _module_from_file(path.resolve()) if path is not None else importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if path is None and exc.name is not None and module_name.startswith(exc.name):
+            next_to = f"no {module_name}.py next to the scenario ({folder}), and " if folder is not None else ""
+            raise ScenarioError(f"{where}: {next_to}no installed module {module_name}") from None
+        raise ScenarioError(f"{where}: importing {module_name} failed: {_where_it_failed(exc)}") from None
+    except Exception as exc:  # noqa: BLE001 - the user's module may raise anything: name it
+        raise ScenarioError(f"{where}: importing {module_name} failed: {_where_it_failed(exc)}") from None
+    cls = getattr(module, class_name, None)
+    if cls is None:
+        raise ScenarioError(f"{where}: {module.__file__} has no {class_name}")
+    return cls, reference if path is None else f"{path.resolve()}:{class_name}"
+
+
+def _module_from_file(path: Path) -> ModuleType:
+    """Import a law's file (once), with its folder on the path so that it imports its
+    neighbours as it would when run from there."""
+    name = f"choirbot_law_{path.stem}_{zlib.crc32(str(path).encode()):08x}"
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    if str(path.parent) not in sys.path:
+        sys.path.insert(0, str(path.parent))
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+def _where_it_failed(exc: BaseException) -> str:
+    """The exception and the innermost line of the user's code that raised it."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    ours = [f for f in frames if "importlib" not in f.filename and not f.filename.endswith("laws.py")]
+    at = f" ({ours[-1].filename}, line {ours[-1].lineno})" if ours else ""
+    return f"{type(exc).__name__}: {exc}{at}"

@@ -1,0 +1,101 @@
+"""Every node's ROS parameters for a scenario, keyed by fully qualified name.
+
+This is what the seed's launch file passes to each node; the orchestrator writes it as
+a standard ``--params-file``, and the agent host (``choirbot_agent --scenario``) uses
+it directly. Runs are in lockstep: the simulator's clock ticks at the guidance rate,
+and waits for every robot's command before each step. The agents' nodes then compute
+from the stamps of their data, not from /clock: they do not subscribe to it
+(``use_sim_time`` false), which saves a callback per node and step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+from choirbot.communicator import TOPIC_PATTERN
+from choirbot.core.parameters import law_parameters
+from choirbot.core.scenario import Scenario
+from choirbot.runner.laws import Law
+
+#: Physics steps per sim second, at least, for wheeled robots (a whole number of them
+#: per clock step); integrators are integrated exactly once per step.
+PHYSICS_RATE_HZ = 200.0
+#: Wall seconds an agent waits for a neighbour's round before it holds, and (longer)
+#: the simulator for a robot's command before it counts the robot late. Generous:
+#: under lockstep sim time stands still meanwhile, and on a loaded machine a round can
+#: take a while; a lost neighbour costs it once, not every round.
+EXCHANGE_TIMEOUT_SEC = 1.0
+LOCKSTEP_TIMEOUT_SEC = 2.0
+
+
+def node_parameters(
+    scenario: Scenario,
+    law: Law,
+    real_time_factor: float = 0.0,
+    *,
+    latched: bool = False,
+    pause_at_sec: float | None = None,
+) -> dict[str, dict]:
+    """``law``: the scenario's resolved classes (:func:`choirbot.runner.laws.resolve_law`);
+    ``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go);
+    ``latched``: every data topic transient-local (for a recording, see
+    :data:`choirbot.ros.qos.OVERRIDABLE`); ``pause_at_sec``: the simulator pauses once sim
+    time reaches it (for fault injection)."""
+    rate, model = scenario.rate_hz, scenario.model
+    physics = rate * max(1, math.ceil(PHYSICS_RATE_HZ / rate)) if model.unicycle else rate
+    simulator: dict = {
+        "paused": True,
+        "lockstep": True,
+        "lockstep_timeout_sec": LOCKSTEP_TIMEOUT_SEC,
+        "real_time_factor": float(real_time_factor),
+        "clock_rate_hz": rate,
+        "physics_rate_hz": physics,
+        "robot": scenario.robot,
+        "mode": scenario.simulator_mode,
+    }
+    if pause_at_sec is not None:
+        simulator["pause_at_sec"] = float(pause_at_sec)
+    if latched:
+        simulator["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
+    params: dict[str, dict] = {"/simulator": simulator}
+    guidance_specs = law_parameters(law.guidance)
+    per_agent = {
+        name: spec.agent_values(scenario.guidance.parameters[name], scenario.n, name)
+        for name, spec in guidance_specs.items()
+    }
+    for i, ns in enumerate(scenario.namespaces):
+        in_neigh, out_neigh = scenario.neighbors(i)
+        guidance = {
+            "use_sim_time": False,
+            "lockstep": True,
+            "agent_id": i,
+            "N": scenario.n,
+            "in_neigh": in_neigh,
+            "out_neigh": out_neigh,
+            "update_frequency": rate,
+            "exchange_timeout_sec": EXCHANGE_TIMEOUT_SEC,
+            "input_topic": model.input,
+            **{name: values[i] for name, values in per_agent.items()},
+        }
+        if scenario.edge_probability < 1:
+            guidance.update(edge_probability=scenario.edge_probability, edge_seed=scenario.edge_seed)
+        params[f"/{ns}/guidance"] = guidance
+        if latched:
+            guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", TOPIC_PATTERN.format(i)])
+        if law.controller is not None:
+            specs = law_parameters(law.controller)
+            controller = {"use_sim_time": False, "lockstep": True, "agent_id": i}
+            controller.update(
+                (name, spec.agent_values(scenario.controller.parameters[name], scenario.n, name)[i])
+                for name, spec in specs.items()
+            )
+            if latched:
+                controller["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
+            params[f"/{ns}/controller"] = controller
+    return params
+
+
+def _latched(topics: Iterable[str]) -> dict:
+    """ROS 2 QoS-override parameters making each topic's publisher transient-local."""
+    return {topic: {"publisher": {"durability": "transient_local"}} for topic in topics}

@@ -1,0 +1,257 @@
+"""Scenario files, graphs and the laws they name: every field checked, errors that name it."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from choirbot.core import graphs
+from choirbot.core.formation import rigidity
+from choirbot.core.parameters import LawParameter, resolve_parameters
+from choirbot.core.scenario import load_scenario, save_scenario, scenario_from_dict, seed_hexagon
+from choirbot.core.shapes import hexagon_corners
+from choirbot.errors import ScenarioError
+from choirbot.runner.laws import resolve_law
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
+FORMATION = "guidance: {class: 'choirbot.guidance:FormationControlGuidance'}"
+HEXAGON = "target: {hexagon: {side: 3.0}}\n"
+PAIR = "N: 2\ngraph: ring\ninitial: {positions: [[0, 0], [1, 0]]}\n"
+
+
+def resolved(path_or_text, **kwargs):
+    """A scenario from a file (or YAML text) with its law resolved."""
+    if isinstance(path_or_text, Path):
+        sc = load_scenario(path_or_text, **kwargs)
+    else:
+        sc = scenario_from_dict(yaml.safe_load(path_or_text))
+    resolve_law(sc)
+    return sc
+
+
+def test_default_scenario_file_is_the_seed_hexagon():
+    from_file = resolved(SCENARIOS / "hexagon.yaml")
+    seed = seed_hexagon()
+    np.testing.assert_array_equal(from_file.adjacency, seed.adjacency)
+    np.testing.assert_allclose(from_file.parameter("weights"), seed.parameter("weights"), atol=1e-12)
+    np.testing.assert_array_equal(from_file.initial_positions, seed.initial_positions)
+    assert (from_file.guidance.parameters["gain"], from_file.rate_hz, from_file.tolerance_m) == (0.1, 100.0, 0.05)
+    other = load_scenario(SCENARIOS / "hexagon.yaml", side=4.0, seed=7)
+    np.testing.assert_array_equal(other.initial_positions, seed_hexagon(4.0, 7).initial_positions)
+
+
+def test_the_rigid_variant_is_rigid():
+    rigid = resolved(SCENARIOS / "hexagon_rigid.yaml")
+    assert rigidity(rigid.target, rigid.parameter("weights")) == {"rank": 9, "required": 9, "edges": 10, "rigid": True}
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            f"{HEXAGON}graph: {{edges: [[0, 9]]}}\ninitial: {{perturbation: {{seed: 1}}}}\n{FORMATION}",
+            "graph.edges entry [0, 9] must be two different agent ids in 0..5",
+        ),
+        (
+            "target: {hexagon: {side: 3.0}}\ngraph: {adjacency: [[0, 1], [1, 0]]}\ninitial: {perturbation: {}}",
+            "graph.adjacency must be 6 x 6 (N = 6), got shape (2, 2)",
+        ),
+        ("N: 5\ntarget: {hexagon: {side: 3.0}}", "N = 5 but target has 6 positions"),
+        ("target: {hexagon: {side: -3}}", "target.hexagon.side (L) must be a positive number of metres, got -3.0"),
+        (
+            f"target: {{positions: [[0, 0], [1, 0]]}}\ngraph: {{edges: [[0, 1]]}}\n"
+            f"initial: {{positions: [[0, 0], [0.1, 0]]}}\n{FORMATION}",
+            "initial_positions of agent_0 and agent_1 are 0.100 m apart",
+        ),
+        ("colour: red", "unknown field(s) ['colour']"),
+        ("gain: 0.1\nN: 3", "a scenario names its law now"),
+        ("target: {hexagon: 3}", "'target' is malformed"),
+        ("target: {hexagon: {side: 3.0}}\ngraph: {edges: 5}", "'graph' is malformed"),
+        ("target: {hexagon: {side: 3.0}}\ngraph: {tree: true}", "graph must hold one of ['adjacency', 'edges'"),
+        ("N: 4\ngraph: {random: {p: 0.0}}", "graph.random.p must be in (0, 1], got 0.0"),
+        (
+            "target: {hexagon: {side: 3.0}}\ngraph: {edges: [[0, 1]]}\ninitial: {perturbation: {seed: x}}",
+            "'initial' is malformed",
+        ),
+        (
+            "N: 2\ngraph: ring\ninitial: {perturbation: {seed: 1}}",
+            "perturbs the target, but it has no target",
+        ),
+        ("N: 2\ngraph: ring\ninitial: {positions: [[0, 0], [1, 0]]}", "missing field 'guidance'"),
+        (
+            "N: 2\ngraph: ring\ninitial: {positions: [[0, 0], [1, 0]]}\nguidance: {class: Formation}",
+            "guidance.class must be 'module:Class' (or 'file.py:Class'), got 'Formation'",
+        ),
+        (
+            f"{PAIR}{FORMATION}\nrobot: rover",
+            "robot must be one of ['double_integrator', 'single_integrator', 'turtlebot3_burger'], got 'rover'",
+        ),
+        (
+            f"{PAIR}{FORMATION}\nrobot: single_integrator\nsimulator_mode: dynamic",
+            "simulator_mode must be one of ['integrator'] for single_integrator, got 'dynamic'",
+        ),
+        (
+            f"{PAIR}{FORMATION}\nrobot: single_integrator\n"
+            "controller: {class: 'choirbot.controller:UnicycleVelocityController'}",
+            "a single_integrator takes the guidance's velocity itself: give it no controller",
+        ),
+        (
+            f"{PAIR}{FORMATION}\ncontroller: none",
+            "a turtlebot3_burger needs a controller (it takes cmd_vel)",
+        ),
+        (
+            f"{PAIR.replace('ring', '{ring: true, time_varying: {p: 1.5}}')}{FORMATION}",
+            "graph.time_varying.p must be in (0, 1], got 1.5",
+        ),
+    ],
+)
+def test_invalid_scenario_files_name_the_file_and_field(tmp_path, text, message):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(path)
+    assert str(err.value).startswith(f"{path}: ")
+    assert message in str(err.value)
+
+
+def test_saved_scenario_reads_back_the_same(tmp_path):
+    original = resolved(SCENARIOS / "hexagon_rigid.yaml", side=2.5, seed=3)
+    again = resolved(save_scenario(original, tmp_path / "s.yaml"))
+    for name in ("adjacency", "initial_positions", "initial_yaws", "target"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(original, name))
+    assert again.guidance.parameters == original.guidance.parameters
+    assert again.controller.parameters == original.controller.parameters
+    assert (again.tolerance_m, again.name, again.rate_hz) == (0.02, "hexagon_rigid", 100.0)
+
+
+def test_generated_team_scenario_files():
+    for text, n in (
+        (f"target: {{polygon: {{n: 24, side: 1.0}}}}\ngraph: generated\n"
+         f"initial: {{perturbation: {{seed: 2, amplitude_m: 0.2}}}}\n{FORMATION}", 24),
+        (f"target: {{grid: {{rows: 10, cols: 10, spacing: 1.0}}}}\ngraph: generated\n"
+         f"initial: {{perturbation: {{seed: 3, amplitude_m: 0.2}}}}\n{FORMATION}", 100),
+    ):  # fmt: skip
+        sc = resolved(text)
+        assert sc.n == n
+        assert rigidity(sc.target, sc.parameter("weights"))["rigid"]
+
+
+def test_ring_complete_and_seeded_random_graphs():
+    np.testing.assert_array_equal(graphs.ring(4), [[0, 1, 0, 1], [1, 0, 1, 0], [0, 1, 0, 1], [1, 0, 1, 0]])
+    assert graphs.complete(5).sum() == 20 and not np.diag(graphs.complete(5)).any()
+    a, b = graphs.random_connected(12, 0.25, seed=4), graphs.random_connected(12, 0.25, seed=4)
+    np.testing.assert_array_equal(a, b)
+    assert graphs.is_connected(a) and np.array_equal(a, a.T) and not np.diag(a).any()
+    assert not np.array_equal(a, graphs.random_connected(12, 0.25, seed=5))
+    with pytest.raises(ScenarioError, match=re.escape("no connected graph of N = 30 with p = 0.01")):
+        graphs.random_connected(30, 0.01, seed=0)
+
+
+def test_time_varying_edges_are_symmetric_repeatable_and_as_likely_as_asked():
+    n, p, seed = 6, 0.8, 3
+    complete = graphs.complete(n)
+    up = 0
+    for k in range(500):
+        active = {i: graphs.active_in_neighbors(i, graphs.neighbors(complete, i)[0], n, k, p, seed) for i in range(n)}
+        assert all(i in active[j] for i in range(n) for j in active[i])  # both ends agree
+        up += sum(len(v) for v in active.values())
+        assert active[0] == graphs.active_in_neighbors(0, list(range(1, n)), n, k, p, seed)  # same draw again
+    assert up / (500 * n * (n - 1)) == pytest.approx(p * p, abs=0.02)  # both ends must draw it up
+    assert graphs.active_in_neighbors(0, [1, 2], n, 7, 1.0, seed) == [1, 2]
+
+
+def test_law_parameters_are_checked_completed_and_named():
+    class Law:
+        gain = LawParameter(1.0, "k (1/s)", positive=True)
+        offsets = LawParameter(kind="matrix", columns=2, description="offsets (m)")
+        row = LawParameter(kind="floats", per_agent=True, description="a row each")
+
+    sc = seed_hexagon()
+    specs = {k: v for k, v in vars(Law).items() if isinstance(v, LawParameter)}
+    good = {"offsets": [[0, 0]] * 6, "row": [[1.0, 2.0]] * 6}
+    assert resolve_parameters(specs, good, sc, "guidance.parameters") == {"gain": 1.0, **good}
+    for given, message in (
+        (
+            {**good, "gian": 2},
+            "guidance.parameters: unknown parameter(s) ['gian']; this class takes: gain, offsets, row",
+        ),
+        ({"row": good["row"]}, "guidance.parameters.offsets is missing (offsets (m))"),
+        ({**good, "gain": -1}, "guidance.parameters.gain must be positive, got -1"),
+        ({**good, "gain": "fast"}, "guidance.parameters.gain must be a number, got 'fast'"),
+        ({**good, "offsets": [[0, 0, 0]] * 6}, "guidance.parameters.offsets must be a list of rows of 2 numbers"),
+        ({**good, "row": [[1.0]] * 5}, "guidance.parameters.row must hold one value per agent (N = 6)"),
+        ({**good, "row": [[1.0]] * 5 + [[float("nan")]]}, "guidance.parameters.row[5] must hold finite numbers"),
+    ):
+        with pytest.raises(ScenarioError, match=re.escape(message)):
+            resolve_parameters(specs, given, sc, "guidance.parameters")
+
+
+LAW = """
+from choirbot.guidance import DistributedControlGuidance, LawParameter
+
+
+class Still(DistributedControlGuidance):
+    speed = LawParameter(0.0, "m/s")
+
+    def evaluate_velocity(self, neigh_data):
+        return [self.speed, 0.0, 0.0]
+"""
+
+
+def scenario_naming(tmp_path: Path, cls: str, extra: str = "") -> Path:
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        f"N: 2\nrobot: single_integrator\ngraph: ring\ninitial: {{positions: [[0, 0], [1, 0]]}}\n"
+        f"guidance: {{class: '{cls}'{extra}}}\n"
+    )
+    return path
+
+
+def test_a_law_is_found_next_to_its_scenario_and_saved_by_its_path(tmp_path):
+    (tmp_path / "mylaw.py").write_text(LAW)
+    sc = load_scenario(scenario_naming(tmp_path, "mylaw:Still", ", parameters: {speed: 0.5}"))
+    law = resolve_law(sc)
+    assert law.guidance.__name__ == "Still" and law.controller is None and law.convergence is None
+    assert sc.guidance.cls == f"{tmp_path / 'mylaw.py'}:Still" and sc.guidance.parameters == {"speed": 0.5}
+    elsewhere = tmp_path / "results"
+    elsewhere.mkdir()
+    again = load_scenario(save_scenario(sc, elsewhere / "scenario.yaml"))
+    assert resolve_law(again).guidance is law.guidance  # the same file, imported once
+
+
+@pytest.mark.parametrize(
+    ("cls", "law_file", "message"),
+    [
+        ("nolaw:Still", None, "guidance.class 'nolaw:Still': no nolaw.py next to the scenario"),
+        ("mylaw:Moving", LAW, "mylaw.py has no Moving"),
+        ("mylaw:LawParameter", LAW, "is not a DistributedControlGuidance"),
+        ("mylaw:Still", LAW + "\n1 / 0\n", "importing mylaw failed: ZeroDivisionError: division by zero"),
+        ("mylaw:Still", LAW.replace('speed = LawParameter(0.0, "m/s")', 'N = LawParameter(0, "n")'),
+         "declares parameter(s) ['N']: the toolbox uses those names"),
+        ("choirbot.guidance:Nope", None, "has no Nope"),
+    ],
+)  # fmt: skip
+def test_a_law_that_cannot_be_used_is_named(tmp_path, cls, law_file, message):
+    if law_file is not None:
+        (tmp_path / "mylaw.py").write_text(law_file)
+    sc = load_scenario(scenario_naming(tmp_path, cls))
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        resolve_law(sc)
+
+
+def test_the_formation_law_derives_its_distances_and_checks_them():
+    sc = seed_hexagon()
+    sc.guidance.parameters.pop("weights")
+    resolve_law(sc)
+    np.testing.assert_allclose(sc.parameter("weights"), seed_hexagon().parameter("weights"), atol=1e-12)
+    sc.guidance.parameters["weights"][0][1] = 2.0  # no longer symmetric
+    with pytest.raises(ScenarioError, match=re.escape("weights must be symmetric: weights[0][1] = 2.0")):
+        resolve_law(sc)
+    sc.target, sc.guidance.parameters = None, {}
+    with pytest.raises(
+        ScenarioError, match=re.escape("weights (desired distances) is missing, and there is no target")
+    ):
+        resolve_law(sc)
+    assert hexagon_corners(3.0).shape == (6, 3)
