@@ -107,3 +107,18 @@ def test_a_time_varying_graph_converges_slower_and_repeats_to_the_last_bit(tmp_p
     assert_displacements_within(final_odometry(tmp_path / "run0"), 0.1)
     fixed = run([str(CHOIRBOT), "run"], static, tmp_path / "static_run")
     assert fixed["convergence_time_s"] < metrics["convergence_time_s"]
+
+
+def test_the_readme_example_runs_as_written(tmp_path):
+    """The front page's consensus law and scenario: a law without a metric runs its
+    whole duration, exits 0, and the robots meet."""
+    blocks = dict(re.findall(r"```(python|yaml)\n(.*?)```", (ROOT / "README.md").read_text(), re.S))
+    (tmp_path / "consensus.py").write_text(blocks["python"])
+    (tmp_path / "consensus.yaml").write_text(blocks["yaml"])
+    result = subprocess.run([str(CHOIRBOT), "run", "consensus.yaml", "--out", "run"], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["end_reason"] == "ran the whole --duration 10 s of sim time" and "converged" not in metrics
+    final = final_odometry(tmp_path / "run")
+    assert np.ptp(final, axis=0).max() < 0.05, final
