@@ -14,10 +14,20 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rclpy.node import Node
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: The flagship's final positions, as the seed's own orchestrator produced them in
+#: lockstep before the runner became one for every law (commit 75a9efc): a run ends
+#: with the same positions, whatever the load, so the move must not change them.
+FLAGSHIP_FINAL_POSITIONS = [
+    [-2.112943680290493, 1.470359513408783], [0.3829661631313274, 3.118074420824172],
+    [2.8521277403950562, 1.3887563507150478], [3.022434300190994, -1.6244751743462824],
+    [0.25470160146191784, -2.894917157987539], [-2.3759545035163936, -1.5473743288304944],
+]  # fmt: skip
 
 EXPECTED_TYPES = {
     "odom": "nav_msgs/msg/Odometry",
@@ -82,6 +92,8 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert len(metrics["final_edge_errors_m"]) == 9
     assert metrics["min_pairwise_distance_m"] > 0.25
     assert metrics["initial_max_edge_error_m"] > 1.0
+    assert metrics["sim_time_s"] == pytest.approx(12.45) and metrics["convergence_time_s"] == pytest.approx(10.45)
+    np.testing.assert_allclose(metrics["final_positions_m"], FLAGSHIP_FINAL_POSITIONS, rtol=0, atol=1e-9)
     for name in ("trajectories.csv", "plot.png", "params.yaml", "scenario.yaml", "ros_env.json"):
         assert (out / name).stat().st_size > 0, name
     plots = subprocess.run(
