@@ -222,7 +222,9 @@ class KinematicWorld(World):
 class IntegratorWorld:
     """Points driven by a velocity (``order`` 1, ChoiRbot's SingleIntegrator) or an
     acceleration (``order`` 2, its DoubleIntegrator) in the plane, integrated exactly
-    for a command held over each step; no physics engine. Commands are clamped to the
+    for a command held over each step (but for a step in which a double integrator
+    reaches its speed limit, where the position takes the mean of the two velocities);
+    no physics engine. Commands are clamped to the
     model's speed (and acceleration) limits; a stopped double integrator brakes at its
     largest acceleration until it stands still.
 
@@ -262,7 +264,8 @@ class IntegratorWorld:
         """Drive a robot at a velocity (order 1) or an acceleration (order 2), in the
         world frame, clamped to the model's limit; returns what is applied."""
         k = self._index[name]
-        u = _clamp_norm(np.array([ux, uy]), self.model.max_speed if self.order == 1 else self.model.max_acceleration)
+        limit = self.model.max_speed if self.order == 1 else self.model.max_acceleration
+        u = _clamp_rows(np.array([[ux, uy]]), limit)[0]
         if u[0] != ux or u[1] != uy:
             self.clamped_commands += 1
         self._command[k], self._braking[k] = u, False
@@ -304,11 +307,6 @@ class IntegratorWorld:
 
     def close(self) -> None:
         """Nothing to release (the other worlds hold a pybullet client)."""
-
-
-def _clamp_norm(u: np.ndarray, limit: float) -> np.ndarray:
-    norm = float(np.hypot(*u))
-    return u * (limit / norm) if norm > limit else u
 
 
 def _clamp_rows(u: np.ndarray, limit: float) -> np.ndarray:

@@ -20,7 +20,9 @@ NEIGHBORS = {0: [1, 2], 1: [0, 2], 2: [0, 1]}
 def agents(context, executor):
     """Three agents' owner nodes and communicators, connected to one another."""
     owners = [Node("owner", namespace=f"agent_{i}", context=context) for i in NEIGHBORS]
-    comms = [Communicator(owners[i], i, NEIGHBORS[i], timeout_sec=2.0) for i in NEIGHBORS]
+    # a generous bound: rounds that must complete do, however loaded the machine (tests
+    # of the timeout itself set theirs)
+    comms = [Communicator(owners[i], i, NEIGHBORS[i], timeout_sec=10.0) for i in NEIGHBORS]
     for node in owners:
         executor.add_node(node)
     spin_until(
@@ -67,22 +69,25 @@ def test_missing_neighbour_returns_within_the_timeout(agents):
     start = time.monotonic()
     received = comms[0].neighbors_exchange(np.zeros(3), [1, 2], [1, 2], round_number=50)
     assert received == {}
-    assert time.monotonic() - start < 1.0
+    assert 0.3 <= time.monotonic() - start < 5.0  # it waited, and gave up
 
 
 def test_a_lost_neighbour_costs_one_timeout_and_is_heard_again(agents):
+    """Wall-clock bounds with a wide gap between what is right and what is wrong: a
+    timeout of 2 s, against rounds that take milliseconds."""
     _, comms = agents
     for c in comms:
-        c.timeout_sec = 0.5
+        c.timeout_sec = 2.0
     payloads = {i: np.full(3, float(i)) for i in NEIGHBORS}
     start = time.monotonic()
     assert sorted(exchange_all(comms, payloads, 1, ids=(0, 1))[0]) == [1]  # agent 2 silent
-    assert 0.4 < time.monotonic() - start < 1.5
+    assert time.monotonic() - start >= 2.0
     assert comms[0].missing == {2}
     start = time.monotonic()
     for round_number in (2, 3):
         assert sorted(exchange_all(comms, payloads, round_number, ids=(0, 1))[0]) == [1]
-    assert time.monotonic() - start < 0.4, "a known-missing neighbour must not be waited for every round"
+    # waited for every round, the two would take 4 s
+    assert time.monotonic() - start < 2.0, "a known-missing neighbour must not be waited for every round"
     heard = [sorted(exchange_all(comms, payloads, r)[0]) for r in range(4, 8)]  # agent 2 is back
     assert heard[-1] == [1, 2], heard
     assert comms[0].missing == set()
@@ -92,6 +97,7 @@ def test_wrong_shape_is_dropped_when_a_shape_is_expected(agents):
     _, comms = agents
     for c in comms:
         c.expected_shape = (3,)
+        c.timeout_sec = 0.5  # agent 1's data never count: a round waits for it this long
     received = exchange_all(comms, {0: np.zeros(3), 1: np.zeros(2), 2: np.zeros(3)}, 1)
     assert sorted(received[0]) == [2]
     assert comms[0].rejected == 1

@@ -85,6 +85,7 @@ def system(request, context, executor) -> Iterator:
             Parameter("paused", value=True),
             Parameter("lockstep", value=lockstep),
             Parameter("real_time_factor", value=0.0 if lockstep else 1.0),
+            *([Parameter("pause_at_sec", value=6.0)] if lockstep else []),  # judged at that step
         ],
     )
     client = Node("test_client", context=context)
@@ -138,7 +139,7 @@ def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, e
         return math.hypot(a.x - b.x, a.y - b.y)
 
     if sim.lockstep:
-        spin_until(executor, lambda: sim.sim_time_ns >= 6e9, 120.0, "6 s of sim time")
+        spin_until(executor, lambda: sim.paused and sim.sim_time_ns >= 6e9, 120.0, "the pause at 6 s of sim time")
         assert distance() == pytest.approx(DISTANCE, abs=0.03)
         assert not guidance0.holding and not guidance1.holding, "a healthy neighbour looks absent"
     else:  # wall-time exchange timeouts beside a free-running clock: how soon depends on the load

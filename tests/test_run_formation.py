@@ -93,7 +93,8 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert metrics["min_pairwise_distance_m"] > 0.25
     assert metrics["initial_max_edge_error_m"] > 1.0
     assert metrics["sim_time_s"] == pytest.approx(12.45) and metrics["convergence_time_s"] == pytest.approx(10.45)
-    np.testing.assert_allclose(metrics["final_positions_m"], FLAGSHIP_FINAL_POSITIONS, rtol=0, atol=1e-9)
+    # 1e-6 m: as good as the same positions, without asking another CPU for the same last bit
+    np.testing.assert_allclose(metrics["final_positions_m"], FLAGSHIP_FINAL_POSITIONS, rtol=0, atol=1e-6)
     for name in ("trajectories.csv", "plot.png", "params.yaml", "scenario.yaml", "ros_env.json"):
         assert (out / name).stat().st_size > 0, name
     plots = subprocess.run(

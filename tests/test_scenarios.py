@@ -67,14 +67,41 @@ def test_the_rigid_variant_is_rigid():
         ),
         ("colour: red", "unknown field(s) ['colour']"),
         ("gain: 0.1\nN: 3", "a scenario names its law now"),
-        ("target: {hexagon: 3}", "'target' is malformed"),
+        ("target: {hexagon: 3}", "'target.hexagon' must be a mapping, got 3"),
+        ("target: {hexagon: {side: 3}, positions: [[0, 0]]}", "target must hold exactly one of ['grid', 'hexagon'"),
+        ("target: {grid: {rows: 2.9, cols: 3, spacing: 1}}", "target.grid.rows must be an integer, got 2.9"),
+        (
+            f"{HEXAGON}graph: ring\ninitial: {{perturbation: {{amplitude: 0.01}}}}",
+            "initial.perturbation: unknown field(s) ['amplitude']; expected some of ['amplitude_m', 'seed']",
+        ),
+        (
+            f"{HEXAGON}graph: ring\ninitial: {{perturbation: {{amplitude_m: -1}}}}",
+            "initial.perturbation.amplitude_m must not be negative, got -1.0",
+        ),
+        (
+            "N: 2\ngraph: ring\ninitial: {perturbation: {}, positions: [[0, 0], [1, 0]]}",
+            "initial must hold exactly one of ['perturbation', 'positions']",
+        ),
+        (
+            f"{HEXAGON}graph: ring\ninitial: {{positions: [[0, 0], [1, 0]]}}",
+            "target has 6 positions but initial.positions has 2 positions",
+        ),
+        ("N: 2\ngraph: {adjacency: [[0, 0.5], [1, 0]]}", "adjacency entries must be 0 or 1, got adjacency[0][1] = 0.5"),
+        ("N: 3\ngraph: {edges: [[true, 2]]}", "graph.edges entry [True, 2] must be two different agent ids in 0..2"),
+        ("N: 3\ngraph: {random: {p: 0.5, sed: 1}}", "graph.random: unknown field(s) ['sed']"),
         ("target: {hexagon: {side: 3.0}}\ngraph: {edges: 5}", "'graph' is malformed"),
         ("target: {hexagon: {side: 3.0}}\ngraph: {tree: true}", "graph must hold one of ['adjacency', 'edges'"),
         ("N: 4\ngraph: {random: {p: 0.0}}", "graph.random.p must be in (0, 1], got 0.0"),
         (
             "target: {hexagon: {side: 3.0}}\ngraph: {edges: [[0, 1]]}\ninitial: {perturbation: {seed: x}}",
-            "'initial' is malformed",
+            "initial.perturbation.seed must be an integer, got 'x'",
         ),
+        (
+            "N: 1\ngraph: ring\ninitial: {positions: [[0, 0]]}\n" + FORMATION,
+            "a team needs at least 2 robots, got N = 1",
+        ),
+        (f"{PAIR}{FORMATION}\nname: a/b", "name must be letters, digits, '_', '-' or '.' (a folder name), got 'a/b'"),
+        (f"{PAIR}{FORMATION}\nrobot: [a]", "robot must be one of ['double_integrator', 'single_integrator'"),
         (
             "N: 2\ngraph: ring\ninitial: {perturbation: {seed: 1}}",
             "perturbs the target, but it has no target",
@@ -200,6 +227,14 @@ class Still(DistributedControlGuidance):
 """
 
 
+BROKEN_METRIC = """
+
+from choirbot.guidance import Convergence
+
+Still.convergence = Convergence("broken", "broken_m", lambda positions, scenario: 1 / 0, tolerance_m=0.1)
+"""
+
+
 def scenario_naming(tmp_path: Path, cls: str, extra: str = "") -> Path:
     path = tmp_path / "s.yaml"
     path.write_text(
@@ -225,11 +260,14 @@ def test_a_law_is_found_next_to_its_scenario_and_saved_by_its_path(tmp_path):
     ("cls", "law_file", "message"),
     [
         ("nolaw:Still", None, "guidance.class 'nolaw:Still': no nolaw.py next to the scenario"),
-        ("mylaw:Moving", LAW, "mylaw.py has no Moving"),
+        ("mylaw:Moving", LAW, "mylaw.py) has no Moving"),
         ("mylaw:LawParameter", LAW, "is not a DistributedControlGuidance"),
         ("mylaw:Still", LAW + "\n1 / 0\n", "importing mylaw failed: ZeroDivisionError: division by zero"),
         ("mylaw:Still", LAW.replace('speed = LawParameter(0.0, "m/s")', 'N = LawParameter(0, "n")'),
-         "declares parameter(s) ['N']: the toolbox uses those names"),
+         "declares parameter(s) ['N']: the toolbox's nodes use those names"),
+        ("mylaw:Still", LAW.replace('speed = LawParameter(0.0, "m/s")', 'publishers = LawParameter(0, "n")'),
+         "declares parameter(s) ['publishers']"),
+        ("mylaw:Still", LAW + BROKEN_METRIC, "its metric failed on the start positions: ZeroDivisionError"),
         ("choirbot.guidance:Nope", None, "has no Nope"),
     ],
 )  # fmt: skip
@@ -248,6 +286,9 @@ def test_the_formation_law_derives_its_distances_and_checks_them():
     np.testing.assert_allclose(sc.parameter("weights"), seed_hexagon().parameter("weights"), atol=1e-12)
     sc.guidance.parameters["weights"][0][1] = 2.0  # no longer symmetric
     with pytest.raises(ScenarioError, match=re.escape("weights must be symmetric: weights[0][1] = 2.0")):
+        resolve_law(sc)
+    sc.guidance.parameters["weights"][0] = [0.0, 3.0]  # a row too short: the law's own check raises inside numpy
+    with pytest.raises(ScenarioError, match=re.escape("guidance.parameters.weights: ValueError: ")):
         resolve_law(sc)
     sc.target, sc.guidance.parameters = None, {}
     with pytest.raises(

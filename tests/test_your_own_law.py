@@ -122,3 +122,31 @@ def test_the_readme_example_runs_as_written(tmp_path):
     assert metrics["end_reason"] == "ran the whole --duration 10 s of sim time" and "converged" not in metrics
     final = final_odometry(tmp_path / "run")
     assert np.ptp(final, axis=0).max() < 0.05, final
+
+
+FOLLOW = """
+import numpy as np
+
+from choirbot.guidance import DistributedControlGuidance
+
+
+class Follow(DistributedControlGuidance):
+    def evaluate_velocity(self, neigh_data):
+        x_i = self.current_pose.position
+        return sum((x_j - x_i for x_j in neigh_data.values()), np.zeros(3))
+"""
+
+
+def test_agents_that_hear_or_tell_nobody_run_too(tmp_path):
+    """A directed chain 0 -> 1 -> 2: agent 0 hears nobody (it stays), agent 2 tells
+    nobody; both follow their in-neighbours to the leader."""
+    (tmp_path / "follow.py").write_text(FOLLOW)
+    (tmp_path / "chain.yaml").write_text(
+        "robot: single_integrator\ngraph: {adjacency: [[0, 1, 0], [0, 0, 1], [0, 0, 0]]}\n"
+        "initial: {positions: [[0, 0], [2, 0], [2, 2]]}\nguidance: {class: 'follow:Follow'}\nduration_s: 10\n"
+    )
+    result = subprocess.run([str(CHOIRBOT), "run", "chain.yaml", "--out", "run"], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stdout + result.stderr
+    final = final_odometry(tmp_path / "run")
+    np.testing.assert_allclose(final, np.zeros((3, 2)), atol=0.05)

@@ -131,7 +131,9 @@ class BagRecorder(Node):
         self._file.close()
 
 
-def odometry_samples(path: Path, namespaces: list[str], rate_hz: float = 20.0) -> tuple[np.ndarray, np.ndarray]:
+def odometry_samples(
+    path: Path, namespaces: list[str], rate_hz: float = 20.0, *, holonomic: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """Every robot's state from a bag's ``/<ns>/odom``, sampled as the monitor does.
 
     :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 5: x, y, yaw, v, w).
@@ -142,7 +144,7 @@ def odometry_samples(path: Path, namespaces: list[str], rate_hz: float = 20.0) -
     recording = Recording(len(namespaces), round(1e9 / rate_hz))
     with open(path, "rb") as f:
         for _, channel, message in make_reader(f).iter_messages(topics=list(index), log_time_order=True):
-            recording.add(index[channel.topic], *odometry_state(message.data))
+            recording.add(index[channel.topic], *odometry_state(message.data, holonomic))
     if not recording.times:
         raise ChoirbotError(f"{path} holds no odometry of {namespaces[0]}..{namespaces[-1]}")
     return recording.arrays()

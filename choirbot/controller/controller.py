@@ -31,12 +31,12 @@ class Controller(LeanNode):
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__("controller", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
-        declare_law_parameters(self)
         self.current_pose = Pose()
         if pos_handler is not None:
             self.subscription = pose_subscribe(
                 pos_handler, pos_topic or "odom", self, self.current_pose, callback=self.on_pose
             )
+        declare_law_parameters(self)  # last: the node's own names are taken by now
 
     def on_pose(self) -> None:
         """Called after each new pose (nothing by default)."""

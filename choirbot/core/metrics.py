@@ -37,6 +37,11 @@ class Convergence:
     report: Callable[[np.ndarray, Any], dict] | None = None
     plot_file: str = "convergence.png"
 
+    def __post_init__(self) -> None:
+        taken = ("plot.png", "trajectories.png", "min_distance.png", "commands.png")
+        if not self.plot_file.endswith(".png") or "/" in self.plot_file or self.plot_file in taken:
+            raise ValueError(f"Convergence.plot_file must be a PNG's name other than {taken}, got {self.plot_file!r}")
+
 
 @dataclass
 class ConvergenceWatch:

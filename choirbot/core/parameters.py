@@ -58,16 +58,17 @@ class LawParameter:
         if not self.kind:
             if self.default is None:
                 raise TypeError("LawParameter needs a default or a kind")
+            nested = isinstance(self.default, (list, tuple)) and any(isinstance(v, (list, tuple)) for v in self.default)
+            if nested:
+                raise TypeError("a LawParameter whose default is a list of rows needs kind='matrix' and columns")
             kind = "floats" if isinstance(self.default, (list, tuple)) else _SCALARS.get(type(self.default))
             object.__setattr__(self, "kind", kind)
         if self.kind not in KINDS:
             raise TypeError(f"LawParameter kind must be one of {KINDS}, got {self.kind!r}")
         if self.kind == "matrix" and not self.columns:
             raise TypeError("a matrix LawParameter needs columns")
-
-    @property
-    def required(self) -> bool:
-        return self.default is None and self.derive is None
+        if self.default is not None and (self.per_agent or self.derive is not None):
+            raise TypeError("a LawParameter with per_agent or derive takes no default (the scenario gives it)")
 
     def ros_value(self, value: Any, where: str) -> Any:
         """One agent's value as a ROS parameter value (float, int, bool, str, or a
@@ -85,10 +86,10 @@ class LawParameter:
             if not isinstance(value, str):
                 raise ScenarioError(f"{where} must be a string, got {value!r}")
             return value
-        number = _number(value, where, integer=self.kind == "int")
-        if self.positive and not number > 0:
+        checked = number(value, where, integer=self.kind == "int")
+        if self.positive and not checked > 0:
             raise ScenarioError(f"{where} must be positive, got {value!r}")
-        return number
+        return checked
 
     def agent_values(self, value: Any, n: int, where: str) -> list[Any]:
         """Every agent's ROS value, from the scenario's ``value``."""
@@ -107,7 +108,8 @@ class LawParameter:
         return value
 
 
-def _number(value: Any, where: str, *, integer: bool) -> float | int:
+def number(value: Any, where: str, *, integer: bool = False) -> float | int:
+    """:raises ScenarioError: unless a finite number (an integer, with ``integer``)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or (integer and not isinstance(value, int)):
         raise ScenarioError(f"{where} must be {'an integer' if integer else 'a number'}, got {value!r}")
     if not np.isfinite(value):
@@ -128,6 +130,25 @@ def _floats(value: Any, where: str, kind: str, columns: int | None) -> np.ndarra
     if not np.all(np.isfinite(array)):
         raise ScenarioError(f"{where} must hold finite numbers, got {value!r}")
     return array
+
+
+def _plain(value: Any) -> Any:
+    """Numpy arrays and numbers as Python lists and numbers, as files hold them."""
+    if isinstance(value, (np.ndarray, np.generic)):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _law_code(function: Callable, where: str, *args: Any) -> Any:
+    """Call a law's own ``derive`` or ``check``: what it raises names the field."""
+    try:
+        return function(*args)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name the field
+        raise ScenarioError(f"{where}: {type(exc).__name__}: {exc}") from None
 
 
 def law_parameters(cls: type) -> dict[str, LawParameter]:
@@ -159,14 +180,13 @@ def resolve_parameters(
             value = given[name]
         elif spec.default is not None:
             value = spec.default
-        elif spec.derive is not None:
-            value = spec.derive(scenario)
-        else:
+        elif spec.derive is None:
             raise ScenarioError(f"{where} is missing ({spec.description})")
-        if isinstance(value, np.ndarray):
-            value = value.tolist()
+        else:
+            value = _law_code(spec.derive, where, scenario)
+        value = _plain(value)
         spec.agent_values(value, scenario.n, where)  # every agent's value is checked
         if spec.check is not None:
-            spec.check(value, scenario)
+            _law_code(spec.check, where, value, scenario)
         values[name] = value
     return values

@@ -11,6 +11,7 @@ checked against its class by the runner (:mod:`choirbot.runner.laws`).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,9 +20,13 @@ import numpy as np
 import yaml
 
 from choirbot.core import graphs
+from choirbot.core.parameters import number
 from choirbot.core.robots import ROBOTS, RobotModel
 from choirbot.core.shapes import grid, hexagon_corners, polygon
 from choirbot.errors import ScenarioError
+
+#: A guidance's rate when its scenario gives none (the seed's).
+DEFAULT_RATE_HZ = 100.0
 
 #: The law of the seed's flagship, and of ``--robots N`` teams.
 FORMATION_LAW = "choirbot.guidance:FormationControlGuidance"
@@ -30,11 +35,11 @@ FORMATION_LAW = "choirbot.guidance:FormationControlGuidance"
 @dataclass
 class NodeSpec:
     """A node class a scenario names (``module:Class``, or ``file.py:Class`` relative to
-    the scenario file) and the parameters it gives it; ``rate_hz`` for a guidance."""
+    the scenario file) and the parameters it gives it; ``rate_hz`` (Hz) for a guidance."""
 
     cls: str
     parameters: dict[str, Any] = field(default_factory=dict)
-    rate_hz: float | None = None
+    rate_hz: float = DEFAULT_RATE_HZ
 
 
 @dataclass
@@ -45,8 +50,9 @@ class Scenario:
     ``initial_positions`` are (x, y, z) in metres, ``target`` (optional) likewise.
     ``controller`` None: the robot takes the guidance's input itself (integrators).
     ``edge_probability`` below 1 makes the graph time-varying (see
-    :func:`choirbot.core.graphs.active_in_neighbors`); ``tolerance_m`` and ``hold_sec``
-    None: the law's own (its :class:`~choirbot.core.metrics.Convergence`).
+    :func:`choirbot.core.graphs.active_in_neighbors`); ``tolerance_m`` and ``hold_s``
+    None: the law's own (its :class:`~choirbot.core.metrics.Convergence`); the names
+    of these fields are the scenario file's.
     ``folder``: where the scenario file is, where law modules are looked for first.
     """
 
@@ -62,8 +68,8 @@ class Scenario:
     edge_probability: float = 1.0
     edge_seed: int = 0
     tolerance_m: float | None = None
-    hold_sec: float | None = None
-    duration_sec: float = 120.0
+    hold_s: float | None = None
+    duration_s: float = 120.0
     folder: Path | None = None
 
     def __post_init__(self) -> None:
@@ -71,8 +77,6 @@ class Scenario:
             self.initial_yaws = np.zeros(self.n)
         if not self.simulator_mode and self.robot in ROBOTS:
             self.simulator_mode = ROBOTS[self.robot].modes[0]
-        if self.guidance.rate_hz is None:
-            self.guidance.rate_hz = 100.0
         self.validate()
 
     @property
@@ -106,6 +110,10 @@ class Scenario:
         """:raises ScenarioError: naming the inconsistent field and value."""
         graphs.validate_adjacency(self.adjacency)
         n = self.n
+        if n < 2:
+            raise ScenarioError(f"a team needs at least 2 robots, got N = {n}")
+        if not isinstance(self.name, str) or not re.fullmatch(r"[\w.-]+", self.name):
+            raise ScenarioError(f"name must be letters, digits, '_', '-' or '.' (a folder name), got {self.name!r}")
         for name in ("initial_positions", "target"):
             value = getattr(self, name)
             if value is not None and value.shape[0] != n:
@@ -114,7 +122,7 @@ class Scenario:
             value = getattr(self, name)
             if value is not None and not np.all(np.isfinite(value)):
                 raise ScenarioError(f"{name} must hold finite numbers, got {value.tolist()}")
-        if self.robot not in ROBOTS:
+        if not isinstance(self.robot, str) or self.robot not in ROBOTS:
             raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {self.robot!r}")
         model = self.model
         if self.simulator_mode not in model.modes:
@@ -137,13 +145,16 @@ class Scenario:
             raise ScenarioError(f"a {self.robot} takes the guidance's {model.input} itself: give it no controller")
         if not 0 < self.edge_probability <= 1:
             raise ScenarioError(f"graph.time_varying.p must be in (0, 1], got {self.edge_probability}")
-        for name in ("tolerance_m", "hold_sec", "duration_sec"):
+        for name in TIMES:
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value <= 0):
                 raise ScenarioError(f"{name} must be positive, got {value}")
         if not np.isfinite(self.rate_hz) or self.rate_hz <= 0:
             raise ScenarioError(f"guidance.rate_hz must be positive, got {self.rate_hz}")
 
+
+#: The run's tolerance and times, by their names in a scenario file and in :class:`Scenario`.
+TIMES = ("tolerance_m", "hold_s", "duration_s")
 
 SIMULATOR_MODES = tuple(sorted({mode for model in ROBOTS.values() for mode in model.modes}))
 
@@ -223,9 +234,7 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
     doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
     c = scenario.controller
     doc["controller"] = "none" if c is None else {"class": c.cls, "parameters": c.parameters}
-    for key, attr in (("tolerance_m", "tolerance_m"), ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):
-        if getattr(scenario, attr) is not None:
-            doc[key] = getattr(scenario, attr)
+    doc.update({key: getattr(scenario, key) for key in TIMES if getattr(scenario, key) is not None})
     path.write_text(plain_yaml(doc))
     return path
 
@@ -290,10 +299,10 @@ def scenario_from_dict(
     probability, edge_seed = _field("graph", _time_varying, doc.get("graph"))
     positions, yaws = _field("initial", _initial, _get(doc, "initial", dict), n, target, amplitude, seed)
     robot = doc.get("robot", "turtlebot3_burger")
+    if not isinstance(robot, str):
+        raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
     extra: dict[str, Any] = {k: doc[k] for k in ("name", "robot", "simulator_mode") if k in doc}
-    for key, attr in (("tolerance_m", "tolerance_m"), ("hold_s", "hold_sec"), ("duration_s", "duration_sec")):
-        if key in doc:
-            extra[attr] = _number(key, doc[key])
+    extra.update({key: _number(key, doc[key]) for key in TIMES if key in doc})
     return Scenario(
         adjacency=adjacency,
         initial_positions=positions,
@@ -327,9 +336,24 @@ def _get(doc: dict, key: str, kind: type) -> Any:
 
 
 def _number(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(f"'{name}' must be a number, got {value!r}")
-    return float(value)
+    return number(value, name)
+
+
+def _count(name: str, value: Any) -> int:
+    return number(value, name, integer=True)
+
+
+def _keys(section: str, spec: Any, allowed: set[str], *, one_of: set[str] = frozenset()) -> None:
+    """:raises ScenarioError: for a section that is not a mapping, holds an unknown key,
+    or not exactly one of ``one_of`` (when given)."""
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"'{section}' must be a mapping, got {spec!r}")
+    unknown = sorted(set(spec) - allowed - one_of)
+    if unknown:
+        raise ScenarioError(f"{section}: unknown field(s) {unknown}; expected some of {sorted(allowed | one_of)}")
+    chosen = sorted(set(spec) & one_of)
+    if one_of and len(chosen) != 1:
+        raise ScenarioError(f"{section} must hold exactly one of {sorted(one_of)}, got {chosen or 'none'}")
 
 
 def _matrix(name: str, value: Any, columns: tuple[int, ...] | None = None) -> np.ndarray:
@@ -346,7 +370,7 @@ def _team_size(doc: dict, target: np.ndarray | None) -> int:
     """N: from the target, else ``N``, else the initial positions; all must agree."""
     initial = doc.get("initial")
     given = initial.get("positions") if isinstance(initial, dict) else None
-    counts = {"target": None if target is None else len(target), "N": doc.get("N")}
+    counts = {"N": doc.get("N"), "target": None if target is None else len(target)}
     counts["initial.positions"] = len(given) if isinstance(given, list) else None
     known = {k: v for k, v in counts.items() if v is not None}
     if not known:
@@ -354,16 +378,18 @@ def _team_size(doc: dict, target: np.ndarray | None) -> int:
     if "N" in known and (isinstance(known["N"], bool) or not isinstance(known["N"], int) or known["N"] < 1):
         raise ScenarioError(f"N must be a positive integer, got {known['N']!r}")
     if len(set(known.values())) > 1:
-        first, *rest = known.items()
-        other = next((k, v) for k, v in rest if v != first[1])
-        if first[0] == "target":
-            first, other = other, first
-        raise ScenarioError(f"{first[0]} = {first[1]} but {other[0]} has {other[1]} positions")
+        raise ScenarioError(
+            " but ".join(f"N = {v}" if k == "N" else f"{k} has {v} positions" for k, v in known.items())
+        )
     return next(iter(known.values()))
 
 
 def _target(spec: dict, side: float | None) -> tuple[np.ndarray, float | None]:
     """Target positions (N, 3) and the default perturbation amplitude (side / 3 for a hexagon)."""
+    _keys("target", spec, set(), one_of={"hexagon", "polygon", "grid", "positions"})
+    for shape, fields in (("hexagon", {"side"}), ("polygon", {"n", "side"}), ("grid", {"rows", "cols", "spacing"})):
+        if shape in spec:
+            _keys(f"target.{shape}", spec[shape], fields)
     if "hexagon" in spec:
         side = _number("target.hexagon.side", spec["hexagon"].get("side")) if side is None else side
         if not np.isfinite(side) or side <= 0:
@@ -372,23 +398,22 @@ def _target(spec: dict, side: float | None) -> tuple[np.ndarray, float | None]:
     if side is not None:
         raise ScenarioError("a hexagon side (--L) was given but the target is not a hexagon")
     if "polygon" in spec:
-        n, side = int(spec["polygon"]["n"]), _number("target.polygon.side", spec["polygon"]["side"])
+        n, side = (
+            _count("target.polygon.n", spec["polygon"]["n"]),
+            _number("target.polygon.side", spec["polygon"]["side"]),
+        )
         if n < 3 or not side > 0:
             raise ScenarioError(f"target.polygon needs n >= 3 and a positive side, got n = {n}, side = {side}")
         xy = polygon(n, side)
     elif "grid" in spec:
         g = spec["grid"]
-        rows, cols, spacing = int(g["rows"]), int(g["cols"]), _number("target.grid.spacing", g["spacing"])
+        rows, cols = _count("target.grid.rows", g["rows"]), _count("target.grid.cols", g["cols"])
+        spacing = _number("target.grid.spacing", g["spacing"])
         if rows < 2 or cols < 2 or not spacing > 0:
             raise ScenarioError(f"target.grid needs rows, cols >= 2 and a positive spacing, got {g!r}")
         xy = grid(rows, cols, spacing)
-    elif "positions" in spec:
-        xy = _matrix("target.positions", spec["positions"], columns=(2, 3))[:, :2]
     else:
-        raise ScenarioError(
-            f"target must hold 'hexagon: {{side}}', 'polygon: {{n, side}}', 'grid: {{rows, cols, spacing}}' "
-            f"or 'positions: [[x, y], ...]', got {spec!r}"
-        )
+        xy = _matrix("target.positions", spec["positions"], columns=(2, 3))[:, :2]
     return np.column_stack([xy, np.zeros(len(xy))]), None
 
 
@@ -414,15 +439,19 @@ def _graph(spec: Any, n: int, target_spec: Any) -> np.ndarray:
         adjacency = _matrix("graph.adjacency", value)
         if adjacency.shape != (n, n):
             raise ScenarioError(f"graph.adjacency must be {n} x {n} (N = {n}), got shape {adjacency.shape}")
+        graphs.validate_adjacency(adjacency)  # before the cast: 0.5 is not an edge, nor is it none
         return adjacency.astype(int)
     if kind == "edges":
         for edge in value:
-            if len(edge) != 2 or not all(isinstance(k, int) and 0 <= k < n for k in edge) or edge[0] == edge[1]:
+            ids = [k for k in edge if isinstance(k, int) and not isinstance(k, bool) and 0 <= k < n]
+            if len(edge) != 2 or len(ids) != 2 or edge[0] == edge[1]:
                 raise ScenarioError(f"graph.edges entry {edge!r} must be two different agent ids in 0..{n - 1}")
         return graphs._from_edges(n, value)
     if kind == "random":
-        p, seed = _number("graph.random.p", value["p"]), int(value.get("seed", 0))
-        return graphs.random_connected(n, p, seed)
+        _keys("graph.random", value, {"seed"}, one_of={"p"})
+        return graphs.random_connected(
+            n, _number("graph.random.p", value["p"]), _count("graph.random.seed", value.get("seed", 0))
+        )
     if kind == "ring":
         return graphs.ring(n)
     if kind == "complete":
@@ -438,12 +467,14 @@ def _time_varying(spec: Any) -> tuple[float, int]:
     if not isinstance(spec, dict) or "time_varying" not in spec:
         return 1.0, 0
     value = spec["time_varying"]
-    return _number("graph.time_varying.p", value["p"]), int(value.get("seed", 0))
+    _keys("graph.time_varying", value, {"seed"}, one_of={"p"})
+    return _number("graph.time_varying.p", value["p"]), _count("graph.time_varying.seed", value.get("seed", 0))
 
 
 def _initial(
     spec: dict, n: int, target: np.ndarray | None, amplitude: float | None, seed: int | None
 ) -> tuple[np.ndarray, np.ndarray]:
+    _keys("initial", spec, {"yaws"}, one_of={"positions", "perturbation"})
     yaws = np.array(spec.get("yaws", np.zeros(n)), dtype=float)
     if yaws.shape != (n,):
         raise ScenarioError(f"initial.yaws must hold N = {n} headings (rad), got {spec.get('yaws')!r}")
@@ -456,13 +487,15 @@ def _initial(
         if target is None:
             raise ScenarioError("initial.perturbation perturbs the target, but it has no target")
         p = spec["perturbation"]
+        _keys("initial.perturbation", p, {"seed", "amplitude_m"})
         amplitude = _number("initial.perturbation.amplitude_m", p["amplitude_m"]) if "amplitude_m" in p else amplitude
         if amplitude is None:
             raise ScenarioError("initial.perturbation.amplitude_m is required unless the target is a hexagon")
-        seed = int(p.get("seed", 1)) if seed is None else seed
+        if not amplitude >= 0:
+            raise ScenarioError(f"initial.perturbation.amplitude_m must not be negative, got {amplitude}")
+        seed = _count("initial.perturbation.seed", p.get("seed", 1)) if seed is None else seed
         np.random.seed(seed)  # the seed launch file's global-RNG semantics, reproduced exactly
         return target + np.random.uniform(-amplitude, amplitude, (n, 3)), yaws
-    raise ScenarioError(f"initial must hold 'positions' or 'perturbation: {{seed: ...}}', got {spec!r}")
 
 
 def _guidance(spec: dict) -> NodeSpec:
@@ -470,7 +503,7 @@ def _guidance(spec: dict) -> NodeSpec:
     if unknown:
         raise ScenarioError(f"guidance: unknown field(s) {unknown}; expected class, rate_hz, parameters")
     node = _node_spec("guidance", spec)
-    node.rate_hz = _number("guidance.rate_hz", spec.get("rate_hz", 100.0))
+    node.rate_hz = _number("guidance.rate_hz", spec.get("rate_hz", DEFAULT_RATE_HZ))
     return node
 
 

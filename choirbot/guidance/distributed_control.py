@@ -71,7 +71,6 @@ class DistributedControlGuidance(Guidance):
         **node_kwargs: Any,
     ) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
-        declare_law_parameters(self, law_defaults)
         input_topic = declare(self, "input_topic", input_topic, "what the law computes: velocity or acceleration")
         if input_topic not in ("velocity", "acceleration"):
             raise ParameterError(
@@ -112,6 +111,7 @@ class DistributedControlGuidance(Guidance):
             self.create_timer(min(0.1, self.communicator.timeout_sec / 4), self._check_timeout, clock=steady)
         else:
             self.timer = self.create_timer(1.0 / self.update_frequency, self.control)
+        declare_law_parameters(self, law_defaults)  # last: the node's own names are taken by now
         self.get_logger().info(f"Guidance {self.agent_id} started" + (" (lockstep)" if self.lockstep else ""))
 
     def control(self) -> None:

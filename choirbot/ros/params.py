@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from typing import Any
 
@@ -11,7 +12,7 @@ from rclpy.exceptions import InvalidParameterTypeException, ParameterUninitializ
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from choirbot.core.parameters import law_parameters
+from choirbot.core.parameters import LawParameter, law_parameters
 from choirbot.errors import ParameterError
 
 _TYPE_NAMES = {
@@ -48,10 +49,17 @@ def declare(
         node.declare_parameter(name, type_or_default, descriptor)
         return node.get_parameter(name).value
     except ParameterUninitializedException:
-        raise ParameterError(f"{where} is missing; it must be {_TYPE_NAMES[expected]}") from None
+        # ROS 2 cannot type an empty list: in a parameter file, rcl reads one as no value
+        empty = " (an empty list in a parameter file reads as none)" if expected in _ARRAYS else ""
+        raise ParameterError(f"{where} is missing{empty}; it must be {_TYPE_NAMES[expected]}") from None
     except InvalidParameterTypeException:
-        value = getattr(node, "_parameter_overrides", {}).get(name)  # what was given, for the message
-        got = f"{value.value!r} ({value.type_.name.lower()})" if value is not None else "another type"
+        given = getattr(node, "_parameter_overrides", {}).get(name)  # what was given, for the message
+        if given is not None and expected in _ARRAYS and given.value is not None and not len(given.value):
+            # given in code, rclpy types an empty list as a byte array: take it as an empty list
+            descriptor.dynamic_typing = True
+            node.declare_parameter(name, None, descriptor)
+            return []
+        got = f"{given.value!r} ({given.type_.name.lower()})" if given is not None else "another type"
         raise ParameterError(f"{where} must be {_TYPE_NAMES[expected]}, got {got}") from None
 
 
@@ -61,6 +69,8 @@ def require_positive(node: Node, name: str, value: float) -> float:
         raise ParameterError(f"{node.get_fully_qualified_name()}: parameter '{name}' must be positive, got {value}")
     return value
 
+
+_ARRAYS = (Parameter.Type.INTEGER_ARRAY, Parameter.Type.DOUBLE_ARRAY, Parameter.Type.STRING_ARRAY)
 
 _KIND_TYPES = {
     "float": Parameter.Type.DOUBLE,
@@ -75,13 +85,19 @@ _KIND_TYPES = {
 def declare_law_parameters(node: Node, defaults: Mapping[str, Any] | None = None) -> None:
     """Declare every :class:`~choirbot.core.parameters.LawParameter` of the node's class
     as a ROS parameter and set the attribute of that name to its value (arrays for lists
-    of floats and matrices).
+    of floats and matrices). Call it once the node's own attributes are set: a law's
+    parameter may not take one of their names.
 
     :param defaults: defaults that replace the class's (a constructor's arguments).
     :raises ParameterError: for a missing, ill-typed, ill-shaped or non-positive value.
     """
     defaults = defaults or {}
     for name, spec in law_parameters(type(node)).items():
+        if name in vars(node) or not isinstance(inspect.getattr_static(type(node), name), LawParameter):
+            raise ParameterError(
+                f"{node.get_fully_qualified_name()}: the law's parameter '{name}' has the name of one of the "
+                f"node's own attributes ({type(node).__name__}.{name}): rename it"
+            )
         default = defaults.get(name, spec.default)
         raw = declare(
             node,
@@ -90,10 +106,10 @@ def declare_law_parameters(node: Node, defaults: Mapping[str, Any] | None = None
             spec.description,
             read_only=True,
         )
-        value = spec.from_ros(raw)
         where = f"{node.get_fully_qualified_name()}: parameter '{name}'"
         if spec.kind == "matrix" and len(raw) % spec.columns:
             raise ParameterError(f"{where} must hold rows of {spec.columns} values, got {len(raw)} values")
+        value = spec.from_ros(raw)
         if spec.positive and not (np.all(np.asarray(value) > 0) and np.all(np.isfinite(value))):
             raise ParameterError(f"{where} must be positive, got {raw}")
         setattr(node, name, value)

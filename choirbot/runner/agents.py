@@ -60,6 +60,8 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
                 doomed.append(len(nodes))
             nodes.append(partial(classes[role], pos_handler="pubsub", pos_topic="odom", namespace=ns,
                                  parameter_overrides=overrides))  # fmt: skip
+    if not nodes:
+        raise ChoirbotError(f"nothing to start: a {scenario.robot} has no {args.node}")
     return nodes, doomed
 
 

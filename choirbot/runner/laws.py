@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
+import numpy as np
+
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import law_parameters, resolve_parameters
 from choirbot.core.scenario import NodeSpec, Scenario
@@ -60,7 +62,25 @@ def resolve_law(scenario: Scenario) -> Law:
     controller = None
     if scenario.controller is not None:
         controller = _resolve(scenario.controller, scenario, "controller", Controller)
-    return Law(guidance, controller)
+    law = Law(guidance, controller)
+    _check_convergence(law, scenario)
+    return law
+
+
+def _check_convergence(law: Law, scenario: Scenario) -> None:
+    """A law's metric, tried once on the start: a broken one is named now, not mid-run."""
+    c = law.convergence
+    where = f"{scenario.guidance.cls}.convergence"
+    if c is None:
+        return
+    if not isinstance(c, Convergence):
+        raise ScenarioError(f"{where} must be a choirbot.guidance.Convergence or None, got {c!r}")
+    try:
+        value = float(c.metric(scenario.initial_positions[:, :2], scenario))
+    except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
+        raise ScenarioError(f"{where}: its metric failed on the start positions: {_where_it_failed(exc)}") from None
+    if not np.isfinite(value):
+        raise ScenarioError(f"{where}: its metric is {value} at the start positions, not a finite number")
 
 
 def _resolve(spec: NodeSpec, scenario: Scenario, section: str, base: type) -> type:
@@ -71,9 +91,11 @@ def _resolve(spec: NodeSpec, scenario: Scenario, section: str, base: type) -> ty
             f"{base.__module__.rsplit('.', 1)[0]}.{base.__name__})"
         )
     specs = law_parameters(cls)
-    clash = sorted(set(specs) & RESERVED[section])
+    clash = sorted(n for n in specs if n in RESERVED[section] or hasattr(base, n))  # its parameters, methods
     if clash:
-        raise ScenarioError(f"{section}.class {spec.cls!r} declares parameter(s) {clash}: the toolbox uses those names")
+        raise ScenarioError(
+            f"{section}.class {spec.cls!r} declares parameter(s) {clash}: the toolbox's nodes use those names"
+        )
     spec.parameters = resolve_parameters(specs, spec.parameters, scenario, f"{section}.parameters")
     return cls
 
@@ -104,7 +126,7 @@ def load_class(reference: str, folder: Path | None, section: str = "guidance") -
         raise ScenarioError(f"{where}: importing {module_name} failed: {_where_it_failed(exc)}") from None
     cls = getattr(module, class_name, None)
     if cls is None:
-        raise ScenarioError(f"{where}: {module.__file__} has no {class_name}")
+        raise ScenarioError(f"{where}: module {module_name} ({module.__file__ or 'a folder'}) has no {class_name}")
     return cls, reference if path is None else f"{path.resolve()}:{class_name}"
 
 
@@ -117,7 +139,7 @@ def _module_from_file(path: Path) -> ModuleType:
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     if str(path.parent) not in sys.path:
-        sys.path.insert(0, str(path.parent))
+        sys.path.append(str(path.parent))  # after everything else: it shadows nothing
     sys.modules[name] = module
     try:
         spec.loader.exec_module(module)
@@ -130,6 +152,8 @@ def _module_from_file(path: Path) -> ModuleType:
 def _where_it_failed(exc: BaseException) -> str:
     """The exception and the innermost line of the user's code that raised it."""
     frames = traceback.extract_tb(exc.__traceback__)
-    ours = [f for f in frames if "importlib" not in f.filename and not f.filename.endswith("laws.py")]
+    ours = [
+        f for f in frames if "importlib" not in f.filename and Path(f.filename).resolve() != Path(__file__).resolve()
+    ]
     at = f" ({ours[-1].filename}, line {ours[-1].lineno})" if ours else ""
     return f"{type(exc).__name__}: {exc}{at}"

@@ -14,12 +14,12 @@ from choirbot.ros.pose import read_odometry
 from choirbot.ros.qos import PUBLISHER_DEPTH
 
 
-def odometry_state(data: bytes) -> tuple[int, tuple[float, float, float, float, float]]:
+def odometry_state(data: bytes, holonomic: bool = False) -> tuple[int, tuple[float, float, float, float, float]]:
     """A robot's stamp (ns) and (x, y, yaw, v, w), the columns of every recording, from
-    its serialized odometry: v is the forward speed (twist.linear.x), or, for a robot
-    that also moves sideways (an integrator), the speed |twist.linear|."""
+    its serialized odometry: v is the forward speed (twist.linear.x), or, for a
+    ``holonomic`` robot (an integrator), its speed |twist.linear|."""
     stamp, v = read_odometry(data)
-    speed = v[7] if v[8] == 0.0 else float(np.hypot(v[7], v[8]))
+    speed = float(np.hypot(v[7], v[8])) if holonomic else v[7]
     return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12])
 
 
@@ -79,6 +79,7 @@ class TeamMonitor(LeanNode):
         *,
         record_inputs: str | None = None,
         step_period_s: float = 0.01,
+        holonomic: bool = False,
         **node_kwargs,
     ) -> None:
         super().__init__("run_monitor", **node_kwargs)
@@ -90,6 +91,7 @@ class TeamMonitor(LeanNode):
         self.inputs: list[list[tuple[float, float]]] = [[] for _ in namespaces]
         self.records_inputs = record_inputs
         self.step_period_s = step_period_s
+        self.holonomic = holonomic  # robots that move sideways: v is their speed (odometry_state)
         #: Per robot, the stamp (ns) of the latest odometry received.
         self.latest_stamp_ns: list[int] = [-1] * len(namespaces)
         for i, ns in enumerate(namespaces):
@@ -102,7 +104,7 @@ class TeamMonitor(LeanNode):
                 )
 
     def _on_odom(self, i: int, data: bytes) -> None:
-        stamp_ns, state = odometry_state(data)
+        stamp_ns, state = odometry_state(data, self.holonomic)
         self.latest_stamp_ns[i] = max(self.latest_stamp_ns[i], stamp_ns)
         if self.recording.add(i, stamp_ns, state):
             self.new_samples += 1

@@ -38,7 +38,7 @@ from choirbot.runner.isolation import claim_domain, isolated_env
 from choirbot.runner.laws import Law, resolve_law
 from choirbot.runner.parameters import node_parameters
 from choirbot.runner.processes import Child, ProcessGroup
-from choirbot.runner.report import RunData, plot_files, plot_run, write_metrics, write_trajectories
+from choirbot.runner.report import RunData, plot_run, write_metrics, write_trajectories
 from choirbot.runner.rosparams import write_params_file
 
 #: The seed's flagship: what ``run_formation.py`` runs unless told otherwise.
@@ -172,6 +172,7 @@ class Run:
         self.monitor = TeamMonitor(
             scenario.namespaces,
             record_inputs=scenario.model.input if args.kill_agent is not None else None,
+            holonomic=not scenario.model.unicycle,
             step_period_s=1.0 / scenario.rate_hz,
             context=self.context,
         )
@@ -557,18 +558,18 @@ def resolve(args: argparse.Namespace) -> tuple[Scenario, Law]:
     except ChoirbotError as exc:
         raise ChoirbotError(f"{where}{exc}") from None
     convergence = law.convergence
-    for option, attr, default in (("tol", "tolerance_m", "tolerance_m"), ("hold", "hold_sec", "hold_s")):
-        given = getattr(args, option) if getattr(args, option) is not None else getattr(scenario, attr)
+    for option, key in (("tol", "tolerance_m"), ("hold", "hold_s")):
+        given = getattr(args, option) if getattr(args, option) is not None else getattr(scenario, key)
         if convergence is None and given is not None:
             raise ChoirbotError(
-                f"{where}{attr} (or --{option}) was given, but {scenario.guidance.cls} names no convergence metric"
+                f"{where}{key} (or --{option}) was given, but {scenario.guidance.cls} names no convergence metric"
             )
-        value = None if convergence is None else (given if given is not None else getattr(convergence, default))
+        value = None if convergence is None else (given if given is not None else getattr(convergence, key))
         setattr(args, option, value)
-        setattr(scenario, attr, value)
+        setattr(scenario, key, value)
     if args.duration is None:
-        args.duration = scenario.duration_sec
-    scenario.duration_sec = args.duration
+        args.duration = scenario.duration_s
+    scenario.duration_s = args.duration
     if args.kill_agent is not None and not 0 <= args.kill_agent < scenario.n:
         raise ChoirbotError(f"--kill-agent must be an agent id in 0..{scenario.n - 1}, got {args.kill_agent}")
     if args.kill_agent is not None and not 0 <= args.at < args.duration:
@@ -593,8 +594,8 @@ def main(argv: list[str] | None = None, *, flagship: bool = False) -> int:
     prefix = "formation" if flagship else scenario.name
     folder = args.out or Path("results") / datetime.now().strftime(f"{prefix}-%Y%m%d-%H%M%S")
     folder.mkdir(parents=True, exist_ok=True)
-    for name in ("metrics.json", "trajectories.csv", *plot_files(law.convergence)):
-        (folder / name).unlink(missing_ok=True)  # a reused --out must not mix this run's results with an older one's
+    for old in [folder / "metrics.json", folder / "trajectories.csv", *folder.glob("*.png")]:
+        old.unlink(missing_ok=True)  # a reused --out must not mix this run's results with an older one's
     domain = claim_domain()
     os.environ.update(isolated_env(domain.domain_id))
     ros_env = {

@@ -70,7 +70,7 @@ def read_bag(path: Path, scenario_file: Path | None = None) -> RunData:
     if not scenario_file.exists():
         raise ChoirbotError(f"{scenario_file} not found: give the run's scenario with --scenario")
     scenario, law = _scenario(scenario_file)
-    times, states = odometry_samples(path, scenario.namespaces)
+    times, states = odometry_samples(path, scenario.namespaces, holonomic=not scenario.model.unicycle)
     return RunData(times, states, scenario, law.convergence, scenario.tolerance_m)
 
 
@@ -156,14 +156,9 @@ def draw_commands(axes, run: RunData) -> None:
         ax.legend(fontsize=7, ncol=2)
 
 
-def plot_files(convergence: Convergence | None) -> list[str]:
-    """The PNGs :func:`plot_run` writes."""
-    views = ["trajectories.png", *([convergence.plot_file] if convergence else []), "min_distance.png"]
-    return ["plot.png", *views, "commands.png"]
-
-
 def plot_run(folder: Path, run: RunData) -> list[Path]:
-    """Write the summary ``plot.png`` and one PNG per view (:func:`plot_files`); return their paths."""
+    """Write the summary ``plot.png`` and one PNG per view (trajectories, the law's metric
+    as its ``plot_file``, minimum distance, commands); return their paths."""
     views = [("trajectories.png", draw_trajectories, (7, 7))]
     if run.convergence is not None:
         views.append((run.convergence.plot_file, draw_convergence, (8, 5)))
