@@ -18,6 +18,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 CHOIRBOT = Path(sys.executable).parent / "choirbot"
+RUN_PY = [sys.executable, str(ROOT / "run.py"), "run"]  # the README's command
 
 DOCS = ROOT / "docs" / "writing-a-law.md"
 
@@ -69,8 +70,8 @@ def assert_displacements_within(positions: np.ndarray, tolerance: float) -> None
 @pytest.mark.parametrize(
     ("robot", "law", "command", "layout", "processes"),
     [
-        ("turtlebot3_burger", "DisplacementFormation", [sys.executable, str(ROOT / "run.py"), "run"], "single", 2),
-        ("single_integrator", "DisplacementFormation", [str(CHOIRBOT), "run"], "per-node", 8),  # no controllers
+        ("turtlebot3_burger", "DisplacementFormation", RUN_PY, "single", 2),
+        ("single_integrator", "DisplacementFormation", RUN_PY, "per-node", 8),  # no controllers
         ("double_integrator", "DampedDisplacementFormation", [str(CHOIRBOT), "run"], "per-agent", 8),
     ],
 )
