@@ -181,7 +181,7 @@ def seed_hexagon(side: float = 3.0, seed: int = 1) -> Scenario:
     corners = hexagon_corners(side)
     np.random.seed(seed)
     start = corners + np.random.uniform(-side / 3, side / 3, (6, 3))
-    guidance = NodeSpec(FORMATION_LAW, {"gain": 0.1, "weights": [[float(w) for w in row] for row in weights]}, 100.0)
+    guidance = NodeSpec(FORMATION_LAW, {"gain": 0.1, "weights": [[float(w) for w in row] for row in weights]})
     return Scenario(
         adjacency=adjacency, initial_positions=start, target=corners, guidance=guidance, name="hexagon",
         controller=NodeSpec(ROBOTS["turtlebot3_burger"].default_controller),

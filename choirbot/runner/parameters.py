@@ -59,11 +59,9 @@ def node_parameters(
     if latched:
         simulator["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
     params: dict[str, dict] = {"/simulator": simulator}
-    guidance_specs = law_parameters(law.guidance)
-    per_agent = {
-        name: spec.agent_values(scenario.guidance.parameters[name], scenario.n, name)
-        for name, spec in guidance_specs.items()
-    }
+    guidance_values = _law_values(law.guidance, scenario.guidance.parameters, scenario.n)
+    if law.controller is not None:
+        controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
         guidance = {
@@ -76,7 +74,7 @@ def node_parameters(
             "update_frequency": rate,
             "exchange_timeout_sec": EXCHANGE_TIMEOUT_SEC,
             "input_topic": model.input,
-            **{name: values[i] for name, values in per_agent.items()},
+            **{name: values[i] for name, values in guidance_values.items()},
         }
         if scenario.edge_probability < 1:
             guidance.update(edge_probability=scenario.edge_probability, edge_seed=scenario.edge_seed)
@@ -84,16 +82,17 @@ def node_parameters(
         if latched:
             guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", TOPIC_PATTERN.format(i)])
         if law.controller is not None:
-            specs = law_parameters(law.controller)
             controller = {"use_sim_time": False, "lockstep": True, "agent_id": i}
-            controller.update(
-                (name, spec.agent_values(scenario.controller.parameters[name], scenario.n, name)[i])
-                for name, spec in specs.items()
-            )
+            controller.update((name, values[i]) for name, values in controller_values.items())
             if latched:
                 controller["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
             params[f"/{ns}/controller"] = controller
     return params
+
+
+def _law_values(cls: type, parameters: dict, n: int) -> dict[str, list]:
+    """Per law parameter of ``cls``, every agent's ROS value (from resolved ``parameters``)."""
+    return {name: spec.agent_values(parameters[name], n, name) for name, spec in law_parameters(cls).items()}
 
 
 def _latched(topics: Iterable[str]) -> dict:
