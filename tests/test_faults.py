@@ -2,7 +2,7 @@
 
 Each agent's guidance and controller spin in an executor of their own (a thread), as
 they would in their own processes; a rogue node floods every topic with NaN and
-malformed messages. Everything it sends must be dropped and counted, and the two
+malformed messages, a volley each sim step. Everything it sends must be dropped and counted, and the two
 robots must still reach their desired distance: in lockstep (as every orchestrated run)
 at 6 s of sim time exactly, whatever the load; on timers (as on real robots, where a
 starved agent may hold for a round) within a generous bound of wall time.
@@ -22,14 +22,18 @@ from nav_msgs.msg import Odometry
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Empty
 
 from choirbot.communicator import QOS, TOPIC_PATTERN
 from choirbot.runner.parameters import EXCHANGE_TIMEOUT_SEC
 from choirbot_examples.formationcontrol import make_controller, make_guidance
-from sim_bridge.simulator import Simulator
+from sim_bridge.simulator import CLOCK_QOS, Simulator
 
 DISTANCE = 1.0
+#: On timers the nodes must keep up with a free-running clock, flood included: a rate a
+#: real TurtleBot3 stack uses, which a slow machine sustains too.
+TIMER_RATE_HZ = 10.0
 
 
 class Spinner:
@@ -71,6 +75,7 @@ def agent_nodes(context, i: int, lockstep: bool) -> list[Node]:
             Parameter("weights", value=[0.0, DISTANCE] if i == 0 else [DISTANCE, 0.0]),
             Parameter("gain", value=1.0),
             *([Parameter("exchange_timeout_sec", value=EXCHANGE_TIMEOUT_SEC)] if lockstep else []),
+            *([] if lockstep else [Parameter("update_frequency", value=TIMER_RATE_HZ)]),
         ],
     )
     return [guidance, make_controller(namespace=f"agent_{i}", context=context, parameter_overrides=common)]
@@ -86,6 +91,7 @@ def system(request, context, executor) -> Iterator:
             Parameter("lockstep", value=lockstep),
             Parameter("real_time_factor", value=0.0 if lockstep else 1.0),
             *([Parameter("pause_at_sec", value=6.0)] if lockstep else []),  # judged at that step
+            *[Parameter(rate, value=TIMER_RATE_HZ) for rate in ("clock_rate_hz", "odom_rate_hz") if not lockstep],
         ],
     )
     client = Node("test_client", context=context)
@@ -128,7 +134,8 @@ def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, e
          NeighborData(sender=1, round=10**9, payload=[5.0, 5.0, 0.0])),  # from the far future
     ]  # fmt: skip
     spin_until(executor, lambda: all(pub.get_subscription_count() for pub, _ in floods), 10.0, "rogue publishers")
-    client.create_timer(0.01, lambda: [pub.publish(msg) for pub, msg in floods])
+    # one volley per sim step: as much junk per step on a slow machine as on a fast one
+    client.create_subscription(Clock, "/clock", lambda _: [pub.publish(msg) for pub, msg in floods], CLOCK_QOS)
 
     unpause = client.create_client(Empty, "/unpause_physics")
     spin_until(executor, unpause.service_is_ready, 10.0, "/unpause_physics")

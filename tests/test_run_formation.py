@@ -115,6 +115,7 @@ def test_flagship_converges_in_other_layouts(tmp_path, layout):
     assert proc.returncode == 0, output
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
+    np.testing.assert_allclose(metrics["final_positions_m"], FLAGSHIP_FINAL_POSITIONS, rtol=0, atol=1e-6)
     assert metrics["layout"] == layout
     assert metrics["processes"] == {"per-agent": 8, "per-node": 14}[layout]
     assert_nothing_left(out)

@@ -60,6 +60,19 @@ def is_connected(adjacency: np.ndarray) -> bool:
     return len(seen) == n
 
 
+def unreached(adjacency: np.ndarray, sources: list[int]) -> list[int]:
+    """The agents that no path along the graph's edges (j sends to i) leads to from
+    any of ``sources``."""
+    seen, frontier = set(sources), list(sources)
+    while frontier:
+        k = frontier.pop()
+        for i in np.nonzero(adjacency[k])[0].tolist():
+            if i not in seen:
+                seen.add(i)
+                frontier.append(i)
+    return [i for i in range(adjacency.shape[0]) if i not in seen]
+
+
 def random_connected(n: int, p: float, seed: int) -> np.ndarray:
     """A connected Erdos-Renyi graph: each edge present with probability ``p``, drawn
     again (same generator) until connected.

@@ -26,6 +26,10 @@ class Convergence:
         (values (K,), labels); the metric is their largest.
     :param report: more entries for ``metrics.json`` from the final positions.
     :param plot_file: the PNG of the metric over time, in the results folder.
+    :param goal: where the law takes the team, as a path (K, 2) drawn on the
+        trajectories plot, from the final positions and the scenario (default: the
+        scenario's target, moved onto the team, with the graph's edges).
+    :param goal_label: what ``goal`` is, for the plot's legend.
     """
 
     name: str
@@ -36,6 +40,8 @@ class Convergence:
     components: Callable[[np.ndarray, Any], tuple[np.ndarray, list[str]]] | None = None
     report: Callable[[np.ndarray, Any], dict] | None = None
     plot_file: str = "convergence.png"
+    goal: Callable[[np.ndarray, Any], np.ndarray] | None = None
+    goal_label: str = "goal"
 
     def __post_init__(self) -> None:
         taken = ("plot.png", "trajectories.png", "min_distance.png", "commands.png")
@@ -102,7 +108,7 @@ def summarize(
 
     With a convergence metric: its initial and final values, and the convergence time
     (when the metric went under ``tol`` for good, provided it then stayed there for
-    ``hold_sec``; None otherwise). With a target: the final shape error after alignment.
+    ``hold_sec``; None otherwise), and what its ``report`` adds.
     """
     out: dict = {}
     if convergence is not None:
@@ -120,8 +126,6 @@ def summarize(
             out.update(convergence.report(positions[-1], scenario))
         out["convergence_time_s"] = float(watch.since - times[0]) if converged else None
     out["min_pairwise_distance_m"] = float(min(min_pairwise_distance(p) for p in positions))
-    if scenario.target is not None:
-        out["final_shape_error_procrustes_m"] = procrustes_error(positions[-1], scenario.target[:, :2])
     out.update(final_positions_m=positions[-1].tolist(), sim_time_s=float(times[-1] - times[0]), samples=len(times))
     return out
 

@@ -50,7 +50,8 @@ class Scenario:
     ``initial_positions`` are (x, y, z) in metres, ``target`` (optional) likewise.
     ``controller`` None: the robot takes the guidance's input itself (integrators).
     ``edge_probability`` below 1 makes the graph time-varying (see
-    :func:`choirbot.core.graphs.active_in_neighbors`); ``tolerance_m`` and ``hold_s``
+    :func:`choirbot.core.graphs.active_in_neighbors`); ``leaders``: the agents a law
+    treats as leaders (each guidance gets ``is_leader``); ``tolerance_m`` and ``hold_s``
     None: the law's own (its :class:`~choirbot.core.metrics.Convergence`); the names
     of these fields are the scenario file's.
     ``folder``: where the scenario file is, where law modules are looked for first.
@@ -67,6 +68,7 @@ class Scenario:
     simulator_mode: str = ""
     edge_probability: float = 1.0
     edge_seed: int = 0
+    leaders: list[int] = field(default_factory=list)
     tolerance_m: float | None = None
     hold_s: float | None = None
     duration_s: float = 120.0
@@ -99,6 +101,11 @@ class Scenario:
 
     def neighbors(self, agent_id: int) -> tuple[list[int], list[int]]:
         return graphs.neighbors(self.adjacency, agent_id)
+
+    @property
+    def followers(self) -> list[int]:
+        """The agents that are not leaders."""
+        return [i for i in range(self.n) if i not in self.leaders]
 
     def parameter(self, name: str) -> np.ndarray:
         """A guidance parameter as an array (e.g. the formation law's ``weights``)."""
@@ -145,12 +152,25 @@ class Scenario:
             raise ScenarioError(f"a {self.robot} takes the guidance's {model.input} itself: give it no controller")
         if not 0 < self.edge_probability <= 1:
             raise ScenarioError(f"graph.time_varying.p must be in (0, 1], got {self.edge_probability}")
+        self._validate_leaders()
         for name in TIMES:
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value <= 0):
                 raise ScenarioError(f"{name} must be positive, got {value}")
         if not np.isfinite(self.rate_hz) or self.rate_hz <= 0:
             raise ScenarioError(f"guidance.rate_hz must be positive, got {self.rate_hz}")
+
+    def _validate_leaders(self) -> None:
+        leaders = self.leaders
+        if not isinstance(leaders, list) or not all(isinstance(k, int) and not isinstance(k, bool) for k in leaders):
+            raise ScenarioError(f"leaders must be a list of agent ids, got {leaders!r}")
+        outside = [k for k in leaders if not 0 <= k < self.n]
+        if outside:
+            raise ScenarioError(f"leaders holds {outside}, not agent ids (0..{self.n - 1})")
+        if len(set(leaders)) != len(leaders):
+            raise ScenarioError(f"leaders lists an agent twice: {leaders}")
+        if len(leaders) == self.n:
+            raise ScenarioError(f"leaders lists every agent ({leaders}): a team needs a follower")
 
 
 #: The run's tolerance and times, by their names in a scenario file and in :class:`Scenario`.
@@ -229,6 +249,8 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
     doc["graph"] = {"adjacency": scenario.adjacency.astype(int).tolist()}
     if scenario.edge_probability < 1:
         doc["graph"]["time_varying"] = {"p": scenario.edge_probability, "seed": scenario.edge_seed}
+    if scenario.leaders:
+        doc["leaders"] = list(scenario.leaders)
     doc["initial"] = {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()}
     g = scenario.guidance
     doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
@@ -270,7 +292,7 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
         raise ScenarioError(f"{path}: {exc}") from None
 
 
-FIELDS = {"name", "robot", "simulator_mode", "N", "target", "graph", "initial", "guidance", "controller",
+FIELDS = {"name", "robot", "simulator_mode", "N", "target", "graph", "leaders", "initial", "guidance", "controller",
           "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
 
 
@@ -301,7 +323,7 @@ def scenario_from_dict(
     robot = doc.get("robot", "turtlebot3_burger")
     if not isinstance(robot, str):
         raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-    extra: dict[str, Any] = {k: doc[k] for k in ("name", "robot", "simulator_mode") if k in doc}
+    extra: dict[str, Any] = {k: doc[k] for k in ("name", "robot", "simulator_mode", "leaders") if k in doc}
     extra.update({key: _number(key, doc[key]) for key in TIMES if key in doc})
     return Scenario(
         adjacency=adjacency,

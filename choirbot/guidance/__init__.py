@@ -6,8 +6,20 @@ A law subclasses :class:`DistributedControlGuidance`, declares its parameters as
 
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import LawParameter
+from choirbot.guidance.bearing import BearingFormationGuidance
+from choirbot.guidance.containment import ContainmentGuidance
 from choirbot.guidance.distributed_control import DistributedControlGuidance
 from choirbot.guidance.formation import FormationControlGuidance
 from choirbot.guidance.guidance import Guidance
+from choirbot.guidance.leader_follower import LeaderFollowerGuidance
 
-__all__ = ["Convergence", "DistributedControlGuidance", "FormationControlGuidance", "Guidance", "LawParameter"]
+__all__ = [
+    "BearingFormationGuidance",
+    "ContainmentGuidance",
+    "Convergence",
+    "DistributedControlGuidance",
+    "FormationControlGuidance",
+    "Guidance",
+    "LawParameter",
+    "LeaderFollowerGuidance",
+]

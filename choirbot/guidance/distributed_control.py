@@ -42,7 +42,9 @@ class DistributedControlGuidance(Guidance):
     than act on stale positions, says so once, and resumes by itself when the data
     return. On a time-varying graph (ROS parameter ``edge_probability`` below 1, with
     ``edge_seed``) :meth:`evaluate_velocity` sees only the neighbours whose edge is up
-    this round (:func:`choirbot.core.graphs.active_in_neighbors`).
+    this round (:func:`choirbot.core.graphs.active_in_neighbors`). ROS parameter
+    ``is_leader`` (false): whether the scenario lists this agent among its ``leaders``;
+    what a leader does is the law's to say.
 
     With ``lockstep`` (see :class:`~choirbot.guidance.Guidance`) there is no timer: each
     odometry message starts the round its stamp falls on, so every agent computes round
@@ -59,6 +61,10 @@ class DistributedControlGuidance(Guidance):
 
     #: How runs of this law are judged (None: they run for their duration).
     convergence: ClassVar[Convergence | None] = None
+    #: What an agent tells its neighbours each round: its position (3,), or with this
+    #: set its position and then its world-frame velocity (6,), as a law for double
+    #: integrators needs.
+    shares_velocity: ClassVar[bool] = False
 
     def __init__(
         self,
@@ -86,6 +92,7 @@ class DistributedControlGuidance(Guidance):
                 f"got {self.edge_probability}"
             )
         self.edge_seed: int = declare(self, "edge_seed", 0, "seed of the edges' draws (time-varying graph)")
+        self.is_leader: bool = declare(self, "is_leader", False, "whether the scenario lists this agent as a leader")
         self.update_frequency: float = require_positive(
             self, "update_frequency", declare(self, "update_frequency", float(update_frequency), "control rate (Hz)")
         )
@@ -94,7 +101,7 @@ class DistributedControlGuidance(Guidance):
             "exchange_timeout_sec",
             declare(self, "exchange_timeout_sec", 10.0 / self.update_frequency, "longest wait for neighbours (wall s)"),
         )
-        self.communicator.expected_shape = (3,)  # positions
+        self.communicator.expected_shape = (6,) if self.shares_velocity else (3,)
         self.communicator.max_round_lead = math.ceil(MAX_ROUND_LEAD_SEC * self.update_frequency)
         self._period_ns = round(1e9 / self.update_frequency)
         self._last_round: int | None = None
@@ -119,7 +126,7 @@ class DistributedControlGuidance(Guidance):
         round_number = self._new_round(self.get_clock().now().nanoseconds)
         if round_number is not None:
             data = self.communicator.neighbors_exchange(
-                self.current_pose.position, self.in_neighbors, self.out_neighbors, True, round_number=round_number
+                self.shared_state(), self.in_neighbors, self.out_neighbors, True, round_number=round_number
             )
             self._act(data)
 
@@ -128,7 +135,7 @@ class DistributedControlGuidance(Guidance):
         round_number = self._new_round(self.current_pose.stamp_ns) if self.lockstep else None
         if round_number is not None:
             self.communicator.neighbors_send(
-                self.current_pose.position,
+                self.shared_state(),
                 self.out_neighbors,
                 True,
                 round_number=round_number,
@@ -149,6 +156,12 @@ class DistributedControlGuidance(Guidance):
     def _check_timeout(self) -> None:
         if self._open_since is not None and time.monotonic() - self._open_since > self.communicator.timeout_sec:
             self._collect(final=True)
+
+    def shared_state(self) -> np.ndarray:
+        """What this agent sends its neighbours: see :attr:`shares_velocity`."""
+        if self.shares_velocity:
+            return np.concatenate([self.current_pose.position, self.current_pose.world_velocity])
+        return self.current_pose.position
 
     def _new_round(self, now_ns: int) -> int | None:
         """The round at sim time ``now_ns`` (the tick of the shared clock, the same number
@@ -178,7 +191,8 @@ class DistributedControlGuidance(Guidance):
         self.send_input(self.evaluate_velocity(data))
 
     def evaluate_velocity(self, neigh_data: dict[int, np.ndarray]) -> np.ndarray:
-        """The input u_i (3,) from ``{j: position_j}``: a velocity in m/s, or for a double
+        """The input u_i (3,) from ``{j: position_j}`` (with :attr:`shares_velocity`,
+        ``{j: [position_j, velocity_j]}``, 6 numbers): a velocity in m/s, or for a double
         integrator (``input_topic`` acceleration) an acceleration in m/s^2, in the
         world frame. Implemented by subclasses; ``self.current_pose`` is this robot's."""
         raise NotImplementedError
@@ -189,6 +203,12 @@ class DistributedControlGuidance(Guidance):
         if self.input_topic == "acceleration" and self.current_pose.velocity is not None:
             return -HOLD_BRAKE_GAIN * self.current_pose.world_velocity
         return np.zeros(3)
+
+    @classmethod
+    def check_scenario(cls, scenario: Any) -> None:
+        """Raise :class:`~choirbot.errors.ScenarioError` when a scenario does not fit the
+        law (no leaders where it needs some, say); called with its parameters resolved,
+        before anything starts. Anything fits, by default."""
 
     @classmethod
     def scenario_notes(cls, scenario: Any) -> tuple[list[str], dict]:

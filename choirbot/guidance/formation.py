@@ -16,7 +16,7 @@ from choirbot.core.formation import (
     validate_distances,
 )
 from choirbot.core.graphs import edges
-from choirbot.core.metrics import Convergence
+from choirbot.core.metrics import Convergence, procrustes_error
 from choirbot.core.parameters import LawParameter
 from choirbot.errors import ParameterError
 from choirbot.guidance.distributed_control import DistributedControlGuidance
@@ -25,6 +25,14 @@ from choirbot.guidance.distributed_control import DistributedControlGuidance
 def _edge_errors(positions: np.ndarray, scenario: Any) -> tuple[np.ndarray, list[str]]:
     weights = scenario.parameter("weights")
     return np.abs(edge_errors(positions, weights)), [f"{i}-{j}" for i, j in edges(weights)]
+
+
+def _report(positions: np.ndarray, scenario: Any) -> dict:
+    """Every edge's error; with a target, the shape error once the target is moved onto the team."""
+    report = {"final_edge_errors_m": edge_errors(positions, scenario.parameter("weights")).tolist()}
+    if scenario.target is not None:
+        report["final_shape_error_procrustes_m"] = procrustes_error(positions, scenario.target[:, :2])
+    return report
 
 
 class FormationControlGuidance(DistributedControlGuidance):
@@ -52,9 +60,7 @@ class FormationControlGuidance(DistributedControlGuidance):
         tolerance_m=0.05,
         hold_s=2.0,
         components=_edge_errors,
-        report=lambda positions, scenario: {
-            "final_edge_errors_m": edge_errors(positions, scenario.parameter("weights")).tolist()
-        },
+        report=lambda positions, scenario: _report(positions, scenario),
         plot_file="edge_errors.png",
     )
 

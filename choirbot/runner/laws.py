@@ -31,7 +31,7 @@ from choirbot.errors import ScenarioError
 #: parameters must be named otherwise.
 RESERVED = {
     "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
-                 "input_topic", "edge_probability", "edge_seed", "use_sim_time"},
+                 "input_topic", "edge_probability", "edge_seed", "is_leader", "use_sim_time"},
     "controller": {"agent_id", "lockstep", "use_sim_time"},
 }  # fmt: skip
 
@@ -63,6 +63,13 @@ def resolve_law(scenario: Scenario) -> Law:
     if scenario.controller is not None:
         controller = _resolve(scenario.controller, scenario, "controller", Controller)
     law = Law(guidance, controller)
+    try:
+        guidance.check_scenario(scenario)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
+        where = f"{scenario.guidance.cls}.check_scenario"
+        raise ScenarioError(f"{where} failed: {_where_it_failed(exc)}") from None
     _check_convergence(law, scenario)
     return law
 

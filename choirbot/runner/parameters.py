@@ -78,6 +78,8 @@ def node_parameters(
         }
         if scenario.edge_probability < 1:
             guidance.update(edge_probability=scenario.edge_probability, edge_seed=scenario.edge_seed)
+        if scenario.leaders:
+            guidance["is_leader"] = i in scenario.leaders
         params[f"/{ns}/guidance"] = guidance
         if latched:
             guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", TOPIC_PATTERN.format(i)])

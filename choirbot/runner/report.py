@@ -33,7 +33,8 @@ def write_trajectories(folder: Path, times: np.ndarray, states: np.ndarray, name
     path = folder / "trajectories.csv"
     header = ["t"] + [f"{ns}_{q}" for ns in namespaces for q in ("x", "y", "yaw", "v", "w")]
     rows = np.column_stack([times, states.reshape(len(times), -1)])
-    np.savetxt(path, rows, delimiter=",", header=",".join(header), comments="", fmt="%.6f")
+    # every digit: the file holds the samples exactly (lockstep runs repeat to the bit)
+    np.savetxt(path, rows, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
     return path
 
 
@@ -97,19 +98,25 @@ def _scenario(path: Path) -> tuple[Scenario, Law]:
 
 
 def draw_trajectories(ax, run: RunData) -> None:
-    positions = run.states[:, :, :2]
+    """Every robot's path (leaders' ends as squares), and where the law takes the team:
+    its ``goal``, or the target moved onto the team with the graph's edges."""
+    positions, scenario = run.states[:, :, :2], run.scenario
     for i in range(positions.shape[1]):
-        (line,) = ax.plot(
-            positions[:, i, 0], positions[:, i, 1], lw=1.2, label=_label(f"agent {i}", positions.shape[1])
-        )
+        leader = i in scenario.leaders
+        label = _label(f"agent {i}" + (" (leader)" if leader else ""), positions.shape[1])
+        (line,) = ax.plot(positions[:, i, 0], positions[:, i, 1], lw=1.2, label=label)
         ax.plot(*positions[0, i], "o", color=line.get_color(), mfc="none")
-        ax.plot(*positions[-1, i], "o", color=line.get_color())
-    if run.scenario.target is not None:
-        aligned = align_target(positions[-1], run.scenario.target[:, :2])
-        for i, j in edges(run.scenario.adjacency):
+        ax.plot(*positions[-1, i], "s" if leader else "o", color=line.get_color())
+    c = run.convergence
+    if c is not None and c.goal is not None:
+        ax.plot(*np.asarray(c.goal(positions[-1], scenario)).T, "k--x", lw=0.8, label=c.goal_label)
+    elif scenario.target is not None:
+        aligned = align_target(positions[-1], scenario.target[:, :2])
+        for i, j in edges(scenario.adjacency):
             ax.plot(*aligned[[i, j]].T, "k--", lw=0.6)
         ax.plot(*aligned.T, "kx", label="target (aligned)")
-    ax.set(aspect="equal", title="trajectories (o start, ● end)", xlabel="x (m)", ylabel="y (m)")
+    ends = "o start, ● end" + (", ■ leader" if scenario.leaders else "")
+    ax.set(aspect="equal", title=f"trajectories ({ends})", xlabel="x (m)", ylabel="y (m)")
     ax.legend(fontsize=7)
 
 

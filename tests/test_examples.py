@@ -1,0 +1,96 @@
+"""Every bundled example, end to end through the runner: it converges by its own metric,
+recomputed here from the robots' odometry; and a second run, in another process
+layout and recorded to MCAP, repeats the first one's samples to the last bit."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from choirbot.cli.bag import odometry_samples
+from choirbot.core.scenario import load_scenario
+from choirbot.runner.laws import resolve_law
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "choirbot_examples" / "scenarios"
+#: Sim seconds of the recorded per-agent run: long enough for every robot to move.
+REPEAT_SEC = 2.0
+
+
+def run(scenario: Path, out: Path, *options: str) -> tuple[subprocess.CompletedProcess, dict]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "choirbot.cli", "run", str(scenario), "--out", str(out), *options],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else {}
+    return proc, metrics
+
+
+def samples(out: Path) -> tuple[np.ndarray, np.ndarray]:
+    """A results folder's trajectories.csv: times (T,) and states (T, N, 5), every digit."""
+    rows = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1)
+    return rows[:, 0], rows[:, 1:].reshape(len(rows), -1, 5)
+
+
+def check_containment(metrics: dict, final: np.ndarray, scenario) -> None:
+    assert max(metrics["final_hull_distances_m"]) <= 0.05
+    assert metrics["initial_max_hull_distance_m"] > 1.0
+    np.testing.assert_array_equal(final[scenario.leaders], scenario.initial_positions[scenario.leaders, :2])
+
+
+def check_bearing(metrics: dict, final: np.ndarray, scenario) -> None:
+    np.testing.assert_allclose(final, [[1, 0], [2, 0], [2, 1], [1, 1]], atol=0.05)  # half the target square
+    np.testing.assert_array_equal(final[scenario.leaders], scenario.initial_positions[scenario.leaders, :2])
+
+
+def check_leader_follower(metrics: dict, final: np.ndarray, scenario) -> None:
+    assert np.linalg.norm(final[0] - [2.0, -1.6]) <= 0.05  # the leader at its last waypoint
+    assert metrics["min_pairwise_distance_m"] > 2 * scenario.model.footprint_radius  # nobody touched
+
+
+EXAMPLES = {
+    "containment": (check_containment, 6),
+    "bearing_formation": (check_bearing, 4),
+    "leader_follower": (check_leader_follower, 4),
+}
+
+
+@pytest.mark.parametrize("name", sorted(EXAMPLES))
+def test_example_converges_and_repeats_to_the_bit_in_another_layout(tmp_path, name):
+    check, n = EXAMPLES[name]
+    scenario_file = SCENARIOS / f"{name}.yaml"
+    scenario = load_scenario(scenario_file)
+    convergence = resolve_law(scenario).convergence
+
+    proc, metrics = run(scenario_file, tmp_path / "single")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert metrics["converged"] and metrics["layout"] == "single" and metrics["processes"] == 2
+    times, states = samples(tmp_path / "single")
+    final = states[-1, :, :2]
+    np.testing.assert_array_equal(final, metrics["final_positions_m"])
+    assert convergence.metric(final, scenario) == metrics[f"final_{convergence.key}"] <= 0.05
+    assert convergence.metric(states[0, :, :2], scenario) > 0.3  # there was something to do
+    check(metrics, final, scenario)
+    for plot in ("plot.png", "trajectories.png", convergence.plot_file, "min_distance.png", "commands.png"):
+        assert (tmp_path / "single" / plot).read_bytes()[:4] == b"\x89PNG", plot
+
+    bag = tmp_path / "per-agent" / "run.mcap"
+    options = ("--layout", "per-agent", "--record", str(bag), "--duration", str(REPEAT_SEC))
+    proc, again = run(scenario_file, tmp_path / "per-agent", *options)
+    assert proc.returncode == 1, proc.stdout + proc.stderr  # stopped before converging, as asked
+    assert again["end_reason"] == f"not converged within --duration {REPEAT_SEC:g} s of sim time"
+    assert again["processes"] == n + 2  # this one, the simulator, one per agent
+    assert again["recording"]["lost"] == 0, again["recording"]
+    late = (metrics["performance"]["late_steps"], again["performance"]["late_steps"])
+    assert late == ({}, {}), f"robots counted late (lockstep timeout): {late}"
+    k = int(np.flatnonzero(times == again["sim_time_s"])[0])  # the same step of the first run
+    assert k > 0
+    np.testing.assert_array_equal(again["final_positions_m"], states[k, :, :2])  # bit for bit
+    bag_times, bag_states = odometry_samples(bag, scenario.namespaces, scenario.rate_hz,
+                                             holonomic=not scenario.model.unicycle)  # fmt: skip
+    recorded = bag_states[int(np.flatnonzero(np.isclose(bag_times, again["sim_time_s"]))[0]), :, :2]
+    np.testing.assert_array_equal(recorded, states[k, :, :2])  # what the robots said, recorded
+    assert convergence.metric(recorded, scenario) == again[f"final_{convergence.key}"]
