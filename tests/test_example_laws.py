@@ -216,8 +216,13 @@ def test_laws_refuse_scenarios_they_cannot_run(tmp_path):
         resolve_law(load_scenario(tmp_path / "cut.yaml"))
     doc = (SCENARIOS / "bearing_formation.yaml").read_text()
     (tmp_path / "si.yaml").write_text(doc.replace("robot: double_integrator", "robot: single_integrator"))
-    with pytest.raises(ScenarioError, match="computes accelerations: a single_integrator takes velocities"):
+    with pytest.raises(ScenarioError, match="its input is acceleration, but a single_integrator takes velocity"):
         resolve_law(load_scenario(tmp_path / "si.yaml"))
+    (tmp_path / "di.yaml").write_text(
+        (SCENARIOS / "containment.yaml").read_text().replace("robot: single_integrator", "robot: double_integrator")
+    )
+    with pytest.raises(ScenarioError, match="its input is velocity, but a double_integrator takes acceleration"):
+        resolve_law(load_scenario(tmp_path / "di.yaml"))
     doc = (SCENARIOS / "leader_follower.yaml").read_text()
     (tmp_path / "two.yaml").write_text(doc.replace("leaders: [0]", "leaders: [0, 1]"))
     with pytest.raises(ScenarioError, match=r"leaders must name the one leader \(leaders: \[0\]\), got \[0, 1\]"):
@@ -234,3 +239,30 @@ def test_bad_leaders_are_named(tmp_path, leaders, message):
     (tmp_path / "bad.yaml").write_text(doc)
     with pytest.raises(ScenarioError, match=message):
         load_scenario(tmp_path / "bad.yaml")
+
+
+def bearing_scenario(tmp_path, bearings: np.ndarray):
+    doc = (SCENARIOS / "bearing_formation.yaml").read_text()
+    rows = "\n".join(f"      - {[[float(x) for x in row] for row in agent]}" for agent in bearings)
+    (tmp_path / "b.yaml").write_text(doc.replace("  parameters:\n", f"  parameters:\n    bearings:\n{rows}\n"))
+    return load_scenario(tmp_path / "b.yaml")
+
+
+def test_given_bearings_must_be_planar_unit_opposite_and_on_edges_only(tmp_path):
+    good = desired_bearings(SQUARE, BEARING_GRAPH)
+    resolve_law(bearing_scenario(tmp_path, good))  # as the toolbox computes them: accepted
+    stray = good.copy()
+    stray[0, 2] = [0, 1, 0]
+    tilted = good.copy()
+    tilted[0, 1] = [0.6, 0, 0.8]
+    lopsided = good.copy()
+    lopsided[1, 0] = [0, 1, 0]
+    for bearings, message in [
+        (stray, r"bearings\[0\]\[2\] must be zero: 0 does not hear 2"),
+        (tilted, r"bearings\[0\]\[1\] \(from 0 to its neighbour 1\) must be a planar unit vector"),
+        (lopsided, r"bearings\[1\]\[0\] must be the opposite of bearings\[0\]\[1\]"),
+    ]:
+        with pytest.raises(ScenarioError, match=message):
+            resolve_law(bearing_scenario(tmp_path, bearings))
+    with pytest.raises(ScenarioError, match=r"bearings must hold, per agent, N = 4 rows"):
+        resolve_law(bearing_scenario(tmp_path, good[:, :3]))

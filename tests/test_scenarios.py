@@ -267,7 +267,9 @@ def test_a_law_is_found_next_to_its_scenario_and_saved_by_its_path(tmp_path):
          "declares parameter(s) ['N']: the toolbox's nodes use those names"),
         ("mylaw:Still", LAW.replace('speed = LawParameter(0.0, "m/s")', 'publishers = LawParameter(0, "n")'),
          "declares parameter(s) ['publishers']"),
-        ("mylaw:Still", LAW + BROKEN_METRIC, "its metric failed on the start positions: ZeroDivisionError"),
+        ("mylaw:Still", LAW + BROKEN_METRIC, "convergence.metric, on the start positions, failed: ZeroDivisionError"),
+        ("mylaw:Still", LAW + BROKEN_METRIC.replace("1 / 0", "0.0").replace("tolerance_m=0.1", "0.1, goal=len"),
+         "convergence.goal, on the start positions, failed: TypeError"),
         ("choirbot.guidance:Nope", None, "has no Nope"),
     ],
 )  # fmt: skip

@@ -92,7 +92,7 @@ def bearing_goal(bearings: np.ndarray, leaders: list[int], leader_positions: np.
     l_fl = laplacian[np.ix_(rows(followers), rows(leaders))]
     if np.linalg.matrix_rank(l_ff) < len(l_ff):
         raise ScenarioError(
-            f"the target's bearings and the leaders {leaders} do not fix where the followers {followers} end "
+            f"the bearings and the leaders {leaders} do not fix where the followers {followers} end "
             "(the followers' bearing Laplacian is singular): add edges or leaders"
         )
     goal = np.zeros((n, d))
@@ -103,7 +103,8 @@ def bearing_goal(bearings: np.ndarray, leaders: list[int], leader_positions: np.
 
 def bearing_errors(positions: np.ndarray, bearings: np.ndarray, leaders: list[int]) -> np.ndarray:
     """Every follower's distance (m) to where the bearings and the leaders' current
-    positions put it (:func:`bearing_goal`), in id order; planar positions (N, 2)."""
-    goal = bearing_goal(bearings[:, :, :2], leaders, positions[leaders])
+    positions put it (:func:`bearing_goal`), in id order; planar positions (N, 2) and
+    bearings (N, N, 2 or 3: the plane's part is used)."""
+    goal = bearing_goal(bearings[:, :, :2], leaders, positions[leaders, :2])
     followers = [i for i in range(len(positions)) if i not in leaders]
-    return np.linalg.norm(positions[followers] - goal[followers], axis=1)
+    return np.linalg.norm(positions[followers, :2] - goal[followers], axis=1)

@@ -43,8 +43,7 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
         return chain
 
     lower, upper = half(pts), half(reversed(pts))
-    corners = lower[:-1] + upper[:-1]
-    return np.array(corners if len(corners) > 1 else [pts[0], pts[-1]])
+    return np.array(lower[:-1] + upper[:-1])
 
 
 def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:

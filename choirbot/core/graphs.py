@@ -29,6 +29,13 @@ def edges(matrix: np.ndarray) -> list[tuple[int, int]]:
     return [(i, j) for i in range(n) for j in range(i + 1, n) if matrix[i, j] > 0]
 
 
+def edge_path(points: np.ndarray, adjacency: np.ndarray) -> np.ndarray:
+    """The graph's edges between ``points`` (N, d) as one path for a plot: each edge's
+    two ends, then a row of NaN (where a plotted line breaks)."""
+    rows = [row for i, j in edges(adjacency) for row in (points[i], points[j], np.full(points.shape[1], np.nan))]
+    return np.array(rows)
+
+
 def _from_edges(n: int, pairs) -> np.ndarray:
     adjacency = np.zeros((n, n), dtype=int)
     for i, j in pairs:

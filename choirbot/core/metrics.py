@@ -27,8 +27,9 @@ class Convergence:
     :param report: more entries for ``metrics.json`` from the final positions.
     :param plot_file: the PNG of the metric over time, in the results folder.
     :param goal: where the law takes the team, as a path (K, 2) drawn on the
-        trajectories plot, from the final positions and the scenario (default: the
-        scenario's target, moved onto the team, with the graph's edges).
+        trajectories plot (a row of NaN breaks it), from the final positions and the
+        scenario (default: the scenario's target, moved onto the team, with the
+        graph's edges).
     :param goal_label: what ``goal`` is, for the plot's legend.
     """
 

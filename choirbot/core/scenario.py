@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
+from numbers import Integral
 from pathlib import Path
 from typing import Any
 
@@ -162,8 +163,10 @@ class Scenario:
 
     def _validate_leaders(self) -> None:
         leaders = self.leaders
-        if not isinstance(leaders, list) or not all(isinstance(k, int) and not isinstance(k, bool) for k in leaders):
+        ids = isinstance(leaders, list) and all(isinstance(k, Integral) and not isinstance(k, bool) for k in leaders)
+        if not ids:
             raise ScenarioError(f"leaders must be a list of agent ids, got {leaders!r}")
+        self.leaders = [int(k) for k in leaders]
         outside = [k for k in leaders if not 0 <= k < self.n]
         if outside:
             raise ScenarioError(f"leaders holds {outside}, not agent ids (0..{self.n - 1})")

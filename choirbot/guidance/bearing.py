@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from choirbot.core.bearing import bearing_acceleration, bearing_errors, bearing_goal, desired_bearings
+from choirbot.core.graphs import edge_path
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import LawParameter
 from choirbot.errors import ScenarioError
@@ -21,17 +22,32 @@ def _bearings(scenario: Any) -> np.ndarray:
 
 
 def _check_bearings(value: Any, scenario: Any) -> None:
-    bearings = np.asarray(value, dtype=float)
-    if bearings.shape != (scenario.n, scenario.n, 3):
-        raise ScenarioError(f"must hold, per agent, N = {scenario.n} bearings of 3 numbers, got {bearings.shape}")
-    for j, i in zip(*np.nonzero(scenario.adjacency), strict=True):
-        if abs(np.linalg.norm(bearings[i, j]) - 1) > 1e-6:
-            raise ScenarioError(f"bearings[{i}][{j}] (from {i} to its neighbour {j}) must be a unit vector")
+    """Per agent N planar unit bearings, on the graph's edges only, opposite on each edge."""
+    n = scenario.n
+    counts = [len(rows) for rows in value]
+    if any(count != n for count in counts):
+        raise ScenarioError(f"bearings must hold, per agent, N = {n} rows (one per agent), got {counts}")
+    g = np.asarray(value, dtype=float)
+    edge = scenario.adjacency.T > 0  # edge[i, j]: i hears j
+    stray = np.argwhere(~edge & np.any(g != 0, axis=2))
+    if len(stray):
+        i, j = stray[0]
+        raise ScenarioError(f"bearings[{i}][{j}] must be zero: {i} does not hear {j}")
+    for i, j in np.argwhere(edge):
+        if g[i, j, 2] != 0 or abs(np.linalg.norm(g[i, j]) - 1) > 1e-6:
+            raise ScenarioError(f"bearings[{i}][{j}] (from {i} to its neighbour {j}) must be a planar unit vector")
+        if edge[j, i] and not np.allclose(g[j, i], -g[i, j], atol=1e-6):
+            raise ScenarioError(f"bearings[{j}][{i}] must be the opposite of bearings[{i}][{j}]")
 
 
-def _goal(positions: np.ndarray, scenario: Any) -> np.ndarray:
-    goal = bearing_goal(scenario.parameter("bearings")[:, :, :2], scenario.leaders, positions[scenario.leaders])
-    return np.vstack([goal, goal[:1]])
+def _placed(positions: np.ndarray, scenario: Any) -> np.ndarray:
+    """Where the bearings and the leaders' current positions put every robot (N, 2)."""
+    leaders = scenario.leaders
+    return bearing_goal(scenario.parameter("bearings")[:, :, :2], leaders, positions[leaders, :2])
+
+
+def _errors(positions: np.ndarray, scenario: Any) -> np.ndarray:
+    return bearing_errors(positions, scenario.parameter("bearings"), scenario.leaders)
 
 
 class BearingFormationGuidance(DistributedControlGuidance):
@@ -42,6 +58,7 @@ class BearingFormationGuidance(DistributedControlGuidance):
     there is no edge); by default those of the scenario's target."""
 
     shares_velocity = True
+    computes = "acceleration"
     kp = LawParameter(1.0, "position gain (1/s^2)", positive=True)
     kd = LawParameter(5.0, "velocity gain (1/s)", positive=True)
     bearings = LawParameter(
@@ -51,17 +68,15 @@ class BearingFormationGuidance(DistributedControlGuidance):
     convergence = Convergence(
         name="max distance to the bearings' positions",
         key="max_bearing_error_m",
-        metric=lambda positions, scenario: float(
-            np.max(bearing_errors(positions, scenario.parameter("bearings"), scenario.leaders))
-        ),
+        metric=lambda positions, scenario: float(np.max(_errors(positions, scenario))),
         tolerance_m=0.05,
         hold_s=2.0,
         components=lambda positions, scenario: (
-            bearing_errors(positions, scenario.parameter("bearings"), scenario.leaders),
+            _errors(positions, scenario),
             [f"agent {i}" for i in scenario.followers],
         ),
         plot_file="bearing_errors.png",
-        goal=_goal,
+        goal=lambda positions, scenario: edge_path(_placed(positions, scenario), scenario.adjacency),
         goal_label="positions the bearings fix",
     )
 
@@ -74,10 +89,10 @@ class BearingFormationGuidance(DistributedControlGuidance):
 
     @classmethod
     def check_scenario(cls, scenario: Any) -> None:
-        """Leaders, on double integrators, and bearings that fix every follower."""
+        """Leaders, an undirected graph (then the followers converge wherever their
+        positions are fixed), and bearings that fix every follower."""
         if not scenario.leaders:
             raise ScenarioError("leaders is empty: the bearing formation needs leaders to fix its scale and place")
-        if scenario.model.input != "acceleration":
-            raise ScenarioError(f"the bearing law computes accelerations: a {scenario.robot} takes velocities")
-        leaders = scenario.leaders
-        bearing_goal(scenario.parameter("bearings")[:, :, :2], leaders, scenario.initial_positions[leaders, :2])
+        if not np.array_equal(scenario.adjacency, scenario.adjacency.T):
+            raise ScenarioError("the bearing law needs an undirected graph: adjacency must be symmetric")
+        _placed(scenario.initial_positions, scenario)

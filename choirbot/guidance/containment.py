@@ -25,6 +25,7 @@ class ContainmentGuidance(DistributedControlGuidance):
     :func:`choirbot.core.containment.containment_velocity`). A time-varying graph
     (``graph: {time_varying: {p, seed}}`` in the scenario) draws those each round."""
 
+    computes = "velocity"
     gain = LawParameter(0.1, "containment gain (1/s)", positive=True)
     convergence = Convergence(
         name="max distance to the leaders' hull",

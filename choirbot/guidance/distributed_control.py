@@ -1,4 +1,4 @@
-"""Guidance for distributed control laws: exchange positions, compute, publish.
+"""Guidance for distributed control laws: exchange states with neighbours, compute, publish.
 
 A law is a subclass of :class:`DistributedControlGuidance` that overrides
 :meth:`~DistributedControlGuidance.evaluate_velocity`; it may declare the parameters a
@@ -33,7 +33,8 @@ HOLD_BRAKE_GAIN = 2.0
 
 
 class DistributedControlGuidance(Guidance):
-    """At ``update_frequency``: exchange positions, ``evaluate_velocity``, ``send_input``.
+    """At ``update_frequency``: exchange positions (and velocities, with
+    :attr:`shares_velocity`), ``evaluate_velocity``, ``send_input``.
 
     Subclasses implement :meth:`evaluate_velocity`. A round waits at most
     ``exchange_timeout_sec`` (ROS parameter, wall seconds; default 10 control periods).
@@ -65,6 +66,10 @@ class DistributedControlGuidance(Guidance):
     #: set its position and then its world-frame velocity (6,), as a law for double
     #: integrators needs.
     shares_velocity: ClassVar[bool] = False
+    #: What the law's input is, ``velocity`` or ``acceleration``, when it is only one
+    #: of them (None: it follows ``input_topic``); the runner refuses a robot that
+    #: takes the other.
+    computes: ClassVar[str | None] = None
 
     def __init__(
         self,

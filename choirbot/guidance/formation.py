@@ -60,7 +60,7 @@ class FormationControlGuidance(DistributedControlGuidance):
         tolerance_m=0.05,
         hold_s=2.0,
         components=_edge_errors,
-        report=lambda positions, scenario: _report(positions, scenario),
+        report=_report,
         plot_file="edge_errors.png",
     )
 

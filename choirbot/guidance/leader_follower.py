@@ -25,6 +25,7 @@ class LeaderFollowerGuidance(FormationControlGuidance):
     and stops at the last; the followers run the formation law on their edges (the
     leader's included), at the ``weights`` distances (by default the target's)."""
 
+    computes = "velocity"
     waypoints = LawParameter(kind="matrix", columns=2, description="the leader's waypoints, in order (m)")
     leader_gain = LawParameter(0.8, "the leader's position gain (1/s)", positive=True)
     leader_speed = LawParameter(0.15, "the leader's top speed (m/s)", positive=True)

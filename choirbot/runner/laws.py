@@ -63,31 +63,40 @@ def resolve_law(scenario: Scenario) -> Law:
     if scenario.controller is not None:
         controller = _resolve(scenario.controller, scenario, "controller", Controller)
     law = Law(guidance, controller)
-    try:
-        guidance.check_scenario(scenario)
-    except ScenarioError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
-        where = f"{scenario.guidance.cls}.check_scenario"
-        raise ScenarioError(f"{where} failed: {_where_it_failed(exc)}") from None
+    computes, takes = getattr(guidance, "computes", None), scenario.model.input
+    if computes is not None and computes != takes:
+        raise ScenarioError(f"{scenario.guidance.cls}: its input is {computes}, but a {scenario.robot} takes {takes}")
+    _law_code(f"{scenario.guidance.cls}.check_scenario", guidance.check_scenario, scenario)
     _check_convergence(law, scenario)
     return law
 
 
+def _law_code(where: str, function, *args):
+    """Call a law's own code: what it raises becomes an error that names it."""
+    try:
+        return function(*args)
+    except ScenarioError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
+        raise ScenarioError(f"{where} failed: {_where_it_failed(exc)}") from None
+
+
 def _check_convergence(law: Law, scenario: Scenario) -> None:
-    """A law's metric, tried once on the start: a broken one is named now, not mid-run."""
+    """A law's metric and what goes with it (components, report, goal), tried once on
+    the start: a broken one is named now, not at the end of the run."""
     c = law.convergence
     where = f"{scenario.guidance.cls}.convergence"
     if c is None:
         return
     if not isinstance(c, Convergence):
         raise ScenarioError(f"{where} must be a choirbot.guidance.Convergence or None, got {c!r}")
-    try:
-        value = float(c.metric(scenario.initial_positions[:, :2], scenario))
-    except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
-        raise ScenarioError(f"{where}: its metric failed on the start positions: {_where_it_failed(exc)}") from None
+    start = scenario.initial_positions[:, :2]
+    value = float(_law_code(f"{where}.metric, on the start positions,", c.metric, start, scenario))
     if not np.isfinite(value):
         raise ScenarioError(f"{where}: its metric is {value} at the start positions, not a finite number")
+    for name in ("components", "report", "goal"):
+        if getattr(c, name) is not None:
+            _law_code(f"{where}.{name}, on the start positions,", getattr(c, name), start, scenario)
 
 
 def _resolve(spec: NodeSpec, scenario: Scenario, section: str, base: type) -> type:
