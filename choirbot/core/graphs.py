@@ -55,16 +55,7 @@ def complete(n: int) -> np.ndarray:
 
 def is_connected(adjacency: np.ndarray) -> bool:
     """Whether every agent reaches every other, ignoring edge directions."""
-    n = adjacency.shape[0]
-    links = (adjacency + adjacency.T) > 0
-    seen, frontier = {0}, [0]
-    while frontier:
-        k = frontier.pop()
-        for j in np.nonzero(links[k])[0].tolist():
-            if j not in seen:
-                seen.add(j)
-                frontier.append(j)
-    return len(seen) == n
+    return not unreached((adjacency + adjacency.T) > 0, [0])
 
 
 def unreached(adjacency: np.ndarray, sources: list[int]) -> list[int]:

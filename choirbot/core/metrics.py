@@ -22,6 +22,9 @@ class Convergence:
 
     :param name: what it is, in words ("max edge error"): progress lines, plots.
     :param key: its name in ``metrics.json``: ``initial_<key>`` and ``final_<key>``.
+    :param metric: positions (N, 2) and scenario -> m; by default the largest of
+        ``components``.
+    :param tolerance_m: converged under this (m).
     :param components: its parts over the team, for the plot: positions and scenario ->
         (values (K,), labels); the metric is their largest.
     :param report: more entries for ``metrics.json`` from the final positions.
@@ -35,8 +38,8 @@ class Convergence:
 
     name: str
     key: str
-    metric: Metric
-    tolerance_m: float
+    metric: Metric | None = None
+    tolerance_m: float = 0.05
     hold_s: float = 2.0
     components: Callable[[np.ndarray, Any], tuple[np.ndarray, list[str]]] | None = None
     report: Callable[[np.ndarray, Any], dict] | None = None
@@ -45,6 +48,15 @@ class Convergence:
     goal_label: str = "goal"
 
     def __post_init__(self) -> None:
+        if self.metric is None:
+            if self.components is None:
+                raise TypeError("Convergence needs a metric or components (the metric is then their largest)")
+            components = self.components
+
+            def largest(positions: np.ndarray, scenario: Any) -> float:
+                return float(np.max(components(positions, scenario)[0]))
+
+            object.__setattr__(self, "metric", largest)
         taken = ("plot.png", "trajectories.png", "min_distance.png", "commands.png")
         if not self.plot_file.endswith(".png") or "/" in self.plot_file or self.plot_file in taken:
             raise ValueError(f"Convergence.plot_file must be a PNG's name other than {taken}, got {self.plot_file!r}")

@@ -68,9 +68,6 @@ class BearingFormationGuidance(DistributedControlGuidance):
     convergence = Convergence(
         name="max distance to the bearings' positions",
         key="max_bearing_error_m",
-        metric=lambda positions, scenario: float(np.max(_errors(positions, scenario))),
-        tolerance_m=0.05,
-        hold_s=2.0,
         components=lambda positions, scenario: (
             _errors(positions, scenario),
             [f"agent {i}" for i in scenario.followers],

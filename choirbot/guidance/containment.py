@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from choirbot.core.containment import containment_velocity, convex_hull, hull_distances, max_hull_distance
+from choirbot.core.containment import containment_velocity, convex_hull, hull_distances
 from choirbot.core.graphs import unreached
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import LawParameter
@@ -30,9 +30,6 @@ class ContainmentGuidance(DistributedControlGuidance):
     convergence = Convergence(
         name="max distance to the leaders' hull",
         key="max_hull_distance_m",
-        metric=lambda positions, scenario: max_hull_distance(positions, scenario.leaders),
-        tolerance_m=0.05,
-        hold_s=2.0,
         components=lambda positions, scenario: (
             hull_distances(positions, scenario.leaders),
             [f"agent {i}" for i in scenario.followers],

@@ -33,9 +33,6 @@ class LeaderFollowerGuidance(FormationControlGuidance):
     convergence = Convergence(
         name="max distance error, the leader's to its last waypoint included",
         key="max_leader_follower_error_m",
-        metric=lambda positions, scenario: float(np.max(_errors(positions, scenario))),
-        tolerance_m=0.05,
-        hold_s=2.0,
         components=lambda positions, scenario: (
             _errors(positions, scenario),
             [f"{i}-{j}" for i, j in edges(scenario.parameter("weights"))] + ["leader to goal"],
