@@ -63,8 +63,8 @@ def bearing_acceleration(
 
 
 def bearing_laplacian(bearings: np.ndarray) -> np.ndarray:
-    """The (N d) x (N d) bearing Laplacian: block (i, j) is ``-P_ij`` for every edge and
-    block (i, i) the sum of agent i's ``P_ij``."""
+    """The (N d) x (N d) bearing Laplacian: block (i, j) is ``-P_ij`` for every edge (a
+    bearing ``g_ij`` that is not zero) and block (i, i) the sum of agent i's ``P_ij``."""
     n, _, d = bearings.shape
     laplacian = np.zeros((n * d, n * d))
     for i in range(n):
