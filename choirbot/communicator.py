@@ -38,6 +38,10 @@ QOS = QoSProfile(depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 #: is dropped: agents share a clock, so it is an impostor (or a clock far off), and
 #: taken as the newest it would make every true message after it look out of date.
 MAX_ROUND_LEAD_SEC = 5.0
+#: Wall seconds a lockstep round may wait for a neighbour never heard from yet: its
+#: first data come with the last of start-up (discovery, first calls, on a loaded
+#: machine many processes sharing two cores), which may outlast a round's wait.
+FIRST_DATA_TIMEOUT_SEC = 5.0
 
 
 @dataclass
@@ -81,6 +85,8 @@ class Communicator:
         self.max_round_lead: int | None = None
         #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
         self.missing: set[int] = set()
+        #: In-neighbours whose data have arrived at least once.
+        self.heard: set[int] = set()
         self._owner = node
         self._round = -1
         self._latest: dict[int, _Received] = {}
@@ -269,6 +275,7 @@ class Communicator:
             return  # duplicate or out of order
         shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
         self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape))
+        self.heard.add(j)
         if self.on_receive is not None and not self._draining:
             self.on_receive()
 

@@ -51,6 +51,10 @@ LATE_PREFIX = "lockstep late steps: "
 #: Lockstep: wall seconds after which a step's odometry is sent again to robots that
 #: have not answered it.
 RESEND_SEC = 0.25
+#: Lockstep: wall seconds a robot's first command may take before it is counted late:
+#: it comes with the last of its nodes' start-up (see choirbot.communicator's
+#: FIRST_DATA_TIMEOUT_SEC, which this outlasts).
+FIRST_COMMAND_TIMEOUT_SEC = 8.0
 
 # Late joiners get the latest time; as for every topic, PUBLISHER_DEPTH samples kept for retransmission.
 CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
@@ -70,7 +74,8 @@ class Simulator(LeanNode):
     docstring: the robots' nodes must send one command per clock step, so odometry is
     then published every step) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
     later than this is counted late and no longer waited for, until its commands come
-    back; its last command is kept until the watchdog stops it). Each rate must be a
+    back; its last command is kept until the watchdog stops it; a robot's first command
+    may take ``FIRST_COMMAND_TIMEOUT_SEC``). Each rate must be a
     whole multiple of the next.
     """
 
@@ -131,6 +136,7 @@ class Simulator(LeanNode):
         self._waiting_for: set[str] = set()
         self._arrived: set[str] = set()
         self._late: set[str] = set()
+        self._commanded: set[str] = set()  # robots whose commands have come at least once
         self._step_published_at: float | None = None
         self._next_due = 0.0
         self._resent = 0
@@ -242,6 +248,7 @@ class Simulator(LeanNode):
         self._last_cmd_ns[name] = self.sim_time_ns
         if self.lockstep:
             self._arrived.add(name)
+            self._commanded.add(name)
             if name in self._late:
                 self._late.discard(name)
                 self.get_logger().info(f"lockstep: {name}'s commands are back; waiting for it again")
@@ -255,18 +262,21 @@ class Simulator(LeanNode):
             return
         overdue = sorted(self._waiting_for - self._arrived)
         waited = time.monotonic() - self._step_published_at
+        late_after = self._late_after_sec
+        if not set(overdue) <= self._commanded:  # a first command comes with the end of start-up
+            late_after = max(late_after, FIRST_COMMAND_TIMEOUT_SEC)
         if overdue and waited > self._resent * RESEND_SEC + RESEND_SEC:
             # A robot whose nodes missed this step's odometry (discovery still settling
             # at start-up) gets it again; nodes ignore a step they have done.
             self._resent += 1
             for name in overdue:
                 self._publish_odom(name)
-        if overdue and waited > self._late_after_sec:
+        if overdue and waited > late_after:
             for name in overdue:
                 self.late_steps[name] += 1
             self._late.update(overdue)
             self.get_logger().warning(
-                f"lockstep: no {self.model.command_topic} from {overdue} within {self._late_after_sec:g} s (wall) at "
+                f"lockstep: no {self.model.command_topic} from {overdue} within {late_after:g} s (wall) at "
                 f"t = {self.sim_time_ns * 1e-9:.3f} s: counted late, not waited for until they send again"
             )
             self._waiting_for -= set(overdue)

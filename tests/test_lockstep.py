@@ -99,6 +99,20 @@ def test_the_clock_waits_for_every_robot_then_counts_the_late_one(lockstep_world
     spin_until(executor, lambda: "b" not in sim._late, 2.0, "b waited for again")
 
 
+def test_a_robot_not_yet_heard_from_is_not_late_after_one_timeout(lockstep_world, executor):
+    """Its first command comes with the end of its nodes' start-up, which on a loaded
+    machine outlasts a step's wait: it gets FIRST_COMMAND_TIMEOUT_SEC (8 s) instead."""
+    sim, odoms, pubs = lockstep_world
+    spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
+    command(pubs["a"], 0.1)  # b says nothing yet
+    started = time.monotonic()
+    spin_until(executor, lambda: time.monotonic() - started > 2.0, 5.0, "two lockstep timeouts")
+    assert sim.sim_time_ns == 0 and not sim.late_steps  # still waiting for b
+    command(pubs["b"], 0.1)
+    spin_until(executor, lambda: sim.sim_time_ns == 10**7, 5.0, "step 1, once b is in")
+    assert not sim.late_steps
+
+
 @pytest.mark.parametrize("lockstep_world", [{"pause_at_sec": 0.02}], indirect=True)
 def test_the_simulator_pauses_at_the_step_asked_for(lockstep_world, executor):
     """Fault injection relies on it: the step at ``pause_at_sec`` is published, then

@@ -19,7 +19,7 @@ import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
-from choirbot.communicator import MAX_ROUND_LEAD_SEC
+from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, MAX_ROUND_LEAD_SEC
 from choirbot.core.graphs import active_in_neighbors
 from choirbot.core.metrics import Convergence
 from choirbot.errors import ParameterError
@@ -159,7 +159,13 @@ class DistributedControlGuidance(Guidance):
             self._act(data)
 
     def _check_timeout(self) -> None:
-        if self._open_since is not None and time.monotonic() - self._open_since > self.communicator.timeout_sec:
+        """Lockstep: close the open round once its wait has run out (longer while a
+        neighbour has never been heard: see ``FIRST_DATA_TIMEOUT_SEC``)."""
+        if self._open_since is None:
+            return
+        unheard = not set(self.in_neighbors) <= self.communicator.heard
+        limit = max(self.communicator.timeout_sec, FIRST_DATA_TIMEOUT_SEC) if unheard else self.communicator.timeout_sec
+        if time.monotonic() - self._open_since > limit:
             self._collect(final=True)
 
     def shared_state(self) -> np.ndarray:
