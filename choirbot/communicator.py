@@ -41,7 +41,7 @@ MAX_ROUND_LEAD_SEC = 5.0
 #: Wall seconds a lockstep round may wait for a neighbour never heard from yet: its
 #: first data come with the last of start-up (discovery, first calls, on a loaded
 #: machine many processes sharing two cores), which may outlast a round's wait.
-FIRST_DATA_TIMEOUT_SEC = 5.0
+FIRST_DATA_TIMEOUT_SEC = 10.0
 
 
 @dataclass

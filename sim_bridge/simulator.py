@@ -54,7 +54,7 @@ RESEND_SEC = 0.25
 #: Lockstep: wall seconds a robot's first command may take before it is counted late:
 #: it comes with the last of its nodes' start-up (see choirbot.communicator's
 #: FIRST_DATA_TIMEOUT_SEC, which this outlasts).
-FIRST_COMMAND_TIMEOUT_SEC = 8.0
+FIRST_COMMAND_TIMEOUT_SEC = 12.0
 
 # Late joiners get the latest time; as for every topic, PUBLISHER_DEPTH samples kept for retransmission.
 CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)

@@ -101,7 +101,7 @@ def test_the_clock_waits_for_every_robot_then_counts_the_late_one(lockstep_world
 
 def test_a_robot_not_yet_heard_from_is_not_late_after_one_timeout(lockstep_world, executor):
     """Its first command comes with the end of its nodes' start-up, which on a loaded
-    machine outlasts a step's wait: it gets FIRST_COMMAND_TIMEOUT_SEC (8 s) instead."""
+    machine outlasts a step's wait: it gets FIRST_COMMAND_TIMEOUT_SEC (12 s) instead."""
     sim, odoms, pubs = lockstep_world
     spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
     command(pubs["a"], 0.1)  # b says nothing yet
