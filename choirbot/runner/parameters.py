@@ -24,10 +24,12 @@ PHYSICS_RATE_HZ = 200.0
 #: Wall seconds an agent waits for a neighbour's round before it holds, and (longer)
 #: the simulator for a robot's command before it counts the robot late. Generous:
 #: under lockstep sim time stands still meanwhile, and on a loaded machine a round can
-#: take a while (seen over 1 s: 8 processes beside two busy loops on a slow 2-core
-#: machine); a lost neighbour costs it once, not every round.
-EXCHANGE_TIMEOUT_SEC = 5.0
-LOCKSTEP_TIMEOUT_SEC = 8.0
+#: take a while; a lost neighbour costs it once, not every round. (Seen too short for
+#: 8 processes beside two busy loops on a slow 2-core machine; longer ones there made
+#: a killed agent cost the simulator's wait and then its neighbours', over the
+#: runner's 15 s stall bound: see docs/speed.md.)
+EXCHANGE_TIMEOUT_SEC = 1.0
+LOCKSTEP_TIMEOUT_SEC = 2.0
 
 
 def node_parameters(
