@@ -266,3 +266,10 @@ def test_given_bearings_must_be_planar_unit_opposite_and_on_edges_only(tmp_path)
             resolve_law(bearing_scenario(tmp_path, bearings))
     with pytest.raises(ScenarioError, match=r"bearings must hold, per agent, N = 4 rows"):
         resolve_law(bearing_scenario(tmp_path, good[:, :3]))
+
+
+def test_the_bearing_law_refuses_a_directed_graph(tmp_path):
+    doc = (SCENARIOS / "bearing_formation.yaml").read_text().replace("- [0, 1, 0, 1]", "- [0, 0, 0, 1]", 1)
+    (tmp_path / "directed.yaml").write_text(doc)
+    with pytest.raises(ScenarioError, match=r"\(the bearing law needs an undirected graph\): adjacency\[0\]\[1\] = 0"):
+        resolve_law(load_scenario(tmp_path / "directed.yaml"))

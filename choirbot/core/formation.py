@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from choirbot.core.graphs import edges
+from choirbot.core.graphs import edges, validate_undirected
 from choirbot.errors import ScenarioError
 
 
@@ -98,12 +98,7 @@ def validate_distances(adjacency: np.ndarray, distances: np.ndarray) -> None:
         raise ScenarioError(
             f"weights (desired distances) must have the adjacency's shape {adjacency.shape}, got {distances.shape}"
         )
-    if not np.array_equal(adjacency, adjacency.T):
-        i, j = np.argwhere(adjacency != adjacency.T)[0]
-        raise ScenarioError(
-            f"adjacency must be symmetric (the formation law needs an undirected graph): "
-            f"adjacency[{i}][{j}] = {adjacency[i, j]} but adjacency[{j}][{i}] = {adjacency[j, i]}"
-        )
+    validate_undirected(adjacency, "formation law")
     for i in range(len(adjacency)):
         if not np.any(adjacency[i]):
             raise ScenarioError(f"agent {i} has no neighbour in the graph: it could never move in formation")

@@ -127,6 +127,17 @@ def validate_adjacency(adjacency: np.ndarray) -> None:
         raise ScenarioError(f"adjacency[{i}][{i}] must be 0: an agent is not its own neighbour")
 
 
+def validate_undirected(adjacency: np.ndarray, law: str) -> None:
+    """:raises ScenarioError: unless the graph is undirected (a symmetric adjacency), as
+    ``law`` needs it, naming the first entry without its twin."""
+    if not np.array_equal(adjacency, adjacency.T):
+        i, j = np.argwhere(adjacency != adjacency.T)[0]
+        raise ScenarioError(
+            f"adjacency must be symmetric (the {law} needs an undirected graph): "
+            f"adjacency[{i}][{j}] = {adjacency[i, j]} but adjacency[{j}][{i}] = {adjacency[j, i]}"
+        )
+
+
 def edge_draws(agent_id: int, n: int, round_number: int, seed: int) -> np.ndarray:
     """One agent's draws for one round, one uniform number per agent id: the same
     numbers wherever and whenever they are computed, so runs repeat exactly."""

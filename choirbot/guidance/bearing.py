@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from choirbot.core.bearing import bearing_acceleration, bearing_errors, bearing_goal, desired_bearings
-from choirbot.core.graphs import edge_path
+from choirbot.core.graphs import edge_path, validate_undirected
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import LawParameter
 from choirbot.errors import ScenarioError
@@ -90,6 +90,5 @@ class BearingFormationGuidance(DistributedControlGuidance):
         positions are fixed), and bearings that fix every follower."""
         if not scenario.leaders:
             raise ScenarioError("leaders is empty: the bearing formation needs leaders to fix its scale and place")
-        if not np.array_equal(scenario.adjacency, scenario.adjacency.T):
-            raise ScenarioError("the bearing law needs an undirected graph: adjacency must be symmetric")
+        validate_undirected(scenario.adjacency, "bearing law")
         _placed(scenario.initial_positions, scenario)

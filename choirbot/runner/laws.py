@@ -63,7 +63,7 @@ def resolve_law(scenario: Scenario) -> Law:
     if scenario.controller is not None:
         controller = _resolve(scenario.controller, scenario, "controller", Controller)
     law = Law(guidance, controller)
-    computes, takes = getattr(guidance, "computes", None), scenario.model.input
+    computes, takes = guidance.computes, scenario.model.input
     if computes is not None and computes != takes:
         raise ScenarioError(f"{scenario.guidance.cls}: its input is {computes}, but a {scenario.robot} takes {takes}")
     _law_code(f"{scenario.guidance.cls}.check_scenario", guidance.check_scenario, scenario)
