@@ -42,7 +42,7 @@ setup(
         "mcap",
     ],
     # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags
-    extras_require={"test": ["pytest", "ruff", "mcap-ros2-support"]},
+    extras_require={"test": ["pytest", "ruff", "mcap-ros2-support", "quadprog"]},
     entry_points={
         "console_scripts": [
             "choirbot_formationcontrol_guidance = choirbot_examples.formationcontrol.guidance:main",

@@ -20,11 +20,14 @@ set(ENV{AMENT_PREFIX_PATH} "${_ament_prefix_env}")
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/NeighborData.msg"
+  "msg/SensedRobots.msg"
   "srv/SpawnRobot.srv"
-  DEPENDENCIES builtin_interfaces
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 
 # The wheels' exported Python typesupport targets carry the include directories of the

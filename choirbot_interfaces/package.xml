@@ -3,7 +3,7 @@
 <package format="3">
   <name>choirbot_interfaces</name>
   <version>0.1.0</version>
-  <description>Messages and services of the choirbot toolbox: neighbour exchange data and the simulator's spawn service.</description>
+  <description>Messages and services of the choirbot toolbox: neighbour exchange data, sensed robots and the simulator's spawn service.</description>
   <maintainer email="choirbot@example.org">choirbot developers</maintainer>
   <license>GPL-3.0-only</license>
 
@@ -11,6 +11,8 @@
   <buildtool_depend>rosidl_default_generators</buildtool_depend>
 
   <depend>builtin_interfaces</depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
   <depend>service_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
