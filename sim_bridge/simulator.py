@@ -6,8 +6,12 @@ its command topic, by the ``robot`` model (:data:`choirbot.core.robots.ROBOTS`):
 ``/<ns>/cmd_vel`` (geometry_msgs/Twist) for a TurtleBot3, ``/<ns>/velocity`` or
 ``/<ns>/acceleration`` (geometry_msgs/Vector3, world frame) for a single or double
 integrator (whose odometry has yaw 0, so its twist is in the world frame too).
-Publishes ``/clock``; offers ``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and
-Gazebo's ``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty).
+With ``sensing_range_m`` set, also publishes ``/<ns>/sensed_robots``
+(choirbot_interfaces/SensedRobots: the other robots within that range, a range
+sensor's view, with each odometry message). Publishes ``/clock``; offers
+``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and Gazebo's
+``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty). Counts the steps at
+which robots touch (pybullet's contacts) and logs them at shutdown.
 
 The sim clock it publishes is what every other node runs on. Free-running (the
 default, like Gazebo) it steps on a steady wall-clock timer, ``real_time_factor`` sim
@@ -25,9 +29,11 @@ import time
 from collections import Counter
 from typing import Any
 
+import numpy as np
 from builtin_interfaces.msg import Time
+from choirbot_interfaces.msg import SensedRobots
 from choirbot_interfaces.srv import SpawnRobot
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import Pose, Twist, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
@@ -37,16 +43,20 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Empty
 
 from choirbot.core.robots import ROBOTS
+from choirbot.core.safety import sensed_within
 from choirbot.errors import ParameterError
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, require_positive
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
-from .world import WORLDS
+from .world import WORLDS, RobotState
 
 #: How the simulator reports, at shutdown, the lockstep steps each robot was late for.
 LATE_PREFIX = "lockstep late steps: "
+#: ... and the robots' contacts: clock steps with any contact, pairs in contact summed
+#: over steps, and distinct pairs that ever touched.
+CONTACTS_PREFIX = "contacts: "
 
 #: Lockstep: wall seconds after which a step's odometry is sent again to robots that
 #: have not answered it.
@@ -70,7 +80,8 @@ class Simulator(LeanNode):
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
     (false: start stepping at once), ``pause_at_sec`` (pause once sim time reaches it;
     negative, the default: never), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
-    a command stops a robot, whatever its command topic), ``lockstep`` (false; see the module
+    a command stops a robot, whatever its command topic), ``sensing_range_m`` (0, off:
+    see the module docstring), ``lockstep`` (false; see the module
     docstring: the robots' nodes must send one command per clock step, so odometry is
     then published every step) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
     later than this is counted late and no longer waited for, until its commands come
@@ -112,6 +123,12 @@ class Simulator(LeanNode):
             declare(self, "cmd_vel_timeout_sec", 0.5, "stop a robot whose cmd_vel stops for this long (sim s)"),
         )
         self._watchdog_ns = round(timeout * 1e9)
+        self.sensing_range: float = declare(self, "sensing_range_m", 0.0, "sensed_robots within this (m); 0: off")
+        if not (math.isfinite(self.sensing_range) and self.sensing_range >= 0):
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'sensing_range_m' must be 0 (off) or a positive "
+                f"range in metres, got {self.sensing_range}"
+            )
         self._substeps = self._ratio(rates, "physics_rate_hz", "clock_rate_hz")
         self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
@@ -143,6 +160,9 @@ class Simulator(LeanNode):
         self._wall_per_tick = self._tick_ns * 1e-9 / rtf if rtf > 0 else 0.0
         self.late_steps: Counter[str] = Counter()
         self._odom_pubs: dict[str, Any] = {}
+        self._sensed_pubs: dict[str, Any] = {}
+        self.contacts = {"steps": 0, "pair_steps": 0}
+        self._touched: set[tuple[str, str]] = set()
         self._last_cmd_ns: dict[str, int] = {}
         self.watchdog_stops = 0
         self.published: Counter[str] = Counter()
@@ -183,6 +203,7 @@ class Simulator(LeanNode):
         )
         if self.lockstep:
             log_counts(self, LATE_PREFIX, self.late_steps)
+        log_counts(self, CONTACTS_PREFIX, {**self.contacts, "pairs": len(self._touched)})
         log_published(self, self.published)
         self.world.close()
         super().destroy_node()
@@ -205,6 +226,10 @@ class Simulator(LeanNode):
         self._odom_pubs[name] = self.create_publisher(
             Odometry, f"/{name}/odom", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
+        if self.sensing_range > 0:
+            self._sensed_pubs[name] = self.create_publisher(
+                SensedRobots, f"/{name}/sensed_robots", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
+            )
         topic = f"/{name}/{self.model.command_topic}"
         if self.model.unicycle:
             on_twist = lambda msg, name=name: self._on_command(name, msg.linear.x, msg.angular.z)  # noqa: E731
@@ -269,8 +294,7 @@ class Simulator(LeanNode):
             # A robot whose nodes missed this step's odometry (discovery still settling
             # at start-up) gets it again; nodes ignore a step they have done.
             self._resent += 1
-            for name in overdue:
-                self._publish_odom(name)
+            self._publish_robots(overdue)
         if overdue and waited > late_after:
             for name in overdue:
                 self.late_steps[name] += 1
@@ -296,8 +320,7 @@ class Simulator(LeanNode):
     def _publish_step(self) -> None:
         """Lockstep: the current step's /clock and odometry, then wait for the commands."""
         self._publish_clock()
-        for name in self._odom_pubs:
-            self._publish_odom(name)
+        self._publish_robots(list(self._odom_pubs))
         self._arrived.clear()
         self._resent = 0
         self._waiting_for = set(self._odom_pubs) - self._late
@@ -316,6 +339,7 @@ class Simulator(LeanNode):
             return
         self._watchdog()
         self.world.step(self._substeps)
+        self._count_contacts()
         self.sim_time_ns += self._tick_ns
         self._ticks += 1
         if self.lockstep:
@@ -323,9 +347,20 @@ class Simulator(LeanNode):
             return
         self._publish_clock()
         if self._ticks % self._odom_every == 0:
-            for name in self._odom_pubs:
-                self._publish_odom(name)
+            self._publish_robots(list(self._odom_pubs))
         self._pause_if_due()
+
+    def _count_contacts(self) -> None:
+        touching = self.world.touching()
+        if touching:
+            self.contacts["steps"] += 1
+            self.contacts["pair_steps"] += len(touching)
+            new = set(touching) - self._touched
+            if new:
+                self._touched |= new
+                self.get_logger().warning(
+                    f"contact at t = {self.sim_time_ns * 1e-9:.2f} s: {', '.join(f'{a}-{b}' for a, b in sorted(new))}"
+                )
 
     def _watchdog(self) -> None:
         """Stop robots whose commands stopped arriving, as the TurtleBot3 firmware does."""
@@ -343,8 +378,19 @@ class Simulator(LeanNode):
     def _publish_clock(self) -> None:
         publish_counted(self._clock_pub, ClockMsg(clock=self._stamp()), self.published)
 
-    def _publish_odom(self, name: str) -> None:
-        s = self.world.state(name)
+    def _publish_robots(self, names: list[str]) -> None:
+        """Odometry (and, with sensing, sensed robots) of ``names`` at the current step."""
+        states = {name: self.world.state(name) for name in self._odom_pubs}
+        for name in names:
+            self._publish_odom(name, states[name])
+        if self._sensed_pubs and names:
+            everyone = list(states)
+            xy = np.array([(states[n].x, states[n].y) for n in everyone])
+            for name in names:
+                self._publish_sensed(name, states, [everyone[k] for k in sensed_within(xy, everyone.index(name),
+                                                                                       self.sensing_range)])
+
+    def _publish_odom(self, name: str, s: RobotState) -> None:
         msg = Odometry()
         msg.header.stamp = self._stamp()
         msg.header.frame_id = "odom"
@@ -354,6 +400,20 @@ class Simulator(LeanNode):
         msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = s.v, s.vy, s.w
         publish_counted(self._odom_pubs[name], msg, self.published)
 
+    def _publish_sensed(self, name: str, states: dict[str, RobotState], sensed: list[str]) -> None:
+        """What ``name``'s range sensor sees: each robot in range, pose and world velocity."""
+        msg = SensedRobots(range=self.sensing_range, names=sensed)
+        msg.header.stamp = self._stamp()
+        msg.header.frame_id = "odom"
+        for other in sensed:
+            s = states[other]
+            pose = Pose()
+            pose.position.x, pose.position.y = s.x, s.y
+            pose.orientation.z, pose.orientation.w = math.sin(s.yaw / 2), math.cos(s.yaw / 2)
+            c, sn = math.cos(s.yaw), math.sin(s.yaw)
+            msg.poses.append(pose)
+            msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy))
+        publish_counted(self._sensed_pubs[name], msg, self.published)
 
 def main(args: list[str] | None = None) -> int:
     return run_nodes([Simulator], args)

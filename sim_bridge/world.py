@@ -83,6 +83,10 @@ class World:
         if name in self._commands:
             raise ValueError(f"a robot named {name!r} already exists")
 
+    def touching(self) -> list[tuple[str, str]]:
+        """Pairs of robots in contact now (as pybullet finds them)."""
+        raise NotImplementedError
+
     def stop(self, name: str) -> bool:
         """Command the robot to stop (the watchdog); whether that changed anything."""
         if self._commands[name] == (0.0, 0.0):
@@ -101,6 +105,7 @@ class DiffDriveWorld(World):
     def __init__(self, physics_dt_sec: float = 1 / 200, limits: UnicycleLimits = BURGER) -> None:
         super().__init__(physics_dt_sec, limits)
         self._robots: dict[str, _Robot] = {}
+        self._names_by_body: dict[int, str] = {}
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
         pb.setTimeStep(physics_dt_sec, physicsClientId=self._client)
         # 20 solver iterations instead of 50: wheel speeds still track commands within
@@ -128,7 +133,17 @@ class DiffDriveWorld(World):
             pb.changeDynamics(body, link, lateralFriction=1.0, physicsClientId=self._client)
         pb.changeDynamics(body, joints["caster_back_joint"], lateralFriction=0.0, physicsClientId=self._client)
         self._robots[name] = _Robot(body, left, right)
+        self._names_by_body[body] = name
         self.set_command(name, 0.0, 0.0)
+
+    def touching(self) -> list[tuple[str, str]]:
+        """Pairs of robots with contact points after the last physics step."""
+        pairs = set()
+        for contact in pb.getContactPoints(physicsClientId=self._client):
+            a, b = self._names_by_body.get(contact[1]), self._names_by_body.get(contact[2])
+            if a is not None and b is not None and a != b:
+                pairs.add((min(a, b), max(a, b)))
+        return sorted(pairs)
 
     def set_command(self, name: str, v: float, w: float) -> tuple[float, float]:
         """Drive a robot at (v m/s, w rad/s), clamped to the limits; returns what is applied."""
@@ -208,15 +223,24 @@ class KinematicWorld(World):
         return RobotState(float(x), float(y), float(yaw), v, w)
 
     def touching(self) -> list[tuple[str, str]]:
-        """Pairs of robots whose footprints overlap (pybullet's closest points; static
-        bodies get no contact points)."""
+        """Pairs of robots whose footprints overlap: pybullet's closest points (static
+        bodies get no contact points) for the pairs whose centres are close enough."""
         names = self.names
+        xy = np.array([self._poses[n][:2] for n in names])
         return [
             (a, b)
-            for k, a in enumerate(names)
-            for b in names[k + 1 :]
+            for a, b in _close_pairs(names, xy, 2 * BURGER_FOOTPRINT_RADIUS_M + 1e-3)
             if pb.getClosestPoints(self._bodies[a], self._bodies[b], 0.0, physicsClientId=self._client)
         ]
+
+
+def _close_pairs(names: list[str], xy: np.ndarray, distance: float) -> list[tuple[str, str]]:
+    """Pairs of names whose points are closer than ``distance``."""
+    if len(names) < 2:
+        return []
+    gaps = np.linalg.norm(xy[:, None] - xy[None], axis=2)
+    i, j = np.nonzero(np.triu(gaps < distance, k=1))
+    return [(names[a], names[b]) for a, b in zip(i, j, strict=True)]
 
 
 class IntegratorWorld:
@@ -304,6 +328,10 @@ class IntegratorWorld:
         k = self._index[name]
         (x, y), (vx, vy) = self._position[k], self._velocity[k]
         return RobotState(float(x), float(y), 0.0, float(vx), 0.0, float(vy))
+
+    def touching(self) -> list[tuple[str, str]]:
+        """Pairs of robots whose footprints (discs) overlap."""
+        return _close_pairs(self.names, self._position, 2 * self.model.footprint_radius)
 
     def close(self) -> None:
         """Nothing to release (the other worlds hold a pybullet client)."""

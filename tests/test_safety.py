@@ -185,7 +185,8 @@ def test_single_integrators_swapping_deadlock_without_the_rule_and_pass_with_it(
                 nominal *= min(1.0, speed / np.linalg.norm(nominal))
                 others = np.delete(x, i, 0)
                 result = single_integrator_filter(nominal, x[i], others, safety_distance=D, limit=speed)
-                if rule and rules[i].update(dt, float(np.linalg.norm(nominal)), result):
+                let_through = float(np.linalg.norm(result.u))
+                if rule and rules[i].update(dt, float(np.linalg.norm(nominal)), let_through, result.changed):
                     result = single_integrator_filter(keep_right(nominal), x[i], others, safety_distance=D, limit=speed)
                 u[i] = result.u
             x = x + dt * u
@@ -212,7 +213,8 @@ def test_unicycles_swapping_with_the_rule_reach_their_goals_apart():
             v, w = si_to_uni(nominal_v, poses[i, 2:3])[0]
             others = np.delete(poses, i, 0)
             result = unicycle_filter(v, w, poses[i], others, safety_distance=D, limits=BURGER)
-            if rules[i].update(dt, float(np.linalg.norm(nominal_v)), result):
+            speeds = np.hypot([v, result.u[0]], [0.05 * w, 0.05 * result.u[1]])  # the projection point's
+            if rules[i].update(dt, speeds[0], speeds[1], result.changed):
                 v, w = unicycle_keep_right(v, w, poses[i, 2])
                 result = unicycle_filter(v, w, poses[i], others, safety_distance=D, limits=BURGER)
             commands[i] = result.u
@@ -248,10 +250,10 @@ def test_keep_right_turns_clockwise_and_the_rule_engages_then_releases():
         single_integrator_filter(np.array([0.2, 0.0]), np.zeros(2), np.array([[D, 0.0]]), safety_distance=D),
     )
     assert blocked.changed and np.linalg.norm(blocked.u) < 0.01
-    assert not any(rule.update(0.1, 0.2, blocked) for _ in range(4))
-    assert rule.update(0.1, 0.2, blocked) and rule.episodes == 1
-    free = single_integrator_filter(np.array([0.2, 0.0]), np.zeros(2), np.zeros((0, 2)), safety_distance=D)
-    assert not rule.update(0.1, 0.2, free) and rule.episodes == 1
+    speed = float(np.linalg.norm(blocked.u))
+    assert not any(rule.update(0.1, 0.2, speed, True) for _ in range(4))
+    assert rule.update(0.1, 0.2, speed, True) and rule.episodes == 1
+    assert not rule.update(0.1, 0.2, 0.2, False) and rule.episodes == 1  # the way is free: released
 
 
 @pytest.mark.parametrize("u", [np.array([np.nan, 0.0]), np.array([0.0, np.inf])])

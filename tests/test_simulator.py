@@ -151,6 +151,26 @@ def test_kinematic_world_reports_overlapping_robots():
     world.close()
 
 
+@pytest.mark.parametrize(("mode", "steps"), [("dynamic", 500), ("integrator", 250)])
+def test_every_world_reports_robots_in_contact(mode, steps):
+    """Two robots driven into each other: the wheeled world's pybullet contacts (and
+    the integrators' overlapping discs) name the pair."""
+    from choirbot.core.robots import ROBOTS
+    from sim_bridge.world import WORLDS
+
+    model = ROBOTS["turtlebot3_burger" if mode == "dynamic" else "single_integrator"]
+    world = WORLDS[mode](1 / 200, model)
+    world.add_robot("a", 0.0, 0.0, 0.0)
+    world.add_robot("b", 0.6, 0.0, np.pi)
+    world.step()
+    assert world.touching() == []
+    world.set_command("a", 0.2, 0.0)
+    world.set_command("b", 0.2 if mode == "dynamic" else -0.2, 0.0)  # forwards, or in the world frame
+    world.step(steps)  # wheels then push against each other; points overlap, not yet through
+    assert world.touching() == [("a", "b")]
+    world.close()
+
+
 def test_unknown_mode_is_named(context):
     from choirbot.errors import ParameterError
 

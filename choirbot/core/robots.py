@@ -11,6 +11,11 @@ from dataclasses import dataclass
 
 from choirbot.core.unicycle import BURGER, BURGER_FOOTPRINT_RADIUS_M
 
+#: With a safety filter (:mod:`choirbot.safety`) the node that commands a robot publishes
+#: its command on the command topic plus this (``cmd_vel_des``, ``velocity_des``...),
+#: and the filter publishes the command itself.
+NOMINAL_SUFFIX = "_des"
+
 
 @dataclass(frozen=True)
 class RobotModel:

@@ -272,11 +272,11 @@ class DeadlockRule:
     engaged: bool = False
     episodes: int = 0
 
-    def update(self, dt: float, nominal_speed: float, filtered: Filtered) -> bool:
-        """Account one step of ``dt`` s whose nominal input has ``nominal_speed`` and
-        filters to ``filtered``; return whether the rule applies at this step."""
-        speed = float(np.hypot(*filtered.u[:2]))
-        if not filtered.changed:
+    def update(self, dt: float, nominal_speed: float, speed: float, changed: bool) -> bool:
+        """Account one step of ``dt`` s whose nominal input asks for ``nominal_speed``
+        and the filter (which ``changed`` it, or not) lets through ``speed``; return
+        whether the rule applies at this step."""
+        if not changed:
             self.blocked_s, self.engaged = 0.0, False
         elif nominal_speed > self.min_speed and speed < self.slow_fraction * nominal_speed:
             self.blocked_s += dt

@@ -44,6 +44,39 @@ class NodeSpec:
 
 
 @dataclass
+class SafetySpec:
+    """``safety:``: each robot's safety filter (:mod:`choirbot.safety`): the distance it
+    keeps (m, centre to centre), its barrier gain (None: the model's default, see
+    :mod:`choirbot.core.safety`), and the range of the sensor it sees others with (m)."""
+
+    distance_m: float
+    gain: float | None = None
+    sensing_radius_m: float = 1.0
+
+    def validate(self, footprint_radius: float) -> None:
+        for name in ("distance_m", "sensing_radius_m") + (("gain",) if self.gain is not None else ()):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
+                raise ScenarioError(f"safety.{name} must be a positive number, got {value!r}")
+        if self.distance_m < 2 * footprint_radius:
+            raise ScenarioError(
+                f"safety.distance_m ({self.distance_m:g} m) is less than two footprint radii "
+                f"({2 * footprint_radius:g} m): robots that far apart touch"
+            )
+        if self.sensing_radius_m <= self.distance_m:
+            raise ScenarioError(
+                f"safety.sensing_radius_m ({self.sensing_radius_m:g} m) must exceed safety.distance_m "
+                f"({self.distance_m:g} m): a robot must sense the others before they are too close"
+            )
+
+
+def default_safety(footprint_radius: float) -> SafetySpec:
+    """The safety filter a scenario gets with ``safety: on`` (or ``--safety on``):
+    three footprint radii apart, Robotarium's gain, a 1 m sensor."""
+    return SafetySpec(distance_m=round(3 * footprint_radius, 3))
+
+
+@dataclass
 class Scenario:
     """Everything a run needs to know before it starts.
 
@@ -70,6 +103,7 @@ class Scenario:
     edge_probability: float = 1.0
     edge_seed: int = 0
     leaders: list[int] = field(default_factory=list)
+    safety: SafetySpec | None = None
     tolerance_m: float | None = None
     hold_s: float | None = None
     duration_s: float = 120.0
@@ -154,6 +188,8 @@ class Scenario:
         if not 0 < self.edge_probability <= 1:
             raise ScenarioError(f"graph.time_varying.p must be in (0, 1], got {self.edge_probability}")
         self._validate_leaders()
+        if self.safety is not None:
+            self.safety.validate(radius)
         for name in TIMES:
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value <= 0):
@@ -254,6 +290,8 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
         doc["graph"]["time_varying"] = {"p": scenario.edge_probability, "seed": scenario.edge_seed}
     if scenario.leaders:
         doc["leaders"] = list(scenario.leaders)
+    if scenario.safety is not None:
+        doc["safety"] = {k: v for k, v in vars(scenario.safety).items() if v is not None}
     doc["initial"] = {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()}
     g = scenario.guidance
     doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
@@ -295,8 +333,8 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
         raise ScenarioError(f"{path}: {exc}") from None
 
 
-FIELDS = {"name", "robot", "simulator_mode", "N", "target", "graph", "leaders", "initial", "guidance", "controller",
-          "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
+FIELDS = {"name", "robot", "simulator_mode", "N", "target", "graph", "leaders", "safety", "initial", "guidance",
+          "controller", "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
 
 
 def scenario_from_dict(
@@ -337,6 +375,7 @@ def scenario_from_dict(
         controller=_controller(doc.get("controller"), robot),
         edge_probability=probability,
         edge_seed=edge_seed,
+        safety=_safety(doc.get("safety", "off"), robot),
         folder=folder,
         **extra,
     )
@@ -521,6 +560,19 @@ def _initial(
         seed = _count("initial.perturbation.seed", p.get("seed", 1)) if seed is None else seed
         np.random.seed(seed)  # the seed launch file's global-RNG semantics, reproduced exactly
         return target + np.random.uniform(-amplitude, amplitude, (n, 3)), yaws
+
+
+def _safety(spec: Any, robot: str) -> SafetySpec | None:
+    """``safety``: ``off`` (the default), ``on`` (:func:`default_safety`), or a mapping
+    of :class:`SafetySpec`'s fields (the others default as with ``on``)."""
+    if spec in ("off", False):
+        return None
+    radius = ROBOTS[robot].footprint_radius if robot in ROBOTS else 0.1
+    if spec in ("on", True):
+        return default_safety(radius)
+    fields = {"distance_m", "gain", "sensing_radius_m"}
+    _keys("safety", spec, fields)
+    return SafetySpec(**{**vars(default_safety(radius)), **spec})
 
 
 def _guidance(spec: dict) -> NodeSpec:

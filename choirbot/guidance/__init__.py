@@ -10,6 +10,7 @@ from choirbot.guidance.bearing import BearingFormationGuidance
 from choirbot.guidance.containment import ContainmentGuidance
 from choirbot.guidance.distributed_control import DistributedControlGuidance
 from choirbot.guidance.formation import FormationControlGuidance
+from choirbot.guidance.go_to_goal import GoToGoalGuidance
 from choirbot.guidance.guidance import Guidance
 from choirbot.guidance.leader_follower import LeaderFollowerGuidance
 
@@ -19,6 +20,7 @@ __all__ = [
     "Convergence",
     "DistributedControlGuidance",
     "FormationControlGuidance",
+    "GoToGoalGuidance",
     "Guidance",
     "LawParameter",
     "LeaderFollowerGuidance",

@@ -2,11 +2,12 @@
 
     choirbot_agent --scenario FILE --id 3 [--id 4 ...] [--ros-args ...]
 
-builds each agent's guidance (and controller, if its robot needs one) from the
+builds each agent's guidance (and controller, if its robot needs one, and safety
+filter, if the scenario asks for one) from the
 classes and parameters the scenario names, computed as the orchestrator computes them
 (:mod:`choirbot.runner.parameters`), and spins them all in one executor, in lockstep.
 The orchestrator starts its agents this way in every layout: ``--node guidance`` (or
-``controller``) starts only that node of each agent (the ``per-node`` layout);
+``controller``, ``safety``) starts only that node of each agent (the ``per-node`` layout);
 ``--with-simulator`` also hosts the simulator in this process (the ``single``
 layout), and ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
 (the orchestrator's ``--kill-agent`` in that layout). A ``--params-file`` among the
@@ -26,9 +27,9 @@ from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.ros.spin import NodeFactory, run_nodes
 from choirbot.runner.laws import resolve_law
-from choirbot.runner.parameters import node_parameters
+from choirbot.runner.parameters import node_parameters, remappings
 
-ROLES = ("guidance", "controller")
+ROLES = ("guidance", "controller", "safety")
 
 
 def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]:
@@ -47,19 +48,26 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
 
         nodes.append(Simulator)
     doomed: list[int] = []
-    classes = {"guidance": partial(law.guidance, scenario.rate_hz), "controller": law.controller}
+    classes = {"guidance": partial(law.guidance, scenario.rate_hz), "controller": law.controller, "safety": None}
+    if scenario.safety is not None:
+        from choirbot.safety import SafetyFilter
+
+        classes["safety"] = SafetyFilter
+    remaps = remappings(scenario, law)
     for i in args.id:
         if not 0 <= i < scenario.n:
             raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")
         ns = scenario.namespaces[i]
         for role in ROLES if args.node is None else (args.node,):
             if classes[role] is None:
-                continue  # a robot that takes the guidance's input itself
+                continue  # a robot that takes the guidance's input itself, or no safety filter
             overrides = [Parameter(k, value=v) for k, v in params[f"/{ns}/{role}"].items()]
             if i == args.doomed_agent:
                 doomed.append(len(nodes))
+            rules = [arg for rule in remaps.get(role, []) for arg in ("-r", rule)]
             nodes.append(partial(classes[role], pos_handler="pubsub", pos_topic="odom", namespace=ns,
-                                 parameter_overrides=overrides))  # fmt: skip
+                                 parameter_overrides=overrides,
+                                 cli_args=["--ros-args", *rules] if rules else None))  # fmt: skip
     if not nodes:
         raise ChoirbotError(f"nothing to start: a {scenario.robot} has no {args.node}")
     return nodes, doomed

@@ -31,7 +31,15 @@ from pathlib import Path
 
 from choirbot.cli import ROS_ENV_FILE
 from choirbot.core.metrics import ConvergenceWatch, held_since, min_pairwise_distance, summarize
-from choirbot.core.scenario import SIMULATOR_MODES, Scenario, load_scenario, save_scenario, team_scenario
+from choirbot.core.robots import NOMINAL_SUFFIX
+from choirbot.core.scenario import (
+    SIMULATOR_MODES,
+    Scenario,
+    default_safety,
+    load_scenario,
+    save_scenario,
+    team_scenario,
+)
 from choirbot.errors import ChoirbotError
 from choirbot.ros.spin import KILL_NODES_SIGNAL
 from choirbot.runner.isolation import claim_domain, isolated_env
@@ -99,6 +107,11 @@ def parse_args(argv: list[str] | None, flagship: bool = False) -> argparse.Names
     parser.add_argument("--duration", type=float, help="give up after this many sim seconds (scenario's)")
     parser.add_argument("--rate", type=float, metavar="HZ", help="guidance rate (scenario's)")
     parser.add_argument("--mode", choices=SIMULATOR_MODES, help="simulator world (scenario's); see the robot models")
+    parser.add_argument(
+        "--safety",
+        choices=("on", "off"),
+        help="each robot's safety filter: on (the scenario's, or the defaults) or off (scenario's: its 'safety')",
+    )
     parser.add_argument(
         "--rtf",
         type=real_time_factor,
@@ -368,6 +381,7 @@ class Run:
             print(f"waiting for the {self.scenario.n} agents to be started elsewhere", flush=True)
             return
         nodes = ["guidance"] + (["controller"] if self.law.controller is not None else [])
+        nodes += ["safety"] if self.scenario.safety is not None else []
         for i, ns in enumerate(self.scenario.namespaces):
             if self.args.layout == "per-agent":
                 self.agents[i] = [self.procs.start(ns, self.agent_argv("--id", str(i)))]
@@ -378,9 +392,13 @@ class Run:
 
     @property
     def agent_topics(self) -> tuple[str, ...]:
-        """Each agent's topics: its odometry, its guidance's input, its robot's command."""
+        """Each agent's topics: its odometry, its guidance's input, its robot's command
+        (and with a safety filter, the nominal command and the sensed robots)."""
         model = self.scenario.model
-        return ("odom", model.input, *([model.command_topic] if model.needs_controller else []), "communicator")
+        topics = ["odom", model.input, *([model.command_topic] if model.needs_controller else []), "communicator"]
+        if self.scenario.safety is not None:
+            topics += [model.command_topic + NOMINAL_SUFFIX, "sensed_robots"]
+        return tuple(topics)
 
     @property
     def recorded(self) -> list[str]:
@@ -452,6 +470,7 @@ class Run:
                 or (controller and m.count_publishers(f"/{ns}/{model.command_topic}") < 1)
                 or (controller and m.count_subscribers(f"/{ns}/{model.command_topic}") < 1)
                 or m.count_subscribers(f"/{ns}/communicator") < len(out_neigh)
+                or (self.scenario.safety is not None and not self.safety_complete(ns))
             ):
                 return False
         if self.recorder is not None:  # nothing may be published before the recorder listens
@@ -459,6 +478,39 @@ class Run:
                 if not any(i.node_name == "bag_recorder" for i in m.get_subscriptions_info_by_topic(topic)):
                     return False
         return True
+
+    def safety_complete(self, ns: str) -> bool:
+        """An agent's safety filter hears its nominal command and its sensor."""
+        m, nominal = self.monitor, f"/{ns}/{self.scenario.model.command_topic}{NOMINAL_SUFFIX}"
+        return all(
+            count >= 1
+            for count in (
+                m.count_publishers(nominal),
+                m.count_subscribers(nominal),
+                m.count_publishers(f"/{ns}/sensed_robots"),
+                m.count_subscribers(f"/{ns}/sensed_robots"),
+            )
+        )
+
+    def safety_report(self, positions) -> dict:
+        """The run's safety: how close robots came (centre to centre, and between their
+        footprints), the simulator's contacts, and what each safety filter did."""
+        from choirbot.safety import SAFETY_PREFIX
+        from sim_bridge.simulator import CONTACTS_PREFIX
+
+        closest = float(min(min_pairwise_distance(p) for p in positions))
+        report: dict = {
+            "min_footprint_gap_m": round(closest - 2 * self.scenario.model.footprint_radius, 4),
+            "contacts": self.logged_counts(CONTACTS_PREFIX),
+        }
+        safety = self.scenario.safety
+        if safety is not None:
+            filters = self.logged_counts(SAFETY_PREFIX)
+            report["filter"] = {**vars(safety), "agents": filters}
+            for key in ("changed", "braked", "deadlocks"):
+                report["filter"][key] = sum(f[key] for f in filters.values())
+            report["filter"]["active_s_max"] = max((f["active_s"] for f in filters.values()), default=0.0)
+        return report
 
     def watch(self) -> tuple[bool, str]:
         """Spin until convergence or the end of the run; return (whether the run achieved
@@ -516,6 +568,7 @@ class Run:
                 times, states = times[: self.end_sample + 1], states[: self.end_sample + 1]
             sc, args, convergence = self.scenario, self.args, self.law.convergence
             metrics = summarize(times, states[:, :, :2], sc, convergence, args.tol, args.hold)
+            metrics["safety"] = self.safety_report(states[:, :, :2])
             write_trajectories(self.folder, times, states, sc.namespaces)
             plot_run(self.folder, RunData(times, states, sc, convergence, args.tol))
         metrics.update(metrics_extra)
@@ -551,6 +604,10 @@ def resolve(args: argparse.Namespace) -> tuple[Scenario, Law]:
         scenario.guidance.rate_hz = args.rate
     if args.mode is not None:
         scenario.simulator_mode = args.mode
+    if args.safety == "off":
+        scenario.safety = None
+    elif args.safety == "on" and scenario.safety is None:
+        scenario.safety = default_safety(scenario.model.footprint_radius)
     where = "" if getattr(args, "robots", None) is not None else f"{args.scenario}: "
     try:
         scenario.validate()
@@ -647,6 +704,11 @@ def summary_line(metrics: dict, law: Law) -> str:
     c = law.convergence
     parts = [] if c is None else [f"final {c.name} {metrics[f'final_{c.key}']:.4f} m"]
     parts.append(f"min distance {metrics['min_pairwise_distance_m']:.3f} m")
+    safety = metrics["safety"]
+    parts.append(f"contacts {safety['contacts'].get('steps', 0)} steps")
+    if "filter" in safety:
+        f = safety["filter"]
+        parts.append(f"safety filter changed {f['changed']} commands ({f['deadlocks']} deadlocks)")
     if "final_shape_error_procrustes_m" in metrics:
         parts.append(f"shape error (Procrustes) {metrics['final_shape_error_procrustes_m']:.4f} m")
     parts.append(f"sim {metrics['sim_time_s']:.1f} s, wall {metrics['wall_time_s']:.1f} s")

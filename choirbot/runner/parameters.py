@@ -15,6 +15,7 @@ from collections.abc import Iterable
 
 from choirbot.communicator import TOPIC_PATTERN
 from choirbot.core.parameters import law_parameters
+from choirbot.core.robots import NOMINAL_SUFFIX
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
 
@@ -59,6 +60,9 @@ def node_parameters(
     }
     if pause_at_sec is not None:
         simulator["pause_at_sec"] = float(pause_at_sec)
+    safety = scenario.safety
+    if safety is not None:
+        simulator["sensing_range_m"] = float(safety.sensing_radius_m)
     if latched:
         simulator["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
     params: dict[str, dict] = {"/simulator": simulator}
@@ -92,7 +96,35 @@ def node_parameters(
             if latched:
                 controller["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
             params[f"/{ns}/controller"] = controller
+        if safety is not None:
+            params[f"/{ns}/safety"] = {
+                "use_sim_time": False,
+                "lockstep": True,
+                "agent_id": i,
+                "robot": scenario.robot,
+                "safety_distance_m": float(safety.distance_m),
+                "gain": float(safety.gain or 0.0),
+            }
+            if latched:
+                params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
+    if safety is not None and latched:  # the law's node publishes the nominal command, the simulator sensing
+        upstream = "controller" if law.controller is not None else "guidance"
+        simulator["qos_overrides"].update(_latched(f"/{ns}/sensed_robots" for ns in scenario.namespaces))
+        for ns in scenario.namespaces:
+            topic = f"/{ns}/{model.command_topic}{NOMINAL_SUFFIX}"
+            params[f"/{ns}/{upstream}"]["qos_overrides"].update(_latched([topic]))
     return params
+
+
+def remappings(scenario: Scenario, law: Law) -> dict[str, list[str]]:
+    """ROS remapping rules by node role: with a safety filter, the node that commands the
+    robot (its controller, or a guidance that drives the robot itself) publishes the
+    nominal command (``cmd_vel_des``...), which the filter turns into the command."""
+    if scenario.safety is None:
+        return {}
+    topic = scenario.model.command_topic
+    upstream = "controller" if law.controller is not None else "guidance"
+    return {upstream: [f"{topic}:={topic}{NOMINAL_SUFFIX}"]}
 
 
 def _law_values(cls: type, parameters: dict, n: int) -> dict[str, list]:

@@ -1,0 +1,56 @@
+"""Go to goal: each robot drives straight to its own goal, blind to the others."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from choirbot.core.leader_follower import waypoint_velocity
+from choirbot.core.metrics import Convergence
+from choirbot.core.parameters import LawParameter
+from choirbot.errors import ScenarioError
+from choirbot.guidance.distributed_control import DistributedControlGuidance
+
+
+def _goals(scenario: Any) -> list[list[float]]:
+    if scenario.target is None:
+        raise ScenarioError("guidance.parameters.goals is not given, and there is no target to take them from")
+    return scenario.target[:, :2].tolist()
+
+
+def _distances(positions: np.ndarray, scenario: Any) -> tuple[np.ndarray, list[str]]:
+    goals = scenario.parameter("goals")
+    return np.linalg.norm(positions - goals, axis=1), [f"agent {i}" for i in range(len(goals))]
+
+
+class GoToGoalGuidance(DistributedControlGuidance):
+    """``u_i = gain (goal_i - p_i)``, at most ``max_speed``
+    (:func:`choirbot.core.leader_follower.waypoint_velocity`). It knows nothing of the
+    other robots, nor needs a graph: keeping robots apart is the safety filter's job
+    (``safety:`` in the scenario). ``goals``: per agent its goal (x, y) in metres; by
+    default the scenario's target."""
+
+    computes = "velocity"
+    gain = LawParameter(1.0, "position gain (1/s)", positive=True)
+    max_speed = LawParameter(0.22, "top speed (m/s)", positive=True)
+    goals = LawParameter(kind="floats", per_agent=True, description="this agent's goal (x, y) in metres",
+                         derive=_goals)  # fmt: skip
+    convergence = Convergence(
+        name="max distance to goal",
+        key="max_goal_distance_m",
+        components=_distances,
+        plot_file="goal_distances.png",
+        goal=lambda positions, scenario: scenario.parameter("goals"),
+        goal_label="goals",
+    )
+
+    def evaluate_velocity(self, neigh_data: dict[int, np.ndarray]) -> np.ndarray:
+        return waypoint_velocity(self.current_pose.position[:2], self.goals, self.gain, self.max_speed)
+
+    @classmethod
+    def check_scenario(cls, scenario: Any) -> None:
+        goals = np.asarray(scenario.guidance.parameters["goals"], dtype=float)
+        if goals.shape != (scenario.n, 2):
+            raise ScenarioError(f"guidance.parameters.goals must hold one (x, y) per agent (N = {scenario.n}), "
+                                f"got shape {goals.shape}")  # fmt: skip

@@ -1,0 +1,243 @@
+"""Safety level: one filter node per robot, between its law and its wheels."""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from typing import Any
+
+import numpy as np
+from choirbot_interfaces.msg import SensedRobots
+from geometry_msgs.msg import Twist, Vector3
+from rclpy.parameter import Parameter
+
+from choirbot.core.robots import NOMINAL_SUFFIX, ROBOTS
+from choirbot.core.safety import (
+    BRAKE,
+    DEFAULT_DI_GAIN,
+    DEFAULT_GAIN,
+    PROJECTION_DISTANCE_M,
+    DeadlockRule,
+    Filtered,
+    double_integrator_filter,
+    keep_right,
+    single_integrator_filter,
+    unicycle_filter,
+    unicycle_keep_right,
+)
+from choirbot.core.unicycle import BURGER, UnicycleLimits, yaw_from_quaternion
+from choirbot.errors import ParameterError
+from choirbot.ros.node import LeanNode
+from choirbot.ros.params import declare, require_positive
+from choirbot.ros.pose import Pose, pose_subscribe
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.spin import log_counts, log_published
+
+#: How each safety node reports, at shutdown, what it did (see :meth:`SafetyFilter.report`).
+SAFETY_PREFIX = "safety filter: "
+#: Braking gain (1/s) of a double integrator the filter stops.
+STOP_BRAKE_GAIN = 2.0
+
+
+class SafetyFilter(LeanNode):
+    """Subscribes ``<command>_des`` (the law's command for this robot), ``odom`` and
+    ``sensed_robots`` (choirbot_interfaces/SensedRobots); publishes ``<command>``, the
+    nearest command that keeps the robot ``safety_distance_m`` from every sensed robot
+    (:mod:`choirbot.core.safety`, by the robot model: ``cmd_vel`` for a TurtleBot3,
+    ``velocity`` or ``acceleration`` for an integrator). A robot deadlocked by others
+    follows the keep-right rule (:class:`~choirbot.core.safety.DeadlockRule`).
+
+    ROS parameters: ``agent_id``, ``robot`` (the model), ``safety_distance_m``,
+    ``gain`` (the barrier's; the model's default when 0), ``limit`` (an integrator's
+    largest velocity or acceleration; 0: the model's), ``projection_distance_m`` (a
+    unicycle's), ``deadlock_detect_s`` (sim s), ``lockstep`` (each command is filtered
+    with the odometry and sensed robots of its own step, waiting for them if need be;
+    otherwise the latest, stopping the robot when they are older than
+    ``stale_after_sec`` wall seconds).
+    """
+
+    def __init__(self, pos_handler: str | None = "pubsub", pos_topic: str | None = None, **node_kwargs: Any) -> None:
+        super().__init__("safety", **node_kwargs)
+        self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
+        robot = declare(self, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
+        if robot not in ROBOTS:
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}"
+            )
+        self.model = ROBOTS[robot]
+        self.distance: float = require_positive(
+            self, "safety_distance_m", declare(self, "safety_distance_m", 0.3, "centre-to-centre distance kept (m)")
+        )
+        order2 = self.model.input == "acceleration"
+        gain = declare(self, "gain", 0.0, "barrier gain (0: the model's default)")
+        self.gain = gain if gain > 0 else (DEFAULT_DI_GAIN if order2 else DEFAULT_GAIN)
+        limit = declare(self, "limit", 0.0, "largest velocity or acceleration of an integrator (0: the model's)")
+        self.limit = limit if limit > 0 else (self.model.max_acceleration if order2 else self.model.max_speed)
+        self.projection = require_positive(
+            self,
+            "projection_distance_m",
+            declare(self, "projection_distance_m", PROJECTION_DISTANCE_M, "a unicycle's point ahead of the axle (m)"),
+        )
+        self._limits = UnicycleLimits(
+            self.model.max_speed, self.model.max_angular or np.inf, BURGER.wheel_radius, BURGER.wheel_separation
+        )
+        self.rule = DeadlockRule(
+            detect_s=require_positive(
+                self, "deadlock_detect_s", declare(self, "deadlock_detect_s", 0.5, "blocked this long: deadlock (s)")
+            )
+        )
+        self.lockstep: bool = declare(self, "lockstep", False, "filter each command with its own step's data")
+        self.stale_after = require_positive(
+            self, "stale_after_sec", declare(self, "stale_after_sec", 1.0, "older sensing stops the robot (wall s)")
+        )
+        self.current_pose = Pose()
+        self.sensed: SensedRobots | None = None
+        self._received_at = {"pose": -np.inf, "sensed": -np.inf}  # wall (monotonic) time of the latest
+        self._used_stamp: int | None = None
+        self._pending: tuple[float, float] | None = None
+        self._previous_stamp: int | None = None
+        self.counts: Counter[str] = Counter()
+        self.active_s = self.max_change = self.total_change = 0.0
+        self.published: Counter[str] = Counter()
+        topic = self.model.command_topic
+        kind = Twist if self.model.unicycle else Vector3
+        self.publisher_ = self.create_publisher(kind, topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
+        self.create_subscription(kind, topic + NOMINAL_SUFFIX, self._on_command, 10)
+        self.create_subscription(SensedRobots, "sensed_robots", self._on_sensed, 10)
+        self.subscription = pose_subscribe(
+            pos_handler or "pubsub", pos_topic or "odom", self, self.current_pose, callback=self._on_pose
+        )
+        self.get_logger().info(
+            f"safety filter {self.agent_id}: {topic}{NOMINAL_SUFFIX} -> {topic}, keeping {self.distance:g} m"
+            + (" (lockstep)" if self.lockstep else "")
+        )
+
+    def _on_command(self, msg: Twist | Vector3) -> None:
+        nominal = (msg.linear.x, msg.angular.z) if self.model.unicycle else (msg.x, msg.y)
+        self._pending = nominal
+        self._try()
+
+    def _on_pose(self) -> None:
+        self._received_at["pose"] = time.monotonic()
+        self._try()
+
+    def _on_sensed(self, msg: SensedRobots) -> None:
+        self.sensed = msg
+        self._received_at["sensed"] = time.monotonic()
+        self._try()
+
+    def _stamp(self, msg: SensedRobots | None) -> int | None:
+        return None if msg is None else msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+    def _try(self) -> None:
+        """Filter the pending command once its data are in (lockstep: its own step's)."""
+        if self._pending is None:
+            return
+        stamp = self.current_pose.stamp_ns
+        if self.lockstep:
+            if stamp is None or stamp == self._used_stamp or self._stamp(self.sensed) != stamp:
+                return  # this step's odometry or sensed robots are still on the way
+        elif time.monotonic() - min(self._received_at.values()) > self.stale_after:
+            self._pending = None
+            self.counts["stale"] += 1
+            self.get_logger().warning(
+                f"no odometry or sensed robots for {self.stale_after:g} s: stopping the robot",
+                throttle_duration_sec=5.0,
+            )
+            self._send(self._stop())
+            return
+        nominal, self._pending = self._pending, None
+        self._used_stamp = stamp
+        self._send(self._filter(np.array(nominal, dtype=float), stamp))
+
+    def _others(self) -> tuple[np.ndarray, np.ndarray]:
+        """The sensed robots' poses (K, 3) as x, y, yaw, and velocities (K, 2)."""
+        msg = self.sensed
+        poses = np.array(
+            [(p.position.x, p.position.y,
+              yaw_from_quaternion(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))
+             for p in msg.poses]
+        ).reshape(-1, 3)  # fmt: skip
+        velocities = np.array([(v.x, v.y) for v in msg.velocities]).reshape(-1, 2)
+        return poses, velocities
+
+    def _filter(self, nominal: np.ndarray, stamp: int) -> np.ndarray:
+        """The filtered command, the deadlock rule applied, and what it did counted."""
+        dt = 0.0 if self._previous_stamp is None else (stamp - self._previous_stamp) * 1e-9
+        self._previous_stamp = stamp
+        result = self._solve(nominal)
+        before, after = self._speed(nominal), self._speed(result.u)
+        if self.rule.update(dt, before, after, result.changed):
+            if self.rule.episodes > self.counts["deadlocks"]:
+                self.counts["deadlocks"] = self.rule.episodes
+                self.get_logger().warning(
+                    f"deadlock at t = {stamp * 1e-9:.2f} s: held by {list(self.sensed.names)}; keeping right"
+                )
+            result = self._solve(self._keep_right(nominal))
+        self.counts["commands"] += 1
+        if result.changed:
+            self.counts["changed"] += 1
+            self.counts["braked"] += result.status == BRAKE
+            self.active_s += dt
+            change = self._speed(result.u - nominal)
+            self.max_change, self.total_change = max(self.max_change, change), self.total_change + change
+        return result.u
+
+    def _solve(self, nominal: np.ndarray) -> Filtered:
+        poses, velocities = self._others()
+        pose = self.current_pose
+        if self.model.unicycle:
+            state = np.array([pose.position[0], pose.position[1], pose.yaw])
+            return unicycle_filter(*nominal, state, poses, safety_distance=self.distance, limits=self._limits,
+                                   gain=self.gain, projection_distance=self.projection)  # fmt: skip
+        if self.model.input == "acceleration":
+            return double_integrator_filter(
+                nominal, pose.position, pose.world_velocity, poses[:, :2], velocities,
+                safety_distance=self.distance, gain=self.gain, limit=self.limit,
+            )  # fmt: skip
+        return single_integrator_filter(
+            nominal, pose.position, poses[:, :2], safety_distance=self.distance, gain=self.gain, limit=self.limit
+        )
+
+    def _keep_right(self, nominal: np.ndarray) -> np.ndarray:
+        if self.model.unicycle:
+            return np.array(unicycle_keep_right(*nominal, self.current_pose.yaw, self.projection))
+        return keep_right(nominal)
+
+    def _speed(self, command: np.ndarray) -> float:
+        """How fast a command moves the robot's filtered point (a unicycle's projection point)."""
+        if self.model.unicycle:
+            return float(np.hypot(command[0], self.projection * command[1]))
+        return float(np.hypot(command[0], command[1]))
+
+    def _stop(self) -> np.ndarray:
+        """What stops the robot: zero, or a double integrator's brake."""
+        if self.model.input == "acceleration" and self.current_pose.velocity is not None:
+            return -STOP_BRAKE_GAIN * self.current_pose.world_velocity[:2]
+        return np.zeros(2)
+
+    def _send(self, command: np.ndarray) -> None:
+        if self.model.unicycle:
+            msg: Twist | Vector3 = Twist()
+            msg.linear.x, msg.angular.z = float(command[0]), float(command[1])
+        else:
+            msg = Vector3(x=float(command[0]), y=float(command[1]))
+        # In lockstep the simulator waits for this robot's first command: it must arrive.
+        publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+
+    def report(self) -> dict:
+        """What the filter did: commands filtered, changed, braked, deadlocks, the sim
+        seconds it was changing the commands, and by how much (the filtered point's m/s)."""
+        changed = self.counts["changed"]
+        return {
+            **{k: self.counts[k] for k in ("commands", "changed", "braked", "deadlocks", "stale")},
+            "active_s": round(self.active_s, 3),
+            "max_change": round(self.max_change, 4),
+            "mean_change": round(self.total_change / changed, 4) if changed else 0.0,
+        }
+
+    def destroy_node(self) -> None:
+        if hasattr(self, "published"):
+            log_counts(self, SAFETY_PREFIX, {self.get_namespace().strip("/"): self.report()})
+            log_published(self, self.published)
+        super().destroy_node()
