@@ -27,7 +27,6 @@ by each other away from their goals) has its own rule: :func:`keep_right`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 
@@ -84,17 +83,13 @@ def project_onto_halfplanes(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray) -> 
         return None
     A, b, norms2, tol = A[rows], b[rows], norms2[rows], tol[rows]
     excess = (A @ u_nom - b) / norms2
-    candidates = [u_nom - excess[:, None] * A]
-    pairs = np.array(list(combinations(range(len(b)), 2)), dtype=int).reshape(-1, 2)
-    if len(pairs):
-        a1, a2 = A[pairs[:, 0]], A[pairs[:, 1]]
-        det = a1[:, 0] * a2[:, 1] - a1[:, 1] * a2[:, 0]
-        ok = np.abs(det) > 1e-12 * np.sqrt(norms2[pairs[:, 0]] * norms2[pairs[:, 1]])
-        b1, b2, det = b[pairs[ok, 0]], b[pairs[ok, 1]], det[ok]
-        a1, a2 = a1[ok], a2[ok]
-        corners = np.column_stack([(b1 * a2[:, 1] - b2 * a1[:, 1]) / det, (a1[:, 0] * b2 - a2[:, 0] * b1) / det])
-        candidates.append(corners)
-    points = np.vstack(candidates)
+    first, second = np.triu_indices(len(b), 1)
+    a1, a2 = A[first], A[second]
+    det = a1[:, 0] * a2[:, 1] - a1[:, 1] * a2[:, 0]
+    ok = np.abs(det) > 1e-12 * np.sqrt(norms2[first] * norms2[second])
+    a1, a2, b1, b2, det = a1[ok], a2[ok], b[first[ok]], b[second[ok]], det[ok]
+    corners = np.column_stack([(b1 * a2[:, 1] - b2 * a1[:, 1]) / det, (a1[:, 0] * b2 - a2[:, 0] * b1) / det])
+    points = np.vstack([u_nom - excess[:, None] * A, corners])
     feasible = np.all(points @ A.T <= b + tol, axis=1)
     if not np.any(feasible):
         return None

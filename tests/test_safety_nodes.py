@@ -1,0 +1,146 @@
+"""The safety filter node on real DDS: end to end through the runner (the swap, with
+and without it; the flagship with it, unchanged), and in timer mode beside a
+free-running simulator (two robots driven at each other pass apart; a filter that
+senses nothing stops its robot)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import spin_until
+
+ROOT = Path(__file__).resolve().parents[1]
+SWAP = ROOT / "choirbot_examples" / "scenarios" / "swap.yaml"
+
+
+def run(out: Path, *argv: str) -> tuple[subprocess.CompletedProcess, dict]:
+    proc = subprocess.run(
+        [sys.executable, "-m", "choirbot.cli", "run", *argv, "--out", str(out)],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    metrics = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else {}
+    return proc, metrics
+
+
+def test_swap_with_safety_passes_without_contact_and_without_it_collides(tmp_path):
+    """Eight TurtleBot3s cross through the centre: filtered, no pybullet contact, every
+    pair at least the safety distance (less 1 cm) apart, each robot at its goal after
+    the keep-right rule broke the deadlock; unfiltered, robots touch."""
+    proc, metrics = run(tmp_path / "on", str(SWAP))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    safety = metrics["safety"]
+    assert safety["contacts"] == {"steps": 0, "pair_steps": 0, "pairs": 0}
+    assert metrics["min_pairwise_distance_m"] >= safety["filter"]["distance_m"] - 0.01
+    assert metrics["final_max_goal_distance_m"] <= 0.1
+    assert safety["filter"]["deadlocks"] >= 1 and safety["filter"]["braked"] == 0
+    assert all(f["commands"] > 0 and f["changed"] > 0 for f in safety["filter"]["agents"].values())
+
+    proc, metrics = run(tmp_path / "off", str(SWAP), "--safety", "off", "--duration", "20")
+    assert proc.returncode == 1  # not converged
+    assert "filter" not in metrics["safety"]
+    assert metrics["safety"]["contacts"]["steps"] > 0 and metrics["safety"]["min_footprint_gap_m"] < 0
+
+
+def test_flagship_with_safety_on_runs_exactly_as_without(tmp_path):
+    """The hexagon's robots never come near each other: the filters pass every command
+    through unchanged, bit for bit, so the run ends where the pinned run does."""
+    proc, metrics = run(tmp_path, str(ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml"), "--safety", "on")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert metrics["safety"]["filter"]["changed"] == 0
+    assert metrics["final_max_edge_error_m"] == pytest.approx(0.0453845611699788, abs=1e-12)
+    assert metrics["convergence_time_s"] == pytest.approx(10.45)
+
+
+def integrator_world(context, sensing: float):
+    from rclpy.parameter import Parameter
+
+    from sim_bridge.simulator import Simulator
+
+    params = {"robot": "single_integrator", "mode": "integrator", "sensing_range_m": sensing,
+              "clock_rate_hz": 50.0, "physics_rate_hz": 50.0, "odom_rate_hz": 50.0}  # fmt: skip
+    return Simulator(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+
+
+def safety_node(context, ns: str):
+    from rclpy.parameter import Parameter
+
+    from choirbot.safety import SafetyFilter
+
+    params = {"agent_id": int(ns[-1]), "robot": "single_integrator", "safety_distance_m": 0.3}
+    return SafetyFilter(context=context, namespace=ns, parameter_overrides=[Parameter(k, value=v)
+                                                                            for k, v in params.items()])  # fmt: skip
+
+
+def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_distance(context, executor):
+    """Free-running simulator, filters on the latest data: two robots driven straight
+    at each other's start stop short of each other, deadlocked, sidestep by the
+    keep-right rule and pass; no two odometry samples closer than the safety distance
+    (less 1 cm)."""
+    from choirbot_interfaces.srv import SpawnRobot
+    from geometry_msgs.msg import Vector3
+    from nav_msgs.msg import Odometry
+    from rclpy.node import Node
+
+    from choirbot.core.leader_follower import waypoint_velocity
+
+    sim = integrator_world(context, sensing=1.0)
+    filters = [safety_node(context, f"agent_{i}") for i in range(2)]
+    driver = Node("driver", context=context)
+    for node in (sim, *filters, driver):
+        executor.add_node(node)
+    spawn = driver.create_client(SpawnRobot, "/spawn_robot")
+    goals = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    for i, ns in enumerate(("agent_0", "agent_1")):
+        future = spawn.call_async(SpawnRobot.Request(robot_namespace=ns, x=-goals[i, 0], y=0.0, yaw=0.0))
+        spin_until(executor, future.done, 10.0, f"{ns} to spawn")
+    positions = np.full((2, 2), np.nan)
+    closest = [np.inf]
+
+    def on_odom(i: int, msg: Odometry) -> None:
+        positions[i] = msg.pose.pose.position.x, msg.pose.pose.position.y
+        closest[0] = min(closest[0], float(np.linalg.norm(positions[0] - positions[1])))
+
+    nominal = [driver.create_publisher(Vector3, f"/agent_{i}/velocity_des", 10) for i in range(2)]
+    for i in range(2):
+        driver.create_subscription(Odometry, f"/agent_{i}/odom", lambda m, i=i: on_odom(i, m), 10)
+
+    def drive() -> None:
+        for i, publisher in enumerate(nominal):
+            if not np.isnan(positions[i, 0]):
+                u = waypoint_velocity(positions[i], goals[i], 1.0, 0.5)
+                publisher.publish(Vector3(x=float(u[0]), y=float(u[1])))
+
+    driver.create_timer(0.02, drive)
+    arrived = lambda: bool(np.all(np.linalg.norm(positions - goals, axis=1) < 0.05))  # noqa: E731
+    spin_until(executor, arrived, 120.0, "the robots to swap")
+    assert closest[0] >= 0.29
+    assert all(f.counts["changed"] > 0 and f.rule.episodes >= 1 for f in filters)
+    for node in (sim, *filters, driver):
+        node.destroy_node()
+
+
+def test_a_filter_that_senses_nothing_stops_its_robot(context, executor):
+    """No simulator: no odometry, no sensed robots. A nominal command is not passed on
+    blind: the filter commands zero and counts it as stale."""
+    from geometry_msgs.msg import Vector3
+    from rclpy.node import Node
+
+    node = safety_node(context, "agent_0")
+    driver = Node("driver", context=context)
+    for n in (node, driver):
+        executor.add_node(n)
+    commands: list[Vector3] = []
+    driver.create_subscription(Vector3, "/agent_0/velocity", commands.append, 10)
+    publisher = driver.create_publisher(Vector3, "/agent_0/velocity_des", 10)
+    matched = lambda: publisher.get_subscription_count() > 0 and node.publisher_.get_subscription_count() > 0  # noqa: E731
+    spin_until(executor, matched, 10.0, "discovery")
+    publisher.publish(Vector3(x=0.5))
+    spin_until(executor, lambda: bool(commands), 10.0, "the filter's command")
+    assert (commands[0].x, commands[0].y) == (0.0, 0.0) and node.counts["stale"] == 1
+    for n in (node, driver):
+        n.destroy_node()
