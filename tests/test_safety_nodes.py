@@ -1,5 +1,6 @@
 """The safety filter node on real DDS: end to end through the runner (the swap, with
-and without it; the flagship with it, unchanged), and in timer mode beside a
+and without it; the flagship with it, unchanged; double integrators with a process
+per node), and in timer mode beside a
 free-running simulator (two robots driven at each other pass apart; a filter that
 senses nothing stops its robot)."""
 
@@ -54,6 +55,21 @@ def test_flagship_with_safety_on_runs_exactly_as_without(tmp_path):
     assert metrics["safety"]["filter"]["changed"] == 0
     assert metrics["final_max_edge_error_m"] == pytest.approx(0.0453845611699788, abs=1e-12)
     assert metrics["convergence_time_s"] == pytest.approx(10.45)
+
+
+def test_double_integrators_filtered_in_their_own_processes(tmp_path):
+    """The bearing formation's double integrators with safety on, every node its own
+    process (filters included): the graph comes up, every filter filters every step,
+    and the formation converges as it does unfiltered."""
+    scenario = ROOT / "choirbot_examples" / "scenarios" / "bearing_formation.yaml"
+    proc, metrics = run(tmp_path, str(scenario), "--safety", "on", "--layout", "per-node")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert metrics["processes"] == 2 + 4 * 2  # this one, the simulator, each agent's guidance and filter
+    filters = metrics["safety"]["filter"]["agents"]
+    assert sorted(filters) == [f"agent_{i}" for i in range(4)]
+    steps = round(metrics["sim_time_s"] * 100)
+    assert all(f["commands"] >= steps for f in filters.values())
+    assert metrics["safety"]["contacts"]["steps"] == 0 and metrics["final_max_bearing_error_m"] <= 0.05
 
 
 def integrator_world(context, sensing: float):

@@ -132,6 +132,11 @@ def test_the_rigid_variant_is_rigid():
             f"{PAIR.replace('ring', '{ring: true, time_varying: {p: 1.5}}')}{FORMATION}",
             "graph.time_varying.p must be in (0, 1], got 1.5",
         ),
+        (f"{PAIR}{FORMATION}\nsafety: {{distance_m: 0.1}}", "safety.distance_m (0.1 m) is less than two footprint"),
+        (f"{PAIR}{FORMATION}\nsafety: {{sensing_radius_m: 0.2}}", "safety.sensing_radius_m (0.2 m) must exceed"),
+        (f"{PAIR}{FORMATION}\nsafety: {{gain: -1}}", "safety.gain must be a positive number, got -1"),
+        (f"{PAIR}{FORMATION}\nsafety: {{radius: 1}}", "safety: unknown field(s) ['radius']"),
+        (f"{PAIR}{FORMATION}\nsafety: yes please", "'safety' must be a mapping, got 'yes please'"),
     ],
 )
 def test_invalid_scenario_files_name_the_file_and_field(tmp_path, text, message):
@@ -151,6 +156,18 @@ def test_saved_scenario_reads_back_the_same(tmp_path):
     assert again.guidance.parameters == original.guidance.parameters
     assert again.controller.parameters == original.controller.parameters
     assert (again.tolerance_m, again.name, again.rate_hz) == (0.02, "hexagon_rigid", 100.0)
+
+
+def test_safety_defaults_and_reads_back(tmp_path):
+    """``safety: on`` takes the defaults (three footprint radii, a 1 m sensor); a saved
+    scenario keeps what it was given; ``off`` (the default) is none."""
+    pair = f"{PAIR}target: {{positions: [[0, 0], [1, 0]]}}\n{FORMATION}"
+    on = resolved(f"{pair}\nsafety: on")
+    assert (on.safety.distance_m, on.safety.gain, on.safety.sensing_radius_m) == (0.315, None, 1.0)
+    given = resolved(f"{pair}\nsafety: {{distance_m: 0.4, gain: 10}}")
+    again = resolved(save_scenario(given, tmp_path / "s.yaml"))
+    assert vars(again.safety) == vars(given.safety) == {"distance_m": 0.4, "gain": 10, "sensing_radius_m": 1.0}
+    assert resolved(pair).safety is None
 
 
 def test_generated_team_scenario_files():

@@ -5,6 +5,7 @@
     choirbot topic info TOPIC [-v]      choirbot topic hz TOPIC [--window N]
     choirbot node list                  choirbot topic bw TOPIC [--window N]
     choirbot plot RUN                   PNGs of a run's results folder (or of a bag)
+    choirbot plot RUN RUN ... --out F.png   runs side by side (trajectories, distances)
     choirbot bag record -o FILE.mcap [-a | TOPIC ...]      choirbot bag info FILE.mcap
 
 Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
@@ -55,9 +56,11 @@ def parser() -> argparse.ArgumentParser:
         verb.add_argument("--max-reports", type=int, help="exit after this many reports (one a second)")
         verb.add_argument("--use-sim-time", action="store_true", help="time messages on /clock, not the wall")
     plot = groups.add_parser("plot", help="PNGs of a run: trajectories, its law's metric, distances, commands")
-    plot.add_argument("run", type=Path, help="a run's results folder, or a bag (.mcap)")
+    plot.add_argument("run", type=Path, nargs="+", help="a run's results folder, or a bag (.mcap); several: compare")
     plot.add_argument("--scenario", type=Path, help="for a bag: its scenario (default: scenario.yaml beside it)")
-    plot.add_argument("--out", type=Path, help="where to write the PNGs (default: the results folder)")
+    plot.add_argument(
+        "--out", type=Path, help="where to write the PNGs (default: the results folder); comparing: the PNG"
+    )
     bag = groups.add_parser("bag", help="record and inspect MCAP bags").add_subparsers(dest="verb", required=True)
     record = bag.add_parser("record", help="record topics to a rosbag2-compatible MCAP file")
     record.add_argument("topics", nargs="*", help="topics to record")
@@ -116,13 +119,26 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def plot(args: argparse.Namespace) -> int:
-    from choirbot.runner.report import plot_run, read_bag, read_run
+    from choirbot.runner.report import plot_comparison, plot_run, read_bag, read_run
 
-    is_bag = args.run.suffix == ".mcap"
-    out = args.out or (args.run.parent if is_bag else args.run)
+    def read(path: Path):
+        return read_bag(path, args.scenario) if path.suffix == ".mcap" else read_run(path)
+
+    if len(args.run) > 1:
+        if args.out is None or args.out.suffix != ".png":
+            raise ChoirbotError("comparing runs writes one PNG: give it with --out FILE.png")
+        runs = {}
+        for path in args.run:
+            run = read(path)
+            safety = "off" if run.scenario.safety is None else f"on, {run.scenario.safety.distance_m:g} m"
+            runs[f"{path.name} (safety {safety})"] = run
+        print(plot_comparison(runs, args.out))
+        return 0
+    (path,) = args.run
+    out = args.out or (path.parent if path.suffix == ".mcap" else path)
     out.mkdir(parents=True, exist_ok=True)
-    for path in plot_run(out, read_bag(args.run, args.scenario) if is_bag else read_run(args.run)):
-        print(path)
+    for written in plot_run(out, read(path)):
+        print(written)
     return 0
 
 

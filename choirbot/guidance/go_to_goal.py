@@ -24,6 +24,11 @@ def _distances(positions: np.ndarray, scenario: Any) -> tuple[np.ndarray, list[s
     return np.linalg.norm(positions - goals, axis=1), [f"agent {i}" for i in range(len(goals))]
 
 
+def _markers(goals: np.ndarray) -> np.ndarray:
+    """The goals as a path of separate points (a NaN row after each breaks the line)."""
+    return np.stack([goals, np.full_like(goals, np.nan)], axis=1).reshape(-1, 2)
+
+
 class GoToGoalGuidance(DistributedControlGuidance):
     """``u_i = gain (goal_i - p_i)``, at most ``max_speed``
     (:func:`choirbot.core.leader_follower.waypoint_velocity`). It knows nothing of the
@@ -41,7 +46,7 @@ class GoToGoalGuidance(DistributedControlGuidance):
         key="max_goal_distance_m",
         components=_distances,
         plot_file="goal_distances.png",
-        goal=lambda positions, scenario: scenario.parameter("goals"),
+        goal=lambda positions, scenario: _markers(scenario.parameter("goals")),
         goal_label="goals",
     )
 

@@ -144,6 +144,9 @@ def draw_convergence(ax, run: RunData) -> None:
 def draw_min_distance(ax, run: RunData) -> None:
     ax.plot(run.t, [min_pairwise_distance(p) for p in run.states[:, :, :2]])
     ax.axhline(run.collision_m, color="r", ls=":", label=f"touching {run.collision_m:g} m")
+    if run.scenario.safety is not None:
+        kept = run.scenario.safety.distance_m
+        ax.axhline(kept, color="g", ls="--", lw=0.8, label=f"safety distance {kept:g} m")
     ax.set(title="minimum distance between robots", xlabel="sim time (s)", ylabel="m", ylim=(0, None))
     ax.legend(fontsize=7)
 
@@ -189,3 +192,18 @@ def plot_run(folder: Path, run: RunData) -> list[Path]:
         plt.close(fig)
         paths.append(folder / name)
     return paths
+
+
+def plot_comparison(runs: dict[str, RunData], path: Path) -> Path:
+    """Runs side by side, one column each (titled by its key): trajectories above,
+    minimum distance below (``choirbot compare``)."""
+    fig, axes = plt.subplots(2, len(runs), figsize=(6 * len(runs), 9), squeeze=False,
+                             gridspec_kw={"height_ratios": [2, 1]})  # fmt: skip
+    for k, (title, run) in enumerate(runs.items()):
+        draw_trajectories(axes[0, k], run)
+        axes[0, k].set_title(title)
+        draw_min_distance(axes[1, k], run)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
