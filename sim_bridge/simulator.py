@@ -387,8 +387,9 @@ class Simulator(LeanNode):
             everyone = list(states)
             xy = np.array([(states[n].x, states[n].y) for n in everyone])
             for name in names:
-                self._publish_sensed(name, states, [everyone[k] for k in sensed_within(xy, everyone.index(name),
-                                                                                       self.sensing_range)])
+                self._publish_sensed(
+                    name, states, [everyone[k] for k in sensed_within(xy, everyone.index(name), self.sensing_range)]
+                )
 
     def _publish_odom(self, name: str, s: RobotState) -> None:
         msg = Odometry()
@@ -414,6 +415,7 @@ class Simulator(LeanNode):
             msg.poses.append(pose)
             msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy))
         publish_counted(self._sensed_pubs[name], msg, self.published)
+
 
 def main(args: list[str] | None = None) -> int:
     return run_nodes([Simulator], args)

@@ -238,9 +238,10 @@ def _close_pairs(names: list[str], xy: np.ndarray, distance: float) -> list[tupl
     """Pairs of names whose points are closer than ``distance``."""
     if len(names) < 2:
         return []
-    gaps = np.linalg.norm(xy[:, None] - xy[None], axis=2)
-    i, j = np.nonzero(np.triu(gaps < distance, k=1))
-    return [(names[a], names[b]) for a, b in zip(i, j, strict=True)]
+    dx = np.subtract.outer(xy[:, 0], xy[:, 0])
+    dy = np.subtract.outer(xy[:, 1], xy[:, 1])
+    i, j = np.nonzero(dx * dx + dy * dy < distance * distance)
+    return [(names[a], names[b]) for a, b in zip(i, j, strict=True) if a < b]
 
 
 class IntegratorWorld:

@@ -50,13 +50,10 @@ class Filtered:
 
     ``status``: ``"nominal"`` (unchanged), ``"filtered"`` (changed to satisfy the
     constraints, or the limit) or ``"brake"`` (no input satisfies them: :data:`BRAKE`).
-    ``active``: how many sensed robots' constraints hold with equality (the ones that
-    shaped the output).
     """
 
     u: np.ndarray
     status: str
-    active: int = 0
 
     @property
     def changed(self) -> bool:
@@ -115,10 +112,10 @@ def box_halfplanes(limit: float | None) -> tuple[np.ndarray, np.ndarray]:
     return np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]), np.full(4, float(limit))
 
 
-def solve(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, limit: float | None, sensed: int) -> Filtered:
-    """The filtered input under the sensed robots' rows ``A``, ``b`` (the first
-    ``sensed`` rows) and the box ``limit``, then scaled to ``|u| <= limit``: scaling
-    towards zero keeps a safe input safe while ``h >= 0`` (zero is safe, the set convex)."""
+def solve(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, limit: float | None) -> Filtered:
+    """The input nearest ``u_nom`` under the sensed robots' rows ``A u <= b`` and the
+    box ``limit``, then scaled to ``|u| <= limit``: scaling towards zero keeps a safe
+    input safe while ``h >= 0`` (zero is safe, the set convex)."""
     u_nom = np.asarray(u_nom, dtype=float)[:2]
     if not np.all(np.isfinite(u_nom)) or not np.all(np.isfinite(b)):
         return Filtered(np.zeros(2), BRAKE)  # a broken input, or a sensed robot's: stop
@@ -130,10 +127,7 @@ def solve(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, limit: float | None, 
     speed = float(np.hypot(*u))
     if limit is not None and speed > limit:
         u = u * (limit / speed)
-    if u is u_nom:
-        return Filtered(u_nom, "nominal")
-    tight = np.abs(A @ u - b) <= 1e-9 * (1.0 + np.abs(b)) if sensed else np.zeros(0, bool)
-    return Filtered(u, "filtered", int(np.sum(tight)))
+    return Filtered(u_nom, "nominal") if u is u_nom else Filtered(u, "filtered")
 
 
 def single_integrator_filter(
@@ -148,7 +142,7 @@ def single_integrator_filter(
     """A single integrator's safe velocity (2,) nearest ``u_nom``, given the sensed
     robots' positions ``others`` (K, 2); ``limit``: the largest speed (m/s), or None."""
     A, b = pair_halfplanes(position, others, safety_distance, gain)
-    return solve(u_nom, A, b, limit, len(b))
+    return solve(u_nom, A, b, limit)
 
 
 def projection_point(pose: np.ndarray, distance: float = PROJECTION_DISTANCE_M) -> np.ndarray:
@@ -183,13 +177,13 @@ def unicycle_filter(
     p_dot = v * heading + l * w * normal
     points = projection_point(others, l) if len(others) else np.zeros((0, 2))
     A, b = pair_halfplanes(projection_point(pose, l)[0], points, safety_distance + 2 * l, gain)
-    result = solve(p_dot, A, b, None, len(b))
+    result = solve(p_dot, A, b, None)
     if result.status != "filtered":
         command = np.array([v, w], dtype=float) if result.status == "nominal" else np.zeros(2)
         return Filtered(command, result.status)
     command = np.array([heading @ result.u, (normal @ result.u) / l])
     scale = min(1.0, limits.max_linear / max(abs(command[0]), 1e-12), limits.max_angular / max(abs(command[1]), 1e-12))
-    return Filtered(command * scale, "filtered", result.active)
+    return Filtered(command * scale, "filtered")
 
 
 def double_integrator_filter(
@@ -218,7 +212,7 @@ def double_integrator_filter(
     h = np.einsum("ij,ij->i", dp, dp) - safety_distance**2
     h_dot = 2.0 * np.einsum("ij,ij->i", dp, dv)
     b = 0.5 * (2.0 * np.einsum("ij,ij->i", dv, dv) + 2.0 * gain * h_dot + gain**2 * h)
-    result = solve(a_nom, -2.0 * dp, b, limit, len(b))
+    result = solve(a_nom, -2.0 * dp, b, limit)
     if result.status != BRAKE:
         return result
     brake = -gain * np.asarray(velocity, dtype=float)[:2]

@@ -196,7 +196,7 @@ def plot_run(folder: Path, run: RunData) -> list[Path]:
 
 def plot_comparison(runs: dict[str, RunData], path: Path) -> Path:
     """Runs side by side, one column each (titled by its key): trajectories above,
-    minimum distance below (``choirbot compare``)."""
+    minimum distance below (``choirbot plot RUN RUN ...``)."""
     fig, axes = plt.subplots(2, len(runs), figsize=(6 * len(runs), 9), squeeze=False,
                              gridspec_kw={"height_ratios": [2, 1]})  # fmt: skip
     for k, (title, run) in enumerate(runs.items()):
