@@ -23,6 +23,7 @@ import yaml
 from choirbot.core import graphs
 from choirbot.core.parameters import number
 from choirbot.core.robots import ROBOTS, RobotModel
+from choirbot.core.safety import DEFAULT_DI_GAIN, DEFAULT_GAIN
 from choirbot.core.shapes import grid, hexagon_corners, polygon
 from choirbot.errors import ScenarioError
 
@@ -46,15 +47,15 @@ class NodeSpec:
 @dataclass
 class SafetySpec:
     """``safety:``: each robot's safety filter (:mod:`choirbot.safety`): the distance it
-    keeps (m, centre to centre), its barrier gain (None: the model's default, see
-    :mod:`choirbot.core.safety`), and the range of the sensor it sees others with (m)."""
+    keeps (m, centre to centre), its barrier gain (see :mod:`choirbot.core.safety`), and
+    the range of the sensor it sees others with (m)."""
 
     distance_m: float
-    gain: float | None = None
+    gain: float
     sensing_radius_m: float = 1.0
 
     def validate(self, footprint_radius: float) -> None:
-        for name in ("distance_m", "sensing_radius_m") + (("gain",) if self.gain is not None else ()):
+        for name in ("distance_m", "gain", "sensing_radius_m"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
                 raise ScenarioError(f"safety.{name} must be a positive number, got {value!r}")
@@ -70,10 +71,12 @@ class SafetySpec:
             )
 
 
-def default_safety(footprint_radius: float) -> SafetySpec:
+def default_safety(model: RobotModel) -> SafetySpec:
     """The safety filter a scenario gets with ``safety: on`` (or ``--safety on``):
-    three footprint radii apart, Robotarium's gain, a 1 m sensor."""
-    return SafetySpec(distance_m=round(3 * footprint_radius, 3))
+    three footprint radii apart, Robotarium's gain (a double integrator's own), a 1 m
+    sensor."""
+    gain = DEFAULT_DI_GAIN if model.input == "acceleration" else DEFAULT_GAIN
+    return SafetySpec(distance_m=round(3 * model.footprint_radius, 3), gain=gain)
 
 
 @dataclass
@@ -567,12 +570,12 @@ def _safety(spec: Any, robot: str) -> SafetySpec | None:
     of :class:`SafetySpec`'s fields (the others default as with ``on``)."""
     if spec in ("off", False):
         return None
-    radius = ROBOTS[robot].footprint_radius if robot in ROBOTS else 0.1
+    if robot not in ROBOTS:
+        raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
     if spec in ("on", True):
-        return default_safety(radius)
-    fields = {"distance_m", "gain", "sensing_radius_m"}
-    _keys("safety", spec, fields)
-    return SafetySpec(**{**vars(default_safety(radius)), **spec})
+        return default_safety(ROBOTS[robot])
+    _keys("safety", spec, {"distance_m", "gain", "sensing_radius_m"})
+    return SafetySpec(**{**vars(default_safety(ROBOTS[robot])), **spec})
 
 
 def _guidance(spec: dict) -> NodeSpec:

@@ -607,7 +607,7 @@ def resolve(args: argparse.Namespace) -> tuple[Scenario, Law]:
     if args.safety == "off":
         scenario.safety = None
     elif args.safety == "on" and scenario.safety is None:
-        scenario.safety = default_safety(scenario.model.footprint_radius)
+        scenario.safety = default_safety(scenario.model)
     where = "" if getattr(args, "robots", None) is not None else f"{args.scenario}: "
     try:
         scenario.validate()

@@ -103,7 +103,7 @@ def node_parameters(
                 "agent_id": i,
                 "robot": scenario.robot,
                 "safety_distance_m": float(safety.distance_m),
-                "gain": float(safety.gain or 0.0),
+                "gain": float(safety.gain),
             }
             if latched:
                 params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
