@@ -7,10 +7,13 @@ are integrated in numpy.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import quadprog
 
+from choirbot.core.formation import team_velocities
 from choirbot.core.integrators import unicycle_step
 from choirbot.core.safety import (
     BRAKE,
@@ -24,7 +27,9 @@ from choirbot.core.safety import (
     unicycle_filter,
     unicycle_keep_right,
 )
+from choirbot.core.scenario import load_scenario
 from choirbot.core.unicycle import BURGER, create_si_to_uni_map
+from choirbot.runner.laws import resolve_law
 
 D, GAIN = 0.3, 100.0
 
@@ -259,3 +264,48 @@ def test_keep_right_turns_clockwise_and_the_rule_engages_then_releases():
 @pytest.mark.parametrize("u", [np.array([np.nan, 0.0]), np.array([0.0, np.inf])])
 def test_a_nonfinite_nominal_input_brakes(u):
     assert single_integrator_filter(u, np.zeros(2), np.zeros((0, 2)), safety_distance=D).status == BRAKE
+
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
+
+
+def test_the_swap_scenario_is_a_circle_of_antipodal_goals():
+    scenario = load_scenario(SCENARIOS / "swap.yaml")
+    start = scenario.initial_positions[:, :2]
+    np.testing.assert_allclose(np.linalg.norm(start, axis=1), 3.0, atol=1e-12)
+    np.testing.assert_allclose(scenario.target[:, :2], -start, atol=1e-12)
+    headings = np.column_stack([np.cos(scenario.initial_yaws), np.sin(scenario.initial_yaws)])
+    np.testing.assert_allclose(headings, -start / 3.0, atol=1e-12)  # each faces the centre
+    assert scenario.safety.distance_m == 0.3 and not scenario.adjacency.any()
+
+
+def test_the_tight_grid_converges_filtered_in_a_numpy_model_of_its_loop():
+    """grid24_tight.yaml's loop in numpy (the formation law, ChoiRbot's unicycle map,
+    each robot's filter on the robots within its sensing radius, exact unicycles at its
+    rate): it converges, nobody closer than the safety distance (less 1 cm)."""
+    scenario = load_scenario(SCENARIOS / "grid24_tight.yaml")
+    law = resolve_law(scenario)
+    weights, gain = scenario.parameter("weights"), scenario.guidance.parameters["gain"]
+    safety, n, dt = scenario.safety, scenario.n, 1.0 / scenario.rate_hz
+    si_to_uni = create_si_to_uni_map()
+    poses = np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws])
+    rules, closest = [DeadlockRule() for _ in range(n)], np.inf
+    for _ in range(int(40 / dt)):
+        commands = si_to_uni(team_velocities(poses[:, :2], weights, gain), poses[:, 2])
+        for i in range(n):
+            gaps = np.linalg.norm(poses[:, :2] - poses[i, :2], axis=1)
+            others = poses[(gaps <= safety.sensing_radius_m) & (gaps > 0)]
+            kept = dict(safety_distance=safety.distance_m, limits=BURGER, gain=safety.gain)
+            result = unicycle_filter(*commands[i], poses[i], others, **kept)
+            v, w = commands[i]
+            speeds = np.hypot([v, result.u[0]], [0.05 * w, 0.05 * result.u[1]])
+            if rules[i].update(dt, speeds[0], speeds[1], result.changed):
+                result = unicycle_filter(*unicycle_keep_right(v, w, poses[i, 2]), poses[i], others, **kept)
+            commands[i] = result.u
+        poses = unicycle_step(poses, commands, dt)
+        gaps = np.linalg.norm(poses[:, None, :2] - poses[None, :, :2], axis=2) + 10 * np.eye(n)
+        closest = min(closest, gaps.min())
+        if law.convergence.metric(poses[:, :2], scenario) < scenario.tolerance_m:
+            break
+    assert law.convergence.metric(poses[:, :2], scenario) < scenario.tolerance_m
+    assert closest >= safety.distance_m - 0.01
