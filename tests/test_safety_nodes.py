@@ -142,7 +142,9 @@ def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_d
 
 def test_a_filter_that_senses_nothing_stops_its_robot(context, executor):
     """No simulator: no odometry, no sensed robots. A nominal command is not passed on
-    blind: the filter commands zero and counts it as stale."""
+    blind: the filter commands zero and counts it as stale. A malformed sensed_robots
+    message is dropped, not used."""
+    from choirbot_interfaces.msg import SensedRobots
     from geometry_msgs.msg import Vector3
     from rclpy.node import Node
 
@@ -158,5 +160,10 @@ def test_a_filter_that_senses_nothing_stops_its_robot(context, executor):
     publisher.publish(Vector3(x=0.5))
     spin_until(executor, lambda: bool(commands), 10.0, "the filter's command")
     assert (commands[0].x, commands[0].y) == (0.0, 0.0) and node.counts["stale"] == 1
+    sensed = driver.create_publisher(SensedRobots, "/agent_0/sensed_robots", 10)
+    spin_until(executor, lambda: sensed.get_subscription_count() > 0, 10.0, "discovery")
+    sensed.publish(SensedRobots(names=["agent_1"]))  # a name without its pose: a broken tracker
+    spin_until(executor, lambda: node.counts["rejected"] == 1, 10.0, "the broken message to be dropped")
+    assert node.sensed is None
     for n in (node, driver):
         n.destroy_node()

@@ -122,6 +122,14 @@ class SafetyFilter(LeanNode):
         self._try()
 
     def _on_sensed(self, msg: SensedRobots) -> None:
+        if not len(msg.names) == len(msg.poses) == len(msg.velocities):
+            self.counts["rejected"] += 1
+            self.get_logger().warning(
+                f"dropped sensed_robots with {len(msg.names)} names, {len(msg.poses)} poses and "
+                f"{len(msg.velocities)} velocities: one of each per robot ({self.counts['rejected']} so far)",
+                throttle_duration_sec=5.0,
+            )
+            return
         self.sensed = msg
         self._received_at["sensed"] = time.monotonic()
         self._try()
@@ -226,11 +234,12 @@ class SafetyFilter(LeanNode):
         publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
 
     def report(self) -> dict:
-        """What the filter did: commands filtered, changed, braked, deadlocks, the sim
-        seconds it was changing the commands, and by how much (the filtered point's m/s)."""
+        """What the filter did: commands filtered, changed, braked, deadlocks, stale
+        (timer mode), sensed messages rejected, the sim seconds it was changing the
+        commands, and by how much (the filtered point's m/s)."""
         changed = self.counts["changed"]
         return {
-            **{k: self.counts[k] for k in ("commands", "changed", "braked", "deadlocks", "stale")},
+            **{k: self.counts[k] for k in ("commands", "changed", "braked", "deadlocks", "stale", "rejected")},
             "active_s": round(self.active_s, 3),
             "max_change": round(self.max_change, 4),
             "mean_change": round(self.total_change / changed, 4) if changed else 0.0,
