@@ -3,7 +3,8 @@
 Per robot ``<ns>``: publishes ``/<ns>/odom`` (nav_msgs/Odometry, frame ``odom``, child
 ``base_footprint``, pose in the world frame, twist in the body frame) and subscribes
 its command topic, by the ``robot`` model (:data:`choirbot.core.robots.ROBOTS`):
-``/<ns>/cmd_vel`` (geometry_msgs/Twist) for a TurtleBot3, ``/<ns>/velocity`` or
+``/<ns>/cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
+``enable_stamped_cmd_vel``, as a Jazzy TurtleBot3) for a TurtleBot3, ``/<ns>/velocity`` or
 ``/<ns>/acceleration`` (geometry_msgs/Vector3, world frame) for a single or double
 integrator (whose odometry has yaw 0, so its twist is in the world frame too).
 With ``sensing_range_m`` set, also publishes ``/<ns>/sensed_robots``
@@ -33,7 +34,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from choirbot_interfaces.msg import SensedRobots
 from choirbot_interfaces.srv import SpawnRobot
-from geometry_msgs.msg import Pose, Twist, Vector3
+from geometry_msgs.msg import Pose, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
@@ -45,6 +46,7 @@ from std_srvs.srv import Empty
 from choirbot.core.robots import ROBOTS
 from choirbot.core.safety import sensed_within
 from choirbot.errors import ParameterError
+from choirbot.ros.commands import declare_stamped, twist_type, twist_values
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, require_positive
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
@@ -80,7 +82,8 @@ class Simulator(LeanNode):
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
     (false: start stepping at once), ``pause_at_sec`` (pause once sim time reaches it;
     negative, the default: never), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
-    a command stops a robot, whatever its command topic), ``sensing_range_m`` (0, off:
+    a command stops a robot, whatever its command topic), ``enable_stamped_cmd_vel``
+    (false: a TurtleBot3's cmd_vel is Twist; true: TwistStamped), ``sensing_range_m`` (0, off:
     see the module docstring), ``lockstep`` (false; see the module
     docstring: the robots' nodes must send one command per clock step, so odometry is
     then published every step) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
@@ -138,6 +141,7 @@ class Simulator(LeanNode):
                 f"{self.get_fully_qualified_name()}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}"
             )
         self.model = ROBOTS[robot]
+        self.stamped = declare_stamped(self)
         mode = declare(self, "mode", "", f"world: one of {list(self.model.modes)} (default: the first)")
         mode = mode or self.model.modes[0]
         if mode not in self.model.modes:
@@ -232,8 +236,8 @@ class Simulator(LeanNode):
             )
         topic = f"/{name}/{self.model.command_topic}"
         if self.model.unicycle:
-            on_twist = lambda msg, name=name: self._on_command(name, msg.linear.x, msg.angular.z)  # noqa: E731
-            self.create_subscription(Twist, topic, on_twist, 10)
+            on_twist = lambda msg, name=name: self._on_command(name, *twist_values(msg))  # noqa: E731
+            self.create_subscription(twist_type(self.stamped), topic, on_twist, 10)
         else:
             self.create_subscription(Vector3, topic, lambda msg, name=name: self._on_command(name, msg.x, msg.y), 10)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"

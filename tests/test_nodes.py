@@ -85,3 +85,33 @@ def test_controller_maps_world_velocity_to_unicycle_commands(context, executor):
     assert got[1].angular.z == pytest.approx(-math.pi / 8)
     controller.destroy_node()
     peer.destroy_node()
+
+
+def test_a_stamped_controller_sends_twiststamped_with_its_odometry_stamp(context, executor):
+    """``enable_stamped_cmd_vel`` (a Jazzy TurtleBot3's): cmd_vel is TwistStamped, stamped
+    with the odometry the command was computed from."""
+    from geometry_msgs.msg import TwistStamped
+
+    params = [Parameter("agent_id", value=0), Parameter("enable_stamped_cmd_vel", value=True)]
+    controller = UnicycleVelocityController(
+        "pubsub", "odom", namespace="agent_0", context=context, parameter_overrides=params
+    )
+    peer = Node("peer", context=context)
+    for node in (controller, peer):
+        executor.add_node(node)
+    odom_pub = peer.create_publisher(Odometry, "/agent_0/odom", 10)
+    vel_pub = peer.create_publisher(Vector3, "/agent_0/velocity", 10)
+    got: list[TwistStamped] = []
+    peer.create_subscription(TwistStamped, "/agent_0/cmd_vel", got.append, 10)
+    spin_until(executor, lambda: odom_pub.get_subscription_count() and vel_pub.get_subscription_count(), 10.0, "match")
+    odom = Odometry()
+    odom.header.stamp.sec, odom.header.stamp.nanosec = 3, 250_000_000
+    odom.pose.pose.orientation.w = 1.0  # facing +x
+    odom_pub.publish(odom)
+    spin_until(executor, lambda: controller.current_pose.orientation is not None, 5.0, "odometry")
+    vel_pub.publish(Vector3(x=0.2))
+    spin_until(executor, lambda: bool(got), 5.0, "a cmd_vel message")
+    assert got[0].twist.linear.x == pytest.approx(0.5 * 0.2)
+    assert (got[0].header.stamp.sec, got[0].header.stamp.nanosec) == (3, 250_000_000)
+    controller.destroy_node()
+    peer.destroy_node()

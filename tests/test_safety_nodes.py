@@ -47,11 +47,18 @@ def test_swap_with_safety_passes_without_contact_and_without_it_collides(tmp_pat
     assert metrics["safety"]["contacts"]["steps"] > 0 and metrics["safety"]["min_footprint_gap_m"] < 0
 
 
-def test_flagship_with_safety_on_runs_exactly_as_without(tmp_path):
+def test_flagship_with_safety_on_and_stamped_commands_runs_exactly_as_without(tmp_path):
     """The hexagon's robots never come near each other: the filters pass every command
-    through unchanged, bit for bit, so the run ends where the pinned run does."""
-    proc, metrics = run(tmp_path, str(ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml"), "--safety", "on")
+    through unchanged, bit for bit, so the run ends where the pinned run does; and so it
+    does with TwistStamped commands (``enable_stamped_cmd_vel``, as on a Jazzy
+    TurtleBot3: the simulator then takes nothing else)."""
+    scenario = tmp_path / "hexagon_stamped.yaml"
+    hexagon = (ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml").read_text()
+    scenario.write_text(hexagon + "enable_stamped_cmd_vel: true\n")
+    proc, metrics = run(tmp_path / "out", str(scenario), "--safety", "on")
     assert proc.returncode == 0, proc.stdout + proc.stderr
+    params = (tmp_path / "out" / "params.yaml").read_text()
+    assert params.count("enable_stamped_cmd_vel: true") == 1 + 6 * 2  # simulator, controllers, filters
     assert metrics["safety"]["filter"]["changed"] == 0
     assert metrics["final_max_edge_error_m"] == pytest.approx(0.0453845611699788, abs=1e-12)
     assert metrics["convergence_time_s"] == pytest.approx(10.45)

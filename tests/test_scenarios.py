@@ -137,6 +137,11 @@ def test_the_rigid_variant_is_rigid():
         (f"{PAIR}{FORMATION}\nsafety: {{gain: -1}}", "safety.gain must be a positive number, got -1"),
         (f"{PAIR}{FORMATION}\nsafety: {{radius: 1}}", "safety: unknown field(s) ['radius']"),
         (f"{PAIR}{FORMATION}\nsafety: yes please", "'safety' must be a mapping, got 'yes please'"),
+        (f"{PAIR}{FORMATION}\nenable_stamped_cmd_vel: 1", "enable_stamped_cmd_vel must be true or false, got 1"),
+        (
+            f"{PAIR}robot: single_integrator\ncontroller: none\n{FORMATION}\nenable_stamped_cmd_vel: true",
+            "enable_stamped_cmd_vel is for robots that take cmd_vel; a single_integrator takes velocity",
+        ),
     ],
 )
 def test_invalid_scenario_files_name_the_file_and_field(tmp_path, text, message):

@@ -6,11 +6,12 @@ from collections import Counter
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import Vector3
 from rclpy.parameter import Parameter
 
 from choirbot.core.parameters import LawParameter
 from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
+from choirbot.ros.commands import declare_stamped, twist_message, twist_type
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_law_parameters
 from choirbot.ros.pose import Pose, pose_subscribe
@@ -43,7 +44,9 @@ class Controller(LeanNode):
 
 
 class UnicycleVelocityController(Controller):
-    """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame), publishes ``cmd_vel``.
+    """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame), publishes ``cmd_vel``
+    (geometry_msgs/Twist, or with ROS parameter ``enable_stamped_cmd_vel`` TwistStamped,
+    stamped with the odometry it was computed from: :mod:`choirbot.ros.commands`).
 
     The map is :func:`choirbot.core.unicycle.create_si_to_uni_map` with the ROS parameters
     ``linear_gain`` (k, default 0.5) and ``angular_gain`` (s, rad/s, default pi/8),
@@ -75,7 +78,10 @@ class UnicycleVelocityController(Controller):
         self._used_stamp: int | None = None  # stamp of the odometry the last command used
         self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
         self.published: Counter[str] = Counter()
-        self.publisher_ = self.create_publisher(Twist, "cmd_vel", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
+        self.stamped = declare_stamped(self)
+        self.publisher_ = self.create_publisher(
+            twist_type(self.stamped), "cmd_vel", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
+        )
         self.create_subscription(Vector3, "velocity", self.control_callback, 10)
 
     def control_callback(self, msg: Vector3) -> None:
@@ -104,9 +110,7 @@ class UnicycleVelocityController(Controller):
         self.send_input(v, w)
 
     def send_input(self, v: float, w: float) -> None:
-        msg = Twist()
-        msg.linear.x = float(v)
-        msg.angular.z = float(w)
+        msg = twist_message(v, w, self.stamped, self._used_stamp)
         # In lockstep the simulator waits for this robot's first command: it must arrive.
         publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
 

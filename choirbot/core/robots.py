@@ -23,8 +23,9 @@ class RobotModel:
 
     ``input``: what a guidance computes for it, and the topic it publishes that on:
     ``velocity`` (m/s, world frame) or ``acceleration`` (m/s^2, world frame).
-    ``command_topic``: what the robot itself takes: ``cmd_vel`` (geometry_msgs/Twist:
-    a controller turns the guidance's velocity into it) or the guidance's own topic
+    ``command_topic``: what the robot itself takes: ``cmd_vel`` (geometry_msgs/Twist, or
+    TwistStamped with ``enable_stamped_cmd_vel``: a controller turns the guidance's
+    velocity into it) or the guidance's own topic
     (geometry_msgs/Vector3: no controller, as ChoiRbot's integrators).
     """
 

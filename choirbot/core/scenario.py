@@ -107,6 +107,7 @@ class Scenario:
     edge_seed: int = 0
     leaders: list[int] = field(default_factory=list)
     safety: SafetySpec | None = None
+    enable_stamped_cmd_vel: bool = False
     tolerance_m: float | None = None
     hold_s: float | None = None
     duration_s: float = 120.0
@@ -193,6 +194,11 @@ class Scenario:
         self._validate_leaders()
         if self.safety is not None:
             self.safety.validate(radius)
+        if not isinstance(self.enable_stamped_cmd_vel, bool):
+            raise ScenarioError(f"enable_stamped_cmd_vel must be true or false, got {self.enable_stamped_cmd_vel!r}")
+        if self.enable_stamped_cmd_vel and not model.unicycle:
+            raise ScenarioError(f"enable_stamped_cmd_vel is for robots that take cmd_vel; a {self.robot} takes "
+                                f"{model.command_topic}")  # fmt: skip
         for name in TIMES:
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value <= 0):
@@ -294,7 +300,9 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
     if scenario.leaders:
         doc["leaders"] = list(scenario.leaders)
     if scenario.safety is not None:
-        doc["safety"] = {k: v for k, v in vars(scenario.safety).items() if v is not None}
+        doc["safety"] = dict(vars(scenario.safety))
+    if scenario.enable_stamped_cmd_vel:
+        doc["enable_stamped_cmd_vel"] = True
     doc["initial"] = {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()}
     g = scenario.guidance
     doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
@@ -336,8 +344,8 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
         raise ScenarioError(f"{path}: {exc}") from None
 
 
-FIELDS = {"name", "robot", "simulator_mode", "N", "target", "graph", "leaders", "safety", "initial", "guidance",
-          "controller", "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
+FIELDS = {"name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "N", "target", "graph", "leaders", "safety",
+          "initial", "guidance", "controller", "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
 
 
 def scenario_from_dict(
@@ -367,7 +375,8 @@ def scenario_from_dict(
     robot = doc.get("robot", "turtlebot3_burger")
     if not isinstance(robot, str):
         raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-    extra: dict[str, Any] = {k: doc[k] for k in ("name", "robot", "simulator_mode", "leaders") if k in doc}
+    fields = ("name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "leaders")
+    extra: dict[str, Any] = {k: doc[k] for k in fields if k in doc}
     extra.update({key: _number(key, doc[key]) for key in TIMES if key in doc})
     return Scenario(
         adjacency=adjacency,

@@ -63,6 +63,8 @@ def node_parameters(
     safety = scenario.safety
     if safety is not None:
         simulator["sensing_range_m"] = float(safety.sensing_radius_m)
+    stamped = {"enable_stamped_cmd_vel": True} if scenario.enable_stamped_cmd_vel else {}
+    simulator.update(stamped)
     if latched:
         simulator["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
     params: dict[str, dict] = {"/simulator": simulator}
@@ -91,7 +93,7 @@ def node_parameters(
         if latched:
             guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", TOPIC_PATTERN.format(i)])
         if law.controller is not None:
-            controller = {"use_sim_time": False, "lockstep": True, "agent_id": i}
+            controller = {"use_sim_time": False, "lockstep": True, "agent_id": i, **stamped}
             controller.update((name, values[i]) for name, values in controller_values.items())
             if latched:
                 controller["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
@@ -102,6 +104,7 @@ def node_parameters(
                 "lockstep": True,
                 "agent_id": i,
                 "robot": scenario.robot,
+                **stamped,
                 "safety_distance_m": float(safety.distance_m),
                 "gain": float(safety.gain),
             }

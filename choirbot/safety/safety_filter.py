@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 from choirbot_interfaces.msg import SensedRobots
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import Vector3
 from rclpy.parameter import Parameter
 
 from choirbot.core.robots import NOMINAL_SUFFIX, ROBOTS
@@ -27,6 +27,7 @@ from choirbot.core.safety import (
 )
 from choirbot.core.unicycle import BURGER, UnicycleLimits, yaw_from_quaternion
 from choirbot.errors import ParameterError
+from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, require_positive
 from choirbot.ros.pose import Pose, pose_subscribe
@@ -47,7 +48,8 @@ class SafetyFilter(LeanNode):
     ``velocity`` or ``acceleration`` for an integrator). A robot deadlocked by others
     follows the keep-right rule (:class:`~choirbot.core.safety.DeadlockRule`).
 
-    ROS parameters: ``agent_id``, ``robot`` (the model), ``safety_distance_m``,
+    ROS parameters: ``agent_id``, ``robot`` (the model), ``enable_stamped_cmd_vel`` (a
+    TurtleBot3's commands are TwistStamped: :mod:`choirbot.ros.commands`), ``safety_distance_m``,
     ``gain`` (the barrier's; the model's default when 0), ``limit`` (an integrator's
     largest velocity or acceleration; 0: the model's), ``projection_distance_m`` (a
     unicycle's), ``deadlock_detect_s`` (sim s), ``lockstep`` (each command is filtered
@@ -100,7 +102,8 @@ class SafetyFilter(LeanNode):
         self.active_s = self.max_change = self.total_change = 0.0
         self.published: Counter[str] = Counter()
         topic = self.model.command_topic
-        kind = Twist if self.model.unicycle else Vector3
+        self.stamped = declare_stamped(self) if self.model.unicycle else False
+        kind = twist_type(self.stamped) if self.model.unicycle else Vector3
         self.publisher_ = self.create_publisher(kind, topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
         self.create_subscription(kind, topic + NOMINAL_SUFFIX, self._on_command, 10)
         self.create_subscription(SensedRobots, "sensed_robots", self._on_sensed, 10)
@@ -112,8 +115,8 @@ class SafetyFilter(LeanNode):
             + (" (lockstep)" if self.lockstep else "")
         )
 
-    def _on_command(self, msg: Twist | Vector3) -> None:
-        nominal = (msg.linear.x, msg.angular.z) if self.model.unicycle else (msg.x, msg.y)
+    def _on_command(self, msg: Any) -> None:
+        nominal = twist_values(msg) if self.model.unicycle else (msg.x, msg.y)
         self._pending = nominal
         self._try()
 
@@ -226,8 +229,7 @@ class SafetyFilter(LeanNode):
 
     def _send(self, command: np.ndarray) -> None:
         if self.model.unicycle:
-            msg: Twist | Vector3 = Twist()
-            msg.linear.x, msg.angular.z = float(command[0]), float(command[1])
+            msg = twist_message(command[0], command[1], self.stamped, self.current_pose.stamp_ns)
         else:
             msg = Vector3(x=float(command[0]), y=float(command[1]))
         # In lockstep the simulator waits for this robot's first command: it must arrive.

@@ -1,0 +1,43 @@
+"""A unicycle's command on the wire: ``geometry_msgs/Twist``, or ``TwistStamped`` as a
+Jazzy TurtleBot3 takes it (``turtlebot3_node``'s ``enable_stamped_cmd_vel``, true in
+``turtlebot3_bringup/param/burger.yaml``; the stock Gazebo bridge does the same).
+Only ``linear.x`` and ``angular.z`` carry anything."""
+
+from __future__ import annotations
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Twist, TwistStamped
+from rclpy.node import Node
+
+from choirbot.ros.params import declare
+
+#: The ROS parameter that chooses, named as turtlebot3_node names it.
+STAMPED_PARAMETER = "enable_stamped_cmd_vel"
+
+
+def declare_stamped(node: Node) -> bool:
+    """The node's ``enable_stamped_cmd_vel`` (false: Twist, the default)."""
+    return declare(node, STAMPED_PARAMETER, False, "cmd_vel is geometry_msgs/TwistStamped (else Twist)")
+
+
+def twist_type(stamped: bool) -> type:
+    return TwistStamped if stamped else Twist
+
+
+def twist_message(v: float, w: float, stamped: bool, stamp_ns: int | None = None) -> Twist | TwistStamped:
+    """A command of (v m/s, w rad/s); stamped with ``stamp_ns`` (the time of the data
+    it was computed from), frame empty as teleop leaves it."""
+    twist = Twist()
+    twist.linear.x, twist.angular.z = float(v), float(w)
+    if not stamped:
+        return twist
+    msg = TwistStamped(twist=twist)
+    if stamp_ns is not None:
+        msg.header.stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+    return msg
+
+
+def twist_values(msg: Twist | TwistStamped) -> tuple[float, float]:
+    """(v, w) of either type."""
+    twist = msg.twist if isinstance(msg, TwistStamped) else msg
+    return twist.linear.x, twist.angular.z
