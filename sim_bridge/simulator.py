@@ -389,11 +389,11 @@ class Simulator(LeanNode):
             self._publish_odom(name, states[name])
         if self._sensed_pubs and names:
             everyone = list(states)
+            index = {name: k for k, name in enumerate(everyone)}
             xy = np.array([(states[n].x, states[n].y) for n in everyone])
             for name in names:
-                self._publish_sensed(
-                    name, states, [everyone[k] for k in sensed_within(xy, everyone.index(name), self.sensing_range)]
-                )
+                in_range = sensed_within(xy, index[name], self.sensing_range)
+                self._publish_sensed(name, states, [everyone[k] for k in in_range])
 
     def _publish_odom(self, name: str, s: RobotState) -> None:
         msg = Odometry()

@@ -5,9 +5,9 @@ Only ``linear.x`` and ``angular.z`` carry anything."""
 
 from __future__ import annotations
 
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
+from rclpy.time import Time
 
 from choirbot.ros.params import declare
 
@@ -33,7 +33,7 @@ def twist_message(v: float, w: float, stamped: bool, stamp_ns: int | None = None
         return twist
     msg = TwistStamped(twist=twist)
     if stamp_ns is not None:
-        msg.header.stamp = Time(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
+        msg.header.stamp = Time(nanoseconds=stamp_ns).to_msg()
     return msg
 
 

@@ -492,13 +492,13 @@ class Run:
             )
         )
 
-    def safety_report(self, positions) -> dict:
-        """The run's safety: how close robots came (centre to centre, and between their
-        footprints), the simulator's contacts, and what each safety filter did."""
+    def safety_report(self, closest: float) -> dict:
+        """The run's safety: how close robots came between their footprints (``closest``:
+        centre to centre, as ``summarize`` found it), the simulator's contacts, and what
+        each safety filter did."""
         from choirbot.safety import SAFETY_PREFIX
         from sim_bridge.simulator import CONTACTS_PREFIX
 
-        closest = float(min(min_pairwise_distance(p) for p in positions))
         report: dict = {
             "min_footprint_gap_m": round(closest - 2 * self.scenario.model.footprint_radius, 4),
             "contacts": self.logged_counts(CONTACTS_PREFIX),
@@ -568,7 +568,7 @@ class Run:
                 times, states = times[: self.end_sample + 1], states[: self.end_sample + 1]
             sc, args, convergence = self.scenario, self.args, self.law.convergence
             metrics = summarize(times, states[:, :, :2], sc, convergence, args.tol, args.hold)
-            metrics["safety"] = self.safety_report(states[:, :, :2])
+            metrics["safety"] = self.safety_report(metrics["min_pairwise_distance_m"])
             write_trajectories(self.folder, times, states, sc.namespaces)
             plot_run(self.folder, RunData(times, states, sc, convergence, args.tol))
         metrics.update(metrics_extra)

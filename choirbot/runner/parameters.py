@@ -111,7 +111,7 @@ def node_parameters(
             if latched:
                 params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
     if safety is not None and latched:  # the law's node publishes the nominal command, the simulator sensing
-        upstream = "controller" if law.controller is not None else "guidance"
+        upstream = _commanding_role(law)
         simulator["qos_overrides"].update(_latched(f"/{ns}/sensed_robots" for ns in scenario.namespaces))
         for ns in scenario.namespaces:
             topic = f"/{ns}/{model.command_topic}{NOMINAL_SUFFIX}"
@@ -126,8 +126,12 @@ def remappings(scenario: Scenario, law: Law) -> dict[str, list[str]]:
     if scenario.safety is None:
         return {}
     topic = scenario.model.command_topic
-    upstream = "controller" if law.controller is not None else "guidance"
-    return {upstream: [f"{topic}:={topic}{NOMINAL_SUFFIX}"]}
+    return {_commanding_role(law): [f"{topic}:={topic}{NOMINAL_SUFFIX}"]}
+
+
+def _commanding_role(law: Law) -> str:
+    """The node that commands the robot: its controller, or a guidance that drives it itself."""
+    return "controller" if law.controller is not None else "guidance"
 
 
 def _law_values(cls: type, parameters: dict, n: int) -> dict[str, list]:

@@ -10,6 +10,7 @@ import numpy as np
 from choirbot_interfaces.msg import SensedRobots
 from geometry_msgs.msg import Vector3
 from rclpy.parameter import Parameter
+from rclpy.time import Time
 
 from choirbot.core.robots import NOMINAL_SUFFIX, ROBOTS
 from choirbot.core.safety import (
@@ -138,7 +139,7 @@ class SafetyFilter(LeanNode):
         self._try()
 
     def _stamp(self, msg: SensedRobots | None) -> int | None:
-        return None if msg is None else msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        return None if msg is None else Time.from_msg(msg.header.stamp).nanoseconds
 
     def _try(self) -> None:
         """Filter the pending command once its data are in (lockstep: its own step's)."""
