@@ -19,6 +19,7 @@
   <depend>rosgraph_msgs</depend>
   <depend>builtin_interfaces</depend>
   <depend>choirbot_interfaces</depend>
+  <depend>tf2_msgs</depend>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

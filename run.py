@@ -8,7 +8,7 @@
 
 On first use (and whenever the packaging files change) it creates ``.venv`` and
 installs the project into it with pip, the ROS 2 Jazzy wheels and the rosidl
-interface package included.
+interface packages (choirbot_interfaces, vendor/tf2_msgs) included.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ ROOT = Path(__file__).resolve().parent
 VENV = ROOT / ".venv"
 PYTHON = VENV / "bin" / "python"
 STAMP = VENV / ".choirbot-installed"
-PACKAGING = ["setup.py", "package.xml", "choirbot_interfaces"]
+PACKAGING = ["setup.py", "setup.cfg", "pyproject.toml", "package.xml", "choirbot_interfaces", "vendor"]
 
 COMMANDS = {
     "formation": [str(ROOT / "scripts" / "run_formation.py")],

@@ -1,7 +1,9 @@
 """choirbot: one pip-installable project holding the library, the examples and the simulator.
 
-``pip install .`` also builds the rosidl interface package in ``choirbot_interfaces/``
-(CMake, through scikit-build-core) and installs it into the same environment prefix.
+``pip install .`` also builds the rosidl interface packages in ``choirbot_interfaces/`` and
+``vendor/tf2_msgs/`` (CMake, through scikit-build-core) and installs them into the same
+environment prefix. ``vendor/tf2_msgs`` is upstream's tf2_msgs (``/tf``), which the
+ROS 2 Jazzy wheels do not include.
 """
 
 from pathlib import Path
@@ -10,6 +12,7 @@ from setuptools import find_packages, setup
 
 HERE = Path(__file__).resolve().parent
 INTERFACES = (HERE / "choirbot_interfaces").as_uri()
+TF2_MSGS = (HERE / "vendor" / "tf2_msgs").as_uri()
 
 setup(
     name="choirbot",
@@ -33,6 +36,7 @@ setup(
     ],
     install_requires=[
         f"ros-choirbot-interfaces @ {INTERFACES}",
+        f"ros-vendor-tf2-msgs @ {TF2_MSGS}",
         "ros-jazzy-rclpy[fastrtps]",
         "ros-jazzy-common-interfaces",
         "numpy",
@@ -41,8 +45,9 @@ setup(
         "pyyaml",
         "mcap",
     ],
-    # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags
-    extras_require={"test": ["pytest", "ruff", "mcap-ros2-support", "quadprog"]},
+    # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags;
+    # setuptools: colcon's way of installing this package, run by tests/test_colcon.py
+    extras_require={"test": ["pytest", "ruff", "mcap-ros2-support", "quadprog", "setuptools"]},
     entry_points={
         "console_scripts": [
             "choirbot_formationcontrol_guidance = choirbot_examples.formationcontrol.guidance:main",
