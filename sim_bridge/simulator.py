@@ -34,7 +34,7 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from choirbot_interfaces.msg import SensedRobots
 from choirbot_interfaces.srv import SpawnRobot
-from geometry_msgs.msg import Pose, Vector3
+from geometry_msgs.msg import Pose, TransformStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
@@ -42,16 +42,21 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile
 from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Empty
+from tf2_msgs.msg import TFMessage
 
+from choirbot.core.frames import odometry_from_start
 from choirbot.core.robots import ROBOTS
 from choirbot.core.safety import sensed_within
+from choirbot.core.unicycle import quantize_command
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_type, twist_values
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, require_positive
+from choirbot.ros.pose import GROUND_TRUTH_TOPIC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
+from .mocap import WORLD_FRAME, MocapStandIn
 from .world import WORLDS, RobotState
 
 #: How the simulator reports, at shutdown, the lockstep steps each robot was late for.
@@ -120,12 +125,18 @@ class Simulator(LeanNode):
         self.paused: bool = declare(self, "paused", False, "start with physics paused (see /unpause_physics)")
         pause_at = declare(self, "pause_at_sec", -1.0, "pause physics once sim time reaches this (s); < 0: never")
         self._pause_at_ns: int | None = round(pause_at * 1e9) if pause_at >= 0 else None
-        timeout = require_positive(
-            self,
-            "cmd_vel_timeout_sec",
-            declare(self, "cmd_vel_timeout_sec", 0.5, "stop a robot whose cmd_vel stops for this long (sim s)"),
-        )
-        self._watchdog_ns = round(timeout * 1e9)
+        timeout = declare(self, "cmd_vel_timeout_sec", 0.5, "no cmd_vel this long stops a robot (sim s); 0: never")
+        if not (math.isfinite(timeout) and timeout >= 0):
+            raise ParameterError(
+                f"{self.get_fully_qualified_name()}: parameter 'cmd_vel_timeout_sec' must be 0 (never, as a real "
+                f"TurtleBot3) or positive, got {timeout}"
+            )
+        self._watchdog_ns = round(timeout * 1e9) if timeout > 0 else None
+        self.frame_prefix: bool = declare(self, "frame_prefix", False, "frames <ns>/odom, <ns>/base_footprint")
+        self.publish_tf: bool = declare(self, "publish_tf", False, "odom -> base_footprint on /tf")
+        self.odom_from_start: bool = declare(self, "odom_from_start", False, "odometry starts at zero at the spawn")
+        self.ground_truth: bool = declare(self, "publish_ground_truth", False, "/<ns>/ground_truth (world frame)")
+        self._firmware = self._declare_firmware()
         self.sensing_range: float = declare(self, "sensing_range_m", 0.0, "sensed_robots within this (m); 0: off")
         if not (math.isfinite(self.sensing_range) and self.sensing_range >= 0):
             raise ParameterError(
@@ -135,6 +146,7 @@ class Simulator(LeanNode):
         self._substeps = self._ratio(rates, "physics_rate_hz", "clock_rate_hz")
         self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
+        self.mocap = MocapStandIn(self) if declare(self, "mocap_rate_hz", 0.0, "motion capture (Hz); 0: off") else None
         robot = declare(self, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
         if robot not in ROBOTS:
             raise ParameterError(
@@ -164,6 +176,8 @@ class Simulator(LeanNode):
         self._wall_per_tick = self._tick_ns * 1e-9 / rtf if rtf > 0 else 0.0
         self.late_steps: Counter[str] = Counter()
         self._odom_pubs: dict[str, Any] = {}
+        self._truth_pubs: dict[str, Any] = {}
+        self._start: dict[str, tuple[float, float, float]] = {}  # spawn poses (odom_from_start)
         self._sensed_pubs: dict[str, Any] = {}
         self.contacts = {"steps": 0, "pair_steps": 0}
         self._touched: set[tuple[str, str]] = set()
@@ -172,6 +186,7 @@ class Simulator(LeanNode):
         self.published: Counter[str] = Counter()
         self.rejected_commands = 0
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        self._tf_pub = self.create_publisher(TFMessage, "/tf", PUBLISHER_DEPTH) if self.publish_tf else None
         # A whole team's requests may arrive at once, before this node spins: keep them all.
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn, qos_profile=QoSProfile(depth=1000))
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
@@ -199,6 +214,29 @@ class Simulator(LeanNode):
                 f"multiple of '{slow}' ({rates[slow]:g})"
             )
         return round(ratio)
+
+    def _declare_firmware(self):
+        """A TurtleBot3's own handling of its commands, as its board's: ``command_step``
+        (m/s and rad/s; 0.01 on a TurtleBot3, 0: exact) and the firmware's limits
+        ``firmware_max_linear``/``firmware_max_angular`` (0: the model's)."""
+        step = declare(self, "command_step", 0.0, "commands truncated to multiples of this (0: exact)")
+        limits = [
+            declare(self, f"firmware_max_{kind}", 0.0, f"firmware {kind} speed limit (0: the model's)")
+            for kind in ("linear", "angular")
+        ]
+        for name, value in (("command_step", step), ("firmware_max_linear", limits[0]),
+                            ("firmware_max_angular", limits[1])):  # fmt: skip
+            if not (math.isfinite(value) and value >= 0):
+                raise ParameterError(f"{self.get_fully_qualified_name()}: parameter '{name}' must be 0 or positive")
+        if not (step or any(limits)):
+            return None
+        v_max, w_max = limits[0] or math.inf, limits[1] or math.inf
+
+        def firmware(v: float, w: float) -> tuple[float, float]:
+            v, w = min(max(v, -v_max), v_max), min(max(w, -w_max), w_max)
+            return quantize_command(v, w, step) if step else (v, w)
+
+        return firmware
 
     def destroy_node(self) -> None:
         self.get_logger().info(
@@ -230,6 +268,13 @@ class Simulator(LeanNode):
         self._odom_pubs[name] = self.create_publisher(
             Odometry, f"/{name}/odom", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
+        self._start[name] = (request.x, request.y, request.yaw)
+        if self.ground_truth:
+            self._truth_pubs[name] = self.create_publisher(
+                Odometry, f"/{name}/{GROUND_TRUTH_TOPIC}", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
+            )
+        if self.mocap is not None:
+            self.mocap.add(name)
         if self.sensing_range > 0:
             self._sensed_pubs[name] = self.create_publisher(
                 SensedRobots, f"/{name}/sensed_robots", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
@@ -273,6 +318,8 @@ class Simulator(LeanNode):
                 throttle_duration_sec=5.0,
             )
             return
+        if self._firmware is not None:
+            a, b = self._firmware(a, b)
         self.world.set_command(name, a, b)
         self._last_cmd_ns[name] = self.sim_time_ns
         if self.lockstep:
@@ -346,6 +393,8 @@ class Simulator(LeanNode):
         self._count_contacts()
         self.sim_time_ns += self._tick_ns
         self._ticks += 1
+        if self.mocap is not None:
+            self.mocap.tick(self._ticks)
         if self.lockstep:
             self._publish_step()
             return
@@ -368,6 +417,8 @@ class Simulator(LeanNode):
 
     def _watchdog(self) -> None:
         """Stop robots whose commands stopped arriving, as the TurtleBot3 firmware does."""
+        if self._watchdog_ns is None:
+            return
         for name, last_ns in self._last_cmd_ns.items():
             if self.sim_time_ns - last_ns > self._watchdog_ns and self.world.stop(name):
                 self.watchdog_stops += 1
@@ -395,15 +446,37 @@ class Simulator(LeanNode):
                 in_range = sensed_within(xy, index[name], self.sensing_range)
                 self._publish_sensed(name, states, [everyone[k] for k in in_range])
 
-    def _publish_odom(self, name: str, s: RobotState) -> None:
+    def frame(self, name: str, frame: str) -> str:
+        """A robot's frame, prefixed by its namespace with ``frame_prefix`` as a namespaced TurtleBot3's."""
+        return f"{name}/{frame}" if self.frame_prefix else frame
+
+    def _odometry(self, name: str, s: RobotState, frame: str, x: float, y: float, yaw: float) -> Odometry:
         msg = Odometry()
         msg.header.stamp = self._stamp()
-        msg.header.frame_id = "odom"
-        msg.child_frame_id = "base_footprint"
-        msg.pose.pose.position.x, msg.pose.pose.position.y = s.x, s.y
-        msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(s.yaw / 2), math.cos(s.yaw / 2)
+        msg.header.frame_id = frame
+        msg.child_frame_id = self.frame(name, "base_footprint")
+        msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
+        msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
         msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = s.v, s.vy, s.w
+        return msg
+
+    def _publish_odom(self, name: str, s: RobotState) -> None:
+        """Odometry in the robot's ``odom`` frame (the world's, or with ``odom_from_start``
+        the spawn pose's, as a real robot's starts at zero), the same transform on /tf,
+        and the ground truth in the world frame."""
+        x, y, yaw = s.x, s.y, s.yaw
+        if self.odom_from_start:
+            x, y, yaw = odometry_from_start(self._start[name], (x, y, yaw))
+        msg = self._odometry(name, s, self.frame(name, "odom"), x, y, yaw)
         publish_counted(self._odom_pubs[name], msg, self.published)
+        if self._tf_pub is not None:
+            tf = TransformStamped(header=msg.header, child_frame_id=msg.child_frame_id)
+            tf.transform.translation.x, tf.transform.translation.y = x, y
+            tf.transform.rotation = msg.pose.pose.orientation
+            publish_counted(self._tf_pub, TFMessage(transforms=[tf]), self.published)
+        if name in self._truth_pubs:
+            truth = self._odometry(name, s, WORLD_FRAME, s.x, s.y, s.yaw)
+            publish_counted(self._truth_pubs[name], truth, self.published)
 
     def _publish_sensed(self, name: str, states: dict[str, RobotState], sensed: list[str]) -> None:
         """What ``name``'s range sensor sees: each robot in range, pose and world velocity."""

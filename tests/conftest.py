@@ -9,14 +9,19 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 
 from choirbot.runner.isolation import claim_domain, isolated_env
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 _DOMAIN = claim_domain()
 os.environ.update(isolated_env(_DOMAIN.domain_id))
@@ -53,6 +58,30 @@ def spin_until(executor, predicate: Callable[[], bool], timeout_sec: float, what
         if time.monotonic() > deadline:
             pytest.fail(f"timed out after {timeout_sec:g} s waiting for {what}")
         executor.spin_once(timeout_sec=0.02)
+
+
+class Spinner:
+    """Nodes spinning in an executor on a thread of their own until stopped."""
+
+    def __init__(self, context, nodes: list[Node]) -> None:
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            self.executor.add_node(node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        assert not self._thread.is_alive(), "an executor thread did not stop"
+        self.executor.shutdown(timeout_sec=0)
 
 
 @contextmanager

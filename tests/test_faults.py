@@ -9,17 +9,15 @@ starved agent may hold for a round) within a generous bound of wall time.
 """
 
 import math
-import threading
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
 from choirbot_interfaces.msg import NeighborData
 from choirbot_interfaces.srv import SpawnRobot
-from conftest import spin_until
+from conftest import Spinner, spin_until
 from geometry_msgs.msg import Twist, Vector3
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -34,28 +32,6 @@ DISTANCE = 1.0
 #: On timers the nodes must keep up with a free-running clock, flood included: a rate a
 #: real TurtleBot3 stack uses, which a slow machine sustains too.
 TIMER_RATE_HZ = 10.0
-
-
-class Spinner:
-    """Nodes spinning in an executor on a thread of their own until stopped."""
-
-    def __init__(self, context, nodes: list[Node]) -> None:
-        self.executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            self.executor.add_node(node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=5.0)
-        assert not self._thread.is_alive(), "an executor thread did not stop"
-        self.executor.shutdown(timeout_sec=0)
 
 
 def agent_nodes(context, i: int, lockstep: bool) -> list[Node]:

@@ -142,6 +142,13 @@ def test_the_rigid_variant_is_rigid():
             f"{PAIR}robot: single_integrator\ncontroller: none\n{FORMATION}\nenable_stamped_cmd_vel: true",
             "enable_stamped_cmd_vel is for robots that take cmd_vel; a single_integrator takes velocity",
         ),
+        (f"{PAIR}{FORMATION}\npose_source: gps", "pose_source must be one of ['odom', 'mocap', 'ground_truth']"),
+        (f"{PAIR}{FORMATION}\nwatchdog: {{timeout_s: 0}}", "watchdog.timeout_s must be positive, got 0"),
+        (f"{PAIR}{FORMATION}\nwatchdog: {{after: 1}}", "watchdog: unknown field(s) ['after']"),
+        (
+            f"{PAIR}robot: double_integrator\ncontroller: none\n{FORMATION}\nwatchdog: on",
+            "watchdog: a double_integrator cannot be stopped by a zero command",
+        ),
     ],
 )
 def test_invalid_scenario_files_name_the_file_and_field(tmp_path, text, message):
@@ -161,6 +168,15 @@ def test_saved_scenario_reads_back_the_same(tmp_path):
     assert again.guidance.parameters == original.guidance.parameters
     assert again.controller.parameters == original.controller.parameters
     assert (again.tolerance_m, again.name, again.rate_hz) == (0.02, "hexagon_rigid", 100.0)
+
+
+def test_pose_source_and_watchdog_read_back(tmp_path):
+    pair = f"{PAIR}target: {{positions: [[0, 0], [1, 0]]}}\n{FORMATION}"
+    assert (resolved(pair).pose_source, resolved(pair).watchdog_s) == ("odom", None)
+    assert resolved(f"{pair}\nwatchdog: on").watchdog_s == 0.25
+    given = resolved(f"{pair}\npose_source: mocap\nwatchdog: {{timeout_s: 0.5}}")
+    again = resolved(save_scenario(given, tmp_path / "s.yaml"))
+    assert (again.pose_source, again.watchdog_s) == ("mocap", 0.5)
 
 
 def test_safety_defaults_and_reads_back(tmp_path):

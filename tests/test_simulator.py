@@ -227,3 +227,75 @@ def test_integrator_robots_take_their_command_topic_and_report_a_world_frame_twi
     assert sim.rejected_commands == 1
     sim.destroy_node()
     client.destroy_node()
+
+
+def test_a_real_turtlebot3_profile_and_motion_capture(context, executor):
+    """As a namespaced Jazzy TurtleBot3 in a lab: TwistStamped commands truncated to
+    0.01 m/s and clamped by the firmware, no cmd_vel timeout, prefixed frames on /tf,
+    odometry from zero where it stood; motion capture in the world frame, late, noisy
+    and with samples lost."""
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from rclpy.qos import qos_profile_sensor_data
+    from tf2_msgs.msg import TFMessage
+
+    from choirbot.core.robots import REAL_TURTLEBOT3
+
+    mocap = {"mocap_rate_hz": 100.0, "mocap_latency_sec": 0.02, "mocap_noise_m": 0.001, "mocap_dropout": 0.1}
+    sim = Simulator(
+        context=context,
+        parameter_overrides=[
+            Parameter("paused", value=True),
+            Parameter("real_time_factor", value=5.0),
+            *[Parameter(k, value=v) for k, v in {**REAL_TURTLEBOT3, **mocap}.items()],
+            Parameter("publish_ground_truth", value=True),
+        ],
+    )
+    client = Node("sim_test_client", context=context)
+    for node in (sim, client):
+        executor.add_node(node)
+    assert call(executor, client, SpawnRobot, "/spawn_robot",
+                SpawnRobot.Request(robot_namespace="bot", x=1.0, y=2.0, yaw=math.pi / 2)).success  # fmt: skip
+    odoms, tfs, poses, truths = [], [], [], []
+    client.create_subscription(Odometry, "/bot/odom", odoms.append, 10)
+    client.create_subscription(Odometry, "/bot/ground_truth", truths.append, 10)
+    client.create_subscription(TFMessage, "/tf", tfs.append, 10)
+    client.create_subscription(PoseStamped, "/vrpn_mocap/bot/pose", poses.append, qos_profile_sensor_data)
+    pub = client.create_publisher(TwistStamped, "/bot/cmd_vel", 10)
+    spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0, "simulator to subscribe cmd_vel")
+    command = TwistStamped()
+    command.twist.linear.x, command.twist.angular.z = 0.3, 0.0149
+    pub.publish(command)
+    spin_until(executor, lambda: sim.world.command("bot") != (0.0, 0.0), 5.0, "the command")
+    assert sim.world.command("bot") == (0.21, 0.01)  # firmware limit; 1.49 truncated to 1
+    command.twist.linear.x, command.twist.angular.z = 0.1234, 0.0
+    pub.publish(command)  # once: a real TurtleBot3 runs it until told otherwise
+    spin_until(executor, lambda: sim.world.command("bot") == (0.12, 0.0), 5.0, "the second command")
+    call(executor, client, Empty, "/unpause_physics", Empty.Request())
+    spin_until(executor, lambda: sim.sim_time_ns >= 2e9, 30.0, "2 s of sim time")
+    call(executor, client, Empty, "/pause_physics", Empty.Request())
+    spin_until(executor, lambda: odoms and odoms[-1].header.stamp.sec >= 2, 10.0, "the last odometry")
+    odom = odoms[-1]
+    assert (odom.header.frame_id, odom.child_frame_id) == ("bot/odom", "bot/base_footprint")
+    p = odom.pose.pose.position
+    assert p.x == pytest.approx(0.24, abs=0.02) and abs(p.y) < 0.01  # straight ahead, in its own frame
+    assert sim.watchdog_stops == 0
+    assert 2 * 20 - 2 <= len(odoms) <= 2 * 20 + 3  # about 20 Hz
+    t = tfs[-1].transforms[0]
+    assert (t.header.frame_id, t.child_frame_id) == ("bot/odom", "bot/base_footprint")
+    assert (t.transform.translation.x, t.header.stamp) == (p.x, odom.header.stamp)
+    truth = sim.world.state("bot")
+    assert truths[-1].header.frame_id == "world" and truths[-1].header.stamp == odom.header.stamp
+    # the same pose: odometry from (1, 2) facing +y, ground truth in the world frame
+    g = truths[-1].pose.pose.position
+    assert (g.x, g.y) == pytest.approx((1.0 - p.y, 2.0 + p.x), abs=1e-12)
+    last = poses[-1]
+    assert last.header.frame_id == "world"
+    assert (last.pose.position.x, last.pose.position.y) == pytest.approx((truth.x, truth.y - 0.12 * 0.02), abs=0.005)
+    end = sim.sim_time_ns * 1e-9
+    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in poses])
+    assert stamps[-1] <= end - 0.02 + 1e-9  # published 20 ms after capture
+    captured = round(end * 100) - 2
+    assert 0.8 * captured <= len(poses) <= 0.97 * captured and sim.mocap.dropped > 0
+    for node in (sim, client):
+        executor.remove_node(node)
+        node.destroy_node()

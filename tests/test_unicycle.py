@@ -3,7 +3,14 @@
 import numpy as np
 import pytest
 
-from choirbot.core.unicycle import BURGER, clamp_unicycle, create_si_to_uni_map, wheel_speeds, yaw_from_quaternion
+from choirbot.core.unicycle import (
+    BURGER,
+    clamp_unicycle,
+    create_si_to_uni_map,
+    quantize_command,
+    wheel_speeds,
+    yaw_from_quaternion,
+)
 from choirbot.errors import ParameterError
 
 K, S = 0.5, np.pi / 8
@@ -71,3 +78,21 @@ def test_wheel_speeds():
 
 def test_yaw_from_quaternion():
     assert yaw_from_quaternion(0, 0, np.sin(0.4), np.cos(0.4)) == pytest.approx(0.8)
+
+
+def test_a_negligible_input_stops_the_robot_instead_of_turning_it():
+    u = np.array([[0.004, 0.003], [0.0, 0.0], [0.0, 0.006]])  # |u| 0.005, 0, 0.006
+    plain = create_si_to_uni_map()(u, np.zeros(3))
+    assert plain[2, 1] > 0.3  # Robotarium's map turns hard on a tiny sideways input
+    banded = create_si_to_uni_map(deadband=0.005)(u, np.zeros(3))
+    np.testing.assert_array_equal(banded[:2], 0.0)
+    np.testing.assert_array_equal(banded[2], plain[2])
+    with pytest.raises(ParameterError, match="deadband"):
+        create_si_to_uni_map(deadband=-1.0)
+
+
+def test_commands_are_truncated_as_turtlebot3_node_sends_them():
+    # int32(v * 100), as C truncates: 0.29 * 100 is 28.999999999999996
+    assert quantize_command(0.29, -0.075, 0.01) == (0.28, -0.07)
+    assert quantize_command(0.2, 2.84, 0.01) == (0.2, 2.84)
+    assert quantize_command(0.004, -0.009, 0.01) == (0.0, 0.0)

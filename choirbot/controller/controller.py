@@ -13,10 +13,14 @@ from choirbot.core.parameters import LawParameter
 from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, declare_law_parameters
-from choirbot.ros.pose import Pose, pose_subscribe
+from choirbot.ros.params import declare, declare_law_parameters, require_positive
+from choirbot.ros.pose import POSE_TIMEOUT_SEC, Pose, subscribe_pose
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_published
+
+#: Below this speed (m/s) a velocity stops a unicycle: the TurtleBot3's own resolution
+#: is 0.01 m/s, and the map's linear gain halves the speed.
+DEADBAND_M_S = 0.005
 
 
 class Controller(LeanNode):
@@ -34,9 +38,7 @@ class Controller(LeanNode):
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
         self.current_pose = Pose()
         if pos_handler is not None:
-            self.subscription = pose_subscribe(
-                pos_handler, pos_topic or "odom", self, self.current_pose, callback=self.on_pose
-            )
+            self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose)
         declare_law_parameters(self)  # last: the node's own names are taken by now
 
     def on_pose(self) -> None:
@@ -51,19 +53,23 @@ class UnicycleVelocityController(Controller):
     The map is :func:`choirbot.core.unicycle.create_si_to_uni_map` with the ROS parameters
     ``linear_gain`` (k, default 0.5) and ``angular_gain`` (s, rad/s, default pi/8),
     clamped to ``max_linear_speed`` (m/s) and ``max_angular_speed`` (rad/s), which
-    default to the TurtleBot3 Burger's 0.22 and 2.84.
+    default to the TurtleBot3 Burger's 0.22 and 2.84; a velocity of at most ``deadband``
+    (m/s, default 0.005) stops the robot rather than turn it in place.
 
     ROS parameter ``lockstep`` (default false): each velocity is turned into a command
     with the first odometry newer than the one the previous command used, waiting for
     it if need be, so that step k's command uses step k's heading (the guidance's
     velocity for step k can overtake step k's odometry on its way here). Otherwise the
-    latest odometry is used.
+    latest odometry is used, and a velocity that comes when the pose source has been
+    quiet for ``pose_timeout_sec`` (wall seconds) stops the robot; so does the process
+    going down (:meth:`stop_robot`).
     """
 
     linear_gain = LawParameter(0.5, "k: v = k * (velocity along the heading)", positive=True)
     angular_gain = LawParameter(np.pi / 8, "s (rad/s): w = s * heading error / (pi/2)", positive=True)
     max_linear_speed = LawParameter(BURGER.max_linear, "linear speed limit (m/s)", positive=True)
     max_angular_speed = LawParameter(BURGER.max_angular, "angular speed limit (rad/s)", positive=True)
+    deadband = LawParameter(DEADBAND_M_S, "velocities up to this stop the robot (m/s)")
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
@@ -71,10 +77,15 @@ class UnicycleVelocityController(Controller):
             self.max_linear_speed, self.max_angular_speed, BURGER.wheel_radius, BURGER.wheel_separation
         )
         self._si_to_uni = create_si_to_uni_map(
-            linear_gain=self.linear_gain, angular_gain=self.angular_gain, limits=limits
+            linear_gain=self.linear_gain, angular_gain=self.angular_gain, limits=limits, deadband=self.deadband
         )
         self.rejected_velocities = 0
         self.lockstep: bool = declare(self, "lockstep", False, "pair each velocity with the next odometry")
+        self.pose_timeout_sec: float = require_positive(
+            self,
+            "pose_timeout_sec",
+            declare(self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: stop (timers; wall s)"),
+        )
         self._used_stamp: int | None = None  # stamp of the odometry the last command used
         self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
         self.published: Counter[str] = Counter()
@@ -105,6 +116,12 @@ class UnicycleVelocityController(Controller):
     def _command(self, u: np.ndarray) -> None:
         if self.current_pose.orientation is None:
             return
+        if not self.lockstep and self.current_pose.age() > self.pose_timeout_sec:
+            self.get_logger().warning(
+                f"no pose for {self.pose_timeout_sec:g} s: stopping the robot", throttle_duration_sec=5.0
+            )
+            self.send_input(0.0, 0.0)
+            return
         self._used_stamp = self.current_pose.stamp_ns
         v, w = self._si_to_uni(u, np.array([self.current_pose.yaw]))[0]
         self.send_input(v, w)
@@ -113,6 +130,12 @@ class UnicycleVelocityController(Controller):
         msg = twist_message(v, w, self.stamped, self._used_stamp)
         # In lockstep the simulator waits for this robot's first command: it must arrive.
         publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+
+    def stop_robot(self) -> None:
+        """On timers, the process is going down: command zero once (a real TurtleBot3
+        keeps its last command). In lockstep the simulator stops the robot itself."""
+        if not self.lockstep:
+            self.send_input(0.0, 0.0)
 
     def destroy_node(self) -> None:
         if hasattr(self, "published"):

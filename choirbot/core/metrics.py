@@ -158,3 +158,20 @@ def held_since(velocities: list[tuple[float, float]], after: float) -> float | N
             break
         since = t
     return since
+
+
+def at_rest_since(
+    times: np.ndarray, positions: np.ndarray, after: float, radius_m: float = 0.01, for_s: float = 1.0
+) -> float | None:
+    """First sample time after ``after`` from which a robot stays within ``radius_m`` of
+    where it is then, to the end of the record and for at least ``for_s``: when it came
+    to rest, judged from positions alone (noisy ones too: motion capture's), or None.
+
+    :param positions: (T, 2), one row per time in ``times`` (T,).
+    """
+    times = np.asarray(times)
+    later = np.flatnonzero((times >= after) & (times <= times[-1] - for_s))
+    for k in later:
+        if np.all(np.linalg.norm(positions[k:] - positions[k], axis=1) <= radius_m):
+            return float(times[k])
+    return None

@@ -9,12 +9,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from choirbot.core.unicycle import BURGER, BURGER_FOOTPRINT_RADIUS_M
+from choirbot.core.unicycle import BURGER, BURGER_FIRMWARE, BURGER_FOOTPRINT_RADIUS_M, TURTLEBOT3_COMMAND_STEP
 
 #: With a safety filter (:mod:`choirbot.safety`) the node that commands a robot publishes
 #: its command on the command topic plus this (``cmd_vel_des``, ``velocity_des``...),
 #: and the filter publishes the command itself.
 NOMINAL_SUFFIX = "_des"
+#: With a watchdog on the robot (:mod:`choirbot.safety.watchdog`) the agent's last node
+#: publishes the command on the command topic plus this (``cmd_vel_agent``...), and the
+#: watchdog passes it on to the command topic.
+WATCHED_SUFFIX = "_agent"
+#: Wall seconds without a command after which a watchdog stops its robot: 25 control
+#: periods at 100 Hz, 5 at 20 Hz; checked every fifth of it, a robot whose agent dies
+#: is commanded zero within 0.3 s.
+WATCHDOG_TIMEOUT_S = 0.25
 
 
 @dataclass(frozen=True)
@@ -80,4 +88,23 @@ ROBOTS = {
             modes=("integrator",),
         ),
     )
+}
+
+
+#: The simulator's parameters (:mod:`sim_bridge.simulator`) that make its TurtleBot3s
+#: behave as real Jazzy ones do (``turtlebot3_bringup`` with a namespace,
+#: ``param/burger.yaml``): TwistStamped commands, frames prefixed by the namespace and
+#: broadcast on /tf, odometry from zero where the robot boots at about 20 Hz, commands
+#: truncated to 0.01 m/s and 0.01 rad/s and clamped by the firmware, and no cmd_vel
+#: timeout: the last command runs until another comes.
+REAL_TURTLEBOT3 = {
+    "enable_stamped_cmd_vel": True,
+    "frame_prefix": True,
+    "publish_tf": True,
+    "odom_from_start": True,
+    "odom_rate_hz": 20.0,
+    "command_step": TURTLEBOT3_COMMAND_STEP,
+    "firmware_max_linear": BURGER_FIRMWARE.max_linear,
+    "firmware_max_angular": BURGER_FIRMWARE.max_angular,
+    "cmd_vel_timeout_sec": 0.0,
 }

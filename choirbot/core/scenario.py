@@ -21,8 +21,9 @@ import numpy as np
 import yaml
 
 from choirbot.core import graphs
+from choirbot.core.frames import POSE_SOURCES
 from choirbot.core.parameters import number
-from choirbot.core.robots import ROBOTS, RobotModel
+from choirbot.core.robots import ROBOTS, WATCHDOG_TIMEOUT_S, RobotModel
 from choirbot.core.safety import DEFAULT_DI_GAIN, DEFAULT_GAIN
 from choirbot.core.shapes import grid, hexagon_corners, polygon
 from choirbot.errors import ScenarioError
@@ -108,6 +109,8 @@ class Scenario:
     leaders: list[int] = field(default_factory=list)
     safety: SafetySpec | None = None
     enable_stamped_cmd_vel: bool = False
+    pose_source: str = "odom"
+    watchdog_s: float | None = None
     tolerance_m: float | None = None
     hold_s: float | None = None
     duration_s: float = 120.0
@@ -199,6 +202,12 @@ class Scenario:
         if self.enable_stamped_cmd_vel and not model.unicycle:
             raise ScenarioError(f"enable_stamped_cmd_vel is for robots that take cmd_vel; a {self.robot} takes "
                                 f"{model.command_topic}")  # fmt: skip
+        if self.pose_source not in POSE_SOURCES:
+            raise ScenarioError(f"pose_source must be one of {list(POSE_SOURCES)}, got {self.pose_source!r}")
+        if self.watchdog_s is not None and model.input == "acceleration":
+            raise ScenarioError(f"watchdog: a {self.robot} cannot be stopped by a zero command")
+        if self.watchdog_s is not None and not (np.isfinite(self.watchdog_s) and self.watchdog_s > 0):
+            raise ScenarioError(f"watchdog.timeout_s must be positive, got {self.watchdog_s}")
         for name in TIMES:
             value = getattr(self, name)
             if value is not None and (not np.isfinite(value) or value <= 0):
@@ -303,6 +312,10 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
         doc["safety"] = dict(vars(scenario.safety))
     if scenario.enable_stamped_cmd_vel:
         doc["enable_stamped_cmd_vel"] = True
+    if scenario.pose_source != "odom":
+        doc["pose_source"] = scenario.pose_source
+    if scenario.watchdog_s is not None:
+        doc["watchdog"] = {"timeout_s": scenario.watchdog_s}
     doc["initial"] = {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()}
     g = scenario.guidance
     doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
@@ -344,8 +357,9 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
         raise ScenarioError(f"{path}: {exc}") from None
 
 
-FIELDS = {"name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "N", "target", "graph", "leaders", "safety",
-          "initial", "guidance", "controller", "tolerance_m", "hold_s", "duration_s"}  # fmt: skip
+FIELDS = {"name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "watchdog", "N", "target",
+          "graph", "leaders", "safety", "initial", "guidance", "controller", "tolerance_m", "hold_s",
+          "duration_s"}  # fmt: skip
 
 
 def scenario_from_dict(
@@ -375,7 +389,7 @@ def scenario_from_dict(
     robot = doc.get("robot", "turtlebot3_burger")
     if not isinstance(robot, str):
         raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-    fields = ("name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "leaders")
+    fields = ("name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "leaders")
     extra: dict[str, Any] = {k: doc[k] for k in fields if k in doc}
     extra.update({key: _number(key, doc[key]) for key in TIMES if key in doc})
     return Scenario(
@@ -388,6 +402,7 @@ def scenario_from_dict(
         edge_probability=probability,
         edge_seed=edge_seed,
         safety=_safety(doc.get("safety", "off"), robot),
+        watchdog_s=_watchdog(doc.get("watchdog", "off")),
         folder=folder,
         **extra,
     )
@@ -585,6 +600,17 @@ def _safety(spec: Any, robot: str) -> SafetySpec | None:
         return default_safety(ROBOTS[robot])
     _keys("safety", spec, {"distance_m", "gain", "sensing_radius_m"})
     return SafetySpec(**{**vars(default_safety(ROBOTS[robot])), **spec})
+
+
+def _watchdog(spec: Any) -> float | None:
+    """``watchdog``: ``off`` (the default), ``on`` (the watchdog's default timeout), or
+    ``{timeout_s: T}``; the timeout in wall seconds (see :mod:`choirbot.safety.watchdog`)."""
+    if spec in ("off", False):
+        return None
+    if spec in ("on", True):
+        return WATCHDOG_TIMEOUT_S
+    _keys("watchdog", spec, {"timeout_s"})
+    return _number("watchdog.timeout_s", spec.get("timeout_s", WATCHDOG_TIMEOUT_S))
 
 
 def _guidance(spec: dict) -> NodeSpec:

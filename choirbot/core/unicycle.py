@@ -27,6 +27,12 @@ class UnicycleLimits:
 #: TurtleBot3 Burger (ROBOTIS e-Manual; turtlebot3_node's limits).
 BURGER = UnicycleLimits(max_linear=0.22, max_angular=2.84, wheel_radius=0.033, wheel_separation=0.160)
 
+#: What the Burger's OpenCR firmware executes at most (61 rpm wheels of 0.033 m, 0.080 m
+#: turning radius), below turtlebot3_node's limits.
+BURGER_FIRMWARE = UnicycleLimits(max_linear=0.21, max_angular=2.63, wheel_radius=0.033, wheel_separation=0.160)
+#: turtlebot3_node sends a command to the board as int32(100 v) and int32(100 w).
+TURTLEBOT3_COMMAND_STEP = 0.01
+
 #: Radius of the Burger's footprint (m): two robots closer than twice this overlap.
 BURGER_FOOTPRINT_RADIUS_M = 0.105
 
@@ -34,7 +40,11 @@ SiToUniMap = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def create_si_to_uni_map(
-    *, linear_gain: float = 0.5, angular_gain: float = np.pi / 8, limits: UnicycleLimits = BURGER
+    *,
+    linear_gain: float = 0.5,
+    angular_gain: float = np.pi / 8,
+    limits: UnicycleLimits = BURGER,
+    deadband: float = 0.0,
 ) -> SiToUniMap:
     """Robotarium's single-integrator-to-unicycle map followed by the robot's clamps.
 
@@ -43,10 +53,13 @@ def create_si_to_uni_map(
     ``w = s atan2(-sin t ux + cos t uy, cos t ux + sin t uy) / (pi/2)``,
     i.e. w steers by the angle between the heading and u (ChoiRbot passed the world
     ux as the second atan2 argument, which is only right for t = 0).
-    The defaults k = 0.5, s = pi/8 are ChoiRbot's.
+    The defaults k = 0.5, s = pi/8 are ChoiRbot's. w does not shrink with |u|: a robot
+    would turn in place on any input, however small, so a u with ``|u| <= deadband``
+    maps to (0, 0).
 
     :param linear_gain: k (dimensionless).
     :param angular_gain: s (rad/s); |w| before clamping is at most 2 s.
+    :param deadband: m/s; 0: none.
     :return: ``f(u, yaw) -> commands``: u of shape (N, 2) or (N, 3) (z ignored), yaw of
         shape (N,) in rad; commands of shape (N, 2) holding (v m/s, w rad/s).
     :raises ParameterError: for a non-positive or non-finite gain.
@@ -54,6 +67,8 @@ def create_si_to_uni_map(
     for name, value in (("linear_gain", linear_gain), ("angular_gain", angular_gain)):
         if not np.isfinite(value) or value <= 0:
             raise ParameterError(f"{name} must be a positive number, got {value}")
+    if not (np.isfinite(deadband) and deadband >= 0):
+        raise ParameterError(f"deadband must be 0 (none) or a positive speed in m/s, got {deadband}")
 
     def si_to_uni(u: np.ndarray, yaw: np.ndarray) -> np.ndarray:
         u = np.atleast_2d(np.asarray(u, dtype=float))
@@ -65,7 +80,9 @@ def create_si_to_uni_map(
         lateral = -s * u[:, 0] + c * u[:, 1]
         v = linear_gain * forward
         w = angular_gain * np.arctan2(lateral, forward) / (np.pi / 2)
-        return clamp_unicycle(np.column_stack([v, w]), limits)
+        commands = clamp_unicycle(np.column_stack([v, w]), limits)
+        commands[np.hypot(u[:, 0], u[:, 1]) <= deadband] = 0.0
+        return commands
 
     return si_to_uni
 
@@ -76,6 +93,13 @@ def clamp_unicycle(commands: np.ndarray, limits: UnicycleLimits = BURGER) -> np.
     np.clip(out[..., 0], -limits.max_linear, limits.max_linear, out=out[..., 0])
     np.clip(out[..., 1], -limits.max_angular, limits.max_angular, out=out[..., 1])
     return out
+
+
+def quantize_command(v: float, w: float, step: float) -> tuple[float, float]:
+    """(v, w) as a robot that takes whole multiples of ``step`` executes it: truncated
+    toward zero, as C's int32 cast does in turtlebot3_node."""
+    per_step = 1.0 / step  # 100 for the TurtleBot3: v * 100 as turtlebot3_node computes it
+    return float(np.trunc(v * per_step) / per_step), float(np.trunc(w * per_step) / per_step)
 
 
 def wheel_speeds(v: float, w: float, limits: UnicycleLimits = BURGER) -> tuple[float, float]:

@@ -25,6 +25,7 @@ from choirbot.core.metrics import Convergence
 from choirbot.errors import ParameterError
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
+from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_published
 
@@ -47,11 +48,17 @@ class DistributedControlGuidance(Guidance):
     ``is_leader`` (false): whether the scenario lists this agent among its ``leaders``;
     what a leader does is the law's to say.
 
-    With ``lockstep`` (see :class:`~choirbot.guidance.Guidance`) there is no timer: each
-    odometry message starts the round its stamp falls on, so every agent computes round
-    k from the positions of the simulator's step k (see :mod:`sim_bridge.simulator`;
-    its clock rate must be ``update_frequency``), and the round completes when the last
-    neighbour's data arrive, without blocking the executor.
+    A round never blocks the executor: it is sent, then closed from callbacks when the
+    last neighbour's data arrive or its wait runs out, so the controller's and the
+    odometry's callbacks in the same process go on meanwhile. On a timer (the default,
+    as on real robots) each tick opens the round of the node's clock, unless the last
+    one still waits; an agent whose pose source is quiet for ``pose_timeout_sec`` (wall
+    seconds, ROS parameter) holds instead, and one whose process is told to stop
+    commands the hold input once (:meth:`stop_robot`). With ``lockstep`` (see
+    :class:`~choirbot.guidance.Guidance`) there is no timer: each odometry message
+    starts the round its stamp falls on, so every agent computes round k from the
+    positions of the simulator's step k (see :mod:`sim_bridge.simulator`; its clock
+    rate must be ``update_frequency``).
 
     :param update_frequency: control rate (Hz), on the node's clock (sim time when
         ``use_sim_time`` is set); the default of the ROS parameter ``update_frequency``.
@@ -116,41 +123,60 @@ class DistributedControlGuidance(Guidance):
         )
         self.published: Counter[str] = Counter()
         self.holding: set[int] = set()
-        self._open_since: float | None = None  # lockstep: wall time the open round started
-        if self.lockstep:
-            self.communicator.on_receive = lambda: self._collect(final=False)
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
-            self.create_timer(min(0.1, self.communicator.timeout_sec / 4), self._check_timeout, clock=steady)
-        else:
+        self.pose_timeout_sec: float = require_positive(
+            self,
+            "pose_timeout_sec",
+            declare(self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: hold (timers; wall s)"),
+        )
+        self._pose_lost = False
+        self._open_since: float | None = None  # wall (monotonic) time the open round started
+        self.communicator.on_receive = lambda: self._collect(final=False)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(min(0.1, self.communicator.timeout_sec / 4), self._check_timeout, clock=steady)
+        if not self.lockstep:
             self.timer = self.create_timer(1.0 / self.update_frequency, self.control)
         declare_law_parameters(self, law_defaults)  # last: the node's own names are taken by now
         self.get_logger().info(f"Guidance {self.agent_id} started" + (" (lockstep)" if self.lockstep else ""))
 
     def control(self) -> None:
-        """One round on the timer: a blocking exchange at the node's clock."""
-        round_number = self._new_round(self.get_clock().now().nanoseconds)
-        if round_number is not None:
-            data = self.communicator.neighbors_exchange(
-                self.shared_state(), self.in_neighbors, self.out_neighbors, True, round_number=round_number
-            )
-            self._act(data)
+        """A timer tick: open the round of the node's clock, unless the last round still
+        waits for its neighbours (at most ``exchange_timeout_sec``), or hold when the pose
+        source has gone quiet for ``pose_timeout_sec``."""
+        if self._open_since is not None:
+            return
+        lost = self.current_pose.position is not None and self.current_pose.age() > self.pose_timeout_sec
+        if lost != self._pose_lost:
+            self._pose_lost = lost
+            if lost:
+                self.get_logger().warning(f"no pose for {self.pose_timeout_sec:g} s: holding")
+            else:
+                self.get_logger().info("pose is back: resuming")
+        if lost:
+            self.send_input(self.hold_input())
+            return
+        self._open_round(self.get_clock().now().nanoseconds)
 
     def on_pose(self) -> None:
         """Lockstep: a new odometry message opens the round its stamp falls on."""
-        round_number = self._new_round(self.current_pose.stamp_ns) if self.lockstep else None
-        if round_number is not None:
-            self.communicator.neighbors_send(
-                self.shared_state(),
-                self.out_neighbors,
-                True,
-                round_number=round_number,
-                stamp_ns=self.current_pose.stamp_ns,
-            )
-            self._open_since = time.monotonic()
-            self._collect(final=False)
+        if self.lockstep:
+            self._open_round(self.current_pose.stamp_ns, stamp_ns=self.current_pose.stamp_ns)
+
+    def _open_round(self, now_ns: int, stamp_ns: int | None = None) -> None:
+        """Send this round's state to the out-neighbours; the round closes when the
+        in-neighbours' data are in (:meth:`_collect`) or its wait runs out
+        (:meth:`_check_timeout`). Nothing here waits: every callback of the process's
+        executor (the controller's, the odometry's) goes on meanwhile."""
+        round_number = self._new_round(now_ns)
+        if round_number is None:
+            return
+        self.communicator.neighbors_send(
+            self.shared_state(), self.out_neighbors, True, round_number=round_number, stamp_ns=stamp_ns
+        )
+        self._open_since = time.monotonic()
+        self._collect(final=False)
 
     def _collect(self, final: bool) -> None:
-        """Lockstep: close the open round once its data are in (or ``final``: the wait ran out)."""
+        """Close the open round once its data are in (or ``final``: the wait ran out)."""
         if self._open_since is None:
             return
         data = self.communicator.round_result(self.in_neighbors, final)
@@ -159,14 +185,20 @@ class DistributedControlGuidance(Guidance):
             self._act(data)
 
     def _check_timeout(self) -> None:
-        """Lockstep: close the open round once its wait has run out (longer while a
-        neighbour has never been heard: see ``FIRST_DATA_TIMEOUT_SEC``)."""
+        """Close the open round once its wait has run out (longer while a neighbour has
+        never been heard: see ``FIRST_DATA_TIMEOUT_SEC``)."""
         if self._open_since is None:
             return
         unheard = not set(self.in_neighbors) <= self.communicator.heard
         limit = max(self.communicator.timeout_sec, FIRST_DATA_TIMEOUT_SEC) if unheard else self.communicator.timeout_sec
         if time.monotonic() - self._open_since > limit:
             self._collect(final=True)
+
+    def stop_robot(self) -> None:
+        """On timers, the process is going down: command the hold input (zero velocity)
+        once. In lockstep the simulator stops a robot whose commands stop."""
+        if not self.lockstep and self.current_pose.position is not None:
+            self.send_input(self.hold_input())
 
     def shared_state(self) -> np.ndarray:
         """What this agent sends its neighbours: see :attr:`shares_velocity`."""

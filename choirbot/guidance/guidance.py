@@ -10,7 +10,7 @@ from choirbot.communicator import Communicator
 from choirbot.errors import ParameterError
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare
-from choirbot.ros.pose import Pose, pose_subscribe
+from choirbot.ros.pose import Pose, subscribe_pose
 
 
 class Guidance(LeanNode):
@@ -23,9 +23,10 @@ class Guidance(LeanNode):
     Attributes: ``agent_id``, ``n_agents``, ``in_neighbors``, ``out_neighbors``,
     ``current_pose`` (:class:`~choirbot.Pose`), ``communicator``.
 
-    :param pos_handler: pose source (see :func:`~choirbot.ros.pose.pose_subscribe`); None
-        for no pose subscription.
-    :param pos_topic: topic of the pose source, relative to the agent's namespace.
+    :param pos_handler: the default pose source, which ROS parameter ``pose_source``
+        overrides (see :func:`~choirbot.ros.pose.subscribe_pose`); None for no pose
+        subscription.
+    :param pos_topic: the odometry topic, relative to the agent's namespace.
     :param node_kwargs: passed to :class:`rclpy.node.Node` (namespace,
         parameter_overrides, context...), so several agents can share a process.
     """
@@ -44,10 +45,9 @@ class Guidance(LeanNode):
         self._check_ids()
         self.current_pose = Pose()
         if pos_handler is not None:
-            self.subscription = pose_subscribe(
-                pos_handler, pos_topic or "odom", self, self.current_pose, callback=self.on_pose
-            )
-        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, blocking=not self.lockstep)
+            self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose)
+        # Never blocking: one executor carries the agent's nodes, and nothing waits in a callback.
+        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, blocking=False)
 
     def on_pose(self) -> None:
         """Called after each new pose; subclasses that compute on data rather than on a

@@ -3,17 +3,22 @@
 from __future__ import annotations
 
 import struct
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
+from rclpy.time import Time
 
+from choirbot.core.frames import POSE_SOURCES, odometry_in_frame, velocities_between
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
+from choirbot.ros.params import declare
 
 
 @dataclass
@@ -22,7 +27,8 @@ class Pose:
 
     position (3,) m, orientation quaternion (4,) as x, y, z, w, velocity (3,) m/s and
     angular (3,) rad/s in the body frame, as nav_msgs/Odometry carries them; ``stamp_ns``
-    is the message's header stamp (the simulator's step, on sim time).
+    is the message's header stamp (the simulator's step, on sim time); ``received_at``
+    when it arrived (``time.monotonic()``), to tell a pose source that went quiet.
     """
 
     position: np.ndarray | None = None
@@ -30,6 +36,11 @@ class Pose:
     velocity: np.ndarray | None = None
     angular: np.ndarray | None = None
     stamp_ns: int | None = None
+    received_at: float | None = None
+
+    def age(self) -> float:
+        """Wall seconds since the latest pose arrived (infinite before the first)."""
+        return np.inf if self.received_at is None else time.monotonic() - self.received_at
 
     @property
     def yaw(self) -> float:
@@ -46,9 +57,6 @@ class Pose:
         c, s = np.cos(self.yaw), np.sin(self.yaw)
         vx, vy, vz = self.velocity
         return np.array([c * vx - s * vy, s * vx + c * vy, vz])
-
-
-POSE_HANDLERS = ("pubsub",)
 
 
 def read_odometry(data: bytes) -> tuple[int, np.ndarray]:
@@ -70,33 +78,64 @@ def read_odometry(data: bytes) -> tuple[int, np.ndarray]:
     return sec * 10**9 + nanosec, np.array(pose + twist)
 
 
-def pose_subscribe(
-    handler: str,
-    topic: str,
+#: On timers, wall seconds without a new pose after which an agent holds and its
+#: controller stops the robot: they would otherwise act on where the robot was.
+POSE_TIMEOUT_SEC = 0.5
+_ALIASES = {"pubsub": "odom"}  # ChoiRbot's name for the odometry handler
+#: Where vrpn_mocap publishes a tracked body (``{name}``: the agent's namespace).
+MOCAP_TOPIC = "/vrpn_mocap/{name}/pose"
+#: The simulator's ground truth of each robot (nav_msgs/Odometry in the world frame).
+GROUND_TRUTH_TOPIC = "ground_truth"
+_RELIABILITY = {"best_effort": ReliabilityPolicy.BEST_EFFORT, "reliable": ReliabilityPolicy.RELIABLE}
+
+
+def subscribe_pose(
     node: Node,
     dest_pose: Pose,
+    default_source: str = "odom",
+    odom_topic: str | None = None,
     callback: Callable[[], None] | None = None,
-    qos: QoSProfile | int = 10,
 ) -> Subscription:
-    """Keep ``dest_pose`` up to date from a pose source.
+    """Keep ``dest_pose`` up to date, in the team's shared frame, from the source the
+    node's ROS parameters name:
 
-    ``'pubsub'``: nav_msgs/Odometry on ``topic`` (read serialized, see
-    :func:`read_odometry`). Messages holding NaN or inf are dropped (counted in
-    ``node.rejected_poses`` and warned about, rate-limited).
+    - ``pose_source``: ``odom`` (nav_msgs/Odometry on ``odom_topic``, ``odom`` by
+      default; with ``start_pose`` [x, y, yaw], where the robot's odometry started in the
+      shared frame, as a real robot's odometry starts at zero where it boots), ``mocap``
+      (geometry_msgs/PoseStamped on ``mocap_topic``, by default vrpn_mocap's
+      ``/vrpn_mocap/{name}/pose``, ``{name}`` the namespace, with QoS
+      ``mocap_reliability``, ``best_effort`` as vrpn_mocap's; velocities from successive
+      poses) or ``ground_truth`` (the simulator's, Odometry on ``ground_truth``).
+      The default is ``default_source``.
 
-    :raises ParameterError: for an unknown handler.
+    Messages holding NaN or inf are dropped (counted in ``node.rejected_poses`` and
+    warned about, rate-limited).
+
+    :raises ParameterError: for an unknown source, a malformed start pose or QoS.
     """
-    if handler not in POSE_HANDLERS:
-        raise ParameterError(f"pose handler must be one of {POSE_HANDLERS}, got {handler!r}")
+    name = node.get_fully_qualified_name()
+    source = declare(node, "pose_source", _ALIASES.get(default_source, default_source), f"one of {POSE_SOURCES}")
+    source = _ALIASES.get(source, source)
+    if source not in POSE_SOURCES:
+        raise ParameterError(f"{name}: parameter 'pose_source' must be one of {POSE_SOURCES}, got {source!r}")
+    start = np.array(declare(node, "start_pose", [0.0, 0.0, 0.0], "x, y, yaw where odometry started (odom)"))
+    if start.shape != (3,) or not np.all(np.isfinite(start)):
+        raise ParameterError(
+            f"{name}: parameter 'start_pose' must be 3 finite floats (x, y, yaw), got {start.tolist()}"
+        )
+    mocap_topic = declare(node, "mocap_topic", MOCAP_TOPIC, "PoseStamped topic ({name}: the namespace)")
+    reliability = declare(node, "mocap_reliability", "best_effort", f"one of {sorted(_RELIABILITY)}")
+    if reliability not in _RELIABILITY:
+        raise ParameterError(
+            f"{name}: parameter 'mocap_reliability' must be one of {sorted(_RELIABILITY)}, got {reliability!r}"
+        )
     node.rejected_poses = 0
 
-    def on_odometry(data: bytes) -> None:
-        stamp_ns, values = read_odometry(data)
+    def accept(stamp_ns: int, values: np.ndarray, topic: str) -> None:
         if not np.all(np.isfinite(values)):
             node.rejected_poses += 1
             node.get_logger().warning(
-                f"dropped odometry with NaN/inf on {topic} ({node.rejected_poses} so far)",
-                throttle_duration_sec=5.0,
+                f"dropped a pose with NaN/inf on {topic} ({node.rejected_poses} so far)", throttle_duration_sec=5.0
             )
             return
         dest_pose.position = values[0:3]
@@ -104,7 +143,38 @@ def pose_subscribe(
         dest_pose.velocity = values[7:10]
         dest_pose.angular = values[10:13]
         dest_pose.stamp_ns = stamp_ns
+        dest_pose.received_at = time.monotonic()
         if callback is not None:
             callback()
 
-    return node.create_subscription(Odometry, topic, on_odometry, qos, raw=True)
+    if source == "mocap":
+        topic = mocap_topic.format(name=node.get_namespace().strip("/"))
+        differ = PoseDifferentiator()
+        qos = QoSProfile(depth=5, reliability=_RELIABILITY[reliability])
+        return node.create_subscription(PoseStamped, topic, lambda msg: accept(*differ.update(msg), topic), qos)
+    topic = GROUND_TRUTH_TOPIC if source == "ground_truth" else odom_topic or "odom"
+    shift = source == "odom" and np.any(start != 0)
+
+    def on_odometry(data: bytes) -> None:
+        stamp_ns, values = read_odometry(data)
+        accept(stamp_ns, odometry_in_frame(values, start) if shift else values, topic)
+
+    return node.create_subscription(Odometry, topic, on_odometry, 10, raw=True)
+
+
+class PoseDifferentiator:
+    """A pose stream (PoseStamped) as :class:`Pose` orders its 13 values, velocities
+    taken from successive poses (body frame, as odometry's)."""
+
+    def __init__(self) -> None:
+        self._last: tuple[int, float, float, float] | None = None
+
+    def update(self, msg: PoseStamped) -> tuple[int, np.ndarray]:
+        p, q = msg.pose.position, msg.pose.orientation
+        stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
+        yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+        v = np.zeros(6)
+        if self._last is not None and stamp_ns > self._last[0]:
+            v = velocities_between(self._last, (stamp_ns, p.x, p.y, yaw))
+        self._last = (stamp_ns, p.x, p.y, yaw)
+        return stamp_ns, np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w, *v])

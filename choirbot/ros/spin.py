@@ -126,10 +126,10 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
     """Create the nodes in one executor and spin until SIGINT or SIGTERM; deliver what
     they published, then shut down; return the exit code.
 
-    One executor carries any number of agents as long as no callback blocks: lockstep
-    guidance completes its rounds from callbacks (see
-    :class:`~choirbot.guidance.DistributedControlGuidance`). A timer-driven guidance
-    blocks while it waits for its neighbours: give each such agent a process of its own.
+    One executor carries any number of agents: no callback of the toolbox's nodes
+    blocks (a guidance completes its rounds from callbacks, see
+    :class:`~choirbot.guidance.DistributedControlGuidance`). On the signal, every node
+    with a ``stop_robot()`` method is asked to stop its robot, before the delivery.
 
     :param doomed: indices into ``factories`` of the nodes to destroy on
         :data:`KILL_NODES_SIGNAL`, while the others go on: on the network, the same as
@@ -156,6 +156,9 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
             if kill and victims:
                 _destroy(executor, victims, nodes)
                 victims = []
+        for node in nodes:  # a node that commands a robot stops it (real robots keep their last command)
+            if hasattr(node, "stop_robot"):
+                node.stop_robot()
         deliver_published(nodes, DELIVER_TIMEOUT_SEC, give_up=lambda: len(stop) > 1)  # a second signal: now
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)

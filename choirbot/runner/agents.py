@@ -5,11 +5,14 @@
 builds each agent's guidance (and controller, if its robot needs one, and safety
 filter, if the scenario asks for one) from the
 classes and parameters the scenario names, computed as the orchestrator computes them
-(:mod:`choirbot.runner.parameters`), and spins them all in one executor, in lockstep.
+(:mod:`choirbot.runner.parameters`), and spins them all in one executor, in lockstep,
+or with ``--deployment`` as on real robots (timers on wall time).
 The orchestrator starts its agents this way in every layout: ``--node guidance`` (or
 ``controller``, ``safety``) starts only that node of each agent (the ``per-node`` layout);
 ``--with-simulator`` also hosts the simulator in this process (the ``single``
-layout), and ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
+layout), with the watchdogs of the robots, if the scenario has them: they are the
+robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its own.
+``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
 (the orchestrator's ``--kill-agent`` in that layout). A ``--params-file`` among the
 ROS arguments adds to the parameters (the simulator's, QoS overrides).
 """
@@ -29,7 +32,8 @@ from choirbot.ros.spin import NodeFactory, run_nodes
 from choirbot.runner.laws import resolve_law
 from choirbot.runner.parameters import node_parameters, remappings
 
-ROLES = ("guidance", "controller", "safety")
+#: An agent's nodes, and (last) the node that runs on its robot.
+ROLES = ("guidance", "controller", "safety", "watchdog")
 
 
 def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]:
@@ -37,7 +41,7 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
     indices of the doomed agent's nodes (see :func:`choirbot.ros.spin.run_nodes`)."""
     scenario = load_scenario(args.scenario, side=args.L, seed=args.seed)
     law = resolve_law(scenario)
-    params = node_parameters(scenario, law)
+    params = node_parameters(scenario, law, deployment=args.deployment)
     if len(set(args.id)) != len(args.id):
         raise ChoirbotError(f"--id lists an agent twice: {args.id}; each agent must run once")
     if args.doomed_agent is not None and args.doomed_agent not in args.id:
@@ -48,25 +52,30 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
 
         nodes.append(Simulator)
     doomed: list[int] = []
-    classes = {"guidance": partial(law.guidance, scenario.rate_hz), "controller": law.controller, "safety": None}
+    classes = {"guidance": partial(law.guidance, scenario.rate_hz), "controller": law.controller}
     if scenario.safety is not None:
         from choirbot.safety import SafetyFilter
 
         classes["safety"] = SafetyFilter
+    if scenario.watchdog_s is not None:
+        from choirbot.safety import CommandWatchdog
+
+        classes["watchdog"] = CommandWatchdog
+    roles = ROLES[:-1] + (("watchdog",) if args.with_simulator else ())
     remaps = remappings(scenario, law)
     for i in args.id:
         if not 0 <= i < scenario.n:
             raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")
         ns = scenario.namespaces[i]
-        for role in ROLES if args.node is None else (args.node,):
-            if classes[role] is None:
-                continue  # a robot that takes the guidance's input itself, or no safety filter
+        for role in roles if args.node is None else (args.node,):
+            if classes.get(role) is None:
+                continue  # a robot that takes the guidance's input itself, or no safety filter or watchdog
             overrides = [Parameter(k, value=v) for k, v in params[f"/{ns}/{role}"].items()]
             if i == args.doomed_agent:
                 doomed.append(len(nodes))
             rules = [arg for rule in remaps.get(role, []) for arg in ("-r", rule)]
-            nodes.append(partial(classes[role], pos_handler="pubsub", pos_topic="odom", namespace=ns,
-                                 parameter_overrides=overrides,
+            pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": "odom"}
+            nodes.append(partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
                                  cli_args=["--ros-args", *rules] if rules else None))  # fmt: skip
     if not nodes:
         raise ChoirbotError(f"nothing to start: a {scenario.robot} has no {args.node}")
@@ -82,6 +91,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--L", type=float, help="override the scenario's hexagon side (m)")
     parser.add_argument("--seed", type=int, help="override the scenario's start perturbation seed")
     parser.add_argument("--with-simulator", action="store_true", help="host the simulator in this process too")
+    parser.add_argument(
+        "--deployment",
+        action="store_true",
+        help="as on real robots: timers on wall time, not lockstep; odometry from the scenario's start poses",
+    )
     parser.add_argument(
         "--doomed-agent", type=int, metavar="ID", help="destroy this agent's nodes on SIGUSR1 (fault injection)"
     )

@@ -1,16 +1,18 @@
-"""A node that watches a team's odometry and records it by its stamps (sim time)."""
+"""A node that watches a team's odometry (or motion capture) and records it by its
+stamps (sim time)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
 import numpy as np
-from geometry_msgs.msg import Vector3
+from geometry_msgs.msg import PoseStamped, Vector3
 from nav_msgs.msg import Odometry
+from rclpy.qos import qos_profile_sensor_data
 
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.ros.node import LeanNode
-from choirbot.ros.pose import read_odometry
+from choirbot.ros.pose import MOCAP_TOPIC, PoseDifferentiator, read_odometry
 from choirbot.ros.qos import PUBLISHER_DEPTH
 
 
@@ -18,7 +20,15 @@ def odometry_state(data: bytes, holonomic: bool = False) -> tuple[int, tuple[flo
     """A robot's stamp (ns) and (x, y, yaw, v, w), the columns of every recording, from
     its serialized odometry: v is the forward speed (twist.linear.x), or, for a
     ``holonomic`` robot (an integrator), its speed |twist.linear|."""
-    stamp, v = read_odometry(data)
+    return _state(*read_odometry(data), holonomic)
+
+
+def mocap_state(differ: PoseDifferentiator, msg: PoseStamped, holonomic: bool = False) -> tuple[int, tuple]:
+    """As :func:`odometry_state`, from a motion-capture pose (velocities from the poses)."""
+    return _state(*differ.update(msg), holonomic)
+
+
+def _state(stamp: int, v: np.ndarray, holonomic: bool) -> tuple[int, tuple[float, float, float, float, float]]:
     speed = float(np.hypot(v[7], v[8])) if holonomic else v[7]
     return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12])
 
@@ -63,13 +73,16 @@ class Recording:
 
 class TeamMonitor(LeanNode):
     """Subscribes ``/<ns>/odom`` of each robot (serialized, see
-    :func:`~choirbot.ros.pose.read_odometry`: it reads every robot at every step) and
-    records the team at ``sample_rate_hz`` of sim time (see :class:`Recording`).
+    :func:`~choirbot.ros.pose.read_odometry`: it reads every robot at every step), or
+    with ``mocap`` each robot's motion capture (as vrpn_mocap publishes it: a rehearsal's
+    robots have odometry in frames of their own), and records the team at
+    ``sample_rate_hz`` of sim time (see :class:`Recording`).
 
     With ``record_inputs`` (a topic: ``velocity`` or ``acceleration``) it also logs
     every guidance's input. A lockstep guidance publishes one per step, the n-th for
     step n, so each is timed by its count times ``step_period_s``: timed by arrival, a
-    monitor running behind would time them late.
+    monitor running behind would time them late. Guidance on timers (``step_period_s``
+    None) are timed by the latest pose stamp when their input arrives.
     """
 
     def __init__(
@@ -78,8 +91,9 @@ class TeamMonitor(LeanNode):
         sample_rate_hz: float = 20.0,
         *,
         record_inputs: str | None = None,
-        step_period_s: float = 0.01,
+        step_period_s: float | None = 0.01,
         holonomic: bool = False,
+        mocap: bool = False,
         **node_kwargs,
     ) -> None:
         super().__init__("run_monitor", **node_kwargs)
@@ -94,21 +108,40 @@ class TeamMonitor(LeanNode):
         self.holonomic = holonomic  # robots that move sideways: v is their speed (odometry_state)
         #: Per robot, the stamp (ns) of the latest odometry received.
         self.latest_stamp_ns: list[int] = [-1] * len(namespaces)
+        self.mocap = mocap
         for i, ns in enumerate(namespaces):
-            self.create_subscription(
-                Odometry, f"/{ns}/odom", lambda msg, i=i: self._on_odom(i, msg), PUBLISHER_DEPTH, raw=True
-            )
+            if mocap:
+                differ = PoseDifferentiator()
+                self.create_subscription(
+                    PoseStamped,
+                    self.pose_topic(ns),
+                    lambda msg, i=i, differ=differ: self._on_state(i, *mocap_state(differ, msg, holonomic)),
+                    qos_profile_sensor_data,
+                )
+            else:
+                self.create_subscription(
+                    Odometry, self.pose_topic(ns), lambda msg, i=i: self._on_odom(i, msg), PUBLISHER_DEPTH, raw=True
+                )
             if record_inputs:
                 self.create_subscription(
                     Vector3, f"/{ns}/{record_inputs}", lambda msg, i=i: self._on_input(i, msg), PUBLISHER_DEPTH
                 )
 
+    def pose_topic(self, ns: str) -> str:
+        """Where this monitor reads robot ``ns``'s pose."""
+        return MOCAP_TOPIC.format(name=ns) if self.mocap else f"/{ns}/odom"
+
     def _on_odom(self, i: int, data: bytes) -> None:
-        stamp_ns, state = odometry_state(data, self.holonomic)
+        self._on_state(i, *odometry_state(data, self.holonomic))
+
+    def _on_state(self, i: int, stamp_ns: int, state: tuple) -> None:
         self.latest_stamp_ns[i] = max(self.latest_stamp_ns[i], stamp_ns)
         if self.recording.add(i, stamp_ns, state):
             self.new_samples += 1
 
     def _on_input(self, i: int, msg: Vector3) -> None:
-        t = len(self.inputs[i]) * self.step_period_s
+        if self.step_period_s is None:
+            t = max(self.latest_stamp_ns) * 1e-9
+        else:
+            t = len(self.inputs[i]) * self.step_period_s
         self.inputs[i].append((t, float(np.linalg.norm([msg.x, msg.y, msg.z]))))

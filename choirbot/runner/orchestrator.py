@@ -30,8 +30,8 @@ from importlib import resources
 from pathlib import Path
 
 from choirbot.cli import ROS_ENV_FILE
-from choirbot.core.metrics import ConvergenceWatch, held_since, min_pairwise_distance, summarize
-from choirbot.core.robots import NOMINAL_SUFFIX
+from choirbot.core.metrics import ConvergenceWatch, at_rest_since, held_since, min_pairwise_distance, summarize
+from choirbot.core.robots import NOMINAL_SUFFIX, WATCHDOG_TIMEOUT_S, WATCHED_SUFFIX
 from choirbot.core.scenario import (
     SIMULATOR_MODES,
     Scenario,
@@ -128,6 +128,12 @@ def parse_args(argv: list[str] | None, flagship: bool = False) -> argparse.Names
     )
     parser.add_argument("--record", type=Path, metavar="FILE.mcap", help="record every agent topic and /clock")
     parser.add_argument("--keep-going", action="store_true", help="report a crashed agent and go on with the rest")
+    parser.add_argument(
+        "--rehearsal",
+        action="store_true",
+        help="as a real deployment: real-time simulator of real TurtleBot3s, agents on timers in their own "
+        "processes, motion capture as their pose source, a watchdog on every robot",
+    )
     faults = parser.add_argument_group("fault injection")
     faults.add_argument(
         "--kill-agent",
@@ -138,6 +144,8 @@ def parse_args(argv: list[str] | None, flagship: bool = False) -> argparse.Names
     faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
     args = parser.parse_args(argv)
     args.flagship = flagship
+    if args.rehearsal and args.layout == "single":
+        args.layout = "per-agent"  # agents in their own processes, as on their own machines
     if args.kill_agent is not None and args.external_agents:
         parser.error("--kill-agent needs agents this run starts, not --external-agents")
     for name in ("tol", "hold", "duration", "rate", "startup_timeout"):
@@ -174,8 +182,12 @@ class Run:
         from choirbot.runner.monitor import TeamMonitor
 
         self.args, self.scenario, self.law, self.folder = args, scenario, law, folder
-        pause_at = args.at if args.kill_agent is not None else None  # the fault's step: see inject_fault
-        params = node_parameters(scenario, law, args.rtf, latched=args.record is not None, pause_at_sec=pause_at)
+        # the fault's step (see inject_fault); a rehearsal runs on, as the world does
+        pause_at = args.at if args.kill_agent is not None and not args.rehearsal else None
+        params = node_parameters(
+            scenario, law, args.rtf, latched=args.record is not None, pause_at_sec=pause_at, deployment=args.rehearsal
+        )
+        self.clock_hz = params["/simulator"]["clock_rate_hz"]
         self.params_file = write_params_file(folder / "params.yaml", params)
         self.scenario_file = save_scenario(scenario, folder / "scenario.yaml")
         self.procs = ProcessGroup(folder / "logs", dict(os.environ))
@@ -186,7 +198,8 @@ class Run:
             scenario.namespaces,
             record_inputs=scenario.model.input if args.kill_agent is not None else None,
             holonomic=not scenario.model.unicycle,
-            step_period_s=1.0 / scenario.rate_hz,
+            step_period_s=None if args.rehearsal else 1.0 / scenario.rate_hz,
+            mocap=args.rehearsal,
             context=self.context,
         )
         self.executor = SingleThreadedExecutor(context=self.context)
@@ -294,7 +307,20 @@ class Run:
             else:
                 report["others"][ns] = {"kept_going": any(u > 0 for t, u in log if t > self.killed_at)}
         report["killed_robot_final_speed_mps"] = float(abs(final[victim, 3]))
+        times, states = self.monitor.recording.arrays()
+        rest = at_rest_since(times, states[:, victim, :2], self.killed_at)
+        report["killed_robot_at_rest_after_s"] = None if rest is None else round(rest - self.killed_at, 3)
         return report
+
+    def rehearsal_report(self) -> dict:
+        """How a rehearsal was judged, and what each robot's watchdog did."""
+        from choirbot.safety import WATCHDOG_PREFIX
+
+        return {
+            "judged_from": self.monitor.pose_topic("<ns>"),
+            "guidance_rate_hz": self.scenario.rate_hz,
+            "watchdogs": self.logged_counts(WATCHDOG_PREFIX),
+        }
 
     def spin_until(self, done, deadline: float, what: str, bound: str | None = None) -> None:
         """Spin until ``done()``; raise once the monotonic clock passes ``deadline``
@@ -362,10 +388,14 @@ class Run:
     def start_simulator(self) -> None:
         """The simulator's process: its own, or (``single``) the one hosting every node."""
         params = ("--params-file", str(self.params_file))
+        ids = [arg for i in range(self.scenario.n) for arg in ("--id", str(i))]
+        if self.scenario.watchdog_s is not None and self.args.layout != "single":
+            # the robots' watchdogs run with the robots, not with their agents
+            self.sim = self.procs.start("robots", self.agent_argv(*ids, "--with-simulator", "--node", "watchdog"))
+            return
         if self.args.layout != "single" or self.args.external_agents:
             self.sim = self.procs.start("simulator", module_argv("sim_bridge.simulator", *params))
             return
-        ids = [arg for i in range(self.scenario.n) for arg in ("--id", str(i))]
         if self.args.kill_agent is not None:
             ids += ["--doomed-agent", str(self.args.kill_agent)]
         self.sim = self.procs.start("team", self.agent_argv(*ids, "--with-simulator"))
@@ -373,6 +403,8 @@ class Run:
     def agent_argv(self, *options: str) -> list[str]:
         """The agent host (:mod:`choirbot.runner.agents`) on this run's scenario and parameters."""
         host = [sys.executable, "-m", AGENT, "--scenario", str(self.scenario_file), *options]
+        if self.args.rehearsal:
+            host.append("--deployment")
         return [*host, "--ros-args", "--params-file", str(self.params_file)]
 
     def start_agents(self) -> None:
@@ -436,7 +468,7 @@ class Run:
 
         sim_s, wall_s = self.stepped
         published, late = self.logged_counts(PUBLISHED_PREFIX), self.logged_counts(LATE_PREFIX)
-        stepped_s = (published.get("/clock", 1) - 1) / self.scenario.rate_hz  # the simulator's steps
+        stepped_s = (published.get("/clock", 1) - 1) / self.clock_hz  # the simulator's steps
         inputs = [published.get(f"/{ns}/{self.scenario.model.input}", 0) for ns in self.scenario.namespaces]
         children = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu_s = children.ru_utime + children.ru_stime + time.process_time()
@@ -460,10 +492,11 @@ class Run:
         """Every agent's topics have the publishers and subscribers the run needs."""
         m, model = self.monitor, self.scenario.model
         controller = int(self.law.controller is not None)
+        watched = model.command_topic + WATCHED_SUFFIX
         for i, ns in enumerate(self.scenario.namespaces):
             _, out_neigh = self.scenario.neighbors(i)
             if (
-                m.count_subscribers(f"/{ns}/odom") < 2 + controller  # guidance, (controller,) this monitor
+                m.count_subscribers(self.monitor.pose_topic(ns)) < 2 + controller  # guidance, (controller,) monitor
                 or m.count_publishers(f"/{ns}/{model.input}") < 1
                 # the controller or the robot itself (and this monitor)
                 or m.count_subscribers(f"/{ns}/{model.input}") < 1 + bool(m.records_inputs)
@@ -471,6 +504,7 @@ class Run:
                 or (controller and m.count_subscribers(f"/{ns}/{model.command_topic}") < 1)
                 or m.count_subscribers(f"/{ns}/communicator") < len(out_neigh)
                 or (self.scenario.safety is not None and not self.safety_complete(ns))
+                or (self.scenario.watchdog_s is not None and not self.linked(f"/{ns}/{watched}"))
             ):
                 return False
         if self.recorder is not None:  # nothing may be published before the recorder listens
@@ -481,16 +515,12 @@ class Run:
 
     def safety_complete(self, ns: str) -> bool:
         """An agent's safety filter hears its nominal command and its sensor."""
-        m, nominal = self.monitor, f"/{ns}/{self.scenario.model.command_topic}{NOMINAL_SUFFIX}"
-        return all(
-            count >= 1
-            for count in (
-                m.count_publishers(nominal),
-                m.count_subscribers(nominal),
-                m.count_publishers(f"/{ns}/sensed_robots"),
-                m.count_subscribers(f"/{ns}/sensed_robots"),
-            )
-        )
+        return self.linked(f"/{ns}/{self.scenario.model.command_topic}{NOMINAL_SUFFIX}", f"/{ns}/sensed_robots")
+
+    def linked(self, *topics: str) -> bool:
+        """Each topic has a publisher and a subscriber."""
+        m = self.monitor
+        return all(m.count_publishers(t) >= 1 and m.count_subscribers(t) >= 1 for t in topics)
 
     def safety_report(self, closest: float) -> dict:
         """The run's safety: how close robots came between their footprints (``closest``:
@@ -575,6 +605,8 @@ class Run:
         metrics["performance"] = self.performance()
         if self.crashes:
             metrics["crashed"] = self.crashes
+        if self.args.rehearsal:
+            metrics["rehearsal"] = self.rehearsal_report()
         if self.killed_at is not None:
             metrics["fault"] = self.fault_report()
         if self.recorder is not None and self.args.record.exists():
@@ -586,6 +618,24 @@ class Run:
 def request_stop(signum: int, _frame) -> None:
     """SIGINT and SIGTERM both end the run the same orderly way."""
     STOP_SIGNAL.append(signal.Signals(signum).name)
+
+
+#: A rehearsal's guidance rate unless ``--rate`` says otherwise: a real TurtleBot3's
+#: odometry comes at about 20 Hz, and its commands go out over Wi-Fi.
+REHEARSAL_RATE_HZ = 20.0
+
+
+def rehearse(scenario: Scenario, args: argparse.Namespace) -> None:
+    """What a real deployment of ``scenario`` changes: TurtleBot3s take TwistStamped,
+    agents take their poses from motion capture, every robot (that a zero command
+    stops) has a watchdog, and the guidance runs at :data:`REHEARSAL_RATE_HZ`."""
+    model = scenario.model
+    scenario.enable_stamped_cmd_vel = scenario.enable_stamped_cmd_vel or model.unicycle
+    scenario.pose_source = "mocap"
+    if scenario.watchdog_s is None and model.input != "acceleration":
+        scenario.watchdog_s = WATCHDOG_TIMEOUT_S
+    if args.rate is None:
+        scenario.guidance.rate_hz = REHEARSAL_RATE_HZ
 
 
 def resolve(args: argparse.Namespace) -> tuple[Scenario, Law]:
@@ -604,6 +654,8 @@ def resolve(args: argparse.Namespace) -> tuple[Scenario, Law]:
         scenario.guidance.rate_hz = args.rate
     if args.mode is not None:
         scenario.simulator_mode = args.mode
+    if args.rehearsal:
+        rehearse(scenario, args)
     if args.safety == "off":
         scenario.safety = None
     elif args.safety == "on" and scenario.safety is None:

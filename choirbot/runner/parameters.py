@@ -15,7 +15,7 @@ from collections.abc import Iterable
 
 from choirbot.communicator import TOPIC_PATTERN
 from choirbot.core.parameters import law_parameters
-from choirbot.core.robots import NOMINAL_SUFFIX
+from choirbot.core.robots import NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
 
@@ -40,17 +40,20 @@ def node_parameters(
     *,
     latched: bool = False,
     pause_at_sec: float | None = None,
+    deployment: bool = False,
 ) -> dict[str, dict]:
     """``law``: the scenario's resolved classes (:func:`choirbot.runner.laws.resolve_law`);
     ``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go);
     ``latched``: every data topic transient-local (for a recording, see
     :data:`choirbot.ros.qos.OVERRIDABLE`); ``pause_at_sec``: the simulator pauses once sim
-    time reaches it (for fault injection)."""
+    time reaches it (for fault injection); ``deployment``: the agents as on real robots
+    (no lockstep: timers on wall time, each agent knowing where its robot's odometry
+    started), and a simulator that rehearses such robots (:func:`rehearsal_simulator`)."""
     rate, model = scenario.rate_hz, scenario.model
     physics = rate * max(1, math.ceil(PHYSICS_RATE_HZ / rate)) if model.unicycle else rate
     simulator: dict = {
         "paused": True,
-        "lockstep": True,
+        "lockstep": not deployment,
         "lockstep_timeout_sec": LOCKSTEP_TIMEOUT_SEC,
         "real_time_factor": float(real_time_factor),
         "clock_rate_hz": rate,
@@ -58,12 +61,15 @@ def node_parameters(
         "robot": scenario.robot,
         "mode": scenario.simulator_mode,
     }
+    if deployment:
+        simulator.update(rehearsal_simulator(scenario))
     if pause_at_sec is not None:
         simulator["pause_at_sec"] = float(pause_at_sec)
     safety = scenario.safety
     if safety is not None:
         simulator["sensing_range_m"] = float(safety.sensing_radius_m)
-    stamped = {"enable_stamped_cmd_vel": True} if scenario.enable_stamped_cmd_vel else {}
+    as_real = deployment and model.unicycle  # a real TurtleBot3 takes TwistStamped
+    stamped = {"enable_stamped_cmd_vel": True} if scenario.enable_stamped_cmd_vel or as_real else {}
     simulator.update(stamped)
     if latched:
         simulator["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
@@ -73,15 +79,18 @@ def node_parameters(
         controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
+        pose = {"pose_source": scenario.pose_source}
+        if as_real:  # a real robot's odometry starts at zero where it stands
+            pose["start_pose"] = [*map(float, scenario.initial_positions[i, :2]), float(scenario.initial_yaws[i])]
+        timing = {"use_sim_time": False, "lockstep": not deployment, **pose}
         guidance = {
-            "use_sim_time": False,
-            "lockstep": True,
+            **timing,
             "agent_id": i,
             "N": scenario.n,
             "in_neigh": in_neigh,
             "out_neigh": out_neigh,
             "update_frequency": rate,
-            "exchange_timeout_sec": EXCHANGE_TIMEOUT_SEC,
+            **({} if deployment else {"exchange_timeout_sec": EXCHANGE_TIMEOUT_SEC}),  # on timers: 10 periods
             "input_topic": model.input,
             **{name: values[i] for name, values in guidance_values.items()},
         }
@@ -93,15 +102,14 @@ def node_parameters(
         if latched:
             guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", TOPIC_PATTERN.format(i)])
         if law.controller is not None:
-            controller = {"use_sim_time": False, "lockstep": True, "agent_id": i, **stamped}
+            controller = {**timing, "agent_id": i, **stamped}
             controller.update((name, values[i]) for name, values in controller_values.items())
             if latched:
                 controller["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
             params[f"/{ns}/controller"] = controller
         if safety is not None:
             params[f"/{ns}/safety"] = {
-                "use_sim_time": False,
-                "lockstep": True,
+                **timing,
                 "agent_id": i,
                 "robot": scenario.robot,
                 **stamped,
@@ -110,6 +118,8 @@ def node_parameters(
             }
             if latched:
                 params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
+        if scenario.watchdog_s is not None:
+            params[f"/{ns}/watchdog"] = {"robot": scenario.robot, **stamped, "timeout_sec": scenario.watchdog_s}
     if safety is not None and latched:  # the law's node publishes the nominal command, the simulator sensing
         upstream = _commanding_role(law)
         simulator["qos_overrides"].update(_latched(f"/{ns}/sensed_robots" for ns in scenario.namespaces))
@@ -122,11 +132,39 @@ def node_parameters(
 def remappings(scenario: Scenario, law: Law) -> dict[str, list[str]]:
     """ROS remapping rules by node role: with a safety filter, the node that commands the
     robot (its controller, or a guidance that drives the robot itself) publishes the
-    nominal command (``cmd_vel_des``...), which the filter turns into the command."""
-    if scenario.safety is None:
-        return {}
-    topic = scenario.model.command_topic
-    return {_commanding_role(law): [f"{topic}:={topic}{NOMINAL_SUFFIX}"]}
+    nominal command (``cmd_vel_des``...), which the filter turns into the command; with
+    a watchdog on the robot, the agent's last node publishes ``cmd_vel_agent``..., which
+    the watchdog passes on."""
+    topic, rules = scenario.model.command_topic, {}
+    last = _commanding_role(law)
+    if scenario.safety is not None:
+        rules[last], last = [f"{topic}:={topic}{NOMINAL_SUFFIX}"], "safety"
+    if scenario.watchdog_s is not None:
+        rules[last] = [f"{topic}:={topic}{WATCHED_SUFFIX}"]
+    return rules
+
+
+#: The rehearsal's simulator clock (Hz): its robots' odometry (20 Hz) and motion capture
+#: (100 Hz) are whole divisions of it, whatever the guidance's rate.
+REHEARSAL_CLOCK_HZ = 100.0
+#: A lab's motion capture as the rehearsal's simulator imitates it: vrpn_mocap's 100 Hz,
+#: a frame of latency, sub-millimetre noise, and 2 % of samples lost.
+MOCAP_STAND_IN = {
+    "mocap_rate_hz": 100.0,
+    "mocap_latency_sec": 0.01,
+    "mocap_noise_m": 0.0005,
+    "mocap_noise_rad": 0.002,
+    "mocap_dropout": 0.02,
+}
+
+
+def rehearsal_simulator(scenario: Scenario) -> dict:
+    """The simulator of a rehearsal: free-running in real time, its robots as real
+    TurtleBot3s (:data:`~choirbot.core.robots.REAL_TURTLEBOT3`), motion capture on."""
+    physics = REHEARSAL_CLOCK_HZ * max(1, math.ceil(PHYSICS_RATE_HZ / REHEARSAL_CLOCK_HZ))
+    profile = REAL_TURTLEBOT3 if scenario.model.unicycle else {}
+    return {"real_time_factor": 1.0, "clock_rate_hz": REHEARSAL_CLOCK_HZ, "physics_rate_hz": physics,
+            **profile, **MOCAP_STAND_IN}  # fmt: skip
 
 
 def _commanding_role(law: Law) -> str:

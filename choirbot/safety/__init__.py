@@ -1,6 +1,8 @@
 """Safety level: a filter node per robot that keeps it clear of every robot it senses
-(:class:`SafetyFilter`; the math is :mod:`choirbot.core.safety`)."""
+(:class:`SafetyFilter`; the math is :mod:`choirbot.core.safety`), and a watchdog on each
+robot that stops it when its commands stop (:class:`CommandWatchdog`)."""
 
 from choirbot.safety.safety_filter import SAFETY_PREFIX, SafetyFilter
+from choirbot.safety.watchdog import WATCHDOG_PREFIX, CommandWatchdog
 
-__all__ = ["SAFETY_PREFIX", "SafetyFilter"]
+__all__ = ["SAFETY_PREFIX", "WATCHDOG_PREFIX", "CommandWatchdog", "SafetyFilter"]

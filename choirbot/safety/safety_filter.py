@@ -31,7 +31,7 @@ from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, require_positive
-from choirbot.ros.pose import Pose, pose_subscribe
+from choirbot.ros.pose import Pose, subscribe_pose
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published
 
@@ -108,13 +108,19 @@ class SafetyFilter(LeanNode):
         self.publisher_ = self.create_publisher(kind, topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
         self.create_subscription(kind, topic + NOMINAL_SUFFIX, self._on_command, 10)
         self.create_subscription(SensedRobots, "sensed_robots", self._on_sensed, 10)
-        self.subscription = pose_subscribe(
-            pos_handler or "pubsub", pos_topic or "odom", self, self.current_pose, callback=self._on_pose
+        self.subscription = subscribe_pose(
+            self, self.current_pose, pos_handler or "odom", pos_topic, callback=self._on_pose
         )
         self.get_logger().info(
             f"safety filter {self.agent_id}: {topic}{NOMINAL_SUFFIX} -> {topic}, keeping {self.distance:g} m"
             + (" (lockstep)" if self.lockstep else "")
         )
+
+    def stop_robot(self) -> None:
+        """On timers, the process is going down: stop the robot once (see
+        :meth:`choirbot.controller.UnicycleVelocityController.stop_robot`)."""
+        if not self.lockstep:
+            self._send(self._stop())
 
     def _on_command(self, msg: Any) -> None:
         nominal = twist_values(msg) if self.model.unicycle else (msg.x, msg.y)

@@ -1,0 +1,54 @@
+"""Poses between frames: a robot's odometry into the team's shared frame, and
+velocities from a stream of poses (motion capture gives poses only).
+
+Plain numpy. A pose's 13 values are ordered as :class:`choirbot.ros.pose.Pose` and
+nav_msgs/Odometry order them: position (3), orientation quaternion (x, y, z, w), linear
+velocity (3) and angular velocity (3), both in the body frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from choirbot.core.unicycle import yaw_from_quaternion
+
+#: Where an agent's pose comes from (ROS parameter ``pose_source``, scenario field of
+#: the same name): its robot's odometry, motion capture, or the simulator's ground truth.
+POSE_SOURCES = ("odom", "mocap", "ground_truth")
+
+
+def odometry_in_frame(values: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Odometry that began at zero where the robot stood at ``start`` (x, y, yaw in the
+    shared frame), as a pose in the shared frame. Body-frame velocities are unchanged."""
+    x0, y0, yaw0 = start
+    c, s = np.cos(yaw0), np.sin(yaw0)
+    out = np.array(values, dtype=float, copy=True)
+    x, y = values[0], values[1]
+    out[0], out[1] = x0 + c * x - s * y, y0 + s * x + c * y
+    yaw = yaw_from_quaternion(*values[3:7]) + yaw0
+    out[3:7] = (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2))
+    return out
+
+
+def velocities_between(before: tuple[int, float, float, float], after: tuple[int, float, float, float]) -> np.ndarray:
+    """Linear (body frame, 3) and angular (3) velocity from two planar poses
+    (stamp ns, x, y, yaw), as a unicycle's odometry would report them."""
+    dt = (after[0] - before[0]) * 1e-9
+    vx, vy = (after[1] - before[1]) / dt, (after[2] - before[2]) / dt
+    yaw = after[3]
+    c, s = np.cos(yaw), np.sin(yaw)
+    turn = np.angle(np.exp(1j * (after[3] - before[3]))) / dt  # wrapped to (-pi, pi]
+    return np.array([c * vx + s * vy, -s * vx + c * vy, 0.0, 0.0, 0.0, turn])
+
+
+Planar = tuple[float, float, float]  # x, y, yaw
+
+
+def odometry_from_start(start: Planar, pose: Planar) -> Planar:
+    """A planar pose (x, y, yaw) in the shared frame as odometry that began at zero at
+    ``start`` reports it: the inverse of :func:`odometry_in_frame`."""
+    x0, y0, yaw0 = start
+    c, s = np.cos(yaw0), np.sin(yaw0)
+    dx, dy = pose[0] - x0, pose[1] - y0
+    yaw = float(np.angle(np.exp(1j * (pose[2] - yaw0))))
+    return float(c * dx + s * dy), float(-s * dx + c * dy), yaw

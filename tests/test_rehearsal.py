@@ -1,0 +1,68 @@
+"""A rehearsal of a real deployment (``--rehearsal``): real-time simulator of real
+TurtleBot3s, agents on timers in processes of their own, motion capture as their pose
+source, a watchdog on every robot. Judged by the orchestrator from the motion-capture
+topics, and watched from this process as a ROS 2 user's tools would."""
+
+import json
+import time
+
+import numpy as np
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from test_run_formation import assert_nothing_left, orchestrator
+from tf2_msgs.msg import TFMessage
+
+NAMESPACES = [f"agent_{i}" for i in range(6)]
+
+
+def test_the_hexagon_converges_in_a_rehearsal_with_real_robots_interfaces(tmp_path, context):
+    out = tmp_path / "run"
+    frames: set[tuple[str, str]] = set()
+    with orchestrator(out, "--rehearsal") as proc:
+        observer = Node("observer", context=context)
+        observer.create_subscription(
+            TFMessage, "/tf", lambda m: frames.update((t.header.frame_id, t.child_frame_id) for t in m.transforms), 10
+        )
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(observer)
+        seen: dict = {}
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline and proc.poll() is None and len(frames) < len(NAMESPACES):
+            executor.spin_once(timeout_sec=0.1)
+            if len(frames) == len(NAMESPACES):
+                seen = dict(observer.get_topic_names_and_types())
+        executor.shutdown(timeout_sec=0)
+        observer.destroy_node()
+        output, _ = proc.communicate(timeout=300)
+    assert proc.returncode == 0, output
+    assert frames == {(f"{ns}/odom", f"{ns}/base_footprint") for ns in NAMESPACES}
+    for ns in NAMESPACES:
+        for topic in ("cmd_vel", "cmd_vel_agent"):  # the watchdog's, and the agent's
+            assert seen[f"/{ns}/{topic}"] == ["geometry_msgs/msg/TwistStamped"], (ns, topic)
+        assert seen[f"/vrpn_mocap/{ns}/pose"] == ["geometry_msgs/msg/PoseStamped"]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
+    assert metrics["rehearsal"]["judged_from"] == "/vrpn_mocap/<ns>/pose"
+    assert metrics["layout"] == "per-agent" and metrics["processes"] == 8
+    assert sorted(metrics["rehearsal"]["watchdogs"]) == NAMESPACES
+    assert all(w["forwarded"] > 50 for w in metrics["rehearsal"]["watchdogs"].values())
+    assert_nothing_left(out)
+
+
+def test_a_killed_agent_s_robot_is_stopped_by_its_watchdog(tmp_path):
+    out = tmp_path / "run"
+    with orchestrator(out, "--rehearsal", "--kill-agent", "2", "--at", "3", "--duration", "6") as proc:
+        output, _ = proc.communicate(timeout=300)
+    assert "fault injected: killed agent_2 (SIGKILL)" in output, output
+    metrics = json.loads((out / "metrics.json").read_text())
+    fault = metrics["fault"]
+    samples = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1)
+    times, xy = samples[:, 0] - samples[0, 0], samples[:, 11:13]  # agent_2's x, y
+    before = (times >= fault["at_s"] - 0.5) & (times <= fault["at_s"])
+    moved = np.linalg.norm(xy[before][-1] - xy[before][0]) / np.ptp(times[before])
+    assert moved > 0.02, f"agent_2's robot was not moving when its agent was killed ({moved:.3f} m/s)"
+    assert fault["killed_robot_at_rest_after_s"] is not None, output
+    assert fault["killed_robot_at_rest_after_s"] <= 0.5, fault
+    assert metrics["rehearsal"]["watchdogs"]["agent_2"]["stops"] >= 1
+    assert times[-1] > 5.0
+    assert_nothing_left(out)
