@@ -9,7 +9,12 @@ its command topic, by the ``robot`` model (:data:`choirbot.core.robots.ROBOTS`):
 integrator (whose odometry has yaw 0, so its twist is in the world frame too).
 With ``sensing_range_m`` set, also publishes ``/<ns>/sensed_robots``
 (choirbot_interfaces/SensedRobots: the other robots within that range, a range
-sensor's view, with each odometry message). Publishes ``/clock``; offers
+sensor's view, with each odometry message). As real TurtleBot3s in a lab (parameters
+in :data:`choirbot.core.robots.REAL_TURTLEBOT3`) it can prefix the robots' frames by
+their namespaces, broadcast ``odom -> base_footprint`` on ``/tf`` (tf2_msgs/TFMessage),
+start each robot's odometry at zero where it was spawned, publish the ground truth on
+``/<ns>/ground_truth``, truncate and clamp commands as the robot's firmware does, and
+publish motion capture (:mod:`sim_bridge.mocap`). Publishes ``/clock``; offers
 ``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and Gazebo's
 ``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty). Counts the steps at
 which robots touch (pybullet's contacts) and logs them at shutdown.
@@ -28,6 +33,7 @@ import math
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -87,11 +93,14 @@ class Simulator(LeanNode):
     command update), ``odom_rate_hz`` (50), ``real_time_factor`` (1.0), ``paused``
     (false: start stepping at once), ``pause_at_sec`` (pause once sim time reaches it;
     negative, the default: never), ``cmd_vel_timeout_sec`` (0.5 s of sim time without
-    a command stops a robot, whatever its command topic), ``enable_stamped_cmd_vel``
+    a command stops a robot, whatever its command topic; 0: never), ``enable_stamped_cmd_vel``
     (false: a TurtleBot3's cmd_vel is Twist; true: TwistStamped), ``sensing_range_m`` (0, off:
     see the module docstring), ``lockstep`` (false; see the module
     docstring: the robots' nodes must send one command per clock step, so odometry is
-    then published every step) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
+    then published every step), ``frame_prefix``, ``publish_tf``, ``odom_from_start``,
+    ``publish_ground_truth`` (false), ``command_step``, ``firmware_max_linear``,
+    ``firmware_max_angular`` (0: none), the motion capture's (``mocap_rate_hz``, 0: off;
+    :class:`~sim_bridge.mocap.MocapStandIn`) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
     later than this is counted late and no longer waited for, until its commands come
     back; its last command is kept until the watchdog stops it; a robot's first command
     may take ``FIRST_COMMAND_TIMEOUT_SEC``). Each rate must be a
@@ -215,7 +224,7 @@ class Simulator(LeanNode):
             )
         return round(ratio)
 
-    def _declare_firmware(self):
+    def _declare_firmware(self) -> Callable[[float, float], tuple[float, float]] | None:
         """A TurtleBot3's own handling of its commands, as its board's: ``command_step``
         (m/s and rad/s; 0.01 on a TurtleBot3, 0: exact) and the firmware's limits
         ``firmware_max_linear``/``firmware_max_angular`` (0: the model's)."""
@@ -416,7 +425,8 @@ class Simulator(LeanNode):
                 )
 
     def _watchdog(self) -> None:
-        """Stop robots whose commands stopped arriving, as the TurtleBot3 firmware does."""
+        """Stop robots whose commands stopped arriving (``cmd_vel_timeout_sec``; a real
+        TurtleBot3 does not: with 0, nor does the simulator)."""
         if self._watchdog_ns is None:
             return
         for name, last_ns in self._last_cmd_ns.items():

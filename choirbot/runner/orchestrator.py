@@ -13,7 +13,8 @@ Process layouts (``--layout``): ``single`` (default: the simulator and every age
 nodes in one process, one executor), ``per-agent`` (the simulator, and one process per
 agent holding its guidance and controller), ``per-node`` (every node its own process,
 as ChoiRbot's launch file does). This process runs a monitor node. Every run gets its
-own DDS domain unless ``ROS_DOMAIN_ID`` is set.
+own DDS domain unless ``ROS_DOMAIN_ID`` is set. ``--rehearsal`` runs a scenario as a
+deployment on real TurtleBot3s would run (:func:`rehearse`, docs/real-robots.md).
 """
 
 from __future__ import annotations

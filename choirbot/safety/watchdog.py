@@ -73,7 +73,8 @@ class CommandWatchdog(LeanNode):
             return
         self._last, self._stopped = time.monotonic(), False
         self.counts["forwarded"] += 1
-        publish_counted(self.publisher_, msg, self.published)
+        # the first command must reach the robot (in lockstep a simulator waits for it)
+        publish_counted(self.publisher_, msg, self.published, first_readers=1, timeout_sec=1.0)
 
     def _check(self) -> None:
         if self._stopped or time.monotonic() - self._last <= self.timeout_sec:
