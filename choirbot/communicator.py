@@ -83,6 +83,11 @@ class Communicator:
         #: Most rounds a neighbour's data may be ahead of this agent's (None: any); data
         #: further ahead are dropped (see MAX_ROUND_LEAD_SEC).
         self.max_round_lead: int | None = None
+        #: How many rounds old a neighbour's data may be and still count for a round (0:
+        #: its own round's only, as lockstep needs). Agents on timers tick at different
+        #: phases of a period, and skip a tick while a round waits: their round numbers
+        #: for the same moment differ by one or two.
+        self.round_lag = 0
         #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
         self.missing: set[int] = set()
         #: In-neighbours whose data have arrived at least once.
@@ -208,7 +213,7 @@ class Communicator:
         self.missing = {
             j
             for j in in_neighbors
-            if j not in received and (j not in self._latest or self._latest[j].round < self._round - 1)
+            if j not in received and (j not in self._latest or self._latest[j].round < self._round - self.round_lag - 1)
         }
         return received
 
@@ -244,7 +249,7 @@ class Communicator:
         return self.max_round_lead is None or self._round < 0 or round_number <= self._round + self.max_round_lead
 
     def _fresh(self, j: int) -> bool:
-        return j in self._latest and self._latest[j].round >= self._round
+        return j in self._latest and self._latest[j].round >= self._round - self.round_lag
 
     def _complete(self, in_neighbors: Sequence[int]) -> bool:
         return all(self._fresh(j) for j in in_neighbors)

@@ -21,9 +21,9 @@ from choirbot.safety import CommandWatchdog
 from choirbot_examples.formationcontrol import make_controller, make_guidance
 
 RATE_HZ = 20.0
-#: Longer than anything a loaded machine does between two callbacks: a wait this long
-#: inside a callback would show as a gap this long.
-WAIT_SEC = 3.0
+#: The exchange's timeout: longer than anything a loaded machine does between two
+#: callbacks, so that a wait this long inside a callback would show.
+WAIT_SEC = 2.0
 
 
 class Robot:
@@ -108,29 +108,28 @@ def inputs(guidance) -> int:
 
 
 def test_a_silent_neighbour_never_delays_the_controller_or_the_odometry(agent0, executor):
+    """Until agent 0 holds (its neighbour's data older than the exchange's timeout) and
+    after, the controller and the odometry callbacks in its process go on: a wait for
+    the neighbour inside a callback (the blocking exchange) would show as a gap of the
+    timeout's length."""
     guidance, controller, robot = agent0
     spin_until(executor, lambda: inputs(guidance) >= 10, 30.0, "rounds with agent 1 answering")
     assert not guidance.holding
-    robot.silent = True
-    waiting = lambda: guidance._open_since is not None and time.monotonic() - guidance._open_since > 0.2  # noqa: E731
-    spin_until(executor, waiting, 30.0, "a round waiting for agent 1")
-    opened, before = guidance._open_since, inputs(guidance)
-    robot.velocities = True
-    receipts = []  # when the controller's odometry callback ran, while the round waits
-    while guidance._open_since == opened:
+    robot.silent, robot.velocities = True, True
+    silent_since = time.monotonic()
+    receipts = []  # when the controller's odometry callback ran
+    while time.monotonic() - silent_since < 2 * WAIT_SEC:
         executor.spin_once(timeout_sec=0.02)
         at = controller.current_pose.received_at
         if not receipts or at != receipts[-1]:
             receipts.append(at)
     robot.velocities = False
-    waited = time.monotonic() - opened
-    assert waited >= WAIT_SEC - 0.05, f"the round closed after {waited:.2f} s, before its wait ran out"
-    assert inputs(guidance) == before + 1 and guidance.holding == {1}  # then it holds: zero velocity
+    assert guidance.holding == {1}  # and the robot is told to stand: zero velocity
     gaps = np.diff(receipts)
-    assert len(receipts) > 20 and gaps.max() < WAIT_SEC / 2, f"odometry gaps while waiting: {gaps.max():.2f} s"
-    during = [lat for sent, lat in robot.latencies if opened <= sent <= opened + WAIT_SEC - 0.5]
-    assert len(during) >= 10, "the controller did not answer velocities while the round waited"
-    assert max(during) < WAIT_SEC / 2, f"the controller answered {max(during):.2f} s late"
+    assert len(receipts) > 50 and gaps.max() < WAIT_SEC / 2, f"odometry gaps: {gaps.max():.2f} s"
+    answered = [lat for sent, lat in robot.latencies if sent >= silent_since]
+    assert len(answered) >= 20, "the controller did not answer velocities while the neighbour was silent"
+    assert max(answered) < WAIT_SEC / 2, f"the controller answered {max(answered):.2f} s late"
 
 
 def test_an_agent_whose_pose_goes_quiet_holds_and_its_robot_stops(agent0, executor):

@@ -31,6 +31,9 @@ from choirbot.ros.spin import log_published
 
 #: Braking gain (1/s) of an acceleration-commanded robot that holds.
 HOLD_BRAKE_GAIN = 2.0
+#: On timers, the fewest rounds old a neighbour's data may be and still count (see
+#: ``Communicator.round_lag``): agents' ticks fall at different phases of a period.
+TIMER_ROUND_LAG = 2
 
 
 class DistributedControlGuidance(Guidance):
@@ -51,8 +54,11 @@ class DistributedControlGuidance(Guidance):
     A round never blocks the executor: it is sent, then closed from callbacks when the
     last neighbour's data arrive or its wait runs out, so the controller's and the
     odometry's callbacks in the same process go on meanwhile. On a timer (the default,
-    as on real robots) each tick opens the round of the node's clock, unless the last
-    one still waits; an agent whose pose source is quiet for ``pose_timeout_sec`` (wall
+    as on real robots) each tick closes the last round if it is still open and opens
+    the round of the node's clock; a round counts each neighbour's latest data if they
+    are at most ``exchange_timeout_sec`` old (and at least :data:`TIMER_ROUND_LAG`
+    rounds: agents' ticks fall at different phases of a period), so an agent holds once
+    a neighbour has been silent that long; an agent whose pose source is quiet for ``pose_timeout_sec`` (wall
     seconds, ROS parameter) holds instead, and one whose process is told to stop
     commands the hold input once (:meth:`stop_robot`). With ``lockstep`` (see
     :class:`~choirbot.guidance.Guidance`) there is no timer: each odometry message
@@ -115,6 +121,9 @@ class DistributedControlGuidance(Guidance):
         )
         self.communicator.expected_shape = (6,) if self.shares_velocity else (3,)
         self.communicator.max_round_lead = math.ceil(MAX_ROUND_LEAD_SEC * self.update_frequency)
+        if not self.lockstep:  # data as old as the exchange's timeout count (see control)
+            timeout_rounds = math.ceil(self.communicator.timeout_sec * self.update_frequency - 1e-9)
+            self.communicator.round_lag = max(TIMER_ROUND_LAG, timeout_rounds)
         self._period_ns = round(1e9 / self.update_frequency)
         self._last_round: int | None = None
         self.round_number = 0  # the round being computed (the shared clock's tick)
@@ -139,11 +148,11 @@ class DistributedControlGuidance(Guidance):
         self.get_logger().info(f"Guidance {self.agent_id} started" + (" (lockstep)" if self.lockstep else ""))
 
     def control(self) -> None:
-        """A timer tick: open the round of the node's clock, unless the last round still
-        waits for its neighbours (at most ``exchange_timeout_sec``), or hold when the pose
-        source has gone quiet for ``pose_timeout_sec``."""
-        if self._open_since is not None:
-            return
+        """A timer tick: close the last round if it still waits (act on what is in, hold
+        for the rest), then open the round of the node's clock, or hold when the pose
+        source has gone quiet for ``pose_timeout_sec``. Every agent sends every tick, so
+        no two agents wait for each other."""
+        self._collect(final=True)
         lost = self.current_pose.position is not None and self.current_pose.age() > self.pose_timeout_sec
         if lost != self._pose_lost:
             self._pose_lost = lost

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import struct
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -164,17 +165,23 @@ def subscribe_pose(
 
 class PoseDifferentiator:
     """A pose stream (PoseStamped) as :class:`Pose` orders its 13 values, velocities
-    taken from successive poses (body frame, as odometry's)."""
+    taken from successive poses (body frame, as odometry's), over at least
+    ``baseline_ns``: motion capture's millimetre noise over its 10 ms between samples
+    would be a velocity noise of decimetres per second."""
 
-    def __init__(self) -> None:
-        self._last: tuple[int, float, float, float] | None = None
+    def __init__(self, baseline_ns: int = 50_000_000) -> None:
+        self.baseline_ns = baseline_ns
+        self._history: deque[tuple[int, float, float, float]] = deque()
 
     def update(self, msg: PoseStamped) -> tuple[int, np.ndarray]:
         p, q = msg.pose.position, msg.pose.orientation
         stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
-        yaw = yaw_from_quaternion(q.x, q.y, q.z, q.w)
-        v = np.zeros(6)
-        if self._last is not None and stamp_ns > self._last[0]:
-            v = velocities_between(self._last, (stamp_ns, p.x, p.y, yaw))
-        self._last = (stamp_ns, p.x, p.y, yaw)
+        now = (stamp_ns, p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        history = self._history
+        if history and stamp_ns <= history[-1][0]:
+            history.clear()  # out of order, or the clock went back: start again
+        while len(history) > 1 and stamp_ns - history[1][0] >= self.baseline_ns:
+            history.popleft()  # the newest pose at least a baseline old stays first
+        v = velocities_between(history[0], now) if history else np.zeros(6)
+        history.append(now)
         return stamp_ns, np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w, *v])

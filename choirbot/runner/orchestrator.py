@@ -776,10 +776,12 @@ def fault_line(fault: dict) -> str:
 
     held = ", ".join(neighbour(ns, r) for ns, r in fault["neighbors"].items())
     going = ", ".join(ns for ns, r in fault["others"].items() if r["kept_going"])
+    rest = fault.get("killed_robot_at_rest_after_s")
+    rest_text = "never at rest" if rest is None else f"at rest after {rest} s"
     return (
         f"fault report: {fault['killed']} killed at t = {fault['at_s']:.2f} s; its neighbours held: {held}; "
         f"kept going: {going or 'nobody'}; {fault['killed']}'s robot final speed "
-        f"{fault['killed_robot_final_speed_mps']:.3f} m/s"
+        f"{fault['killed_robot_final_speed_mps']:.3f} m/s, {rest_text}"
     )
 
 

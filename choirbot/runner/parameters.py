@@ -31,6 +31,9 @@ PHYSICS_RATE_HZ = 200.0
 #: runner's 15 s stall bound: see docs/speed.md.)
 EXCHANGE_TIMEOUT_SEC = 1.0
 LOCKSTEP_TIMEOUT_SEC = 2.0
+#: On real robots (timers), how old a neighbour's data may be before an agent holds:
+#: its robot moves at most 5 cm meanwhile.
+DEPLOYMENT_EXCHANGE_TIMEOUT_SEC = 0.25
 
 
 def node_parameters(
@@ -90,7 +93,7 @@ def node_parameters(
             "in_neigh": in_neigh,
             "out_neigh": out_neigh,
             "update_frequency": rate,
-            **({} if deployment else {"exchange_timeout_sec": EXCHANGE_TIMEOUT_SEC}),  # on timers: 10 periods
+            "exchange_timeout_sec": DEPLOYMENT_EXCHANGE_TIMEOUT_SEC if deployment else EXCHANGE_TIMEOUT_SEC,
             "input_topic": model.input,
             **{name: values[i] for name, values in guidance_values.items()},
         }
