@@ -15,7 +15,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.qos import qos_profile_sensor_data
 
 from choirbot.errors import ParameterError
-from choirbot.ros.params import declare
+from choirbot.ros.params import declare, require_non_negative
 from choirbot.ros.pose import MOCAP_TOPIC
 from choirbot.ros.qos import publish_counted
 
@@ -38,14 +38,15 @@ class MocapStandIn:
         if not (math.isfinite(every) and every >= 1 - 1e-9 and abs(every - round(every)) < 1e-9):
             raise ParameterError(f"{where} 'mocap_rate_hz' ({rate:g}) must divide the clock rate")
         self.every = round(every)
-        latency = declare(sim, "mocap_latency_sec", 0.0, "capture to publication (sim s)")
-        self.noise_m = declare(sim, "mocap_noise_m", 0.0, "position noise, standard deviation (m)")
-        self.noise_rad = declare(sim, "mocap_noise_rad", 0.0, "yaw noise, standard deviation (rad)")
+        latency, self.noise_m, self.noise_rad = (
+            require_non_negative(sim, name, declare(sim, name, 0.0, text), "none")
+            for name, text in (
+                ("mocap_latency_sec", "capture to publication (sim s)"),
+                ("mocap_noise_m", "position noise, standard deviation (m)"),
+                ("mocap_noise_rad", "yaw noise, standard deviation (rad)"),
+            )
+        )
         self.dropout = declare(sim, "mocap_dropout", 0.0, "chance a sample is lost")
-        for name, value in (("mocap_latency_sec", latency), ("mocap_noise_m", self.noise_m),
-                            ("mocap_noise_rad", self.noise_rad)):  # fmt: skip
-            if not (math.isfinite(value) and value >= 0):
-                raise ParameterError(f"{where} '{name}' must be 0 or positive, got {value}")
         if not 0 <= self.dropout < 1:
             raise ParameterError(f"{where} 'mocap_dropout' must be in [0, 1), got {self.dropout}")
         self.latency_ns = round(latency * 1e9)

@@ -57,7 +57,7 @@ from choirbot.core.unicycle import quantize_command
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_type, twist_values
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, require_positive
+from choirbot.ros.params import declare, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
@@ -134,24 +134,24 @@ class Simulator(LeanNode):
         self.paused: bool = declare(self, "paused", False, "start with physics paused (see /unpause_physics)")
         pause_at = declare(self, "pause_at_sec", -1.0, "pause physics once sim time reaches this (s); < 0: never")
         self._pause_at_ns: int | None = round(pause_at * 1e9) if pause_at >= 0 else None
-        timeout = declare(self, "cmd_vel_timeout_sec", 0.5, "no cmd_vel this long stops a robot (sim s); 0: never")
-        if not (math.isfinite(timeout) and timeout >= 0):
-            raise ParameterError(
-                f"{self.get_fully_qualified_name()}: parameter 'cmd_vel_timeout_sec' must be 0 (never, as a real "
-                f"TurtleBot3) or positive, got {timeout}"
-            )
+        timeout = require_non_negative(
+            self,
+            "cmd_vel_timeout_sec",
+            declare(self, "cmd_vel_timeout_sec", 0.5, "no cmd_vel this long stops a robot (sim s); 0: never"),
+            "never, as a real TurtleBot3",
+        )
         self._watchdog_ns = round(timeout * 1e9) if timeout > 0 else None
         self.frame_prefix: bool = declare(self, "frame_prefix", False, "frames <ns>/odom, <ns>/base_footprint")
         self.publish_tf: bool = declare(self, "publish_tf", False, "odom -> base_footprint on /tf")
         self.odom_from_start: bool = declare(self, "odom_from_start", False, "odometry starts at zero at the spawn")
         self.ground_truth: bool = declare(self, "publish_ground_truth", False, "/<ns>/ground_truth (world frame)")
         self._firmware = self._declare_firmware()
-        self.sensing_range: float = declare(self, "sensing_range_m", 0.0, "sensed_robots within this (m); 0: off")
-        if not (math.isfinite(self.sensing_range) and self.sensing_range >= 0):
-            raise ParameterError(
-                f"{self.get_fully_qualified_name()}: parameter 'sensing_range_m' must be 0 (off) or a positive "
-                f"range in metres, got {self.sensing_range}"
-            )
+        self.sensing_range: float = require_non_negative(
+            self,
+            "sensing_range_m",
+            declare(self, "sensing_range_m", 0.0, "sensed_robots within this (m); 0: off"),
+            "off",
+        )
         self._substeps = self._ratio(rates, "physics_rate_hz", "clock_rate_hz")
         self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
@@ -228,15 +228,21 @@ class Simulator(LeanNode):
         """A TurtleBot3's own handling of its commands, as its board's: ``command_step``
         (m/s and rad/s; 0.01 on a TurtleBot3, 0: exact) and the firmware's limits
         ``firmware_max_linear``/``firmware_max_angular`` (0: the model's)."""
-        step = declare(self, "command_step", 0.0, "commands truncated to multiples of this (0: exact)")
+        step = require_non_negative(
+            self,
+            "command_step",
+            declare(self, "command_step", 0.0, "commands truncated to multiples of this (0: exact)"),
+            "exact",
+        )
         limits = [
-            declare(self, f"firmware_max_{kind}", 0.0, f"firmware {kind} speed limit (0: the model's)")
+            require_non_negative(
+                self,
+                f"firmware_max_{kind}",
+                declare(self, f"firmware_max_{kind}", 0.0, f"firmware {kind} speed limit (0: the model's)"),
+                "the model's limit",
+            )
             for kind in ("linear", "angular")
         ]
-        for name, value in (("command_step", step), ("firmware_max_linear", limits[0]),
-                            ("firmware_max_angular", limits[1])):  # fmt: skip
-            if not (math.isfinite(value) and value >= 0):
-                raise ParameterError(f"{self.get_fully_qualified_name()}: parameter '{name}' must be 0 or positive")
         if not (step or any(limits)):
             return None
         v_max, w_max = limits[0] or math.inf, limits[1] or math.inf

@@ -70,6 +70,16 @@ def require_positive(node: Node, name: str, value: float) -> float:
     return value
 
 
+def require_non_negative(node: Node, name: str, value: float, zero: str) -> float:
+    """:raises ParameterError: unless ``value`` is 0 (which means ``zero``) or a positive
+    finite number."""
+    if not (value >= 0 and value != float("inf")):
+        raise ParameterError(
+            f"{node.get_fully_qualified_name()}: parameter '{name}' must be 0 ({zero}) or positive, got {value}"
+        )
+    return value
+
+
 _ARRAYS = (Parameter.Type.INTEGER_ARRAY, Parameter.Type.DOUBLE_ARRAY, Parameter.Type.STRING_ARRAY)
 
 _KIND_TYPES = {
