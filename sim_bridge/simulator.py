@@ -51,13 +51,12 @@ from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import odometry_from_start
-from choirbot.core.robots import ROBOTS
 from choirbot.core.safety import sensed_within
 from choirbot.core.unicycle import quantize_command
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_type, twist_values
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, require_non_negative, require_positive
+from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
@@ -156,12 +155,8 @@ class Simulator(LeanNode):
         self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
         self.mocap = MocapStandIn(self) if declare(self, "mocap_rate_hz", 0.0, "motion capture (Hz); 0: off") else None
-        robot = declare(self, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
-        if robot not in ROBOTS:
-            raise ParameterError(
-                f"{self.get_fully_qualified_name()}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}"
-            )
-        self.model = ROBOTS[robot]
+        self.model = declare_robot(self)
+        robot = self.model.name
         self.stamped = declare_stamped(self)
         mode = declare(self, "mode", "", f"world: one of {list(self.model.modes)} (default: the first)")
         mode = mode or self.model.modes[0]

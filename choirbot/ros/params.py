@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from choirbot.core.parameters import LawParameter, law_parameters
+from choirbot.core.robots import ROBOTS, RobotModel
 from choirbot.errors import ParameterError
 
 _TYPE_NAMES = {
@@ -61,6 +62,19 @@ def declare(
             return []
         got = f"{given.value!r} ({given.type_.name.lower()})" if given is not None else "another type"
         raise ParameterError(f"{where} must be {_TYPE_NAMES[expected]}, got {got}") from None
+
+
+def declare_robot(node: Node) -> RobotModel:
+    """The node's ROS parameter ``robot``: the robot model (``turtlebot3_burger`` by default).
+
+    :raises ParameterError: for a model the toolbox does not know.
+    """
+    robot = declare(node, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
+    if robot not in ROBOTS:
+        raise ParameterError(
+            f"{node.get_fully_qualified_name()}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}"
+        )
+    return ROBOTS[robot]
 
 
 def require_positive(node: Node, name: str, value: float) -> float:

@@ -12,7 +12,7 @@ from geometry_msgs.msg import Vector3
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 
-from choirbot.core.robots import NOMINAL_SUFFIX, ROBOTS
+from choirbot.core.robots import NOMINAL_SUFFIX
 from choirbot.core.safety import (
     BRAKE,
     DEFAULT_DI_GAIN,
@@ -27,10 +27,9 @@ from choirbot.core.safety import (
     unicycle_keep_right,
 )
 from choirbot.core.unicycle import BURGER, UnicycleLimits, yaw_from_quaternion
-from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, require_positive
+from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.pose import Pose, subscribe_pose
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published
@@ -62,12 +61,7 @@ class SafetyFilter(LeanNode):
     def __init__(self, pos_handler: str | None = "pubsub", pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__("safety", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
-        robot = declare(self, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
-        if robot not in ROBOTS:
-            raise ParameterError(
-                f"{self.get_fully_qualified_name()}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}"
-            )
-        self.model = ROBOTS[robot]
+        self.model = declare_robot(self)
         self.distance: float = require_positive(
             self, "safety_distance_m", declare(self, "safety_distance_m", 0.3, "centre-to-centre distance kept (m)")
         )

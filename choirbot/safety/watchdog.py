@@ -19,11 +19,11 @@ from typing import Any
 from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
-from choirbot.core.robots import ROBOTS, WATCHDOG_TIMEOUT_S, WATCHED_SUFFIX
+from choirbot.core.robots import WATCHDOG_TIMEOUT_S, WATCHED_SUFFIX
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, require_positive
+from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published
 
@@ -43,12 +43,9 @@ class CommandWatchdog(LeanNode):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("watchdog", **node_kwargs)
         name = self.get_fully_qualified_name()
-        robot = declare(self, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
-        if robot not in ROBOTS:
-            raise ParameterError(f"{name}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}")
-        self.model = ROBOTS[robot]
+        self.model = declare_robot(self)
         if self.model.input == "acceleration":
-            raise ParameterError(f"{name}: a {robot} cannot be stopped by a zero command: no watchdog for it")
+            raise ParameterError(f"{name}: a {self.model.name} cannot be stopped by a zero command: no watchdog for it")
         self.timeout_sec: float = require_positive(
             self, "timeout_sec", declare(self, "timeout_sec", WATCHDOG_TIMEOUT_S, "no command this long: stop (wall s)")
         )
