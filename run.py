@@ -8,13 +8,17 @@
 
 On first use (and whenever the packaging files change) it creates ``.venv`` and
 installs the project into it with pip, the ROS 2 Jazzy wheels and the rosidl
-interface packages (choirbot_interfaces, vendor/tf2_msgs) included.
+interface packages (choirbot_interfaces, vendor/tf2_msgs) included. ``test`` also
+needs a virtual X server for the pybullet window's test: Debian's ``xvfb``, which it
+installs with apt-get when it is missing and this runs as root (it says what to do
+otherwise).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -58,14 +62,30 @@ def ensure_environment() -> None:
     STAMP.write_text(wanted)
 
 
+def ensure_xvfb() -> None:
+    """The tests open pybullet's window on a virtual X server (tests/test_gui.py)."""
+    if shutil.which("Xvfb"):
+        return
+    if os.geteuid() != 0 or not shutil.which("apt-get"):
+        print("note: the window test needs Xvfb: install it (Debian/Ubuntu: apt-get install xvfb)", file=sys.stderr)
+        return
+    print("installing Xvfb (apt-get install xvfb) for the window test ...", flush=True)
+    quiet = {"stdout": subprocess.DEVNULL}
+    subprocess.run(["apt-get", "update", "-qq"], check=True, **quiet)
+    subprocess.run(["apt-get", "install", "-y", "-qq", "xvfb"], check=True, env={**os.environ,
+                   "DEBIAN_FRONTEND": "noninteractive"}, **quiet)  # fmt: skip
+
+
 def main(argv: list[str]) -> int:
     if not argv or argv[0] not in COMMANDS:
         print(__doc__, file=sys.stderr)
         return 2
     try:
         ensure_environment()
+        if argv[0] == "test":
+            ensure_xvfb()
     except subprocess.CalledProcessError as exc:
-        print(f"error: installing the project failed (exit code {exc.returncode})", file=sys.stderr)
+        print(f"error: {' '.join(map(str, exc.cmd))} failed (exit code {exc.returncode})", file=sys.stderr)
         return 1
     command = [str(PYTHON), *COMMANDS[argv[0]], *argv[1:]]
     os.execv(command[0], command)

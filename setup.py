@@ -46,8 +46,9 @@ setup(
         "mcap",
     ],
     # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags;
-    # setuptools: colcon's way of installing this package, run by tests/test_colcon.py
-    extras_require={"test": ["pytest", "ruff", "mcap-ros2-support", "quadprog", "setuptools"]},
+    # setuptools: colcon's way of installing this package, run by tests/test_colcon.py;
+    # python-xlib: closes pybullet's window as a window manager would (tests/test_gui.py)
+    extras_require={"test": ["pytest", "ruff", "mcap-ros2-support", "quadprog", "setuptools", "python-xlib"]},
     entry_points={
         "console_scripts": [
             "choirbot_formationcontrol_guidance = choirbot_examples.formationcontrol.guidance:main",

@@ -138,7 +138,8 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
                 frames.add((msg.header.frame_id, msg.child_frame_id))
     assert frames == {("odom", "base_footprint")}
     recording = json.loads((out / "metrics.json").read_text())["recording"]
-    assert len(recording["topics"]) == 1 + 6 * 4  # /clock, and odom, cmd_vel, velocity, communicator per agent
+    # /clock; odom, cmd_vel, velocity, communicator per agent; the team's markers and metric
+    assert len(recording["topics"]) == 1 + 6 * 4 + 2
     for topic, numbers in recording["topics"].items():
         assert numbers["published"] > 0, topic
         assert counts[topic] == numbers["published"], (topic, counts[topic], numbers)

@@ -41,6 +41,7 @@ from choirbot.core.scenario import (
     save_scenario,
     team_scenario,
 )
+from choirbot.core.view import team_view
 from choirbot.errors import ChoirbotError
 from choirbot.ros.spin import KILL_NODES_SIGNAL
 from choirbot.runner.isolation import claim_domain, isolated_env
@@ -49,12 +50,15 @@ from choirbot.runner.parameters import node_parameters
 from choirbot.runner.processes import Child, ProcessGroup
 from choirbot.runner.report import RunData, plot_run, write_metrics, write_trajectories
 from choirbot.runner.rosparams import write_params_file
+from choirbot.viz.markers import MARKERS_TOPIC, METRIC_TOPIC, VIEW_FRAME, MarkerPublisher
 
 #: The seed's flagship: what ``run_formation.py`` runs unless told otherwise.
 FLAGSHIP = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
 LAYOUTS = ("single", "per-agent", "per-node")
 AGENT = "choirbot.runner.agents"
 RECORDER_SETTLE_SEC = 1.0
+VIEW_RATE_HZ = 10.0  # views (markers, Foxglove, the window) per sim second
+FOXGLOVE_PORT = 8765  # Foxglove's own default
 STALL_SEC = 15.0  # wall seconds without a new sample before the run is declared stuck
 FAULT_TIMEOUT_SEC = 10.0  # wall seconds for an injected fault to take effect
 
@@ -116,9 +120,9 @@ def parse_args(argv: list[str] | None, flagship: bool = False) -> argparse.Names
     parser.add_argument(
         "--rtf",
         type=real_time_factor,
-        default=0.0,
         metavar="max|X",
-        help="pace: 'max' (default) steps as fast as the slowest node allows; X caps it at X sim s per wall s",
+        help="pace: 'max' (default; 1 with --gui) steps as fast as the slowest node allows; "
+        "X caps it at X sim s per wall s",
     )
     parser.add_argument("--out", type=Path, default=None, help="results folder (default results/<scenario>-<time>)")
     parser.add_argument("--startup-timeout", type=float, default=60.0, help="wall seconds allowed for start-up")
@@ -135,6 +139,16 @@ def parse_args(argv: list[str] | None, flagship: bool = False) -> argparse.Names
         help="as a real deployment: real-time simulator of real TurtleBot3s, agents on timers in their own "
         "processes, motion capture as their pose source, a watchdog on every robot",
     )
+    views = parser.add_argument_group("watching the run (docs/watching.md)")
+    views.add_argument("--gui", action="store_true", help="the pybullet window, in real time unless --rtf says")
+    views.add_argument(
+        "--foxglove",
+        type=int,
+        nargs="?",
+        const=FOXGLOVE_PORT,
+        metavar="PORT",
+        help=f"a live Foxglove WebSocket server on localhost (default port {FOXGLOVE_PORT})",
+    )
     faults = parser.add_argument_group("fault injection")
     faults.add_argument(
         "--kill-agent",
@@ -145,6 +159,10 @@ def parse_args(argv: list[str] | None, flagship: bool = False) -> argparse.Names
     faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
     args = parser.parse_args(argv)
     args.flagship = flagship
+    if args.rtf is None:
+        args.rtf = 1.0 if args.gui else 0.0  # a window shows the run as it would go on robots
+    if args.foxglove is not None and not 0 <= args.foxglove < 65536:
+        parser.error(f"--foxglove PORT must be a port number (0: any free one), got {args.foxglove}")
     if args.rehearsal and args.layout == "single":
         args.layout = "per-agent"  # agents in their own processes, as on their own machines
     if args.kill_agent is not None and args.external_agents:
@@ -189,6 +207,8 @@ class Run:
             scenario, law, args.rtf, latched=args.record is not None, pause_at_sec=pause_at, deployment=args.rehearsal
         )
         self.clock_hz = params["/simulator"]["clock_rate_hz"]
+        if args.gui:
+            params["/viewer"] = {"robot": scenario.robot}
         self.params_file = write_params_file(folder / "params.yaml", params)
         self.scenario_file = save_scenario(scenario, folder / "scenario.yaml")
         self.procs = ProcessGroup(folder / "logs", dict(os.environ))
@@ -205,6 +225,14 @@ class Run:
         )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
+        self.markers = MarkerPublisher(self.monitor, VIEW_FRAME)
+        self.foxglove = None
+        if args.foxglove is not None:
+            from choirbot.viz.foxglove_server import FoxgloveView
+
+            self.foxglove = FoxgloveView(scenario.namespaces, port=args.foxglove, frame=VIEW_FRAME)
+        self.viewer: Child | None = None  # the pybullet window's process
+        self._next_view_t = -float("inf")  # sim time of the next view
         self.sim: Child | None = None  # the process hosting the simulator
         self.recorder: Child | None = None
         self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes
@@ -220,7 +248,13 @@ class Run:
         # Together: each waits (bounded) for its subscribers' acknowledgements, and a
         # killed agent's subscriptions never acknowledge (choirbot.ros.spin.deliver_published).
         self.procs.stop([c for children in self.agents.values() for c in children] + ([self.sim] if self.sim else []))
+        if self.recorder is not None:  # the team's markers and metric, in the bag too
+            from choirbot.ros.spin import deliver_published
+
+            deliver_published([self.monitor], timeout_sec=5.0, give_up=lambda: self.recorder.returncode is not None)
         self.procs.stop_all()  # the recorder last: it closes its file
+        if self.foxglove is not None:
+            self.foxglove.close()
         self.executor.shutdown(timeout_sec=0)
         self.monitor.destroy_node()
         self.context.try_shutdown()
@@ -241,6 +275,8 @@ class Run:
         """Raise if the user asked to stop or a child process failed."""
         if STOP_SIGNAL:
             raise Interrupted(STOP_SIGNAL[0])
+        if self.viewer is not None and self.viewer.returncode is not None:
+            raise Interrupted("the pybullet window was closed")
         if time.monotonic() < self._next_poll:
             return
         self._next_poll = time.monotonic() + 0.2  # polling children costs: a fast run spins often
@@ -349,6 +385,10 @@ class Run:
         t0 = time.monotonic()
         timeout = t0 + self.args.startup_timeout  # one deadline for the whole start-up
         self.start_simulator()
+        if self.args.gui:
+            self.viewer = self.procs.start(
+                "viewer", module_argv("choirbot.viz.gui", "--params-file", str(self.params_file))
+            )
         if self.args.record:
             argv = [sys.executable, "-m", "choirbot.cli", "bag", "record", "-o", str(self.args.record), *self.recorded]
             self.recorder = self.procs.start("recorder", argv)
@@ -435,15 +475,17 @@ class Run:
 
     @property
     def recorded(self) -> list[str]:
-        """Topics ``--record`` writes: /clock and every agent's topics."""
-        return ["/clock"] + [f"/{ns}/{name}" for ns in self.scenario.namespaces for name in self.agent_topics]
+        """Topics ``--record`` writes: /clock, every agent's topics, and the team's view
+        (markers and metric, for Foxglove: docs/watching.md)."""
+        agents = [f"/{ns}/{name}" for ns in self.scenario.namespaces for name in self.agent_topics]
+        return ["/clock", *agents, MARKERS_TOPIC, METRIC_TOPIC]
 
     def recording_report(self) -> dict:
         """Per recorded topic: messages in the bag against messages its publishers sent."""
         from choirbot.cli.bag import bag_summary
         from choirbot.ros.spin import PUBLISHED_PREFIX
 
-        published = self.logged_counts(PUBLISHED_PREFIX)
+        published = {**self.logged_counts(PUBLISHED_PREFIX), **self.markers.published}
         in_bag = bag_summary(self.args.record)["topics"]
         topics = {
             t: {"recorded": in_bag.get(t, {}).get("count", 0), "published": published.get(t)} for t in self.recorded
@@ -508,6 +550,8 @@ class Run:
                 or (self.scenario.watchdog_s is not None and not self.linked(f"/{ns}/{watched}"))
             ):
                 return False
+        if self.viewer is not None and m.count_subscribers(MARKERS_TOPIC) < 1:
+            return False
         if self.recorder is not None:  # nothing may be published before the recorder listens
             for topic in self.recorded:
                 if not any(i.node_name == "bag_recorder" for i in m.get_subscriptions_info_by_topic(topic)):
@@ -581,6 +625,7 @@ class Run:
                     return False, f"not converged within --duration {self.args.duration:g} s of sim time"
             t = recording.times[-1]
             positions = recording.states[-1][:, :2]
+            self.show(t, recording.states[-1])
             self.inject_fault()
             if time.monotonic() >= next_print:
                 next_print += 1.0 if not LIVE else 0.2
@@ -589,6 +634,17 @@ class Run:
                 )  # fmt: skip
                 rtf = t / max(self.stepped[1], 1e-9)
                 progress(t, self.args.duration, metric, min_pairwise_distance(positions), rtf)
+
+    def show(self, t: float, states) -> None:
+        """The latest sample to every view that wants it, at most :data:`VIEW_RATE_HZ` per sim second."""
+        if t < self._next_view_t or not (self.markers.wanted or self.foxglove is not None):
+            return
+        self._next_view_t = t + 1.0 / VIEW_RATE_HZ
+        start = self.monitor.recording.times[0]
+        view = team_view(t, states, self.scenario, self.law.convergence, self.args.tol, start)
+        self.markers.publish(view)
+        if self.foxglove is not None:
+            self.foxglove.publish(view)
 
     def results(self, metrics_extra: dict) -> dict:
         if not self.monitor.recording.times:

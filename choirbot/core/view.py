@@ -1,0 +1,94 @@
+"""What every live view and video draws of a team at one instant (plain numpy): its
+robots, the graph's edges coloured by their error, where the law takes the team, and
+the law's metric. The pybullet window, the Foxglove server, the RViz markers and the
+video all draw a :class:`TeamView`, so they show the same thing."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from choirbot.core.graphs import edges
+from choirbot.core.metrics import Convergence, align_target
+
+#: Colours (r, g, b in 0..1) of an edge at no error, at the tolerance and far off it.
+GOOD, FAR = np.array([0.1, 0.7, 0.2]), np.array([0.85, 0.1, 0.1])
+#: An edge of a graph whose law names no desired distances.
+NEUTRAL = (0.5, 0.5, 0.5)
+#: An edge is drawn fully red at this many tolerances of error.
+RED_AT_TOLERANCES = 10.0
+
+
+@dataclass(frozen=True)
+class TeamView:
+    """The team at time ``t``: its sample's stamp (s), ``elapsed`` s after the run started.
+
+    :param positions: (N, 2) in the world frame (m).
+    :param yaws: (N,) headings (rad).
+    :param edges: the graph's undirected edges (i < j).
+    :param edge_errors: (E,) each edge's length minus its desired length (m), or None
+        when the scenario has no target.
+    :param target: (K, 2) where the law takes the team (the target moved onto the team,
+        or the law's goal), or None.
+    :param metric_name: the law's convergence metric in words, or None.
+    :param metric: its value (m), or None.
+    :param tol: its tolerance (m), or None.
+    """
+
+    t: float
+    elapsed: float
+    positions: np.ndarray
+    yaws: np.ndarray
+    edges: list[tuple[int, int]]
+    edge_errors: np.ndarray | None
+    target: np.ndarray | None
+    metric_name: str | None
+    metric: float | None
+    tol: float | None
+
+    def edge_colours(self) -> list[tuple[float, float, float]]:
+        """One colour per edge: green at no error shading to red at
+        :data:`RED_AT_TOLERANCES` tolerances (grey without desired lengths)."""
+        if self.edge_errors is None:
+            return [NEUTRAL] * len(self.edges)
+        return [error_colour(e, self.tol) for e in self.edge_errors]
+
+
+def error_colour(error: float, tol: float | None) -> tuple[float, float, float]:
+    """An error's colour: :data:`GOOD` under ``tol``, then towards :data:`FAR`."""
+    scale = (tol or 0.05) * RED_AT_TOLERANCES
+    s = float(np.clip(abs(error) / scale, 0.0, 1.0)) if np.isfinite(error) else 1.0
+    return tuple(float(c) for c in (1 - s) * GOOD + s * FAR)
+
+
+def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Convergence | None,
+              tol: float | None, start: float = 0.0) -> TeamView:  # fmt: skip
+    """The view of one sample, stamped ``t`` (s; the run started at ``start``):
+    ``states`` (N, >= 3: x, y, yaw, ...) of ``scenario``'s team, judged by the law's
+    ``convergence`` (None if it names none) at ``tol``."""
+    positions = np.asarray(states)[:, :2]
+    pairs = edges(scenario.adjacency)
+    errors = target = None
+    if scenario.target is not None:
+        desired = scenario.target[:, :2]
+        errors = np.array([np.linalg.norm(positions[i] - positions[j]) - np.linalg.norm(desired[i] - desired[j])
+                           for i, j in pairs])  # fmt: skip
+    if convergence is not None and convergence.goal is not None:
+        target = np.asarray(convergence.goal(positions, scenario), dtype=float)
+    elif scenario.target is not None:
+        target = align_target(positions, scenario.target[:, :2])
+    metric = None if convergence is None else float(convergence.metric(positions, scenario))
+    return TeamView(
+        t=float(t),
+        elapsed=float(t - start),
+        positions=positions.copy(),
+        yaws=np.asarray(states)[:, 2].copy(),
+        edges=pairs,
+        edge_errors=errors,
+        target=target,
+        metric_name=None if convergence is None else convergence.name,
+        metric=metric,
+        tol=tol,
+    )

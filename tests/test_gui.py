@@ -1,0 +1,104 @@
+"""``--gui``: pybullet's window on a virtual X server, looked at and closed as a user would."""
+
+import json
+import os
+import select
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import ImageGrab
+from Xlib import display as xdisplay
+
+from choirbot.runner.orchestrator import FLAGSHIP
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def display():
+    """A virtual X server of this test's own (Xvfb picks a free display number)."""
+    xvfb = shutil.which("Xvfb")
+    if xvfb is None:
+        pytest.fail("Xvfb is not installed: `python3 run.py test` installs it as root, or: apt-get install xvfb")
+    read, write = os.pipe()
+    proc = subprocess.Popen(
+        [xvfb, "-displayfd", str(write), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        pass_fds=(write,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    os.close(write)
+    try:
+        ready, _, _ = select.select([read], [], [], 60)
+        number = os.read(read, 32).decode().strip() if ready else ""
+        assert number, "Xvfb did not start"
+        yield f":{number}"
+    finally:
+        os.close(read)
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
+def bullet_window(screen: str):
+    """pybullet's window on ``screen``, once it is mapped (None before)."""
+    d = xdisplay.Display(screen)
+    for w in d.screen().root.query_tree().children:
+        if "Bullet" in str(w.get_wm_name() or ""):
+            return d, w
+    d.close()
+    return None
+
+
+def team_pixels(screen: str) -> dict[str, int]:
+    """How many pixels of a screenshot are edge red, edge green and robot-disc blue."""
+    rgb = np.asarray(ImageGrab.grab(xdisplay=screen).convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    counts = {
+        "red": int(np.sum((r > 150) & (g < 90) & (b < 90))),
+        "green": int(np.sum((g > 140) & (r < 90) & (b < 100))),
+        "disc": int(np.sum((b > 150) & (r < 80) & (g < 130))),
+    }
+    return counts
+
+
+def test_the_window_shows_robots_and_edges_and_closing_it_ends_the_run(display, tmp_path):
+    out = tmp_path / "run"
+    log = open(tmp_path / "stdout.log", "w")
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-m", "choirbot.cli", "run", str(FLAGSHIP), "--gui", "--out", str(out),
+         "--tol", "1e-6", "--duration", "300"],
+        stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "DISPLAY": display},
+    )  # fmt: skip
+    try:
+        deadline, counts = time.monotonic() + 120, {}
+        while time.monotonic() < deadline and proc.poll() is None:
+            found = bullet_window(display)
+            if found is not None:
+                found[0].close()
+                counts = team_pixels(display)
+                if counts["red"] + counts["green"] > 300 and counts["disc"] > 100:
+                    break
+            time.sleep(0.5)
+        assert proc.poll() is None, (tmp_path / "stdout.log").read_text()
+        assert counts.get("disc", 0) > 100, f"no robots in the window: {counts}"
+        assert counts["red"] + counts["green"] > 300, f"no edges in the window: {counts}"
+        # the close button: a window manager kills the client of a window that does not
+        # ask to be closed (pybullet's does not)
+        d, w = bullet_window(display)
+        w.kill_client()
+        d.sync()
+        assert proc.wait(timeout=60) == 1
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        log.close()
+    output = (tmp_path / "stdout.log").read_text()
+    assert "interrupted (the pybullet window was closed): stopping every process" in output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["end_reason"] == "interrupted (the pybullet window was closed)"
+    assert metrics["samples"] > 0
+    # real time by default with a window: the simulator never runs ahead of the wall clock
+    assert metrics["performance"]["real_time_factor"] <= 1.05

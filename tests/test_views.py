@@ -1,0 +1,83 @@
+"""What every view draws (choirbot.core.view), and the RViz markers it becomes, over DDS."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Time
+from conftest import spin_until
+from std_msgs.msg import Float64
+from visualization_msgs.msg import MarkerArray
+
+from choirbot.core.scenario import load_scenario
+from choirbot.core.view import FAR, GOOD, NEUTRAL, error_colour, team_view
+from choirbot.runner.laws import resolve_law
+from choirbot.runner.orchestrator import FLAGSHIP
+from choirbot.viz.gui import scene_of
+from choirbot.viz.markers import MARKERS_TOPIC, METRIC_TOPIC, MarkerPublisher, team_markers
+
+SCENARIOS = Path(FLAGSHIP).parent
+
+
+def flagship_view(at_target: bool = False, t: float = 0.0):
+    scenario = load_scenario(FLAGSHIP)
+    positions = scenario.target[:, :2] + [10.0, -4.0] if at_target else scenario.initial_positions[:, :2]
+    states = np.column_stack([positions, scenario.initial_yaws])
+    return team_view(t, states, scenario, resolve_law(scenario).convergence, 0.05)
+
+
+def test_edges_are_green_at_the_target_and_red_far_from_it():
+    start, done = flagship_view(), flagship_view(at_target=True)
+    assert len(start.edges) == 9 and start.metric == pytest.approx(np.abs(start.edge_errors).max())
+    np.testing.assert_allclose(done.edge_errors, 0.0, atol=1e-12)  # shape, not place, is what counts
+    assert set(done.edge_colours()) == {tuple(GOOD)}
+    assert max(start.edge_colours(), key=lambda c: c[0]) == tuple(FAR)  # the worst edge, 1.46 m off
+    np.testing.assert_allclose(done.target, done.positions, atol=1e-9)  # the target moved onto the team
+    assert error_colour(float("nan"), 0.05) == tuple(FAR)
+    assert error_colour(0.25, 0.05) == pytest.approx(tuple((GOOD + FAR) / 2))  # half way to red
+
+
+def test_a_law_without_desired_lengths_draws_grey_edges_and_its_own_goal():
+    scenario = load_scenario(SCENARIOS / "containment.yaml")
+    law = resolve_law(scenario)
+    states = np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws])
+    view = team_view(1.0, states, scenario, law.convergence, 0.05)
+    assert view.edge_errors is None and set(view.edge_colours()) == {NEUTRAL}
+    assert view.target is not None and view.metric_name == law.convergence.name
+
+
+def test_markers_carry_the_view_and_the_window_reads_them_back():
+    view = flagship_view(t=3.25)
+    msg = team_markers(view, Time(sec=3, nanosec=250_000_000))
+    scene = scene_of(msg)
+    np.testing.assert_allclose([r[:2] for r in scene.robots], view.positions)
+    np.testing.assert_allclose([r[2] for r in scene.robots], view.yaws, atol=1e-12)
+    assert len(scene.segments) == len(view.edges)
+    np.testing.assert_allclose([s[2] for s in scene.segments], view.edge_colours(), atol=1e-6)
+    np.testing.assert_allclose(scene.targets, view.target)
+    assert scene.stamp_s == 3.25
+    assert scene.caption == f"t =   3.2 s   max edge error {view.metric:.3f} m (tol 0.05 m)"
+
+
+def test_nothing_is_published_until_somebody_subscribes(context, executor):
+    from choirbot.ros.node import LeanNode
+
+    node = LeanNode("views", context=context)
+    listener = LeanNode("listener", context=context)
+    executor.add_node(node)
+    executor.add_node(listener)
+    publisher = MarkerPublisher(node)
+    view = flagship_view(t=2.0)
+    assert not publisher.wanted
+    publisher.publish(view)
+    assert publisher.published == {MARKERS_TOPIC: 0, METRIC_TOPIC: 0}
+    got: dict = {}
+    listener.create_subscription(MarkerArray, MARKERS_TOPIC, lambda m: got.setdefault("markers", m), 10)
+    listener.create_subscription(Float64, METRIC_TOPIC, lambda m: got.setdefault("metric", m), 10)
+    spin_until(executor, lambda: publisher.wanted and publisher.metric.get_subscription_count(), 10, "discovery")
+    spin_until(executor, lambda: publisher.publish(view) or len(got) == 2, 10, "the markers and the metric")
+    assert got["metric"].data == view.metric
+    robots = [m for m in got["markers"].markers if m.ns == "robots"]
+    assert len(robots) == 6 and robots[0].header.frame_id == "world"
+    assert (robots[0].header.stamp.sec, robots[0].header.stamp.nanosec) == (2, 0)
+    assert publisher.published[MARKERS_TOPIC] >= 1
