@@ -20,10 +20,12 @@
   <depend>builtin_interfaces</depend>
   <depend>choirbot_interfaces</depend>
   <depend>tf2_msgs</depend>
+  <depend>visualization_msgs</depend>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- pybullet, mcap, imageio-ffmpeg and foxglove-sdk come from pip (docs/colcon.md) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -44,11 +44,25 @@ setup(
         "matplotlib",
         "pyyaml",
         "mcap",
+        "imageio-ffmpeg",  # the ffmpeg that encodes every run's video (choirbot.viz.video)
+        "foxglove-sdk",  # --foxglove: the live Foxglove server (choirbot.viz.foxglove_server)
     ],
     # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags;
     # setuptools: colcon's way of installing this package, run by tests/test_colcon.py;
-    # python-xlib: closes pybullet's window as a window manager would (tests/test_gui.py)
-    extras_require={"test": ["pytest", "ruff", "mcap-ros2-support", "quadprog", "setuptools", "python-xlib"]},
+    # python-xlib: closes pybullet's window as a window manager would (tests/test_gui.py);
+    # websockets and protobuf: a Foxglove client, as the app is one (tests/foxglove_client.py)
+    extras_require={
+        "test": [
+            "pytest",
+            "ruff",
+            "mcap-ros2-support",
+            "quadprog",
+            "setuptools",
+            "python-xlib",
+            "websockets",
+            "protobuf",
+        ]
+    },
     entry_points={
         "console_scripts": [
             "choirbot_formationcontrol_guidance = choirbot_examples.formationcontrol.guidance:main",

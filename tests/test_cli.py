@@ -147,7 +147,7 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
     info = cli_offline("bag", "info", str(bag))
     assert "Topic: /agent_0/odom | Type: nav_msgs/msg/Odometry | Count: " in info
     plots = cli_offline("plot", str(bag), "--scenario", str(out / "scenario.yaml"), "--out", str(tmp_path / "plots"))
-    assert len(plots.split()) == 5
+    assert len(plots.split()) == 6  # five PNGs and the video
     assert (tmp_path / "plots" / "trajectories.png").read_bytes()[:4] == b"\x89PNG"
 
 

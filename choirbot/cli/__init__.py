@@ -7,6 +7,7 @@
     choirbot plot RUN                   PNGs of a run's results folder (or of a bag)
     choirbot plot RUN RUN ... --out F.png   runs side by side (trajectories, distances)
     choirbot bag record -o FILE.mcap [-a | TOPIC ...]      choirbot bag info FILE.mcap
+    choirbot view [--robot MODEL]       pybullet's window on a live run (its /team/markers)
 
 Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
 DDS domain of a run (the runner writes ``DIR/ros_env.json``), or
@@ -67,6 +68,8 @@ def parser() -> argparse.ArgumentParser:
     record.add_argument("-a", "--all", action="store_true", help="record every topic, as it appears")
     record.add_argument("-o", "--output", type=Path, required=True, help="the .mcap file to write")
     bag.add_parser("info", help="summarise a bag").add_argument("bag_file", type=Path)
+    view = groups.add_parser("view", help="pybullet's window on a live run: draws its /team/markers")
+    view.add_argument("--robot", help="the robots' model (default: the --run's scenario's, or turtlebot3_burger)")
     groups.add_parser("node", help="nodes").add_subparsers(dest="verb", required=True).add_parser(
         "list", help="list nodes"
     )
@@ -102,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
         join_domain(args)
         import rclpy
 
+        if args.group == "view":
+            return view(args)
         if (args.group, args.verb) == ("bag", "record"):
             return bag_record(args)
         rclpy.init()
@@ -116,6 +121,16 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 0
+
+
+def view(args: argparse.Namespace) -> int:
+    """The window of ``--gui`` (:mod:`choirbot.viz.gui`), joined to a run already going."""
+    from choirbot.viz.gui import main as window
+
+    robot = args.robot
+    if robot is None and args.run is not None and (args.run / "scenario.yaml").exists():
+        robot = yaml.safe_load((args.run / "scenario.yaml").read_text()).get("robot")
+    return window(["--ros-args", "-p", f"robot:={robot or 'turtlebot3_burger'}"])
 
 
 def plot(args: argparse.Namespace) -> int:

@@ -53,14 +53,20 @@ class TeamView:
         :data:`RED_AT_TOLERANCES` tolerances (grey without desired lengths)."""
         if self.edge_errors is None:
             return [NEUTRAL] * len(self.edges)
-        return [error_colour(e, self.tol) for e in self.edge_errors]
+        return [tuple(c) for c in error_colours(self.edge_errors, self.tol).tolist()]
+
+
+def error_colours(errors: np.ndarray, tol: float | None) -> np.ndarray:
+    """Errors' colours (E, 3): :data:`GOOD` at none, towards :data:`FAR` (NaN: far)."""
+    scale = (tol or 0.05) * RED_AT_TOLERANCES
+    e = np.abs(np.asarray(errors, dtype=float))
+    s = np.where(np.isfinite(e), np.clip(e / scale, 0.0, 1.0), 1.0)[:, None]
+    return (1 - s) * GOOD + s * FAR
 
 
 def error_colour(error: float, tol: float | None) -> tuple[float, float, float]:
-    """An error's colour: :data:`GOOD` under ``tol``, then towards :data:`FAR`."""
-    scale = (tol or 0.05) * RED_AT_TOLERANCES
-    s = float(np.clip(abs(error) / scale, 0.0, 1.0)) if np.isfinite(error) else 1.0
-    return tuple(float(c) for c in (1 - s) * GOOD + s * FAR)
+    """One error's colour (see :func:`error_colours`)."""
+    return tuple(error_colours(np.array([error]), tol)[0].tolist())
 
 
 def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Convergence | None,

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import resource
 import signal
@@ -29,6 +30,7 @@ import time
 from datetime import datetime
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from choirbot.cli import ROS_ENV_FILE
 from choirbot.core.metrics import ConvergenceWatch, at_rest_since, held_since, min_pairwise_distance, summarize
@@ -51,6 +53,9 @@ from choirbot.runner.processes import Child, ProcessGroup
 from choirbot.runner.report import RunData, plot_run, write_metrics, write_trajectories
 from choirbot.runner.rosparams import write_params_file
 from choirbot.viz.markers import MARKERS_TOPIC, METRIC_TOPIC, VIEW_FRAME, MarkerPublisher
+
+if TYPE_CHECKING:
+    from choirbot.viz.foxglove_server import FoxgloveView  # foxglove-sdk: imported only for --foxglove
 
 #: The seed's flagship: what ``run_formation.py`` runs unless told otherwise.
 FLAGSHIP = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
@@ -225,12 +230,8 @@ class Run:
         )
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.monitor)
-        self.markers = MarkerPublisher(self.monitor, VIEW_FRAME)
-        self.foxglove = None
-        if args.foxglove is not None:
-            from choirbot.viz.foxglove_server import FoxgloveView
-
-            self.foxglove = FoxgloveView(scenario.namespaces, port=args.foxglove, frame=VIEW_FRAME)
+        self.markers = MarkerPublisher(self.monitor, VIEW_FRAME, latched=args.record is not None)
+        self.foxglove: FoxgloveView | None = None  # the live server (--foxglove), from start()
         self.viewer: Child | None = None  # the pybullet window's process
         self._next_view_t = -float("inf")  # sim time of the next view
         self.sim: Child | None = None  # the process hosting the simulator
@@ -384,6 +385,8 @@ class Run:
 
         t0 = time.monotonic()
         timeout = t0 + self.args.startup_timeout  # one deadline for the whole start-up
+        if self.args.foxglove is not None:
+            self.start_foxglove()
         self.start_simulator()
         if self.args.gui:
             self.viewer = self.procs.start(
@@ -425,6 +428,17 @@ class Run:
         self.unpause(timeout)
         self.unpaused_at = time.monotonic()
         return self.unpaused_at - t0
+
+    def start_foxglove(self) -> None:
+        from choirbot.viz.foxglove_server import FoxgloveView
+
+        # a client gone without a goodbye would log a line per message still queued to it
+        logging.getLogger("foxglove").setLevel(logging.CRITICAL)
+        try:
+            self.foxglove = FoxgloveView(self.scenario.namespaces, port=self.args.foxglove, frame=VIEW_FRAME)
+        except RuntimeError as exc:  # the port is taken
+            raise RunError(f"--foxglove {self.args.foxglove}: {exc} (0 picks a free port)") from None
+        print(f"Foxglove: open {self.foxglove.url} in the Foxglove app (layout: docs/foxglove-layout.json)")
 
     def start_simulator(self) -> None:
         """The simulator's process: its own, or (``single``) the one hosting every node."""
@@ -760,7 +774,8 @@ def main(argv: list[str] | None = None, *, flagship: bool = False) -> int:
     prefix = "formation" if flagship else scenario.name
     folder = args.out or Path("results") / datetime.now().strftime(f"{prefix}-%Y%m%d-%H%M%S")
     folder.mkdir(parents=True, exist_ok=True)
-    for old in [folder / "metrics.json", folder / "trajectories.csv", *folder.glob("*.png")]:
+    results = [folder / "metrics.json", folder / "trajectories.csv", *folder.glob("*.png"), *folder.glob("animation.*")]
+    for old in results:
         old.unlink(missing_ok=True)  # a reused --out must not mix this run's results with an older one's
     domain = claim_domain()
     os.environ.update(isolated_env(domain.domain_id))

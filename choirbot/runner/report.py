@@ -1,4 +1,4 @@
-"""A run's results folder: metrics JSON, trajectories CSV, and PNG plots."""
+"""A run's results folder: metrics JSON, trajectories CSV, PNG plots and the video."""
 
 from __future__ import annotations
 
@@ -167,8 +167,11 @@ def draw_commands(axes, run: RunData) -> None:
 
 
 def plot_run(folder: Path, run: RunData) -> list[Path]:
-    """Write the summary ``plot.png`` and one PNG per view (trajectories, the law's metric
-    as its ``plot_file``, minimum distance, commands); return their paths."""
+    """Write the summary ``plot.png``, one PNG per view (trajectories, the law's metric
+    as its ``plot_file``, minimum distance, commands) and the run's video
+    (:func:`choirbot.viz.video.write_video`); return their paths."""
+    from choirbot.viz.video import write_video
+
     views = [("trajectories.png", draw_trajectories, (7, 7))]
     if run.convergence is not None:
         views.append((run.convergence.plot_file, draw_convergence, (8, 5)))
@@ -191,6 +194,7 @@ def plot_run(folder: Path, run: RunData) -> list[Path]:
         fig.savefig(folder / name, dpi=110)
         plt.close(fig)
         paths.append(folder / name)
+    paths.append(write_video(folder, run))
     return paths
 
 

@@ -15,6 +15,7 @@ import math
 import rclpy.time
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -84,12 +85,17 @@ def _colour(rgb: tuple[float, float, float], alpha: float = 1.0) -> ColorRGBA:
 
 
 class MarkerPublisher:
-    """Publishes views on ``node`` as :data:`MARKERS_TOPIC` and :data:`METRIC_TOPIC`."""
+    """Publishes views on ``node`` as :data:`MARKERS_TOPIC` and :data:`METRIC_TOPIC`;
+    ``latched`` (transient-local) for a recording, as the runner makes every recorded
+    topic (:data:`choirbot.ros.qos.OVERRIDABLE`)."""
 
-    def __init__(self, node, frame: str = VIEW_FRAME) -> None:
+    def __init__(self, node, frame: str = VIEW_FRAME, latched: bool = False) -> None:
         self.frame = frame
-        self.markers = node.create_publisher(MarkerArray, MARKERS_TOPIC, PUBLISHER_DEPTH)
-        self.metric = node.create_publisher(Float64, METRIC_TOPIC, PUBLISHER_DEPTH)
+        qos = QoSProfile(depth=PUBLISHER_DEPTH)
+        if latched:
+            qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+        self.markers = node.create_publisher(MarkerArray, MARKERS_TOPIC, qos)
+        self.metric = node.create_publisher(Float64, METRIC_TOPIC, qos)
         #: Messages sent, by topic (a recording's report compares them with its bag).
         self.published = {MARKERS_TOPIC: 0, METRIC_TOPIC: 0}
 

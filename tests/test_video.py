@@ -1,0 +1,135 @@
+"""A run's video (choirbot.viz.video): written, decoded back, and looked at."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+from PIL import Image
+
+from choirbot.core.scenario import load_scenario
+from choirbot.errors import ChoirbotError
+from choirbot.runner.laws import resolve_law
+from choirbot.runner.orchestrator import FLAGSHIP
+from choirbot.runner.report import RunData
+from choirbot.viz.video import frame_samples, write_gif, write_video
+
+
+def flagship_run(samples: int = 400, hz: float = 20.0, move_s: float = 15.0) -> RunData:
+    """The flagship's team going in straight lines from its start to the hexagon's
+    corners in ``move_s``, then standing still: every edge error ends at zero."""
+    scenario = load_scenario(FLAGSHIP)
+    law = resolve_law(scenario)
+    times = 100.0 + np.arange(samples) / hz  # a run's clock need not start at 0
+    start, end = scenario.initial_positions[:, :2], scenario.target[:, :2]
+    share = np.clip((times - times[0]) / move_s, 0.0, 1.0)[:, None, None]
+    states = np.zeros((samples, scenario.n, 5))
+    states[..., :2] = start + share * (end - start)
+    states[..., 2] = np.arctan2(*(end - start).T[::-1])
+    return RunData(times, states, scenario, law.convergence, 0.05)
+
+
+def mp4_frames(path: Path) -> tuple[dict, list[np.ndarray]]:
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    width, height = meta["size"]
+    return meta, [np.frombuffer(f, np.uint8).reshape(height, width, 3) for f in reader]
+
+
+def gif_frames(path: Path) -> tuple[Image.Image, list[np.ndarray]]:
+    image = Image.open(path)
+    frames = []
+    for k in range(image.n_frames):
+        image.seek(k)
+        frames.append(np.asarray(image.convert("RGB")))
+    return image, frames
+
+
+def reds_and_greens(frame: np.ndarray) -> tuple[int, int]:
+    """Pixels of the edges' colours: red (far off their lengths), green (on them)."""
+    r, g, b = (frame[..., k].astype(int) for k in range(3))
+    return int((r - np.maximum(g, b) > 90).sum()), int((g - np.maximum(r, b) > 60).sum())
+
+
+def assert_edges_turn_green(first: np.ndarray, last: np.ndarray, area: float) -> None:
+    """Red edges at the start, green ones at the end; ``area`` scales the counts with
+    the frame's pixels (1 at 480 x 480)."""
+    (red0, green0), (red1, green1) = reds_and_greens(first), reds_and_greens(last)
+    assert red0 > 1000 * area and red1 < 200 * area, (red0, red1)
+    assert green1 > 1500 * area and green1 > 4 * green0, (green0, green1)
+    caption = slice(0, round(24 * np.sqrt(area)))
+    assert not np.array_equal(first[caption], last[caption]), "the caption's time and metric should change"
+
+
+def test_frames_are_spaced_in_sim_time_and_capped():
+    times = np.arange(400) / 20.0
+    indices, speed = frame_samples(times, fps=10, max_frames=200)
+    assert len(indices) == 200 and indices[0] == 0 and indices[-1] == 399
+    assert np.all(np.diff(indices) >= 1) and speed == pytest.approx(1.0, abs=0.01)
+    indices, speed = frame_samples(np.arange(2400) / 20.0, fps=10, max_frames=200)
+    assert len(indices) == 200 and speed == pytest.approx(6.0, rel=0.01)  # a 2 min run plays 6x
+    assert frame_samples(np.array([3.0]), fps=10, max_frames=200) == (pytest.approx([0]), 1.0)
+    with pytest.raises(ChoirbotError, match="no samples"):
+        frame_samples(np.array([]), fps=10, max_frames=200)
+
+
+def test_flagship_video_is_an_h264_mp4_whose_edges_turn_green(tmp_path):
+    run = flagship_run()
+    path = write_video(tmp_path, run)
+    assert path == tmp_path / "animation.mp4" and not (tmp_path / "animation.mp4.partial").exists()
+    meta, frames = mp4_frames(path)
+    assert meta["codec"] == "h264" and meta["pix_fmt"].startswith("yuv420p") and meta["fps"] == 10
+    assert len(frames) == 200 and frames[0].shape == (480, 480, 3)
+    assert meta["duration"] == pytest.approx(20.0, abs=0.2)  # 20 s of sim time, played in real time
+    assert not np.array_equal(frames[0], frames[-1])
+    assert_edges_turn_green(frames[0], frames[-1], area=1.0)
+    assert path.stat().st_size < 1_000_000
+
+
+def test_gif_fallback_draws_the_same_frames(tmp_path):
+    run = flagship_run()
+    path = write_video(tmp_path, run, encoder="gif", max_frames=50, size_px=240)
+    assert path == tmp_path / "animation.gif"
+    image, frames = gif_frames(path)
+    assert len(frames) == 50 and image.size == (240, 240)
+    assert image.info["duration"] == 100 and image.info["loop"] == 0
+    assert not np.array_equal(frames[0], frames[-1])
+    assert_edges_turn_green(frames[0], frames[-1], area=0.25)
+
+
+def test_readme_gif_is_small(tmp_path):
+    path = write_gif(tmp_path / "flagship.gif", flagship_run())
+    image, frames = gif_frames(path)
+    assert len(frames) == 120 and image.size == (360, 360)
+    assert path.stat().st_size < 1_500_000
+    assert_edges_turn_green(frames[0], frames[-1], area=(360 / 480) ** 2)
+
+
+@pytest.mark.parametrize("encoder", ["auto", "gif"])
+def test_a_run_of_one_sample_is_a_one_frame_video(tmp_path, encoder):
+    run = flagship_run(samples=1)
+    path = write_video(tmp_path, run, encoder=encoder)
+    frames = mp4_frames(path)[1] if path.suffix == ".mp4" else gif_frames(path)[1]
+    assert len(frames) == 1 and frames[0].shape == (480, 480, 3)
+    assert reds_and_greens(frames[0])[0] > 1000
+
+
+def test_a_run_without_samples_is_refused(tmp_path):
+    run = flagship_run()
+    empty = RunData(run.times[:0], run.states[:0], run.scenario, run.convergence, run.tol)
+    with pytest.raises(ChoirbotError, match="no samples"):
+        write_video(tmp_path, empty)
+    with pytest.raises(ChoirbotError, match="no samples"):
+        write_gif(tmp_path / "x.gif", empty)
+    with pytest.raises(ChoirbotError, match="encoder must be one of"):
+        write_video(tmp_path, run, encoder="webm")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_law_without_a_metric_still_has_a_video(tmp_path):
+    run = flagship_run(samples=40)
+    bare = RunData(run.times, run.states, run.scenario, None, None)
+    image, frames = gif_frames(write_video(tmp_path, bare, encoder="gif", size_px=160))
+    assert len(frames) == 20 and image.size == (160, 160)
