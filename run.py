@@ -71,9 +71,13 @@ def ensure_xvfb() -> None:
         return
     print("installing Xvfb (apt-get install xvfb) for the window test ...", flush=True)
     quiet = {"stdout": subprocess.DEVNULL}
-    subprocess.run(["apt-get", "update", "-qq"], check=True, **quiet)
-    subprocess.run(["apt-get", "install", "-y", "-qq", "xvfb"], check=True, env={**os.environ,
-                   "DEBIAN_FRONTEND": "noninteractive"}, **quiet)  # fmt: skip
+    try:
+        subprocess.run(["apt-get", "update", "-qq"], check=True, **quiet)
+        subprocess.run(["apt-get", "install", "-y", "-qq", "xvfb"], check=True, env={**os.environ,
+                       "DEBIAN_FRONTEND": "noninteractive"}, **quiet)  # fmt: skip
+    except subprocess.CalledProcessError as exc:  # the other tests need no window
+        print(f"warning: {' '.join(exc.cmd)} failed (exit code {exc.returncode}): the window test will fail",
+              file=sys.stderr)  # fmt: skip
 
 
 def main(argv: list[str]) -> int:
@@ -85,7 +89,7 @@ def main(argv: list[str]) -> int:
         if argv[0] == "test":
             ensure_xvfb()
     except subprocess.CalledProcessError as exc:
-        print(f"error: {' '.join(map(str, exc.cmd))} failed (exit code {exc.returncode})", file=sys.stderr)
+        print(f"error: installing the project failed (exit code {exc.returncode})", file=sys.stderr)
         return 1
     command = [str(PYTHON), *COMMANDS[argv[0]], *argv[1:]]
     os.execv(command[0], command)

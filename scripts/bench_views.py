@@ -5,8 +5,8 @@ Foxglove server and a client subscribed to all of it, and with the pybullet wind
 
 Machines here are shared and noisy, so the configurations take turns, ``--repeats``
 times each, in one invocation, and the ratios of their medians to the plain run's are
-the comparable numbers. Prints sim and wall time, the real-time factor, the
-orchestrator's CPU and the run's whole CPU, and the messages the client decoded.
+the comparable numbers. Prints sim and wall time, the real-time factor, the run's CPU
+(the runner and every process it started), and the messages the client decoded.
 """
 
 from __future__ import annotations

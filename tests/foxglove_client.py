@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 #: The subprotocol of foxglove-sdk's server (the same protocol as the older
@@ -81,11 +82,13 @@ class FoxgloveClient:
             got = {t: [m for m in self.received if m.topic == t] for t in counts}
             if all(len(got[t]) >= n for t, n in counts.items()):
                 return got
+            have = {t: len(v) for t, v in got.items()}
             try:
                 self._read(deadline)
             except TimeoutError:
-                have = {t: len(v) for t, v in got.items()}
                 raise TimeoutError(f"wanted {counts} messages, have {have}") from None
+            except ConnectionClosed:
+                raise ConnectionError(f"the server closed: wanted {counts} messages, have {have}") from None
 
     def _read(self, deadline: float) -> None:
         """One frame: the server's info, an advertisement (subscribing), or a message."""

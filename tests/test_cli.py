@@ -58,7 +58,7 @@ def live_run(tmp_path_factory):
     assert proc.poll() is None, "the run ended early"
     yield out
     proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=30)
+    proc.communicate(timeout=120)  # it writes its plots and video first
 
 
 def cli(run: Path, *args: str, spin_time: float = 1.0, timeout: float = 60) -> str:

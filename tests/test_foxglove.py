@@ -174,10 +174,13 @@ def test_receive_collects_from_a_server_publishing_on_its_own(flagship) -> None:
 
 
 def test_a_client_watches_the_flagship_run_live(tmp_path) -> None:
-    """``--foxglove``: what a client decodes during the run is what the run recorded."""
+    """``--foxglove``: what a client decodes during the run is what the run recorded.
+    Paced to the wall clock, so that a client slowed by a busy machine still sees most
+    of the run."""
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--foxglove", "0", "--out", str(out)],
+        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--foxglove", "0", "--rtf", "1",
+         "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
     try:

@@ -42,12 +42,17 @@ def display():
         proc.wait(timeout=10)
 
 
-def bullet_window(screen: str):
-    """pybullet's window on ``screen``, once it is mapped (None before)."""
+def bullet_windows(screen: str):
+    """The X connection and pybullet's windows on ``screen``, the newest last (stacking order)."""
     d = xdisplay.Display(screen)
-    for w in d.screen().root.query_tree().children:
-        if "Bullet" in str(w.get_wm_name() or ""):
-            return d, w
+    return d, [w for w in d.screen().root.query_tree().children if "Bullet" in str(w.get_wm_name() or "")]
+
+
+def bullet_window(screen: str):
+    """pybullet's (first) window on ``screen``, once it is mapped (None before)."""
+    d, windows = bullet_windows(screen)
+    if windows:
+        return d, windows[0]
     d.close()
     return None
 
@@ -62,6 +67,48 @@ def team_pixels(screen: str) -> dict[str, int]:
         "disc": int(np.sum((b > 150) & (r < 80) & (g < 130))),
     }
     return counts
+
+
+def test_without_a_display_the_window_is_refused_with_what_to_do(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    argv = [sys.executable, "-m", "choirbot.cli", "run", str(FLAGSHIP), "--gui", "--out", str(tmp_path)]
+    result = subprocess.run(argv, capture_output=True, text=True, env=env, timeout=60)
+    assert result.returncode == 2
+    assert "--gui opens a window, but DISPLAY is not set" in result.stderr
+    assert "xvfb-run" in result.stderr
+
+
+def test_a_window_that_cannot_open_ends_the_run_with_what_pybullet_said(tmp_path):
+    """A display that is set but not there: the viewer dies before its window opens."""
+    argv = [sys.executable, "-m", "choirbot.cli", "run", str(FLAGSHIP), "--gui", "--out", str(tmp_path / "run")]
+    result = subprocess.run(argv, capture_output=True, text=True, env={**os.environ, "DISPLAY": ":9999"}, timeout=120)
+    assert result.returncode == 1, result.stdout + result.stderr
+    assert "error: the pybullet window did not open:" in result.stderr
+    assert "cannot connect to X server" in result.stderr
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["complete"] is False
+
+
+def join_and_leave(run: Path, screen: str, proc: subprocess.Popen) -> None:
+    """``choirbot --run DIR view``: a second window on the same run, whose closing
+    leaves the run going."""
+    view = subprocess.Popen(
+        [sys.executable, "-m", "choirbot.cli", "--run", str(run), "view"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "DISPLAY": screen},
+    )  # fmt: skip
+    try:
+        deadline = time.monotonic() + 60
+        while len(bullet_windows(screen)[1]) < 2 and view.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.2)
+        d, windows = bullet_windows(screen)
+        assert len(windows) == 2, "choirbot view opened no window"
+        windows[-1].kill_client()
+        d.sync()
+        view.wait(timeout=30)
+    finally:
+        if view.poll() is None:
+            view.kill()
+    time.sleep(1.0)  # the run would see a window of its own gone within 0.2 s
+    assert proc.poll() is None, "closing choirbot view's window ended the run"
 
 
 def test_the_window_shows_robots_and_edges_and_closing_it_ends_the_run(display, tmp_path):
@@ -85,6 +132,7 @@ def test_the_window_shows_robots_and_edges_and_closing_it_ends_the_run(display, 
         assert proc.poll() is None, (tmp_path / "stdout.log").read_text()
         assert counts.get("disc", 0) > 100, f"no robots in the window: {counts}"
         assert counts["red"] + counts["green"] > 300, f"no edges in the window: {counts}"
+        join_and_leave(out, display, proc)
         # the close button: a window manager kills the client of a window that does not
         # ask to be closed (pybullet's does not)
         d, w = bullet_window(display)

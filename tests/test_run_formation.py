@@ -173,7 +173,7 @@ def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
                 break
         assert proc.poll() is None, "the run ended before it could be interrupted"
         proc.send_signal(signal.SIGTERM)
-        output, _ = proc.communicate(timeout=20)
+        output, _ = proc.communicate(timeout=120)  # results, plots and video written first
     assert proc.returncode == 1, output
     assert "interrupted (SIGTERM): stopping every process" in output, output
     metrics = json.loads((out / "metrics.json").read_text())
@@ -214,7 +214,7 @@ def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
         ).stdout.split()
         assert len(pid) == 1, pid
         subprocess.run(["kill", "-9", pid[0]], check=True)
-        output, _ = proc.communicate(timeout=30)
+        output, _ = proc.communicate(timeout=120)
     assert proc.returncode == 1
     assert "error: agent_2 exited with code -9" in output, output
     metrics = json.loads((out / "metrics.json").read_text())

@@ -37,13 +37,16 @@ def test_edges_are_green_at_the_target_and_red_far_from_it():
     assert error_colour(0.25, 0.05) == pytest.approx(tuple((GOOD + FAR) / 2))  # half way to red
 
 
-def test_a_law_without_desired_lengths_draws_grey_edges_and_its_own_goal():
-    scenario = load_scenario(SCENARIOS / "containment.yaml")
+@pytest.mark.parametrize("example", ["containment", "bearing_formation"])
+def test_a_law_with_a_goal_of_its_own_draws_grey_edges_and_its_goal(example):
+    """Containment has no target; a bearing formation's target sets directions, not lengths."""
+    scenario = load_scenario(SCENARIOS / f"{example}.yaml")
     law = resolve_law(scenario)
     states = np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws])
     view = team_view(1.0, states, scenario, law.convergence, 0.05)
     assert view.edge_errors is None and set(view.edge_colours()) == {NEUTRAL}
-    assert view.target is not None and view.metric_name == law.convergence.name
+    np.testing.assert_array_equal(view.target, law.convergence.goal(states[:, :2], scenario))
+    assert view.metric_name == law.convergence.name
 
 
 def test_markers_carry_the_view_and_the_window_reads_them_back():
@@ -55,7 +58,6 @@ def test_markers_carry_the_view_and_the_window_reads_them_back():
     assert len(scene.segments) == len(view.edges)
     np.testing.assert_allclose([s[2] for s in scene.segments], view.edge_colours(), atol=1e-6)
     np.testing.assert_allclose(scene.targets, view.target)
-    assert scene.stamp_s == 3.25
     assert scene.caption == f"t =   3.2 s   max edge error {view.metric:.3f} m (tol 0.05 m)"
 
 

@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.group == "plot":
             return plot(args)
-        if (args.group, args.verb) == ("bag", "info"):
+        if (args.group, getattr(args, "verb", None)) == ("bag", "info"):
             return bag_info(args)
         join_domain(args)
         import rclpy
@@ -127,6 +127,8 @@ def view(args: argparse.Namespace) -> int:
     """The window of ``--gui`` (:mod:`choirbot.viz.gui`), joined to a run already going."""
     from choirbot.viz.gui import main as window
 
+    if not os.environ.get("DISPLAY"):
+        raise ChoirbotError("the window needs a display, and DISPLAY is not set (a desktop, or xvfb-run -a ...)")
     robot = args.robot
     if robot is None and args.run is not None and (args.run / "scenario.yaml").exists():
         robot = yaml.safe_load((args.run / "scenario.yaml").read_text()).get("robot")

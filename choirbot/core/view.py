@@ -28,8 +28,9 @@ class TeamView:
     :param positions: (N, 2) in the world frame (m).
     :param yaws: (N,) headings (rad).
     :param edges: the graph's undirected edges (i < j).
-    :param edge_errors: (E,) each edge's length minus its desired length (m), or None
-        when the scenario has no target.
+    :param edge_errors: (E,) each edge's length minus its desired length (m), the
+        target's, or None when the law has no desired lengths: no target, or a goal of
+        its own (a bearing formation's scale, a containment's hull).
     :param target: (K, 2) where the law takes the team (the target moved onto the team,
         or the law's goal), or None.
     :param metric_name: the law's convergence metric in words, or None.
@@ -47,6 +48,13 @@ class TeamView:
     metric_name: str | None
     metric: float | None
     tol: float | None
+
+    def caption(self) -> str:
+        """Time into the run, and the law's metric against its tolerance."""
+        text = f"t = {self.elapsed:5.1f} s"
+        if self.metric is None:
+            return text
+        return f"{text}   {self.metric_name} {self.metric:.3f} m (tol {self.tol:g} m)"
 
     def edge_colours(self) -> list[tuple[float, float, float]]:
         """One colour per edge: green at no error shading to red at
@@ -77,14 +85,13 @@ def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Converge
     positions = np.asarray(states)[:, :2]
     pairs = edges(scenario.adjacency)
     errors = target = None
-    if scenario.target is not None:
-        desired = scenario.target[:, :2]
-        errors = np.array([np.linalg.norm(positions[i] - positions[j]) - np.linalg.norm(desired[i] - desired[j])
-                           for i, j in pairs])  # fmt: skip
     if convergence is not None and convergence.goal is not None:
         target = np.asarray(convergence.goal(positions, scenario), dtype=float)
-    elif scenario.target is not None:
-        target = align_target(positions, scenario.target[:, :2])
+    elif scenario.target is not None:  # a shape up to where it is: its lengths are the law's
+        desired = scenario.target[:, :2]
+        target = align_target(positions, desired)
+        errors = np.array([np.linalg.norm(positions[i] - positions[j]) - np.linalg.norm(desired[i] - desired[j])
+                           for i, j in pairs])  # fmt: skip
     metric = None if convergence is None else float(convergence.metric(positions, scenario))
     return TeamView(
         t=float(t),

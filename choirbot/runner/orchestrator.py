@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import resource
 import signal
@@ -164,6 +165,9 @@ def parse_args(argv: list[str] | None, flagship: bool = False) -> argparse.Names
     faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
     args = parser.parse_args(argv)
     args.flagship = flagship
+    if args.gui and not os.environ.get("DISPLAY"):
+        parser.error("--gui opens a window, but DISPLAY is not set: run it on a desktop, or under a virtual "
+                     "X server (xvfb-run -a ...; docs/watching.md)")  # fmt: skip
     if args.rtf is None:
         args.rtf = 1.0 if args.gui else 0.0  # a window shows the run as it would go on robots
     if args.foxglove is not None and not 0 <= args.foxglove < 65536:
@@ -233,7 +237,7 @@ class Run:
         self.markers = MarkerPublisher(self.monitor, VIEW_FRAME, latched=args.record is not None)
         self.foxglove: FoxgloveView | None = None  # the live server (--foxglove), from start()
         self.viewer: Child | None = None  # the pybullet window's process
-        self._next_view_t = -float("inf")  # sim time of the next view
+        self._last_view = -1  # the tenth of a sim second (VIEW_RATE_HZ) of the latest view
         self.sim: Child | None = None  # the process hosting the simulator
         self.recorder: Child | None = None
         self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes
@@ -276,11 +280,11 @@ class Run:
         """Raise if the user asked to stop or a child process failed."""
         if STOP_SIGNAL:
             raise Interrupted(STOP_SIGNAL[0])
-        if self.viewer is not None and self.viewer.returncode is not None:
-            raise Interrupted("the pybullet window was closed")
         if time.monotonic() < self._next_poll:
             return
         self._next_poll = time.monotonic() + 0.2  # polling children costs: a fast run spins often
+        if self.viewer is not None and self.viewer.returncode is not None:
+            self.viewer_ended()
         must_run = [c for children in self.agents.values() for c in children]
         must_run += [c for c in (self.sim, self.recorder) if c is not None]
         for child in self.procs.failed(must_run=must_run):
@@ -291,6 +295,17 @@ class Run:
                 raise RunError(report)
             self.crashes.append(child.name)
             print(f"warning (--keep-going): {report}", file=sys.stderr)
+
+    def viewer_ended(self) -> None:
+        """The window's process ended: closed by its user (as Ctrl-C), or never open, or crashed."""
+        from choirbot.viz.gui import WINDOW_OPEN
+
+        log = self.viewer.log_path.read_text(errors="replace")
+        if WINDOW_OPEN not in log:
+            raise RunError(f"the pybullet window did not open:\n{self.viewer.log_tail()}")
+        if "Traceback (most recent call last)" in log:
+            raise RunError(f"the pybullet window's process failed:\n{self.viewer.log_tail(10)}")
+        raise Interrupted("the pybullet window was closed")
 
     def killed(self, child: Child) -> bool:
         return self.killed_at is not None and child in self.agents.get(self.args.kill_agent, [])
@@ -435,7 +450,12 @@ class Run:
         # a client gone without a goodbye would log a line per message still queued to it
         logging.getLogger("foxglove").setLevel(logging.CRITICAL)
         try:
-            self.foxglove = FoxgloveView(self.scenario.namespaces, port=self.args.foxglove, frame=VIEW_FRAME)
+            self.foxglove = FoxgloveView(
+                self.scenario.namespaces,
+                port=self.args.foxglove,
+                frame=VIEW_FRAME,
+                radius=self.scenario.model.footprint_radius,
+            )
         except RuntimeError as exc:  # the port is taken
             raise RunError(f"--foxglove {self.args.foxglove}: {exc} (0 picks a free port)") from None
         print(f"Foxglove: open {self.foxglove.url} in the Foxglove app (layout: docs/foxglove-layout.json)")
@@ -564,8 +584,10 @@ class Run:
                 or (self.scenario.watchdog_s is not None and not self.linked(f"/{ns}/{watched}"))
             ):
                 return False
-        if self.viewer is not None and m.count_subscribers(MARKERS_TOPIC) < 1:
-            return False
+        if self.viewer is not None and not any(
+            i.node_name == "viewer" for i in m.get_subscriptions_info_by_topic(MARKERS_TOPIC)
+        ):
+            return False  # its window opens first: the run starts in view
         if self.recorder is not None:  # nothing may be published before the recorder listens
             for topic in self.recorded:
                 if not any(i.node_name == "bag_recorder" for i in m.get_subscriptions_info_by_topic(topic)):
@@ -651,10 +673,11 @@ class Run:
 
     def show(self, t: float, states) -> None:
         """The latest sample to every view that wants it, at most :data:`VIEW_RATE_HZ` per sim second."""
-        if t < self._next_view_t or not (self.markers.wanted or self.foxglove is not None):
-            return
-        self._next_view_t = t + 1.0 / VIEW_RATE_HZ
         start = self.monitor.recording.times[0]
+        period = math.floor((t - start) * VIEW_RATE_HZ + 1e-6)  # counted, not summed: no drift
+        if period <= self._last_view or not (self.markers.wanted or (self.foxglove and self.foxglove.watched)):
+            return
+        self._last_view = period
         view = team_view(t, states, self.scenario, self.law.convergence, self.args.tol, start)
         self.markers.publish(view)
         if self.foxglove is not None:
@@ -671,7 +694,11 @@ class Run:
             metrics = summarize(times, states[:, :, :2], sc, convergence, args.tol, args.hold)
             metrics["safety"] = self.safety_report(metrics["min_pairwise_distance_m"])
             write_trajectories(self.folder, times, states, sc.namespaces)
-            plot_run(self.folder, RunData(times, states, sc, convergence, args.tol))
+            try:
+                plot_run(self.folder, RunData(times, states, sc, convergence, args.tol))
+            except ChoirbotError as exc:  # a video encoder that fails must not cost the run its metrics
+                print(f"warning: {exc}", file=sys.stderr)
+                metrics["plot_error"] = str(exc)
         metrics.update(metrics_extra)
         metrics["performance"] = self.performance()
         if self.crashes:

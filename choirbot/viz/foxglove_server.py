@@ -76,17 +76,16 @@ METRIC_SCHEMA: dict[str, Any] = {
     "required": ["data", "t"],
 }
 
-ROBOT_RADIUS = 0.1  # m, a TurtleBot3 Burger's footprint
+ROBOT_RADIUS = 0.1  # m, a TurtleBot3 Burger's footprint: the default
 ROBOT_HEIGHT = 0.1
 ROBOT_COLOUR = Color(r=0.2, g=0.45, b=0.9, a=0.9)
 HEADING_COLOUR = Color(r=0.95, g=0.95, b=0.95, a=1.0)
-TARGET_COLOUR = Color(r=0.95, g=0.6, b=0.1, a=0.8)
+TARGET_COLOUR = Color(r=0.2, g=0.2, b=0.2, a=0.5)  # as the markers' (choirbot.viz.markers)
 LABEL_COLOUR = Color(r=1.0, g=1.0, b=1.0, a=1.0)
 TARGET_RADIUS = 0.04
 EDGE_THICKNESS = 0.02
 # The messages are immutable: one object serves every robot (building them is most of
 # publish()'s cost).
-ROBOT_SIZE = Vector3(x=2 * ROBOT_RADIUS, y=2 * ROBOT_RADIUS, z=ROBOT_HEIGHT)
 IDENTITY = Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)  # explicit: an absent one decodes as w = 0
 TARGET_SIZE = Vector3(x=2 * TARGET_RADIUS, y=2 * TARGET_RADIUS, z=2 * TARGET_RADIUS)
 
@@ -99,11 +98,15 @@ class FoxgloveView:
     :param port: the TCP port; 0 picks a free one (see :attr:`port`).
     :param host: the address to bind; the default serves this machine only.
     :param frame: the fixed frame everything is drawn in.
+    :param radius: the robots' footprint (m).
     """
 
-    def __init__(self, names: Sequence[str], port: int = 8765, host: str = "127.0.0.1", frame: str = "world") -> None:
+    def __init__(self, names: Sequence[str], port: int = 8765, host: str = "127.0.0.1", frame: str = "world",
+                 radius: float = ROBOT_RADIUS) -> None:  # fmt: skip
         self.names = list(names)
         self.frame = frame
+        self.radius = radius
+        self._robot_size = Vector3(x=2 * radius, y=2 * radius, z=ROBOT_HEIGHT)
         # A context of its own: its channels reach this server only, and two views (or
         # tests) in one process do not share topics.
         self._context = foxglove.Context()
@@ -123,6 +126,11 @@ class FoxgloveView:
     def url(self) -> str:
         """What to open in the Foxglove app."""
         return f"ws://localhost:{self.port}"
+
+    @property
+    def watched(self) -> bool:
+        """Whether any client subscribes to anything (a view is worth making)."""
+        return any(self.subscribed(topic) for topic in TOPICS)
 
     def subscribed(self, topic: str) -> bool:
         """Whether a client subscribes to ``topic`` now (one of :data:`TOPICS`)."""
@@ -167,7 +175,7 @@ class FoxgloveView:
             cylinders.append(
                 CylinderPrimitive(
                     pose=Pose(position=Vector3(x=x, y=y, z=ROBOT_HEIGHT / 2), orientation=IDENTITY),
-                    size=ROBOT_SIZE,
+                    size=self._robot_size,
                     bottom_scale=1.0,
                     top_scale=1.0,
                     color=ROBOT_COLOUR,
@@ -176,7 +184,7 @@ class FoxgloveView:
             arrows.append(
                 ArrowPrimitive(
                     pose=Pose(position=Vector3(x=x, y=y, z=ROBOT_HEIGHT + 0.01), orientation=_yaw_quaternion(yaw)),
-                    shaft_length=ROBOT_RADIUS,
+                    shaft_length=self.radius,
                     shaft_diameter=0.025,
                     head_length=0.06,
                     head_diameter=0.06,

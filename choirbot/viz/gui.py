@@ -25,6 +25,9 @@ from choirbot.viz.markers import CAPTION, EDGES, MARKERS_TOPIC, ROBOTS, TARGET, 
 
 WINDOW_PX = (960, 720)
 FRAME_HZ = 20.0  # how often the window takes the latest markers, and at most redraws
+#: What the viewer prints once its window is open (pybullet ends the process when it
+#: cannot reach the X server: the runner tells the two ends apart by this line).
+WINDOW_OPEN = "viewer: window open"
 DISC_COLOUR = (0.15, 0.35, 0.85, 0.8)  # under each robot: a TurtleBot3 is small seen from metres away
 TARGET_COLOUR = (0.1, 0.1, 0.1, 0.5)
 
@@ -37,7 +40,6 @@ class Scene:
     segments: list[tuple[tuple, tuple, tuple]] = field(default_factory=list)  # (from, to, rgb)
     targets: list[tuple[float, float]] = field(default_factory=list)
     caption: str = ""
-    stamp_s: float = 0.0
 
 
 def scene_of(msg: MarkerArray) -> Scene:
@@ -47,7 +49,6 @@ def scene_of(msg: MarkerArray) -> Scene:
         if m.ns == ROBOTS:
             q = m.pose.orientation
             robots[m.id] = (m.pose.position.x, m.pose.position.y, 2 * math.atan2(q.z, q.w))
-            scene.stamp_s = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
         elif m.ns == EDGES:
             for k in range(0, len(m.points) - 1, 2):
                 a, b, c = m.points[k], m.points[k + 1], m.colors[k]
@@ -71,9 +72,8 @@ class TeamWindow:
         # at 20 frames a second, 0.7 (its physics thread spins regardless)
         os.environ.setdefault("LP_NUM_THREADS", "1")
         size = f"--width={WINDOW_PX[0]} --height={WINDOW_PX[1]}"
+        # without an X server, pybullet ends the process ("cannot connect to X server")
         self.client = pb.connect(pb.GUI, options=f"{size} --minGraphicsUpdateTimeMs={1000 / FRAME_HZ:.0f}")
-        if self.client < 0:
-            raise RuntimeError("pybullet could not open its window: is there a display (DISPLAY)?")
         self.unicycle, self.radius = unicycle, footprint_radius
         pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self.client)  # no side panels
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self.client)
@@ -104,12 +104,16 @@ class TeamWindow:
             if k == len(self.targets):
                 self.targets.append(self._body(pb.GEOM_SPHERE, TARGET_COLOUR, radius=0.1))
             pb.resetBasePositionAndOrientation(self.targets[k], (x, y, Z), (0, 0, 0, 1), physicsClientId=c)
+        for body in self.targets[len(scene.targets) :]:  # fewer points than before: out of sight
+            pb.resetBasePositionAndOrientation(body, (0, 0, -10), (0, 0, 0, 1), physicsClientId=c)
         for k, (a, b, rgb) in enumerate(scene.segments):
             replace = self.lines[k] if k < len(self.lines) else -1
             line = pb.addUserDebugLine((*a, Z), (*b, Z), rgb, lineWidth=3, replaceItemUniqueId=replace,
                                        physicsClientId=c)  # fmt: skip
             if replace < 0:
                 self.lines.append(line)
+        while len(self.lines) > len(scene.segments):
+            pb.removeUserDebugItem(self.lines.pop(), physicsClientId=c)
         self.caption = pb.addUserDebugText(scene.caption, self.caption_at, (0, 0, 0), textSize=1.6,
                                            replaceItemUniqueId=self.caption, physicsClientId=c)  # fmt: skip
         pb.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 1, physicsClientId=c)
@@ -139,15 +143,18 @@ class TeamWindow:
 
 class TeamViewer(LeanNode):
     """Keeps the latest ``/team/markers`` for the window (ROS parameters ``robot``, the
-    team's model, and ``markers_topic``)."""
+    team's model, and ``markers_topic``), once :meth:`listen` is called: a runner waits
+    for the subscription, so the window is open by then."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__("viewer", **node_kwargs)
         self.model = declare_robot(self)
-        topic = declare(self, "markers_topic", MARKERS_TOPIC, "the MarkerArray to draw")
+        self.topic = declare(self, "markers_topic", MARKERS_TOPIC, "the MarkerArray to draw")
         self.latest: MarkerArray | None = None
+
+    def listen(self) -> None:
         # depth 1: a window behind the team skips to the latest markers, never queues them
-        self.create_subscription(MarkerArray, topic, self._on_markers, 1)
+        self.create_subscription(MarkerArray, self.topic, self._on_markers, 1)
 
     def _on_markers(self, msg: MarkerArray) -> None:
         self.latest = msg
@@ -155,7 +162,7 @@ class TeamViewer(LeanNode):
 
 def main(args: list[str] | None = None) -> int:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     os.nice(5)  # the window gives way to the robots' nodes on a busy machine
     rclpy.init(args=args)
@@ -163,6 +170,9 @@ def main(args: list[str] | None = None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     window = TeamWindow(node.model.unicycle, node.model.footprint_radius)
+    print(WINDOW_OPEN, flush=True)
+    if rclpy.ok():  # not stopped while the window opened
+        node.listen()
     try:
         while rclpy.ok() and window.is_open():
             executor.spin_once(timeout_sec=1 / FRAME_HZ)
@@ -173,7 +183,7 @@ def main(args: list[str] | None = None) -> int:
                 window.draw(scene)
             except pb.error:  # the window closed while drawing
                 break
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or the runner's SIGINT
         pass
     print("viewer: window closed" if not window.is_open() else "viewer: stopped", flush=True)
     if window.is_open():

@@ -65,15 +65,9 @@ def team_markers(view: TeamView, stamp: Time, frame: str = VIEW_FRAME) -> Marker
     caption.pose.position = _point(view.positions.min(axis=0) - 0.5)
     caption.scale.z = 0.25
     caption.color = _colour((0.0, 0.0, 0.0))
-    caption.text = view_caption(view)
+    caption.text = view.caption()
     markers.append(caption)
     return MarkerArray(markers=markers)
-
-
-def view_caption(view: TeamView) -> str:
-    """The caption's text: time into the run, and the law's metric against its tolerance."""
-    text = f"t = {view.elapsed:5.1f} s"
-    return text if view.metric is None else f"{text}   {view.metric_name} {view.metric:.3f} m (tol {view.tol:g} m)"
 
 
 def _point(p) -> Point:

@@ -91,8 +91,8 @@ class Frames:
     def __init__(self, run: RunData, *, size_px: int, fps: int, max_frames: int) -> None:
         self.run = run
         self.indices, self.speed = frame_samples(run.times, fps, max_frames)
-        t = run.t
-        self.views = [team_view(t[k], run.states[k], run.scenario, run.convergence, run.tol) for k in self.indices]
+        self.views = [team_view(run.times[k], run.states[k], run.scenario, run.convergence, run.tol, run.times[0])
+                      for k in self.indices]  # fmt: skip
         goal = run.convergence is not None and run.convergence.goal is not None
         self.targets = [_target_path(v, as_path=goal) for v in self.views]
         dpi = _even(size_px) / FIGURE_IN
@@ -183,9 +183,7 @@ class Frames:
         return view.positions[:, None, :] + self.marker[:, None, None] * np.einsum("nij,kj->nki", rot, TRIANGLE)
 
     def _caption(self, view: TeamView) -> str:
-        text = f"t = {view.t:5.1f} s"
-        if view.metric_name is not None:
-            text += f"   {view.metric_name} {view.metric:.3f} m"
+        text = view.caption()
         if abs(self.speed - 1.0) > REAL_TIME_WITHIN:
             text += f"   {self.speed:.1f}× speed"
         return text
@@ -308,7 +306,10 @@ def _encode_mp4(frames: Frames, path: Path, fps: int, exe: str) -> Path:
                "-f", "rawvideo", "-pix_fmt", "rgba", "-s", f"{width}x{height}", "-r", str(fps), "-i", "-",
                "-an", "-c:v", "libx264", "-preset", "veryfast", "-crf", "25", "-threads", "1",
                "-pix_fmt", "yuv420p", "-movflags", "+faststart", "-f", "mp4", str(partial)]  # fmt: skip
-    process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    except OSError as exc:  # an ffmpeg that cannot run here
+        raise ChoirbotError(f"{exe} could not start to write {path}: {exc}") from None
     try:
         for pixels in frames:
             process.stdin.write(pixels)
