@@ -77,6 +77,7 @@ def test_example_converges_repeats_to_the_bit_and_records(tmp_path, name):
     check(metrics, final, scenario)
     for plot in ("plot.png", "trajectories.png", convergence.plot_file, "min_distance.png", "commands.png"):
         assert (tmp_path / "single" / plot).read_bytes()[:4] == b"\x89PNG", plot
+    assert (tmp_path / "single" / "animation.mp4").read_bytes()[4:8] == b"ftyp"  # every run's video
 
     proc, again = run(scenario_file, tmp_path / "again", "--duration", str(REPEAT_SEC))
     assert proc.returncode == 1, proc.stdout + proc.stderr  # stopped before converging, as asked

@@ -104,6 +104,8 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert plots.returncode == 0, plots.stderr
     for name in ("trajectories.png", "edge_errors.png", "min_distance.png", "commands.png"):
         assert (tmp_path / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    for folder in (out, tmp_path / "plots"):  # the run's video, and drawn again
+        assert (folder / "animation.mp4").read_bytes()[4:8] == b"ftyp", folder
     assert_nothing_left(out)
 
 
