@@ -12,7 +12,9 @@ its whole duration.
 Process layouts (``--layout``): ``single`` (default: the simulator and every agent's
 nodes in one process, one executor), ``per-agent`` (the simulator, and one process per
 agent holding its guidance and controller), ``per-node`` (every node its own process,
-as ChoiRbot's launch file does). This process runs a monitor node. Every run gets its
+as ChoiRbot's launch file does). This process runs a monitor node, which also publishes
+the team's markers while somebody subscribes, and (``--foxglove``) a Foxglove server;
+``--gui`` starts pybullet's window as a process of its own (docs/watching.md). Every run gets its
 own DDS domain unless ``ROS_DOMAIN_ID`` is set. ``--rehearsal`` runs a scenario as a
 deployment on real TurtleBot3s would run (:func:`rehearse`, docs/real-robots.md).
 """
@@ -649,6 +651,7 @@ class Run:
             for k in range(len(recording.times) - new, len(recording.times)):
                 t = recording.times[k]  # t = 0 at unpause
                 self.end_sample, self.stepped = k, (t, time.monotonic() - self.unpaused_at)
+                self.show(t, recording.states[k])
                 fault_pending = self.args.kill_agent is not None and self.killed_at is None
                 if convergence is not None and not fault_pending:
                     error = convergence.metric(recording.states[k][:, :2], self.scenario)
@@ -661,7 +664,6 @@ class Run:
                     return False, f"not converged within --duration {self.args.duration:g} s of sim time"
             t = recording.times[-1]
             positions = recording.states[-1][:, :2]
-            self.show(t, recording.states[-1])
             self.inject_fault()
             if time.monotonic() >= next_print:
                 next_print += 1.0 if not LIVE else 0.2
@@ -672,7 +674,7 @@ class Run:
                 progress(t, self.args.duration, metric, min_pairwise_distance(positions), rtf)
 
     def show(self, t: float, states) -> None:
-        """The latest sample to every view that wants it, at most :data:`VIEW_RATE_HZ` per sim second."""
+        """A sample to every view that wants it, the first of each :data:`VIEW_RATE_HZ` period of sim time."""
         start = self.monitor.recording.times[0]
         period = math.floor((t - start) * VIEW_RATE_HZ + 1e-6)  # counted, not summed: no drift
         if period <= self._last_view or not (self.markers.wanted or (self.foxglove and self.foxglove.watched)):
