@@ -20,14 +20,16 @@ import subprocess
 import sys
 import tempfile
 import threading
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "tests"))  # the Foxglove client the tests use
+sys.path.insert(0, str(ROOT / "tests"))  # the Foxglove client and the Xvfb the tests use
 
 from foxglove_client import FoxgloveClient  # noqa: E402
+from xvfb import virtual_display  # noqa: E402
 
 from choirbot.viz.foxglove_server import TOPICS  # noqa: E402
 
@@ -68,41 +70,24 @@ def run(config: str, folder: Path, display: str | None) -> dict:
     return metrics
 
 
-def start_xvfb() -> tuple[subprocess.Popen | None, str | None]:
-    if shutil.which("Xvfb") is None:
-        return None, None
-    read, write = os.pipe()
-    proc = subprocess.Popen(
-        ["Xvfb", "-displayfd", str(write), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-        pass_fds=(write,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    os.close(write)
-    number = os.read(read, 32).decode().strip()
-    os.close(read)
-    return proc, f":{number}"
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=3, help="runs of each configuration (3)")
     args = parser.parse_args(argv)
-    xvfb, display = start_xvfb()
-    configs = [c for c in CONFIGS if c != "gui" or display is not None]
-    rows: dict[str, list[dict]] = {c: [] for c in configs}
-    try:
-        with tempfile.TemporaryDirectory() as tmp:
-            for k in range(args.repeats):
-                for config in configs:
-                    metrics = run(config, Path(tmp) / f"{config}-{k}", display)
-                    rows[config].append(metrics)
-                    perf = metrics["performance"]
-                    print(f"{config:9s} run {k}: sim {perf['sim_time_s']:.2f} s in "
-                          f"{perf['stepping_wall_time_s']:.2f} s wall (rtf {perf['real_time_factor']:.2f}), "
-                          f"CPU {perf['cpu_s']:.1f} s, client decoded {metrics['client_messages']}",
-                          flush=True)  # fmt: skip
-    finally:
-        if xvfb is not None:
-            xvfb.terminate()
+    with ExitStack() as stack:
+        display = stack.enter_context(virtual_display()) if shutil.which("Xvfb") else None
+        configs = [c for c in CONFIGS if c != "gui" or display is not None]
+        rows: dict[str, list[dict]] = {c: [] for c in configs}
+        tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        for k in range(args.repeats):
+            for config in configs:
+                metrics = run(config, tmp / f"{config}-{k}", display)
+                rows[config].append(metrics)
+                perf = metrics["performance"]
+                print(f"{config:9s} run {k}: sim {perf['sim_time_s']:.2f} s in "
+                      f"{perf['stepping_wall_time_s']:.2f} s wall (rtf {perf['real_time_factor']:.2f}), "
+                      f"CPU {perf['cpu_s']:.1f} s, client decoded {metrics['client_messages']}",
+                      flush=True)  # fmt: skip
 
     def median(config: str, key: str) -> float:
         return float(np.median([m["performance"][key] for m in rows[config]]))

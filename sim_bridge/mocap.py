@@ -14,6 +14,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.qos import qos_profile_sensor_data
 
+from choirbot.core.unicycle import yaw_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.params import declare, require_non_negative
 from choirbot.ros.pose import MOCAP_TOPIC
@@ -81,5 +82,6 @@ class MocapStandIn:
         msg.header.stamp = self.sim._stamp()
         msg.header.frame_id = WORLD_FRAME
         msg.pose.position.x, msg.pose.position.y = s.x + dx, s.y + dy
-        msg.pose.orientation.z, msg.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        q = msg.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_quaternion(yaw)
         return msg

@@ -52,7 +52,7 @@ from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import odometry_from_start
 from choirbot.core.safety import sensed_within
-from choirbot.core.unicycle import quantize_command
+from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_type, twist_values
 from choirbot.ros.node import LeanNode
@@ -467,7 +467,8 @@ class Simulator(LeanNode):
         msg.header.frame_id = frame
         msg.child_frame_id = self.frame(name, "base_footprint")
         msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
-        msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        q = msg.pose.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_quaternion(yaw)
         msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = s.v, s.vy, s.w
         return msg
 
@@ -498,7 +499,8 @@ class Simulator(LeanNode):
             s = states[other]
             pose = Pose()
             pose.position.x, pose.position.y = s.x, s.y
-            pose.orientation.z, pose.orientation.w = math.sin(s.yaw / 2), math.cos(s.yaw / 2)
+            q = pose.orientation
+            q.x, q.y, q.z, q.w = yaw_quaternion(s.yaw)
             c, sn = math.cos(s.yaw), math.sin(s.yaw)
             msg.poses.append(pose)
             msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy))

@@ -2,7 +2,6 @@
 
 import json
 import os
-import select
 import shutil
 import subprocess
 import sys
@@ -13,6 +12,7 @@ import numpy as np
 import pytest
 from PIL import ImageGrab
 from Xlib import display as xdisplay
+from xvfb import virtual_display
 
 from choirbot.runner.orchestrator import FLAGSHIP
 
@@ -25,21 +25,8 @@ def display():
     xvfb = shutil.which("Xvfb")
     if xvfb is None:
         pytest.fail("Xvfb is not installed: `python3 run.py test` installs it as root, or: apt-get install xvfb")
-    read, write = os.pipe()
-    proc = subprocess.Popen(
-        [xvfb, "-displayfd", str(write), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-        pass_fds=(write,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    os.close(write)
-    try:
-        ready, _, _ = select.select([read], [], [], 60)
-        number = os.read(read, 32).decode().strip() if ready else ""
-        assert number, "Xvfb did not start"
-        yield f":{number}"
-    finally:
-        os.close(read)
-        proc.terminate()
-        proc.wait(timeout=10)
+    with virtual_display(xvfb) as screen:
+        yield screen
 
 
 def bullet_windows(screen: str):

@@ -10,7 +10,7 @@ from std_msgs.msg import Float64
 from visualization_msgs.msg import MarkerArray
 
 from choirbot.core.scenario import load_scenario
-from choirbot.core.view import FAR, GOOD, NEUTRAL, error_colour, team_view
+from choirbot.core.view import FAR, GOOD, NEUTRAL, error_colours, team_view
 from choirbot.runner.laws import resolve_law
 from choirbot.runner.orchestrator import FLAGSHIP
 from choirbot.viz.gui import scene_of
@@ -33,8 +33,9 @@ def test_edges_are_green_at_the_target_and_red_far_from_it():
     assert set(done.edge_colours()) == {tuple(GOOD)}
     assert max(start.edge_colours(), key=lambda c: c[0]) == tuple(FAR)  # the worst edge, 1.46 m off
     np.testing.assert_allclose(done.target, done.positions, atol=1e-9)  # the target moved onto the team
-    assert error_colour(float("nan"), 0.05) == tuple(FAR)
-    assert error_colour(0.25, 0.05) == pytest.approx(tuple((GOOD + FAR) / 2))  # half way to red
+    nan, half = error_colours(np.array([float("nan"), 0.25]), 0.05)
+    assert tuple(nan) == tuple(FAR)
+    assert tuple(half) == pytest.approx(tuple((GOOD + FAR) / 2))  # half way to red
 
 
 @pytest.mark.parametrize("example", ["containment", "bearing_formation"])

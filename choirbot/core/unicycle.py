@@ -6,6 +6,7 @@ factory checks its gains once and returns a map over arrays with one row per rob
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -106,6 +107,11 @@ def wheel_speeds(v: float, w: float, limits: UnicycleLimits = BURGER) -> tuple[f
     """Left and right wheel angular speeds (rad/s) of a differential drive."""
     half = limits.wheel_separation / 2
     return (v - w * half) / limits.wheel_radius, (v + w * half) / limits.wheel_radius
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """The quaternion (x, y, z, w) of a heading in the plane (a turn about z)."""
+    return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
 
 
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:

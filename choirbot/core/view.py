@@ -13,7 +13,7 @@ import numpy as np
 from choirbot.core.graphs import edges
 from choirbot.core.metrics import Convergence, align_target
 
-#: Colours (r, g, b in 0..1) of an edge at no error, at the tolerance and far off it.
+#: Colours (r, g, b in 0..1) of an edge at no error and far off it.
 GOOD, FAR = np.array([0.1, 0.7, 0.2]), np.array([0.85, 0.1, 0.1])
 #: An edge of a graph whose law names no desired distances.
 NEUTRAL = (0.5, 0.5, 0.5)
@@ -56,6 +56,13 @@ class TeamView:
             return text
         return f"{text}   {self.metric_name} {self.metric:.3f} m (tol {self.tol:g} m)"
 
+    @property
+    def target_points(self) -> np.ndarray:
+        """The target's points (K', 2) without the NaN rows that break it into pieces."""
+        if self.target is None:
+            return np.empty((0, 2))
+        return self.target[np.isfinite(self.target).all(axis=1)]
+
     def edge_colours(self) -> list[tuple[float, float, float]]:
         """One colour per edge: green at no error shading to red at
         :data:`RED_AT_TOLERANCES` tolerances (grey without desired lengths)."""
@@ -70,11 +77,6 @@ def error_colours(errors: np.ndarray, tol: float | None) -> np.ndarray:
     e = np.abs(np.asarray(errors, dtype=float))
     s = np.where(np.isfinite(e), np.clip(e / scale, 0.0, 1.0), 1.0)[:, None]
     return (1 - s) * GOOD + s * FAR
-
-
-def error_colour(error: float, tol: float | None) -> tuple[float, float, float]:
-    """One error's colour (see :func:`error_colours`)."""
-    return tuple(error_colours(np.array([error]), tol)[0].tolist())
 
 
 def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Convergence | None,

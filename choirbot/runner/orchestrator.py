@@ -586,15 +586,15 @@ class Run:
                 or (self.scenario.watchdog_s is not None and not self.linked(f"/{ns}/{watched}"))
             ):
                 return False
-        if self.viewer is not None and not any(
-            i.node_name == "viewer" for i in m.get_subscriptions_info_by_topic(MARKERS_TOPIC)
-        ):
+        if self.viewer is not None and not self.heard_by(MARKERS_TOPIC, "viewer"):
             return False  # its window opens first: the run starts in view
         if self.recorder is not None:  # nothing may be published before the recorder listens
-            for topic in self.recorded:
-                if not any(i.node_name == "bag_recorder" for i in m.get_subscriptions_info_by_topic(topic)):
-                    return False
+            return all(self.heard_by(topic, "bag_recorder") for topic in self.recorded)
         return True
+
+    def heard_by(self, topic: str, node_name: str) -> bool:
+        """Whether node ``node_name`` subscribes to ``topic``."""
+        return any(i.node_name == node_name for i in self.monitor.get_subscriptions_info_by_topic(topic))
 
     def safety_complete(self, ns: str) -> bool:
         """An agent's safety filter hears its nominal command and its sensor."""

@@ -34,7 +34,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import foxglove
-import numpy as np
 from foxglove.channels import FrameTransformsChannel, PosesInFrameChannel, SceneUpdateChannel
 from foxglove.messages import (
     ArrowPrimitive,
@@ -57,6 +56,7 @@ from foxglove.messages import (
 )
 from foxglove.websocket import Capability
 
+from choirbot.core.unicycle import yaw_quaternion
 from choirbot.core.view import TeamView
 
 SCENE, POSES, TF, METRIC = "/team/scene", "/team/poses", "/team/tf", "/team/metric"
@@ -204,8 +204,6 @@ class FoxgloveView:
         points, colours = [], []
         for (i, j), (r, g, b) in zip(view.edges, view.edge_colours(), strict=True):
             a, c = view.positions[i], view.positions[j]
-            if not (np.isfinite(a).all() and np.isfinite(c).all()):
-                continue
             colour = Color(r=r, g=g, b=b, a=1.0)
             points += [Point3(x=float(a[0]), y=float(a[1]), z=0.02), Point3(x=float(c[0]), y=float(c[1]), z=0.02)]
             colours += [colour, colour]
@@ -218,17 +216,14 @@ class FoxgloveView:
                 color=Color(r=0.5, g=0.5, b=0.5, a=1.0),
             )
         ]
-        spheres = []
-        if view.target is not None:
-            for x, y in np.asarray(view.target, dtype=float)[:, :2].tolist():
-                if math.isfinite(x) and math.isfinite(y):  # NaN rows break a path: nothing there
-                    spheres.append(
-                        SpherePrimitive(
-                            pose=Pose(position=Vector3(x=x, y=y, z=TARGET_RADIUS), orientation=IDENTITY),
-                            size=TARGET_SIZE,
-                            color=TARGET_COLOUR,
-                        )
-                    )
+        spheres = [
+            SpherePrimitive(
+                pose=Pose(position=Vector3(x=x, y=y, z=TARGET_RADIUS), orientation=IDENTITY),
+                size=TARGET_SIZE,
+                color=TARGET_COLOUR,
+            )
+            for x, y in view.target_points.tolist()
+        ]
 
         def entity(entity_id: str, **primitives: Any) -> SceneEntity:
             return SceneEntity(timestamp=stamp, frame_id=self.frame, id=entity_id, **primitives)
@@ -280,7 +275,8 @@ def _wait_until_free(host: str, port: int, timeout: float) -> None:
 
 
 def _yaw_quaternion(yaw: float) -> Quaternion:
-    return Quaternion(x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))
+    x, y, z, w = yaw_quaternion(yaw)
+    return Quaternion(x=x, y=y, z=z, w=w)
 
 
 def _poses(view: TeamView) -> list[Pose]:

@@ -10,7 +10,6 @@ closes it too. It needs a display: a desktop, or a virtual X server (Xvfb).
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 from dataclasses import dataclass, field
@@ -19,6 +18,7 @@ import pybullet as pb
 import pybullet_data
 from visualization_msgs.msg import MarkerArray
 
+from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot
 from choirbot.viz.markers import CAPTION, EDGES, MARKERS_TOPIC, ROBOTS, TARGET, Z
@@ -48,7 +48,7 @@ def scene_of(msg: MarkerArray) -> Scene:
     for m in msg.markers:
         if m.ns == ROBOTS:
             q = m.pose.orientation
-            robots[m.id] = (m.pose.position.x, m.pose.position.y, 2 * math.atan2(q.z, q.w))
+            robots[m.id] = (m.pose.position.x, m.pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
         elif m.ns == EDGES:
             for k in range(0, len(m.points) - 1, 2):
                 a, b, c = m.points[k], m.points[k + 1], m.colors[k]

@@ -10,8 +10,6 @@ Foxglove's display frame) to it. Nothing is built or sent while nobody subscribe
 
 from __future__ import annotations
 
-import math
-
 import rclpy.time
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
@@ -19,6 +17,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_msgs.msg import ColorRGBA, Float64
 from visualization_msgs.msg import Marker, MarkerArray
 
+from choirbot.core.unicycle import yaw_quaternion
 from choirbot.core.view import TeamView
 from choirbot.ros.qos import PUBLISHER_DEPTH
 
@@ -45,7 +44,8 @@ def team_markers(view: TeamView, stamp: Time, frame: str = VIEW_FRAME) -> Marker
     for i, ((x, y), yaw) in enumerate(zip(view.positions, view.yaws, strict=True)):
         arrow = marker(ROBOTS, Marker.ARROW, i)
         arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z = float(x), float(y), Z
-        arrow.pose.orientation.z, arrow.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        q = arrow.pose.orientation
+        q.x, q.y, q.z, q.w = yaw_quaternion(yaw)
         arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.3, 0.08, 0.08
         arrow.color = _colour(ROBOT_COLOUR)
         markers.append(arrow)
@@ -58,8 +58,7 @@ def team_markers(view: TeamView, stamp: Time, frame: str = VIEW_FRAME) -> Marker
     points = marker(TARGET, Marker.SPHERE_LIST)
     points.scale.x = points.scale.y = points.scale.z = 0.12
     points.color = _colour(TARGET_COLOUR, 0.5)
-    if view.target is not None:
-        points.points = [_point(p) for p in view.target if all(map(math.isfinite, p))]
+    points.points = [_point(p) for p in view.target_points]
     markers.append(points)
     caption = marker(CAPTION, Marker.TEXT_VIEW_FACING)
     caption.pose.position = _point(view.positions.min(axis=0) - 0.5)

@@ -27,7 +27,8 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from PIL import Image, ImageDraw, ImageFont
 
-from choirbot.core.view import RED_AT_TOLERANCES, TeamView, error_colour, team_view
+from choirbot.core.graphs import edge_path
+from choirbot.core.view import RED_AT_TOLERANCES, TeamView, error_colours, team_view
 from choirbot.errors import ChoirbotError
 
 if TYPE_CHECKING:
@@ -94,7 +95,7 @@ class Frames:
         self.views = [team_view(run.times[k], run.states[k], run.scenario, run.convergence, run.tol, run.times[0])
                       for k in self.indices]  # fmt: skip
         goal = run.convergence is not None and run.convergence.goal is not None
-        self.targets = [_target_path(v, as_path=goal) for v in self.views]
+        self.targets = [_target_path(v, run.scenario.adjacency, as_path=goal) for v in self.views]
         dpi = _even(size_px) / FIGURE_IN
         self.figure = Figure(figsize=(FIGURE_IN, FIGURE_IN), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.figure)
@@ -140,9 +141,9 @@ class Frames:
         for artist in [self.paths, *self.animated]:
             artist.set_animated(True)
             ax.add_collection(artist)
-        if scenario.target is None:  # no desired lengths: grey edges
+        if self.views[0].edge_errors is None:  # no desired lengths: grey edges
             legend = "grey: the graph's edges · --x target"
-        else:  # the scale error_colour uses
+        else:  # the scale error_colours uses
             legend = f"edges: green under {run.tol or 0.05:g} m, red at {RED_AT_TOLERANCES:g}× that · --x target"
         if leaders:
             legend += " · black outline: leader"
@@ -161,8 +162,7 @@ class Frames:
             self.trails, self.trails_to = self.canvas.copy_from_bbox(self.figure.bbox), k
         self.target_lines.set_segments(_pieces(self.targets[frame]))
         edges = [view.positions[[i, j]] for i, j in view.edges]
-        target = view.target[np.isfinite(view.target).all(axis=1)] if view.target is not None else np.empty((0, 2))
-        crosses = list((target[:, None, None, :] + self.cross).reshape(-1, 2, 2))
+        crosses = list((view.target_points[:, None, None, :] + self.cross).reshape(-1, 2, 2))
         self.lines.set_segments(edges + crosses)
         self.lines.set_color(view.edge_colours() + [CROSS] * len(crosses))
         self.lines.set_linewidth([1.8] * len(edges) + [1.0] * len(crosses))
@@ -226,15 +226,14 @@ def _pieces(path: np.ndarray) -> list[np.ndarray]:
     return [piece for piece in pieces if len(piece) >= 2]
 
 
-def _target_path(view: TeamView, *, as_path: bool) -> np.ndarray:
+def _target_path(view: TeamView, adjacency: np.ndarray, *, as_path: bool) -> np.ndarray:
     """The target as one polyline (NaN rows break it): the law's goal as it gives it,
     or the aligned target's points joined along the graph's edges."""
     if view.target is None:
         return np.empty((0, 2))
     if as_path:
         return view.target
-    nan = np.full(2, np.nan)
-    return np.array([p for i, j in view.edges for p in (view.target[i], view.target[j], nan)]).reshape(-1, 2)
+    return edge_path(view.target, adjacency).reshape(-1, 2)
 
 
 def _frame(run: RunData, targets: list[np.ndarray]) -> tuple[tuple[float, float], tuple[float, float], float]:
@@ -337,7 +336,7 @@ def _encode_gif(frames: Frames, path: Path, fps: int) -> Path:
     def rgb(frame: int) -> Image.Image:
         return Image.frombuffer("RGBA", (width, height), frames.draw(frame), "raw", "RGBA", 0, 1).convert("RGB")
 
-    ramp = [error_colour(e, 1.0) for e in np.linspace(0, RED_AT_TOLERANCES, width)]
+    ramp = error_colours(np.linspace(0, RED_AT_TOLERANCES, width), 1.0)
     sample = Image.new("RGB", (width, 2 * height + 1))
     sample.paste(rgb(0), (0, 0))
     sample.paste(rgb(len(frames) - 1), (0, height))
