@@ -14,17 +14,19 @@ any kind) can carry many agents without nesting.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from choirbot_interfaces.msg import NeighborData
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from choirbot.ros.cdr import neighbor_data_bytes, read_neighbor_data
 from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
@@ -42,6 +44,16 @@ MAX_ROUND_LEAD_SEC = 5.0
 #: first data come with the last of start-up (discovery, first calls, on a loaded
 #: machine many processes sharing two cores), which may outlast a round's wait.
 FIRST_DATA_TIMEOUT_SEC = 10.0
+
+
+class _Message(NamedTuple):
+    """A received NeighborData's fields (the stamp is not used)."""
+
+    sender: int
+    recipient: int
+    round: int
+    shape: tuple[int, ...]
+    payload: tuple[float, ...]
 
 
 @dataclass
@@ -113,9 +125,10 @@ class Communicator:
         self._publisher = node.create_publisher(
             NeighborData, topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
         )
+        # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
         self._subscriptions = {
             j: self._node.create_subscription(
-                NeighborData, topic_pattern.format(j), lambda msg, j=j: self._on_data(j, msg), QOS
+                NeighborData, topic_pattern.format(j), lambda data, j=j: self._on_data(j, data), QOS, raw=True
             )
             for j in in_neighbors
         }
@@ -163,8 +176,7 @@ class Communicator:
         first, self._round = self._round < 0, round_number
         if first:  # what came before this agent had a round could not be checked against it
             self._latest = {j: r for j, r in self._latest.items() if self._plausible(r.round)}
-        now = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
-        stamp = Time(sec=now // 10**9, nanosec=now % 10**9)
+        stamp = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
         if singleton:
             self._publish(self._message(np.asarray(data, dtype=float), -1, stamp), out_neighbors)
             return
@@ -174,7 +186,7 @@ class Communicator:
         for j in out_neighbors:
             self._publish(self._message(np.asarray(data[j], dtype=float), j, stamp), out_neighbors)
 
-    def _publish(self, msg: NeighborData, out_neighbors: Sequence[int]) -> None:
+    def _publish(self, msg: bytes, out_neighbors: Sequence[int]) -> None:
         publish_counted(
             self._publisher, msg, self.published, first_readers=len(out_neighbors), timeout_sec=self.timeout_sec
         )
@@ -254,17 +266,13 @@ class Communicator:
     def _complete(self, in_neighbors: Sequence[int]) -> bool:
         return all(self._fresh(j) for j in in_neighbors)
 
-    def _message(self, array: np.ndarray, recipient: int, stamp) -> NeighborData:
-        return NeighborData(
-            sender=self.agent_id,
-            recipient=recipient,
-            round=max(self._round, 0),
-            stamp=stamp,
-            shape=list(array.shape),
-            payload=array.ravel().tolist(),
-        )
+    def _message(self, array: np.ndarray, recipient: int, stamp_ns: int) -> bytes:
+        """A NeighborData, serialized."""
+        shape, payload = array.shape, array.ravel().tolist()
+        return neighbor_data_bytes(self.agent_id, recipient, max(self._round, 0), stamp_ns, shape, payload)
 
-    def _on_data(self, j: int, msg: NeighborData) -> None:
+    def _on_data(self, j: int, data: bytes) -> None:
+        msg = _Message(*read_neighbor_data(data))
         if msg.recipient not in (-1, self.agent_id):
             return  # meant for another out-neighbour of j
         problem = self._problem(j, msg)
@@ -284,16 +292,16 @@ class Communicator:
         if self.on_receive is not None and not self._draining:
             self.on_receive()
 
-    def _problem(self, j: int, msg: NeighborData) -> str:
+    def _problem(self, j: int, msg: _Message) -> str:
         if msg.sender != j:
             return f"sender {msg.sender} on agent {j}'s topic"
-        expected = int(np.prod(msg.shape)) if len(msg.shape) else len(msg.payload)
+        expected = math.prod(msg.shape) if len(msg.shape) else len(msg.payload)
         if expected != len(msg.payload):
             return f"payload of {len(msg.payload)} values for shape {list(msg.shape)}"
         shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
         if self.expected_shape is not None and shape != self.expected_shape:
             return f"payload of shape {shape}, expected {self.expected_shape}"
-        if not np.all(np.isfinite(msg.payload)):
+        if not all(map(math.isfinite, msg.payload)):
             return "payload holds NaN or inf"
         if not self._plausible(msg.round):
             return f"round {msg.round} is more than {self.max_round_lead} rounds ahead of this agent's {self._round}"

@@ -13,6 +13,7 @@ find_package(geometry_msgs REQUIRED)
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/NeighborData.msg"
   "msg/SensedRobots.msg"
+  "msg/TeamState.msg"
   "srv/SpawnRobot.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )

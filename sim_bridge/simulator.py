@@ -14,7 +14,8 @@ in :data:`choirbot.core.robots.REAL_TURTLEBOT3`) it can prefix the robots' frame
 their namespaces, broadcast ``odom -> base_footprint`` on ``/tf`` (tf2_msgs/TFMessage),
 start each robot's odometry at zero where it was spawned, publish the ground truth on
 ``/<ns>/ground_truth``, truncate and clamp commands as the robot's firmware does, and
-publish motion capture (:mod:`sim_bridge.mocap`). Publishes ``/clock``; offers
+publish motion capture (:mod:`sim_bridge.mocap`) and the whole team's state on
+``/team/state`` (choirbot_interfaces/TeamState). Publishes ``/clock``; offers
 ``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and Gazebo's
 ``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty). Counts the steps at
 which robots touch (pybullet's contacts) and logs them at shutdown.
@@ -37,14 +38,15 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from choirbot_interfaces.msg import SensedRobots
+from builtin_interfaces.msg import Time as TimeMsg
+from choirbot_interfaces.msg import SensedRobots, TeamState
 from choirbot_interfaces.srv import SpawnRobot
 from geometry_msgs.msg import Pose, TransformStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+from rclpy.time import Time
 from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Empty
@@ -54,10 +56,11 @@ from choirbot.core.frames import odometry_from_start
 from choirbot.core.safety import sensed_within
 from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
-from choirbot.ros.commands import declare_stamped, twist_type, twist_values
+from choirbot.ros.cdr import OdometryWriter, clock_bytes, read_twist, read_vector3
+from choirbot.ros.commands import declare_stamped, twist_type
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
-from choirbot.ros.pose import GROUND_TRUTH_TOPIC
+from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
@@ -97,7 +100,9 @@ class Simulator(LeanNode):
     see the module docstring), ``lockstep`` (false; see the module
     docstring: the robots' nodes must send one command per clock step, so odometry is
     then published every step), ``frame_prefix``, ``publish_tf``, ``odom_from_start``,
-    ``publish_ground_truth`` (false), ``command_step``, ``firmware_max_linear``,
+    ``publish_ground_truth`` (false), ``team_state_rate_hz`` (0, off: every robot's state
+    in one message on ``/team/state``, for watchers of the whole team), ``command_step``,
+    ``firmware_max_linear``,
     ``firmware_max_angular`` (0: none), the motion capture's (``mocap_rate_hz``, 0: off;
     :class:`~sim_bridge.mocap.MocapStandIn`) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
     later than this is counted late and no longer waited for, until its commands come
@@ -153,6 +158,15 @@ class Simulator(LeanNode):
         )
         self._substeps = self._ratio(rates, "physics_rate_hz", "clock_rate_hz")
         self._odom_every = self._ratio(rates, "clock_rate_hz", "odom_rate_hz")
+        team_rate = require_non_negative(
+            self,
+            "team_state_rate_hz",
+            declare(self, "team_state_rate_hz", 0.0, f"{TEAM_STATE_TOPIC} messages per sim second (0: off)"),
+            "off",
+        )
+        rates["team_state_rate_hz"] = team_rate
+        self._team_every = self._ratio(rates, "clock_rate_hz", "team_state_rate_hz") if team_rate else 0
+        self._team_tick = -1  # the step of the latest team state
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
         self.mocap = MocapStandIn(self) if declare(self, "mocap_rate_hz", 0.0, "motion capture (Hz); 0: off") else None
         self.model = declare_robot(self)
@@ -181,6 +195,7 @@ class Simulator(LeanNode):
         self.late_steps: Counter[str] = Counter()
         self._odom_pubs: dict[str, Any] = {}
         self._truth_pubs: dict[str, Any] = {}
+        self._writers: dict[str, tuple[OdometryWriter, OdometryWriter]] = {}  # odom, ground truth
         self._start: dict[str, tuple[float, float, float]] = {}  # spawn poses (odom_from_start)
         self._sensed_pubs: dict[str, Any] = {}
         self.contacts = {"steps": 0, "pair_steps": 0}
@@ -191,6 +206,7 @@ class Simulator(LeanNode):
         self.rejected_commands = 0
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", PUBLISHER_DEPTH) if self.publish_tf else None
+        self._team_pub = self.create_publisher(TeamState, TEAM_STATE_TOPIC, PUBLISHER_DEPTH) if team_rate else None
         # A whole team's requests may arrive at once, before this node spins: keep them all.
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn, qos_profile=QoSProfile(depth=1000))
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
@@ -279,6 +295,8 @@ class Simulator(LeanNode):
             Odometry, f"/{name}/odom", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
         self._start[name] = (request.x, request.y, request.yaw)
+        child = self.frame(name, "base_footprint")
+        self._writers[name] = (OdometryWriter(self.frame(name, "odom"), child), OdometryWriter(WORLD_FRAME, child))
         if self.ground_truth:
             self._truth_pubs[name] = self.create_publisher(
                 Odometry, f"/{name}/{GROUND_TRUTH_TOPIC}", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
@@ -290,11 +308,13 @@ class Simulator(LeanNode):
                 SensedRobots, f"/{name}/sensed_robots", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
             )
         topic = f"/{name}/{self.model.command_topic}"
+        # serialized (choirbot.ros.cdr): a command per robot and step
         if self.model.unicycle:
-            on_twist = lambda msg, name=name: self._on_command(name, *twist_values(msg))  # noqa: E731
-            self.create_subscription(twist_type(self.stamped), topic, on_twist, 10)
+            on_twist = lambda data, name=name: self._on_command(name, *read_twist(data, self.stamped))  # noqa: E731
+            self.create_subscription(twist_type(self.stamped), topic, on_twist, 10, raw=True)
         else:
-            self.create_subscription(Vector3, topic, lambda msg, name=name: self._on_command(name, msg.x, msg.y), 10)
+            on_vector = lambda data, name=name: self._on_command(name, *read_vector3(data)[:2])  # noqa: E731
+            self.create_subscription(Vector3, topic, on_vector, 10, raw=True)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
         self.get_logger().info(response.message)
         return response
@@ -386,6 +406,7 @@ class Simulator(LeanNode):
         self._resent = 0
         self._waiting_for = set(self._odom_pubs) - self._late
         self._step_published_at = time.monotonic()
+        self._publish_team()
         self._pause_if_due()
 
     def _pause_if_due(self) -> None:
@@ -393,6 +414,7 @@ class Simulator(LeanNode):
         fault can be injected at that step exactly, however far behind its injector runs."""
         if self._pause_at_ns is not None and self.sim_time_ns >= self._pause_at_ns:
             self._pause_at_ns = None
+            self._publish_team(now=True)  # its watchers see the step it paused at
             self._set_paused(True, Empty.Response())
 
     def _tick(self) -> None:
@@ -411,6 +433,7 @@ class Simulator(LeanNode):
         self._publish_clock()
         if self._ticks % self._odom_every == 0:
             self._publish_robots(list(self._odom_pubs))
+        self._publish_team()
         self._pause_if_due()
 
     def _count_contacts(self) -> None:
@@ -438,11 +461,11 @@ class Simulator(LeanNode):
                     "stopped it"
                 )
 
-    def _stamp(self) -> Time:
-        return Time(sec=self.sim_time_ns // 10**9, nanosec=self.sim_time_ns % 10**9)
+    def _stamp(self) -> TimeMsg:
+        return Time(nanoseconds=self.sim_time_ns).to_msg()
 
     def _publish_clock(self) -> None:
-        publish_counted(self._clock_pub, ClockMsg(clock=self._stamp()), self.published)
+        publish_counted(self._clock_pub, clock_bytes(self.sim_time_ns), self.published)
 
     def _publish_robots(self, names: list[str]) -> None:
         """Odometry (and, with sensing, sensed robots) of ``names`` at the current step."""
@@ -457,38 +480,47 @@ class Simulator(LeanNode):
                 in_range = sensed_within(xy, index[name], self.sensing_range)
                 self._publish_sensed(name, states, [everyone[k] for k in in_range])
 
+    def _publish_team(self, now: bool = False) -> None:
+        """The whole team's state (``team_state_rate_hz``; with ``now``, whatever the rate),
+        in the world frame, once per step at most."""
+        due = self._team_every and (now or self._ticks % self._team_every == 0)
+        if not due or self._team_tick == self._ticks:
+            return
+        self._team_tick = self._ticks
+        names = list(self._odom_pubs)
+        states = [self.world.state(name) for name in names]
+        msg = TeamState(names=names)
+        msg.header.stamp, msg.header.frame_id = self._stamp(), WORLD_FRAME
+        for field in ("x", "y", "yaw", "v", "vy", "w"):
+            setattr(msg, field, [getattr(s, field) for s in states])
+        publish_counted(self._team_pub, msg, self.published)
+
     def frame(self, name: str, frame: str) -> str:
         """A robot's frame, prefixed by its namespace with ``frame_prefix`` as a namespaced TurtleBot3's."""
         return f"{name}/{frame}" if self.frame_prefix else frame
 
-    def _odometry(self, name: str, s: RobotState, frame: str, x: float, y: float, yaw: float) -> Odometry:
-        msg = Odometry()
-        msg.header.stamp = self._stamp()
-        msg.header.frame_id = frame
-        msg.child_frame_id = self.frame(name, "base_footprint")
-        msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
-        q = msg.pose.pose.orientation
-        q.x, q.y, q.z, q.w = yaw_quaternion(yaw)
-        msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = s.v, s.vy, s.w
-        return msg
-
     def _publish_odom(self, name: str, s: RobotState) -> None:
         """Odometry in the robot's ``odom`` frame (the world's, or with ``odom_from_start``
         the spawn pose's, as a real robot's starts at zero), the same transform on /tf,
-        and the ground truth in the world frame."""
+        and the ground truth in the world frame. Serialized (:mod:`choirbot.ros.cdr`):
+        every robot's, every step."""
         x, y, yaw = s.x, s.y, s.yaw
         if self.odom_from_start:
             x, y, yaw = odometry_from_start(self._start[name], (x, y, yaw))
-        msg = self._odometry(name, s, self.frame(name, "odom"), x, y, yaw)
-        publish_counted(self._odom_pubs[name], msg, self.published)
+        odom, truth = self._writers[name]
+        _, _, qz, qw = yaw_quaternion(yaw)
+        data = odom.pack(self.sim_time_ns, x, y, qz, qw, s.v, s.vy, s.w)
+        publish_counted(self._odom_pubs[name], data, self.published)
         if self._tf_pub is not None:
-            tf = TransformStamped(header=msg.header, child_frame_id=msg.child_frame_id)
+            tf = TransformStamped(child_frame_id=self.frame(name, "base_footprint"))
+            tf.header.stamp, tf.header.frame_id = self._stamp(), self.frame(name, "odom")
             tf.transform.translation.x, tf.transform.translation.y = x, y
-            tf.transform.rotation = msg.pose.pose.orientation
+            tf.transform.rotation.z, tf.transform.rotation.w = qz, qw
             publish_counted(self._tf_pub, TFMessage(transforms=[tf]), self.published)
         if name in self._truth_pubs:
-            truth = self._odometry(name, s, WORLD_FRAME, s.x, s.y, s.yaw)
-            publish_counted(self._truth_pubs[name], truth, self.published)
+            _, _, qz, qw = yaw_quaternion(s.yaw)
+            data = truth.pack(self.sim_time_ns, s.x, s.y, qz, qw, s.v, s.vy, s.w)
+            publish_counted(self._truth_pubs[name], data, self.published)
 
     def _publish_sensed(self, name: str, states: dict[str, RobotState], sensed: list[str]) -> None:
         """What ``name``'s range sensor sees: each robot in range, pose and world velocity."""

@@ -24,7 +24,7 @@ from test_run_formation import orchestrator
 from choirbot.controller import UnicycleVelocityController
 from choirbot.core.formation import rigidity
 from choirbot.core.scenario import team_scenario
-from choirbot.ros.pose import read_odometry
+from choirbot.ros.cdr import read_odometry
 from choirbot.runner.laws import resolve_law
 from sim_bridge.simulator import Simulator
 

@@ -96,3 +96,14 @@ def test_commands_are_truncated_as_turtlebot3_node_sends_them():
     assert quantize_command(0.29, -0.075, 0.01) == (0.28, -0.07)
     assert quantize_command(0.2, 2.84, 0.01) == (0.2, 2.84)
     assert quantize_command(0.004, -0.009, 0.01) == (0.0, 0.0)
+
+
+def test_one_robot_at_a_time_is_the_team_map():
+    """What a controller node calls (plain floats) is the team's map, row by row."""
+    rng = np.random.default_rng(3)
+    u, yaw = rng.uniform(-0.5, 0.5, (200, 2)), rng.uniform(-4, 4, 200)
+    u[:5] *= 0.001  # inside the deadband
+    to_uni = create_si_to_uni_map(deadband=0.005)
+    rows = np.array([to_uni.one(ux, uy, t) for (ux, uy), t in zip(u, yaw, strict=True)])
+    np.testing.assert_allclose(rows, to_uni(u, yaw), rtol=0, atol=1e-12)
+    assert (rows[:5] == 0).all() and (rows[5:] != 0).any(axis=1).all()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from typing import Any
 
@@ -11,6 +12,7 @@ from rclpy.parameter import Parameter
 
 from choirbot.core.parameters import LawParameter
 from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
+from choirbot.ros.cdr import read_vector3
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
@@ -87,17 +89,18 @@ class UnicycleVelocityController(Controller):
             declare(self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: stop (timers; wall s)"),
         )
         self._used_stamp: int | None = None  # stamp of the odometry the last command used
-        self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
+        self._pending: tuple[float, float] | None = None  # a velocity waiting for its odometry (lockstep)
         self.published: Counter[str] = Counter()
         self.stamped = declare_stamped(self)
         self.publisher_ = self.create_publisher(
             twist_type(self.stamped), "cmd_vel", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
-        self.create_subscription(Vector3, "velocity", self.control_callback, 10)
+        self.create_subscription(Vector3, "velocity", self.control_callback, 10, raw=True)
 
-    def control_callback(self, msg: Vector3) -> None:
-        u = np.array([[msg.x, msg.y]])
-        if not np.all(np.isfinite(u)):
+    def control_callback(self, data: bytes) -> None:
+        """A velocity, serialized (:mod:`choirbot.ros.cdr`: one per step)."""
+        u = read_vector3(data)[:2]
+        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             self.rejected_velocities += 1
             self.get_logger().warning(
                 f"dropped a velocity with NaN/inf ({self.rejected_velocities} so far)", throttle_duration_sec=5.0
@@ -113,7 +116,7 @@ class UnicycleVelocityController(Controller):
             u, self._pending = self._pending, None
             self._command(u)
 
-    def _command(self, u: np.ndarray) -> None:
+    def _command(self, u: tuple[float, float]) -> None:
         if self.current_pose.orientation is None:
             return
         if not self.lockstep and self.current_pose.age() > self.pose_timeout_sec:
@@ -123,7 +126,7 @@ class UnicycleVelocityController(Controller):
             self.send_input(0.0, 0.0)
             return
         self._used_stamp = self.current_pose.stamp_ns
-        v, w = self._si_to_uni(u, np.array([self.current_pose.yaw]))[0]
+        v, w = self._si_to_uni.one(*u, self.current_pose.yaw)
         self.send_input(v, w)
 
     def send_input(self, v: float, w: float) -> None:

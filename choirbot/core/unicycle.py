@@ -7,7 +7,6 @@ factory checks its gains once and returns a map over arrays with one row per rob
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +36,40 @@ TURTLEBOT3_COMMAND_STEP = 0.01
 #: Radius of the Burger's footprint (m): two robots closer than twice this overlap.
 BURGER_FOOTPRINT_RADIUS_M = 0.105
 
-SiToUniMap = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+class SiToUniMap:
+    """What :func:`create_si_to_uni_map` returns: called with arrays, the map of a
+    whole team; :meth:`one`, the same arithmetic for one robot in plain floats (a
+    controller node maps one velocity per step, and numpy's cost per call on a row of
+    one is ten times the arithmetic)."""
+
+    def __init__(self, linear_gain: float, angular_gain: float, limits: UnicycleLimits, deadband: float) -> None:
+        self.linear_gain, self.angular_gain, self.limits, self.deadband = linear_gain, angular_gain, limits, deadband
+
+    def __call__(self, u: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
+        if u.shape[1] < 2 or u.shape[0] != yaw.shape[0]:
+            raise ValueError(f"expected u of shape (N, 2 or 3) and yaw of shape (N,), got {u.shape} and {yaw.shape}")
+        c, s = np.cos(yaw), np.sin(yaw)
+        forward = c * u[:, 0] + s * u[:, 1]
+        lateral = -s * u[:, 0] + c * u[:, 1]
+        v = self.linear_gain * forward
+        w = self.angular_gain * np.arctan2(lateral, forward) / (np.pi / 2)
+        commands = clamp_unicycle(np.column_stack([v, w]), self.limits)
+        commands[np.hypot(u[:, 0], u[:, 1]) <= self.deadband] = 0.0
+        return commands
+
+    def one(self, ux: float, uy: float, yaw: float) -> tuple[float, float]:
+        """(v, w) for one robot's velocity (ux, uy) at heading ``yaw``."""
+        if math.hypot(ux, uy) <= self.deadband:
+            return 0.0, 0.0
+        c, s = math.cos(yaw), math.sin(yaw)
+        forward, lateral = c * ux + s * uy, -s * ux + c * uy
+        v = self.linear_gain * forward
+        w = self.angular_gain * math.atan2(lateral, forward) / (math.pi / 2)
+        v_max, w_max = self.limits.max_linear, self.limits.max_angular
+        return min(max(v, -v_max), v_max), min(max(w, -w_max), w_max)
 
 
 def create_si_to_uni_map(
@@ -70,22 +102,7 @@ def create_si_to_uni_map(
             raise ParameterError(f"{name} must be a positive number, got {value}")
     if not (np.isfinite(deadband) and deadband >= 0):
         raise ParameterError(f"deadband must be 0 (none) or a positive speed in m/s, got {deadband}")
-
-    def si_to_uni(u: np.ndarray, yaw: np.ndarray) -> np.ndarray:
-        u = np.atleast_2d(np.asarray(u, dtype=float))
-        yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
-        if u.shape[1] < 2 or u.shape[0] != yaw.shape[0]:
-            raise ValueError(f"expected u of shape (N, 2 or 3) and yaw of shape (N,), got {u.shape} and {yaw.shape}")
-        c, s = np.cos(yaw), np.sin(yaw)
-        forward = c * u[:, 0] + s * u[:, 1]
-        lateral = -s * u[:, 0] + c * u[:, 1]
-        v = linear_gain * forward
-        w = angular_gain * np.arctan2(lateral, forward) / (np.pi / 2)
-        commands = clamp_unicycle(np.column_stack([v, w]), limits)
-        commands[np.hypot(u[:, 0], u[:, 1]) <= deadband] = 0.0
-        return commands
-
-    return si_to_uni
+    return SiToUniMap(linear_gain, angular_gain, limits, deadband)
 
 
 def clamp_unicycle(commands: np.ndarray, limits: UnicycleLimits = BURGER) -> np.ndarray:
@@ -116,4 +133,4 @@ def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
 
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     """Heading (rad) of a quaternion (x, y, z, w), for a robot moving in the plane."""
-    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

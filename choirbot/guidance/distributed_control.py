@@ -24,6 +24,7 @@ from choirbot.core.graphs import active_in_neighbors
 from choirbot.core.metrics import Convergence
 from choirbot.errors import ParameterError
 from choirbot.guidance.guidance import Guidance
+from choirbot.ros.cdr import vector3_bytes
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
@@ -277,14 +278,14 @@ class DistributedControlGuidance(Guidance):
         u = np.asarray(u, dtype=float)
         if u.shape == (2,):  # a planar law
             u = np.append(u, 0.0)
-        if u.shape != (3,) or not np.all(np.isfinite(u)):
+        if u.shape != (3,) or not np.isfinite(u).all():
             self.get_logger().error(
                 f"law returned {u!r}, not 2 or 3 finite numbers; holding", throttle_duration_sec=5.0
             )
             u = self.hold_input()
         publish_counted(  # in lockstep the first command must reach the controller
             self.publisher_,
-            Vector3(x=float(u[0]), y=float(u[1]), z=float(u[2])),
+            vector3_bytes(*u.tolist()),  # serialized (choirbot.ros.cdr): one per step
             self.published,
             first_readers=int(self.lockstep),
             timeout_sec=self.communicator.timeout_sec,

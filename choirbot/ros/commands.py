@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
-from rclpy.time import Time
 
+from choirbot.ros.cdr import twist_bytes
 from choirbot.ros.params import declare
 
 #: The ROS parameter that chooses, named as turtlebot3_node names it.
@@ -24,17 +24,11 @@ def twist_type(stamped: bool) -> type:
     return TwistStamped if stamped else Twist
 
 
-def twist_message(v: float, w: float, stamped: bool, stamp_ns: int | None = None) -> Twist | TwistStamped:
-    """A command of (v m/s, w rad/s); stamped with ``stamp_ns`` (the time of the data
+def twist_message(v: float, w: float, stamped: bool, stamp_ns: int | None = None) -> bytes:
+    """A command of (v m/s, w rad/s), serialized (:mod:`choirbot.ros.cdr`: publishers
+    take it as they take the message); stamped with ``stamp_ns`` (the time of the data
     it was computed from), frame empty as teleop leaves it."""
-    twist = Twist()
-    twist.linear.x, twist.angular.z = float(v), float(w)
-    if not stamped:
-        return twist
-    msg = TwistStamped(twist=twist)
-    if stamp_ns is not None:
-        msg.header.stamp = Time(nanoseconds=stamp_ns).to_msg()
-    return msg
+    return twist_bytes(float(v), float(w), stamped, stamp_ns)
 
 
 def twist_values(msg: Twist | TwistStamped) -> tuple[float, float]:

@@ -28,7 +28,8 @@ class LeanExecutor(SingleThreadedExecutor):
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         self._stack: ExitStack | None = None  # the entities' handles, held while they are in the wait set
-        self._entities: tuple = ()
+        self._entities: tuple = ()  # per kind of entity, {handle pointer: entity}
+        self._handles: tuple = ()  # per kind, the wait set's add method and the handles
         self._wait_set = None
 
     @staticmethod
@@ -42,55 +43,51 @@ class LeanExecutor(SingleThreadedExecutor):
     def spin_once(self, timeout_sec: float | None = None) -> None:
         if self._stack is None:
             self._collect()
-        subs, timers, services, clients, guards = self._entities
         wait_set = self._wait_set
         wait_set.clear_entities()
-        for entity, add in ((subs, wait_set.add_subscription), (timers, wait_set.add_timer),
-                            (services, wait_set.add_service), (clients, wait_set.add_client),
-                            (guards, wait_set.add_guard_condition)):  # fmt: skip
-            for item in entity:
-                add(item.handle)
+        for add, handles in self._handles:
+            for handle in handles:
+                add(handle)
         wait_set.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
         if self._is_shutdown or not self._context.ok():
             raise ExternalShutdownException()
-        ready = set(wait_set.get_ready_entities("guard_condition"))
+        subs, timers, services, clients, guards = self._entities  # by handle pointer
+        ready = wait_set.get_ready_entities("guard_condition")
         if self._guard.handle.pointer in ready:
             self._release()  # entities came or went: collect them again; what is ready stays ready
             return
-        for gc in guards:
-            if gc.handle.pointer in ready and gc.callback is not None:
+        for pointer in ready:
+            gc = guards[pointer]
+            if gc.callback is not None:
                 gc.callback()
-        ready = set(wait_set.get_ready_entities("timer"))
-        for tmr in timers:
-            if tmr.handle.pointer in ready and tmr.handle.is_timer_ready():
+        for pointer in wait_set.get_ready_entities("timer"):
+            tmr = timers[pointer]
+            if tmr.handle.is_timer_ready():
                 tmr.handle.call_timer()
                 tmr.callback()
-        ready = set(wait_set.get_ready_entities("subscription"))
-        for sub in subs:
-            if sub.handle.pointer in ready:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is not None:
-                    if sub._callback_type is Subscription.CallbackType.MessageOnly:
-                        sub.callback(taken[0])
-                    else:
-                        sub.callback(*taken)
-        ready = set(wait_set.get_ready_entities("service"))
-        for srv in services:
-            if srv.handle.pointer in ready:
-                request, header = srv.handle.service_take_request(srv.srv_type.Request)
-                if header is not None:
-                    srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
-        ready = set(wait_set.get_ready_entities("client"))
-        for client in clients:
-            if client.handle.pointer in ready:
-                header, response = client.handle.take_response(client.srv_type.Response)
-                if header is not None:
-                    try:
-                        future = client.get_pending_request(header.request_id.sequence_number)
-                    except KeyError:  # the request was cancelled
-                        continue
-                    future._set_executor(self)
-                    future.set_result(response)
+        for pointer in wait_set.get_ready_entities("subscription"):
+            sub = subs[pointer]
+            taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is not None:
+                if sub._callback_type is Subscription.CallbackType.MessageOnly:
+                    sub.callback(taken[0])
+                else:
+                    sub.callback(*taken)
+        for pointer in wait_set.get_ready_entities("service"):
+            srv = services[pointer]
+            request, header = srv.handle.service_take_request(srv.srv_type.Request)
+            if header is not None:
+                srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
+        for pointer in wait_set.get_ready_entities("client"):
+            client = clients[pointer]
+            header, response = client.handle.take_response(client.srv_type.Response)
+            if header is not None:
+                try:
+                    future = client.get_pending_request(header.request_id.sequence_number)
+                except KeyError:  # the request was cancelled
+                    continue
+                future._set_executor(self)
+                future.set_result(response)
 
     def _collect(self) -> None:
         nodes = self.get_nodes()
@@ -106,10 +103,13 @@ class LeanExecutor(SingleThreadedExecutor):
         for entity in (*subs, *timers, *services, *clients, *guards):
             self._stack.enter_context(entity.handle)
         self._stack.enter_context(self._context.handle)
-        self._entities = (subs, timers, services, clients, guards)
-        self._wait_set = _rclpy.WaitSet(
+        kinds = (subs, timers, services, clients, guards)
+        self._entities = tuple({e.handle.pointer: e for e in kind} for kind in kinds)
+        ws = self._wait_set = _rclpy.WaitSet(
             len(subs), len(guards), len(timers), len(clients), len(services), 0, self._context.handle
         )
+        adds = (ws.add_subscription, ws.add_timer, ws.add_service, ws.add_client, ws.add_guard_condition)
+        self._handles = tuple((add, [e.handle for e in kind]) for add, kind in zip(adds, kinds, strict=True))
 
     def _release(self) -> None:
         if self._stack is not None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import struct
 import time
 from collections import deque
 from collections.abc import Callable
@@ -19,6 +18,7 @@ from rclpy.time import Time
 from choirbot.core.frames import POSE_SOURCES, odometry_in_frame, velocities_between
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
+from choirbot.ros.cdr import read_odometry
 from choirbot.ros.params import declare
 
 
@@ -60,25 +60,6 @@ class Pose:
         return np.array([c * vx - s * vy, s * vx + c * vy, vz])
 
 
-def read_odometry(data: bytes) -> tuple[int, np.ndarray]:
-    """Stamp (ns) and the 13 values of a serialized nav_msgs/Odometry, as :class:`Pose`
-    orders them: position, orientation (x, y, z, w), linear and angular velocity.
-
-    Every robot's odometry is read by several nodes at every step; rclpy's conversion
-    of the whole message (two 36-double covariances) costs about 10x this.
-    """
-    order = "<" if data[1] & 1 else ">"  # CDR encapsulation: little or big endian
-    sec, nanosec, frame_len = struct.unpack_from(order + "iII", data, 4)
-    at = 16 + frame_len  # past header.frame_id (its length counts the NUL)
-    at += -(at - 4) % 4  # CDR aligns to the data's start, after the 4-byte encapsulation
-    (child_len,) = struct.unpack_from(order + "I", data, at)
-    at += 4 + child_len
-    at += -(at - 4) % 8
-    pose = struct.unpack_from(order + "7d", data, at)
-    twist = struct.unpack_from(order + "6d", data, at + 8 * (7 + 36))
-    return sec * 10**9 + nanosec, np.array(pose + twist)
-
-
 #: On timers, wall seconds without a new pose after which an agent holds and its
 #: controller stops the robot: they would otherwise act on where the robot was.
 POSE_TIMEOUT_SEC = 0.5
@@ -87,6 +68,8 @@ _ALIASES = {"pubsub": "odom"}  # ChoiRbot's name for the odometry handler
 MOCAP_TOPIC = "/vrpn_mocap/{name}/pose"
 #: The simulator's ground truth of each robot (nav_msgs/Odometry in the world frame).
 GROUND_TRUTH_TOPIC = "ground_truth"
+#: Where a simulator publishes every robot's state at once (choirbot_interfaces/TeamState).
+TEAM_STATE_TOPIC = "/team/state"
 _RELIABILITY = {"best_effort": ReliabilityPolicy.BEST_EFFORT, "reliable": ReliabilityPolicy.RELIABLE}
 
 

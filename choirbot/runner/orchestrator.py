@@ -48,6 +48,7 @@ from choirbot.core.scenario import (
 )
 from choirbot.core.view import team_view
 from choirbot.errors import ChoirbotError
+from choirbot.ros.pose import TEAM_STATE_TOPIC
 from choirbot.ros.spin import KILL_NODES_SIGNAL
 from choirbot.runner.isolation import claim_domain, isolated_env
 from choirbot.runner.laws import Law, resolve_law
@@ -206,9 +207,9 @@ class Run:
 
     def __init__(self, args: argparse.Namespace, scenario: Scenario, law: Law, folder: Path) -> None:
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
+        from choirbot.ros.executor import LeanExecutor
         from choirbot.runner.monitor import TeamMonitor
 
         self.args, self.scenario, self.law, self.folder = args, scenario, law, folder
@@ -234,7 +235,7 @@ class Run:
             mocap=args.rehearsal,
             context=self.context,
         )
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = LeanExecutor(context=self.context)
         self.executor.add_node(self.monitor)
         self.markers = MarkerPublisher(self.monitor, VIEW_FRAME, latched=args.record is not None)
         self.foxglove: FoxgloveView | None = None  # the live server (--foxglove), from start()
@@ -574,8 +575,10 @@ class Run:
         watched = model.command_topic + WATCHED_SUFFIX
         for i, ns in enumerate(self.scenario.namespaces):
             _, out_neigh = self.scenario.neighbors(i)
+            # the guidance, (the controller,) and in a rehearsal this monitor
+            pose_topic = self.monitor.pose_topic(ns) if self.args.rehearsal else f"/{ns}/odom"
             if (
-                m.count_subscribers(self.monitor.pose_topic(ns)) < 2 + controller  # guidance, (controller,) monitor
+                m.count_subscribers(pose_topic) < 1 + controller + self.args.rehearsal
                 or m.count_publishers(f"/{ns}/{model.input}") < 1
                 # the controller or the robot itself (and this monitor)
                 or m.count_subscribers(f"/{ns}/{model.input}") < 1 + bool(m.records_inputs)
@@ -586,6 +589,8 @@ class Run:
                 or (self.scenario.watchdog_s is not None and not self.linked(f"/{ns}/{watched}"))
             ):
                 return False
+        if not self.args.rehearsal and m.count_publishers(TEAM_STATE_TOPIC) < 1:
+            return False  # what this monitor records
         if self.viewer is not None and not self.heard_by(MARKERS_TOPIC, "viewer"):
             return False  # its window opens first: the run starts in view
         if self.recorder is not None:  # nothing may be published before the recorder listens

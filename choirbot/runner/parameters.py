@@ -18,6 +18,7 @@ from choirbot.core.parameters import law_parameters
 from choirbot.core.robots import NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
+from choirbot.runner.monitor import SAMPLE_RATE_HZ
 
 #: Physics steps per sim second, at least, for wheeled robots (a whole number of them
 #: per clock step); integrators are integrated exactly once per step.
@@ -66,6 +67,8 @@ def node_parameters(
     }
     if deployment:
         simulator.update(rehearsal_simulator(scenario))
+    else:  # the run's monitor samples the team state (a rehearsal is judged by motion capture)
+        simulator["team_state_rate_hz"] = SAMPLE_RATE_HZ if rate % SAMPLE_RATE_HZ == 0 else rate
     if pause_at_sec is not None:
         simulator["pause_at_sec"] = float(pause_at_sec)
     safety = scenario.safety

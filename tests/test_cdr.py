@@ -1,0 +1,82 @@
+"""The hand-packed messages of choirbot.ros.cdr are what rclpy sends (the same length,
+read back by rclpy as the same message: only the padding bytes, which rclpy leaves as
+they were in memory, may differ), and the readers read what rclpy sends."""
+
+from __future__ import annotations
+
+import pytest
+from choirbot_interfaces.msg import NeighborData
+from geometry_msgs.msg import Twist, TwistStamped, Vector3
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+
+from choirbot.core.unicycle import yaw_quaternion
+from choirbot.ros import cdr
+
+
+def same(data: bytes, msg) -> bool:
+    """``data`` is ``msg`` on the wire."""
+    return len(data) == len(serialize_message(msg)) and deserialize_message(data, type(msg)) == msg
+
+
+@pytest.mark.parametrize("stamp_ns", [0, 1, 12_340_000_000, 2**31 * 10**9 - 1])
+def test_clock(stamp_ns):
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = cdr.split_ns(stamp_ns)
+    assert same(cdr.clock_bytes(stamp_ns), msg)
+
+
+def test_vector3_both_ways():
+    msg = Vector3(x=1.5, y=-2.25, z=-0.0)
+    data = cdr.vector3_bytes(1.5, -2.25, -0.0)
+    assert same(data, msg)
+    x, y, z = cdr.read_vector3(data)
+    assert (x, y, z) == (1.5, -2.25, -0.0)
+
+
+@pytest.mark.parametrize("stamped", [False, True])
+def test_twist_both_ways(stamped):
+    twist = Twist()
+    twist.linear.x, twist.angular.z = 0.21, -1.75
+    msg = twist
+    if stamped:
+        msg = TwistStamped(twist=twist)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 3, 450_000_000
+    data = cdr.twist_bytes(0.21, -1.75, stamped, 3_450_000_000)
+    assert same(data, msg)
+    assert cdr.read_twist(data, stamped) == (0.21, -1.75)
+    assert cdr.read_twist(serialize_message(msg), stamped) == (0.21, -1.75)
+
+
+@pytest.mark.parametrize(
+    ("frame", "child"), [("odom", "base_footprint"), ("agent_12/odom", "agent_12/base_footprint"), ("", "a")]
+)
+def test_odometry_both_ways(frame, child):
+    qx, qy, qz, qw = yaw_quaternion(2.5)
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 7, 10_000_000
+    msg.header.frame_id, msg.child_frame_id = frame, child
+    msg.pose.pose.position.x, msg.pose.pose.position.y = -1.25, 3.5
+    o = msg.pose.pose.orientation
+    o.x, o.y, o.z, o.w = qx, qy, qz, qw
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y, msg.twist.twist.angular.z = 0.2, 0.01, -0.5
+    data = cdr.OdometryWriter(frame, child).pack(7_010_000_000, -1.25, 3.5, qz, qw, 0.2, 0.01, -0.5)
+    assert same(data, msg)
+    back = deserialize_message(data, Odometry)
+    assert (back.header.frame_id, back.child_frame_id) == (frame, child)
+    stamp, values = cdr.read_odometry(data)
+    assert stamp == 7_010_000_000
+    assert values.tolist() == [-1.25, 3.5, 0.0, qx, qy, qz, qw, 0.2, 0.01, 0.0, 0.0, 0.0, -0.5]
+
+
+@pytest.mark.parametrize(
+    ("shape", "payload"), [((), [1.0, 2.0, 3.0]), ((6,), [0.5] * 6), ((2, 3), list(range(6))), ((), []), ((1,), [7.0])]
+)
+def test_neighbor_data_both_ways(shape, payload):
+    payload = [float(p) for p in payload]
+    msg = NeighborData(sender=3, recipient=-1, round=2**40 + 5, shape=list(shape), payload=payload)
+    msg.stamp.sec, msg.stamp.nanosec = 12, 340
+    data = cdr.neighbor_data_bytes(3, -1, 2**40 + 5, 12_000_000_340, shape, payload)
+    assert same(data, msg)
+    assert cdr.read_neighbor_data(data) == (3, -1, 2**40 + 5, shape, tuple(payload))
