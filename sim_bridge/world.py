@@ -19,7 +19,7 @@ from choirbot.core.unicycle import (
     BURGER,
     BURGER_FOOTPRINT_RADIUS_M,
     UnicycleLimits,
-    clamp_unicycle,
+    clamp_command,
     wheel_speeds,
     yaw_from_quaternion,
 )
@@ -73,11 +73,11 @@ class World:
         return self._commands[name]
 
     def _clamp(self, name: str, v: float, w: float) -> tuple[float, float]:
-        clamped = clamp_unicycle(np.array([v, w]), self.limits)
-        if clamped[0] != v or clamped[1] != w:
+        clamped = clamp_command(float(v), float(w), self.limits)
+        if clamped != (v, w):
             self.clamped_commands += 1
-        self._commands[name] = (float(clamped[0]), float(clamped[1]))
-        return self._commands[name]
+        self._commands[name] = clamped
+        return clamped
 
     def _check_new(self, name: str) -> None:
         if name in self._commands:

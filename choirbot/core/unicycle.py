@@ -68,8 +68,7 @@ class SiToUniMap:
         forward, lateral = c * ux + s * uy, -s * ux + c * uy
         v = self.linear_gain * forward
         w = self.angular_gain * math.atan2(lateral, forward) / (math.pi / 2)
-        v_max, w_max = self.limits.max_linear, self.limits.max_angular
-        return min(max(v, -v_max), v_max), min(max(w, -w_max), w_max)
+        return clamp_command(v, w, self.limits)
 
 
 def create_si_to_uni_map(
@@ -111,6 +110,12 @@ def clamp_unicycle(commands: np.ndarray, limits: UnicycleLimits = BURGER) -> np.
     np.clip(out[..., 0], -limits.max_linear, limits.max_linear, out=out[..., 0])
     np.clip(out[..., 1], -limits.max_angular, limits.max_angular, out=out[..., 1])
     return out
+
+
+def clamp_command(v: float, w: float, limits: UnicycleLimits = BURGER) -> tuple[float, float]:
+    """:func:`clamp_unicycle` of one (v, w), in plain floats."""
+    v_max, w_max = limits.max_linear, limits.max_angular
+    return min(max(v, -v_max), v_max), min(max(w, -w_max), w_max)
 
 
 def quantize_command(v: float, w: float, step: float) -> tuple[float, float]:

@@ -116,7 +116,7 @@ def subscribe_pose(
     node.rejected_poses = 0
 
     def accept(stamp_ns: int, values: np.ndarray, topic: str) -> None:
-        if not np.all(np.isfinite(values)):
+        if not np.isfinite(values).all():
             node.rejected_poses += 1
             node.get_logger().warning(
                 f"dropped a pose with NaN/inf on {topic} ({node.rejected_poses} so far)", throttle_duration_sec=5.0

@@ -23,6 +23,7 @@ from collections import Counter
 from collections.abc import MutableMapping
 from pathlib import Path
 from typing import Any
+from weakref import WeakKeyDictionary
 
 from rclpy.publisher import Publisher
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -64,13 +65,18 @@ def wait_for_subscribers(publisher: Publisher, count: int, timeout_sec: float) -
     return True
 
 
+_TOPICS: WeakKeyDictionary[Publisher, str] = WeakKeyDictionary()
+
+
 def publish_counted(
     publisher: Publisher, msg: Any, counts: Counter[str], *, first_readers: int = 0, timeout_sec: float = 0.0
 ) -> None:
     """Publish ``msg`` and count it in ``counts`` (what a node logs at shutdown, see
     :func:`choirbot.ros.spin.log_published`). Before the topic's first message, wait (at most
     ``timeout_sec``) until ``first_readers`` subscriptions are matched."""
-    topic = publisher.topic_name
+    topic = _TOPICS.get(publisher)
+    if topic is None:  # rclpy asks the middleware each time: a publisher's topic never changes
+        topic = _TOPICS[publisher] = publisher.topic_name
     if not counts[topic]:
         wait_for_subscribers(publisher, first_readers, timeout_sec)
     publisher.publish(msg)
