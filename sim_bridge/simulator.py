@@ -17,7 +17,8 @@ start each robot's odometry at zero where it was spawned, publish the ground tru
 publish motion capture (:mod:`sim_bridge.mocap`) and the whole team's state on
 ``/team/state`` (choirbot_interfaces/TeamState). Publishes ``/clock``; offers
 ``/spawn_robot`` (choirbot_interfaces/srv/SpawnRobot) and Gazebo's
-``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty). Counts the steps at
+``/pause_physics`` and ``/unpause_physics`` (std_srvs/Empty), and spawns the robots its
+parameters list at start (``spawn_namespaces``, ``spawn_poses``). Counts the steps at
 which robots touch (pybullet's contacts) and logs them at shutdown.
 
 The sim clock it publishes is what every other node runs on. Free-running (the
@@ -45,6 +46,7 @@ from geometry_msgs.msg import Pose, TransformStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
 from rclpy.time import Time
 from rclpy.validate_namespace import validate_namespace
@@ -216,6 +218,7 @@ class Simulator(LeanNode):
             self.create_timer(min(self._wall_per_tick or 0.05, 0.05), self._lockstep_timer, clock=steady)
         else:
             self.create_timer(self._wall_per_tick, self._tick, clock=steady)
+        self._spawn_from_parameters()
         self._publish_clock()
         pace = "no cap" if rtf == 0 else f"{rtf:g}"
         self.get_logger().info(
@@ -283,8 +286,10 @@ class Simulator(LeanNode):
         self.get_logger().info(f"physics {'paused' if paused else 'running'} at t = {self.sim_time_ns * 1e-9:.3f} s")
         return response
 
-    def _spawn(self, request: SpawnRobot.Request, response: SpawnRobot.Response) -> SpawnRobot.Response:
-        response.success, response.message = False, self._spawn_problem(request)
+    def _spawn(
+        self, request: SpawnRobot.Request, response: SpawnRobot.Response, check_overlap: bool = True
+    ) -> SpawnRobot.Response:
+        response.success, response.message = False, self._spawn_problem(request, check_overlap)
         if response.message:
             self.get_logger().error(f"spawn refused: {response.message}")
             return response
@@ -319,7 +324,41 @@ class Simulator(LeanNode):
         self.get_logger().info(response.message)
         return response
 
-    def _spawn_problem(self, request: SpawnRobot.Request) -> str:
+    def _spawn_from_parameters(self) -> None:
+        """The robots of ``spawn_namespaces`` at ``spawn_poses`` (x, y, yaw of each, in
+        a row), created with the world as a Gazebo world file's models are: a team of a
+        thousand costs no thousand service calls.
+
+        :raises ParameterError: for poses that do not match the names, or a robot that
+            cannot be spawned (the reason named, as ``/spawn_robot`` answers it).
+        """
+        if "spawn_namespaces" not in self._parameter_overrides:
+            return
+        fqn = self.get_fully_qualified_name()
+        names = declare(self, "spawn_namespaces", Parameter.Type.STRING_ARRAY, "robots to spawn at start")
+        poses = declare(self, "spawn_poses", Parameter.Type.DOUBLE_ARRAY, "x, y, yaw of each robot to spawn")
+        if len(poses) != 3 * len(names):
+            raise ParameterError(
+                f"{fqn}: parameter 'spawn_poses' must hold 3 numbers (x, y, yaw) per robot of "
+                f"'spawn_namespaces' ({len(names)} robots: {3 * len(names)} numbers), got {len(poses)}"
+            )
+        xy = np.reshape(poses, (-1, 3))[:, :2]
+        for k, (x, y, yaw) in enumerate(np.reshape(poses, (-1, 3)).tolist()):
+            request = SpawnRobot.Request(robot_namespace=names[k], x=x, y=y, yaw=yaw)
+            # Overlaps checked here at once (against each other robot's spawn pose), not robot by robot.
+            gaps = np.hypot(*(xy[:k] - xy[k]).T) if k else np.array([np.inf])
+            close = int(np.argmin(gaps))
+            if gaps[close] < 2 * self.model.footprint_radius:
+                raise ParameterError(
+                    f"{fqn}: cannot spawn {names[k]!r} at ({x:.3f}, {y:.3f}): it would overlap {names[close]!r} "
+                    f"({gaps[close]:.3f} m apart, less than two footprint radii = "
+                    f"{2 * self.model.footprint_radius:g} m)"
+                )
+            response = self._spawn(request, SpawnRobot.Response(), check_overlap=False)
+            if not response.success:
+                raise ParameterError(f"{fqn}: cannot spawn {names[k]!r}: {response.message}")
+
+    def _spawn_problem(self, request: SpawnRobot.Request, check_overlap: bool = True) -> str:
         name = request.robot_namespace.strip("/")
         if not all(math.isfinite(v) for v in (request.x, request.y, request.yaw)):
             return f"pose of {name!r} must be finite, got ({request.x}, {request.y}, {request.yaw})"
@@ -329,7 +368,7 @@ class Simulator(LeanNode):
             return f"robot_namespace {request.robot_namespace!r} is not a valid ROS namespace: {exc}"
         if name in self._odom_pubs:
             return f"a robot with namespace {name!r} already exists"
-        for other in self.world.names:
+        for other in self.world.names if check_overlap else ():
             s = self.world.state(other)
             gap = math.hypot(s.x - request.x, s.y - request.y)
             if gap < 2 * self.model.footprint_radius:

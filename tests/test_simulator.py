@@ -14,6 +14,7 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Empty
 
 from choirbot.core.unicycle import yaw_from_quaternion
+from choirbot.errors import ParameterError
 from sim_bridge.simulator import Simulator
 
 
@@ -107,6 +108,30 @@ def test_spawn_refuses_duplicates_and_overlaps(world, executor):
     assert not dup.success and "already exists" in dup.message
     near = call(executor, client, SpawnRobot, "/spawn_robot", SpawnRobot.Request(robot_namespace="b", x=0.1, y=0.0))
     assert not near.success and "overlap 'a'" in near.message
+
+
+def test_robots_spawned_with_the_world_from_parameters(context, executor):
+    """``spawn_namespaces``/``spawn_poses``: the robots exist (their odometry, at their
+    poses) once the node is built, and bad lists are named."""
+    team = [
+        Parameter("spawn_namespaces", value=["a", "b"]),
+        Parameter("spawn_poses", value=[0.0, 0.0, 0.0, 2.0, 1.0, 1.5]),
+    ]
+    sim = Simulator(context=context, parameter_overrides=team)
+    assert sorted(sim.world.names) == ["a", "b"]
+    b = sim.world.state("b")
+    assert (b.x, b.y, b.yaw) == pytest.approx((2.0, 1.0, 1.5), abs=1e-3)
+    assert sim.count_publishers("/b/odom") == 1
+    sim.destroy_node()
+    cases = [
+        ([0.0, 0.0, 0.0, 2.0], "'spawn_poses' must hold 3 numbers .* per robot .* \\(2 robots: 6 numbers\\), got 4"),
+        ([0.0, 0.0, 0.0, 0.1, 0.0, 0.0], "cannot spawn 'b' at \\(0.100, 0.000\\): it would overlap 'a'"),
+        ([0.0, 0.0, 0.0, 1.0, math.nan, 0.0], "cannot spawn 'b': pose of 'b' must be finite"),
+    ]
+    for poses, message in cases:
+        bad = [Parameter("spawn_namespaces", value=["a", "b"]), Parameter("spawn_poses", value=poses)]
+        with pytest.raises(ParameterError, match=message):
+            Simulator(context=context, parameter_overrides=bad)
 
 
 def test_watchdog_stops_a_robot_whose_commands_stop(world, executor):

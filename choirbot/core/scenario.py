@@ -338,6 +338,10 @@ def plain_yaml(doc: Any) -> str:
     return yaml.dump(doc, Dumper=_PlainDumper, sort_keys=False, default_flow_style=None)
 
 
+#: libyaml's loader where PyYAML has it: a scenario of 1,000 robots takes seconds in pure Python.
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def load_scenario(path: str | Path, *, side: float | None = None, seed: int | None = None) -> Scenario:
     """Read a scenario file; ``side`` and ``seed`` override a hexagon target's side and
     the start perturbation's seed (the seed launch file's ``L`` and ``seed``).
@@ -346,7 +350,7 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
     """
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yaml.load(path.read_text(), Loader=_LOADER)
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:

@@ -399,8 +399,6 @@ class Run:
 
     def start(self) -> float:
         """Bring the whole system up; return the wall time it took."""
-        from choirbot_interfaces.srv import SpawnRobot
-
         t0 = time.monotonic()
         timeout = t0 + self.args.startup_timeout  # one deadline for the whole start-up
         if self.args.foxglove is not None:
@@ -413,22 +411,6 @@ class Run:
         if self.args.record:
             argv = [sys.executable, "-m", "choirbot.cli", "bag", "record", "-o", str(self.args.record), *self.recorded]
             self.recorder = self.procs.start("recorder", argv)
-        spawn = self.monitor.create_client(SpawnRobot, "/spawn_robot")
-        self.spin_until(spawn.service_is_ready, timeout, "the simulator's /spawn_robot service")
-        # One service call per robot, as choirbot_turtlebot_spawner makes (a process each
-        # would cost a second of CPU per robot); a few at a time, as the client's request
-        # writer keeps only its last 10 (the services' default QoS).
-        futures: list = []
-        for ns, p, yaw in zip(
-            self.scenario.namespaces, self.scenario.initial_positions, self.scenario.initial_yaws, strict=True
-        ):
-            self.spin_until(lambda: sum(not f.done() for f in futures) < 5, timeout, "the robots to spawn")
-            request = SpawnRobot.Request(robot_namespace=ns, x=float(p[0]), y=float(p[1]), yaw=float(yaw))
-            futures.append(spawn.call_async(request))
-        self.spin_until(lambda: all(f.done() for f in futures), timeout, "the robots to spawn")
-        refused = [f.result().message for f in futures if not f.result().success]
-        if refused:
-            raise RunError("the simulator refused to spawn: " + "; ".join(refused))
         self.check()
         self.start_agents()
         self.spin_until(self.graph_complete, timeout, "every agent's nodes and topics")
@@ -578,7 +560,8 @@ class Run:
             # the guidance, (the controller,) and in a rehearsal this monitor
             pose_topic = self.monitor.pose_topic(ns) if self.args.rehearsal else f"/{ns}/odom"
             if (
-                m.count_subscribers(pose_topic) < 1 + controller + self.args.rehearsal
+                m.count_publishers(f"/{ns}/odom") < 1  # the robot, spawned with the world
+                or m.count_subscribers(pose_topic) < 1 + controller + self.args.rehearsal
                 or m.count_publishers(f"/{ns}/{model.input}") < 1
                 # the controller or the robot itself (and this monitor)
                 or m.count_subscribers(f"/{ns}/{model.input}") < 1 + bool(m.records_inputs)

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 
+import numpy as np
+
 from choirbot.communicator import TOPIC_PATTERN
 from choirbot.core.parameters import law_parameters
 from choirbot.core.robots import NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
@@ -64,6 +66,9 @@ def node_parameters(
         "physics_rate_hz": physics,
         "robot": scenario.robot,
         "mode": scenario.simulator_mode,
+        # the team, spawned with the world
+        "spawn_namespaces": list(scenario.namespaces),
+        "spawn_poses": np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws]).ravel().tolist(),
     }
     if deployment:
         simulator.update(rehearsal_simulator(scenario))
