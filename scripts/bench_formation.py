@@ -33,6 +33,7 @@ import numpy as np
 from choirbot.core.integrators import simulate_formation
 from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.core.unicycle import create_si_to_uni_map
+from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.ros.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,15 +54,16 @@ def heartbeat_profile(period_s: float, folder: Path) -> Path:
     return path
 
 
-def run_team(n: int, folder: Path, layout: str, profile: Path | None = None) -> dict:
-    """One orchestrated run (with ``profile`` as its Fast DDS profile, if given); its
-    metrics (``metrics.json``) and its exit code."""
+def run_team(n: int, folder: Path, layout: str, env: dict[str, str]) -> dict:
+    """One orchestrated run (``env`` added to its environment); its metrics
+    (``metrics.json``) and its exit code."""
     team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
     argv = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(folder), "--layout", layout]
     argv += team
     started = time.monotonic()
-    env = dict(os.environ, **({PROFILES_VARIABLE: str(profile)} if profile else {}))
-    proc = subprocess.run([*argv, "--startup-timeout", "300"], capture_output=True, text=True, env=env)
+    proc = subprocess.run(
+        [*argv, "--startup-timeout", "300"], capture_output=True, text=True, env={**os.environ, **env}
+    )
     metrics = json.loads((folder / "metrics.json").read_text())
     metrics["exit_code"], metrics["orchestrator_wall_s"] = proc.returncode, time.monotonic() - started
     if proc.returncode != 0:
@@ -84,10 +86,14 @@ def numpy_limit(scenario: Scenario, sim_time_s: float) -> tuple[float, np.ndarra
     return time.perf_counter() - started, out[-1, :, :2]
 
 
-def measure(n: int, folder: Path, layout: str = "single", heartbeat_s: float | None = None) -> dict:
+def measure(
+    n: int, folder: Path, layout: str = "single", heartbeat_s: float | None = None, services: bool = True
+) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
-    profile = None if heartbeat_s is None else heartbeat_profile(heartbeat_s, folder)
-    m = run_team(n, folder, layout, profile)
+    env = {PARAMETER_SERVICES_VARIABLE: "1" if services else "0"}
+    if heartbeat_s is not None:
+        env[PROFILES_VARIABLE] = str(heartbeat_profile(heartbeat_s, folder))
+    m = run_team(n, folder, layout, env)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
     limit_s, limit_final = numpy_limit(scenario, perf["sim_time_s"])
@@ -96,6 +102,7 @@ def measure(n: int, folder: Path, layout: str = "single", heartbeat_s: float | N
         "N": n,
         "layout": layout,
         "heartbeat_s": heartbeat_s,
+        "parameter_services": services,
         "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
@@ -118,6 +125,7 @@ COLUMNS = (
     ("layout", "layout", "{}"),
     ("procs", "processes", "{}"),
     ("heartbeat s", "heartbeat_s", "{:g}"),
+    ("params", "parameter_services", "{}"),
     ("mode", "simulator_mode", "{}"),
     ("conv", "converged", "{}"),
     ("sim s", "sim_time_s", "{:.1f}"),
@@ -179,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--heartbeats", type=float, nargs="+", metavar="S", help="writer heartbeat periods to compare (s)"
     )
+    parser.add_argument(
+        "--parameter-services", action="store_true", help="every configuration with and without parameter services"
+    )
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
     args = parser.parse_args(argv)
@@ -191,12 +202,14 @@ def main(argv: list[str] | None = None) -> int:
     for k in range(args.repeat):
         for n, layout in configs:
             for heartbeat in args.heartbeats or [None]:
-                tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
-                print(f"N = {n}, {tag} ...", flush=True)
-                rows.append(measure(n, out / f"N{n}-{tag}-{k}", layout, heartbeat))
+                for services in (True, False) if args.parameter_services else (True,):
+                    tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
+                    tag += "" if services else "-no-parameter-services"
+                    print(f"N = {n}, {tag} ...", flush=True)
+                    rows.append(measure(n, out / f"N{n}-{tag}-{k}", layout, heartbeat, services))
     print(table(rows))
     (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
-    scaling = not (args.layouts or args.heartbeats)  # the plot is of team sizes alone
+    scaling = not (args.layouts or args.heartbeats or args.parameter_services)  # the plot is of team sizes alone
     if scaling:
         plot(rows, out / "scaling.png")
     print(f"results: {out}/bench.json" + (f", {out}/scaling.png" if scaling else ""))

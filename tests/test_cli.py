@@ -106,6 +106,23 @@ def test_topic_bw_reports_bytes(live_run):
     assert "Message size mean: 52.00 B" in out  # a CDR-serialised Twist
 
 
+def test_param_list_and_get_reach_the_running_nodes(live_run):
+    """The toolbox's nodes answer ``ros2 param`` (here ``choirbot param``, the same
+    services): every declared parameter is listed, and values read back as run."""
+    names = cli(live_run, "param", "list", "/agent_0/guidance").split()
+    assert {"agent_id", "gain", "in_neigh", "lockstep", "update_frequency", "use_sim_time"} <= set(names)
+    assert names == sorted(names)
+    assert cli(live_run, "param", "get", "/agent_0/guidance", "agent_id") == "Integer value is: 0\n"
+    assert cli(live_run, "param", "get", "/agent_3/guidance", "in_neigh") == "Integer values are: [0, 2, 4]\n"
+    assert cli(live_run, "param", "get", "/agent_1/controller", "max_linear_speed") == "Double value is: 0.22\n"
+    assert cli(live_run, "param", "get", "/simulator", "robot") == "String value is: turtlebot3_burger\n"
+    result = subprocess.run(
+        [sys.executable, "-m", "choirbot.cli", "--run", str(live_run), "param", "list", "/agent_9/guidance"],
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert result.returncode == 1 and "node /agent_9/guidance has no parameter services" in result.stderr
+
+
 def test_unknown_run_folder_is_a_clear_error(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "choirbot.cli", "--run", str(tmp_path), "topic", "list"], capture_output=True, text=True

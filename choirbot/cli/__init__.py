@@ -8,8 +8,9 @@
     choirbot plot RUN RUN ... --out F.png   runs side by side (trajectories, distances)
     choirbot bag record -o FILE.mcap [-a | TOPIC ...]      choirbot bag info FILE.mcap
     choirbot view [--robot MODEL]       pybullet's window on a live run (its /team/markers)
+    choirbot param list NODE            choirbot param get NODE NAME
 
-Verbs, flags and output follow ``ros2 topic`` / ``ros2 node``. ``--run DIR`` joins the
+Verbs, flags and output follow ``ros2 topic`` / ``ros2 node`` / ``ros2 param``. ``--run DIR`` joins the
 DDS domain of a run (the runner writes ``DIR/ros_env.json``), or
 ``--domain-id`` a given domain; otherwise ``ROS_DOMAIN_ID`` applies as usual.
 """
@@ -73,6 +74,11 @@ def parser() -> argparse.ArgumentParser:
     groups.add_parser("node", help="nodes").add_subparsers(dest="verb", required=True).add_parser(
         "list", help="list nodes"
     )
+    param = groups.add_parser("param", help="a node's parameters").add_subparsers(dest="verb", required=True)
+    param.add_parser("list", help="list a node's parameters").add_argument("node_name")
+    get = param.add_parser("get", help="a parameter's value")
+    get.add_argument("node_name")
+    get.add_argument("parameter_name")
     return p
 
 
@@ -329,6 +335,45 @@ def node_list(node, args: argparse.Namespace) -> int:
     return 0
 
 
+def _parameter_call(node, args: argparse.Namespace, call: Callable):
+    """``call(client)``'s future's result, from ``args.node_name``'s parameter services."""
+    import rclpy
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(node, args.node_name)
+    if not client.wait_for_services(timeout_sec=max(args.spin_time, 5.0)):
+        raise ChoirbotError(f"node {args.node_name} has no parameter services (no such node, or started without)")
+    future = call(client)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
+    if not future.done():
+        raise ChoirbotError(f"node {args.node_name} did not answer within 10 s")
+    return future.result()
+
+
+def param_list(node, args: argparse.Namespace) -> int:
+    """As ``ros2 param list NODE``."""
+    for name in sorted(_parameter_call(node, args, lambda c: c.list_parameters()).result.names):
+        print(f"  {name}")
+    return 0
+
+
+def param_get(node, args: argparse.Namespace) -> int:
+    """As ``ros2 param get NODE NAME``."""
+    from rclpy.parameter import Parameter, parameter_value_to_python
+
+    (value,) = _parameter_call(node, args, lambda c: c.get_parameters([args.parameter_name])).values
+    kind = Parameter.Type(value.type)
+    if kind is Parameter.Type.NOT_SET:
+        print(f"Parameter not set: {args.parameter_name}")
+        return 1
+    python = parameter_value_to_python(value)
+    if kind.name.endswith("_ARRAY"):
+        print(f"{kind.name[:-6].capitalize()} values are: {list(python)}")
+    else:
+        print(f"{kind.name.capitalize()} value is: {python}")
+    return 0
+
+
 VERBS = {
     ("topic", "list"): topic_list,
     ("topic", "info"): topic_info,
@@ -336,4 +381,6 @@ VERBS = {
     ("topic", "hz"): topic_rate,
     ("topic", "bw"): topic_rate,
     ("node", "list"): node_list,
+    ("param", "list"): param_list,
+    ("param", "get"): param_get,
 }

@@ -4,19 +4,26 @@ rclpy gives every publisher and subscription two QoS-event handlers (incompatibl
 incompatible type) that join the executor's wait set, which rclpy rebuilds on every
 wake-up: in a lockstep run that rebuilding, not the control law, was what limited the
 speed (``scripts/bench_formation.py``). The toolbox's nodes create theirs without
-them; ``choirbot topic info -v`` still shows every endpoint's QoS profile. They also
-start no parameter services (six per node, and the type-description service): their
-parameters are read once at start, and each run writes them to ``params.yaml``, so
-``ros2 param`` does not reach these nodes.
+them; ``choirbot topic info -v`` still shows every endpoint's QoS profile. They start
+rclpy's parameter services, so ``ros2 param`` (and ``choirbot param``) list and read
+their parameters: measured under the lean executor they cost the flagship 3-6 % of its
+speed (``scripts/bench_formation.py --parameter-services``). With
+``CHOIRBOT_PARAMETER_SERVICES=0`` in the environment they start none, for large teams:
+each node's six services are twelve more DDS endpoints to create and discover. The
+type-description service (Jazzy's, for tools that fetch message definitions) is off.
 """
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+#: Set to 0, the toolbox's nodes start without parameter services (see the module docstring).
+PARAMETER_SERVICES_VARIABLE = "CHOIRBOT_PARAMETER_SERVICES"
 
 
 class LeanNode(Node):
@@ -24,7 +31,7 @@ class LeanNode(Node):
     /parameter_events and /clock included) have no default event handlers unless asked."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        kwargs.setdefault("start_parameter_services", False)
+        kwargs.setdefault("start_parameter_services", os.environ.get(PARAMETER_SERVICES_VARIABLE, "1") != "0")
         overrides = list(kwargs.get("parameter_overrides") or [])
         overrides.append(Parameter("start_type_description_service", value=False))
         kwargs["parameter_overrides"] = overrides
