@@ -54,21 +54,59 @@ def heartbeat_profile(period_s: float, folder: Path) -> Path:
     return path
 
 
-def run_team(n: int, folder: Path, layout: str, env: dict[str, str]) -> dict:
-    """One orchestrated run (``env`` added to its environment); its metrics
-    (``metrics.json``) and its exit code."""
+def run_team(n: int, folder: Path, layout: str, env: dict[str, str], observer: bool = False) -> dict:
+    """One orchestrated run as a user starts it (``python3 run.py formation``; ``env``
+    added to its environment), with ``observer``: a foreign process on its domain
+    subscribed to every robot's odometry and /clock meanwhile; its metrics
+    (``metrics.json``), its exit code and its wall time from the command to the prompt."""
     team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
-    argv = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(folder), "--layout", layout]
-    argv += team
+    argv = [sys.executable, str(ROOT / "run.py"), "formation", "--out", str(folder), "--layout", layout, *team]
     started = time.monotonic()
-    proc = subprocess.run(
-        [*argv, "--startup-timeout", "300"], capture_output=True, text=True, env={**os.environ, **env}
-    )
+    run = subprocess.Popen(
+        [*argv, "--startup-timeout", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, **env},
+    )  # fmt: skip
+    watcher = start_observer(folder, n, run) if observer else None
+    stdout, stderr = run.communicate()
+    total = time.monotonic() - started
+    if watcher is not None:
+        watcher.terminate()
+        watcher.communicate(timeout=30)
     metrics = json.loads((folder / "metrics.json").read_text())
-    metrics["exit_code"], metrics["orchestrator_wall_s"] = proc.returncode, time.monotonic() - started
-    if proc.returncode != 0:
-        print(proc.stdout[-2000:], proc.stderr[-2000:], sep="\n", file=sys.stderr)
+    metrics["exit_code"], metrics["command_to_prompt_s"] = run.returncode, total
+    if run.returncode != 0:
+        print(stdout[-2000:], stderr[-2000:], sep="\n", file=sys.stderr)
     return metrics
+
+
+#: A foreign observer, as ``ros2 topic echo`` on each topic would be: rclpy's stock
+#: executor, every message deserialized.
+OBSERVER = """
+import sys, rclpy
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from rclpy.executors import ExternalShutdownException
+rclpy.init()
+node = rclpy.create_node("foreign_observer")
+for i in range(int(sys.argv[1])):
+    node.create_subscription(Odometry, f"/agent_{i}/odom", lambda msg: None, 10)
+node.create_subscription(Clock, "/clock", lambda msg: None, 10)
+try:
+    rclpy.spin(node)
+except (KeyboardInterrupt, ExternalShutdownException):
+    pass
+"""
+
+
+def start_observer(folder: Path, n: int, run: subprocess.Popen) -> subprocess.Popen:
+    """The observer, on the run's domain (from its ``ros_env.json``, once written)."""
+    from choirbot.cli import ROS_ENV_FILE
+
+    env_file = folder / ROS_ENV_FILE
+    while not env_file.exists() and run.poll() is None:
+        time.sleep(0.05)
+    env = {**os.environ, **json.loads(env_file.read_text())} if env_file.exists() else dict(os.environ)
+    return subprocess.Popen([sys.executable, "-c", OBSERVER, str(n)], env=env)
 
 
 def numpy_limit(scenario: Scenario, sim_time_s: float) -> tuple[float, np.ndarray]:
@@ -87,13 +125,18 @@ def numpy_limit(scenario: Scenario, sim_time_s: float) -> tuple[float, np.ndarra
 
 
 def measure(
-    n: int, folder: Path, layout: str = "single", heartbeat_s: float | None = None, services: bool = True
+    n: int,
+    folder: Path,
+    layout: str = "single",
+    heartbeat_s: float | None = None,
+    services: bool = True,
+    observer: bool = False,
 ) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     env = {PARAMETER_SERVICES_VARIABLE: "1" if services else "0"}
     if heartbeat_s is not None:
         env[PROFILES_VARIABLE] = str(heartbeat_profile(heartbeat_s, folder))
-    m = run_team(n, folder, layout, env)
+    m = run_team(n, folder, layout, env, observer)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
     limit_s, limit_final = numpy_limit(scenario, perf["sim_time_s"])
@@ -103,6 +146,7 @@ def measure(
         "layout": layout,
         "heartbeat_s": heartbeat_s,
         "parameter_services": services,
+        "observer": observer,
         "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
@@ -111,6 +155,7 @@ def measure(
         "convergence_time_s": m.get("convergence_time_s"),
         "startup_wall_s": m.get("startup_wall_time_s"),
         "run_wall_s": m["wall_time_s"],
+        "command_to_prompt_s": round(m["command_to_prompt_s"], 2),
         **perf,
         "cpu_cores": round(perf["cpu_s"] / m["wall_time_s"], 2),
         "numpy_limit_wall_s": round(limit_s, 4),
@@ -126,11 +171,13 @@ COLUMNS = (
     ("procs", "processes", "{}"),
     ("heartbeat s", "heartbeat_s", "{:g}"),
     ("params", "parameter_services", "{}"),
+    ("observer", "observer", "{}"),
     ("mode", "simulator_mode", "{}"),
     ("conv", "converged", "{}"),
     ("sim s", "sim_time_s", "{:.1f}"),
     ("wall s", "stepping_wall_time_s", "{:.1f}"),
     ("start-up s", "startup_wall_s", "{:.1f}"),
+    ("prompt s", "command_to_prompt_s", "{:.1f}"),
     ("RTF", "real_time_factor", "{:.2f}"),
     ("guidance Hz", "guidance_rate_hz", "{:.1f}"),
     ("msgs/s", "messages_per_wall_s", "{:.0f}"),
@@ -190,6 +237,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--parameter-services", action="store_true", help="every configuration with and without parameter services"
     )
+    parser.add_argument(
+        "--observer", action="store_true", help="every configuration also with a foreign odometry subscriber"
+    )
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
     args = parser.parse_args(argv)
@@ -203,13 +253,16 @@ def main(argv: list[str] | None = None) -> int:
         for n, layout in configs:
             for heartbeat in args.heartbeats or [None]:
                 for services in (True, False) if args.parameter_services else (True,):
-                    tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
-                    tag += "" if services else "-no-parameter-services"
-                    print(f"N = {n}, {tag} ...", flush=True)
-                    rows.append(measure(n, out / f"N{n}-{tag}-{k}", layout, heartbeat, services))
+                    for observer in (False, True) if args.observer else (False,):
+                        tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
+                        tag += ("" if services else "-no-parameter-services") + ("-observed" if observer else "")
+                        print(f"N = {n}, {tag} ...", flush=True)
+                        rows.append(measure(n, out / f"N{n}-{tag}-{k}", layout, heartbeat, services, observer))
     print(table(rows))
     (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
-    scaling = not (args.layouts or args.heartbeats or args.parameter_services)  # the plot is of team sizes alone
+    scaling = not (
+        args.layouts or args.heartbeats or args.parameter_services or args.observer
+    )  # the plot is of team sizes alone
     if scaling:
         plot(rows, out / "scaling.png")
     print(f"results: {out}/bench.json" + (f", {out}/scaling.png" if scaling else ""))

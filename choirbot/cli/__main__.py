@@ -4,4 +4,5 @@ import sys
 
 from choirbot.cli import main
 
-sys.exit(main())
+if __name__ == "__main__":  # a spawned child (the runner's video, choirbot.runner.report) imports this again
+    sys.exit(main())

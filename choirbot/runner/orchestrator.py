@@ -685,7 +685,7 @@ class Run:
             metrics["safety"] = self.safety_report(metrics["min_pairwise_distance_m"])
             write_trajectories(self.folder, times, states, sc.namespaces)
             try:
-                plot_run(self.folder, RunData(times, states, sc, convergence, args.tol))
+                plot_run(self.folder, RunData(times, states, sc, convergence, args.tol), video_alongside=True)
             except ChoirbotError as exc:  # a video encoder that fails must not cost the run its metrics
                 print(f"warning: {exc}", file=sys.stderr)
                 metrics["plot_error"] = str(exc)
