@@ -35,6 +35,7 @@ from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.core.unicycle import create_si_to_uni_map
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.ros.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
+from choirbot.ros.spin import PROFILE_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUTS = ("single", "per-agent", "per-node")
@@ -131,9 +132,13 @@ def measure(
     heartbeat_s: float | None = None,
     services: bool = True,
     observer: bool = False,
+    profile: bool = False,
 ) -> dict:
     folder.mkdir(parents=True, exist_ok=True)
     env = {PARAMETER_SERVICES_VARIABLE: "1" if services else "0"}
+    if profile:
+        (folder / "profiles").mkdir(exist_ok=True)
+        env[PROFILE_VARIABLE] = str(folder / "profiles" / "process")
     if heartbeat_s is not None:
         env[PROFILES_VARIABLE] = str(heartbeat_profile(heartbeat_s, folder))
     m = run_team(n, folder, layout, env, observer)
@@ -162,7 +167,44 @@ def measure(
         "ratio_to_numpy_limit": round(perf["stepping_wall_time_s"] / limit_s, 1),
         # Kinematic runs integrate exactly what the limit integrates; dynamic ones add wheels.
         "max_deviation_from_limit_m": float(np.abs(final - limit_final).max()),
+        "profile": step_shares(folder / "profiles") if profile else None,
     }
+
+
+#: Where a profiled step's time goes, by what cProfile names (functions' own time,
+#: but for the law: its whole call).
+SHARES = {
+    "physics": lambda file, name: "pybullet." in name,
+    "publish": lambda file, name: (file.endswith("rclpy/publisher.py") and name == "publish")
+    or name.endswith(("_rclpy_pybind11.publish>", "_rclpy_pybind11.publish_raw>")),
+    "take": lambda file, name: "take_message" in name or "take_request" in name,
+    "wait": lambda file, name: name == "<built-in method rclpy._rclpy_pybind11.wait>",
+    "executor": lambda file, name: file.endswith("choirbot/ros/executor.py")
+    or any(k in name for k in ("add_subscription", "add_timer", "add_service", "add_client", "add_guard",
+                                "clear_entities", "get_ready_entities", "is_timer_ready", "call_timer")),
+}  # fmt: skip
+LAW = ("evaluate_velocity", "one")  # the guidance law, the controller's unicycle map
+
+
+def step_shares(folder: Path) -> dict[str, float]:
+    """Shares of the busiest process's profiled spinning (its team of nodes): physics,
+    publish, take, wait (blocked, or rcl's own scan), executor (wait-set building,
+    dispatch), law (the guidance law and the unicycle map), and the rest (the nodes'
+    own Python: pose, communicator, bookkeeping). cProfile slows Python code more than
+    C calls, so the rest and the law are overstated against the C parts."""
+    import pstats
+
+    stats = max((pstats.Stats(str(p)) for p in folder.glob("*.prof")), key=lambda s: s.total_tt)
+    total = stats.total_tt
+    shares = dict.fromkeys([*SHARES, "law"], 0.0)
+    for (file, _, name), (_, _, own, cumulative, _) in stats.stats.items():
+        kind = next((k for k, match in SHARES.items() if match(file, name)), None)
+        if kind is not None:
+            shares[kind] += own
+        elif name in LAW and file.startswith(str(ROOT)):
+            shares["law"] += cumulative
+    shares["rest"] = total - sum(shares.values())
+    return {k: round(v / total, 3) for k, v in shares.items()}
 
 
 COLUMNS = (
@@ -240,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--observer", action="store_true", help="every configuration also with a foreign odometry subscriber"
     )
+    parser.add_argument("--profile", action="store_true", help="profile every run: where a step's time goes")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
     args = parser.parse_args(argv)
@@ -257,8 +300,13 @@ def main(argv: list[str] | None = None) -> int:
                         tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
                         tag += ("" if services else "-no-parameter-services") + ("-observed" if observer else "")
                         print(f"N = {n}, {tag} ...", flush=True)
-                        rows.append(measure(n, out / f"N{n}-{tag}-{k}", layout, heartbeat, services, observer))
+                        folder = out / f"N{n}-{tag}-{k}"
+                        rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile))
     print(table(rows))
+    if args.profile:
+        print("\nwhere a step's time goes (shares of the team process's profiled spinning):")
+        for row in rows:
+            print(f"N = {row['N']:4}: " + ", ".join(f"{k} {v:.0%}" for k, v in row["profile"].items()))
     (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
     scaling = not (
         args.layouts or args.heartbeats or args.parameter_services or args.observer

@@ -35,6 +35,32 @@ def test_subscriptions_timers_services_and_clients_are_served(context, lean):
     node.destroy_node()
 
 
+def test_services_are_served_while_messages_keep_it_busy_and_when_it_is_idle(context, lean):
+    """Services join the wait set only every SERVICE_POLL_SEC: a request is answered
+    both while every wake-up brings a message (a lockstep run) and while spin_once()
+    would otherwise block for ever."""
+    node = LeanNode("lean_busy", context=context)
+    lean.add_node(node)
+    pub = node.create_publisher(Vector3, "busy_topic", 10)
+    received = []
+    node.create_subscription(Vector3, "busy_topic", lambda msg: (received.append(msg), pub.publish(msg)), 10)
+    node.create_service(Trigger, "busy_service", lambda req, res: Trigger.Response(success=True))
+    client = node.create_client(Trigger, "busy_service")
+    spin_until(lean, lambda: pub.get_subscription_count() > 0 and client.service_is_ready(), 10.0, "matching")
+    pub.publish(Vector3())  # each message's callback publishes the next: never idle
+    future = client.call_async(Trigger.Request())
+    spin_until(lean, future.done, 10.0, "the service, while busy")
+    assert future.result().success and len(received) > 1
+    node.destroy_subscription(next(iter(node.subscriptions)))
+    future = client.call_async(Trigger.Request())
+    for _ in range(100):  # no timeout: it returns once the request is in
+        lean.spin_once()
+        if future.done():
+            break
+    assert future.done() and future.result().success
+    node.destroy_node()
+
+
 def test_a_subscription_created_while_spinning_is_served(context, lean):
     node = LeanNode("lean_late", context=context)
     lean.add_node(node)

@@ -5,20 +5,27 @@ In a lockstep run every step is a chain of some fifty callbacks, and rclpy's
 rebuilds the wait set from every node's entities at each wake-up and wraps each
 callback in a Task. This executor rebuilds the wait set only when the executor's guard
 condition says the set of entities changed (rclpy triggers it on every create and
-destroy), and calls callbacks directly. It serves subscriptions, timers, services,
-clients and guard conditions with their default semantics; nodes with waitables (QoS
+destroy), calls callbacks directly, and waits for services only every
+:data:`SERVICE_POLL_SEC`. It serves subscriptions, timers, services (so, within that
+time), clients and guard conditions with their default semantics; nodes with waitables (QoS
 event handlers, actions) need rclpy's executors. ``scripts/bench_formation.py``
 measures what it buys.
 """
 
 from __future__ import annotations
 
+import time
 from contextlib import ExitStack
 
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.subscription import Subscription
+
+#: Services join the wait set at most this often (wall seconds): a request waits at
+#: most this long. Six parameter services per node, in every wake-up's wait set, cost
+#: a lockstep run 4 % of its time; nothing the toolbox serves is that urgent.
+SERVICE_POLL_SEC = 0.05
 
 
 class LeanExecutor(SingleThreadedExecutor):
@@ -30,6 +37,8 @@ class LeanExecutor(SingleThreadedExecutor):
         self._stack: ExitStack | None = None  # the entities' handles, held while they are in the wait set
         self._entities: tuple = ()  # per kind of entity, {handle pointer: entity}
         self._handles: tuple = ()  # per kind, the wait set's add method and the handles
+        self._handles_but_services: tuple = ()
+        self._services_due = 0.0  # when (monotonic) the services are next waited for
         self._wait_set = None
 
     @staticmethod
@@ -45,9 +54,15 @@ class LeanExecutor(SingleThreadedExecutor):
             self._collect()
         wait_set = self._wait_set
         wait_set.clear_entities()
-        for add, handles in self._handles:
+        now = time.monotonic()
+        with_services = now >= self._services_due
+        for add, handles in self._handles if with_services else self._handles_but_services:
             for handle in handles:
                 add(handle)
+        if with_services:
+            self._services_due = now + SERVICE_POLL_SEC
+        elif timeout_sec is None or timeout_sec > SERVICE_POLL_SEC:
+            timeout_sec = SERVICE_POLL_SEC  # back in time for the services
         wait_set.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
         if self._is_shutdown or not self._context.ok():
             raise ExternalShutdownException()
@@ -110,6 +125,8 @@ class LeanExecutor(SingleThreadedExecutor):
         )
         adds = (ws.add_subscription, ws.add_timer, ws.add_service, ws.add_client, ws.add_guard_condition)
         self._handles = tuple((add, [e.handle for e in kind]) for add, kind in zip(adds, kinds, strict=True))
+        self._handles_but_services = tuple(h for h in self._handles if h[0] != ws.add_service)
+        self._services_due = 0.0
 
     def _release(self) -> None:
         if self._stack is not None:

@@ -13,7 +13,8 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 
 import rclpy
 from rclpy.duration import Duration
@@ -151,11 +152,12 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
         executor = LeanExecutor() if all(LeanExecutor.supports(n) for n in nodes) else SingleThreadedExecutor()
         for node in nodes:
             executor.add_node(node)
-        while not stop:
-            executor.spin_once(timeout_sec=0.1)  # a signal is seen within 0.1 s
-            if kill and victims:
-                _destroy(executor, victims, nodes)
-                victims = []
+        with _profiled():
+            while not stop:
+                executor.spin_once(timeout_sec=0.1)  # a signal is seen within 0.1 s
+                if kill and victims:
+                    _destroy(executor, victims, nodes)
+                    victims = []
         for node in nodes:  # a node that commands a robot stops it (real robots keep their last command)
             if hasattr(node, "stop_robot"):
                 node.stop_robot()
@@ -172,6 +174,28 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
         for node in nodes:
             node.destroy_node()
     return 0
+
+
+#: Names a file prefix: each process of the toolbox profiles its spinning (cProfile)
+#: and writes ``<prefix>.<pid>.prof`` when it stops (``scripts/bench_formation.py --profile``).
+PROFILE_VARIABLE = "CHOIRBOT_PROFILE"
+
+
+@contextmanager
+def _profiled() -> Iterator[None]:
+    prefix = os.environ.get(PROFILE_VARIABLE)
+    if not prefix:
+        yield
+        return
+    import cProfile
+
+    profile = cProfile.Profile()
+    profile.enable()
+    try:
+        yield
+    finally:
+        profile.disable()
+        profile.dump_stats(f"{prefix}.{os.getpid()}.prof")
 
 
 def _destroy(executor: SingleThreadedExecutor, victims: list[Node], nodes: list[Node]) -> None:
