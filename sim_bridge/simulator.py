@@ -267,7 +267,7 @@ class Simulator(LeanNode):
 
         return firmware
 
-    def destroy_node(self) -> None:
+    def report(self) -> None:
         self.get_logger().info(
             f"at t = {self.sim_time_ns * 1e-9:.2f} s: {self.world.clamped_commands} commands clamped to the "
             f"robot's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
@@ -276,8 +276,10 @@ class Simulator(LeanNode):
             log_counts(self, LATE_PREFIX, self.late_steps)
         log_counts(self, CONTACTS_PREFIX, {**self.contacts, "pairs": len(self._touched)})
         log_published(self, self.published)
+
+    def destroy_node(self) -> None:
+        super().destroy_node()  # reports first (LeanNode)
         self.world.close()
-        super().destroy_node()
 
     def _set_paused(self, paused: bool, response: Empty.Response) -> Empty.Response:
         self.paused = paused

@@ -60,8 +60,8 @@ def test_flagship_with_safety_on_and_stamped_commands_runs_exactly_as_without(tm
     params = (tmp_path / "out" / "params.yaml").read_text()
     assert params.count("enable_stamped_cmd_vel: true") == 1 + 6 * 2  # simulator, controllers, filters
     assert metrics["safety"]["filter"]["changed"] == 0
-    assert metrics["final_max_edge_error_m"] == pytest.approx(0.04290407740523827, abs=1e-12)
-    assert metrics["convergence_time_s"] == pytest.approx(10.5)
+    assert metrics["final_max_edge_error_m"] == pytest.approx(0.0453845611699788, abs=1e-12)
+    assert metrics["convergence_time_s"] == pytest.approx(10.45)
 
 
 def test_double_integrators_filtered_in_their_own_processes(tmp_path):

@@ -105,5 +105,5 @@ def test_one_robot_at_a_time_is_the_team_map():
     u[:5] *= 0.001  # inside the deadband
     to_uni = create_si_to_uni_map(deadband=0.005)
     rows = np.array([to_uni.one(ux, uy, t) for (ux, uy), t in zip(u, yaw, strict=True)])
-    np.testing.assert_allclose(rows, to_uni(u, yaw), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(rows, to_uni(u, yaw))  # to the last bit
     assert (rows[:5] == 0).all() and (rows[5:] != 0).any(axis=1).all()

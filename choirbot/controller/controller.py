@@ -140,7 +140,6 @@ class UnicycleVelocityController(Controller):
         if not self.lockstep:
             self.send_input(0.0, 0.0)
 
-    def destroy_node(self) -> None:
+    def report(self) -> None:
         if hasattr(self, "published"):
             log_published(self, self.published)
-        super().destroy_node()

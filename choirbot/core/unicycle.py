@@ -61,13 +61,15 @@ class SiToUniMap:
         return commands
 
     def one(self, ux: float, uy: float, yaw: float) -> tuple[float, float]:
-        """(v, w) for one robot's velocity (ux, uy) at heading ``yaw``."""
-        if math.hypot(ux, uy) <= self.deadband:
+        """(v, w) for one robot's velocity (ux, uy) at heading ``yaw``: to the last bit
+        what the team's map gives (numpy's arctan2 and hypot, not math's: the two differ
+        in the last bit for about one argument in twelve)."""
+        if float(np.hypot(ux, uy)) <= self.deadband:
             return 0.0, 0.0
         c, s = math.cos(yaw), math.sin(yaw)
         forward, lateral = c * ux + s * uy, -s * ux + c * uy
         v = self.linear_gain * forward
-        w = self.angular_gain * math.atan2(lateral, forward) / (math.pi / 2)
+        w = self.angular_gain * float(np.arctan2(lateral, forward)) / (np.pi / 2)
         return clamp_command(v, w, self.limits)
 
 
@@ -138,4 +140,4 @@ def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
 
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     """Heading (rad) of a quaternion (x, y, z, w), for a robot moving in the plane."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))

@@ -269,10 +269,9 @@ class DistributedControlGuidance(Guidance):
         lines to print, and entries for ``metrics.json`` (nothing, by default)."""
         return [], {}
 
-    def destroy_node(self) -> None:
+    def report(self) -> None:
         if hasattr(self, "published"):
             log_published(self, self.published + self.communicator.published)
-        super().destroy_node()
 
     def send_input(self, u: np.ndarray) -> None:
         u = np.asarray(u, dtype=float)

@@ -54,6 +54,7 @@ class Guidance(LeanNode):
         timer override it."""
 
     def destroy_node(self) -> None:
+        self.report_once()  # while the communicator's counts are there
         if getattr(self, "communicator", None) is not None:
             self.communicator.destroy()
             self.communicator = None

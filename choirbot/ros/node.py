@@ -36,6 +36,22 @@ class LeanNode(Node):
         overrides.append(Parameter("start_type_description_service", value=False))
         kwargs["parameter_overrides"] = overrides
         super().__init__(*args, **kwargs)
+        self._reported = False
+
+    def report(self) -> None:
+        """Log what the node counted (messages published, and so on), for the runner's
+        results: nothing by default. Called once, as the node stops."""
+
+    def report_once(self) -> None:
+        """:meth:`report`, unless done: as the node is destroyed, or before (a process
+        reports every node before it destroys any: a big team's take seconds)."""
+        if not getattr(self, "_reported", True):
+            self._reported = True
+            self.report()
+
+    def destroy_node(self) -> None:
+        self.report_once()
+        super().destroy_node()
 
     def create_publisher(self, *args: Any, **kwargs: Any):
         kwargs.setdefault("event_callbacks", PublisherEventCallbacks(use_default_callbacks=False))

@@ -26,6 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from choirbot.errors import ChoirbotError
 from choirbot.ros.executor import LeanExecutor
+from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import use_toolbox_dds_profile
 
 NodeFactory = Callable[[], Node]
@@ -171,6 +172,9 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
         rclpy.try_shutdown()
         if executor is not None:
             executor.shutdown(timeout_sec=0)
+        for node in nodes:  # every count in the log before the slow part
+            if isinstance(node, LeanNode):
+                node.report_once()
         for node in nodes:
             node.destroy_node()
     return 0

@@ -236,7 +236,7 @@ class SafetyFilter(LeanNode):
         # In lockstep the simulator waits for this robot's first command: it must arrive.
         publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
 
-    def report(self) -> dict:
+    def summary(self) -> dict:
         """What the filter did: commands filtered, changed, braked, deadlocks, stale
         (timer mode), sensed messages rejected, the sim seconds it was changing the
         commands, and by how much (the filtered point's m/s)."""
@@ -248,8 +248,7 @@ class SafetyFilter(LeanNode):
             "mean_change": round(self.total_change / changed, 4) if changed else 0.0,
         }
 
-    def destroy_node(self) -> None:
+    def report(self) -> None:
         if hasattr(self, "published"):
-            log_counts(self, SAFETY_PREFIX, {self.get_namespace().strip("/"): self.report()})
+            log_counts(self, SAFETY_PREFIX, {self.get_namespace().strip("/"): self.summary()})
             log_published(self, self.published)
-        super().destroy_node()

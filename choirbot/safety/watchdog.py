@@ -89,8 +89,7 @@ class CommandWatchdog(LeanNode):
             msg = Vector3()
         publish_counted(self.publisher_, msg, self.published)
 
-    def destroy_node(self) -> None:
+    def report(self) -> None:
         if hasattr(self, "published"):
             log_counts(self, WATCHDOG_PREFIX, {self.get_namespace().strip("/"): dict(self.counts)})
             log_published(self, self.published)
-        super().destroy_node()
