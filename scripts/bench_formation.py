@@ -1,19 +1,24 @@
 #!/usr/bin/env python3
 """Benchmark formation runs of N = 6, 24, 100 robots against the numpy limit.
 
-For each team it runs the real orchestrator (``run_formation.py``: the seed's hexagon
-for N = 6, a generated grid otherwise, default layout, ``--rtf max``), then, in this
-process right after it, integrates the same law on the same unicycles in plain numpy
-for the same sim time (:func:`choirbot.core.integrators.simulate_formation`). Machines here
-are shared and noisy, so every figure is measured side by side in one invocation, and
-the ratio to the numpy limit is the comparable number.
+For each team it runs the real orchestrator as a user does (``python3 run.py
+formation``: the seed's hexagon for N = 6, a generated grid otherwise, default layout,
+``--rtf max``), then, in this process right after it, integrates the same law on the
+same unicycles in plain numpy for the same sim time
+(:func:`choirbot.core.integrators.simulate_formation`). Machines here are shared and
+noisy, so every figure is measured side by side in one invocation, and the ratio to
+the numpy limit is the comparable number.
 
-Prints a table (wall and sim time, real-time factor, achieved guidance rate, messages
-per second, CPU, ratio to the limit) and writes ``bench.json`` and ``scaling.png``.
-``--layouts`` runs the flagship in each process layout instead, side by side (what the
-default layout was chosen on). ``--heartbeats 0.1 3`` runs every configuration with
-each writer heartbeat period in the toolbox's Fast DDS profile (what 0.25 s was chosen
-on; Fast DDS's own default is 3 s).
+Prints a table (wall and sim time, start-up, command to prompt, real-time factor,
+achieved guidance rate, messages per second, CPU, ratio to the limit) and writes
+``bench.json`` and ``scaling.png``. Options add configurations, each taking turns with
+the others: ``--layouts`` runs the flagship in each process layout (what the default
+layout was chosen on); ``--heartbeats 0.1 3`` each writer heartbeat period in the
+toolbox's Fast DDS profile (what 0.25 s was chosen on); ``--parameter-services``
+with and without the nodes' parameter services; ``--observer`` with and without a
+foreign process subscribed to every robot's odometry. ``--profile`` profiles every
+process (cProfile) and prints where the team process's time goes: physics, publish,
+take, wait, executor, law, the rest.
 """
 
 from __future__ import annotations
@@ -110,19 +115,23 @@ def start_observer(folder: Path, n: int, run: subprocess.Popen) -> subprocess.Po
     return subprocess.Popen([sys.executable, "-c", OBSERVER, str(n)], env=env)
 
 
-def numpy_limit(scenario: Scenario, sim_time_s: float) -> tuple[float, np.ndarray]:
-    """Wall time of the numpy closed loop over ``sim_time_s``, and its final positions."""
+def numpy_limit(scenario: Scenario, sim_time_s: float, repeats: int = 3) -> tuple[float, np.ndarray]:
+    """Wall time of the numpy closed loop over ``sim_time_s`` (the best of ``repeats``:
+    one integration varied twofold from run to run here), and its final positions."""
     poses = np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws])
-    started = time.perf_counter()
-    out = simulate_formation(
-        poses,
-        scenario.parameter("weights"),
-        scenario.guidance.parameters["gain"],
-        create_si_to_uni_map(),
-        duration_sec=sim_time_s,
-        control_period_sec=1.0 / scenario.rate_hz,
-    )
-    return time.perf_counter() - started, out[-1, :, :2]
+    best = np.inf
+    for _ in range(repeats):
+        started = time.perf_counter()
+        out = simulate_formation(
+            poses,
+            scenario.parameter("weights"),
+            scenario.guidance.parameters["gain"],
+            create_si_to_uni_map(),
+            duration_sec=sim_time_s,
+            control_period_sec=1.0 / scenario.rate_hz,
+        )
+        best = min(best, time.perf_counter() - started)
+    return best, out[-1, :, :2]
 
 
 def measure(

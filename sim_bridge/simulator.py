@@ -103,9 +103,9 @@ class Simulator(LeanNode):
     docstring: the robots' nodes must send one command per clock step, so odometry is
     then published every step), ``frame_prefix``, ``publish_tf``, ``odom_from_start``,
     ``publish_ground_truth`` (false), ``team_state_rate_hz`` (0, off: every robot's state
-    in one message on ``/team/state``, for watchers of the whole team), ``command_step``,
-    ``firmware_max_linear``,
-    ``firmware_max_angular`` (0: none), the motion capture's (``mocap_rate_hz``, 0: off;
+    in one message on ``/team/state``, for watchers of the whole team), ``spawn_namespaces``
+    and ``spawn_poses`` (the robots to spawn at start), ``command_step``,
+    ``firmware_max_linear``, ``firmware_max_angular`` (0: none), the motion capture's (``mocap_rate_hz``, 0: off;
     :class:`~sim_bridge.mocap.MocapStandIn`) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
     later than this is counted late and no longer waited for, until its commands come
     back; its last command is kept until the watchdog stops it; a robot's first command

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from choirbot_interfaces.srv import SpawnRobot
 from conftest import spin_until
-from geometry_msgs.msg import Twist
+from geometry_msgs.msg import Twist, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -323,4 +323,35 @@ def test_a_real_turtlebot3_profile_and_motion_capture(context, executor):
     assert 0.8 * captured <= len(poses) <= 0.97 * captured and sim.mocap.dropped > 0
     for node in (sim, client):
         executor.remove_node(node)
+        node.destroy_node()
+
+
+def test_the_team_state_reaches_the_monitor_in_its_order(context, executor):
+    """/team/state: the simulator's whole team in one message at team_state_rate_hz,
+    which the runner's monitor records in its own robot order (here not the spawn
+    order), an integrator's speed as |v|, stamped by sim time."""
+    from choirbot.runner.monitor import TeamMonitor
+
+    team = [("robot", "single_integrator"), ("spawn_namespaces", ["b", "a"]),
+            ("spawn_poses", [3.0, 0.0, 0.0, -1.0, 2.0, 0.0]), ("team_state_rate_hz", 20.0),
+            ("real_time_factor", 5.0), ("paused", True), ("cmd_vel_timeout_sec", 0.0)]  # fmt: skip
+    sim = Simulator(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in team])
+    monitor = TeamMonitor(["a", "b"], holonomic=True, context=context)
+    driver = Node("team_state_driver", context=context)
+    for node in (sim, monitor, driver):
+        executor.add_node(node)
+    pub = driver.create_publisher(Vector3, "/a/velocity", 10)
+    spin_until(executor, lambda: pub.get_subscription_count() > 0 and monitor.count_publishers("/team/state"), 10.0,
+               "matching")  # fmt: skip
+    pub.publish(Vector3(x=0.3, y=-0.4))
+    spin_until(executor, lambda: sim.world.command("a") == (0.3, -0.4), 10.0, "the command")
+    call(executor, driver, Empty, "/unpause_physics", Empty.Request())
+    spin_until(executor, lambda: len(monitor.recording.times) >= 6, 20.0, "six samples")
+    times, states = monitor.recording.arrays()
+    assert np.diff(times) == pytest.approx(0.05)  # one message, hence one sample, per 0.05 s of sim time
+    np.testing.assert_allclose(states[:, 1, :2], [[3.0, 0.0]] * len(times))  # b stands
+    np.testing.assert_allclose(states[:, 0, 3], 0.5)  # a moves at |(0.3, -0.4)|
+    np.testing.assert_allclose(states[:, 0, :2], np.column_stack([-1 + 0.3 * times, 2 - 0.4 * times]), atol=1e-9)
+    assert monitor.latest_stamp_ns == [round(times[-1] * 1e9)] * 2
+    for node in (sim, monitor, driver):
         node.destroy_node()

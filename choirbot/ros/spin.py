@@ -169,12 +169,12 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
     except ExternalShutdownException:
         pass
     finally:
+        for node in nodes:  # every count in the log before the slow part (a big team's take seconds)
+            if isinstance(node, LeanNode):
+                node.report_once()
         rclpy.try_shutdown()
         if executor is not None:
             executor.shutdown(timeout_sec=0)
-        for node in nodes:  # every count in the log before the slow part
-            if isinstance(node, LeanNode):
-                node.report_once()
         for node in nodes:
             node.destroy_node()
     return 0

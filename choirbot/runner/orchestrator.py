@@ -39,6 +39,7 @@ from choirbot.cli import ROS_ENV_FILE
 from choirbot.core.metrics import ConvergenceWatch, at_rest_since, held_since, min_pairwise_distance, summarize
 from choirbot.core.robots import NOMINAL_SUFFIX, WATCHDOG_TIMEOUT_S, WATCHED_SUFFIX
 from choirbot.core.scenario import (
+    LARGE_TEAM,
     SIMULATOR_MODES,
     Scenario,
     default_safety,
@@ -48,6 +49,7 @@ from choirbot.core.scenario import (
 )
 from choirbot.core.view import team_view
 from choirbot.errors import ChoirbotError
+from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.ros.pose import TEAM_STATE_TOPIC
 from choirbot.ros.spin import KILL_NODES_SIGNAL
 from choirbot.runner.isolation import claim_domain, isolated_env
@@ -223,7 +225,7 @@ class Run:
             params["/viewer"] = {"robot": scenario.robot}
         self.params_file = write_params_file(folder / "params.yaml", params)
         self.scenario_file = save_scenario(scenario, folder / "scenario.yaml")
-        self.procs = ProcessGroup(folder / "logs", dict(os.environ))
+        self.procs = ProcessGroup(folder / "logs", self.child_env())
         self.context = rclpy.Context()
         # Signals are this script's to handle (see main): it must stop its children first.
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
@@ -250,6 +252,17 @@ class Run:
         self.unpaused_at = 0.0  # wall (monotonic) time sim time started
         self.stepped = (0.0, 0.0)  # sim time and wall time from the unpause to the end sample
         self._next_poll = 0.0
+
+    def child_env(self) -> dict[str, str]:
+        """The processes' environment: this one's, and for a team of more than
+        ``LARGE_TEAM`` robots, nodes without parameter services (unless the user says
+        otherwise): their endpoints doubled a 100-robot team's start-up (docs/speed.md)."""
+        env = dict(os.environ)
+        if self.scenario.n > LARGE_TEAM and PARAMETER_SERVICES_VARIABLE not in env:
+            env[PARAMETER_SERVICES_VARIABLE] = "0"
+            print(f"{self.scenario.n} robots: the nodes start without parameter services, for a faster start-up "
+                  f"({PARAMETER_SERVICES_VARIABLE}=1 keeps them)")  # fmt: skip
+        return env
 
     def close(self) -> None:
         self.pause_physics()  # robots stand still, and nothing publishes, while the nodes go down
