@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from choirbot.controller.controller import DEADBAND_M_S
 from choirbot.core.integrators import simulate_formation
 from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.core.unicycle import create_si_to_uni_map
@@ -126,7 +127,7 @@ def numpy_limit(scenario: Scenario, sim_time_s: float, repeats: int = 3) -> tupl
             poses,
             scenario.parameter("weights"),
             scenario.guidance.parameters["gain"],
-            create_si_to_uni_map(),
+            create_si_to_uni_map(deadband=DEADBAND_M_S),  # as the controller nodes map
             duration_sec=sim_time_s,
             control_period_sec=1.0 / scenario.rate_hz,
         )
@@ -139,12 +140,14 @@ def measure(
     folder: Path,
     layout: str = "single",
     heartbeat_s: float | None = None,
-    services: bool = True,
+    services: bool | None = None,
     observer: bool = False,
     profile: bool = False,
 ) -> dict:
+    """One configuration's row; ``services`` None: parameter services as the runner
+    decides them (on, but for teams of more than 24 robots)."""
     folder.mkdir(parents=True, exist_ok=True)
-    env = {PARAMETER_SERVICES_VARIABLE: "1" if services else "0"}
+    env = {} if services is None else {PARAMETER_SERVICES_VARIABLE: "1" if services else "0"}
     if profile:
         (folder / "profiles").mkdir(exist_ok=True)
         env[PROFILE_VARIABLE] = str(folder / "profiles" / "process")
@@ -304,10 +307,12 @@ def main(argv: list[str] | None = None) -> int:
     for k in range(args.repeat):
         for n, layout in configs:
             for heartbeat in args.heartbeats or [None]:
-                for services in (True, False) if args.parameter_services else (True,):
+                for services in (True, False) if args.parameter_services else (None,):
                     for observer in (False, True) if args.observer else (False,):
                         tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
-                        tag += ("" if services else "-no-parameter-services") + ("-observed" if observer else "")
+                        tag += ("-no-parameter-services" if services is False else "") + (
+                            "-observed" if observer else ""
+                        )
                         print(f"N = {n}, {tag} ...", flush=True)
                         folder = out / f"N{n}-{tag}-{k}"
                         rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile))
