@@ -6,10 +6,12 @@ wake-up: in a lockstep run that rebuilding, not the control law, was what limite
 speed (``scripts/bench_formation.py``). The toolbox's nodes create theirs without
 them; ``choirbot topic info -v`` still shows every endpoint's QoS profile. They start
 rclpy's parameter services, so ``ros2 param`` (and ``choirbot param``) list and read
-their parameters: measured under the lean executor they cost the flagship 3-6 % of its
-speed (``scripts/bench_formation.py --parameter-services``). With
-``CHOIRBOT_PARAMETER_SERVICES=0`` in the environment they start none, for large teams:
-each node's six services are twelve more DDS endpoints to create and discover. The
+their parameters. In every wake-up's wait set they cost the flagship 3-6 % of its speed;
+the lean executor waits for them every 50 ms, and then they cost nothing measurable
+(``scripts/bench_formation.py --parameter-services``). With
+``CHOIRBOT_PARAMETER_SERVICES=0`` in the environment they start none, as the runner
+does for teams of more than 24 robots: each node's six services are twelve more DDS
+endpoints to create and discover, and they doubled a 100-robot team's start-up. The
 type-description service (Jazzy's, for tools that fetch message definitions) is off.
 """
 
