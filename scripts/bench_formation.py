@@ -206,7 +206,10 @@ def step_shares(folder: Path) -> dict[str, float]:
     C calls, so the rest and the law are overstated against the C parts."""
     import pstats
 
-    stats = max((pstats.Stats(str(p)) for p in folder.glob("*.prof")), key=lambda s: s.total_tt)
+    profiles = sorted(folder.glob("*.prof"))
+    if not profiles:
+        raise SystemExit(f"no profiles in {folder}: did the run's processes stop cleanly?")
+    stats = max((pstats.Stats(str(p)) for p in profiles), key=lambda s: s.total_tt)
     total = stats.total_tt
     shares = dict.fromkeys([*SHARES, "law"], 0.0)
     for (file, _, name), (_, _, own, cumulative, _) in stats.stats.items():

@@ -218,7 +218,11 @@ class Simulator(LeanNode):
             self.create_timer(min(self._wall_per_tick or 0.05, 0.05), self._lockstep_timer, clock=steady)
         else:
             self.create_timer(self._wall_per_tick, self._tick, clock=steady)
-        self._spawn_from_parameters()
+        try:
+            self._spawn_from_parameters()
+        except ParameterError:
+            self.destroy_node()  # the world and the node's entities, made by now
+            raise
         self._publish_clock()
         pace = "no cap" if rtf == 0 else f"{rtf:g}"
         self.get_logger().info(
@@ -344,8 +348,9 @@ class Simulator(LeanNode):
                 f"{fqn}: parameter 'spawn_poses' must hold 3 numbers (x, y, yaw) per robot of "
                 f"'spawn_namespaces' ({len(names)} robots: {3 * len(names)} numbers), got {len(poses)}"
             )
-        xy = np.reshape(poses, (-1, 3))[:, :2]
-        for k, (x, y, yaw) in enumerate(np.reshape(poses, (-1, 3)).tolist()):
+        rows = np.reshape(poses, (-1, 3))
+        xy = rows[:, :2]
+        for k, (x, y, yaw) in enumerate(rows.tolist()):
             request = SpawnRobot.Request(robot_namespace=names[k], x=x, y=y, yaw=yaw)
             # Overlaps checked here at once (against each other robot's spawn pose), not robot by robot.
             gaps = np.hypot(*(xy[:k] - xy[k]).T) if k else np.array([np.inf])

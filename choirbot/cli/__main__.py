@@ -4,5 +4,5 @@ import sys
 
 from choirbot.cli import main
 
-if __name__ == "__main__":  # a spawned child (the runner's video, choirbot.runner.report) imports this again
+if __name__ == "__main__":
     sys.exit(main())

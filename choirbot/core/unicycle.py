@@ -62,11 +62,11 @@ class SiToUniMap:
 
     def one(self, ux: float, uy: float, yaw: float) -> tuple[float, float]:
         """(v, w) for one robot's velocity (ux, uy) at heading ``yaw``: to the last bit
-        what the team's map gives (numpy's arctan2 and hypot, not math's: the two differ
-        in the last bit for about one argument in twelve)."""
+        what the team's map gives (numpy's functions, not math's: their arctan2 differ in
+        the last bit for about one argument in twelve)."""
         if float(np.hypot(ux, uy)) <= self.deadband:
             return 0.0, 0.0
-        c, s = math.cos(yaw), math.sin(yaw)
+        c, s = float(np.cos(yaw)), float(np.sin(yaw))
         forward, lateral = c * ux + s * uy, -s * ux + c * uy
         v = self.linear_gain * forward
         w = self.angular_gain * float(np.arctan2(lateral, forward)) / (np.pi / 2)

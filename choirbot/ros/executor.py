@@ -61,7 +61,7 @@ class LeanExecutor(SingleThreadedExecutor):
                 add(handle)
         if with_services:
             self._services_due = now + SERVICE_POLL_SEC
-        elif timeout_sec is None or timeout_sec > SERVICE_POLL_SEC:
+        elif timeout_sec is None or timeout_sec < 0 or timeout_sec > SERVICE_POLL_SEC:
             timeout_sec = SERVICE_POLL_SEC  # back in time for the services
         wait_set.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
         if self._is_shutdown or not self._context.ok():
@@ -90,8 +90,10 @@ class LeanExecutor(SingleThreadedExecutor):
                     sub.callback(*taken)
         for pointer in wait_set.get_ready_entities("service"):
             srv = services[pointer]
-            request, header = srv.handle.service_take_request(srv.srv_type.Request)
-            if header is not None:
+            while True:  # every request waiting: services are seen every SERVICE_POLL_SEC only
+                request, header = srv.handle.service_take_request(srv.srv_type.Request)
+                if header is None:
+                    break
                 srv.send_response(srv.callback(request, srv.srv_type.Response()), header)
         for pointer in wait_set.get_ready_entities("client"):
             client = clients[pointer]
@@ -101,8 +103,7 @@ class LeanExecutor(SingleThreadedExecutor):
                     future = client.get_pending_request(header.request_id.sequence_number)
                 except KeyError:  # the request was cancelled
                     continue
-                future._set_executor(self)
-                future.set_result(response)
+                future.set_result(response)  # its done callbacks run now: this executor runs no tasks
 
     def _collect(self) -> None:
         nodes = self.get_nodes()

@@ -33,7 +33,7 @@ def declare(
     type_or_default: Any,
     description: str,
     *,
-    read_only: bool = False,
+    read_only: bool = True,
 ) -> Any:
     """Declare one parameter and return its value.
 

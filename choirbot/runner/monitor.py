@@ -148,8 +148,13 @@ class TeamMonitor(LeanNode):
     def _on_team(self, msg: TeamState) -> None:
         if msg.names != self._order[0]:
             where = {name: k for k, name in enumerate(msg.names)}
-            if not all(ns in where for ns in self.namespaces):
-                return  # not every robot is spawned yet
+            missing = [ns for ns in self.namespaces if ns not in where]
+            if missing:
+                self.get_logger().warning(
+                    f"{TEAM_STATE_TOPIC} lists no {missing[:5]}{'...' if len(missing) > 5 else ''}: not recorded",
+                    throttle_duration_sec=5.0,
+                )
+                return
             self._order = (msg.names, [where[ns] for ns in self.namespaces])
         k = self._order[1]
         v, vy = np.asarray(msg.v)[k], np.asarray(msg.vy)[k]

@@ -330,7 +330,7 @@ class Run:
         """Kill the ``--kill-agent`` agent at ``--at``: SIGKILL its processes, or, sharing
         the team's process (``single``), have that process destroy its nodes. Either way
         its topics go silent. The simulator pauses at ``--at`` (``pause_at_sec``) and this
-        waits until every robot's odometry of that step is in: the fault lands on that
+        waits until the team state of that step is in: the fault lands on that
         step however far behind this process runs. Then physics goes on."""
         t = min(self.monitor.latest_stamp_ns) * 1e-9
         if self.args.kill_agent is None or self.killed_at is not None or t < self.args.at - 1e-9:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import signal
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -182,11 +183,22 @@ def plot_run(folder: Path, run: RunData, *, video_alongside: bool = False) -> li
 
     from choirbot.viz.video import write_video
 
-    pool = ProcessPoolExecutor(1, mp_context=get_context("spawn")) if video_alongside else None
+    pool = None
+    if video_alongside:  # Ctrl-C is the runner's to handle, not the drawing process's
+        pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=signal.signal,
+                                   initargs=(signal.SIGINT, signal.SIG_IGN))  # fmt: skip
     video = pool.submit(video_of, folder, run.tol) if pool is not None else None
     try:
         paths = _plot_pngs(folder, run)
-        paths.append(write_video(folder, run) if video is None else video.result())
+        if video is None:
+            paths.append(write_video(folder, run))
+            return paths
+        try:
+            paths.append(video.result())
+        except ChoirbotError:
+            raise
+        except Exception as exc:  # the process died, say: the run keeps its metrics
+            raise ChoirbotError(f"the video's process failed: {type(exc).__name__}: {exc}") from exc
     finally:
         if pool is not None:
             pool.shutdown(cancel_futures=True)
