@@ -357,9 +357,8 @@ class Simulator(LeanNode):
             close = int(np.argmin(gaps))
             if gaps[close] < 2 * self.model.footprint_radius:
                 raise ParameterError(
-                    f"{fqn}: cannot spawn {names[k]!r} at ({x:.3f}, {y:.3f}): it would overlap {names[close]!r} "
-                    f"({gaps[close]:.3f} m apart, less than two footprint radii = "
-                    f"{2 * self.model.footprint_radius:g} m)"
+                    f"{fqn}: cannot spawn {names[k]!r} at ({x:.3f}, {y:.3f}): it "
+                    + self._overlap(names[close], float(gaps[close]))
                 )
             response = self._spawn(request, SpawnRobot.Response(), check_overlap=False)
             if not response.success:
@@ -379,11 +378,13 @@ class Simulator(LeanNode):
             s = self.world.state(other)
             gap = math.hypot(s.x - request.x, s.y - request.y)
             if gap < 2 * self.model.footprint_radius:
-                return (
-                    f"{name!r} at ({request.x:.3f}, {request.y:.3f}) would overlap {other!r} "
-                    f"({gap:.3f} m apart, less than two footprint radii = {2 * self.model.footprint_radius:g} m)"
-                )
+                return f"{name!r} at ({request.x:.3f}, {request.y:.3f}) " + self._overlap(other, gap)
         return ""
+
+    def _overlap(self, other: str, gap: float) -> str:
+        """Why a robot ``gap`` metres from ``other`` cannot be spawned."""
+        radius = self.model.footprint_radius
+        return f"would overlap {other!r} ({gap:.3f} m apart, less than two footprint radii = {2 * radius:g} m)"
 
     def _on_command(self, name: str, a: float, b: float) -> None:
         """A robot's command: (v, w) of a cmd_vel, or the (x, y) of a velocity or acceleration."""
