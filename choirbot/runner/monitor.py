@@ -9,6 +9,7 @@ import numpy as np
 from choirbot_interfaces.msg import TeamState
 from geometry_msgs.msg import PoseStamped, Vector3
 from rclpy.qos import qos_profile_sensor_data
+from rclpy.time import Time
 
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.ros.cdr import read_odometry
@@ -161,7 +162,7 @@ class TeamMonitor(LeanNode):
         speed = np.hypot(v, vy) if self.holonomic else v
         states = np.column_stack([np.asarray(msg.x)[k], np.asarray(msg.y)[k], np.asarray(msg.yaw)[k], speed,
                                   np.asarray(msg.w)[k]])  # fmt: skip
-        stamp_ns = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
         self.latest_stamp_ns = [stamp_ns] * len(self.namespaces)
         if self.recording.add_team(stamp_ns, states):
             self.new_samples += 1
