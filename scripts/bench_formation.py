@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark formation runs of N = 6, 24, 100 robots against the numpy limit.
 
-For each team it runs the real orchestrator as a user does (``python3 run.py
+For each team it runs the real runner as a user does (``python3 run.py
 formation``: the seed's hexagon for N = 6, a generated grid otherwise, default layout,
 ``--rtf max``), then, in this process right after it, integrates the same law on the
 same unicycles in plain numpy for the same sim time
@@ -107,7 +107,7 @@ except (KeyboardInterrupt, ExternalShutdownException):
 
 def start_observer(folder: Path, n: int, run: subprocess.Popen) -> subprocess.Popen:
     """The observer, on the run's domain (from its ``ros_env.json``, once written)."""
-    from choirbot.cli import ROS_ENV_FILE
+    from choirbot.runner.isolation import ROS_ENV_FILE
 
     env_file = folder / ROS_ENV_FILE
     while not env_file.exists() and run.poll() is None:

@@ -60,6 +60,7 @@ from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import OdometryWriter, clock_bytes, read_twist, read_vector3
 from choirbot.ros.commands import declare_stamped, twist_type
+from choirbot.ros.figures import CONTACTS, LATE_STEPS
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
@@ -68,12 +69,6 @@ from choirbot.ros.spin import log_counts, log_published, run_nodes
 
 from .mocap import WORLD_FRAME, MocapStandIn
 from .world import WORLDS, RobotState
-
-#: How the simulator reports, at shutdown, the lockstep steps each robot was late for.
-LATE_PREFIX = "lockstep late steps: "
-#: ... and the robots' contacts: clock steps with any contact, pairs in contact summed
-#: over steps, and distinct pairs that ever touched.
-CONTACTS_PREFIX = "contacts: "
 
 #: Lockstep: wall seconds after which a step's odometry is sent again to robots that
 #: have not answered it.
@@ -277,8 +272,8 @@ class Simulator(LeanNode):
             f"robot's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
         )
         if self.lockstep:
-            log_counts(self, LATE_PREFIX, self.late_steps)
-        log_counts(self, CONTACTS_PREFIX, {**self.contacts, "pairs": len(self._touched)})
+            log_counts(self, LATE_STEPS, self.late_steps)
+        log_counts(self, CONTACTS, {**self.contacts, "pairs": len(self._touched)})
         log_published(self, self.published)
 
     def destroy_node(self) -> None:

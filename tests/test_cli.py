@@ -1,6 +1,5 @@
 """The ros2cli-style ``choirbot`` command, as separate processes against a live run."""
 
-import json
 import os
 import re
 import signal
@@ -12,7 +11,9 @@ import pytest
 from conftest import cpu_hogs
 from geometry_msgs.msg import Twist
 
-from choirbot.cli.introspection import IntrospectionError, bandwidth_stats, message_class, message_to_data, rate_stats
+from choirbot.ros.introspection import IntrospectionError, bandwidth_stats, message_class, message_to_data, rate_stats
+from choirbot.runner import run
+from choirbot.runner.plan import FLAGSHIP
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,6 +69,7 @@ def cli(run: Path, *args: str, spin_time: float = 1.0, timeout: float = 60) -> s
     return result.stdout
 
 
+@pytest.mark.slow
 def test_topic_list_shows_every_agent_topic_with_its_type(live_run):
     listed = set(cli(live_run, "topic", "list", "-t", spin_time=4.0).splitlines())  # a late joiner: 0-3 s
     for i in range(6):
@@ -80,12 +82,14 @@ def test_topic_list_shows_every_agent_topic_with_its_type(live_run):
     assert {"/simulator", "/agent_3/guidance", "/agent_3/controller", "/run_monitor"} <= set(nodes)
 
 
+@pytest.mark.slow
 def test_topic_echo_once_prints_one_message(live_run):
     out = cli(live_run, "topic", "echo", "/agent_2/odom", "--once")
     assert out.count("---") == 1
     assert "frame_id: odom" in out and "child_frame_id: base_footprint" in out
 
 
+@pytest.mark.slow
 def test_topic_info_counts_endpoints(live_run):
     out = cli(live_run, "topic", "info", "/agent_1/cmd_vel", "-v", spin_time=4.0)  # both ends discovered
     assert "Type: geometry_msgs/msg/Twist" in out
@@ -93,6 +97,7 @@ def test_topic_info_counts_endpoints(live_run):
     assert "Node name: controller" in out and "Node name: simulator" in out
 
 
+@pytest.mark.slow
 def test_topic_hz_reports_the_odom_rate(live_run):
     out = cli(live_run, "topic", "hz", "/agent_0/odom", "--use-sim-time", "--max-reports", "3")
     rates = [float(r) for r in re.findall(r"average rate: ([0-9.]+)", out)]
@@ -100,12 +105,14 @@ def test_topic_hz_reports_the_odom_rate(live_run):
     assert rates[-1] == pytest.approx(100.0, rel=0.10)  # lockstep: every step of the 100 Hz clock, in sim time
 
 
+@pytest.mark.slow
 def test_topic_bw_reports_bytes(live_run):
     out = cli(live_run, "topic", "bw", "/agent_0/cmd_vel", "--max-reports", "1")
     assert re.search(r"[0-9.]+ KB/s from \d+ messages", out), out
     assert "Message size mean: 52.00 B" in out  # a CDR-serialised Twist
 
 
+@pytest.mark.slow
 def test_param_list_and_get_reach_the_running_nodes(live_run):
     """The toolbox's nodes answer ``ros2 param`` (here ``choirbot param``, the same
     services): every declared parameter is listed, and values read back as run."""
@@ -131,6 +138,7 @@ def test_unknown_run_folder_is_a_clear_error(tmp_path):
     assert f"{tmp_path}/ros_env.json not found" in result.stderr
 
 
+@pytest.mark.slow
 def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_nothing_is_lost(tmp_path):
     """On a loaded machine the recorder falls behind and its shared-memory queue
     overflows: the run's publishers must repair that, and deliver before they exit."""
@@ -141,11 +149,8 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
 
     out, bag = tmp_path / "run", tmp_path / "flagship.mcap"
     with cpu_hogs():
-        proc = subprocess.run(
-            [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--out", str(out), "--record", str(bag)],
-            capture_output=True, text=True, timeout=300,
-        )  # fmt: skip
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+        result = run(FLAGSHIP, out=out, record=bag, plots=False)
+    assert result.succeeded, result.end_reason
     counts: Counter = Counter()
     frames = set()
     with open(bag, "rb") as f:  # decodes every message with the bag's own schemas
@@ -154,7 +159,7 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
             if channel.topic.endswith("/odom"):
                 frames.add((msg.header.frame_id, msg.child_frame_id))
     assert frames == {("odom", "base_footprint")}
-    recording = json.loads((out / "metrics.json").read_text())["recording"]
+    recording = result.metrics["recording"]
     # /clock; odom, cmd_vel, velocity, communicator per agent; the team's markers and metric
     assert len(recording["topics"]) == 1 + 6 * 4 + 2
     for topic, numbers in recording["topics"].items():

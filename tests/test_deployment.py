@@ -107,6 +107,7 @@ def inputs(guidance) -> int:
     return guidance.published["/agent_0/velocity"]
 
 
+@pytest.mark.slow
 def test_a_silent_neighbour_never_delays_the_controller_or_the_odometry(agent0, executor):
     """Until agent 0 holds (its neighbour's data older than the exchange's timeout) and
     after, the controller and the odometry callbacks in its process go on: a wait for

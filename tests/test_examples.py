@@ -1,33 +1,22 @@
-"""Every bundled example, end to end through the runner: it converges by its own metric,
-recomputed here from the robots' odometry; a second run repeats the first one's
-samples to the last bit; and a third, in the per-agent layout and recorded to MCAP,
-records every robot's odometry as the runner saw it."""
+"""Every bundled example, end to end through the runner (called as a library): it
+converges by its own metric, recomputed here from the robots' odometry; a second run
+repeats the first one's samples to the last bit; and a third, in the per-agent layout
+and recorded to MCAP, records every robot's odometry as the runner saw it."""
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from choirbot.cli.bag import odometry_samples
 from choirbot.core.scenario import load_scenario
+from choirbot.ros.bag import odometry_samples
+from choirbot.runner import run
 from choirbot.runner.laws import resolve_law
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "choirbot_examples" / "scenarios"
 #: Sim seconds of the repeated and the recorded runs: long enough for every robot to move.
 REPEAT_SEC = 2.0
-
-
-def run(scenario: Path, out: Path, *options: str) -> tuple[subprocess.CompletedProcess, dict]:
-    proc = subprocess.run(
-        [sys.executable, "-m", "choirbot.cli", "run", str(scenario), "--out", str(out), *options],
-        capture_output=True, text=True, timeout=900,
-    )  # fmt: skip
-    metrics = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else {}
-    return proc, metrics
 
 
 def samples(out: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -59,6 +48,7 @@ EXAMPLES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(EXAMPLES))
 def test_example_converges_repeats_to_the_bit_and_records(tmp_path, name):
     check, n = EXAMPLES[name]
@@ -66,8 +56,9 @@ def test_example_converges_repeats_to_the_bit_and_records(tmp_path, name):
     scenario = load_scenario(scenario_file)
     convergence = resolve_law(scenario).convergence
 
-    proc, metrics = run(scenario_file, tmp_path / "single")
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    result = run(scenario_file, out=tmp_path / "single")
+    assert result.succeeded, result.end_reason
+    metrics = result.metrics
     assert metrics["converged"] and metrics["layout"] == "single" and metrics["processes"] == 2
     times, states = samples(tmp_path / "single")
     final = states[-1, :, :2]
@@ -79,8 +70,9 @@ def test_example_converges_repeats_to_the_bit_and_records(tmp_path, name):
         assert (tmp_path / "single" / plot).read_bytes()[:4] == b"\x89PNG", plot
     assert (tmp_path / "single" / "animation.mp4").read_bytes()[4:8] == b"ftyp"  # every run's video
 
-    proc, again = run(scenario_file, tmp_path / "again", "--duration", str(REPEAT_SEC))
-    assert proc.returncode == 1, proc.stdout + proc.stderr  # stopped before converging, as asked
+    result = run(scenario_file, out=tmp_path / "again", duration=REPEAT_SEC, plots=False)
+    assert not result.succeeded and result.complete, result.end_reason  # stopped before converging, as asked
+    again = result.metrics
     assert again["end_reason"] == f"not converged within --duration {REPEAT_SEC:g} s of sim time"
     assert again["performance"]["late_steps"] == {}, again["performance"]  # else another run
     k = int(np.flatnonzero(times == again["sim_time_s"])[0])  # the same step of the first run
@@ -90,9 +82,10 @@ def test_example_converges_repeats_to_the_bit_and_records(tmp_path, name):
     # Across processes too, unless the load outruns lockstep's wall-clock bounds
     # (docs/speed.md): so here the recording is checked against its own run.
     bag = tmp_path / "per-agent" / "run.mcap"
-    options = ("--layout", "per-agent", "--record", str(bag), "--duration", str(REPEAT_SEC))
-    proc, recorded_run = run(scenario_file, tmp_path / "per-agent", *options)
-    assert proc.returncode == 1, proc.stdout + proc.stderr
+    result = run(scenario_file, out=tmp_path / "per-agent", layout="per-agent", record=bag, duration=REPEAT_SEC,
+                 plots=False)  # fmt: skip
+    assert not result.succeeded and result.complete, result.end_reason
+    recorded_run = result.metrics
     assert recorded_run["processes"] == n + 2  # this one, the simulator, one per agent
     assert recorded_run["recording"]["lost"] == 0, recorded_run["recording"]
     bag_times, bag_states = odometry_samples(bag, scenario.namespaces, scenario.rate_hz,

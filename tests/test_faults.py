@@ -88,6 +88,7 @@ def system(request, context, executor) -> Iterator:
         node.destroy_node()
 
 
+@pytest.mark.slow
 def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, executor):
     sim, agents, client = system
     (guidance0, controller0), (guidance1, _) = agents

@@ -22,7 +22,7 @@ from foxglove_client import TIMEOUT, FoxgloveClient, receive
 from choirbot.core.scenario import load_scenario
 from choirbot.core.view import TeamView, team_view
 from choirbot.runner.laws import resolve_law
-from choirbot.runner.orchestrator import FLAGSHIP
+from choirbot.runner.plan import FLAGSHIP
 from choirbot.viz.foxglove_server import METRIC, POSES, SCENE, TF, FoxgloveView
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -173,6 +173,7 @@ def test_receive_collects_from_a_server_publishing_on_its_own(flagship) -> None:
     assert all(len(m.message["poses"]) == scenario.n for m in got[POSES])
 
 
+@pytest.mark.slow
 def test_a_client_watches_the_flagship_run_live(tmp_path) -> None:
     """``--foxglove``: what a client decodes during the run is what the run recorded.
     Paced to the wall clock, so that a client slowed by a busy machine still sees most

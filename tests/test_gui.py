@@ -14,7 +14,7 @@ from PIL import ImageGrab
 from Xlib import display as xdisplay
 from xvfb import virtual_display
 
-from choirbot.runner.orchestrator import FLAGSHIP
+from choirbot.runner.plan import FLAGSHIP
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,6 +65,7 @@ def test_without_a_display_the_window_is_refused_with_what_to_do(tmp_path):
     assert "xvfb-run" in result.stderr
 
 
+@pytest.mark.slow
 def test_a_window_that_cannot_open_ends_the_run_with_what_pybullet_said(tmp_path):
     """A display that is set but not there: the viewer dies before its window opens."""
     argv = [sys.executable, "-m", "choirbot.cli", "run", str(FLAGSHIP), "--gui", "--out", str(tmp_path / "run")]
@@ -98,6 +99,7 @@ def join_and_leave(run: Path, screen: str, proc: subprocess.Popen) -> None:
     assert proc.poll() is None, "closing choirbot view's window ended the run"
 
 
+@pytest.mark.slow
 def test_the_window_shows_robots_and_edges_and_closing_it_ends_the_run(display, tmp_path):
     out = tmp_path / "run"
     log = open(tmp_path / "stdout.log", "w")

@@ -1,10 +1,9 @@
 """Lockstep simulation: the clock waits for every robot, and runs repeat exactly.
 
 In-process tests drive the real simulator and controller over DDS; the last one runs
-the real orchestrator twice, once beside processes that keep both cores busy.
+the real runner twice, once beside processes that keep both cores busy.
 """
 
-import json
 import math
 import time
 from contextlib import nullcontext
@@ -19,13 +18,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_srvs.srv import Empty
-from test_run_formation import orchestrator
 
 from choirbot.controller import UnicycleVelocityController
 from choirbot.core.formation import rigidity
 from choirbot.core.scenario import team_scenario
 from choirbot.ros.cdr import read_odometry
+from choirbot.runner import run
 from choirbot.runner.laws import resolve_law
+from choirbot.runner.plan import FLAGSHIP
 from sim_bridge.simulator import Simulator
 
 
@@ -212,14 +212,15 @@ def test_team_of_n_robots_is_one_option_away(n, name, mode, rate):
     assert scenario.adjacency.sum(axis=1).max() <= 6
 
 
+@pytest.mark.slow
 def test_two_flagship_runs_one_beside_cpu_hogs_end_in_the_same_place(tmp_path):
     finals = {}
     for name in ("idle", "loaded"):
-        with cpu_hogs() if name == "loaded" else nullcontext(), orchestrator(tmp_path / name) as proc:
-            output, _ = proc.communicate(timeout=300)
-        assert proc.returncode == 0, output
-        metrics = json.loads((tmp_path / name / "metrics.json").read_text())
-        assert metrics["performance"]["late_steps"] == {}, output
+        with cpu_hogs() if name == "loaded" else nullcontext():
+            result = run(FLAGSHIP, out=tmp_path / name, plots=False)
+        assert result.succeeded, result.end_reason
+        metrics = result.metrics
+        assert metrics["performance"]["late_steps"] == {}, metrics["performance"]
         finals[name] = (metrics["sim_time_s"], np.array(metrics["final_positions_m"]))
     (t_idle, idle), (t_loaded, loaded) = finals["idle"], finals["loaded"]
     assert t_idle == t_loaded
@@ -227,7 +228,7 @@ def test_two_flagship_runs_one_beside_cpu_hogs_end_in_the_same_place(tmp_path):
 
 
 def test_a_recording_samples_by_stamp_whatever_the_arrival_order():
-    from choirbot.runner.monitor import Recording
+    from choirbot.core.recording import Recording
 
     steps = [(k * 10**7, i, (float(k), float(i), 0.0, 0.0, 0.0)) for k in range(20) for i in range(3)]
     in_order, shuffled = Recording(3, 5 * 10**7), Recording(3, 5 * 10**7)

@@ -1,6 +1,6 @@
 """Agents on three hosts (Linux network namespaces joined by a bridge) find each other over DDS.
 
-Host A runs the orchestrator with the simulator (``--external-agents``); agents 0-2 run
+Host A runs the runner with the simulator (``--external-agents``); agents 0-2 run
 on B and 3-5 on C, each started from the scenario file as a user would on a real
 machine. Discovery by multicast, and by ``ROS_STATIC_PEERS`` where multicast is blocked.
 """
@@ -20,6 +20,7 @@ SCENARIO = ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml"
 WHY_NOT = netns_hosts.cannot_create_namespaces()
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(bool(WHY_NOT), reason=WHY_NOT)
 @pytest.mark.parametrize("discovery", ["multicast", "static-peers"])
 def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):

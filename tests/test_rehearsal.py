@@ -1,20 +1,25 @@
 """A rehearsal of a real deployment (``--rehearsal``): real-time simulator of real
 TurtleBot3s, agents on timers in processes of their own, motion capture as their pose
-source, a watchdog on every robot. Judged by the orchestrator from the motion-capture
+source, a watchdog on every robot. Judged by the runner from the motion-capture
 topics, and watched from this process as a ROS 2 user's tools would."""
 
 import json
 import time
 
 import numpy as np
+import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from test_run_formation import assert_nothing_left, orchestrator
 from tf2_msgs.msg import TFMessage
 
+from choirbot.runner import run
+from choirbot.runner.plan import FLAGSHIP
+
 NAMESPACES = [f"agent_{i}" for i in range(6)]
 
 
+@pytest.mark.slow
 def test_the_hexagon_converges_in_a_rehearsal_with_real_robots_interfaces(tmp_path, context):
     out = tmp_path / "run"
     frames: set[tuple[str, str]] = set()
@@ -49,19 +54,21 @@ def test_the_hexagon_converges_in_a_rehearsal_with_real_robots_interfaces(tmp_pa
     assert_nothing_left(out)
 
 
+@pytest.mark.slow
 def test_a_killed_agent_s_robot_is_stopped_by_its_watchdog(tmp_path):
     out = tmp_path / "run"
-    with orchestrator(out, "--rehearsal", "--kill-agent", "2", "--at", "3", "--duration", "6") as proc:
-        output, _ = proc.communicate(timeout=300)
-    assert "fault injected: killed agent_2 (SIGKILL)" in output, output
-    metrics = json.loads((out / "metrics.json").read_text())
+    notes: list[str] = []
+    result = run(FLAGSHIP, out=out, rehearsal=True, kill_agent=2, at=3.0, duration=6.0, plots=False,
+                 on_event=lambda e: notes.append(e.message) if e.kind == "note" else None)  # fmt: skip
+    assert any(n.startswith("fault injected: killed agent_2 (SIGKILL)") for n in notes), notes
+    metrics = result.metrics
     fault = metrics["fault"]
     samples = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1)
     times, xy = samples[:, 0] - samples[0, 0], samples[:, 11:13]  # agent_2's x, y
     before = (times >= fault["at_s"] - 0.5) & (times <= fault["at_s"])
     moved = np.linalg.norm(xy[before][-1] - xy[before][0]) / np.ptp(times[before])
     assert moved > 0.02, f"agent_2's robot was not moving when its agent was killed ({moved:.3f} m/s)"
-    assert fault["killed_robot_at_rest_after_s"] is not None, output
+    assert fault["killed_robot_at_rest_after_s"] is not None, fault
     assert fault["killed_robot_at_rest_after_s"] <= 0.5, fault
     assert metrics["rehearsal"]["watchdogs"]["agent_2"]["stops"] >= 1
     assert times[-1] > 5.0

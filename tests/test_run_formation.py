@@ -1,7 +1,9 @@
-"""The real orchestrator, end to end: six robots reach the hexagon over ROS 2.
+"""The real runner, end to end: six robots reach the hexagon over ROS 2.
 
-While the run goes on, a node of this test process (same DDS domain, another
-process) checks that every agent's topics exist with their standard types.
+Through the command line where what it prints or how it ends the process is the point
+(while the run goes on, a node of this test process checks that every agent's topics
+exist with their standard types); otherwise called as a library
+(:func:`choirbot.runner.run`), which is what the command line calls.
 """
 
 import json
@@ -18,16 +20,41 @@ import numpy as np
 import pytest
 from rclpy.node import Node
 
+from choirbot.cli.run import fault_line
+from choirbot.runner import RunEvent, run
+from choirbot.runner.plan import FLAGSHIP
+
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The flagship's final positions, as the seed's own orchestrator produced them in
-#: lockstep before the runner became one for every law (commit 75a9efc): a run ends
-#: with the same positions, whatever the load, so the move must not change them.
-FLAGSHIP_FINAL_POSITIONS = [
-    [-2.112943680290493, 1.470359513408783], [0.3829661631313274, 3.118074420824172],
-    [2.8521277403950562, 1.3887563507150478], [3.022434300190994, -1.6244751743462824],
-    [0.25470160146191784, -2.894917157987539], [-2.3759545035163936, -1.5473743288304944],
-]  # fmt: skip
+#: The flagship's end: sim time, convergence time and final positions, as the seed's
+#: own orchestrator produced them in lockstep before the runner became one for every
+#: law (commit 75a9efc). A run ends there whatever the load, so a change of code must
+#: not move it. The last bits depend on the CPU, though: numpy's transcendental
+#: functions come from its AVX-512 kernels on machines that have them, from the C
+#: library's (its FMA variants) on others, and the difference grows to a millimetre and
+#: one sample over the run. So one end per kind of machine seen; each is exact.
+FLAGSHIP_ENDS = {
+    "AVX-512 (the seed's machines)": (12.45, 10.45, [
+        [-2.112943680290493, 1.470359513408783], [0.3829661631313274, 3.118074420824172],
+        [2.8521277403950562, 1.3887563507150478], [3.022434300190994, -1.6244751743462824],
+        [0.25470160146191784, -2.894917157987539], [-2.3759545035163936, -1.5473743288304944]]),
+    "AVX2 and FMA, no AVX-512 (AMD EPYC)": (12.5, 10.5, [
+        [-2.111907582963287, 1.470578289107614], [0.3841017488697979, 3.118098000627308],
+        [2.853708785330483, 1.388618517863898], [3.023559018877433, -1.6246464001857646],
+        [0.25801491974986346, -2.8953924820700583], [-2.374543354483747, -1.5462629369684038]]),
+}  # fmt: skip
+
+
+def flagship_end(metrics: dict) -> str:
+    """Which of :data:`FLAGSHIP_ENDS` the run ended at (to 1e-6 m: as good as the same
+    positions); fails the test if none."""
+    times = (metrics["sim_time_s"], metrics["convergence_time_s"])
+    for machine, (sim_s, converged_s, positions) in FLAGSHIP_ENDS.items():
+        near = np.allclose(metrics["final_positions_m"], positions, rtol=0, atol=1e-6)
+        if near and times == pytest.approx((sim_s, converged_s)):
+            return machine
+    pytest.fail(f"the flagship ended elsewhere: t = {metrics['sim_time_s']} s at {metrics['final_positions_m']}")
+
 
 EXPECTED_TYPES = {
     "odom": "nav_msgs/msg/Odometry",
@@ -38,7 +65,7 @@ EXPECTED_TYPES = {
 
 @contextmanager
 def orchestrator(out: Path, *options: str) -> Iterator[subprocess.Popen]:
-    """The real orchestrator as a child process, killed if the test leaves it running."""
+    """run_formation.py as a child process, killed if the test leaves it running."""
     proc = subprocess.Popen(
         [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out), *options],
         stdout=subprocess.PIPE,
@@ -62,6 +89,7 @@ def agent_topics():
     return {f"/agent_{i}/{name}": t for i in range(6) for name, t in EXPECTED_TYPES.items()}
 
 
+@pytest.mark.slow
 def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     out = tmp_path / "run"
     with orchestrator(out) as proc:
@@ -92,9 +120,7 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert len(metrics["final_edge_errors_m"]) == 9
     assert metrics["min_pairwise_distance_m"] > 0.25
     assert metrics["initial_max_edge_error_m"] > 1.0
-    assert metrics["sim_time_s"] == pytest.approx(12.45) and metrics["convergence_time_s"] == pytest.approx(10.45)
-    # 1e-6 m: as good as the same positions, without asking another CPU for the same last bit
-    np.testing.assert_allclose(metrics["final_positions_m"], FLAGSHIP_FINAL_POSITIONS, rtol=0, atol=1e-6)
+    flagship_end(metrics)
     for name in ("trajectories.csv", "plot.png", "params.yaml", "scenario.yaml", "ros_env.json"):
         assert (out / name).stat().st_size > 0, name
     plots = subprocess.run(
@@ -109,30 +135,31 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
     assert_nothing_left(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("layout", ["per-agent", "per-node"])
 def test_flagship_converges_in_other_layouts(tmp_path, layout):
     """It converges; not pinned to the one-process positions, as on a slow machine
     beside two busy loops 8 or 14 processes were seen to outlast lockstep's wall-clock
     bounds (docs/speed.md), which makes another run."""
     out = tmp_path / "run"
-    with orchestrator(out, "--layout", layout) as proc:
-        output, _ = proc.communicate(timeout=300)
-    assert proc.returncode == 0, output
-    metrics = json.loads((out / "metrics.json").read_text())
+    result = run(FLAGSHIP, out=out, layout=layout, plots=False)
+    assert result.succeeded, result.end_reason
+    metrics = result.metrics
     assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
     assert metrics["layout"] == layout
     assert metrics["processes"] == {"per-agent": 8, "per-node": 14}[layout]
     assert_nothing_left(out)
 
 
+@pytest.mark.slow
 def test_rigid_hexagon_reaches_the_shape_and_the_seed_graph_is_reported_not_rigid(tmp_path):
-    out = tmp_path / "run"
     scenario = ROOT / "choirbot_examples" / "scenarios" / "hexagon_rigid.yaml"
-    with orchestrator(out, "--scenario", str(scenario)) as proc:
-        output, _ = proc.communicate(timeout=300)
-    assert proc.returncode == 0, output
-    assert output.startswith("rigidity at the target: rank 9 of 9 (2N-3) with 10 edges: infinitesimally rigid:")
-    metrics = json.loads((out / "metrics.json").read_text())
+    notes: list[str] = []
+    result = run(scenario, out=tmp_path / "run", plots=False,
+                 on_event=lambda e: notes.append(e.message) if e.kind == "note" else None)  # fmt: skip
+    assert result.succeeded, result.end_reason
+    assert notes[0].startswith("rigidity at the target: rank 9 of 9 (2N-3) with 10 edges: infinitesimally rigid:")
+    metrics = result.metrics
     assert metrics["rigidity"]["rigid"]
     assert metrics["final_shape_error_procrustes_m"] <= 0.02
 
@@ -167,6 +194,7 @@ def test_rtf_is_max_or_a_positive_number(value):
     assert f"argument --rtf: must be 'max' or a positive number, got '{value}'" in out.stderr
 
 
+@pytest.mark.slow
 def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
     out = tmp_path / "run"
     with orchestrator(out) as proc:
@@ -185,14 +213,14 @@ def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
     assert_nothing_left(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("layout", "log"), [("single", "team"), ("per-agent", "agent_0")])
 def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path, layout, log):
     out = tmp_path / "run"
-    with orchestrator(out, "--layout", layout, "--kill-agent", "3", "--at", "5", "--duration", "10") as proc:
-        output, _ = proc.communicate(timeout=240)
-    assert proc.returncode == 1, output  # agent 3 is gone: the hexagon cannot form
-    assert "fault report: agent_3 killed at t = 5.0" in output, output
-    fault = json.loads((out / "metrics.json").read_text())["fault"]
+    result = run(FLAGSHIP, out=out, layout=layout, kill_agent=3, at=5.0, duration=10.0, plots=False)
+    assert not result.succeeded, result.end_reason  # agent 3 is gone: the hexagon cannot form
+    fault = result.metrics["fault"]
+    assert fault_line(fault).startswith("fault report: agent_3 killed at t = 5.0"), fault
     assert fault["killed"] == "agent_3"
     assert sorted(fault["neighbors"]) == ["agent_0", "agent_2", "agent_4"]
     for ns, report in fault["neighbors"].items():
@@ -205,39 +233,46 @@ def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path, layout
     assert_nothing_left(out)
 
 
+class CrashAgent:
+    """An ``on_event`` that kills agent ``agent``'s process with SIGKILL once the run
+    is going (after its first commands: one lost before them is waited for longer), and
+    keeps every event."""
+
+    def __init__(self, out: Path, agent: int) -> None:
+        self.out, self.agent, self.events, self.done = out, agent, [], False
+
+    def __call__(self, event: RunEvent) -> None:
+        self.events.append(event)
+        if event.kind == "progress" and event.data["t"] >= 0.5 and not self.done:
+            pattern = f"--id {self.agent} --ros-args --params-file {self.out}"
+            pid = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True).stdout.split()
+            assert len(pid) == 1, pid
+            subprocess.run(["kill", "-9", pid[0]], check=True)
+            self.done = True
+
+
+@pytest.mark.slow
 def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
     out = tmp_path / "run"
-    with orchestrator(out, "--layout", "per-agent") as proc:
-        for line in proc.stdout:
-            if " t = " in line:
-                break
-        pid = subprocess.run(
-            ["pgrep", "-f", "--", f"--id 2 --ros-args --params-file {out}"], capture_output=True, text=True
-        ).stdout.split()
-        assert len(pid) == 1, pid
-        subprocess.run(["kill", "-9", pid[0]], check=True)
-        output, _ = proc.communicate(timeout=120)
-    assert proc.returncode == 1
-    assert "error: agent_2 exited with code -9" in output, output
-    metrics = json.loads((out / "metrics.json").read_text())
+    crash = CrashAgent(out, 2)
+    result = run(FLAGSHIP, out=out, layout="per-agent", on_event=crash, plots=False)
+    assert not result.succeeded
+    (ended,) = [e for e in crash.events if e.kind == "ended"]
+    assert ended.data["outcome"] == "failed" and ended.message.startswith("agent_2 exited with code -9"), ended
+    metrics = result.metrics
     assert metrics["complete"] is False
     assert metrics["end_reason"].startswith("agent_2 exited with code -9")
     assert_nothing_left(out)
 
 
+@pytest.mark.slow
 def test_keep_going_reports_a_crash_and_runs_on(tmp_path):
     out = tmp_path / "run"
-    with orchestrator(out, "--layout", "per-agent", "--keep-going", "--duration", "4") as proc:
-        for line in proc.stdout:
-            if " t = " in line:
-                break
-        pid = subprocess.run(
-            ["pgrep", "-f", "--", f"--id 5 --ros-args --params-file {out}"], capture_output=True, text=True
-        )
-        subprocess.run(["kill", "-9", pid.stdout.split()[0]], check=True)
-        output, _ = proc.communicate(timeout=60)
-    assert "warning (--keep-going): agent_5 exited with code -9" in output, output
-    metrics = json.loads((out / "metrics.json").read_text())
+    crash = CrashAgent(out, 5)
+    result = run(FLAGSHIP, out=out, layout="per-agent", keep_going=True, duration=4.0, on_event=crash, plots=False)
+    warnings = [e.message for e in crash.events if e.kind == "warning"]
+    assert any(w.startswith("warning (--keep-going): agent_5 exited with code -9") for w in warnings), warnings
+    metrics = result.metrics
     assert metrics["complete"] is True
     assert metrics["crashed"] == ["agent_5"]
     assert metrics["end_reason"] == "not converged within --duration 4 s of sim time"

@@ -178,6 +178,7 @@ def swap_positions(n: int, radius: float) -> tuple[np.ndarray, np.ndarray]:
     return start, -start
 
 
+@pytest.mark.slow
 def test_single_integrators_swapping_deadlock_without_the_rule_and_pass_with_it():
     start, goal = swap_positions(8, 3.0)
     dt, speed = 0.05, 0.22
@@ -205,6 +206,7 @@ def test_single_integrators_swapping_deadlock_without_the_rule_and_pass_with_it(
             assert error > 3.0  # stuck in a ring around the centre
 
 
+@pytest.mark.slow
 def test_unicycles_swapping_with_the_rule_reach_their_goals_apart():
     start, goal = swap_positions(8, 3.0)
     poses = np.column_stack([start, np.arctan2(-start[:, 1], -start[:, 0])])

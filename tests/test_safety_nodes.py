@@ -6,34 +6,27 @@ senses nothing stops its robot)."""
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import spin_until
+from test_run_formation import flagship_end
+
+from choirbot.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
 SWAP = ROOT / "choirbot_examples" / "scenarios" / "swap.yaml"
 
 
-def run(out: Path, *argv: str) -> tuple[subprocess.CompletedProcess, dict]:
-    proc = subprocess.run(
-        [sys.executable, "-m", "choirbot.cli", "run", *argv, "--out", str(out)],
-        capture_output=True, text=True, timeout=900,
-    )  # fmt: skip
-    metrics = json.loads((out / "metrics.json").read_text()) if (out / "metrics.json").exists() else {}
-    return proc, metrics
-
-
+@pytest.mark.slow
 def test_swap_with_safety_passes_without_contact_and_without_it_collides(tmp_path):
     """Eight TurtleBot3s cross through the centre: filtered, no pybullet contact, every
     pair at least the safety distance (less 1 cm) apart, each robot at its goal after
     the keep-right rule broke the deadlock; unfiltered, robots touch."""
-    proc, metrics = run(tmp_path / "on", str(SWAP))
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    result = run(SWAP, out=tmp_path / "on", plots=False)
+    assert result.succeeded, result.end_reason
+    metrics = result.metrics
     safety = metrics["safety"]
     assert safety["contacts"] == {"steps": 0, "pair_steps": 0, "pairs": 0}
     assert metrics["min_pairwise_distance_m"] >= safety["filter"]["distance_m"] - 0.01
@@ -41,12 +34,14 @@ def test_swap_with_safety_passes_without_contact_and_without_it_collides(tmp_pat
     assert safety["filter"]["deadlocks"] >= 1 and safety["filter"]["braked"] == 0
     assert all(f["commands"] > 0 and f["changed"] > 0 for f in safety["filter"]["agents"].values())
 
-    proc, metrics = run(tmp_path / "off", str(SWAP), "--safety", "off", "--duration", "20")
-    assert proc.returncode == 1  # not converged
+    result = run(SWAP, out=tmp_path / "off", safety="off", duration=20.0, plots=False)
+    assert not result.succeeded and result.complete  # not converged
+    metrics = result.metrics
     assert "filter" not in metrics["safety"]
     assert metrics["safety"]["contacts"]["steps"] > 0 and metrics["safety"]["min_footprint_gap_m"] < 0
 
 
+@pytest.mark.slow
 def test_flagship_with_safety_on_and_stamped_commands_runs_exactly_as_without(tmp_path):
     """The hexagon's robots never come near each other: the filters pass every command
     through unchanged, bit for bit, so the run ends where the pinned run does; and so it
@@ -55,22 +50,24 @@ def test_flagship_with_safety_on_and_stamped_commands_runs_exactly_as_without(tm
     scenario = tmp_path / "hexagon_stamped.yaml"
     hexagon = (ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml").read_text()
     scenario.write_text(hexagon + "enable_stamped_cmd_vel: true\n")
-    proc, metrics = run(tmp_path / "out", str(scenario), "--safety", "on")
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    result = run(scenario, out=tmp_path / "out", safety="on", plots=False)
+    assert result.succeeded, result.end_reason
+    metrics = result.metrics
     params = (tmp_path / "out" / "params.yaml").read_text()
     assert params.count("enable_stamped_cmd_vel: true") == 1 + 6 * 2  # simulator, controllers, filters
     assert metrics["safety"]["filter"]["changed"] == 0
-    assert metrics["final_max_edge_error_m"] == pytest.approx(0.0453845611699788, abs=1e-12)
-    assert metrics["convergence_time_s"] == pytest.approx(10.45)
+    flagship_end(metrics)
 
 
+@pytest.mark.slow
 def test_double_integrators_filtered_in_their_own_processes(tmp_path):
     """The bearing formation's double integrators with safety on, every node its own
     process (filters included): the graph comes up, every filter filters every step,
     and the formation converges as it does unfiltered."""
     scenario = ROOT / "choirbot_examples" / "scenarios" / "bearing_formation.yaml"
-    proc, metrics = run(tmp_path, str(scenario), "--safety", "on", "--layout", "per-node")
-    assert proc.returncode == 0, proc.stdout + proc.stderr
+    result = run(scenario, out=tmp_path, safety="on", layout="per-node", plots=False)
+    assert result.succeeded, result.end_reason
+    metrics = result.metrics
     assert metrics["processes"] == 2 + 4 * 2  # this one, the simulator, each agent's guidance and filter
     filters = metrics["safety"]["filter"]["agents"]
     assert sorted(filters) == [f"agent_{i}" for i in range(4)]
@@ -99,6 +96,7 @@ def safety_node(context, ns: str):
                                                                             for k, v in params.items()])  # fmt: skip
 
 
+@pytest.mark.slow
 def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_distance(context, executor):
     """Free-running simulator, filters on the latest data: two robots driven straight
     at each other's start stop short of each other, deadlocked, sidestep by the

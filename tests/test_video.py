@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from choirbot.core.run_data import RunData
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.laws import resolve_law
-from choirbot.runner.orchestrator import FLAGSHIP
-from choirbot.runner.report import RunData
+from choirbot.runner.plan import FLAGSHIP
 from choirbot.viz.video import frame_samples, write_gif, write_video
 
 

@@ -12,7 +12,7 @@ from visualization_msgs.msg import MarkerArray
 from choirbot.core.scenario import load_scenario
 from choirbot.core.view import FAR, GOOD, NEUTRAL, error_colours, team_view
 from choirbot.runner.laws import resolve_law
-from choirbot.runner.orchestrator import FLAGSHIP
+from choirbot.runner.plan import FLAGSHIP
 from choirbot.viz.gui import scene_of
 from choirbot.viz.markers import MARKERS_TOPIC, METRIC_TOPIC, MarkerPublisher, team_markers
 

@@ -67,6 +67,7 @@ def assert_displacements_within(positions: np.ndarray, tolerance: float) -> None
         assert error < tolerance, (i, j, error, positions)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("robot", "law", "command", "layout", "processes"),
     [
@@ -93,6 +94,7 @@ def test_a_law_from_a_file_outside_the_repository_runs_from_its_scenario(
         assert (out / name).read_bytes()[:4] == b"\x89PNG", name
 
 
+@pytest.mark.slow
 def test_a_time_varying_graph_converges_slower_and_repeats_to_the_last_bit(tmp_path):
     """Each edge of the ring is up in a round with probability 0.8 at each end."""
     varying, static = tmp_path / "varying", tmp_path / "static"
@@ -110,6 +112,7 @@ def test_a_time_varying_graph_converges_slower_and_repeats_to_the_last_bit(tmp_p
     assert fixed["convergence_time_s"] < metrics["convergence_time_s"]
 
 
+@pytest.mark.slow
 def test_the_readme_example_runs_as_written(tmp_path):
     """The front page's consensus law and scenario: a law without a metric runs its
     whole duration, exits 0, and the robots meet."""
@@ -138,6 +141,7 @@ class Follow(DistributedControlGuidance):
 """
 
 
+@pytest.mark.slow
 def test_agents_that_hear_or_tell_nobody_run_too(tmp_path):
     """A directed chain 0 -> 1 -> 2: agent 0 hears nobody (it stays), agent 2 tells
     nobody; both follow their in-neighbours to the leader."""

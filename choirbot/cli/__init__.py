@@ -30,8 +30,6 @@ import yaml
 
 from choirbot.errors import ChoirbotError
 
-ROS_ENV_FILE = "ros_env.json"
-
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="choirbot", description=__doc__.split("\n\n")[0])
@@ -39,8 +37,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--domain-id", type=int, help="join this ROS_DOMAIN_ID")
     p.add_argument("--spin-time", type=float, default=1.0, help="seconds to discover the graph first (1.0)")
     groups = p.add_subparsers(dest="group", required=True)
-    run = groups.add_parser("run", help="run a scenario end to end (options: choirbot run --help)", add_help=False)
-    run.add_argument("options", nargs=argparse.REMAINDER, help="the scenario file, then the runner's options")
+    groups.add_parser("run", help="run a scenario end to end (options: choirbot run --help)", add_help=False)
     topic = groups.add_parser("topic", help="topics").add_subparsers(dest="verb", required=True)
     lst = topic.add_parser("list", help="list topics")
     lst.add_argument("-t", "--show-types", action="store_true", help="also show each topic's type")
@@ -84,6 +81,8 @@ def parser() -> argparse.ArgumentParser:
 
 def join_domain(args: argparse.Namespace) -> None:
     """Set the DDS environment before rclpy starts, from ``--run`` or ``--domain-id``."""
+    from choirbot.runner.isolation import ROS_ENV_FILE
+
     if args.run is not None:
         path = args.run / ROS_ENV_FILE
         try:
@@ -98,11 +97,12 @@ def join_domain(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
-    if args.group == "run":
-        from choirbot.runner.orchestrator import main as run
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["run"]:  # its own parser, --help included (choirbot.cli.run)
+        from choirbot.cli.run import main as run
 
-        return run(args.options)
+        return run(argv[1:])
+    args = parser().parse_args(argv)
     try:
         if args.group == "plot":
             return plot(args)
@@ -142,7 +142,8 @@ def view(args: argparse.Namespace) -> int:
 
 
 def plot(args: argparse.Namespace) -> int:
-    from choirbot.runner.report import plot_comparison, plot_run, read_bag, read_run
+    from choirbot.runner.results import read_bag, read_run
+    from choirbot.viz.plots import plot_comparison, plot_run
 
     def read(path: Path):
         return read_bag(path, args.scenario) if path.suffix == ".mcap" else read_run(path)
@@ -171,7 +172,7 @@ def bag_record(args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from choirbot.cli.bag import BagRecorder
+    from choirbot.ros.bag import BagRecorder
     from choirbot.ros.spin import init_with_stop_signals
 
     if not args.all and not args.topics:
@@ -203,7 +204,7 @@ DRAIN_QUIET_SEC = 0.5
 
 
 def bag_info(args: argparse.Namespace) -> int:
-    from choirbot.cli.bag import bag_summary
+    from choirbot.ros.bag import bag_summary
 
     info = bag_summary(args.bag_file)
     print(f"Files:             {args.bag_file}\nStorage id:        mcap\nDuration:          {info['duration_s']:.3f}s")
@@ -231,7 +232,7 @@ def topic_list(node, args: argparse.Namespace) -> int:
 
 def wait_for_type(node, args: argparse.Namespace) -> str:
     """The topic's type, once discovery has seen it (a late joiner may need a few seconds)."""
-    from choirbot.cli.introspection import IntrospectionError, topic_type
+    from choirbot.ros.introspection import IntrospectionError, topic_type
 
     discover(node, args)
     deadline = time.monotonic() + max(args.spin_time, 5.0)
@@ -263,7 +264,7 @@ def topic_info(node, args: argparse.Namespace) -> int:
 
 def subscribe(node, args: argparse.Namespace, callback: Callable, *, raw: bool) -> type:
     """Subscribe to ``args.topic`` with the publishers' QoS; wait for the topic to appear."""
-    from choirbot.cli.introspection import matching_qos, message_class
+    from choirbot.ros.introspection import matching_qos, message_class
 
     cls = message_class(getattr(args, "type", None) or wait_for_type(node, args))
     node.create_subscription(cls, args.topic, callback, matching_qos(node, args.topic), raw=raw)
@@ -273,7 +274,7 @@ def subscribe(node, args: argparse.Namespace, callback: Callable, *, raw: bool) 
 def topic_echo(node, args: argparse.Namespace) -> int:
     import rclpy
 
-    from choirbot.cli.introspection import message_to_data
+    from choirbot.ros.introspection import message_to_data
 
     received: list = []
 
@@ -293,7 +294,7 @@ def topic_rate(node, args: argparse.Namespace) -> int:
     import rclpy
     from rclpy.parameter import Parameter
 
-    from choirbot.cli.introspection import IntrospectionError, bandwidth_stats, human_bytes, rate_stats
+    from choirbot.ros.introspection import IntrospectionError, bandwidth_stats, human_bytes, rate_stats
 
     if args.use_sim_time:
         node.set_parameters([Parameter("use_sim_time", value=True)])

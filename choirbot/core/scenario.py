@@ -256,8 +256,7 @@ def seed_hexagon(side: float = 3.0, seed: int = 1) -> Scenario:
         [L, 0, 2 * L, 0, L, 0],
     ]
     corners = hexagon_corners(side)
-    np.random.seed(seed)
-    start = corners + np.random.uniform(-side / 3, side / 3, (6, 3))
+    start = corners + np.random.RandomState(seed).uniform(-side / 3, side / 3, (6, 3))  # the launch file's draw
     guidance = NodeSpec(FORMATION_LAW, {"gain": 0.1, "weights": [[float(w) for w in row] for row in weights]})
     return Scenario(
         adjacency=adjacency, initial_positions=start, target=corners, guidance=guidance, name="hexagon",
@@ -589,8 +588,8 @@ def _initial(
         if not amplitude >= 0:
             raise ScenarioError(f"initial.perturbation.amplitude_m must not be negative, got {amplitude}")
         seed = _count("initial.perturbation.seed", p.get("seed", 1)) if seed is None else seed
-        np.random.seed(seed)  # the seed launch file's global-RNG semantics, reproduced exactly
-        return target + np.random.uniform(-amplitude, amplitude, (n, 3)), yaws
+        # the seed launch file's np.random.seed(seed) draw, exactly, without reseeding the process's RNG
+        return target + np.random.RandomState(seed).uniform(-amplitude, amplitude, (n, 3)), yaws
 
 
 def _safety(spec: Any, robot: str) -> SafetySpec | None:

@@ -168,3 +168,20 @@ class PoseDifferentiator:
         v = velocities_between(history[0], now) if history else np.zeros(6)
         history.append(now)
         return stamp_ns, np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w, *v])
+
+
+def odometry_state(data: bytes, holonomic: bool = False) -> tuple[int, tuple[float, float, float, float, float]]:
+    """A robot's stamp (ns) and (x, y, yaw, v, w), the columns of every recording, from
+    its serialized odometry: v is the forward speed (twist.linear.x), or, for a
+    ``holonomic`` robot (an integrator), its speed |twist.linear|."""
+    return _state(*read_odometry(data), holonomic)
+
+
+def mocap_state(differ: PoseDifferentiator, msg: PoseStamped, holonomic: bool = False) -> tuple[int, tuple]:
+    """As :func:`odometry_state`, from a motion-capture pose (velocities from the poses)."""
+    return _state(*differ.update(msg), holonomic)
+
+
+def _state(stamp: int, v: np.ndarray, holonomic: bool) -> tuple[int, tuple[float, float, float, float, float]]:
+    speed = float(np.hypot(v[7], v[8])) if holonomic else v[7]
+    return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12])

@@ -2,7 +2,7 @@
 
 QoS is otherwise the ROS default: reliable, volatile. A reliable writer only
 retransmits what is still in its history. With the last 1000 samples kept, a
-subscriber that falls up to 1000 messages behind (a recorder, or the orchestrator's
+subscriber that falls up to 1000 messages behind (a recorder, or the runner's
 monitor, on a loaded machine: about 3 s of a lockstep run at 100 Hz and a real-time
 factor of 3) still receives every message; depth does not affect QoS compatibility, so
 any ROS 2 subscriber matches as before.
@@ -31,7 +31,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 PUBLISHER_DEPTH = 1000
 
 #: The toolbox's data publishers take ROS 2's standard QoS-override parameters
-#: (``qos_overrides.<topic>.publisher.durability`` ...). The orchestrator uses them to
+#: (``qos_overrides.<topic>.publisher.durability`` ...). The runner uses them to
 #: make what it records transient-local: a recorder whose matching lags (discovery is
 #: pairwise, and under load was seen to lag by seconds) still gets every message.
 OVERRIDABLE = QoSOverridingOptions.with_default_policies()

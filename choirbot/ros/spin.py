@@ -26,39 +26,28 @@ from rclpy.signals import SignalHandlerOptions
 
 from choirbot.errors import ChoirbotError
 from choirbot.ros.executor import LeanExecutor
+from choirbot.ros.figures import PUBLISHED, hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import use_toolbox_dds_profile
 
 NodeFactory = Callable[[], Node]
 
 
-#: How a node reports, when it shuts down, how many messages it published per topic;
-#: the orchestrator reconciles these with what a recording holds.
-PUBLISHED_PREFIX = "published message counts: "
-
-
-def log_counts(node: Node, prefix: str, counts: dict[str, int]) -> None:
-    """Log ``counts`` as one line, ``prefix`` then JSON, for :func:`read_counts`."""
-    node.get_logger().info(prefix + json.dumps(dict(sorted(counts.items()))))
-
-
-def read_counts(log_text: str, prefix: str) -> dict[str, int]:
-    """The counts of every :func:`log_counts` line of ``prefix`` in a log."""
-    counts: dict[str, int] = {}
-    for line in log_text.splitlines():
-        if prefix in line:
-            counts.update(json.loads(line.split(prefix, 1)[1]))
-    return counts
+def log_counts(node: Node, kind: str, counts: dict) -> None:
+    """Log ``counts`` as one line for the reader of the log, and hand them over to the
+    run as figures of ``kind`` (:mod:`choirbot.ros.figures`)."""
+    node.get_logger().info(f"{kind}: {json.dumps(dict(sorted(counts.items())))}")
+    hand_over(kind, counts)
 
 
 def log_published(node: Node, counts: dict[str, int]) -> None:
-    log_counts(node, PUBLISHED_PREFIX, counts)
+    log_counts(node, PUBLISHED, counts)
 
 
 #: How long a process going down waits for its subscribers to acknowledge what it
 #: published. A reader that missed a message gets it again at the writer's next
 #: heartbeat (every 0.25 s with the toolbox's Fast DDS profile, see
-#: :mod:`choirbot.ros.qos`); the orchestrator gives a process 5 s to go down.
+#: :mod:`choirbot.ros.qos`); the runner gives a process 5 s to go down.
 DELIVER_TIMEOUT_SEC = 3.0
 
 
@@ -119,7 +108,7 @@ def _acked(pub: Publisher, deadline: float, give_up: Callable[[], bool]) -> bool
 
 
 #: The signal on which a process removes the nodes it was told are a fault's victims
-#: (``run_nodes(..., doomed=...)``): the orchestrator's ``--kill-agent`` when the agent
+#: (``run_nodes(..., doomed=...)``): the runner's ``--kill-agent`` when the agent
 #: shares its process with others.
 KILL_NODES_SIGNAL = signal.SIGUSR1
 

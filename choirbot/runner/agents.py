@@ -4,16 +4,16 @@
 
 builds each agent's guidance (and controller, if its robot needs one, and safety
 filter, if the scenario asks for one) from the
-classes and parameters the scenario names, computed as the orchestrator computes them
+classes and parameters the scenario names, computed as the runner computes them
 (:mod:`choirbot.runner.parameters`), and spins them all in one executor, in lockstep,
 or with ``--deployment`` as on real robots (timers on wall time).
-The orchestrator starts its agents this way in every layout: ``--node guidance`` (or
+The runner starts its agents this way in every layout: ``--node guidance`` (or
 ``controller``, ``safety``) starts only that node of each agent (the ``per-node`` layout);
 ``--with-simulator`` also hosts the simulator in this process (the ``single``
 layout), with the watchdogs of the robots, if the scenario has them: they are the
 robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its own.
 ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
-(the orchestrator's ``--kill-agent`` in that layout). A ``--params-file`` among the
+(the runner's ``--kill-agent`` in that layout). A ``--params-file`` among the
 ROS arguments adds to the parameters (the simulator's, QoS overrides).
 """
 

@@ -11,11 +11,16 @@ import fcntl
 import os
 import random
 import tempfile
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO
 
+from choirbot.errors import ChoirbotError
 from choirbot.ros.qos import use_toolbox_dds_profile
 
+#: A results folder's DDS settings, for ``choirbot --run FOLDER ...`` to join its domain.
+ROS_ENV_FILE = "ros_env.json"
 #: Domains that cannot collide with ephemeral ports on Linux (ROS 2 docs: 0-101).
 DOMAINS = range(1, 102)
 
@@ -48,7 +53,7 @@ def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
             handle.close()
             continue
         return DomainClaim(domain, handle)
-    raise RuntimeError(f"every DDS domain in {DOMAINS.start}..{DOMAINS.stop - 1} is in use on this machine")
+    raise ChoirbotError(f"every DDS domain in {DOMAINS.start}..{DOMAINS.stop - 1} is in use on this machine")
 
 
 def isolated_env(domain_id: int, env: dict[str, str] | None = None) -> dict[str, str]:
@@ -59,3 +64,20 @@ def isolated_env(domain_id: int, env: dict[str, str] | None = None) -> dict[str,
     out.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     use_toolbox_dds_profile(out)
     return out
+
+
+@contextmanager
+def patched_environ(values: Mapping[str, str]) -> Iterator[None]:
+    """``os.environ`` with ``values`` for the block (rclpy and Fast DDS read the domain,
+    the discovery range and the profile from it), then as it was, variables that were
+    not set unset again."""
+    saved = {key: os.environ.get(key) for key in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value

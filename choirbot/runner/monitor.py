@@ -1,89 +1,24 @@
-"""A node that watches a team (the simulator's team state, or each robot's motion
-capture) and records it by its stamps (sim time)."""
+"""The runner's node on the team's graph: it watches the team (the simulator's team
+state, or each robot's motion capture) and records it by its stamps (sim time), in a
+ROS context of the runner's own (:class:`MonitorLink`)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from collections.abc import Callable
 
 import numpy as np
 from choirbot_interfaces.msg import TeamState
 from geometry_msgs.msg import PoseStamped, Vector3
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
+from std_srvs.srv import Empty
 
-from choirbot.core.unicycle import yaw_from_quaternion
-from choirbot.ros.cdr import read_odometry
+from choirbot.core.recording import SAMPLE_RATE_HZ, Recording
+from choirbot.errors import ChoirbotError
 from choirbot.ros.node import LeanNode
-from choirbot.ros.pose import MOCAP_TOPIC, TEAM_STATE_TOPIC, PoseDifferentiator
+from choirbot.ros.pose import MOCAP_TOPIC, TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
 from choirbot.ros.qos import PUBLISHER_DEPTH
-
-#: Samples per sim second of a run's recording (trajectories.csv, the metrics, the views).
-SAMPLE_RATE_HZ = 20.0
-
-
-def odometry_state(data: bytes, holonomic: bool = False) -> tuple[int, tuple[float, float, float, float, float]]:
-    """A robot's stamp (ns) and (x, y, yaw, v, w), the columns of every recording, from
-    its serialized odometry: v is the forward speed (twist.linear.x), or, for a
-    ``holonomic`` robot (an integrator), its speed |twist.linear|."""
-    return _state(*read_odometry(data), holonomic)
-
-
-def mocap_state(differ: PoseDifferentiator, msg: PoseStamped, holonomic: bool = False) -> tuple[int, tuple]:
-    """As :func:`odometry_state`, from a motion-capture pose (velocities from the poses)."""
-    return _state(*differ.update(msg), holonomic)
-
-
-def _state(stamp: int, v: np.ndarray, holonomic: bool) -> tuple[int, tuple[float, float, float, float, float]]:
-    speed = float(np.hypot(v[7], v[8])) if holonomic else v[7]
-    return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12])
-
-
-@dataclass
-class Recording:
-    """Samples of every robot: ``times`` (T,), ``states`` (T, N, 5) as x, y, yaw, v, w.
-
-    :meth:`add` takes the robots' states one by one; a sample is the states of every
-    robot with one stamp (the simulator publishes them together), the first complete
-    stamp of each ``period_ns`` of sim time. So a recording depends only on the stamps,
-    not on when messages arrive (or on whether the first ones were missed while
-    discovery settled).
-    """
-
-    n: int
-    period_ns: int
-    times: list[float] = field(default_factory=list)
-    states: list[np.ndarray] = field(default_factory=list)
-    _pending: dict[int, np.ndarray] = field(default_factory=dict)  # stamp -> states, robots missing
-    _last_period: int | None = None
-
-    def add(self, i: int, stamp_ns: int, state: tuple) -> bool:
-        """Robot ``i``'s state at ``stamp_ns``; whether it completed a sample."""
-        if not self._wanted(stamp_ns):
-            return False
-        if stamp_ns not in self._pending and len(self._pending) >= 100:  # a robot went silent: forget old stamps
-            del self._pending[min(self._pending)]
-        states = self._pending.setdefault(stamp_ns, np.full((self.n, 5), np.nan))
-        states[i] = state
-        if np.isnan(states).any():
-            return False
-        self._pending = {t: s for t, s in self._pending.items() if t > stamp_ns}
-        return self.add_team(stamp_ns, states)
-
-    def add_team(self, stamp_ns: int, states: np.ndarray) -> bool:
-        """Every robot's state (N, 5) at ``stamp_ns``; whether it made a sample."""
-        if not self._wanted(stamp_ns):
-            return False
-        self._last_period = stamp_ns // self.period_ns
-        self.times.append(stamp_ns * 1e-9)
-        self.states.append(states)
-        return True
-
-    def _wanted(self, stamp_ns: int) -> bool:
-        """Whether ``stamp_ns`` is in a sample period that has no sample yet (and not older)."""
-        return self._last_period is None or stamp_ns // self.period_ns > self._last_period
-
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.array(self.times), np.array(self.states).reshape(len(self.times), -1, 5)
 
 
 class TeamMonitor(LeanNode):
@@ -178,3 +113,74 @@ class TeamMonitor(LeanNode):
         else:
             t = len(self.inputs[i]) * self.step_period_s
         self.inputs[i].append((t, float(np.linalg.norm([msg.x, msg.y, msg.z]))))
+
+
+class RunError(ChoirbotError):
+    """Raised when a run cannot go on: a child died, the graph never came up, sim time stalled."""
+
+
+class Interrupted(ChoirbotError):
+    """Raised at the next safe point after a stop was asked for (Ctrl-C, SIGTERM, the window closed)."""
+
+
+class MonitorLink:
+    """The runner's own place on the team's graph: an rclpy context of its own (rclpy's
+    signal handlers left out: stopping is the runner's, see :mod:`choirbot.runner.api`),
+    the :class:`TeamMonitor` on the lean executor, and the spinning every wait of the
+    run goes through, which calls ``check()`` (a stop asked for, a process failed) at
+    every turn.
+    """
+
+    def __init__(self, monitor_kwargs: dict, domain_id: int, check: Callable[[], None]) -> None:
+        import rclpy
+        from rclpy.signals import SignalHandlerOptions
+
+        from choirbot.ros.executor import LeanExecutor
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            self.monitor = TeamMonitor(context=self.context, **monitor_kwargs)
+            self.executor = LeanExecutor(context=self.context)
+            self.executor.add_node(self.monitor)
+        except BaseException:
+            self.context.try_shutdown()
+            raise
+        self.check = check
+
+    def spin_once(self) -> None:
+        self.check()
+        self.executor.spin_once(timeout_sec=0.05)
+
+    def spin_until(self, done: Callable[[], bool], deadline: float, what: str, bound: str) -> None:
+        """Spin until ``done()``; raise once the monotonic clock passes ``deadline``
+        (``bound`` says what set it)."""
+        while not done():
+            self.check()
+            if time.monotonic() > deadline:
+                raise RunError(f"{bound}: still waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, service: str, deadline: float, bound: str) -> None:
+        """Call ``service`` (std_srvs/Empty) and wait for its answer."""
+        client = self.monitor.create_client(Empty, service)
+        try:
+            self.spin_until(client.service_is_ready, deadline, service, bound)
+            future = client.call_async(Empty.Request())
+            self.spin_until(future.done, deadline, f"{service} to answer", bound)
+        finally:
+            self.monitor.destroy_client(client)
+
+    def pause_physics(self) -> None:
+        """Best effort, bounded, no checks: the simulator may already be gone."""
+        client = self.monitor.create_client(Empty, "/pause_physics")
+        future = client.call_async(Empty.Request()) if client.wait_for_service(timeout_sec=1.0) else None
+        deadline = time.monotonic() + 2.0
+        while future is not None and not future.done() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        self.monitor.destroy_client(client)
+
+    def close(self) -> None:
+        self.executor.shutdown(timeout_sec=0)
+        self.monitor.destroy_node()
+        self.context.try_shutdown()

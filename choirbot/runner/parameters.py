@@ -1,6 +1,6 @@
 """Every node's ROS parameters for a scenario, keyed by fully qualified name.
 
-This is what the seed's launch file passes to each node; the orchestrator writes it as
+This is what the seed's launch file passes to each node; the runner writes it as
 a standard ``--params-file``, and the agent host (``choirbot_agent --scenario``) uses
 it directly. Runs are in lockstep: the simulator's clock ticks at the guidance rate,
 and waits for every robot's command before each step. The agents' nodes then compute
@@ -17,10 +17,10 @@ import numpy as np
 
 from choirbot.communicator import TOPIC_PATTERN
 from choirbot.core.parameters import law_parameters
+from choirbot.core.recording import SAMPLE_RATE_HZ
 from choirbot.core.robots import NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
-from choirbot.runner.monitor import SAMPLE_RATE_HZ
 
 #: Physics steps per sim second, at least, for wheeled robots (a whole number of them
 #: per clock step); integrators are integrated exactly once per step.

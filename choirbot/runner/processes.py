@@ -21,7 +21,7 @@ _prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up before any fork
 
 
 def _die_with_parent() -> None:
-    """In the child, before exec: get SIGTERM if the orchestrator dies, even by SIGKILL."""
+    """In the child, before exec: get SIGTERM if the runner dies, even by SIGKILL."""
     _prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
 
 

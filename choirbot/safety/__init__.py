@@ -2,7 +2,7 @@
 (:class:`SafetyFilter`; the math is :mod:`choirbot.core.safety`), and a watchdog on each
 robot that stops it when its commands stop (:class:`CommandWatchdog`)."""
 
-from choirbot.safety.safety_filter import SAFETY_PREFIX, SafetyFilter
-from choirbot.safety.watchdog import WATCHDOG_PREFIX, CommandWatchdog
+from choirbot.safety.safety_filter import SafetyFilter
+from choirbot.safety.watchdog import CommandWatchdog
 
-__all__ = ["SAFETY_PREFIX", "WATCHDOG_PREFIX", "CommandWatchdog", "SafetyFilter"]
+__all__ = ["CommandWatchdog", "SafetyFilter"]

@@ -28,14 +28,13 @@ from choirbot.core.safety import (
 )
 from choirbot.core.unicycle import BURGER, UnicycleLimits, yaw_from_quaternion
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
+from choirbot.ros.figures import SAFETY_FILTER
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.pose import Pose, subscribe_pose
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published
 
-#: How each safety node reports, at shutdown, what it did (see :meth:`SafetyFilter.report`).
-SAFETY_PREFIX = "safety filter: "
 #: Braking gain (1/s) of a double integrator the filter stops.
 STOP_BRAKE_GAIN = 2.0
 
@@ -250,5 +249,5 @@ class SafetyFilter(LeanNode):
 
     def report(self) -> None:
         if hasattr(self, "published"):
-            log_counts(self, SAFETY_PREFIX, {self.get_namespace().strip("/"): self.summary()})
+            log_counts(self, SAFETY_FILTER, {self.get_namespace().strip("/"): self.summary()})
             log_published(self, self.published)

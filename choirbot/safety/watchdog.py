@@ -22,13 +22,11 @@ from rclpy.clock import Clock, ClockType
 from choirbot.core.robots import WATCHDOG_TIMEOUT_S, WATCHED_SUFFIX
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
+from choirbot.ros.figures import WATCHDOG
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published
-
-#: How each watchdog reports, at shutdown, what it did.
-WATCHDOG_PREFIX = "watchdog counts: "
 
 
 class CommandWatchdog(LeanNode):
@@ -91,5 +89,5 @@ class CommandWatchdog(LeanNode):
 
     def report(self) -> None:
         if hasattr(self, "published"):
-            log_counts(self, WATCHDOG_PREFIX, {self.get_namespace().strip("/"): dict(self.counts)})
+            log_counts(self, WATCHDOG, {self.get_namespace().strip("/"): dict(self.counts)})
             log_published(self, self.published)

@@ -19,6 +19,7 @@ import pybullet_data
 from visualization_msgs.msg import MarkerArray
 
 from choirbot.core.unicycle import yaw_from_quaternion
+from choirbot.ros.figures import FAILED, READY, hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot
 from choirbot.viz.markers import CAPTION, EDGES, MARKERS_TOPIC, ROBOTS, TARGET, Z
@@ -26,7 +27,7 @@ from choirbot.viz.markers import CAPTION, EDGES, MARKERS_TOPIC, ROBOTS, TARGET, 
 WINDOW_PX = (960, 720)
 FRAME_HZ = 20.0  # how often the window takes the latest markers, and at most redraws
 #: What the viewer prints once its window is open (pybullet ends the process when it
-#: cannot reach the X server: the runner tells the two ends apart by this line).
+#: cannot reach the X server); it also hands over that it is ready (:mod:`choirbot.ros.figures`).
 WINDOW_OPEN = "viewer: window open"
 DISC_COLOUR = (0.15, 0.35, 0.85, 0.8)  # under each robot: a TurtleBot3 is small seen from metres away
 TARGET_COLOUR = (0.1, 0.1, 0.1, 0.5)
@@ -171,6 +172,7 @@ def main(args: list[str] | None = None) -> int:
     executor.add_node(node)
     window = TeamWindow(node.model.unicycle, node.model.footprint_radius)
     print(WINDOW_OPEN, flush=True)
+    hand_over(READY, {"viewer": True})
     if rclpy.ok():  # not stopped while the window opened
         node.listen()
     try:
@@ -185,6 +187,9 @@ def main(args: list[str] | None = None) -> int:
                 break
     except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or the runner's SIGINT
         pass
+    except Exception as exc:  # the runner tells a crash from a closed window by this
+        hand_over(FAILED, {"viewer": f"{type(exc).__name__}: {exc}"})
+        raise
     print("viewer: window closed" if not window.is_open() else "viewer: stopped", flush=True)
     if window.is_open():
         pb.disconnect(window.client)

@@ -32,7 +32,7 @@ from choirbot.core.view import RED_AT_TOLERANCES, TeamView, error_colours, team_
 from choirbot.errors import ChoirbotError
 
 if TYPE_CHECKING:
-    from choirbot.runner.report import RunData
+    from choirbot.core.run_data import RunData
 
 #: Frames drawn per second of sim time, and the video's frame rate: real time, unless
 #: that would take more than ``max_frames`` frames (then a longer run plays faster).

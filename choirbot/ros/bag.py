@@ -20,8 +20,11 @@ from mcap.writer import CompressionType, Writer
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy
 
-from choirbot.cli.introspection import matching_qos, message_class
+from choirbot.core.recording import Recording
 from choirbot.errors import ChoirbotError
+from choirbot.ros.figures import READY, hand_over
+from choirbot.ros.introspection import matching_qos, message_class
+from choirbot.ros.pose import odometry_state
 
 PRIMITIVES = {
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
@@ -120,6 +123,7 @@ class BagRecorder(Node):
         ):
             self.matched = True
             print(MATCHED_LINE, flush=True)
+            hand_over(READY, {"recorder": True})
 
     def _write(self, topic: str, raw: bytes) -> None:
         now = self.get_clock().now().nanoseconds
@@ -138,8 +142,6 @@ def odometry_samples(
 
     :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 5: x, y, yaw, v, w).
     """
-    from choirbot.runner.monitor import Recording, odometry_state
-
     index = {f"/{ns}/odom": i for i, ns in enumerate(namespaces)}
     recording = Recording(len(namespaces), round(1e9 / rate_hz))
     with open(path, "rb") as f:

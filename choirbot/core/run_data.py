@@ -1,0 +1,32 @@
+"""A run's samples with what judges them: what the plots and the video draw."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from choirbot.core.metrics import Convergence
+from choirbot.core.scenario import Scenario
+
+
+@dataclass
+class RunData:
+    """Samples ``times`` (T,) and ``states`` (T, N, 5: x, y, yaw, v, w), the scenario
+    (graph, target, robot model), the law's convergence metric (None if it names none)
+    and the run's tolerance."""
+
+    times: np.ndarray
+    states: np.ndarray
+    scenario: Scenario
+    convergence: Convergence | None
+    tol: float | None
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.times - self.times[0]
+
+    @property
+    def collision_m(self) -> float:
+        """Two robots closer than this (m) touch: twice the footprint's radius."""
+        return 2 * self.scenario.model.footprint_radius

@@ -1,0 +1,66 @@
+"""Figures a process hands over to the run that started it, in a file, not in its log:
+what its nodes counted as they stopped (messages published, late steps, contacts,
+what each safety filter and watchdog did), and when it is ready (the recorder has
+matched every publisher, the window is open).
+
+The runner names a folder in :data:`FIGURES_VARIABLE`; each process appends its
+figures there to a file of its own, one JSON object a line. A process started without
+it (by hand, or an agent on another machine) hands over nothing; its logs say the
+same in words.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+#: The folder a run's processes write their figures to.
+FIGURES_VARIABLE = "CHOIRBOT_FIGURES_DIR"
+
+# The kinds of figures, each a dict merged over the run's processes:
+#: messages each node published, by topic (the runner reconciles them with a recording's);
+PUBLISHED = "published message counts"
+#: the lockstep steps each robot was late for, by robot (the simulator's);
+LATE_STEPS = "lockstep late steps"
+#: the robots' contacts (the simulator's): clock steps with any contact, pairs in
+#: contact summed over steps, and distinct pairs that ever touched;
+CONTACTS = "contacts"
+#: what each safety filter did, by agent;
+SAFETY_FILTER = "safety filter"
+#: what each robot's watchdog did, by robot;
+WATCHDOG = "watchdog counts"
+#: The kind of figures that say a process is ready (``{"recorder": true}``, ...).
+READY = "ready"
+#: ... and those that say it failed (``{"viewer": "TypeError: ..."}``).
+FAILED = "failed"
+
+
+def hand_over(kind: str, figures: Mapping[str, Any]) -> None:
+    """Add ``figures`` (JSON-able, keyed by topic, agent or process) to this process's
+    ``kind``, if a run asked for them. One write of one line: a process killed
+    meanwhile leaves at most its last line unfinished."""
+    folder = os.environ.get(FIGURES_VARIABLE)
+    if not folder:
+        return
+    line = json.dumps({"kind": kind, "figures": dict(figures)}, sort_keys=True) + "\n"
+    fd = os.open(Path(folder) / f"{os.getpid()}.jsonl", os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, line.encode())
+    finally:
+        os.close(fd)
+
+
+def read_figures(folder: Path) -> dict[str, dict[str, Any]]:
+    """Every kind's figures handed over to ``folder``, merged over its processes."""
+    merged: dict[str, dict[str, Any]] = {}
+    for path in sorted(folder.glob("*.jsonl")):
+        for line in path.read_text().splitlines():
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:  # the unfinished line of a killed process
+                continue
+            merged.setdefault(record["kind"], {}).update(record["figures"])
+    return merged

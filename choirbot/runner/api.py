@@ -1,0 +1,224 @@
+"""``choirbot.runner.run``: run a scenario end to end from Python, in place of ``ros2 launch``.
+
+    from choirbot.runner import run
+
+    result = run("choirbot_examples/scenarios/hexagon.yaml", layout="per-agent", duration=20)
+    result.converged, result.metrics["final_max_edge_error_m"], result.folder
+
+The options are the command line's (``docs/running.md``), as keyword arguments. Bad
+input raises the toolbox's named errors before anything starts; a run that fails
+returns a result that says why. A run prints nothing (its events go to ``logging`` and
+to ``on_event``), never exits the process, installs signal handlers only when asked
+(``handle_signals``, as the command line does), and leaves the process environment as
+it found it: one run after another in a notebook, a test or a sweep's worker each get
+a DDS domain of their own and a results folder of their own.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from choirbot.core.scenario import Scenario
+from choirbot.runner.events import Events, RunEvent
+from choirbot.runner.isolation import ROS_ENV_FILE, claim_domain, isolated_env, patched_environ
+from choirbot.runner.monitor import Interrupted, RunError
+from choirbot.runner.plan import OptionError, Plan, RunOptions, make_plan
+from choirbot.runner.report import CpuClock
+from choirbot.runner.results import METRICS_FILE, TRAJECTORIES_FILE, write_metrics
+
+#: Signals that end a run the orderly way, with ``handle_signals`` (the terminal going
+#: away included).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: A run's previous results in a reused folder, replaced by the new run's.
+OLD_RESULTS = (METRICS_FILE, TRAJECTORIES_FILE, "*.png", "animation.*")
+#: One run at a time in a process: a run sets the process's DDS environment.
+_RUNNING = threading.Lock()
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """What a run did: ``metrics`` as written to ``metrics.json`` in ``folder``;
+    ``converged`` by the law's metric (False for a law that names none); ``succeeded``
+    as the command line's exit code 0 says (converged, or for a law without a metric,
+    ran its whole duration); ``end_reason`` in words; ``plan``: what was run (the
+    scenario with the options applied, its law)."""
+
+    metrics: dict[str, Any]
+    folder: Path
+    succeeded: bool
+    plan: Plan
+
+    @property
+    def converged(self) -> bool:
+        return bool(self.metrics.get("converged", False))
+
+    @property
+    def end_reason(self) -> str:
+        return str(self.metrics.get("end_reason", ""))
+
+    @property
+    def complete(self) -> bool:
+        """Whether the run went to its end (not stopped by a failure or a signal)."""
+        return bool(self.metrics.get("complete", False))
+
+
+def run(
+    scenario: str | Path | Scenario,
+    *,
+    out: str | Path | None = None,
+    name: str | None = None,
+    on_event: Callable[[RunEvent], None] | None = None,
+    handle_signals: bool = False,
+    progress_period_s: float = 1.0,
+    **options: Any,
+) -> RunResult:
+    """Run ``scenario`` (a scenario file, or a :class:`~choirbot.core.scenario.Scenario`,
+    which is not changed) with the runner's ``options`` (:class:`RunOptions`).
+
+    :param out: the results folder (a previous run's results there are replaced);
+        default ``results/<name>-<date>-<time>``, a new folder.
+    :param name: the run's name, in its default folder and its header (the scenario's).
+    :param on_event: called with every :class:`~choirbot.runner.events.RunEvent`.
+    :param handle_signals: SIGINT, SIGTERM and SIGHUP end the run the orderly way (the
+        handlers found are put back afterwards; the main thread only). Without it, a
+        KeyboardInterrupt during the run ends it the same way.
+    :param progress_period_s: wall seconds between progress events.
+    :raises ChoirbotError: for a scenario, law or option that does not fit, before
+        anything starts (:class:`~choirbot.errors.ScenarioError`, :class:`OptionError`).
+    """
+    plan = make_plan(scenario, RunOptions.of(options))
+    return run_plan(plan, out=out, name=name, on_event=on_event, handle_signals=handle_signals,
+                    progress_period_s=progress_period_s)  # fmt: skip
+
+
+def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = None,
+             on_event: Callable[[RunEvent], None] | None = None, handle_signals: bool = False,
+             progress_period_s: float = 1.0) -> RunResult:  # fmt: skip
+    """:func:`run` of a plan already made (:func:`~choirbot.runner.plan.make_plan`)."""
+    name = plan.scenario.name if name is None else name
+    if handle_signals and threading.current_thread() is not threading.main_thread():
+        raise OptionError("handle_signals needs the main thread: Python runs signal handlers there")
+    if not _RUNNING.acquire(blocking=False):
+        raise RunError("a run is already going in this process: one run at a time (it sets the DDS environment)")
+    try:
+        events = Events(on_event, progress_period_s)
+        for line in plan.notes:
+            events.note(line)
+        folder = prepare_folder(out, name)
+        cpu = CpuClock()
+        domain = claim_domain()
+        try:
+            env = isolated_env(domain.domain_id)
+            with patched_environ(env), stop_requests(handle_signals) as stop:
+                _announce(plan, name, folder, env, events)
+                return _run(plan, folder, domain.domain_id, env, events, stop, cpu)
+        finally:
+            domain.release()
+    finally:
+        _RUNNING.release()
+
+
+def _announce(plan: Plan, name: str, folder: Path, env: dict[str, str], events: Events) -> None:
+    """The run's header and where its DDS traffic is (written for ``choirbot --run FOLDER ...``)."""
+    dds = {k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS") if k in env}
+    (folder / ROS_ENV_FILE).write_text(json.dumps(dds) + "\n")
+    sc = plan.scenario
+    law = sc.guidance.cls.rsplit("/", 1)[-1]
+    events.emit("started", f"{name} run: {sc.name} ({law}), N = {sc.n} {sc.robot}, layout {plan.layout}; "
+                f"results in {folder}", scenario=sc.name, law=law, n=sc.n, robot=sc.robot, layout=plan.layout,
+                folder=folder)  # fmt: skip
+    events.note(f"DDS: ROS_DOMAIN_ID={dds['ROS_DOMAIN_ID']}, discovery {dds['ROS_AUTOMATIC_DISCOVERY_RANGE']}; "
+                f"look inside with: choirbot --run {folder} topic list")  # fmt: skip
+
+
+def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: Events, stop: list[str],
+         cpu: CpuClock) -> RunResult:  # fmt: skip
+    from choirbot.runner.session import Session
+
+    sc = plan.scenario
+    extra: dict = {"complete": False, "scenario": sc.name, "law": sc.guidance.cls, "robot": sc.robot,
+                   "layout": plan.layout, **plan.facts, "ros_domain_id": domain_id}  # fmt: skip
+    wall_start, achieved, session = time.monotonic(), False, None
+    try:
+        session = Session(plan, folder, domain_id, env, events, stop, cpu)
+        startup = session.start()
+        extra.update(startup_wall_time_s=round(startup, 3), processes=session.supervisor.process_count)
+        events.note(f"all {sc.n} agents up after {startup:.1f} s; running")
+        achieved, why = session.step()
+        extra.update(complete=True, end_reason=why)
+        events.emit("ended", why, outcome="done")
+    except (Interrupted, KeyboardInterrupt) as exc:
+        extra["end_reason"] = f"interrupted ({exc if isinstance(exc, Interrupted) else 'SIGINT'})"
+        events.emit("ended", extra["end_reason"], outcome="interrupted")
+    except RunError as exc:
+        extra["end_reason"] = str(exc)
+        events.emit("ended", str(exc), outcome="failed")
+    finally:
+        if session is not None:
+            session.close()  # signals meanwhile only add to ``stop``: the clean-up runs to its end
+        extra["wall_time_s"] = round(time.monotonic() - wall_start, 3)
+        if session is not None:
+            metrics = session.report(extra)
+        else:
+            metrics = {"samples": 0, **extra}
+            write_metrics(folder, metrics)
+    judged = plan.convergence is None or bool(metrics.get("converged"))
+    return RunResult(metrics, folder, achieved and judged, plan)
+
+
+@contextmanager
+def stop_requests(handle_signals: bool) -> Iterator[list[str]]:
+    """A list that gets the name of every stop signal while the block runs, with
+    ``handle_signals``; the handlers found are put back after it. A flag, not an
+    exception: raised from a handler, it could land inside rclpy's C++ code and come out
+    as another error."""
+    stop: list[str] = []
+    if not handle_signals:
+        yield stop
+        return
+    previous = {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    for s in STOP_SIGNALS:
+        signal.signal(s, lambda signum, _frame: stop.append(signal.Signals(signum).name))
+    try:
+        yield stop
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+
+
+def prepare_folder(out: str | Path | None, name: str) -> Path:
+    """``out``, made if missing, with a previous run's results removed; or a new folder
+    ``results/<name>-<date>-<time>`` (with ``-2``, ``-3`` ... if runs start in the same second)."""
+    if out is None:
+        return fresh_results_folder(name)
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    for pattern in OLD_RESULTS:  # a reused folder must not mix this run's results with an older one's
+        for old in folder.glob(pattern):
+            old.unlink()
+    shutil.rmtree(folder / "logs" / "figures", ignore_errors=True)  # what the older run's processes handed over
+    return folder
+
+
+def fresh_results_folder(prefix: str, parent: Path = Path("results")) -> Path:
+    """A folder made for this run only, ``parent/<prefix>-<date>-<time>[-k]``."""
+    stem = datetime.now().strftime(f"{prefix}-%Y%m%d-%H%M%S")
+    parent.mkdir(parents=True, exist_ok=True)
+    for k in range(1, 1000):
+        folder = parent / (stem if k == 1 else f"{stem}-{k}")
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        return folder
+    raise RunError(f"{parent}: a thousand runs named {stem} already")

@@ -1,0 +1,62 @@
+"""When a run may start: every agent's topics have the publishers and subscribers it
+needs, as the runner's own node sees the graph.
+
+Discovery is pairwise, so the runner waits for what it can see (each endpoint's
+counterpart, and the watchers' subscriptions), and the recorder says itself when it has
+matched every publisher (:mod:`choirbot.ros.figures`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from rclpy.node import Node
+
+from choirbot.core.robots import NOMINAL_SUFFIX, WATCHED_SUFFIX
+from choirbot.ros.pose import TEAM_STATE_TOPIC
+from choirbot.runner.monitor import TeamMonitor
+from choirbot.runner.plan import Plan
+from choirbot.viz.markers import MARKERS_TOPIC
+
+
+def graph_complete(plan: Plan, monitor: TeamMonitor, *, viewer: bool, recorded: Sequence[str] = ()) -> bool:
+    """Every agent's topics are linked; the team state (what the monitor records) is
+    published; the window (``viewer``) draws the markers, and nothing is published before
+    the recorder listens to every ``recorded`` topic."""
+    return (
+        all(_agent_linked(plan, monitor, i) for i in range(plan.scenario.n))
+        and (plan.rehearsal or monitor.count_publishers(TEAM_STATE_TOPIC) >= 1)
+        and (not viewer or heard_by(monitor, MARKERS_TOPIC, "viewer"))  # the run starts in view
+        and all(heard_by(monitor, topic, "bag_recorder") for topic in recorded)
+    )
+
+
+def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
+    scenario, model = plan.scenario, plan.scenario.model
+    ns = scenario.namespaces[i]
+    controller = int(plan.law.controller is not None)
+    _, out_neigh = scenario.neighbors(i)
+    # the guidance, (the controller,) and in a rehearsal this monitor
+    pose_topic = m.pose_topic(ns) if plan.rehearsal else f"/{ns}/odom"
+    command = f"/{ns}/{model.command_topic}"
+    return not (
+        m.count_publishers(f"/{ns}/odom") < 1  # the robot, spawned with the world
+        or m.count_subscribers(pose_topic) < 1 + controller + plan.rehearsal
+        or m.count_publishers(f"/{ns}/{model.input}") < 1
+        # the controller or the robot itself (and this monitor)
+        or m.count_subscribers(f"/{ns}/{model.input}") < 1 + bool(m.records_inputs)
+        or (controller and not linked(m, command))
+        or m.count_subscribers(f"/{ns}/communicator") < len(out_neigh)
+        or (scenario.safety is not None and not linked(m, command + NOMINAL_SUFFIX, f"/{ns}/sensed_robots"))
+        or (scenario.watchdog_s is not None and not linked(m, command + WATCHED_SUFFIX))
+    )
+
+
+def linked(node: Node, *topics: str) -> bool:
+    """Each topic has a publisher and a subscriber."""
+    return all(node.count_publishers(t) >= 1 and node.count_subscribers(t) >= 1 for t in topics)
+
+
+def heard_by(node: Node, topic: str, node_name: str) -> bool:
+    """Whether node ``node_name`` subscribes to ``topic``."""
+    return any(i.node_name == node_name for i in node.get_subscriptions_info_by_topic(topic))

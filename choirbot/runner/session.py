@@ -1,0 +1,160 @@
+"""One run's live parts, put together: its files, its processes (:mod:`.supervisor`),
+the runner's node (:mod:`.monitor`), the watchers, the fault; brought up, stepped,
+stopped and reported, in that order (:mod:`choirbot.runner.api` drives it)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from choirbot.core.scenario import LARGE_TEAM, save_scenario
+from choirbot.ros.figures import FIGURES_VARIABLE, PUBLISHED, read_figures
+from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
+from choirbot.runner.events import Events
+from choirbot.runner.faults import FaultInjector
+from choirbot.runner.monitor import Interrupted, MonitorLink
+from choirbot.runner.plan import Plan
+from choirbot.runner.readiness import graph_complete
+from choirbot.runner.report import CpuClock, performance, rehearsal_report, sample_metrics
+from choirbot.runner.results import write_metrics
+from choirbot.runner.rosparams import write_params_file
+from choirbot.runner.stepping import Stepped, step
+from choirbot.runner.supervisor import Supervisor
+from choirbot.runner.watchers import RECORDER_SETTLE_SEC, Recorder, Views, Window
+
+POLL_SEC = 0.2  # polling the children costs: a fast run spins often
+
+
+class Session:
+    """A run in a prepared results ``folder``, on DDS domain ``domain_id`` with the
+    processes' environment ``env``; ``stop`` fills with the reason when a stop is asked
+    for (a signal's name), ``cpu`` counts what the run costs."""
+
+    def __init__(self, plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: Events,
+                 stop: list[str], cpu: CpuClock) -> None:  # fmt: skip
+        self.plan, self.folder, self.events, self.stop, self.cpu = plan, folder, events, stop, cpu
+        self.params_file = write_params_file(folder / "params.yaml", plan.node_parameters())
+        scenario_file = save_scenario(plan.scenario, folder / "scenario.yaml")
+        self.figures_dir = folder / "logs" / "figures"
+        self.figures_dir.mkdir(parents=True, exist_ok=True)
+        self.supervisor = Supervisor(plan, folder / "logs", self._child_env(env), events, self.params_file,
+                                     scenario_file)  # fmt: skip
+        sc = plan.scenario
+        monitor = {
+            "namespaces": sc.namespaces,
+            "record_inputs": sc.model.input if plan.fault is not None else None,
+            "holonomic": not sc.model.unicycle,
+            "step_period_s": None if plan.rehearsal else 1.0 / sc.rate_hz,
+            "mocap": plan.rehearsal,
+        }
+        self.link = MonitorLink(monitor, domain_id, self.check)
+        self.views: Views | None = None
+        self.window: Window | None = None
+        self.recorder: Recorder | None = None
+        self.fault = None if plan.fault is None else FaultInjector(plan, plan.fault, self.link, self.supervisor, events)
+        self.stepped = Stepped()
+        self.unpaused_at = 0.0  # wall (monotonic) time sim time started
+        self._next_poll = 0.0
+
+    def _child_env(self, env: dict[str, str]) -> dict[str, str]:
+        """The processes' environment: the run's, where to hand over their figures, and
+        for a team of more than ``LARGE_TEAM`` robots, nodes without parameter services
+        (unless the user says otherwise): their endpoints doubled a 100-robot team's
+        start-up (docs/speed.md)."""
+        env = {**env, FIGURES_VARIABLE: str(self.figures_dir)}
+        n = self.plan.scenario.n
+        if n > LARGE_TEAM and PARAMETER_SERVICES_VARIABLE not in env:
+            env[PARAMETER_SERVICES_VARIABLE] = "0"
+            self.events.note(f"{n} robots: the nodes start without parameter services, for a faster start-up "
+                             f"({PARAMETER_SERVICES_VARIABLE}=1 keeps them)")  # fmt: skip
+        return env
+
+    def check(self) -> None:
+        """Raise if a stop was asked for, or (polled) a process failed or the window closed."""
+        if self.stop:
+            raise Interrupted(self.stop[0])
+        if time.monotonic() < self._next_poll:
+            return
+        self._next_poll = time.monotonic() + POLL_SEC
+        if self.window is not None:
+            self.window.check(self.figures_dir)
+        self.supervisor.check()
+
+    def start(self) -> float:
+        """Bring the whole system up, then unpause; return the wall time it took."""
+        plan, link = self.plan, self.link
+        t0 = time.monotonic()
+        deadline = t0 + plan.startup_timeout_s  # one deadline for the whole start-up
+        bound = f"start-up took longer than --startup-timeout {plan.startup_timeout_s:g} s"
+        self.views = Views(plan, link.monitor, self.events)
+        self.supervisor.start_simulator()
+        if plan.gui:
+            self.window = Window(self.supervisor, self.params_file)
+        if plan.record is not None:
+            self.recorder = Recorder(plan, self.supervisor)
+        self.check()
+        self.supervisor.start_agents()
+        recorded = self.recorder.topics if self.recorder is not None else ()
+        complete = lambda: graph_complete(plan, link.monitor, viewer=self.window is not None, recorded=recorded)  # noqa: E731
+        link.spin_until(complete, deadline, "every agent's nodes and topics", bound)
+        if self.recorder is not None:
+            # A volatile writer owes nothing to a reader it has not matched: the recorder
+            # says when it has matched every publisher; their side follows, given time.
+            link.spin_until(lambda: Recorder.ready(self.figures_dir), deadline, "the recorder", bound)
+            settle = time.monotonic() + RECORDER_SETTLE_SEC
+            link.spin_until(lambda: time.monotonic() > settle, deadline, "discovery to settle", bound)
+        link.call("/unpause_physics", deadline, bound)
+        self.unpaused_at = time.monotonic()
+        return self.unpaused_at - t0
+
+    def step(self) -> tuple[bool, str]:
+        """Run until decided (:func:`choirbot.runner.stepping.step`)."""
+        return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at)
+
+    def close(self) -> None:
+        """Stop everything: physics first (robots stand still, and nothing publishes,
+        while the nodes go down), the team, then the recorder, which closes its file."""
+        try:
+            if self.supervisor.simulator_alive:
+                self.link.pause_physics()
+            self.supervisor.stop_team()
+            if self.recorder is not None:  # the team's markers and metric, in the bag too
+                from choirbot.ros.spin import deliver_published
+
+                recorder = self.recorder.child
+                deliver_published([self.link.monitor], timeout_sec=5.0, give_up=lambda: recorder.returncode is not None)
+            self.supervisor.stop_all()
+        except BaseException:  # a clean-up cut short (a second Ctrl-C): no process is left
+            self.supervisor.kill_all()
+            raise
+        finally:
+            if self.views is not None:
+                self.views.close()
+            self.link.close()
+
+    def report(self, extra: dict) -> dict:
+        """Write ``metrics.json`` (and the trajectories, plots and video) once closed;
+        return the metrics. ``extra``: what the caller knows (why the run ended, ...)."""
+        plan, figures = self.plan, read_figures(self.figures_dir)
+        recording = self.link.monitor.recording
+        if not recording.times:
+            metrics: dict = {"samples": 0}
+        else:
+            times, states = recording.arrays()
+            end = self.stepped.end_sample
+            if end is not None:  # what the simulator did after the run's end is not the run's
+                times, states = times[: end + 1], states[: end + 1]
+            metrics = sample_metrics(plan, self.folder, times, states, figures, self.events)
+        metrics.update(extra)
+        metrics["performance"] = performance(plan, self.stepped, figures, self.cpu.elapsed())
+        if self.supervisor.crashes:
+            metrics["crashed"] = self.supervisor.crashes
+        if plan.rehearsal:
+            metrics["rehearsal"] = rehearsal_report(plan, self.link.monitor.pose_topic("<ns>"), figures)
+        if self.fault is not None and self.fault.killed_at is not None:
+            metrics["fault"] = self.fault.report()
+        if self.recorder is not None and self.recorder.path.exists():
+            published = {**figures.get(PUBLISHED, {}), **self.views.markers.published}
+            metrics["recording"] = self.recorder.report(published)
+        write_metrics(self.folder, metrics)
+        return metrics
