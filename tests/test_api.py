@@ -51,8 +51,8 @@ def domain_is_free(domain_id: int) -> bool:
 
 
 @pytest.mark.slow
-def test_runs_one_after_another_in_one_process_each_as_the_command_line_runs_it(tmp_path, monkeypatch):
-    monkeypatch.delenv("ROS_DOMAIN_ID")  # each run claims a domain of its own, and gives it back
+def test_runs_one_after_another_in_one_process_each_as_the_command_line_runs_it(tmp_path, monkeypatch, capfd):
+    monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)  # each run claims a domain of its own, and gives it back
     environ, handlers = dict(os.environ), {s: signal.getsignal(s) for s in STOP_SIGNALS}
     short = {"duration": SHORT_SEC, "plots": False}
     bearing = run(BEARING, out=tmp_path / "bearing", **short)
@@ -63,6 +63,7 @@ def test_runs_one_after_another_in_one_process_each_as_the_command_line_runs_it(
     again = run(BEARING, out=tmp_path / "again", **short)
     assert dict(os.environ) == environ
     assert {s: signal.getsignal(s) for s in STOP_SIGNALS} == handlers
+    assert capfd.readouterr() == ("", "")  # a run prints nothing
 
     for result in stopped:
         assert result.end_reason == "interrupted (SIGINT)" and not result.complete and not result.succeeded
@@ -132,3 +133,45 @@ def test_a_console_format_of_the_users_own_costs_the_report_nothing(tmp_path, mo
     assert performance["guidance_rate_hz"] == pytest.approx(100.0, abs=1.0), performance
     assert performance["messages_published"] > 4 * 100 * SHORT_SEC and performance["late_steps"] == {}
     assert "(at " in (tmp_path / "run" / "logs" / "team.log").read_text()  # the format was in use
+
+
+def test_a_run_that_fails_to_start_says_why_and_leaves_the_process_as_it_was(tmp_path, monkeypatch):
+    """The Foxglove port is taken: the run fails before any process starts; the domain,
+    the environment and the handlers are given back."""
+    from choirbot.viz.foxglove_server import FoxgloveView
+
+    monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
+    environ, handlers = dict(os.environ), {s: signal.getsignal(s) for s in STOP_SIGNALS}
+    taken = FoxgloveView(["agent_0"], port=0)
+    try:
+        result = run(BEARING, out=tmp_path / "run", foxglove=taken.port, handle_signals=True)
+    finally:
+        taken.close()
+    assert result.end_reason.startswith(f"--foxglove {taken.port}: ") and not result.complete and not result.succeeded
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["end_reason"] == result.end_reason
+    assert dict(os.environ) == environ and {s: signal.getsignal(s) for s in STOP_SIGNALS} == handlers
+    assert domain_is_free(result.metrics["ros_domain_id"])
+    assert not list((tmp_path / "run" / "logs").glob("*.log"))  # nothing was started
+
+
+def test_the_command_line_prints_what_the_run_tells(capsys):
+    from choirbot.cli.run import Printer
+
+    printer = Printer()
+    printer.live = False
+    for kind, message, data in [
+        ("note", "fault injected: killed agent_2 (SIGKILL) at t = 3.00 s", {}),
+        ("progress", "t =    1.0 s   min distance  1.00 m   real-time factor 1.00", {"t": 1.0, "duration": 5.0}),
+        ("warning", "warning (--keep-going): agent_5 exited with code -9:", {}),
+        ("ended", "interrupted (SIGTERM)", {"outcome": "interrupted"}),
+        ("ended", "agent_2 exited with code -9:", {"outcome": "failed"}),
+    ]:
+        printer(RunEvent(kind, message, data))
+    out, err = capsys.readouterr()
+    assert out.splitlines() == ["fault injected: killed agent_2 (SIGKILL) at t = 3.00 s",
+                                "  t =    1.0 s   min distance  1.00 m   real-time factor 1.00"]  # fmt: skip
+    assert err.splitlines() == [
+        "warning (--keep-going): agent_5 exited with code -9:",
+        "interrupted (SIGTERM): stopping every process",
+        "error: agent_2 exited with code -9:",
+    ]

@@ -23,17 +23,20 @@ def modules() -> dict[str, Path]:
     return found
 
 
-def imports(path: Path) -> set[str]:
-    """Every module an import statement anywhere in the file names (in functions and
-    under ``TYPE_CHECKING`` too: a cycle there is one a refactoring can close), and
-    ``from a import b`` as both ``a`` and ``a.b``."""
+def imports(name: str, path: Path) -> set[str]:
+    """Every module an import statement anywhere in module ``name``'s file names (in
+    functions and under ``TYPE_CHECKING`` too: a cycle there is one a refactoring can
+    close), ``from a import b`` as both ``a`` and ``a.b``, relative ones resolved."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     names = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module)
-            names.update(f"{node.module}.{alias.name}" for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package.split(".")[: len(package.split(".")) - node.level + 1] if node.level else []
+            module = ".".join([*base, *([node.module] if node.module else [])])
+            names.add(module)
+            names.update(f"{module}.{alias.name}" for alias in node.names)
     return names
 
 
@@ -46,7 +49,7 @@ def import_graph() -> dict[str, set[str]]:
     for name, path in mods.items():
         own = {".".join(name.split(".")[:k]) for k in range(1, name.count(".") + 1)}
         deps = set()
-        for imported in imports(path):
+        for imported in imports(name, path):
             parts = imported.split(".")
             deps.update(m for k in range(1, len(parts) + 1) if (m := ".".join(parts[:k])) in mods)
         graph[name] = deps - own - {name}
@@ -93,6 +96,11 @@ def test_the_cycle_finder_finds_a_cycle():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
+def test_relative_imports_are_followed():
+    graph = import_graph()
+    assert "sim_bridge.world" in graph["sim_bridge.simulator"]  # ``from .world import ...``
+
+
 def test_the_runner_does_not_import_the_command_line():
     graph = import_graph()
     runner = [m for m in graph if m == "choirbot.runner" or m.startswith("choirbot.runner.")]
@@ -106,4 +114,5 @@ def test_a_runner_module_is_small_or_says_why_not(path):
     lines = len(path.read_text().splitlines())
     if lines > RUNNER_MODULE_LINES:
         docstring = ast.get_docstring(ast.parse(path.read_text())) or ""
-        assert "lines" in docstring, f"{path.name}: {lines} lines, and its docstring does not say why"
+        why = f"over {RUNNER_MODULE_LINES} lines"
+        assert why in docstring, f"{path.name}: {lines} lines, and its docstring does not say why it is {why}"

@@ -97,12 +97,13 @@ def join_domain(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    if argv[:1] == ["run"]:  # its own parser, --help included (choirbot.cli.run)
+    args, rest = parser().parse_known_args(argv)
+    if args.group == "run":  # what follows is the runner's, --help included (choirbot.cli.run)
         from choirbot.cli.run import main as run
 
-        return run(argv[1:])
-    args = parser().parse_args(argv)
+        return run(rest)
+    if rest:
+        parser().error(f"unrecognized arguments: {' '.join(rest)}")
     try:
         if args.group == "plot":
             return plot(args)

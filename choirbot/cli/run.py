@@ -16,7 +16,7 @@ from choirbot.core.scenario import SIMULATOR_MODES, Scenario, team_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.api import RunResult, run
 from choirbot.runner.events import RunEvent
-from choirbot.runner.plan import FLAGSHIP, LAYOUTS, STARTUP_TIMEOUT_SEC, OptionError, RunOptions, real_time_factor
+from choirbot.runner.plan import FLAGSHIP, LAYOUTS, STARTUP_TIMEOUT_SEC, OptionError, RunOptions
 
 DESCRIPTION = "Run a scenario end to end, in place of ``ros2 launch``: ``choirbot run SCENARIO``."
 FOXGLOVE_PORT = 8765  # Foxglove's own default
@@ -50,7 +50,6 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--rtf",
-        type=_rtf,
         metavar="max|X",
         help="pace: 'max' (default; 1 with --gui) steps as fast as the slowest node allows; "
         "X caps it at X sim s per wall s",
@@ -93,20 +92,13 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
     return p
 
 
-def _rtf(text: str) -> float:
-    try:
-        return real_time_factor(text)
-    except OptionError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
 def main(argv: list[str] | None = None, *, flagship: bool = False) -> int:
     """Run a scenario (see :func:`parser` for ``flagship``); return the exit code."""
     p = parser(flagship)
     args = p.parse_args(argv)
     options = {f.name: getattr(args, f.name) for f in fields(RunOptions)}
-    try:
-        RunOptions(**options)  # each option's own check, reported as argparse reports its own
+    try:  # the options' own checks (run makes them again, from the same values), reported as argparse's
+        RunOptions(**options)
     except OptionError as exc:
         p.error(str(exc))
     printer = Printer()

@@ -55,4 +55,4 @@ class Recording:
         return self._last_period is None or stamp_ns // self.period_ns > self._last_period
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.array(self.times), np.array(self.states).reshape(len(self.times), -1, 5)
+        return np.array(self.times), np.array(self.states).reshape(len(self.times), self.n, 5)

@@ -29,12 +29,13 @@ from pathlib import Path
 from typing import Any
 
 from choirbot.core.scenario import Scenario
+from choirbot.errors import ChoirbotError
 from choirbot.runner.events import Events, RunEvent
 from choirbot.runner.isolation import ROS_ENV_FILE, claim_domain, isolated_env, patched_environ
 from choirbot.runner.monitor import Interrupted, RunError
 from choirbot.runner.plan import OptionError, Plan, RunOptions, make_plan
 from choirbot.runner.report import CpuClock
-from choirbot.runner.results import METRICS_FILE, TRAJECTORIES_FILE, write_metrics
+from choirbot.runner.results import FIGURES, METRICS_FILE, TRAJECTORIES_FILE, write_metrics
 
 #: Signals that end a run the orderly way, with ``handle_signals`` (the terminal going
 #: away included).
@@ -160,7 +161,7 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
     except (Interrupted, KeyboardInterrupt) as exc:
         extra["end_reason"] = f"interrupted ({exc if isinstance(exc, Interrupted) else 'SIGINT'})"
         events.emit("ended", extra["end_reason"], outcome="interrupted")
-    except RunError as exc:
+    except ChoirbotError as exc:  # a process died, start-up timed out, ...: the run failed, the input was fine
         extra["end_reason"] = str(exc)
         events.emit("ended", str(exc), outcome="failed")
     finally:
@@ -206,7 +207,7 @@ def prepare_folder(out: str | Path | None, name: str) -> Path:
     for pattern in OLD_RESULTS:  # a reused folder must not mix this run's results with an older one's
         for old in folder.glob(pattern):
             old.unlink()
-    shutil.rmtree(folder / "logs" / "figures", ignore_errors=True)  # what the older run's processes handed over
+    shutil.rmtree(folder / FIGURES, ignore_errors=True)  # what the older run's processes handed over
     return folder
 
 

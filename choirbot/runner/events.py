@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 LOGGER = logging.getLogger("choirbot.runner")
+LOGGER.addHandler(logging.NullHandler())  # silent unless the application configures logging
 
 #: ``note``: a line worth showing (what the law says of the scenario, the DDS domain,
 #: start-up done, a fault injected); ``started``: the run's header (``data``: its

@@ -72,8 +72,8 @@ def patched_environ(values: Mapping[str, str]) -> Iterator[None]:
     the discovery range and the profile from it), then as it was, variables that were
     not set unset again."""
     saved = {key: os.environ.get(key) for key in values}
-    os.environ.update(values)
     try:
+        os.environ.update(values)
         yield
     finally:
         for key, value in saved.items():

@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from importlib import resources
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from choirbot.core.robots import WATCHDOG_TIMEOUT_S
@@ -73,7 +74,7 @@ class RunOptions:
     rate: float | None = None
     mode: str | None = None
     safety: str | None = None  # "on" or "off"
-    rtf: str | float | None = None  # "max", or X sim s per wall s; 1 with a window, else max
+    rtf: str | float | None = None  # "max", or X sim s per wall s (kept as the simulator's float: max is 0)
     startup_timeout: float = STARTUP_TIMEOUT_SEC
     external_agents: bool = False
     record: Path | None = None
@@ -86,6 +87,12 @@ class RunOptions:
     plots: bool = True
 
     def __post_init__(self) -> None:
+        for f in fields(self):
+            if f.default is not None and not isinstance(f.default, bool) and getattr(self, f.name) is None:
+                raise OptionError(f"--{f.name.replace('_', '-')} must be given a value, got None")
+        for name in ("external_agents", "keep_going", "rehearsal", "gui", "plots"):
+            if not isinstance(getattr(self, name), bool):
+                raise OptionError(f"{name} must be True or False, got {getattr(self, name)!r}")
         _choice("layout", self.layout, LAYOUTS)
         _choice("mode", self.mode, SIMULATOR_MODES)
         _choice("safety", self.safety, ("on", "off"))
@@ -102,7 +109,7 @@ class RunOptions:
                 raise OptionError(f"--{name.replace('_', '-')} must be a whole number, got {value!r}")
         if self.rtf is not None:
             try:
-                real_time_factor(self.rtf)
+                object.__setattr__(self, "rtf", real_time_factor(self.rtf))
             except OptionError as exc:
                 raise OptionError(f"argument --rtf: {exc}") from None
         if self.gui and not os.environ.get("DISPLAY"):
@@ -166,7 +173,7 @@ class Plan:
     foxglove: int | None = None
     fault: Fault | None = None
     notes: tuple[str, ...] = ()
-    facts: Mapping[str, Any] = field(default_factory=dict)
+    facts: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     source: str = ""
 
     @property
@@ -238,7 +245,7 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         scenario=sc,
         law=law,
         layout="per-agent" if o.rehearsal and o.layout in (None, "single") else (o.layout or "single"),
-        rtf=real_time_factor(o.rtf) if o.rtf is not None else (1.0 if o.gui else 0.0),  # a window: as on robots
+        rtf=o.rtf if o.rtf is not None else (1.0 if o.gui else 0.0),  # a window: as on robots
         startup_timeout_s=float(o.startup_timeout),
         external_agents=o.external_agents,
         keep_going=o.keep_going,
@@ -249,7 +256,7 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         foxglove=o.foxglove,
         fault=fault,
         notes=tuple(notes),
-        facts=dict(facts),
+        facts=MappingProxyType(dict(facts)),
         source=source,
     )
 

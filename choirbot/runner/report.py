@@ -37,22 +37,27 @@ class CpuClock:
         return self._now() - self._start
 
 
-def sample_metrics(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, figures: dict,
-                   events: Events) -> dict:  # fmt: skip
+def sample_metrics(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, figures: dict) -> dict:
     """What the samples (``times`` (T,), ``states`` (T, N, 5), up to the run's end) say:
     the law's metric, distances, final positions and the run's safety; writes
-    ``trajectories.csv`` and (``plan.plots``) the PNGs and the video."""
+    ``trajectories.csv``."""
     sc = plan.scenario
     metrics = summarize(times, states[:, :, :2], sc, plan.convergence, sc.tolerance_m, sc.hold_s)
     metrics["safety"] = safety_report(plan, metrics["min_pairwise_distance_m"], figures)
     write_trajectories(folder, times, states, sc.namespaces)
-    if plan.plots:
-        try:
-            plot_results(folder, RunData(times, states, sc, plan.convergence, sc.tolerance_m))
-        except ChoirbotError as exc:  # a video encoder that fails must not cost the run its metrics
-            events.warning(f"warning: {exc}")
-            metrics["plot_error"] = str(exc)
     return metrics
+
+
+def plot_samples(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, events: Events) -> str | None:
+    """The PNGs and the video of the samples; what went wrong, if anything: a video
+    encoder that fails must not cost the run its metrics."""
+    sc = plan.scenario
+    try:
+        plot_results(folder, RunData(times, states, sc, plan.convergence, sc.tolerance_m))
+    except ChoirbotError as exc:
+        events.warning(f"warning: {exc}")
+        return str(exc)
+    return None
 
 
 def safety_report(plan: Plan, closest: float, figures: dict) -> dict:
@@ -72,13 +77,12 @@ def safety_report(plan: Plan, closest: float, figures: dict) -> dict:
     return report
 
 
-def performance(plan: Plan, stepped: Stepped, figures: dict, cpu_s: float) -> dict:
+def performance(plan: Plan, stepped: Stepped, clock_hz: float, figures: dict, cpu_s: float) -> dict:
     """Speed of the run, from the end sample and what each process handed over as it
     stopped: the real-time factor, the achieved guidance rate, messages per wall second,
     the CPU of every process, late robots (lockstep)."""
     sim_s, wall_s = stepped.sim_s, stepped.wall_s
     published = figures.get(PUBLISHED, {})
-    clock_hz = plan.node_parameters()["/simulator"]["clock_rate_hz"]
     stepped_s = (published.get("/clock", 1) - 1) / clock_hz  # the simulator's steps
     inputs = [published.get(f"/{ns}/{plan.scenario.model.input}", 0) for ns in plan.scenario.namespaces]
     return {

@@ -16,6 +16,10 @@ from choirbot.runner.laws import Law, resolve_law
 METRICS_FILE = "metrics.json"
 TRAJECTORIES_FILE = "trajectories.csv"
 SCENARIO_FILE = "scenario.yaml"
+PARAMS_FILE = "params.yaml"
+LOGS = "logs"
+#: Where the run's processes hand over their figures (:mod:`choirbot.ros.figures`).
+FIGURES = Path(LOGS) / "figures"
 
 
 def write_metrics(folder: Path, metrics: dict) -> Path:

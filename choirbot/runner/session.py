@@ -15,8 +15,8 @@ from choirbot.runner.faults import FaultInjector
 from choirbot.runner.monitor import Interrupted, MonitorLink
 from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import graph_complete
-from choirbot.runner.report import CpuClock, performance, rehearsal_report, sample_metrics
-from choirbot.runner.results import write_metrics
+from choirbot.runner.report import CpuClock, performance, plot_samples, rehearsal_report, sample_metrics
+from choirbot.runner.results import FIGURES, LOGS, PARAMS_FILE, SCENARIO_FILE, write_metrics
 from choirbot.runner.rosparams import write_params_file
 from choirbot.runner.stepping import Stepped, step
 from choirbot.runner.supervisor import Supervisor
@@ -33,11 +33,13 @@ class Session:
     def __init__(self, plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: Events,
                  stop: list[str], cpu: CpuClock) -> None:  # fmt: skip
         self.plan, self.folder, self.events, self.stop, self.cpu = plan, folder, events, stop, cpu
-        self.params_file = write_params_file(folder / "params.yaml", plan.node_parameters())
-        scenario_file = save_scenario(plan.scenario, folder / "scenario.yaml")
-        self.figures_dir = folder / "logs" / "figures"
+        params = plan.node_parameters()
+        self.clock_hz: float = params["/simulator"]["clock_rate_hz"]
+        self.params_file = write_params_file(folder / PARAMS_FILE, params)
+        scenario_file = save_scenario(plan.scenario, folder / SCENARIO_FILE)
+        self.figures_dir = folder / FIGURES
         self.figures_dir.mkdir(parents=True, exist_ok=True)
-        self.supervisor = Supervisor(plan, folder / "logs", self._child_env(env), events, self.params_file,
+        self.supervisor = Supervisor(plan, folder / LOGS, self._child_env(env), events, self.params_file,
                                      scenario_file)  # fmt: skip
         sc = plan.scenario
         monitor = {
@@ -133,20 +135,18 @@ class Session:
             self.link.close()
 
     def report(self, extra: dict) -> dict:
-        """Write ``metrics.json`` (and the trajectories, plots and video) once closed;
-        return the metrics. ``extra``: what the caller knows (why the run ended, ...)."""
+        """Write ``metrics.json`` and the trajectories once closed, then the plots and
+        the video (and ``metrics.json`` again, with what they cost); return the metrics.
+        ``extra``: what the caller knows (why the run ended, ...)."""
         plan, figures = self.plan, read_figures(self.figures_dir)
         recording = self.link.monitor.recording
-        if not recording.times:
-            metrics: dict = {"samples": 0}
-        else:
-            times, states = recording.arrays()
-            end = self.stepped.end_sample
-            if end is not None:  # what the simulator did after the run's end is not the run's
-                times, states = times[: end + 1], states[: end + 1]
-            metrics = sample_metrics(plan, self.folder, times, states, figures, self.events)
+        times, states = recording.arrays()
+        end = self.stepped.end_sample
+        if end is not None:  # what the simulator did after the run's end is not the run's
+            times, states = times[: end + 1], states[: end + 1]
+        metrics = sample_metrics(plan, self.folder, times, states, figures) if len(times) else {"samples": 0}
         metrics.update(extra)
-        metrics["performance"] = performance(plan, self.stepped, figures, self.cpu.elapsed())
+        metrics["performance"] = performance(plan, self.stepped, self.clock_hz, figures, self.cpu.elapsed())
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
         if plan.rehearsal:
@@ -157,4 +157,9 @@ class Session:
             published = {**figures.get(PUBLISHED, {}), **self.views.markers.published}
             metrics["recording"] = self.recorder.report(published)
         write_metrics(self.folder, metrics)
+        if plan.plots and len(times):
+            error = plot_samples(plan, self.folder, times, states, self.events)
+            metrics["performance"]["cpu_s"] = round(self.cpu.elapsed(), 2)  # the video's process included
+            metrics.update({"plot_error": error} if error else {})
+            write_metrics(self.folder, metrics)
         return metrics

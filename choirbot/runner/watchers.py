@@ -15,6 +15,7 @@ import numpy as np
 
 from choirbot.core.robots import NOMINAL_SUFFIX
 from choirbot.core.view import team_view
+from choirbot.errors import ChoirbotError
 from choirbot.ros.figures import FAILED, READY, read_figures
 from choirbot.runner.events import Events
 from choirbot.runner.monitor import Interrupted, RunError, TeamMonitor
@@ -122,7 +123,10 @@ class Recorder:
         publishers said they sent."""
         from choirbot.ros.bag import bag_summary
 
-        in_bag = bag_summary(self.path)["topics"]
+        try:
+            in_bag = bag_summary(self.path)["topics"]
+        except ChoirbotError as exc:  # a bag cut short: the run keeps the rest of its report
+            return {"file": str(self.path), "error": str(exc)}
         topics = {t: {"recorded": in_bag.get(t, {}).get("count", 0), "published": published.get(t)}
                   for t in self.topics}  # fmt: skip
         lost = sum(max(0, (r["published"] or 0) - r["recorded"]) for r in topics.values())

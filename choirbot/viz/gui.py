@@ -163,7 +163,7 @@ class TeamViewer(LeanNode):
 
 def main(args: list[str] | None = None) -> int:
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import SingleThreadedExecutor
 
     os.nice(5)  # the window gives way to the robots' nodes on a busy machine
     rclpy.init(args=args)
@@ -173,9 +173,27 @@ def main(args: list[str] | None = None) -> int:
     window = TeamWindow(node.model.unicycle, node.model.footprint_radius)
     print(WINDOW_OPEN, flush=True)
     hand_over(READY, {"viewer": True})
-    if rclpy.ok():  # not stopped while the window opened
-        node.listen()
     try:
+        _show(node, executor, window)
+        print("viewer: window closed" if not window.is_open() else "viewer: stopped", flush=True)
+        if window.is_open():
+            pb.disconnect(window.client)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    except Exception as exc:  # the runner tells a crash from a closed window by this
+        hand_over(FAILED, {"viewer": f"{type(exc).__name__}: {exc}"})
+        raise
+    return 0
+
+
+def _show(node: TeamViewer, executor, window: TeamWindow) -> None:
+    """Draw the latest markers until the window closes, Ctrl-C, or the runner's SIGINT."""
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        if rclpy.ok():  # not stopped while the window opened
+            node.listen()
         while rclpy.ok() and window.is_open():
             executor.spin_once(timeout_sec=1 / FRAME_HZ)
             if node.latest is None:
@@ -185,17 +203,8 @@ def main(args: list[str] | None = None) -> int:
                 window.draw(scene)
             except pb.error:  # the window closed while drawing
                 break
-    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or the runner's SIGINT
+    except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception as exc:  # the runner tells a crash from a closed window by this
-        hand_over(FAILED, {"viewer": f"{type(exc).__name__}: {exc}"})
-        raise
-    print("viewer: window closed" if not window.is_open() else "viewer: stopped", flush=True)
-    if window.is_open():
-        pb.disconnect(window.client)
-    node.destroy_node()
-    rclpy.try_shutdown()
-    return 0
 
 
 if __name__ == "__main__":
