@@ -42,11 +42,14 @@ def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
             ["ip", "netns", "exec", net["A"][0], *orchestrator, "--out", str(out)],
             capture_output=True, text=True, env=env, timeout=300,
         )  # fmt: skip
-        for proc, _ in agents:
-            proc.send_signal(signal.SIGINT)
-        for proc, log in agents:
-            proc.wait(timeout=20)
-            log.close()
+        for proc, log in agents:  # they end with their run (choirbot.ros.run_end)
+            try:
+                proc.wait(timeout=20)
+            finally:
+                if proc.poll() is None:
+                    proc.send_signal(signal.SIGINT)
+                    proc.wait(timeout=20)
+                log.close()
         left = netns_hosts.leftover_pids([ns for ns, _ in net.values()])
     assert result.returncode == 0, result.stdout + result.stderr
     metrics = json.loads((out / "metrics.json").read_text())

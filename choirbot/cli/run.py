@@ -175,6 +175,9 @@ def summary_line(metrics: dict, c: Convergence | None) -> str:
     if "filter" in safety:
         f = safety["filter"]
         parts.append(f"safety filter changed {f['changed']} commands ({f['deadlocks']} deadlocks)")
+    held = [f"{ns} {n} ({why})" for ns, r in metrics.get("held_steps", {}).items() for why, n in r["held"].items()]
+    if held:
+        parts.append(f"held rounds: {', '.join(held[:4])}{', ...' if len(held) > 4 else ''}")
     if "final_shape_error_procrustes_m" in metrics:
         parts.append(f"shape error (Procrustes) {metrics['final_shape_error_procrustes_m']:.4f} m")
     parts.append(f"sim {metrics['sim_time_s']:.1f} s, wall {metrics['wall_time_s']:.1f} s")

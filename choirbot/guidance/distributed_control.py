@@ -22,19 +22,23 @@ from rclpy.clock import Clock, ClockType
 from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, MAX_ROUND_LEAD_SEC
 from choirbot.core.graphs import active_in_neighbors
 from choirbot.core.metrics import Convergence
-from choirbot.errors import ParameterError
+from choirbot.errors import ParameterError, where_it_failed
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.cdr import vector3_bytes
+from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS, hand_over
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
-from choirbot.ros.spin import log_published
+from choirbot.ros.spin import log_counts, log_published
 
 #: Braking gain (1/s) of an acceleration-commanded robot that holds.
 HOLD_BRAKE_GAIN = 2.0
 #: On timers, the fewest rounds old a neighbour's data may be and still count (see
 #: ``Communicator.round_lag``): agents' ticks fall at different phases of a period.
 TIMER_ROUND_LAG = 2
+#: Why an agent held in a round (counted in :attr:`DistributedControlGuidance.held`).
+HELD_NEIGHBOURS, HELD_POSE = "neighbours' data missing", "pose lost"
+HELD_OUTPUT, HELD_RAISED = "law gave no usable input", "law raised"
 
 
 class DistributedControlGuidance(Guidance):
@@ -132,6 +136,9 @@ class DistributedControlGuidance(Guidance):
             Vector3, input_topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
         self.published: Counter[str] = Counter()
+        #: Rounds the law gave a usable input for, and rounds held, by reason (HELD_*).
+        self.usable = 0
+        self.held: Counter[str] = Counter()
         self.holding: set[int] = set()
         self.pose_timeout_sec: float = require_positive(
             self,
@@ -162,6 +169,7 @@ class DistributedControlGuidance(Guidance):
             else:
                 self.get_logger().info("pose is back: resuming")
         if lost:
+            self.held[HELD_POSE] += 1
             self.send_input(self.hold_input())
             return
         self._open_round(self.get_clock().now().nanoseconds)
@@ -228,11 +236,13 @@ class DistributedControlGuidance(Guidance):
         return round_number
 
     def _act(self, data: dict[int, np.ndarray]) -> None:
-        """Command the law's input, or hold while any neighbour's data are missing."""
+        """Command the law's input; hold while any neighbour's data are missing, or when
+        the law gives no usable input (2 or 3 finite numbers) or raises."""
         missing = set(self.in_neighbors) - set(data)
         if missing != self.holding:
             self._report_holding(missing)
         if missing:
+            self.held[HELD_NEIGHBOURS] += 1
             self.send_input(self.hold_input())
             return
         if self.edge_probability < 1:
@@ -241,7 +251,24 @@ class DistributedControlGuidance(Guidance):
                 self.edge_probability, self.edge_seed,
             )  # fmt: skip
             data = {j: data[j] for j in up}
-        self.send_input(self.evaluate_velocity(data))
+        try:
+            u = usable_input(self.evaluate_velocity(data))
+        except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: hold, and name it
+            self._hold_for_the_law(HELD_RAISED, f"raised {where_it_failed(exc, __file__)}")
+            return
+        if isinstance(u, str):
+            self._hold_for_the_law(HELD_OUTPUT, u)
+            return
+        self.usable += 1
+        self.send_input(u)
+
+    def _hold_for_the_law(self, reason: str, what: str) -> None:
+        """Hold for the law's sake; say so (the first time of each reason, to the run too)."""
+        if not self.held[reason]:
+            hand_over(LAW_HOLDS, {self.get_namespace().strip("/"): f"{what}: holding"})
+        self.held[reason] += 1
+        self.get_logger().error(f"law {what}; holding", throttle_duration_sec=5.0)
+        self.send_input(self.hold_input())
 
     def evaluate_velocity(self, neigh_data: dict[int, np.ndarray]) -> np.ndarray:
         """The input u_i (3,) from ``{j: position_j}`` (with :attr:`shares_velocity`,
@@ -272,16 +299,11 @@ class DistributedControlGuidance(Guidance):
     def report(self) -> None:
         if hasattr(self, "published"):
             log_published(self, self.published + self.communicator.published)
+            rounds = {"usable": self.usable, "held": dict(sorted(self.held.items()))}
+            log_counts(self, HELD_STEPS, {self.get_namespace().strip("/"): rounds})
 
     def send_input(self, u: np.ndarray) -> None:
-        u = np.asarray(u, dtype=float)
-        if u.shape == (2,):  # a planar law
-            u = np.append(u, 0.0)
-        if u.shape != (3,) or not np.isfinite(u).all():
-            self.get_logger().error(
-                f"law returned {u!r}, not 2 or 3 finite numbers; holding", throttle_duration_sec=5.0
-            )
-            u = self.hold_input()
+        """Publish ``u`` (3,), a usable input or the hold's."""
         publish_counted(  # in lockstep the first command must reach the controller
             self.publisher_,
             vector3_bytes(*u.tolist()),  # serialized (choirbot.ros.cdr): one per step
@@ -299,3 +321,17 @@ class DistributedControlGuidance(Guidance):
         if not missing:
             self.get_logger().info("all neighbours present: resuming")
         self.holding = missing
+
+
+def usable_input(u: Any) -> np.ndarray | str:
+    """A law's result as the input to publish, (3,) (a planar law's (2,) with a zero
+    z), or what was wrong with it, in words."""
+    try:
+        array = np.asarray(u, dtype=float)
+    except (TypeError, ValueError):
+        return f"returned {u!r}, not 2 or 3 finite numbers"
+    if array.shape == (2,):
+        array = np.append(array, 0.0)
+    if array.shape != (3,) or not np.isfinite(array).all():
+        return f"returned {u!r}, not 2 or 3 finite numbers"
+    return array

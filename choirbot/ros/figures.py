@@ -32,6 +32,11 @@ CONTACTS = "contacts"
 SAFETY_FILTER = "safety filter"
 #: what each robot's watchdog did, by robot;
 WATCHDOG = "watchdog counts"
+#: each agent's rounds: how many its law gave a usable input for, how many it held and why;
+HELD_STEPS = "held steps"
+#: as it happens, the first time an agent's law gives no usable input (by agent: what
+#: it gave, or what it raised), so that the run says so at once.
+LAW_HOLDS = "law holds"
 #: The kind of figures that say a process is ready (``{"recorder": true}``, ...).
 READY = "ready"
 #: ... and those that say it failed (``{"viewer": "TypeError: ..."}``).
@@ -51,6 +56,31 @@ def hand_over(kind: str, figures: Mapping[str, Any]) -> None:
         os.write(fd, line.encode())
     finally:
         os.close(fd)
+
+
+class FiguresTail:
+    """The records handed over to ``folder`` since the last look, as they come in."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self._read: dict[Path, int] = {}  # bytes of each file taken
+
+    def new(self) -> list[tuple[str, dict[str, Any]]]:
+        """Each complete new line's kind and figures."""
+        records = []
+        for path in sorted(self.folder.glob("*.jsonl")):
+            start = self._read.get(path, 0)
+            if path.stat().st_size <= start:
+                continue
+            with open(path, "rb") as f:
+                f.seek(start)
+                chunk = f.read()
+            complete = chunk[: chunk.rfind(b"\n") + 1]  # an unfinished line waits for its end
+            self._read[path] = start + len(complete)
+            for line in complete.decode().splitlines():
+                record = json.loads(line)
+                records.append((record["kind"], record["figures"]))
+        return records
 
 
 def read_figures(folder: Path) -> dict[str, dict[str, Any]]:

@@ -29,6 +29,7 @@ from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.figures import PUBLISHED, hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import use_toolbox_dds_profile
+from choirbot.ros.run_end import RunEndListener
 
 NodeFactory = Callable[[], Node]
 
@@ -113,9 +114,14 @@ def _acked(pub: Publisher, deadline: float, give_up: Callable[[], bool]) -> bool
 KILL_NODES_SIGNAL = signal.SIGUSR1
 
 
-def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *, doomed: Sequence[int] = ()) -> int:
-    """Create the nodes in one executor and spin until SIGINT or SIGTERM; deliver what
-    they published, then shut down; return the exit code.
+def run_nodes(
+    factories: Sequence[NodeFactory], args: list[str] | None = None, *, doomed: Sequence[int] = (),
+    until_run_ends: bool = False,
+) -> int:  # fmt: skip
+    """Create the nodes in one executor and spin until SIGINT or SIGTERM (or, with
+    ``until_run_ends``, the end of the run, :mod:`choirbot.ros.run_end`: the exit code
+    then says whether it succeeded); deliver what they published, then shut down;
+    return the exit code.
 
     One executor carries any number of agents: no callback of the toolbox's nodes
     blocks (a guidance completes its rounds from callbacks, see
@@ -136,18 +142,23 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
         return 2
     nodes: list[Node] = []
     executor: SingleThreadedExecutor | None = None
+    run_end: RunEndListener | None = None
     try:
         nodes.extend(factory() for factory in factories)
         victims = [nodes[k] for k in doomed]
+        if until_run_ends:
+            nodes.append(LeanNode(f"run_end_listener_{os.getpid()}"))
+            run_end = RunEndListener(nodes[-1])
         executor = LeanExecutor() if all(LeanExecutor.supports(n) for n in nodes) else SingleThreadedExecutor()
         for node in nodes:
             executor.add_node(node)
         with _profiled():
-            while not stop:
+            while not stop and not (run_end and run_end.ended):
                 executor.spin_once(timeout_sec=0.1)  # a signal is seen within 0.1 s
                 if kill and victims:
                     _destroy(executor, victims, nodes)
                     victims = []
+        ended = None if stop or run_end is None else run_end.ended  # the run's end, before any signal
         for node in nodes:  # a node that commands a robot stops it (real robots keep their last command)
             if hasattr(node, "stop_robot"):
                 node.stop_robot()
@@ -157,6 +168,9 @@ def run_nodes(factories: Sequence[NodeFactory], args: list[str] | None = None, *
         return 2
     except ExternalShutdownException:
         pass
+    else:
+        if ended is not None:
+            return ended[0]  # after the clean-up below
     finally:
         for node in nodes:  # every count in the log before the slow part (a big team's take seconds)
             if isinstance(node, LeanNode):

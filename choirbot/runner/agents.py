@@ -13,7 +13,9 @@ The runner starts its agents this way in every layout: ``--node guidance`` (or
 layout), with the watchdogs of the robots, if the scenario has them: they are the
 robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its own.
 ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
-(the runner's ``--kill-agent`` in that layout). A ``--params-file`` among the
+(the runner's ``--kill-agent`` in that layout). It ends when its run ends
+(:mod:`choirbot.ros.run_end`), with exit code 0 when the run succeeded and 1 otherwise,
+or on SIGINT or SIGTERM. A ``--params-file`` among the
 ROS arguments adds to the parameters (the simulator's, QoS overrides).
 """
 
@@ -107,7 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    return run_nodes(nodes, argv, doomed=doomed)
+    return run_nodes(nodes, argv, doomed=doomed, until_run_ends=True)
 
 
 if __name__ == "__main__":

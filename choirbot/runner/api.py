@@ -166,14 +166,14 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
         events.emit("ended", str(exc), outcome="failed")
     finally:
         if session is not None:
-            session.close()  # signals meanwhile only add to ``stop``: the clean-up runs to its end
+            session.close(achieved, extra.get("end_reason", ""))  # signals meanwhile only add to ``stop``
         extra["wall_time_s"] = round(time.monotonic() - wall_start, 3)
         if session is not None:
             metrics = session.report(extra)
         else:
             metrics = {"samples": 0, **extra}
             write_metrics(folder, metrics)
-    judged = plan.convergence is None or bool(metrics.get("converged"))
+    judged = (plan.convergence is None or bool(metrics.get("converged"))) and not metrics.get("law_never_usable")
     return RunResult(metrics, folder, achieved and judged, plan)
 
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
-import traceback
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +24,7 @@ import numpy as np
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import law_parameters, resolve_parameters
 from choirbot.core.scenario import NodeSpec, Scenario
-from choirbot.errors import ScenarioError
+from choirbot.errors import ScenarioError, where_it_failed
 
 #: ROS parameters the toolbox's own guidance and controller nodes declare: a law's
 #: parameters must be named otherwise.
@@ -78,7 +77,7 @@ def _law_code(where: str, function, *args):
     except ScenarioError:
         raise
     except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
-        raise ScenarioError(f"{where} failed: {_where_it_failed(exc)}") from None
+        raise ScenarioError(f"{where} failed: {where_it_failed(exc, __file__)}") from None
 
 
 def _check_convergence(law: Law, scenario: Scenario) -> None:
@@ -137,9 +136,9 @@ def load_class(reference: str, folder: Path | None, section: str = "guidance") -
         if path is None and exc.name is not None and module_name.startswith(exc.name):
             next_to = f"no {module_name}.py next to the scenario ({folder}), and " if folder is not None else ""
             raise ScenarioError(f"{where}: {next_to}no installed module {module_name}") from None
-        raise ScenarioError(f"{where}: importing {module_name} failed: {_where_it_failed(exc)}") from None
+        raise ScenarioError(f"{where}: importing {module_name} failed: {where_it_failed(exc, __file__)}") from None
     except Exception as exc:  # noqa: BLE001 - the user's module may raise anything: name it
-        raise ScenarioError(f"{where}: importing {module_name} failed: {_where_it_failed(exc)}") from None
+        raise ScenarioError(f"{where}: importing {module_name} failed: {where_it_failed(exc, __file__)}") from None
     cls = getattr(module, class_name, None)
     if cls is None:
         raise ScenarioError(f"{where}: module {module_name} ({module.__file__ or 'a folder'}) has no {class_name}")
@@ -163,13 +162,3 @@ def _module_from_file(path: Path) -> ModuleType:
         del sys.modules[name]
         raise
     return module
-
-
-def _where_it_failed(exc: BaseException) -> str:
-    """The exception and the innermost line of the user's code that raised it."""
-    frames = traceback.extract_tb(exc.__traceback__)
-    ours = [
-        f for f in frames if "importlib" not in f.filename and Path(f.filename).resolve() != Path(__file__).resolve()
-    ]
-    at = f" ({ours[-1].filename}, line {ours[-1].lineno})" if ours else ""
-    return f"{type(exc).__name__}: {exc}{at}"

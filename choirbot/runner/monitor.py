@@ -10,8 +10,10 @@ from collections.abc import Callable
 import numpy as np
 from choirbot_interfaces.msg import TeamState
 from geometry_msgs.msg import PoseStamped, Vector3
+from rclpy.duration import Duration
 from rclpy.qos import qos_profile_sensor_data
 from rclpy.time import Time
+from std_msgs.msg import String
 from std_srvs.srv import Empty
 
 from choirbot.core.recording import SAMPLE_RATE_HZ, Recording
@@ -19,6 +21,11 @@ from choirbot.errors import ChoirbotError
 from choirbot.ros.node import LeanNode
 from choirbot.ros.pose import MOCAP_TOPIC, TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
 from choirbot.ros.qos import PUBLISHER_DEPTH
+from choirbot.ros.run_end import QOS as RUN_END_QOS
+from choirbot.ros.run_end import RUN_END_TOPIC, run_end_message
+
+#: Wall seconds the runner waits for every agent to have heard that its run ended.
+RUN_END_DELIVERY_SEC = 2.0
 
 
 class TeamMonitor(LeanNode):
@@ -143,6 +150,7 @@ class MonitorLink:
             self.monitor = TeamMonitor(context=self.context, **monitor_kwargs)
             self.executor = LeanExecutor(context=self.context)
             self.executor.add_node(self.monitor)
+            self._run_end = self.monitor.create_publisher(String, RUN_END_TOPIC, RUN_END_QOS)
         except BaseException:
             self.context.try_shutdown()
             raise
@@ -179,6 +187,12 @@ class MonitorLink:
         while future is not None and not future.done() and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.05)
         self.monitor.destroy_client(client)
+
+    def announce_end(self, succeeded: bool, reason: str) -> None:
+        """Tell every agent, here or on other machines, that the run has ended
+        (:mod:`choirbot.ros.run_end`); wait a little for them to have heard."""
+        self._run_end.publish(run_end_message(succeeded, reason))
+        self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=0)

@@ -14,11 +14,15 @@ import numpy as np
 from choirbot.core.metrics import summarize
 from choirbot.core.run_data import RunData
 from choirbot.errors import ChoirbotError
-from choirbot.ros.figures import CONTACTS, LATE_STEPS, PUBLISHED, SAFETY_FILTER, WATCHDOG
+from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED
+from choirbot.ros.figures import CONTACTS, HELD_STEPS, LATE_STEPS, PUBLISHED, SAFETY_FILTER, WATCHDOG
 from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
 from choirbot.runner.results import read_run, write_trajectories
 from choirbot.runner.stepping import Stepped
+
+#: Why an agent holds when its law is at fault.
+LAW_REASONS = {HELD_OUTPUT, HELD_RAISED}
 
 
 class CpuClock:
@@ -95,6 +99,16 @@ def performance(plan: Plan, stepped: Stepped, clock_hz: float, figures: dict, cp
         "cpu_s": round(cpu_s, 2),
         "late_steps": figures.get(LATE_STEPS, {}),
     }
+
+
+def held_report(figures: dict, events: Events) -> dict:
+    """Each agent's held rounds by reason (``held_steps``), and the agents whose law
+    never gave a usable input (``law_never_usable``: such a run is no success)."""
+    rounds = figures.get(HELD_STEPS, {})
+    never = sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS)
+    if never:
+        events.warning(f"warning: the law of {', '.join(never)} never gave a usable input: the run is no success")
+    return {"held_steps": rounds, **({"law_never_usable": never} if never else {})}
 
 
 def rehearsal_report(plan: Plan, judged_from: str, figures: dict) -> dict:

@@ -8,14 +8,21 @@ import time
 from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.ros.figures import FIGURES_VARIABLE, PUBLISHED, read_figures
+from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, FiguresTail, read_figures
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
 from choirbot.runner.monitor import Interrupted, MonitorLink
 from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import graph_complete
-from choirbot.runner.report import CpuClock, performance, plot_samples, rehearsal_report, sample_metrics
+from choirbot.runner.report import (
+    CpuClock,
+    held_report,
+    performance,
+    plot_samples,
+    rehearsal_report,
+    sample_metrics,
+)
 from choirbot.runner.results import FIGURES, LOGS, PARAMS_FILE, SCENARIO_FILE, write_metrics
 from choirbot.runner.rosparams import write_params_file
 from choirbot.runner.stepping import Stepped, step
@@ -57,6 +64,7 @@ class Session:
         self.stepped = Stepped()
         self.unpaused_at = 0.0  # wall (monotonic) time sim time started
         self._next_poll = 0.0
+        self._handed_over = FiguresTail(self.figures_dir)
 
     def _child_env(self, env: dict[str, str]) -> dict[str, str]:
         """The processes' environment: the run's, where to hand over their figures, and
@@ -81,6 +89,10 @@ class Session:
         if self.window is not None:
             self.window.check(self.figures_dir)
         self.supervisor.check()
+        for kind, figures in self._handed_over.new():
+            if kind == LAW_HOLDS:  # the first time an agent's law gives nothing usable
+                for ns, what in figures.items():
+                    self.events.warning(f"warning: {ns}'s law {what}")
 
     def start(self) -> float:
         """Bring the whole system up, then unpause; return the wall time it took."""
@@ -113,12 +125,15 @@ class Session:
         """Run until decided (:func:`choirbot.runner.stepping.step`)."""
         return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at)
 
-    def close(self) -> None:
+    def close(self, succeeded: bool, reason: str) -> None:
         """Stop everything: physics first (robots stand still, and nothing publishes,
-        while the nodes go down), the team, then the recorder, which closes its file."""
+        while the nodes go down), then tell the agents the run has ended (how, and
+        ``reason``: agents on other machines end by it), stop the team, then the
+        recorder, which closes its file."""
         try:
             if self.supervisor.simulator_alive:
                 self.link.pause_physics()
+            self.link.announce_end(succeeded, reason)
             self.supervisor.stop_team()
             if self.recorder is not None:  # the team's markers and metric, in the bag too
                 from choirbot.ros.spin import deliver_published
@@ -149,6 +164,7 @@ class Session:
         metrics["performance"] = performance(plan, self.stepped, self.clock_hz, figures, self.cpu.elapsed())
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
+        metrics.update(held_report(figures, self.events))
         if plan.rehearsal:
             metrics["rehearsal"] = rehearsal_report(plan, self.link.monitor.pose_topic("<ns>"), figures)
         if self.fault is not None and self.fault.killed_at is not None:

@@ -1,0 +1,55 @@
+"""How a run tells its agents it has ended, on any machine: one latched message.
+
+The runner publishes ``/team/run_end`` (std_msgs/String, reliable, transient-local: a
+late joiner gets it too) as it stops, its data a JSON object ``{"succeeded": bool,
+"reason": str}``. Every agent host (``choirbot_agent``) listens and ends with exit
+code 0 when the run succeeded, 1 otherwise; and if the runner's publisher goes away
+without a word (the runner killed) for :data:`GONE_SEC`, with exit code 1 too.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+RUN_END_TOPIC = "/team/run_end"
+QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Wall seconds without the runner's publisher, once seen, after which its run is over.
+GONE_SEC = 5.0
+
+
+def run_end_message(succeeded: bool, reason: str) -> String:
+    return String(data=json.dumps({"succeeded": bool(succeeded), "reason": reason}))
+
+
+class RunEndListener:
+    """Hears the end of the run on ``node``'s graph: :attr:`ended` becomes (exit code,
+    reason)."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.ended: tuple[int, str] | None = None
+        self._seen_at: float | None = None  # when the runner's publisher was last seen
+        node.create_subscription(String, RUN_END_TOPIC, self._on_end, QOS)
+        node.create_timer(1.0, self._check_runner)
+
+    def _on_end(self, msg: String) -> None:
+        try:
+            end = json.loads(msg.data)
+            code, reason = (0 if end["succeeded"] else 1), str(end["reason"])
+        except (ValueError, KeyError, TypeError):
+            self.node.get_logger().warning(f"{RUN_END_TOPIC}: not a run's end, ignored: {msg.data[:80]!r}")
+            return
+        self.ended = (code, reason)
+        self.node.get_logger().info(f"the run ended ({reason}): stopping")
+
+    def _check_runner(self) -> None:
+        if self.node.count_publishers(RUN_END_TOPIC) > 0:
+            self._seen_at = time.monotonic()
+        elif self._seen_at is not None and time.monotonic() - self._seen_at > GONE_SEC and self.ended is None:
+            self.ended = (1, f"the run's runner left without a word {GONE_SEC:g} s ago")
+            self.node.get_logger().warning(f"{self.ended[1]}: stopping")

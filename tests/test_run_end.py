@@ -1,0 +1,69 @@
+"""Agents started on their own (``choirbot_agent``, as on other machines) end when their
+run ends, with an exit code that says how it ended, or when its runner is gone."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import spin_until
+from rclpy.node import Node
+
+from choirbot.ros import run_end
+from choirbot.ros.run_end import QOS, RUN_END_TOPIC, RunEndListener, run_end_message
+from choirbot.runner import run
+
+SCENARIO = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios" / "bearing_formation.yaml"
+
+
+def test_the_listener_hears_the_end_and_tells_a_runner_gone_without_a_word(context, executor, monkeypatch):
+    from std_msgs.msg import String
+
+    monkeypatch.setattr(run_end, "GONE_SEC", 0.5)
+    runner, agent = Node("runner", context=context), Node("agent", context=context)
+    for node in (runner, agent):
+        executor.add_node(node)
+    listener = RunEndListener(agent)
+    publisher = runner.create_publisher(String, RUN_END_TOPIC, QOS)
+    publisher.publish(run_end_message(False, "not converged within --duration 2 s of sim time"))
+    spin_until(executor, lambda: listener.ended is not None, 10.0, "the run's end")
+    assert listener.ended == (1, "not converged within --duration 2 s of sim time")
+
+    runner.destroy_publisher(publisher)
+    gone = RunEndListener(agent)  # a runner killed before it could say anything
+    silent = runner.create_publisher(String, RUN_END_TOPIC, QOS)
+    spin_until(executor, lambda: gone._seen_at is not None, 10.0, "the runner's publisher")
+    runner.destroy_publisher(silent)
+    spin_until(executor, lambda: gone.ended is not None, 10.0, "the runner to be missed")
+    assert gone.ended[0] == 1 and "left without a word" in gone.ended[1]
+    for node in (runner, agent):
+        node.destroy_node()
+
+
+@pytest.mark.slow
+def test_agents_started_elsewhere_end_with_their_run(tmp_path):
+    agents = []
+    for i in (0, 1):
+        argv = [sys.executable, "-m", "choirbot.runner.agents", "--scenario", str(SCENARIO)]
+        log = open(tmp_path / f"agents{i}.log", "w")
+        agents.append(
+            subprocess.Popen([*argv, "--id", str(i), "--id", str(i + 2)], stdout=log, stderr=subprocess.STDOUT)
+        )
+    try:
+        result = run(SCENARIO, out=tmp_path / "run", external_agents=True, duration=1.0, plots=False)
+        assert result.complete and not result.succeeded, result.end_reason  # stopped before converging
+        ended = time.monotonic()
+        codes = [agent.wait(timeout=30) for agent in agents]
+        assert time.monotonic() - ended < 10.0
+    finally:
+        for agent in agents:
+            if agent.poll() is None:
+                agent.kill()
+    assert codes == [1, 1], [(tmp_path / f"agents{i}.log").read_text()[-2000:] for i in (0, 1)]
+    assert (
+        "the run ended (not converged within --duration 1 s of sim time): stopping"
+        in (tmp_path / "agents0.log").read_text()
+    )
