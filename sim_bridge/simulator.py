@@ -197,6 +197,9 @@ class Simulator(LeanNode):
         self._sensed_pubs: dict[str, Any] = {}
         self.contacts = {"steps": 0, "pair_steps": 0}
         self._touched: set[tuple[str, str]] = set()
+        #: Per pair of robots in contact, its runs of consecutive clock ticks, [first, last]
+        #: (tick k ends at k clock periods of sim time): a run counts its contacts up to its end.
+        self.contact_runs: dict[str, list[list[int]]] = {}
         self._last_cmd_ns: dict[str, int] = {}
         self.watchdog_stops = 0
         self.published: Counter[str] = Counter()
@@ -273,7 +276,8 @@ class Simulator(LeanNode):
         )
         if self.lockstep:
             log_counts(self, LATE_STEPS, self.late_steps)
-        log_counts(self, CONTACTS, {**self.contacts, "pairs": len(self._touched)})
+        log_counts(self, CONTACTS, {**self.contacts, "pairs": len(self._touched), "tick_ns": self._tick_ns,
+                                    "runs": self.contact_runs})  # fmt: skip
         log_published(self, self.published)
 
     def destroy_node(self) -> None:
@@ -480,6 +484,13 @@ class Simulator(LeanNode):
 
     def _count_contacts(self) -> None:
         touching = self.world.touching()
+        tick = self._ticks + 1  # the tick this step ends
+        for a, b in touching:
+            runs = self.contact_runs.setdefault(f"{a}-{b}", [])
+            if runs and runs[-1][1] == tick - 1:
+                runs[-1][1] = tick
+            else:
+                runs.append([tick, tick])
         if touching:
             self.contacts["steps"] += 1
             self.contacts["pair_steps"] += len(touching)

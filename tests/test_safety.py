@@ -311,3 +311,16 @@ def test_the_tight_grid_converges_filtered_in_a_numpy_model_of_its_loop():
             break
     assert law.convergence.metric(poses[:, :2], scenario) < scenario.tolerance_m
     assert closest >= safety.distance_m - 0.01
+
+
+def test_contacts_count_only_up_to_the_run_s_end():
+    """The simulator steps on after the run's end while the runner catches up: what it
+    counts then is not the run's, so two runs of the same samples report the same."""
+    from choirbot.core.metrics import contacts_until
+
+    runs = {"agent_0-agent_1": [[3, 5], [9, 12]], "agent_1-agent_2": [[4, 4], [20, 30]]}
+    tick_ns = 10_000_000
+    assert contacts_until(runs, tick_ns, 100_000_000) == {"steps": 5, "pair_steps": 6, "pairs": 2}  # ticks 3-5, 9-10
+    assert contacts_until(runs, tick_ns, 40_000_000) == {"steps": 2, "pair_steps": 3, "pairs": 2}
+    assert contacts_until(runs, tick_ns, 20_000_000) == {"steps": 0, "pair_steps": 0, "pairs": 0}
+    assert contacts_until(runs, tick_ns, 10**12) == {"steps": 18, "pair_steps": 19, "pairs": 2}

@@ -175,3 +175,19 @@ def at_rest_since(
         if np.all(np.linalg.norm(positions[k:] - positions[k], axis=1) <= radius_m):
             return float(times[k])
     return None
+
+
+def contacts_until(runs: dict[str, list[list[int]]], tick_ns: int, end_ns: int) -> dict[str, int]:
+    """The contacts of a run that ended at sim time ``end_ns``, from each pair's runs of
+    consecutive ticks in contact ([first, last]; tick k ends at ``k * tick_ns``): clock
+    steps with any contact, pairs in contact summed over steps, and pairs that touched.
+    What a simulator did after the run's end is not the run's."""
+    last = end_ns // tick_ns
+    steps: set[int] = set()
+    pair_steps, pairs = 0, 0
+    for pair_runs in runs.values():
+        ticks = [k for first, end in pair_runs for k in range(first, min(end, last) + 1)]
+        steps.update(ticks)
+        pair_steps += len(ticks)
+        pairs += bool(ticks)
+    return {"steps": len(steps), "pair_steps": pair_steps, "pairs": pairs}

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from choirbot.core.metrics import summarize
+from choirbot.core.metrics import contacts_until, summarize
 from choirbot.core.run_data import RunData
 from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED
@@ -47,7 +47,7 @@ def sample_metrics(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarr
     ``trajectories.csv``."""
     sc = plan.scenario
     metrics = summarize(times, states[:, :, :2], sc, plan.convergence, sc.tolerance_m, sc.hold_s)
-    metrics["safety"] = safety_report(plan, metrics["min_pairwise_distance_m"], figures)
+    metrics["safety"] = safety_report(plan, metrics["min_pairwise_distance_m"], round(times[-1] * 1e9), figures)
     write_trajectories(folder, times, states, sc.namespaces)
     return metrics
 
@@ -64,12 +64,14 @@ def plot_samples(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray
     return None
 
 
-def safety_report(plan: Plan, closest: float, figures: dict) -> dict:
+def safety_report(plan: Plan, closest: float, end_ns: int, figures: dict) -> dict:
     """How close robots came between their footprints (``closest``: centre to centre,
-    as ``summarize`` found it), the simulator's contacts, and what each safety filter did."""
+    as ``summarize`` found it), the simulator's contacts up to the run's end (sim time
+    ``end_ns``), and what each safety filter did."""
+    contacts = figures.get(CONTACTS)
     report: dict = {
         "min_footprint_gap_m": round(closest - 2 * plan.scenario.model.footprint_radius, 4),
-        "contacts": figures.get(CONTACTS, {}),
+        "contacts": contacts_until(contacts["runs"], contacts["tick_ns"], end_ns) if contacts else {},
     }
     safety = plan.scenario.safety
     if safety is not None:
