@@ -264,7 +264,7 @@ def test_given_bearings_must_be_planar_unit_opposite_and_on_edges_only(tmp_path)
     ]:
         with pytest.raises(ScenarioError, match=message):
             resolve_law(bearing_scenario(tmp_path, bearings))
-    with pytest.raises(ScenarioError, match=r"bearings must hold, per agent, N = 4 rows"):
+    with pytest.raises(ScenarioError, match=r"bearings\[0\] must hold 4 rows \(N = 4, one per agent\), got 3"):
         resolve_law(bearing_scenario(tmp_path, good[:, :3]))
 
 

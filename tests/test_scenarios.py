@@ -327,8 +327,8 @@ def test_the_formation_law_derives_its_distances_and_checks_them():
     sc.guidance.parameters["weights"][0][1] = 2.0  # no longer symmetric
     with pytest.raises(ScenarioError, match=re.escape("weights must be symmetric: weights[0][1] = 2.0")):
         resolve_law(sc)
-    sc.guidance.parameters["weights"][0] = [0.0, 3.0]  # a row too short: the law's own check raises inside numpy
-    with pytest.raises(ScenarioError, match=re.escape("guidance.parameters.weights: ValueError: ")):
+    sc.guidance.parameters["weights"][0] = [0.0, 3.0]  # a row too short: named before the law's own check
+    with pytest.raises(ScenarioError, match=re.escape("guidance.parameters.weights[0] must hold 6 numbers (N = 6")):
         resolve_law(sc)
     sc.target, sc.guidance.parameters = None, {}
     with pytest.raises(
@@ -336,3 +336,21 @@ def test_the_formation_law_derives_its_distances_and_checks_them():
     ):
         resolve_law(sc)
     assert hexagon_corners(3.0).shape == (6, 3)
+
+
+def test_per_agent_rows_of_the_wrong_length_are_named_before_the_run():
+    """Rows of 3 distances for N = 5 used to pass, and fail at t = 0 inside the law."""
+    from choirbot.core.parameters import LawParameter
+
+    scenario = scenario_from_dict({
+        "target": {"polygon": {"n": 5, "side": 2.0}}, "graph": "ring",
+        "initial": {"perturbation": {"amplitude_m": 0.1}},
+        "guidance": {"class": "choirbot.guidance:FormationControlGuidance", "parameters": {"weights": [[0, 2, 2]] * 5}},
+    })  # fmt: skip
+    with pytest.raises(ScenarioError, match=r"guidance.parameters.weights\[0\] must hold 5 numbers \(N = 5, one per"):
+        resolve_law(scenario)
+    goal = LawParameter(kind="floats", per_agent=True, length=2, description="a goal (m)")
+    with pytest.raises(ScenarioError, match=r"goals\[1\] must hold 2 numbers, got 3: \[1, 2, 3\]"):
+        goal.agent_values([[0, 0], [1, 2, 3]], 2, "goals")
+    with pytest.raises(TypeError, match="length is for floats or a matrix"):
+        LawParameter(1.0, length=2)

@@ -38,6 +38,8 @@ class LawParameter:
     :param description: what it is, with its unit: error messages and ``params.yaml``.
     :param kind: one of :data:`KINDS`; by default the kind of ``default``.
     :param columns: for a matrix, the length of every row.
+    :param length: for ``floats``, how many numbers (for a matrix, how many rows) each
+        value holds: a number, or ``"N"``, the team's size; None: any.
     :param per_agent: the scenario gives one value per agent (a list of N), and each
         agent's node gets its own (a row of a matrix, for ``floats``).
     :param positive: numbers must be positive (and finite).
@@ -49,6 +51,7 @@ class LawParameter:
     description: str = ""
     kind: str = ""
     columns: int | None = None
+    length: int | str | None = None
     per_agent: bool = False
     positive: bool = False
     derive: Callable[[Any], Any] | None = None
@@ -67,14 +70,23 @@ class LawParameter:
             raise TypeError(f"LawParameter kind must be one of {KINDS}, got {self.kind!r}")
         if self.kind == "matrix" and not self.columns:
             raise TypeError("a matrix LawParameter needs columns")
+        if self.length is not None and (self.kind not in ("floats", "matrix") or not (
+            self.length == "N" or (isinstance(self.length, int) and self.length > 0)
+        )):  # fmt: skip
+            raise TypeError("a LawParameter's length is for floats or a matrix: a positive number or 'N'")
         if self.default is not None and (self.per_agent or self.derive is not None):
             raise TypeError("a LawParameter with per_agent or derive takes no default (the scenario gives it)")
 
-    def ros_value(self, value: Any, where: str) -> Any:
+    def ros_value(self, value: Any, where: str, n: int | None = None) -> Any:
         """One agent's value as a ROS parameter value (float, int, bool, str, or a
-        list of floats); :raises ScenarioError: naming ``where``."""
+        list of floats), in a team of ``n``; :raises ScenarioError: naming ``where``."""
         if self.kind in ("floats", "matrix"):
             array = _floats(value, where, self.kind, self.columns)
+            length = n if self.length == "N" else self.length
+            if length is not None and len(array) != length:
+                what = "numbers" if self.kind == "floats" else "rows"
+                team = f" (N = {n}, one per agent)" if self.length == "N" else ""
+                raise ScenarioError(f"{where} must hold {length} {what}{team}, got {len(array)}: {value!r}")
             if self.positive and not np.all(array > 0):
                 raise ScenarioError(f"{where} must hold positive numbers, got {value!r}")
             return [float(v) for v in array.ravel()]
@@ -94,10 +106,10 @@ class LawParameter:
     def agent_values(self, value: Any, n: int, where: str) -> list[Any]:
         """Every agent's ROS value, from the scenario's ``value``."""
         if not self.per_agent:
-            return [self.ros_value(value, where)] * n
+            return [self.ros_value(value, where, n)] * n
         if not isinstance(value, (list, tuple)) or len(value) != n:
             raise ScenarioError(f"{where} must hold one value per agent (N = {n}), got {value!r}")
-        return [self.ros_value(v, f"{where}[{i}]") for i, v in enumerate(value)]
+        return [self.ros_value(v, f"{where}[{i}]", n) for i, v in enumerate(value)]
 
     def from_ros(self, value: Any) -> Any:
         """What the node's attribute holds: arrays for ``floats`` and ``matrix``."""

@@ -22,11 +22,8 @@ def _bearings(scenario: Any) -> np.ndarray:
 
 
 def _check_bearings(value: Any, scenario: Any) -> None:
-    """Per agent N planar unit bearings, on the graph's edges only, opposite on each edge."""
-    n = scenario.n
-    counts = [len(rows) for rows in value]
-    if any(count != n for count in counts):
-        raise ScenarioError(f"bearings must hold, per agent, N = {n} rows (one per agent), got {counts}")
+    """Planar unit bearings (N per agent: the parameter's ``length``), on the graph's
+    edges only, opposite on each edge."""
     g = np.asarray(value, dtype=float)
     edge = scenario.adjacency.T > 0  # edge[i, j]: i hears j
     stray = np.argwhere(~edge & np.any(g != 0, axis=2))
@@ -62,8 +59,8 @@ class BearingFormationGuidance(DistributedControlGuidance):
     kp = LawParameter(1.0, "position gain (1/s^2)", positive=True)
     kd = LawParameter(5.0, "velocity gain (1/s)", positive=True)
     bearings = LawParameter(
-        kind="matrix", columns=3, per_agent=True, description="unit bearing to each agent", derive=_bearings,
-        check=_check_bearings,
+        kind="matrix", columns=3, per_agent=True, length="N", description="unit bearing to each agent",
+        derive=_bearings, check=_check_bearings,
     )  # fmt: skip
     convergence = Convergence(
         name="max distance to the bearings' positions",

@@ -49,6 +49,7 @@ class FormationControlGuidance(DistributedControlGuidance):
     weights = LawParameter(
         kind="floats",
         per_agent=True,
+        length="N",
         description="desired distance to each agent (m)",
         derive=target_distances,
         check=lambda value, scenario: validate_distances(scenario.adjacency, np.asarray(value, dtype=float)),

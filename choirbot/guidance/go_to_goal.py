@@ -39,7 +39,7 @@ class GoToGoalGuidance(DistributedControlGuidance):
     computes = "velocity"
     gain = LawParameter(1.0, "position gain (1/s)", positive=True)
     max_speed = LawParameter(0.22, "top speed (m/s)", positive=True)
-    goals = LawParameter(kind="floats", per_agent=True, description="this agent's goal (x, y) in metres",
+    goals = LawParameter(kind="floats", per_agent=True, length=2, description="this agent's goal (x, y) in metres",
                          derive=_goals)  # fmt: skip
     convergence = Convergence(
         name="max distance to goal",
