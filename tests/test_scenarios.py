@@ -10,7 +10,7 @@ import yaml
 from choirbot.core import graphs
 from choirbot.core.formation import rigidity
 from choirbot.core.parameters import LawParameter, resolve_parameters
-from choirbot.core.scenario import load_scenario, save_scenario, scenario_from_dict, seed_hexagon
+from choirbot.core.scenario import FORMATION_LAW, load_scenario, save_scenario, scenario_from_dict, seed_hexagon
 from choirbot.core.shapes import hexagon_corners
 from choirbot.errors import ScenarioError
 from choirbot.runner.laws import resolve_law
@@ -354,3 +354,20 @@ def test_per_agent_rows_of_the_wrong_length_are_named_before_the_run():
         goal.agent_values([[0, 0], [1, 2, 3]], 2, "goals")
     with pytest.raises(TypeError, match="length is for floats or a matrix"):
         LawParameter(1.0, length=2)
+
+
+def test_a_time_varying_graph_switches_every_period_of_sim_time_whatever_the_rate(tmp_path):
+    from choirbot.core.graphs import draw_number
+
+    doc = {"target": {"hexagon": {"side": 3.0}}, "graph": {"ring": True, "time_varying": {"p": 0.5, "seed": 7}},
+           "initial": {"perturbation": {"seed": 1}}, "guidance": {"class": FORMATION_LAW}}  # fmt: skip
+    assert scenario_from_dict(doc).edge_period_s == 0.1  # unless given
+    doc["graph"]["time_varying"]["period_s"] = 0.5
+    sc = scenario_from_dict(doc)
+    assert load_scenario(save_scenario(sc, tmp_path / "s.yaml")).edge_period_s == 0.5
+    assert [draw_number(k, 100.0, 0.5) for k in (0, 49, 50, 99, 100)] == [0, 0, 1, 1, 2]
+    assert [draw_number(k, 10.0, 0.5) for k in (0, 4, 5)] == [0, 0, 1]  # the same sim times at 10 Hz
+    assert [draw_number(k, 10.0, 0.01) for k in (0, 1, 2)] == [0, 1, 2]  # at least one round
+    doc["graph"]["time_varying"]["period_s"] = 0
+    with pytest.raises(ScenarioError, match=r"graph.time_varying.period_s must be positive, got 0"):
+        scenario_from_dict(doc)

@@ -128,6 +128,29 @@ def test_the_readme_example_runs_as_written(tmp_path):
     assert np.ptp(final, axis=0).max() < 0.05, final
 
 
+@pytest.mark.slow
+def test_unicycles_on_a_time_varying_graph_meet_when_it_switches_slower_than_they_turn(tmp_path):
+    """The front page's consensus law on five TurtleBot3s, a complete graph whose edges
+    are up with p = 0.5: drawn every 0.1 s of sim time (the default) they gather; drawn
+    every round of 100 Hz, their commands flip faster than they turn, and they jitter
+    in place (docs/scenarios.md)."""
+    from choirbot.runner import run
+
+    blocks = dict(re.findall(r"```(python|yaml)\n(.*?)```", (ROOT / "README.md").read_text(), re.S))
+    (tmp_path / "consensus.py").write_text(blocks["python"])
+    spread = {}
+    for period in (None, 0.01):
+        varying = {"p": 0.5, "seed": 7, **({"period_s": period} if period else {})}
+        scenario = {"robot": "turtlebot3_burger", "graph": {"complete": True, "time_varying": varying},
+                    "initial": {"positions": [[0, 0], [3, 0], [3, 3], [0, 3], [-2, 1]]}, "duration_s": 30,
+                    "guidance": {"class": "consensus:Consensus", "parameters": {"gain": 0.5}}}  # fmt: skip
+        (tmp_path / "tv.yaml").write_text(yaml.safe_dump(scenario))
+        metrics = run(tmp_path / "tv.yaml", out=tmp_path / f"run{period}", plots=False).metrics
+        final = np.array(metrics["final_positions_m"])
+        spread[period] = float(np.max(np.linalg.norm(final - final.mean(axis=0), axis=1)))
+    assert spread[None] < 1.0 < 1.5 < spread[0.01], spread
+
+
 FOLLOW = """
 import numpy as np
 

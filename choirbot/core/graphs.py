@@ -162,3 +162,10 @@ def active_in_neighbors(
         for j in in_neighbors
         if mine[j] < probability and edge_draws(j, n, round_number, seed)[agent_id] < probability
     ]
+
+
+def draw_number(round_number: int, rate_hz: float, period_s: float) -> int:
+    """Which draw of a time-varying graph's edges round ``round_number`` (at ``rate_hz``)
+    falls in, the edges drawn again every ``period_s`` of sim time (a whole number of
+    rounds, at least one): the same switching at any guidance rate."""
+    return round_number // max(1, round(period_s * rate_hz))

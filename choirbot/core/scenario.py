@@ -31,6 +31,11 @@ from choirbot.errors import ScenarioError
 #: A guidance's rate when its scenario gives none (the seed's).
 DEFAULT_RATE_HZ = 100.0
 
+#: Sim seconds between the edges' draws of a time-varying graph, unless its scenario says:
+#: the same at any guidance rate (redrawn every round, 100 times a second, a unicycle's
+#: commands flip faster than it can turn, and it jitters in place).
+DEFAULT_EDGE_PERIOD_S = 0.1
+
 #: The law of the seed's flagship, and of ``--robots N`` teams.
 FORMATION_LAW = "choirbot.guidance:FormationControlGuidance"
 
@@ -88,7 +93,8 @@ class Scenario:
     ``initial_positions`` are (x, y, z) in metres, ``target`` (optional) likewise.
     ``controller`` None: the robot takes the guidance's input itself (integrators).
     ``edge_probability`` below 1 makes the graph time-varying (see
-    :func:`choirbot.core.graphs.active_in_neighbors`); ``leaders``: the agents a law
+    :func:`choirbot.core.graphs.active_in_neighbors`), its edges drawn again every
+    ``edge_period_s`` of sim time; ``leaders``: the agents a law
     treats as leaders (each guidance gets ``is_leader``); ``tolerance_m`` and ``hold_s``
     None: the law's own (its :class:`~choirbot.core.metrics.Convergence`); the names
     of these fields are the scenario file's.
@@ -106,6 +112,7 @@ class Scenario:
     simulator_mode: str = ""
     edge_probability: float = 1.0
     edge_seed: int = 0
+    edge_period_s: float = DEFAULT_EDGE_PERIOD_S
     leaders: list[int] = field(default_factory=list)
     safety: SafetySpec | None = None
     enable_stamped_cmd_vel: bool = False
@@ -194,6 +201,8 @@ class Scenario:
             raise ScenarioError(f"a {self.robot} takes the guidance's {model.input} itself: give it no controller")
         if not 0 < self.edge_probability <= 1:
             raise ScenarioError(f"graph.time_varying.p must be in (0, 1], got {self.edge_probability}")
+        if not (np.isfinite(self.edge_period_s) and self.edge_period_s > 0):
+            raise ScenarioError(f"graph.time_varying.period_s must be positive, got {self.edge_period_s}")
         self._validate_leaders()
         if self.safety is not None:
             self.safety.validate(radius)
@@ -304,7 +313,8 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
         doc["target"] = {"positions": scenario.target[:, :2].tolist()}
     doc["graph"] = {"adjacency": scenario.adjacency.astype(int).tolist()}
     if scenario.edge_probability < 1:
-        doc["graph"]["time_varying"] = {"p": scenario.edge_probability, "seed": scenario.edge_seed}
+        doc["graph"]["time_varying"] = {"p": scenario.edge_probability, "seed": scenario.edge_seed,
+                                        "period_s": scenario.edge_period_s}  # fmt: skip
     if scenario.leaders:
         doc["leaders"] = list(scenario.leaders)
     if scenario.safety is not None:
@@ -387,7 +397,7 @@ def scenario_from_dict(
         raise ScenarioError("a hexagon side (--L) was given but the scenario has no target")
     n = _team_size(doc, target)
     adjacency = _field("graph", _graph, doc.get("graph"), n, doc.get("target"))
-    probability, edge_seed = _field("graph", _time_varying, doc.get("graph"))
+    probability, edge_seed, edge_period = _field("graph", _time_varying, doc.get("graph"))
     positions, yaws = _field("initial", _initial, _get(doc, "initial", dict), n, target, amplitude, seed)
     robot = doc.get("robot", "turtlebot3_burger")
     if not isinstance(robot, str):
@@ -404,6 +414,7 @@ def scenario_from_dict(
         controller=_controller(doc.get("controller"), robot),
         edge_probability=probability,
         edge_seed=edge_seed,
+        edge_period_s=edge_period,
         safety=_safety(doc.get("safety", "off"), robot),
         watchdog_s=_watchdog(doc.get("watchdog", "off")),
         folder=folder,
@@ -526,7 +537,7 @@ def _graph(spec: Any, n: int, target_spec: Any) -> np.ndarray:
     kinds = [k for k in spec if k != "time_varying"]
     if len(kinds) != 1 or kinds[0] not in GRAPHS:
         raise ScenarioError(
-            f"graph must hold one of {list(GRAPHS)} (and optionally time_varying: {{p, seed}}), got {spec!r}"
+            f"graph must hold one of {list(GRAPHS)} (and optionally time_varying: {{p, seed, period_s}}), got {spec!r}"
         )
     kind, value = kinds[0], spec[kinds[0]]
     if kind == "adjacency":
@@ -556,13 +567,15 @@ def _graph(spec: Any, n: int, target_spec: Any) -> np.ndarray:
     return graphs.henneberg_graph(n)
 
 
-def _time_varying(spec: Any) -> tuple[float, int]:
-    """``graph.time_varying: {p, seed}``: each edge up in a round with probability p."""
+def _time_varying(spec: Any) -> tuple[float, int, float]:
+    """``graph.time_varying: {p, seed, period_s}``: each edge up with probability p, drawn
+    again every ``period_s`` of sim time."""
     if not isinstance(spec, dict) or "time_varying" not in spec:
-        return 1.0, 0
+        return 1.0, 0, DEFAULT_EDGE_PERIOD_S
     value = spec["time_varying"]
-    _keys("graph.time_varying", value, {"seed"}, one_of={"p"})
-    return _number("graph.time_varying.p", value["p"]), _count("graph.time_varying.seed", value.get("seed", 0))
+    _keys("graph.time_varying", value, {"seed", "period_s"}, one_of={"p"})
+    period = _number("graph.time_varying.period_s", value.get("period_s", DEFAULT_EDGE_PERIOD_S))
+    return _number("graph.time_varying.p", value["p"]), _count("graph.time_varying.seed", value.get("seed", 0)), period
 
 
 def _initial(

@@ -20,8 +20,9 @@ from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
 from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, MAX_ROUND_LEAD_SEC
-from choirbot.core.graphs import active_in_neighbors
+from choirbot.core.graphs import active_in_neighbors, draw_number
 from choirbot.core.metrics import Convergence
+from choirbot.core.scenario import DEFAULT_EDGE_PERIOD_S
 from choirbot.errors import ParameterError, where_it_failed
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.cdr import vector3_bytes
@@ -51,8 +52,9 @@ class DistributedControlGuidance(Guidance):
     (:meth:`hold_input`: zero velocity, or braking for an acceleration input) rather
     than act on stale positions, says so once, and resumes by itself when the data
     return. On a time-varying graph (ROS parameter ``edge_probability`` below 1, with
-    ``edge_seed``) :meth:`evaluate_velocity` sees only the neighbours whose edge is up
-    this round (:func:`choirbot.core.graphs.active_in_neighbors`). ROS parameter
+    ``edge_seed``, drawn again every ``edge_period_sec`` of sim time)
+    :meth:`evaluate_velocity` sees only the neighbours whose edge is up this round
+    (:func:`choirbot.core.graphs.active_in_neighbors`). ROS parameter
     ``is_leader`` (false): whether the scenario lists this agent among its ``leaders``;
     what a leader does is the law's to say.
 
@@ -115,6 +117,9 @@ class DistributedControlGuidance(Guidance):
                 f"got {self.edge_probability}"
             )
         self.edge_seed: int = declare(self, "edge_seed", 0, "seed of the edges' draws (time-varying graph)")
+        self.edge_period_sec: float = require_positive(
+            self, "edge_period_sec", declare(self, "edge_period_sec", DEFAULT_EDGE_PERIOD_S, "sim s between draws")
+        )
         self.is_leader: bool = declare(self, "is_leader", False, "whether the scenario lists this agent as a leader")
         self.update_frequency: float = require_positive(
             self, "update_frequency", declare(self, "update_frequency", float(update_frequency), "control rate (Hz)")
@@ -246,10 +251,10 @@ class DistributedControlGuidance(Guidance):
             self.send_input(self.hold_input())
             return
         if self.edge_probability < 1:
+            draw = draw_number(self.round_number, self.update_frequency, self.edge_period_sec)
             up = active_in_neighbors(
-                self.agent_id, self.in_neighbors, self.n_agents, self.round_number,
-                self.edge_probability, self.edge_seed,
-            )  # fmt: skip
+                self.agent_id, self.in_neighbors, self.n_agents, draw, self.edge_probability, self.edge_seed
+            )
             data = {j: data[j] for j in up}
         try:
             u = usable_input(self.evaluate_velocity(data))

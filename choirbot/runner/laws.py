@@ -30,7 +30,7 @@ from choirbot.errors import ScenarioError, where_it_failed
 #: parameters must be named otherwise.
 RESERVED = {
     "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
-                 "input_topic", "edge_probability", "edge_seed", "is_leader", "use_sim_time"},
+                 "input_topic", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time"},
     "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel"},
 }  # fmt: skip
 

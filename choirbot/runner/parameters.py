@@ -106,7 +106,8 @@ def node_parameters(
             **{name: values[i] for name, values in guidance_values.items()},
         }
         if scenario.edge_probability < 1:
-            guidance.update(edge_probability=scenario.edge_probability, edge_seed=scenario.edge_seed)
+            guidance.update(edge_probability=scenario.edge_probability, edge_seed=scenario.edge_seed,
+                            edge_period_sec=scenario.edge_period_s)  # fmt: skip
         if scenario.leaders:
             guidance["is_leader"] = i in scenario.leaders
         params[f"/{ns}/guidance"] = guidance
