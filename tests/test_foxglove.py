@@ -175,12 +175,12 @@ def test_receive_collects_from_a_server_publishing_on_its_own(flagship) -> None:
 
 @pytest.mark.slow
 def test_a_client_watches_the_flagship_run_live(tmp_path) -> None:
-    """``--foxglove``: what a client decodes during the run is what the run recorded.
-    Paced to the wall clock, so that a client slowed by a busy machine still sees most
-    of the run."""
+    """``--foxglove``: what a client decodes during the run is what the run recorded,
+    from its first sample (``--foxglove-wait``), paced to the wall clock (by default
+    with a server), so that a client slowed by a busy machine still sees most of it."""
     out = tmp_path / "run"
     proc = subprocess.Popen(
-        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--foxglove", "0", "--rtf", "1",
+        [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--foxglove", "0", "--foxglove-wait",
          "--out", str(out)],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
     )  # fmt: skip
@@ -207,5 +207,8 @@ def test_a_client_watches_the_flagship_run_live(tmp_path) -> None:
         np.testing.assert_array_equal(xy, positions)
         assert metric.message["data"] == law.convergence.metric(positions, scenario)
     times = [m.log_time * 1e-9 for m in got[METRIC]]
+    assert times[0] == 0.0  # the run waited for the client
     assert np.all(np.diff(times) >= 0.1 - 1e-9)  # ten views per sim second at most
+    assert json.loads((out / "metrics.json").read_text())["performance"]["real_time_factor"] <= 1.05
+    assert any("waiting for a Foxglove client at ws://localhost:" in line for line in lines), lines
     assert got[METRIC][-1].message["data"] < got[METRIC][0].message["data"]  # converging, live

@@ -51,7 +51,7 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
     p.add_argument(
         "--rtf",
         metavar="max|X",
-        help="pace: 'max' (default; 1 with --gui) steps as fast as the slowest node allows; "
+        help="pace: 'max' (default; 1 with --gui or --foxglove) steps as fast as the slowest node allows; "
         "X caps it at X sim s per wall s",
     )
     p.add_argument("--out", type=Path, default=None, help="results folder (default results/<scenario>-<time>)")
@@ -79,8 +79,10 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
         nargs="?",
         const=FOXGLOVE_PORT,
         metavar="PORT",
-        help=f"a live Foxglove WebSocket server on localhost (default port {FOXGLOVE_PORT})",
+        help=f"a live Foxglove WebSocket server on localhost (default port {FOXGLOVE_PORT}), in real time "
+        "unless --rtf says",
     )
+    views.add_argument("--foxglove-wait", action="store_true", help="start stepping once a Foxglove client watches")
     faults = p.add_argument_group("fault injection")
     faults.add_argument(
         "--kill-agent",

@@ -82,6 +82,7 @@ class RunOptions:
     rehearsal: bool = False
     gui: bool = False
     foxglove: int | None = None
+    foxglove_wait: bool = False
     kill_agent: int | None = None
     at: float = 5.0
     plots: bool = True
@@ -90,7 +91,7 @@ class RunOptions:
         for f in fields(self):
             if f.default is not None and not isinstance(f.default, bool) and getattr(self, f.name) is None:
                 raise OptionError(f"--{f.name.replace('_', '-')} must be given a value, got None")
-        for name in ("external_agents", "keep_going", "rehearsal", "gui", "plots"):
+        for name in ("external_agents", "keep_going", "rehearsal", "gui", "plots", "foxglove_wait"):
             if not isinstance(getattr(self, name), bool):
                 raise OptionError(f"{name} must be True or False, got {getattr(self, name)!r}")
         _choice("layout", self.layout, LAYOUTS)
@@ -117,6 +118,8 @@ class RunOptions:
                               "X server (xvfb-run -a ...; docs/watching.md)")  # fmt: skip
         if self.foxglove is not None and not 0 <= self.foxglove < 65536:
             raise OptionError(f"--foxglove PORT must be a port number (0: any free one), got {self.foxglove}")
+        if self.foxglove_wait and self.foxglove is None:
+            raise OptionError("--foxglove-wait waits for a client of --foxglove: give --foxglove too")
         if self.kill_agent is not None and self.external_agents:
             raise OptionError("--kill-agent needs agents this run starts, not --external-agents")
         if self.record is not None:
@@ -171,6 +174,7 @@ class Plan:
     plots: bool
     record: Path | None = None
     foxglove: int | None = None
+    foxglove_wait: bool = False
     fault: Fault | None = None
     notes: tuple[str, ...] = ()
     facts: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
@@ -245,7 +249,8 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         scenario=sc,
         law=law,
         layout="per-agent" if o.rehearsal and o.layout in (None, "single") else (o.layout or "single"),
-        rtf=o.rtf if o.rtf is not None else (1.0 if o.gui else 0.0),  # a window: as on robots
+        # watched (a window, Foxglove): as it would go on robots, unless told
+        rtf=o.rtf if o.rtf is not None else (1.0 if o.gui or o.foxglove is not None else 0.0),
         startup_timeout_s=float(o.startup_timeout),
         external_agents=o.external_agents,
         keep_going=o.keep_going,
@@ -254,6 +259,7 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         plots=o.plots,
         record=o.record,
         foxglove=o.foxglove,
+        foxglove_wait=o.foxglove_wait,
         fault=fault,
         notes=tuple(notes),
         facts=MappingProxyType(dict(facts)),

@@ -4,6 +4,7 @@ stopped and reported, in that order (:mod:`choirbot.runner.api` drives it)."""
 
 from __future__ import annotations
 
+import math
 import time
 from pathlib import Path
 
@@ -117,6 +118,10 @@ class Session:
             link.spin_until(lambda: Recorder.ready(self.figures_dir), deadline, "the recorder", bound)
             settle = time.monotonic() + RECORDER_SETTLE_SEC
             link.spin_until(lambda: time.monotonic() > settle, deadline, "discovery to settle", bound)
+        if plan.foxglove_wait:  # as long as it takes: the user is opening Foxglove
+            self.events.note(f"waiting for a Foxglove client at {self.views.foxglove.url} (Ctrl-C to stop)")
+            link.spin_until(lambda: self.views.foxglove.watched, math.inf, "a Foxglove client", bound)
+            deadline = time.monotonic() + plan.startup_timeout_s
         link.call("/unpause_physics", deadline, bound)
         self.unpaused_at = time.monotonic()
         return self.unpaused_at - t0
