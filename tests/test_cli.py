@@ -83,6 +83,18 @@ def test_topic_list_shows_every_agent_topic_with_its_type(live_run):
 
 
 @pytest.mark.slow
+def test_the_default_discovery_shows_the_whole_graph_every_time(live_run):
+    """A graph of many endpoints arrives over seconds: each call waits until it stops
+    changing, so three calls in a row each show all of it, with every endpoint's node."""
+    for _ in range(3):
+        listed = set(cli(live_run, "topic", "list").splitlines())
+        assert {"/team/state", "/team/markers", "/team/metric", "/team/run_end"} <= listed, listed
+        assert {f"/agent_{i}/{name}" for i in range(6) for name in ("odom", "cmd_vel", "velocity")} <= listed
+    info = cli(live_run, "topic", "info", "/agent_0/cmd_vel", "-v")
+    assert "_NODE_NAME_UNKNOWN_" not in info and "Node name: controller" in info, info
+
+
+@pytest.mark.slow
 def test_topic_echo_once_prints_one_message(live_run):
     out = cli(live_run, "topic", "echo", "/agent_2/odom", "--once")
     assert out.count("---") == 1

@@ -35,7 +35,8 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="choirbot", description=__doc__.split("\n\n")[0])
     p.add_argument("--run", type=Path, help="join the DDS domain of this results folder's run")
     p.add_argument("--domain-id", type=int, help="join this ROS_DOMAIN_ID")
-    p.add_argument("--spin-time", type=float, default=1.0, help="seconds to discover the graph first (1.0)")
+    p.add_argument("--spin-time", type=float, default=1.0,
+                   help="seconds to discover the graph first (1.0), then on until it stops changing")  # fmt: skip
     groups = p.add_subparsers(dest="group", required=True)
     groups.add_parser("run", help="run a scenario end to end (options: choirbot run --help)", add_help=False)
     topic = groups.add_parser("topic", help="topics").add_subparsers(dest="verb", required=True)
@@ -215,13 +216,39 @@ def bag_info(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Discovery goes on after ``--spin-time`` until another node has been seen (at most
+#: :data:`FIRST_CONTACT_SEC`: a late joiner may hear the others only at their next
+#: announcement) and the graph has not changed for :data:`DISCOVERY_SETTLE_SEC` (wall
+#: seconds), at most :data:`DISCOVERY_MAX_SEC` more: a graph of many endpoints arrives
+#: over seconds, and an endpoint's node name after the endpoint.
+FIRST_CONTACT_SEC, DISCOVERY_SETTLE_SEC, DISCOVERY_MAX_SEC = 5.0, 1.0, 10.0
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+
+
 def discover(node, args: argparse.Namespace) -> None:
-    """Let discovery run for ``--spin-time`` seconds, as ros2cli's daemon-less mode does."""
+    """Let discovery run for ``--spin-time`` seconds, as ros2cli's daemon-less mode
+    does, then on until the graph stops changing (bounded)."""
     import rclpy
 
-    deadline = time.monotonic() + args.spin_time
-    while time.monotonic() < deadline:
+    start = time.monotonic()
+    snapshot, changed = None, start
+    while True:
         rclpy.spin_once(node, timeout_sec=0.05)
+        now = time.monotonic()
+        seen = _graph(node)
+        if seen != snapshot:
+            snapshot, changed = seen, now
+        contact = len(seen[1]) > 1 or now - start >= FIRST_CONTACT_SEC  # a node besides this one
+        done = now - start >= args.spin_time and contact and now - changed >= DISCOVERY_SETTLE_SEC
+        if done or now - start >= args.spin_time + DISCOVERY_MAX_SEC:
+            return
+
+
+def _graph(node) -> tuple:
+    """What the tools show of the graph: topics and their types, and nodes."""
+    topics = sorted((name, tuple(types)) for name, types in node.get_topic_names_and_types())
+    nodes = sorted(node.get_node_names_and_namespaces())
+    return topics, nodes
 
 
 def topic_list(node, args: argparse.Namespace) -> int:
@@ -247,11 +274,17 @@ def wait_for_type(node, args: argparse.Namespace) -> str:
 
 
 def topic_info(node, args: argparse.Namespace) -> int:
+    import rclpy
+
     print(f"Type: {wait_for_type(node, args)}\n")
-    for kind, infos in (
-        ("Publisher", node.get_publishers_info_by_topic(args.topic)),
-        ("Subscription", node.get_subscriptions_info_by_topic(args.topic)),
-    ):
+
+    def endpoints() -> tuple[list, list]:
+        return node.get_publishers_info_by_topic(args.topic), node.get_subscriptions_info_by_topic(args.topic)
+
+    deadline = time.monotonic() + DISCOVERY_MAX_SEC  # an endpoint's node name comes after the endpoint
+    while any(i.node_name == UNKNOWN_NODE for infos in endpoints() for i in infos) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    for kind, infos in zip(("Publisher", "Subscription"), endpoints(), strict=True):
         print(f"{kind} count: {len(infos)}")
         for info in infos if args.verbose else []:
             qos = info.qos_profile
