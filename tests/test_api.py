@@ -14,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+import yaml
 
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ScenarioError
@@ -175,3 +176,20 @@ def test_the_command_line_prints_what_the_run_tells(capsys):
         "interrupted (SIGTERM): stopping every process",
         "error: agent_2 exited with code -9:",
     ]
+
+
+def test_a_graph_that_leaves_agents_out_is_warned_about_before_the_run(tmp_path):
+    from choirbot.runner.plan import RunOptions, make_plan
+
+    (tmp_path / "still.py").write_text(
+        "import numpy as np\nfrom choirbot.guidance import DistributedControlGuidance\n\n\n"
+        "class Still(DistributedControlGuidance):\n    def evaluate_velocity(self, neigh_data):\n"
+        "        return np.zeros(3)\n"
+    )
+    scenario = {"robot": "single_integrator", "guidance": {"class": "still:Still"},
+                "initial": {"positions": [[0, 0], [2, 0], [2, 2], [0, 2]]},
+                "graph": {"adjacency": [[0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]]}}  # fmt: skip
+    (tmp_path / "apart.yaml").write_text(yaml.safe_dump(scenario))
+    plan = make_plan(tmp_path / "apart.yaml", RunOptions())
+    assert plan.warnings == ("warning: agent_2, agent_3 hear and tell nobody: the graph leaves them out",)
+    assert make_plan(BEARING, RunOptions()).warnings == ()

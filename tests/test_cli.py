@@ -5,6 +5,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -142,6 +143,16 @@ def test_param_list_and_get_reach_the_running_nodes(live_run):
     assert result.returncode == 1 and "node /agent_9/guidance has no parameter services" in result.stderr
 
 
+@pytest.mark.slow
+def test_sigterm_stops_a_topic_tool_as_ctrl_c_does():
+    proc = subprocess.Popen([sys.executable, "-m", "choirbot.cli", "topic", "hz", "/nobody/publishes"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0 and "Traceback" not in err, err
+
+
 def test_unknown_run_folder_is_a_clear_error(tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "choirbot.cli", "--run", str(tmp_path), "topic", "list"], capture_output=True, text=True
@@ -180,6 +191,8 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
     assert recording["lost"] == 0
     info = cli_offline("bag", "info", str(bag))
     assert "Topic: /agent_0/odom | Type: nav_msgs/msg/Odometry | Count: " in info
+    duration = float(re.search(r"Duration: +([0-9.]+)s", info).group(1))  # logged in sim time, as the run ran
+    assert result.metrics["sim_time_s"] <= duration <= result.metrics["sim_time_s"] + 2.0, duration
     plots = cli_offline("plot", str(bag), "--scenario", str(out / "scenario.yaml"), "--out", str(tmp_path / "plots"))
     assert len(plots.split()) == 6  # five PNGs and the video
     assert (tmp_path / "plots" / "trajectories.png").read_bytes()[:4] == b"\x89PNG"

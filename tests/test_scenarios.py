@@ -63,7 +63,7 @@ def test_the_rigid_variant_is_rigid():
         (
             f"target: {{positions: [[0, 0], [1, 0]]}}\ngraph: {{edges: [[0, 1]]}}\n"
             f"initial: {{positions: [[0, 0], [0.1, 0]]}}\n{FORMATION}",
-            "initial_positions of agent_0 and agent_1 are 0.100 m apart",
+            "initial.positions of agent_0 and agent_1 are 0.100 m apart",
         ),
         ("colour: red", "unknown field(s) ['colour']"),
         ("gain: 0.1\nN: 3", "a scenario names its law now"),
@@ -371,3 +371,21 @@ def test_a_time_varying_graph_switches_every_period_of_sim_time_whatever_the_rat
     doc["graph"]["time_varying"]["period_s"] = 0
     with pytest.raises(ScenarioError, match=r"graph.time_varying.period_s must be positive, got 0"):
         scenario_from_dict(doc)
+
+
+def test_what_a_user_writes_is_what_errors_name(tmp_path):
+    """The file's name in YAML errors and as the run's name, the field as written."""
+    bad = tmp_path / "my_team.yaml"
+    bad.write_text("robot: [\n")
+    with pytest.raises(ScenarioError, match=r'in "' + re.escape(str(bad)) + '", line 2'):
+        load_scenario(bad)
+    doc = {"initial": {"positions": [[0, 0], [2, 0], [2, 2]]}, "guidance": {"class": FORMATION_LAW}}
+    for graph, message in (("random", "graph: random needs its values, e.g. graph: {random: {p: 0.3, seed: 1}}"),
+                           ("edges", "graph: edges needs its values")):  # fmt: skip
+        with pytest.raises(ScenarioError, match=re.escape(message)):
+            scenario_from_dict({**doc, "graph": graph})
+    named = tmp_path / "my_team.yaml"
+    named.write_text(yaml.safe_dump({**doc, "graph": "ring", "robot": "single_integrator"}))
+    assert load_scenario(named).name == "my_team"  # no name: the file's
+    with pytest.raises(ScenarioError, match=r"initial.positions of agent_0 and agent_1 are 0.000 m apart"):
+        scenario_from_dict({**doc, "graph": "ring", "initial": {"positions": [[0, 0], [0, 0], [2, 2]]}})

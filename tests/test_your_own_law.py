@@ -123,7 +123,7 @@ def test_the_readme_example_runs_as_written(tmp_path):
                             capture_output=True, text=True, timeout=300)  # fmt: skip
     assert result.returncode == 0, result.stdout + result.stderr
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
-    assert metrics["end_reason"] == "ran the whole --duration 10 s of sim time" and "converged" not in metrics
+    assert metrics["end_reason"] == "ran the whole duration_s 10 s of sim time" and "converged" not in metrics
     final = final_odometry(tmp_path / "run")
     assert np.ptp(final, axis=0).max() < 0.05, final
 

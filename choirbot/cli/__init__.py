@@ -66,6 +66,7 @@ def parser() -> argparse.ArgumentParser:
     record.add_argument("topics", nargs="*", help="topics to record")
     record.add_argument("-a", "--all", action="store_true", help="record every topic, as it appears")
     record.add_argument("-o", "--output", type=Path, required=True, help="the .mcap file to write")
+    record.add_argument("--use-sim-time", action="store_true", help="log times from /clock, as ros2 bag record's")
     bag.add_parser("info", help="summarise a bag").add_argument("bag_file", type=Path)
     view = groups.add_parser("view", help="pybullet's window on a live run: draws its /team/markers")
     view.add_argument("--robot", help="the robots' model (default: the --run's scenario's, or turtlebot3_burger)")
@@ -117,10 +118,14 @@ def main(argv: list[str] | None = None) -> int:
             return view(args)
         if (args.group, args.verb) == ("bag", "record"):
             return bag_record(args)
+        from rclpy.executors import ExternalShutdownException
+
         rclpy.init()
         node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
         try:
             return VERBS[(args.group, args.verb)](node, args)
+        except ExternalShutdownException:  # SIGTERM: rclpy shut the context down; the same as Ctrl-C
+            return 0
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
@@ -180,7 +185,7 @@ def bag_record(args: argparse.Namespace) -> int:
     if not args.all and not args.topics:
         raise ChoirbotError("give the topics to record, or -a for all of them")
     stop = init_with_stop_signals()
-    recorder = BagRecorder(args.output, [] if args.all else args.topics)
+    recorder = BagRecorder(args.output, [] if args.all else args.topics, use_sim_time=args.use_sim_time)
     executor = SingleThreadedExecutor()
     executor.add_node(recorder)
     try:

@@ -173,11 +173,11 @@ class Scenario:
         for name in ("initial_positions", "target"):
             value = getattr(self, name)
             if value is not None and value.shape[0] != n:
-                raise ScenarioError(f"{name} has {value.shape[0]} rows but N = {n}")
+                raise ScenarioError(f"{FILE_NAMES[name]} has {value.shape[0]} rows but N = {n}")
         for name in ("initial_positions", "initial_yaws", "target"):
             value = getattr(self, name)
             if value is not None and not np.all(np.isfinite(value)):
-                raise ScenarioError(f"{name} must hold finite numbers, got {value.tolist()}")
+                raise ScenarioError(f"{FILE_NAMES[name]} must hold finite numbers, got {value.tolist()}")
         if not isinstance(self.robot, str) or self.robot not in ROBOTS:
             raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {self.robot!r}")
         model = self.model
@@ -192,7 +192,7 @@ class Scenario:
                 gap = float(np.linalg.norm(xy[i] - xy[j]))
                 if gap < 2 * radius:
                     raise ScenarioError(
-                        f"initial_positions of {self.namespaces[i]} and {self.namespaces[j]} are {gap:.3f} m apart: "
+                        f"initial.positions of {self.namespaces[i]} and {self.namespaces[j]} are {gap:.3f} m apart: "
                         f"robots would overlap (less than two footprint radii of {self.robot}, {2 * radius:g} m)"
                     )
         if self.controller is None and model.needs_controller:
@@ -238,6 +238,9 @@ class Scenario:
         if len(leaders) == self.n:
             raise ScenarioError(f"leaders lists every agent ({leaders}): a team needs a follower")
 
+
+#: Fields of :class:`Scenario` by their names in a scenario file, where they differ.
+FILE_NAMES = {"initial_positions": "initial.positions", "initial_yaws": "initial.yaws", "target": "target"}
 
 #: The run's tolerance and times, by their names in a scenario file and in :class:`Scenario`.
 TIMES = ("tolerance_m", "hold_s", "duration_s")
@@ -353,17 +356,21 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 def load_scenario(path: str | Path, *, side: float | None = None, seed: int | None = None) -> Scenario:
     """Read a scenario file; ``side`` and ``seed`` override a hexagon target's side and
-    the start perturbation's seed (the seed launch file's ``L`` and ``seed``).
+    the start perturbation's seed (the seed launch file's ``L`` and ``seed``). A file
+    without a ``name`` is named after itself (``swap.yaml``: ``swap``).
 
     :raises ScenarioError: naming the file and the field.
     """
     path = Path(path)
     try:
-        doc = yaml.load(path.read_text(), Loader=_LOADER)
+        with open(path) as stream:  # YAML's errors name the file
+            doc = yaml.load(stream, Loader=_LOADER)
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
         raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
+    if isinstance(doc, dict) and "name" not in doc:
+        doc = {"name": re.sub(r"[^\w.-]", "_", path.stem), **doc}
     try:
         return scenario_from_dict(doc, side=side, seed=seed, folder=path.resolve().parent)
     except ScenarioError as exc:
@@ -531,6 +538,10 @@ def _graph(spec: Any, n: int, target_spec: Any) -> np.ndarray:
     if spec is None:
         raise ScenarioError("missing field 'graph'")
     if isinstance(spec, str):
+        if spec in ("random", "adjacency", "edges"):
+            example = {"random": "{random: {p: 0.3, seed: 1}}", "adjacency": "{adjacency: [[0, 1], [1, 0]]}",
+                       "edges": "{edges: [[0, 1], [1, 2]]}"}[spec]  # fmt: skip
+            raise ScenarioError(f"graph: {spec} needs its values, e.g. graph: {example}")
         spec = {spec: True}
     if not isinstance(spec, dict):
         raise ScenarioError(f"graph must be one of {list(GRAPHS)} or a mapping, got {spec!r}")

@@ -17,7 +17,9 @@ from typing import BinaryIO
 import numpy as np
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy
 
 from choirbot.core.recording import Recording
@@ -83,10 +85,13 @@ class BagRecorder(Node):
     """Subscribes (raw, the publishers' QoS, keep-all) to topics and writes them to MCAP.
 
     :param topics: topics to record; empty: every topic, as it appears in the graph.
+    :param use_sim_time: log times from ``/clock`` (sim time), as ``ros2 bag record
+        --use-sim-time`` does, not the wall clock's.
     """
 
-    def __init__(self, path: Path, topics: list[str], **node_kwargs) -> None:
-        super().__init__("bag_recorder", start_parameter_services=False, **node_kwargs)
+    def __init__(self, path: Path, topics: list[str], *, use_sim_time: bool = False, **node_kwargs) -> None:
+        overrides = [Parameter("use_sim_time", value=True)] if use_sim_time else []
+        super().__init__("bag_recorder", start_parameter_services=False, parameter_overrides=overrides, **node_kwargs)
         self.path = path
         self.wanted = set(topics)
         self.counts: Counter[str] = Counter()
@@ -97,7 +102,8 @@ class BagRecorder(Node):
         self._subs: dict = {}
         #: Every wanted topic's subscription has matched every publisher the graph shows.
         self.matched = False
-        self.create_timer(0.1, self.subscribe_new_topics)
+        # on the wall clock: with use_sim_time the node's clock stands still while the run is paused
+        self.create_timer(0.1, self.subscribe_new_topics, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def subscribe_new_topics(self) -> None:
         for topic, types in self.get_topic_names_and_types():

@@ -115,6 +115,8 @@ def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = No
         events = Events(on_event, progress_period_s)
         for line in plan.notes:
             events.note(line)
+        for line in plan.warnings:
+            events.warning(line)
         folder = prepare_folder(out, name)
         cpu = CpuClock()
         domain = claim_domain()

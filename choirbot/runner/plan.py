@@ -158,8 +158,10 @@ class Plan:
 
     ``scenario`` is the plan's own (the options applied, the law's parameters completed)
     and is not changed after planning; ``notes`` and ``facts`` are what the law says of
-    it (lines to show, entries for ``metrics.json``); ``rtf`` is the simulator's pace cap
-    (0: none); ``source`` names the scenario file in errors ("" for a built scenario).
+    it (lines to show, entries for ``metrics.json``), ``warnings`` what it found odd;
+    ``rtf`` is the simulator's pace cap (0: none); ``source`` names the scenario file in
+    errors ("" for a built scenario); ``duration_from`` where the duration came from
+    (``--duration`` or the scenario's ``duration_s``), as the run's end says.
     """
 
     scenario: Scenario
@@ -177,8 +179,10 @@ class Plan:
     foxglove_wait: bool = False
     fault: Fault | None = None
     notes: tuple[str, ...] = ()
+    warnings: tuple[str, ...] = ()
     facts: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     source: str = ""
+    duration_from: str = "duration_s"
 
     @property
     def convergence(self):
@@ -245,6 +249,9 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
             raise OptionError(f"--at {o.at:g} must be within the run's duration (0 to {sc.duration_s:g} s)")
         fault = Fault(o.kill_agent, float(o.at))
     notes, facts = law.guidance.scenario_notes(sc)
+    alone = [ns for i, ns in enumerate(sc.namespaces) if not any(sc.neighbors(i))]
+    warnings = [f"warning: {', '.join(alone)} hear{'s' if len(alone) == 1 else ''} and tell nobody: "
+                "the graph leaves them out"] if alone else []  # fmt: skip
     return Plan(
         scenario=sc,
         law=law,
@@ -262,8 +269,10 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         foxglove_wait=o.foxglove_wait,
         fault=fault,
         notes=tuple(notes),
+        warnings=tuple(warnings),
         facts=MappingProxyType(dict(facts)),
         source=source,
+        duration_from="--duration" if o.duration is not None else "duration_s",
     )
 
 

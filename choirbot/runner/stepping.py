@@ -62,8 +62,8 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
                                   f"for {scenario.hold_s:g} s")  # fmt: skip
             if t >= duration:
                 if convergence is None:
-                    return True, f"ran the whole --duration {duration:g} s of sim time"
-                return False, f"not converged within --duration {duration:g} s of sim time"
+                    return True, f"ran the whole {plan.duration_from} {duration:g} s of sim time"
+                return False, f"not converged within {plan.duration_from} {duration:g} s of sim time"
         if fault is not None:
             fault.inject_when_due()
         if time.monotonic() >= next_progress:

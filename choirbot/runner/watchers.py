@@ -109,7 +109,8 @@ class Recorder:
     def __init__(self, plan: Plan, supervisor: Supervisor) -> None:
         self.path: Path = plan.record
         self.topics = recorded_topics(plan)
-        argv = [sys.executable, "-m", "choirbot.cli", "bag", "record", "-o", str(self.path), *self.topics]
+        argv = [sys.executable, "-m", "choirbot.cli", "bag", "record", "--use-sim-time", "-o", str(self.path),
+                *self.topics]  # fmt: skip
         self.child = supervisor.start("recorder", argv, required=True)
 
     @staticmethod
