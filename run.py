@@ -82,6 +82,8 @@ def ensure_xvfb() -> None:
 
 def main(argv: list[str]) -> int:
     if not argv or argv[0] not in COMMANDS:
+        if argv:
+            print(f"run.py: unknown command {argv[0]!r}; the commands are {', '.join(COMMANDS)}", file=sys.stderr)
         print(__doc__, file=sys.stderr)
         return 2
     try:

@@ -202,3 +202,12 @@ def cli_offline(*args: str) -> str:
     result = subprocess.run([sys.executable, "-m", "choirbot.cli", *args], capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     return result.stdout
+
+
+def test_help_and_unknown_commands_say_what_there_is():
+    run_help = subprocess.run([sys.executable, "-m", "choirbot.cli", "run", "--help"], capture_output=True, text=True)
+    assert run_help.returncode == 0 and run_help.stdout.startswith("usage: choirbot run [-h]"), run_help.stderr
+    assert "--kill-agent ID" in run_help.stdout
+    unknown = subprocess.run([sys.executable, str(ROOT / "run.py"), "frobnicate"], capture_output=True, text=True)
+    assert unknown.returncode == 2
+    assert unknown.stderr.startswith("run.py: unknown command 'frobnicate'; the commands are formation, run, test")
