@@ -9,6 +9,10 @@ same unicycles in plain numpy for the same sim time
 noisy, so every figure is measured side by side in one invocation, and the ratio to
 the numpy limit is the comparable number.
 
+Machines differ several times over in speed, so it first times a fixed pure-Python
+loop (:func:`machine_speed`) and prints it beside every table: the figures of
+docs/speed.md come with that time, and a reader compares their machine's to it.
+
 Prints a table (wall and sim time, start-up, command to prompt, real-time factor,
 achieved guidance rate, messages per second, CPU, ratio to the limit) and writes
 ``bench.json`` and ``scaling.png``. Options add configurations, each taking turns with
@@ -45,6 +49,23 @@ from choirbot.ros.spin import PROFILE_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUTS = ("single", "per-agent", "per-node")
+
+
+#: The machine-speed reference: this many iterations of a plain Python loop.
+SPEED_LOOP = 10_000_000
+
+
+def machine_speed(repeats: int = 3) -> float:
+    """Wall seconds of :data:`SPEED_LOOP` iterations of ``total += k * k`` (the best of
+    ``repeats``): one core's speed at plain Python, what the toolbox's nodes spend most
+    of their time on."""
+    best = float("inf")
+    for _ in range(repeats):
+        started, total = time.perf_counter(), 0
+        for k in range(SPEED_LOOP):
+            total += k * k
+        best = min(best, time.perf_counter() - started)
+    return best
 
 
 def heartbeat_profile(period_s: float, folder: Path) -> Path:
@@ -306,6 +327,8 @@ def main(argv: list[str] | None = None) -> int:
     out = args.out or Path("results") / datetime.now().strftime("bench-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     configs = [(6, layout) for layout in LAYOUTS] if args.layouts else [(n, "single") for n in args.robots]
+    speed = machine_speed()
+    print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s", flush=True)
     rows = []
     for k in range(args.repeat):
         for n, layout in configs:
@@ -320,11 +343,13 @@ def main(argv: list[str] | None = None) -> int:
                         folder = out / f"N{n}-{tag}-{k}"
                         rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile))
     print(table(rows))
+    print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s (before), "
+          f"{machine_speed():.2f} s (after)")  # fmt: skip
     if args.profile:
         print("\nwhere a step's time goes (shares of the team process's profiled spinning):")
         for row in rows:
             print(f"N = {row['N']:4}: " + ", ".join(f"{k} {v:.0%}" for k, v in row["profile"].items()))
-    (out / "bench.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / "bench.json").write_text(json.dumps({"machine_speed_s": speed, "runs": rows}, indent=2) + "\n")
     scaling = not (
         args.layouts or args.heartbeats or args.parameter_services or args.observer
     )  # the plot is of team sizes alone
