@@ -25,6 +25,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
   <!-- pybullet, mcap, imageio-ffmpeg and foxglove-sdk come from pip (docs/colcon.md) -->
 
   <test_depend>python3-pytest</test_depend>

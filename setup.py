@@ -46,6 +46,7 @@ setup(
         "mcap",
         "imageio-ffmpeg",  # the ffmpeg that encodes every run's video (choirbot.viz.video)
         "foxglove-sdk",  # --foxglove: the live Foxglove server (choirbot.viz.foxglove_server)
+        "scipy",  # the optimisation layer's centralised references (linear_sum_assignment)
     ],
     # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags;
     # setuptools: colcon's way of installing this package, run by tests/test_colcon.py;

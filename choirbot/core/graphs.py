@@ -71,6 +71,27 @@ def unreached(adjacency: np.ndarray, sources: list[int]) -> list[int]:
     return [i for i in range(adjacency.shape[0]) if i not in seen]
 
 
+def diameter(adjacency: np.ndarray) -> int:
+    """The most edges (j sends to i: ``adjacency[j, i]``) a message needs to go from
+    any agent to any other, the longest of the shortest paths.
+
+    :raises ValueError: when some agent cannot reach another.
+    """
+    n, longest = adjacency.shape[0], 0
+    for source in range(n):
+        hops, frontier = {source: 0}, [source]
+        while frontier:
+            k = frontier.pop(0)
+            for i in np.nonzero(adjacency[k])[0].tolist():
+                if i not in hops:
+                    hops[i] = hops[k] + 1
+                    frontier.append(i)
+        if len(hops) < n:
+            raise ValueError(f"agent {source} reaches no path to {sorted(set(range(n)) - set(hops))}")
+        longest = max(longest, max(hops.values()))
+    return longest
+
+
 def random_connected(n: int, p: float, seed: int) -> np.ndarray:
     """A connected Erdos-Renyi graph: each edge present with probability ``p``, drawn
     again (same generator) until connected.
