@@ -12,9 +12,14 @@ find_package(geometry_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/NeighborData.msg"
+  "msg/OptimizationData.msg"
+  "msg/PositionTask.msg"
+  "msg/PositionTaskArray.msg"
   "msg/SensedRobots.msg"
   "msg/TeamState.msg"
+  "srv/PositionTaskService.srv"
   "srv/SpawnRobot.srv"
+  "srv/TaskCompletionService.srv"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 pip_rosidl_fix_python_includes()

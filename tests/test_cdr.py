@@ -80,3 +80,21 @@ def test_neighbor_data_both_ways(shape, payload):
     data = cdr.neighbor_data_bytes(3, -1, 2**40 + 5, 12_000_000_340, shape, payload)
     assert same(data, msg)
     assert cdr.read_neighbor_data(data) == (3, -1, 2**40 + 5, shape, tuple(payload))
+
+
+def test_the_task_and_optimisation_types_keep_every_field_on_the_wire():
+    """ChoiRbot's task types by their names, and what a distributed solve exchanges."""
+    from choirbot_interfaces.msg import OptimizationData, PositionTask, PositionTaskArray
+    from choirbot_interfaces.srv import PositionTaskService, TaskCompletionService
+
+    tasks = PositionTaskArray(tasks=[PositionTask(coordinates=[1.5, -2.0], id=1, seq_num=7)], all_tasks_count=4,
+                              label=3)  # fmt: skip
+    back = deserialize_message(serialize_message(tasks), PositionTaskArray)
+    assert (back.tasks[0].coordinates.tolist(), back.tasks[0].id, back.tasks[0].seq_num) == ([1.5, -2.0], 1, 7)
+    assert (back.all_tasks_count, back.label) == (4, 3)
+    basis = OptimizationData(sender=2, solve=3, round=5, shape=[2, 3], payload=[0.0, 1.0, 2.5, 1.0, 0.0, 3.25])
+    back = deserialize_message(serialize_message(basis), OptimizationData)
+    assert (back.sender, back.solve, back.round, back.shape.tolist()) == (2, 3, 5, [2, 3])
+    assert back.payload.tolist() == [0.0, 1.0, 2.5, 1.0, 0.0, 3.25]
+    assert PositionTaskService.Request(agent_id=1).agent_id == 1
+    assert TaskCompletionService.Request(agent_id=1, task_seq_num=7).task_seq_num == 7
