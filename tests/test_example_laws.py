@@ -16,7 +16,7 @@ from choirbot.core.bearing import (
     projection,
 )
 from choirbot.core.containment import containment_velocity, convex_hull, hull_distance, max_hull_distance
-from choirbot.core.graphs import active_in_neighbors, neighbors, unreached
+from choirbot.core.graphs import active_in_neighbors, draw_number, neighbors, unreached
 from choirbot.core.leader_follower import leader_follower_errors, next_waypoint, waypoint_velocity
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ScenarioError
@@ -67,7 +67,8 @@ def test_containment_closed_loop_on_the_time_varying_graph_ends_inside_the_hull(
     for k in range(1500):  # 15 s at 100 Hz
         u = np.zeros_like(x)
         for i in scenario.followers:
-            up = active_in_neighbors(i, neighbors(scenario.adjacency, i)[0], n, k, 0.8, scenario.edge_seed)
+            draw = draw_number(k, 100.0, scenario.edge_period_s)  # as the nodes draw them
+            up = active_in_neighbors(i, neighbors(scenario.adjacency, i)[0], n, draw, 0.8, scenario.edge_seed)
             u[i] = containment_velocity(x[i], {j: x[j] for j in up}, 0.1)
         x += 0.01 * u
     assert max_hull_distance(x, scenario.leaders) < 0.05

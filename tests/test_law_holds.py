@@ -22,7 +22,7 @@ class Faulty(DistributedControlGuidance):
         if self.agent_id == 1:
             return np.array([np.nan, 0.0])
         if self.agent_id == 2:
-            raise ZeroDivisionError("my law divided by zero")
+            np.linalg.inv(np.zeros((2, 2)))  # raises inside numpy: the report names this line
         if self.agent_id == 3:
             return np.zeros(4)
         return np.zeros(2)
@@ -50,7 +50,7 @@ def test_an_agent_whose_law_gives_nothing_usable_holds_is_named_at_once_and_the_
     assert not result.succeeded and result.complete  # it ran its duration, but three laws never worked
     warnings = [e.message for e in events if e.kind == "warning"]
     assert "warning: agent_1's law returned array([nan,  0.]), not 2 or 3 finite numbers: holding" in warnings
-    raised = [w for w in warnings if w.startswith("warning: agent_2's law raised ZeroDivisionError: my law divided")]
+    raised = [w for w in warnings if w.startswith("warning: agent_2's law raised LinAlgError: Singular matrix")]
     assert len(raised) == 1 and f"{tmp_path / 'faulty.py'}, line 12" in raised[0], warnings
     assert any(w.startswith("warning: agent_3's law returned array([0., 0., 0., 0.])") for w in warnings), warnings
     started = [i for i, e in enumerate(events) if e.message.startswith("all 4 agents up")]

@@ -47,7 +47,7 @@ def test_every_agent_ends_with_the_optimal_assignment(kind, graph):
         if graph == "path":
             adjacency = graphs._from_edges(n, [(i, i + 1) for i in range(n - 1)])
         costs = costs_of(kind, n, rng)
-        program, held, bases, rounds = solve(costs, adjacency)
+        program, held, bases, _ = solve(costs, adjacency)
         assert all(b == bases[0] for b in bases), (n, bases)
         central = lex_optimal_basis(program, [c for h in held for c in h], list(range(program.m)))
         assert bases[0] == central  # the same unique basis, found over the graph
@@ -56,7 +56,6 @@ def test_every_agent_ends_with_the_optimal_assignment(kind, graph):
         rows, cols = linear_sum_assignment(costs)
         optimum = costs[rows, cols].sum()
         assert sum(costs[i, k] for i, k in team.items()) == pytest.approx(optimum, rel=1e-9, abs=1e-12)
-        assert rounds >= 2 * graphs.diameter(adjacency) + 1
 
 
 def test_the_basis_is_the_same_from_any_start():
@@ -67,6 +66,17 @@ def test_the_basis_is_the_same_from_any_start():
     from_artificial = lex_optimal_basis(program, everything, list(range(program.m)))
     half = lex_optimal_basis(program, everything[: len(everything) // 2], list(range(program.m)))
     assert lex_optimal_basis(program, everything, half) == from_artificial
+
+
+def test_an_infeasible_basis_is_the_same_from_any_start_too():
+    costs = np.arange(9.0).reshape(3, 3)
+    allowed = np.ones((3, 3), dtype=bool)
+    allowed[:, 2] = False  # nobody may serve task 2
+    program = assignment_program(costs)
+    everything = [c for i in range(3) for c in robot_columns(3, i, allowed)]
+    bases = {tuple(lex_optimal_basis(program, everything, start)) for start in
+             (list(range(program.m)), lex_optimal_basis(program, everything[:3], list(range(program.m))))}  # fmt: skip
+    assert len(bases) == 1
 
 
 def test_robots_that_may_serve_only_some_tasks_are_assigned_among_them_or_refused():

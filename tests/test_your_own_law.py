@@ -148,7 +148,7 @@ def test_unicycles_on_a_time_varying_graph_meet_when_it_switches_slower_than_the
         metrics = run(tmp_path / "tv.yaml", out=tmp_path / f"run{period}", plots=False).metrics
         final = np.array(metrics["final_positions_m"])
         spread[period] = float(np.max(np.linalg.norm(final - final.mean(axis=0), axis=1)))
-    assert spread[None] < 1.0 < 1.5 < spread[0.01], spread
+    assert spread[None] < 1.0 and spread[0.01] > 1.5, spread
 
 
 FOLLOW = """

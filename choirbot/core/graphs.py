@@ -8,6 +8,8 @@ round with some probability (:func:`active_in_neighbors`).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from choirbot.errors import ScenarioError
@@ -187,6 +189,7 @@ def active_in_neighbors(
 
 def draw_number(round_number: int, rate_hz: float, period_s: float) -> int:
     """Which draw of a time-varying graph's edges round ``round_number`` (at ``rate_hz``)
-    falls in, the edges drawn again every ``period_s`` of sim time (a whole number of
-    rounds, at least one): the same switching at any guidance rate."""
-    return round_number // max(1, round(period_s * rate_hz))
+    falls in, the edges drawn again every ``period_s`` of sim time, as near as whole
+    rounds come (halves up; at least one round): the same switching, to a round, at any
+    guidance rate."""
+    return round_number // max(1, math.floor(period_s * rate_hz + 0.5 + 1e-9))

@@ -70,9 +70,8 @@ class LawParameter:
             raise TypeError(f"LawParameter kind must be one of {KINDS}, got {self.kind!r}")
         if self.kind == "matrix" and not self.columns:
             raise TypeError("a matrix LawParameter needs columns")
-        if self.length is not None and (self.kind not in ("floats", "matrix") or not (
-            self.length == "N" or (isinstance(self.length, int) and self.length > 0)
-        )):  # fmt: skip
+        counted = isinstance(self.length, int) and not isinstance(self.length, bool) and self.length > 0
+        if self.length is not None and (self.kind not in ("floats", "matrix") or not (self.length == "N" or counted)):
             raise TypeError("a LawParameter's length is for floats or a matrix: a positive number or 'N'")
         if self.default is not None and (self.per_agent or self.derive is not None):
             raise TypeError("a LawParameter with per_agent or derive takes no default (the scenario gives it)")

@@ -85,10 +85,10 @@ def robot_columns(n: int, robot: int, allowed: np.ndarray | None = None) -> list
 
 
 def lex_optimal_basis(program: Program, columns: Sequence[int], basis: Sequence[int]) -> list[int]:
-    """The lexicographically optimal basis of ``program`` restricted to ``columns`` (which
-    hold ``basis``, a feasible basis), by the primal simplex from ``basis`` with the
-    lexicographic rules: no cycling, and the same basis whatever the start."""
-    columns = sorted(set(columns) | set(basis))
+    """The lexicographically optimal basis of ``program`` restricted to ``columns`` and
+    the artificial ones, from ``basis`` (a feasible basis), by the primal simplex with
+    the lexicographic rules: no cycling, and the same basis whatever the start."""
+    columns = sorted(set(columns) | set(basis) | set(range(program.m)))  # the artificial ones always: unique
     basis = list(basis)
     a, rhs = program.matrix, program.rhs
     lex = {j: row for j, row in zip(columns, program.lex_cost(columns), strict=True)}

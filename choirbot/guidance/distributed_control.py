@@ -9,6 +9,7 @@ and how its runs are judged (``convergence``, a
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from collections import Counter
@@ -259,7 +260,8 @@ class DistributedControlGuidance(Guidance):
         try:
             u = usable_input(self.evaluate_velocity(data))
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: hold, and name it
-            self._hold_for_the_law(HELD_RAISED, f"raised {where_it_failed(exc, __file__)}")
+            law_file = inspect.getsourcefile(type(self))
+            self._hold_for_the_law(HELD_RAISED, f"raised {where_it_failed(exc, __file__, law_file)}")
             return
         if isinstance(u, str):
             self._hold_for_the_law(HELD_OUTPUT, u)

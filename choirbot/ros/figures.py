@@ -77,8 +77,11 @@ class FiguresTail:
                 chunk = f.read()
             complete = chunk[: chunk.rfind(b"\n") + 1]  # an unfinished line waits for its end
             self._read[path] = start + len(complete)
-            for line in complete.decode().splitlines():
-                record = json.loads(line)
+            for line in complete.decode(errors="replace").splitlines():
+                try:
+                    record = json.loads(line)
+                except json.JSONDecodeError:  # the unfinished line of a killed process
+                    continue
                 records.append((record["kind"], record["figures"]))
         return records
 

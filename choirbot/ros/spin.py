@@ -147,7 +147,8 @@ def run_nodes(
         nodes.extend(factory() for factory in factories)
         victims = [nodes[k] for k in doomed]
         if until_run_ends:
-            nodes.append(LeanNode(f"run_end_listener_{os.getpid()}"))
+            nodes.append(LeanNode(f"run_end_listener_{os.getpid()}", start_parameter_services=False,
+                                  enable_rosout=False))  # fmt: skip
             run_end = RunEndListener(nodes[-1])
         executor = LeanExecutor() if all(LeanExecutor.supports(n) for n in nodes) else SingleThreadedExecutor()
         for node in nodes:

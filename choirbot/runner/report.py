@@ -103,11 +103,16 @@ def performance(plan: Plan, stepped: Stepped, clock_hz: float, figures: dict, cp
     }
 
 
+def never_usable(figures: dict) -> list[str]:
+    """The agents whose law never gave a usable input (as they handed over)."""
+    rounds = figures.get(HELD_STEPS, {})
+    return sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS)
+
+
 def held_report(figures: dict, events: Events) -> dict:
     """Each agent's held rounds by reason (``held_steps``), and the agents whose law
     never gave a usable input (``law_never_usable``: such a run is no success)."""
-    rounds = figures.get(HELD_STEPS, {})
-    never = sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS)
+    rounds, never = figures.get(HELD_STEPS, {}), never_usable(figures)
     if never:
         events.warning(f"warning: the law of {', '.join(never)} never gave a usable input: the run is no success")
     return {"held_steps": rounds, **({"law_never_usable": never} if never else {})}

@@ -19,6 +19,7 @@ from choirbot.runner.readiness import graph_complete
 from choirbot.runner.report import (
     CpuClock,
     held_report,
+    never_usable,
     performance,
     plot_samples,
     rehearsal_report,
@@ -90,8 +91,12 @@ class Session:
         if self.window is not None:
             self.window.check(self.figures_dir)
         self.supervisor.check()
+        self._tell_law_holds()
+
+    def _tell_law_holds(self) -> None:
+        """Say at once which agent's law first gave nothing usable, and what."""
         for kind, figures in self._handed_over.new():
-            if kind == LAW_HOLDS:  # the first time an agent's law gives nothing usable
+            if kind == LAW_HOLDS:
                 for ns, what in figures.items():
                     self.events.warning(f"warning: {ns}'s law {what}")
 
@@ -130,16 +135,17 @@ class Session:
         """Run until decided (:func:`choirbot.runner.stepping.step`)."""
         return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at)
 
-    def close(self, succeeded: bool, reason: str) -> None:
+    def close(self, achieved: bool, reason: str) -> None:
         """Stop everything: physics first (robots stand still, and nothing publishes,
-        while the nodes go down), then tell the agents the run has ended (how, and
-        ``reason``: agents on other machines end by it), stop the team, then the
-        recorder, which closes its file."""
+        while the nodes go down), the team, then tell the agents started elsewhere that
+        the run has ended (whether it ``achieved`` what it had to, and no law of the team
+        never gave a usable input; ``reason``): they end by it; then the recorder, which
+        closes its file."""
         try:
             if self.supervisor.simulator_alive:
                 self.link.pause_physics()
-            self.link.announce_end(succeeded, reason)
             self.supervisor.stop_team()
+            self.link.announce_end(achieved and not never_usable(read_figures(self.figures_dir)), reason)
             if self.recorder is not None:  # the team's markers and metric, in the bag too
                 from choirbot.ros.spin import deliver_published
 
@@ -158,6 +164,7 @@ class Session:
         """Write ``metrics.json`` and the trajectories once closed, then the plots and
         the video (and ``metrics.json`` again, with what they cost); return the metrics.
         ``extra``: what the caller knows (why the run ended, ...)."""
+        self._tell_law_holds()  # those of the run's last moments too
         plan, figures = self.plan, read_figures(self.figures_dir)
         recording = self.link.monitor.recording
         times, states = recording.arrays()
