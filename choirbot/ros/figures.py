@@ -59,14 +59,17 @@ def hand_over(kind: str, figures: Mapping[str, Any]) -> None:
 
 
 class FiguresTail:
-    """The records handed over to ``folder`` since the last look, as they come in."""
+    """The records handed over to ``folder``, read as they come in: each look reads only
+    what was added since the last."""
 
     def __init__(self, folder: Path) -> None:
         self.folder = folder
         self._read: dict[Path, int] = {}  # bytes of each file taken
+        #: Every kind's figures so far, merged over the processes.
+        self.merged: dict[str, dict[str, Any]] = {}
 
     def new(self) -> list[tuple[str, dict[str, Any]]]:
-        """Each complete new line's kind and figures."""
+        """Each complete new line's kind and figures (merged into :attr:`merged` too)."""
         records = []
         for path in sorted(self.folder.glob("*.jsonl")):
             start = self._read.get(path, 0)
@@ -83,17 +86,12 @@ class FiguresTail:
                 except json.JSONDecodeError:  # the unfinished line of a killed process
                     continue
                 records.append((record["kind"], record["figures"]))
+                self.merged.setdefault(record["kind"], {}).update(record["figures"])
         return records
 
 
 def read_figures(folder: Path) -> dict[str, dict[str, Any]]:
     """Every kind's figures handed over to ``folder``, merged over its processes."""
-    merged: dict[str, dict[str, Any]] = {}
-    for path in sorted(folder.glob("*.jsonl")):
-        for line in path.read_text().splitlines():
-            try:
-                record = json.loads(line)
-            except json.JSONDecodeError:  # the unfinished line of a killed process
-                continue
-            merged.setdefault(record["kind"], {}).update(record["figures"])
-    return merged
+    tail = FiguresTail(folder)
+    tail.new()
+    return tail.merged

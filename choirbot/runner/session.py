@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, FiguresTail, read_figures
+from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
@@ -88,17 +88,19 @@ class Session:
         if time.monotonic() < self._next_poll:
             return
         self._next_poll = time.monotonic() + POLL_SEC
+        figures = self.figures()
         if self.window is not None:
-            self.window.check(self.figures_dir)
+            self.window.check(figures)
         self.supervisor.check()
-        self._tell_law_holds()
 
-    def _tell_law_holds(self) -> None:
-        """Say at once which agent's law first gave nothing usable, and what."""
+    def figures(self) -> dict[str, dict]:
+        """What the run's processes have handed over so far (read as it comes in); says
+        at once which agent's law first gave nothing usable, and what."""
         for kind, figures in self._handed_over.new():
             if kind == LAW_HOLDS:
                 for ns, what in figures.items():
                     self.events.warning(f"warning: {ns}'s law {what}")
+        return self._handed_over.merged
 
     def start(self) -> float:
         """Bring the whole system up, then unpause; return the wall time it took."""
@@ -120,7 +122,7 @@ class Session:
         if self.recorder is not None:
             # A volatile writer owes nothing to a reader it has not matched: the recorder
             # says when it has matched every publisher; their side follows, given time.
-            link.spin_until(lambda: Recorder.ready(self.figures_dir), deadline, "the recorder", bound)
+            link.spin_until(lambda: Recorder.ready(self.figures()), deadline, "the recorder", bound)
             settle = time.monotonic() + RECORDER_SETTLE_SEC
             link.spin_until(lambda: time.monotonic() > settle, deadline, "discovery to settle", bound)
         if plan.foxglove_wait:  # as long as it takes: the user is opening Foxglove
@@ -145,7 +147,7 @@ class Session:
             if self.supervisor.simulator_alive:
                 self.link.pause_physics()
             self.supervisor.stop_team()
-            self.link.announce_end(achieved and not never_usable(read_figures(self.figures_dir)), reason)
+            self.link.announce_end(achieved and not never_usable(self.figures()), reason)
             if self.recorder is not None:  # the team's markers and metric, in the bag too
                 from choirbot.ros.spin import deliver_published
 
@@ -164,8 +166,7 @@ class Session:
         """Write ``metrics.json`` and the trajectories once closed, then the plots and
         the video (and ``metrics.json`` again, with what they cost); return the metrics.
         ``extra``: what the caller knows (why the run ended, ...)."""
-        self._tell_law_holds()  # those of the run's last moments too
-        plan, figures = self.plan, read_figures(self.figures_dir)
+        plan, figures = self.plan, self.figures()  # the run's last moments' too
         recording = self.link.monitor.recording
         times, states = recording.arrays()
         end = self.stepped.end_sample

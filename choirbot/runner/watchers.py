@@ -16,7 +16,7 @@ import numpy as np
 from choirbot.core.robots import NOMINAL_SUFFIX
 from choirbot.core.view import team_view
 from choirbot.errors import ChoirbotError
-from choirbot.ros.figures import FAILED, READY, read_figures
+from choirbot.ros.figures import FAILED, READY
 from choirbot.runner.events import Events
 from choirbot.runner.monitor import Interrupted, RunError, TeamMonitor
 from choirbot.runner.plan import Plan
@@ -90,12 +90,11 @@ class Window:
         self.child: Child = supervisor.start("viewer", module_argv("choirbot.viz.gui", "--params-file",
                                                                    str(params_file)))  # fmt: skip
 
-    def check(self, figures_dir: Path) -> None:
+    def check(self, figures: dict[str, dict]) -> None:
         """Raise once the window's process has ended: closed by its user (as Ctrl-C),
-        never open, or crashed (as it handed over to ``figures_dir``)."""
+        never open, or crashed (as it handed over: ``figures``)."""
         if self.child.returncode is None:
             return
-        figures = read_figures(figures_dir)
         if not figures.get(READY, {}).get("viewer"):
             raise RunError(f"the pybullet window did not open:\n{self.child.log_tail()}")
         if "viewer" in figures.get(FAILED, {}):
@@ -114,10 +113,11 @@ class Recorder:
         self.child = supervisor.start("recorder", argv, required=True)
 
     @staticmethod
-    def ready(figures_dir: Path) -> bool:
-        """Whether it has matched every publisher: discovery is pairwise, this process
-        seeing the recorder's subscriptions does not mean every publisher does yet."""
-        return bool(read_figures(figures_dir).get(READY, {}).get("recorder"))
+    def ready(figures: dict[str, dict]) -> bool:
+        """Whether it has matched every publisher (as it handed over: ``figures``):
+        discovery is pairwise, this process seeing the recorder's subscriptions does not
+        mean every publisher does yet."""
+        return bool(figures.get(READY, {}).get("recorder"))
 
     def report(self, published: dict[str, int]) -> dict:
         """Per recorded topic: messages in the bag against ``published``, what its
