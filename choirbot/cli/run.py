@@ -16,7 +16,7 @@ from choirbot.core.scenario import SIMULATOR_MODES, Scenario, team_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.api import RunResult, run
 from choirbot.runner.events import RunEvent
-from choirbot.runner.plan import FLAGSHIP, LAYOUTS, STARTUP_TIMEOUT_SEC, OptionError, RunOptions
+from choirbot.runner.plan import FLAGSHIP, LAYOUTS, OptionError, RunOptions
 
 DESCRIPTION = "Run a scenario end to end, in place of ``ros2 launch``: ``choirbot run SCENARIO``."
 FOXGLOVE_PORT = 8765  # Foxglove's own default
@@ -55,7 +55,7 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
         "X caps it at X sim s per wall s",
     )
     p.add_argument("--out", type=Path, default=None, help="results folder (default results/<scenario>-<time>)")
-    p.add_argument("--startup-timeout", type=float, default=STARTUP_TIMEOUT_SEC,
+    p.add_argument("--startup-timeout", type=float, default=RunOptions.startup_timeout,
                    help="wall seconds allowed for start-up")  # fmt: skip
     p.add_argument(
         "--external-agents",
@@ -90,7 +90,8 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
         metavar="ID",
         help="kill this agent during the run: SIGKILL its processes, or (layout single) destroy its nodes",
     )
-    faults.add_argument("--at", type=float, default=5.0, metavar="T", help="... at T s of sim time (default 5)")
+    faults.add_argument("--at", type=float, default=RunOptions.at, metavar="T",
+                        help=f"... at T s of sim time (default {RunOptions.at:g})")  # fmt: skip
     return p
 
 

@@ -28,8 +28,11 @@ class FaultInjector:
     far behind the runner runs. Then physics goes on.
     """
 
-    def __init__(self, plan: Plan, fault: Fault, link: MonitorLink, supervisor: Supervisor, events: Events) -> None:
-        self.plan, self.fault, self.link, self.supervisor, self.events = plan, fault, link, supervisor, events
+    def __init__(self, plan: Plan, link: MonitorLink, supervisor: Supervisor, events: Events) -> None:
+        if plan.fault is None:
+            raise ValueError("a fault injector needs a plan with a fault")
+        self.plan, self.link, self.supervisor, self.events = plan, link, supervisor, events
+        self.fault: Fault = plan.fault
         self.killed_at: float | None = None  # sim time of the injection
 
     @property

@@ -62,7 +62,7 @@ class Session:
         self.views: Views | None = None
         self.window: Window | None = None
         self.recorder: Recorder | None = None
-        self.fault = None if plan.fault is None else FaultInjector(plan, plan.fault, self.link, self.supervisor, events)
+        self.fault = None if plan.fault is None else FaultInjector(plan, self.link, self.supervisor, events)
         self.stepped = Stepped()
         self.unpaused_at = 0.0  # wall (monotonic) time sim time started
         self._next_poll = 0.0
