@@ -55,6 +55,7 @@ from std_srvs.srv import Empty
 from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import odometry_from_start
+from choirbot.core.metrics import contacts_until
 from choirbot.core.safety import sensed_within
 from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
@@ -195,8 +196,6 @@ class Simulator(LeanNode):
         self._writers: dict[str, tuple[OdometryWriter, OdometryWriter]] = {}  # odom, ground truth
         self._start: dict[str, tuple[float, float, float]] = {}  # spawn poses (odom_from_start)
         self._sensed_pubs: dict[str, Any] = {}
-        self.contacts = {"steps": 0, "pair_steps": 0}
-        self._touched: set[tuple[str, str]] = set()
         #: Per pair of robots in contact, its runs of consecutive clock ticks, [first, last]
         #: (tick k ends at k clock periods of sim time): a run counts its contacts up to its end.
         self.contact_runs: dict[str, list[list[int]]] = {}
@@ -276,8 +275,8 @@ class Simulator(LeanNode):
         )
         if self.lockstep:
             log_counts(self, LATE_STEPS, self.late_steps)
-        log_counts(self, CONTACTS, {**self.contacts, "pairs": len(self._touched), "tick_ns": self._tick_ns,
-                                    "runs": self.contact_runs})  # fmt: skip
+        so_far = contacts_until(self.contact_runs, self._tick_ns, self.sim_time_ns)
+        log_counts(self, CONTACTS, {**so_far, "tick_ns": self._tick_ns, "runs": self.contact_runs})
         log_published(self, self.published)
 
     def destroy_node(self) -> None:
@@ -485,21 +484,16 @@ class Simulator(LeanNode):
     def _count_contacts(self) -> None:
         touching = self.world.touching()
         tick = self._ticks + 1  # the tick this step ends
-        for a, b in touching:
-            runs = self.contact_runs.setdefault(f"{a}-{b}", [])
+        pairs = [f"{a}-{b}" for a, b in touching]
+        new = sorted(p for p in pairs if p not in self.contact_runs)
+        for pair in pairs:
+            runs = self.contact_runs.setdefault(pair, [])
             if runs and runs[-1][1] == tick - 1:
                 runs[-1][1] = tick
             else:
                 runs.append([tick, tick])
-        if touching:
-            self.contacts["steps"] += 1
-            self.contacts["pair_steps"] += len(touching)
-            new = set(touching) - self._touched
-            if new:
-                self._touched |= new
-                self.get_logger().warning(
-                    f"contact at t = {self.sim_time_ns * 1e-9:.2f} s: {', '.join(f'{a}-{b}' for a, b in sorted(new))}"
-                )
+        if new:
+            self.get_logger().warning(f"contact at t = {self.sim_time_ns * 1e-9:.2f} s: {', '.join(new)}")
 
     def _watchdog(self) -> None:
         """Stop robots whose commands stopped arriving (``cmd_vel_timeout_sec``; a real
