@@ -22,11 +22,16 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from choirbot_interfaces.msg import NeighborData
+from choirbot_interfaces.msg import NeighborData, OptimizationData
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from choirbot.ros.cdr import neighbor_data_bytes, read_neighbor_data
+from choirbot.ros.cdr import (
+    neighbor_data_bytes,
+    optimization_data_bytes,
+    read_neighbor_data,
+    read_optimization_data,
+)
 from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
@@ -47,19 +52,55 @@ FIRST_DATA_TIMEOUT_SEC = 10.0
 
 
 class _Message(NamedTuple):
-    """A received NeighborData's fields (the stamp is not used)."""
+    """A received message's fields (the stamp is not used); ``header``: those of its
+    kind's own (an OptimizationData's solve and start)."""
 
     sender: int
     recipient: int
     round: int
     shape: tuple[int, ...]
     payload: tuple[float, ...]
+    header: tuple[int, ...] = ()
+
+
+@dataclass(frozen=True)
+class Wire:
+    """What an exchange sends: the message type, its topic (``{}``: the sender's id),
+    and its serialized form both ways, ``pack(sender, recipient, round, stamp_ns,
+    shape, payload, header)`` and ``read(bytes) -> _Message``."""
+
+    msg_type: type
+    topic_pattern: str
+    pack: Callable[..., bytes]
+    read: Callable[[bytes], _Message]
+
+
+def _pack_neighbor(sender, recipient, round_number, stamp_ns, shape, payload, header) -> bytes:
+    return neighbor_data_bytes(sender, recipient, round_number, stamp_ns, shape, payload)
+
+
+def _pack_optimization(sender, recipient, round_number, stamp_ns, shape, payload, header) -> bytes:
+    solve, start = header
+    return optimization_data_bytes(sender, solve, start, round_number, stamp_ns, shape, payload)
+
+
+def _read_optimization(data: bytes) -> _Message:
+    sender, solve, start, round_number, shape, payload = read_optimization_data(data)
+    return _Message(sender, -1, round_number, shape, payload, (solve, start))
+
+
+#: NeighborData on ``/agent_j/communicator``: a distributed-control law's states.
+NEIGHBOR_WIRE = Wire(NeighborData, TOPIC_PATTERN, _pack_neighbor, lambda data: _Message(*read_neighbor_data(data)))
+#: OptimizationData on ``/agent_j/optimization``: the rounds of a distributed solve,
+#: with the solve's number and first round (see :mod:`choirbot.guidance.optimization`).
+OPTIMIZATION_WIRE = Wire(OptimizationData, "/agent_{}/optimization", _pack_optimization, _read_optimization)
 
 
 @dataclass
 class _Received:
     round: int
     data: np.ndarray
+    header: tuple[int, ...]
 
 
 class Communicator:
@@ -73,6 +114,7 @@ class Communicator:
     :param agent_id: this agent's id.
     :param in_neighbors: agents whose data this one receives.
     :param timeout_sec: longest wall-clock wait for one round.
+    :param wire: what is sent (:data:`NEIGHBOR_WIRE`, :data:`OPTIMIZATION_WIRE`).
     :param blocking: whether :meth:`neighbors_exchange` waits (see the module docstring).
     """
 
@@ -83,15 +125,18 @@ class Communicator:
         in_neighbors: Sequence[int],
         *,
         timeout_sec: float = 0.5,
-        topic_pattern: str = TOPIC_PATTERN,
+        wire: Wire = NEIGHBOR_WIRE,
         blocking: bool = True,
     ) -> None:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
+        self.wire = wire
         self.rejected = 0
         self.published: Counter[str] = Counter()
         #: Shape every neighbour's data must have (None: any); other data are dropped.
         self.expected_shape: tuple[int, ...] | None = None
+        #: What else is wrong with a neighbour's data, in words ("" or None: nothing); such data are dropped.
+        self.payload_problem: Callable[[np.ndarray], str] | None = None
         #: Most rounds a neighbour's data may be ahead of this agent's (None: any); data
         #: further ahead are dropped (see MAX_ROUND_LEAD_SEC).
         self.max_round_lead: int | None = None
@@ -123,12 +168,12 @@ class Communicator:
         # overrides come from the owner's parameters, and its process delivers what it
         # published before going down (choirbot.ros.spin.deliver_published).
         self._publisher = node.create_publisher(
-            NeighborData, topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
+            wire.msg_type, wire.topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
         )
         # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
         self._subscriptions = {
             j: self._node.create_subscription(
-                NeighborData, topic_pattern.format(j), lambda data, j=j: self._on_data(j, data), QOS, raw=True
+                wire.msg_type, wire.topic_pattern.format(j), lambda data, j=j: self._on_data(j, data), QOS, raw=True
             )
             for j in in_neighbors
         }
@@ -163,9 +208,11 @@ class Communicator:
         *,
         round_number: int | None = None,
         stamp_ns: int | None = None,
+        header: tuple[int, ...] = (),
     ) -> None:
         """Start a round: publish its data (arguments as for :meth:`neighbors_exchange`),
-        stamped ``stamp_ns`` (default: now, on the owner's clock).
+        stamped ``stamp_ns`` (default: now, on the owner's clock), with the ``header``
+        fields of its wire's type (an OptimizationData's solve and start).
 
         The first time, it waits (at most ``timeout_sec``) until every out-neighbour's
         subscription is matched, so that the first round is not lost to discovery.
@@ -178,13 +225,13 @@ class Communicator:
             self._latest = {j: r for j, r in self._latest.items() if self._plausible(r.round)}
         stamp = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
         if singleton:
-            self._publish(self._message(np.asarray(data, dtype=float), -1, stamp), out_neighbors)
+            self._publish(self._message(np.asarray(data, dtype=float), -1, stamp, header), out_neighbors)
             return
         missing = set(out_neighbors) - set(data)
         if missing:
             raise ValueError(f"agent {self.agent_id}: no data given for out-neighbours {sorted(missing)}")
         for j in out_neighbors:
-            self._publish(self._message(np.asarray(data[j], dtype=float), j, stamp), out_neighbors)
+            self._publish(self._message(np.asarray(data[j], dtype=float), j, stamp, header), out_neighbors)
 
     def _publish(self, msg: bytes, out_neighbors: Sequence[int]) -> None:
         publish_counted(
@@ -266,20 +313,24 @@ class Communicator:
     def _complete(self, in_neighbors: Sequence[int]) -> bool:
         return all(self._fresh(j) for j in in_neighbors)
 
-    def _message(self, array: np.ndarray, recipient: int, stamp_ns: int) -> bytes:
-        """A NeighborData, serialized."""
+    def _message(self, array: np.ndarray, recipient: int, stamp_ns: int, header: tuple[int, ...]) -> bytes:
+        """A message of the wire's type, serialized."""
         shape, payload = array.shape, array.ravel().tolist()
-        return neighbor_data_bytes(self.agent_id, recipient, max(self._round, 0), stamp_ns, shape, payload)
+        return self.wire.pack(self.agent_id, recipient, max(self._round, 0), stamp_ns, shape, payload, header)
+
+    def header(self, j: int) -> tuple[int, ...]:
+        """The header fields of neighbour ``j``'s latest accepted message (see :class:`Wire`)."""
+        return self._latest[j].header
 
     def _on_data(self, j: int, data: bytes) -> None:
-        msg = _Message(*read_neighbor_data(data))
+        msg = self.wire.read(data)
         if msg.recipient not in (-1, self.agent_id):
             return  # meant for another out-neighbour of j
         problem = self._problem(j, msg)
         if problem:
             self.rejected += 1
             self._owner.get_logger().warning(
-                f"dropped data on {TOPIC_PATTERN.format(j)}: {problem} ({self.rejected} dropped so far)",
+                f"dropped data on {self.wire.topic_pattern.format(j)}: {problem} ({self.rejected} dropped so far)",
                 throttle_duration_sec=5.0,
             )
             return
@@ -287,7 +338,7 @@ class Communicator:
         if last is not None and msg.round <= last.round:
             return  # duplicate or out of order
         shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
-        self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape))
+        self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape), msg.header)
         self.heard.add(j)
         if self.on_receive is not None and not self._draining:
             self.on_receive()
@@ -305,4 +356,6 @@ class Communicator:
             return "payload holds NaN or inf"
         if not self._plausible(msg.round):
             return f"round {msg.round} is more than {self.max_round_lead} rounds ahead of this agent's {self._round}"
+        if self.payload_problem is not None:
+            return self.payload_problem(np.asarray(msg.payload, dtype=float).reshape(shape))
         return ""

@@ -77,6 +77,30 @@ class SafetySpec:
             )
 
 
+@dataclass(frozen=True)
+class TaskSpec:
+    """``tasks:``: a dynamic assignment's table (:class:`choirbot.core.tasks.TaskTable`):
+    the seed of its draws, where tasks appear (``bounds``, m, on both axes), the chance
+    that a robot may serve a task (``share``; its slot's robot always may), and how many
+    served tasks end the run (``serve``)."""
+
+    seed: int = 0
+    bounds: tuple[float, float] = (-3.0, 3.0)
+    share: float = 1.0
+    serve: int = 12
+
+    def validate(self) -> None:
+        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
+            raise ScenarioError(f"tasks.seed must be a whole number >= 0, got {self.seed!r}")
+        low, high = self.bounds
+        if not (np.isfinite(low) and np.isfinite(high) and low < high):
+            raise ScenarioError(f"tasks.bounds must be [low, high] with low < high, got {list(self.bounds)}")
+        if not 0 <= self.share <= 1:
+            raise ScenarioError(f"tasks.share must be a probability (0..1), got {self.share!r}")
+        if not (isinstance(self.serve, int) and not isinstance(self.serve, bool) and self.serve >= 1):
+            raise ScenarioError(f"tasks.serve must be a whole number >= 1, got {self.serve!r}")
+
+
 def default_safety(model: RobotModel) -> SafetySpec:
     """The safety filter a scenario gets with ``safety: on`` (or ``--safety on``):
     three footprint radii apart, Robotarium's gain (a double integrator's own), a 1 m
@@ -118,6 +142,7 @@ class Scenario:
     enable_stamped_cmd_vel: bool = False
     pose_source: str = "odom"
     watchdog_s: float | None = None
+    tasks: TaskSpec | None = None
     tolerance_m: float | None = None
     hold_s: float | None = None
     duration_s: float = 120.0
@@ -328,6 +353,8 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
         doc["pose_source"] = scenario.pose_source
     if scenario.watchdog_s is not None:
         doc["watchdog"] = {"timeout_s": scenario.watchdog_s}
+    if scenario.tasks is not None:
+        doc["tasks"] = {**vars(scenario.tasks), "bounds": list(scenario.tasks.bounds)}
     doc["initial"] = {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()}
     g = scenario.guidance
     doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
@@ -379,7 +406,7 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
 
 FIELDS = {"name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "watchdog", "N", "target",
           "graph", "leaders", "safety", "initial", "guidance", "controller", "tolerance_m", "hold_s",
-          "duration_s"}  # fmt: skip
+          "duration_s", "tasks"}  # fmt: skip
 
 
 def scenario_from_dict(
@@ -424,6 +451,7 @@ def scenario_from_dict(
         edge_period_s=edge_period,
         safety=_safety(doc.get("safety", "off"), robot),
         watchdog_s=_watchdog(doc.get("watchdog", "off")),
+        tasks=_field("tasks", _tasks, doc.get("tasks")),
         folder=folder,
         **extra,
     )
@@ -627,6 +655,22 @@ def _safety(spec: Any, robot: str) -> SafetySpec | None:
         return default_safety(ROBOTS[robot])
     _keys("safety", spec, {"distance_m", "gain", "sensing_radius_m"})
     return SafetySpec(**{**vars(default_safety(ROBOTS[robot])), **spec})
+
+
+def _tasks(spec: Any) -> TaskSpec | None:
+    """``tasks``: absent, or a mapping of :class:`TaskSpec`'s fields (the others default)."""
+    if spec is None:
+        return None
+    _keys("tasks", spec, {"seed", "bounds", "share", "serve"})
+    given = dict(spec)
+    if "bounds" in given:
+        bounds = _matrix("tasks.bounds", [given["bounds"]], (2,))[0]
+        given["bounds"] = (float(bounds[0]), float(bounds[1]))
+    if "share" in given:
+        given["share"] = _number("tasks.share", given["share"])
+    task = TaskSpec(**given)
+    task.validate()
+    return task
 
 
 def _watchdog(spec: Any) -> float | None:

@@ -68,6 +68,12 @@ def assignment_program(costs: np.ndarray) -> Program:
     n = costs.shape[0]
     if costs.shape != (n, n) or n < 1 or not np.all(np.isfinite(costs)):
         raise ValueError(f"costs must be a square matrix of finite numbers, got shape {costs.shape}")
+    return Program(np.concatenate([np.zeros(2 * n - 1), costs.ravel()]), *_assignment_rows(n))
+
+
+def _assignment_rows(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The constraints of an assignment of ``n``: the matrix (artificial columns first) and
+    the right-hand side."""
     m = 2 * n - 1
     real = np.zeros((m, n * n))
     for i in range(n):
@@ -75,7 +81,7 @@ def assignment_program(costs: np.ndarray) -> Program:
             real[i, i * n + k] = 1.0
             if k < n - 1:
                 real[n + k, i * n + k] = 1.0
-    return Program(np.concatenate([np.zeros(m), costs.ravel()]), np.hstack([np.eye(m), real]), np.ones(m))
+    return np.hstack([np.eye(m), real]), np.ones(m)
 
 
 def robot_columns(n: int, robot: int, allowed: np.ndarray | None = None) -> list[int]:
@@ -145,21 +151,95 @@ def assignment(program: Program, basis: Sequence[int], n: int) -> dict[int, int]
     return {(j - m) // n: (j - m) % n for j, v in values.items() if v > 0.5}
 
 
+def basis_problem(n: int, message: np.ndarray) -> str:
+    """What is wrong with a basis sent in an assignment of ``n`` (a
+    :meth:`SimplexAgent.message`), in words ("" when nothing is)."""
+    m = 2 * n - 1
+    if message.shape != (m, 2):
+        return f"a basis must be {m} columns and their costs, got shape {message.shape}"
+    columns, last = message[:, 0], m + n * n - 1
+    if not np.array_equal(columns, np.round(columns)) or columns.min() < 0 or columns.max() > last:
+        return f"a basis's columns must be whole numbers in 0..{last}"
+    if len(set(columns.tolist())) != m:
+        return "a basis lists a column twice"
+    if (message[:, 1] < 0).any():
+        return "a basis's costs must not be negative"
+    return ""
+
+
+class SimplexAgent:
+    """One agent's side of the distributed simplex: its own columns (with their costs,
+    which only it knows), the costs its neighbours' bases told it, and its basis.
+
+    A round: :meth:`message` goes to the out-neighbours (the basis, each column with its
+    cost: ``(m, 2)``), :meth:`update` takes the in-neighbours' and keeps the optimal
+    basis; :attr:`done` once it has not changed for ``2 * diameter + 1`` rounds.
+
+    :param n: robots (and tasks) of the assignment.
+    :param own: this agent's columns and their costs, ``{column: cost}``.
+    """
+
+    def __init__(self, n: int, own: dict[int, float], diameter: int) -> None:
+        self.n, self.m, self.diameter = n, 2 * n - 1, diameter
+        self.own = sorted(own)
+        self._costs = np.zeros(self.m + n * n)
+        for column, cost in own.items():
+            self._costs[column] = cost
+        self._rows = _assignment_rows(n)
+        self.basis = list(range(self.m))
+        self.basis = self._optimal(self.own)
+        self.unchanged = 0
+        self.rounds = 0
+
+    @property
+    def done(self) -> bool:
+        return self.unchanged >= 2 * self.diameter + 1
+
+    def message(self) -> np.ndarray:
+        """The basis, a column and its cost a row."""
+        return np.column_stack([self.basis, self._costs[self.basis]]).astype(float)
+
+    def update(self, received: Sequence[np.ndarray]) -> bool:
+        """One round on the in-neighbours' messages; whether the basis changed."""
+        heard = []
+        for message in received:
+            columns = message[:, 0].astype(int)
+            theirs = ~np.isin(columns, self.own)  # an agent's own costs are its own to say
+            self._costs[columns[theirs]] = message[theirs, 1]
+            heard.extend(columns.tolist())
+        new = self._optimal([*self.own, *self.basis, *heard])
+        changed = new != self.basis
+        self.basis, self.unchanged = new, 0 if changed else self.unchanged + 1
+        self.rounds += 1
+        return changed
+
+    def program(self) -> Program:
+        """The assignment program as far as this agent knows its costs."""
+        return Program(self._costs, *self._rows)
+
+    def task(self, robot: int) -> int:
+        """The task the basis gives ``robot``.
+
+        :raises InfeasibleError: when the basis still needs an artificial column.
+        """
+        return assignment(self.program(), self.basis, self.n)[robot]
+
+    def _optimal(self, columns: Sequence[int]) -> list[int]:
+        return lex_optimal_basis(self.program(), columns, self.basis)
+
+
 def distributed_simplex(program: Program, held: Sequence[Sequence[int]], in_neighbors: Sequence[Sequence[int]],
                         diameter: int, max_rounds: int = 1000) -> tuple[list[list[int]], int]:  # fmt: skip
     """Every agent's basis once each has stopped (unchanged for ``2 * diameter + 1``
     rounds), and the rounds it took, in synchronous rounds: round r uses the bases the
-    in-neighbours had after round r - 1. ``held[i]``: agent i's own columns."""
-    start = list(range(program.m))
-    bases = [lex_optimal_basis(program, own, start) for own in held]
-    unchanged = [0] * len(held)
+    in-neighbours had after round r - 1. ``held[i]``: agent i's own columns. The
+    agents are :class:`SimplexAgent`, as each robot's guidance runs one."""
+    n = round((program.m + 1) / 2)
+    agents = [SimplexAgent(n, {c: float(program.costs[c]) for c in own}, diameter) for own in held]
     for rounds in range(1, max_rounds + 1):
-        sent = [list(b) for b in bases]
-        for i, own in enumerate(held):
-            heard = [c for j in in_neighbors[i] for c in sent[j]]
-            new = lex_optimal_basis(program, [*own, *sent[i], *heard], sent[i])
-            unchanged[i] = unchanged[i] + 1 if new == sent[i] else 0
-            bases[i] = new
-        if min(unchanged) >= 2 * diameter + 1:
-            return bases, rounds
+        sent = [agent.message() for agent in agents]
+        for i, agent in enumerate(agents):
+            agent.update([sent[j] for j in in_neighbors[i]])
+        if all(agent.done for agent in agents):
+            return [agent.basis for agent in agents], rounds
     raise RuntimeError(f"the distributed simplex did not stop within {max_rounds} rounds")

@@ -1,6 +1,7 @@
 """Guidance level: per-agent nodes that compute what the robot should do.
 
-A law subclasses :class:`DistributedControlGuidance`, declares its parameters as
+A law subclasses :class:`DistributedControlGuidance` (or, solving a problem with its
+neighbours, :class:`OptimizationGuidance`), declares its parameters as
 :class:`LawParameter` attributes and, optionally, how it is judged (:class:`Convergence`).
 """
 
@@ -13,6 +14,8 @@ from choirbot.guidance.formation import FormationControlGuidance
 from choirbot.guidance.go_to_goal import GoToGoalGuidance
 from choirbot.guidance.guidance import Guidance
 from choirbot.guidance.leader_follower import LeaderFollowerGuidance
+from choirbot.guidance.optimization import OptimizationGuidance
+from choirbot.guidance.task_assignment import TaskAssignmentGuidance
 
 __all__ = [
     "BearingFormationGuidance",
@@ -24,4 +27,6 @@ __all__ = [
     "Guidance",
     "LawParameter",
     "LeaderFollowerGuidance",
+    "OptimizationGuidance",
+    "TaskAssignmentGuidance",
 ]

@@ -193,8 +193,9 @@ class DistributedControlGuidance(Guidance):
         round_number = self._new_round(now_ns)
         if round_number is None:
             return
+        state = self.shared_state()
         self.communicator.neighbors_send(
-            self.shared_state(), self.out_neighbors, True, round_number=round_number, stamp_ns=stamp_ns
+            state, self.out_neighbors, True, round_number=round_number, stamp_ns=stamp_ns, header=self.round_header()
         )
         self._open_since = time.monotonic()
         self._collect(final=False)
@@ -229,6 +230,11 @@ class DistributedControlGuidance(Guidance):
         if self.shares_velocity:
             return np.concatenate([self.current_pose.position, self.current_pose.world_velocity])
         return self.current_pose.position
+
+    def round_header(self) -> tuple[int, ...]:
+        """The header fields of this round's message, for a :attr:`wire` whose type has
+        some (none for NeighborData); asked after :meth:`shared_state`."""
+        return ()
 
     def _new_round(self, now_ns: int) -> int | None:
         """The round at sim time ``now_ns`` (the tick of the shared clock, the same number

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 from rclpy.parameter import Parameter
 
-from choirbot.communicator import Communicator
+from choirbot.communicator import NEIGHBOR_WIRE, Communicator, Wire
 from choirbot.errors import ParameterError
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare
@@ -31,6 +31,9 @@ class Guidance(LeanNode):
         parameter_overrides, context...), so several agents can share a process.
     """
 
+    #: What the agents exchange (see :class:`~choirbot.communicator.Wire`).
+    wire: ClassVar[Wire] = NEIGHBOR_WIRE
+
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__("guidance", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
@@ -47,7 +50,7 @@ class Guidance(LeanNode):
         if pos_handler is not None:
             self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose)
         # Never blocking: one executor carries the agent's nodes, and nothing waits in a callback.
-        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, blocking=False)
+        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, wire=self.wire, blocking=False)
 
     def on_pose(self) -> None:
         """Called after each new pose; subclasses that compute on data rather than on a

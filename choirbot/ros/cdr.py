@@ -27,6 +27,7 @@ _V6 = struct.Struct("<6d")
 _TIME = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
 _NEIGHBOR_HEAD = struct.Struct("<iiQiII")  # sender, recipient, round, stamp, shape's length
+_OPTIMIZATION_HEAD = struct.Struct("<iIQQiII")  # sender, solve, start, round, stamp, shape's length
 
 
 def split_ns(stamp_ns: int) -> tuple[int, int]:
@@ -129,6 +130,33 @@ def neighbor_data_bytes(
 ) -> bytes:
     """choirbot_interfaces/NeighborData."""
     head = _NEIGHBOR_HEAD.pack(sender, recipient, round_number, *split_ns(stamp_ns), len(shape))
+    return _with_array(head, shape, payload)
+
+
+def read_neighbor_data(data: bytes) -> tuple[int, int, int, tuple[int, ...], tuple[float, ...]]:
+    """(sender, recipient, round, shape, payload) of a serialized NeighborData."""
+    order = _order(data)
+    sender, recipient, round_number, _, _, rank = struct.unpack_from(order + "iiQiII", data, 4)
+    return (sender, recipient, round_number, *_read_array(data, order, 4 + _NEIGHBOR_HEAD.size, rank))
+
+
+def optimization_data_bytes(sender: int, solve: int, start: int, round_number: int, stamp_ns: int,
+                            shape: tuple[int, ...], payload: list[float]) -> bytes:  # fmt: skip
+    """choirbot_interfaces/OptimizationData."""
+    head = _OPTIMIZATION_HEAD.pack(sender, solve, start, round_number, *split_ns(stamp_ns), len(shape))
+    return _with_array(head, shape, payload)
+
+
+def read_optimization_data(data: bytes) -> tuple[int, int, int, int, tuple[int, ...], tuple[float, ...]]:
+    """(sender, solve, start, round, shape, payload) of a serialized OptimizationData."""
+    order = _order(data)
+    sender, solve, start, round_number, _, _, rank = struct.unpack_from(order + "iIQQiII", data, 4)
+    return (sender, solve, start, round_number, *_read_array(data, order, 4 + _OPTIMIZATION_HEAD.size, rank))
+
+
+def _with_array(head: bytes, shape: tuple[int, ...], payload: list[float]) -> bytes:
+    """A message ending in ``uint32[] shape, float64[] payload`` (its head packed, the
+    shape's length last)."""
     body = struct.pack(f"<{len(shape)}I", *shape)
     at = len(head) + len(body)
     count = struct.pack("<I", len(payload))
@@ -136,16 +164,13 @@ def neighbor_data_bytes(
     return b"".join((_LE, head, body, count, pad, struct.pack(f"<{len(payload)}d", *payload)))
 
 
-def read_neighbor_data(data: bytes) -> tuple[int, int, int, tuple[int, ...], tuple[float, ...]]:
-    """(sender, recipient, round, shape, payload) of a serialized NeighborData."""
-    order = _order(data)
-    sender, recipient, round_number, _, _, rank = struct.unpack_from(order + "iiQiII", data, 4)
-    at = 4 + _NEIGHBOR_HEAD.size
+def _read_array(data: bytes, order: str, at: int, rank: int) -> tuple[tuple[int, ...], tuple[float, ...]]:
+    """The shape (of ``rank`` numbers, at ``at``) and payload ending a message."""
     shape = struct.unpack_from(f"{order}{rank}I", data, at)
     at += 4 * rank
     (count,) = struct.unpack_from(order + "I", data, at)
     at = _align(at + 4, 8) if count else at + 4
-    return sender, recipient, round_number, shape, struct.unpack_from(f"{order}{count}d", data, at)
+    return shape, struct.unpack_from(f"{order}{count}d", data, at)
 
 
 def _order(data: bytes) -> str:

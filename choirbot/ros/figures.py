@@ -37,6 +37,12 @@ HELD_STEPS = "held steps"
 #: as it happens, the first time an agent's law gives no usable input (by agent: what
 #: it gave, or what it raised), so that the run says so at once.
 LAW_HOLDS = "law holds"
+#: each agent's part in each solve of an optimisation law, by "agent_i solve s"
+#: (:mod:`choirbot.guidance.optimization`): its rounds, and what the law adds;
+SOLVES = "solves"
+#: a task table's lists, by "label L", and the tasks served, by "task q" (the robot,
+#: and the sim time its report was for);
+TASKS = "tasks"
 #: The kind of figures that say a process is ready (``{"recorder": true}``, ...).
 READY = "ready"
 #: ... and those that say it failed (``{"viewer": "TypeError: ..."}``).

@@ -53,6 +53,10 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
         from sim_bridge.simulator import Simulator
 
         nodes.append(Simulator)
+        if scenario.tasks is not None:  # the tasks are the world's
+            from choirbot.guidance.task_table import TaskTableNode
+
+            nodes.append(TaskTableNode)
     doomed: list[int] = []
     classes = {"guidance": partial(law.guidance, scenario.rate_hz), "controller": law.controller}
     if scenario.safety is not None:

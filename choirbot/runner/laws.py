@@ -30,7 +30,8 @@ from choirbot.errors import ScenarioError, where_it_failed
 #: parameters must be named otherwise.
 RESERVED = {
     "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
-                 "input_topic", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time"},
+                 "input_topic", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time",
+                 "graph_diameter"},
     "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel"},
 }  # fmt: skip
 
@@ -45,6 +46,13 @@ class Law:
     @property
     def convergence(self) -> Convergence | None:
         return self.guidance.convergence
+
+    @property
+    def optimizes(self) -> bool:
+        """Whether the guidance is an optimisation law (:mod:`choirbot.guidance.optimization`)."""
+        from choirbot.guidance.optimization import OptimizationGuidance
+
+        return issubclass(self.guidance, OptimizationGuidance)
 
 
 def resolve_law(scenario: Scenario) -> Law:

@@ -15,7 +15,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from choirbot.communicator import TOPIC_PATTERN
+from choirbot.core.graphs import diameter
 from choirbot.core.parameters import law_parameters
 from choirbot.core.recording import SAMPLE_RATE_HZ
 from choirbot.core.robots import NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
@@ -85,6 +85,9 @@ def node_parameters(
     if latched:
         simulator["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
     params: dict[str, dict] = {"/simulator": simulator}
+    if scenario.tasks is not None:
+        t = scenario.tasks
+        params["/task_table"] = {"N": scenario.n, "seed": t.seed, "bounds": list(t.bounds), "share": t.share}
     guidance_values = _law_values(law.guidance, scenario.guidance.parameters, scenario.n)
     if law.controller is not None:
         controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)
@@ -110,9 +113,11 @@ def node_parameters(
                             edge_period_sec=scenario.edge_period_s)  # fmt: skip
         if scenario.leaders:
             guidance["is_leader"] = i in scenario.leaders
+        if law.optimizes:
+            guidance["graph_diameter"] = diameter(scenario.adjacency)
         params[f"/{ns}/guidance"] = guidance
         if latched:
-            guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", TOPIC_PATTERN.format(i)])
+            guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", law.guidance.wire.topic_pattern.format(i)])
         if law.controller is not None:
             controller = {**timing, "agent_id": i, **stamped}
             controller.update((name, values[i]) for name, values in controller_values.items())

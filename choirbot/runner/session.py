@@ -9,7 +9,8 @@ import time
 from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, FiguresTail
+from choirbot.core.task_metrics import distance_driven, task_report
+from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, SOLVES, TASKS, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
@@ -135,7 +136,11 @@ class Session:
 
     def step(self) -> tuple[bool, str]:
         """Run until decided (:func:`choirbot.runner.stepping.step`)."""
-        return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at)
+
+        def served() -> list[float]:
+            return [v["t"] for k, v in self.figures().get(TASKS, {}).items() if k.startswith("task ")]
+
+        return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at, served)
 
     def close(self, achieved: bool, reason: str) -> None:
         """Stop everything: physics first (robots stand still, and nothing publishes,
@@ -178,6 +183,10 @@ class Session:
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
         metrics.update(held_report(figures, self.events))
+        if plan.law.optimizes:
+            metrics["tasks"] = task_report(figures.get(SOLVES, {}), figures.get(TASKS, {}), plan.scenario.n,
+                                           plan.scenario.rate_hz, until_s=self.stepped.sim_s)  # fmt: skip
+            metrics["tasks"]["distance_m"] = distance_driven(states[:, :, :2]) if len(times) else None
         if plan.rehearsal:
             metrics["rehearsal"] = rehearsal_report(plan, self.link.monitor.pose_topic("<ns>"), figures)
         if self.fault is not None and self.fault.killed_at is not None:

@@ -7,7 +7,9 @@ ends at the same sim time with the same positions.
 
 from __future__ import annotations
 
+import bisect
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from choirbot.core.metrics import ConvergenceWatch, min_pairwise_distance
@@ -31,10 +33,11 @@ class Stepped:
 
 
 def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | None, events: Events,
-         stepped: Stepped, unpaused_at: float) -> tuple[bool, str]:  # fmt: skip
+         stepped: Stepped, unpaused_at: float, served: Callable[[], list[float]]) -> tuple[bool, str]:  # fmt: skip
     """Spin until the run is decided; return whether it achieved what it had to (converged
-    by the law's metric, or, for a law that names none, ran its whole duration) and why
-    it ended. ``stepped`` is kept up to date as samples come in.
+    by the law's metric, served the scenario's ``tasks.serve`` tasks, or, for a law that
+    names neither, ran its whole duration) and why it ended. ``stepped`` is kept up to
+    date as samples come in; ``served()``: the sim times tasks were served at so far.
 
     :raises RunError: when sim time stalls.
     """
@@ -52,6 +55,13 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
             raise RunError(f"sim time has not advanced for {STALL_SEC:g} s of wall time (simulator paused or stuck?)")
         if not recording.times:
             continue
+        if plan.scenario.tasks is not None:  # the run ends at the first sample from the last task's serving
+            due = sorted(served())[plan.scenario.tasks.serve - 1 :][:1]
+            if due and recording.times[-1] >= due[0]:
+                k = bisect.bisect_left(recording.times, due[0] - 1e-9)
+                stepped.end_sample, stepped.sim_s = k, recording.times[k]
+                stepped.wall_s = time.monotonic() - unpaused_at
+                return True, f"served {plan.scenario.tasks.serve} tasks"
         for k in range(len(recording.times) - new, len(recording.times)):
             t = recording.times[k]  # t = 0 at unpause
             stepped.end_sample, stepped.sim_s, stepped.wall_s = k, t, time.monotonic() - unpaused_at

@@ -53,6 +53,8 @@ class Supervisor:
         if plan.scenario.watchdog_s is not None and plan.layout != "single":
             # the robots' watchdogs run with the robots, not with their agents
             self.sim = self.procs.start("robots", self.agent_argv(*ids, "--with-simulator", "--node", "watchdog"))
+        elif plan.scenario.tasks is not None and plan.layout != "single":  # the task table with the world
+            self.sim = self.procs.start("simulator", self.agent_argv("--with-simulator"))
         elif plan.layout != "single" or plan.external_agents:
             self.sim = self.procs.start("simulator", module_argv("sim_bridge.simulator", "--params-file",
                                                                  str(self.params_file)))  # fmt: skip

@@ -1,0 +1,120 @@
+"""How a dynamic task assignment went, judged by a centralised solver: every solve the
+team finished, its assignment and cost beside ``scipy.optimize.linear_sum_assignment``'s
+optimum of the same costs, and the tasks served (plain numpy and scipy, no rclpy).
+
+Made of what the run's processes handed over (:mod:`choirbot.ros.figures`): each
+agent's part in each solve (``SOLVES``: where it stood, the task it took, the rounds),
+and the table's lists and the tasks served (``TASKS``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+#: Relative difference within which the team's cost is the optimum.
+OPTIMUM_RTOL = 1e-9
+#: The cost of a pairing that is not allowed, for the centralised solver.
+FORBIDDEN = 1e9
+
+
+def judge_solve(positions: np.ndarray, tasks: list[dict], slots: list[int]) -> dict[str, Any]:
+    """One solve: robot i stood at ``positions[i]`` and took the task of slot
+    ``slots[i]`` of ``tasks`` (the list's records: slot, seq_num, position, allowed).
+    Its cost, the centralised optimum, and whether it is a valid assignment at that cost."""
+    n = len(positions)
+    by_slot = {t["slot"]: t for t in tasks}
+    costs = np.full((n, n), FORBIDDEN)
+    for slot, task in by_slot.items():
+        for i in task["allowed"]:
+            costs[i, slot] = float(np.linalg.norm(np.asarray(task["position"]) - positions[i]))
+    rows, cols = linear_sum_assignment(costs)
+    optimum = float(costs[rows, cols].sum())
+    valid = sorted(slots) == sorted(by_slot) and all(i in by_slot[s]["allowed"] for i, s in enumerate(slots))
+    cost = float(sum(costs[i, s] for i, s in enumerate(slots))) if valid else None
+    optimal = valid and optimum < FORBIDDEN and abs(cost - optimum) <= OPTIMUM_RTOL * max(1.0, optimum)
+    return {"cost": cost, "optimum": optimum, "valid": valid, "optimal": bool(optimal)}
+
+
+def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz: float,
+                until_s: float | None = None) -> dict[str, Any]:  # fmt: skip
+    """The run's tasks: every solve (when it began, where the robots stood, the tasks,
+    the assignment, its cost and the optimum, the rounds it took; a solve a newer one
+    replaced before every robot finished it, and one that failed, say so), the tasks
+    served (up to ``until_s``, the run's end), and how long each served task waited from
+    its issue to its assignment."""
+    by_solve: dict[int, dict[int, dict]] = {}
+    for key, record in solves.items():
+        robot = int(key.split()[0].rsplit("_", 1)[1])
+        by_solve.setdefault(record["solve"], {})[robot] = record
+    served = sorted(((v["t"], int(k.split()[1]), v["robot"]) for k, v in tasks.items() if k.startswith("task ")))
+    if until_s is not None:
+        served = [s for s in served if s[0] <= until_s + 1e-9]
+    report: list[dict] = []
+    assigned_at: dict[int, float] = {}  # seq_num -> when a finished solve first gave it to a robot
+    labels = {int(k.split()[1]) for k in tasks if k.startswith("label ")}
+    for solve in sorted(labels | set(by_solve)):
+        parts = by_solve.get(solve, {})
+        entry: dict[str, Any] = {"solve": solve}
+        failed = {r: p["failed"] for r, p in parts.items() if "failed" in p}
+        if failed:
+            entry["failed"] = {f"agent_{r}": why for r, why in sorted(failed.items())}
+        elif not parts and solve > max(by_solve, default=0):
+            entry["unfinished"] = "the run ended first"
+        elif len(parts) < n:
+            entry["superseded"] = f"{len(parts)} of {n} robots acted on it before they heard of a newer solve"
+        else:
+            ordered = [parts[i] for i in range(n)]
+            list_tasks = tasks.get(f"label {solve}", [])
+            positions = np.array([p["position"] for p in ordered])
+            slots = [p["slot"] for p in ordered]
+            begun = ordered[0]["t"]
+            rounds = max(p["rounds"] for p in ordered)
+            judged = judge_solve(positions, list_tasks, slots)
+            entry.update(t=begun, rounds=rounds, positions=positions.tolist(), tasks=list_tasks,
+                         assignment=[p["seq_num"] for p in ordered], **judged)  # fmt: skip
+            if until_s is not None and begun > until_s:
+                continue
+            for p in ordered:
+                assigned_at.setdefault(p["seq_num"], begun + rounds / rate_hz)
+        report.append(entry)
+    issued_at = _issue_times(tasks, served)
+    waits = [assigned_at[q] - issued_at[q] for _, q, _ in served if q in assigned_at and q in issued_at]
+    judged = [e for e in report if "optimal" in e]
+    return {
+        "tasks_served": len(served),
+        "served": [{"t": t, "seq_num": q, "robot": r} for t, q, r in served],
+        "solves": report,
+        "solves_finished": len(judged),
+        "all_optimal": bool(judged) and all(e["optimal"] for e in judged),
+        "rounds_max": max((e["rounds"] for e in judged), default=None),
+        "time_to_assignment_s": _spread(waits),
+    }
+
+
+def _issue_times(tasks: dict[str, Any], served: list[tuple[float, int, int]]) -> dict[int, float]:
+    """When each task was issued: the first list that holds it came out when the task
+    before it in its slot was served (the first lists' at 0)."""
+    serve_time = {q: t for t, q, _ in served}
+    issued: dict[int, float] = {}
+    for key in sorted((k for k in tasks if k.startswith("label ")), key=lambda k: int(k.split()[1])):
+        for task in tasks[key]:
+            q, n = task["seq_num"], len(tasks[key])
+            if q not in issued:
+                issued[q] = serve_time.get(q - n, 0.0) if q >= n else 0.0
+    return issued
+
+
+def _spread(values: list[float]) -> dict[str, float] | None:
+    if not values:
+        return None
+    return {"mean": round(float(np.mean(values)), 3), "max": round(float(np.max(values)), 3)}
+
+
+def distance_driven(xy: np.ndarray) -> list[float]:
+    """Per robot, the length of its path (m), from samples ``xy`` (samples, robots, 2)."""
+    if len(xy) < 2:
+        return [0.0] * xy.shape[1]
+    return np.linalg.norm(np.diff(xy, axis=0), axis=2).sum(axis=0).round(3).tolist()
