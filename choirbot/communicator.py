@@ -178,6 +178,10 @@ class Communicator:
             for j in in_neighbors
         }
         self._draining = False
+        #: While not every out-neighbour is matched: the latest message, the readers it
+        #: reached and the out-neighbours (see resend_to_late_readers).
+        self._unmatched: tuple[bytes, int, int] | None = None
+        self._all_matched = False
 
     def neighbors_exchange(
         self,
@@ -237,6 +241,21 @@ class Communicator:
         publish_counted(
             self._publisher, msg, self.published, first_readers=len(out_neighbors), timeout_sec=self.timeout_sec
         )
+        if not self._all_matched:  # start-up: see resend_to_late_readers
+            readers = self._publisher.get_subscription_count()
+            self._all_matched = readers >= len(out_neighbors)
+            self._unmatched = None if self._all_matched else (msg, readers, len(out_neighbors))
+
+    def resend_to_late_readers(self) -> None:
+        """Publish the latest message again if more out-neighbours have been matched
+        since it went out (the owner calls this from a timer): a reader matched after a
+        message was published never gets it, and may be waiting for that round (the
+        first, at start-up). Readers that have it drop it as a duplicate."""
+        if self._unmatched is None:
+            return
+        msg, readers, expected = self._unmatched
+        if self._publisher.get_subscription_count() > readers:
+            self._publish(msg, range(expected))  # counted as any message: a recording holds it too
 
     def neighbors_receive(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
         """Wait (bounded) for this round's data from ``in_neighbors``.

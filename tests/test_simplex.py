@@ -13,8 +13,10 @@ from scipy.optimize import linear_sum_assignment
 from choirbot.core import graphs
 from choirbot.core.simplex import (
     InfeasibleError,
+    SimplexAgent,
     assignment,
     assignment_program,
+    basis_problem,
     distributed_simplex,
     lex_optimal_basis,
     robot_columns,
@@ -100,3 +102,19 @@ def test_the_diameter_counts_the_hops_a_message_needs():
     assert graphs.diameter(graphs._from_edges(5, [(i, i + 1) for i in range(4)])) == 4
     with pytest.raises(ValueError, match="reaches no path"):
         graphs.diameter(np.zeros((3, 3), dtype=int))
+
+
+def test_a_malformed_basis_is_named_and_an_agents_own_costs_stay_its_own():
+    n = 3
+    agent = SimplexAgent(n, {5 + k: float(k + 1) for k in range(n)}, diameter=1)  # robot 0: columns 5, 6, 7
+    good = agent.message()
+    assert good.shape == (5, 2) and basis_problem(n, good) == ""
+    assert "shape" in basis_problem(n, good[:4])
+    assert "whole numbers" in basis_problem(n, good + np.array([[0.5, 0]]))
+    assert "whole numbers" in basis_problem(n, np.vstack([good[:4], [[99, 0]]]))
+    assert "twice" in basis_problem(n, np.vstack([good[:4], good[:1]]))
+    assert "negative" in basis_problem(n, good * [1, -1] - [0, 1])
+    liar = good.copy()
+    liar[:, 1] = 0.0  # a neighbour claiming this agent's columns cost nothing
+    agent.update([liar])
+    assert agent.program().costs[5:8].tolist() == [1.0, 2.0, 3.0]

@@ -26,6 +26,7 @@ from choirbot.core.parameters import number
 from choirbot.core.robots import ROBOTS, WATCHDOG_TIMEOUT_S, RobotModel
 from choirbot.core.safety import DEFAULT_DI_GAIN, DEFAULT_GAIN
 from choirbot.core.shapes import grid, hexagon_corners, polygon
+from choirbot.core.tasks import TaskSpec, task_spec
 from choirbot.errors import ScenarioError
 
 #: A guidance's rate when its scenario gives none (the seed's).
@@ -75,30 +76,6 @@ class SafetySpec:
                 f"safety.sensing_radius_m ({self.sensing_radius_m:g} m) must exceed safety.distance_m "
                 f"({self.distance_m:g} m): a robot must sense the others before they are too close"
             )
-
-
-@dataclass(frozen=True)
-class TaskSpec:
-    """``tasks:``: a dynamic assignment's table (:class:`choirbot.core.tasks.TaskTable`):
-    the seed of its draws, where tasks appear (``bounds``, m, on both axes), the chance
-    that a robot may serve a task (``share``; its slot's robot always may), and how many
-    served tasks end the run (``serve``)."""
-
-    seed: int = 0
-    bounds: tuple[float, float] = (-3.0, 3.0)
-    share: float = 1.0
-    serve: int = 12
-
-    def validate(self) -> None:
-        if not (isinstance(self.seed, int) and not isinstance(self.seed, bool) and self.seed >= 0):
-            raise ScenarioError(f"tasks.seed must be a whole number >= 0, got {self.seed!r}")
-        low, high = self.bounds
-        if not (np.isfinite(low) and np.isfinite(high) and low < high):
-            raise ScenarioError(f"tasks.bounds must be [low, high] with low < high, got {list(self.bounds)}")
-        if not 0 <= self.share <= 1:
-            raise ScenarioError(f"tasks.share must be a probability (0..1), got {self.share!r}")
-        if not (isinstance(self.serve, int) and not isinstance(self.serve, bool) and self.serve >= 1):
-            raise ScenarioError(f"tasks.serve must be a whole number >= 1, got {self.serve!r}")
 
 
 def default_safety(model: RobotModel) -> SafetySpec:
@@ -231,6 +208,8 @@ class Scenario:
         self._validate_leaders()
         if self.safety is not None:
             self.safety.validate(radius)
+        if self.tasks is not None:
+            self.tasks.validate(n)
         if not isinstance(self.enable_stamped_cmd_vel, bool):
             raise ScenarioError(f"enable_stamped_cmd_vel must be true or false, got {self.enable_stamped_cmd_vel!r}")
         if self.enable_stamped_cmd_vel and not model.unicycle:
@@ -354,7 +333,7 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
     if scenario.watchdog_s is not None:
         doc["watchdog"] = {"timeout_s": scenario.watchdog_s}
     if scenario.tasks is not None:
-        doc["tasks"] = {**vars(scenario.tasks), "bounds": list(scenario.tasks.bounds)}
+        doc["tasks"] = scenario.tasks.as_dict()
     doc["initial"] = {"positions": scenario.initial_positions.tolist(), "yaws": scenario.initial_yaws.tolist()}
     g = scenario.guidance
     doc["guidance"] = {"class": g.cls, "rate_hz": g.rate_hz, "parameters": g.parameters}
@@ -451,7 +430,7 @@ def scenario_from_dict(
         edge_period_s=edge_period,
         safety=_safety(doc.get("safety", "off"), robot),
         watchdog_s=_watchdog(doc.get("watchdog", "off")),
-        tasks=_field("tasks", _tasks, doc.get("tasks")),
+        tasks=_field("tasks", task_spec, doc.get("tasks")),
         folder=folder,
         **extra,
     )
@@ -655,22 +634,6 @@ def _safety(spec: Any, robot: str) -> SafetySpec | None:
         return default_safety(ROBOTS[robot])
     _keys("safety", spec, {"distance_m", "gain", "sensing_radius_m"})
     return SafetySpec(**{**vars(default_safety(ROBOTS[robot])), **spec})
-
-
-def _tasks(spec: Any) -> TaskSpec | None:
-    """``tasks``: absent, or a mapping of :class:`TaskSpec`'s fields (the others default)."""
-    if spec is None:
-        return None
-    _keys("tasks", spec, {"seed", "bounds", "share", "serve"})
-    given = dict(spec)
-    if "bounds" in given:
-        bounds = _matrix("tasks.bounds", [given["bounds"]], (2,))[0]
-        given["bounds"] = (float(bounds[0]), float(bounds[1]))
-    if "share" in given:
-        given["share"] = _number("tasks.share", given["share"])
-    task = TaskSpec(**given)
-    task.validate()
-    return task
 
 
 def _watchdog(spec: Any) -> float | None:

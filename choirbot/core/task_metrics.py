@@ -94,6 +94,20 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
     }
 
 
+def solve_report(solves: dict[str, dict]) -> list[dict[str, Any]]:
+    """Any optimisation law's solves: per solve, the rounds each robot took, and why it
+    failed at any that failed."""
+    by_solve: dict[int, dict[str, dict]] = {}
+    for key, record in solves.items():
+        by_solve.setdefault(record["solve"], {})[key.split()[0]] = record
+    report = []
+    for solve, parts in sorted(by_solve.items()):
+        entry: dict[str, Any] = {"solve": solve, "rounds": {a: p["rounds"] for a, p in sorted(parts.items())}}
+        failed = {a: p["failed"] for a, p in sorted(parts.items()) if "failed" in p}
+        report.append({**entry, "failed": failed} if failed else entry)
+    return report
+
+
 def _issue_times(tasks: dict[str, Any], served: list[tuple[float, int, int]]) -> dict[int, float]:
     """When each task was issued: the first list that holds it came out when the task
     before it in its slot was served (the first lists' at 0)."""

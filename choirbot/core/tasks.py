@@ -13,10 +13,12 @@ so that every table can be assigned (the robots of the slots are a perfect match
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
-from choirbot.errors import ChoirbotError
+from choirbot.errors import ChoirbotError, ScenarioError
 
 
 class TaskError(ChoirbotError):
@@ -53,10 +55,11 @@ class TaskTable:
         served once they are all issued stays empty.
     :param bounds: where tasks appear, on both axes (m): ChoiRbot's [-3, 3].
     :param share: the chance that a robot may serve a task (besides its slot's robot).
+    :param first: the first task of each slot, when given rather than drawn.
     """
 
-    def __init__(self, n: int, *, seed: int = 0, total: int | None = None,
-                 bounds: tuple[float, float] = (-3.0, 3.0), share: float = 1.0) -> None:  # fmt: skip
+    def __init__(self, n: int, *, seed: int = 0, total: int | None = None, bounds: tuple[float, float] = (-3.0, 3.0),
+                 share: float = 1.0, first: list[Task] | None = None) -> None:  # fmt: skip
         if n < 1:
             raise ValueError(f"a task table needs at least one robot, got {n}")
         if total is not None and total < n:
@@ -67,7 +70,9 @@ class TaskTable:
             raise ValueError(f"share must be a probability, got {share}")
         self.n, self.seed, self.total, self.bounds, self.share = n, seed, total, bounds, share
         self.counts = [0] * n  # tasks each slot has held
-        self.open: list[Task | None] = [self._draw(slot) for slot in range(n)]
+        self.open: list[Task | None] = list(first) if first is not None else [self._draw(slot) for slot in range(n)]
+        if first is not None:
+            self.counts = [1] * n
         self.served: list[tuple[int, Task]] = []  # (robot, task), in the order reported
         #: Which issue of the list this is: it grows each time the list changes.
         self.label = 1
@@ -100,3 +105,99 @@ class TaskTable:
         self.open[task.slot] = self._draw(task.slot) if more else None
         self.label += 1
         return task
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A scenario's ``tasks:`` section: the table's draws (``seed``, ``bounds``, m on
+    both axes: the world tasks appear in, ``share``), how many served tasks end the run
+    (``serve``), and optionally the first tasks, one per robot (``positions``; who may
+    serve each, ``allowed``, by default every robot)."""
+
+    seed: int = 0
+    bounds: tuple[float, float] = (-3.0, 3.0)
+    share: float = 1.0
+    serve: int = 12
+    positions: tuple[tuple[float, float], ...] | None = None
+    allowed: tuple[tuple[int, ...], ...] | None = None
+
+    def validate(self, n: int) -> None:
+        """:raises ScenarioError: naming the field, for a team of ``n``."""
+        for name in ("seed", "serve"):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= (name == "serve")):
+                raise ScenarioError(f"tasks.{name} must be a whole number >= {int(name == 'serve')}, got {value!r}")
+        low, high = self.bounds
+        if not (np.isfinite(low) and np.isfinite(high) and low < high):
+            raise ScenarioError(f"tasks.bounds must be [low, high] with low < high, got {list(self.bounds)}")
+        if not 0 <= self.share <= 1:
+            raise ScenarioError(f"tasks.share must be a probability (0..1), got {self.share!r}")
+        if self.positions is None:
+            if self.allowed is not None:
+                raise ScenarioError("tasks.allowed names who may serve the first tasks: give tasks.positions too")
+            return
+        if len(self.positions) != n:
+            fewer = "fewer" if len(self.positions) < n else "more"
+            raise ScenarioError(f"tasks.positions lists {len(self.positions)} tasks for {n} robots ({fewer} tasks "
+                                "than robots): an assignment gives each robot one open task")  # fmt: skip
+        for k, (x, y) in enumerate(self.positions):
+            if not (low <= x <= high and low <= y <= high):
+                raise ScenarioError(f"tasks.positions[{k}] = ({x:g}, {y:g}) is outside the world the tasks are in "
+                                    f"(tasks.bounds: [{low:g}, {high:g}] on both axes)")  # fmt: skip
+        allowed = self.first_allowed(n)
+        for k, robots in enumerate(allowed):
+            if not robots or not all(isinstance(i, int) and 0 <= i < n for i in robots):
+                raise ScenarioError(f"tasks.allowed[{k}] must list robot ids in 0..{n - 1}, got {list(robots)}")
+        possible = np.array([[0.0 if i in robots else 1.0 for robots in allowed] for i in range(n)])
+        rows, cols = linear_sum_assignment(possible)
+        stuck = sorted(int(k) for i, k in zip(rows, cols, strict=True) if possible[i, k])
+        if stuck:
+            raise ScenarioError(f"tasks.allowed: the first tasks cannot all be served at once by robots allowed to "
+                                f"serve them (at most {n - len(stuck)} of {n}; see tasks {stuck})")  # fmt: skip
+
+    def first_allowed(self, n: int) -> tuple[tuple[int, ...], ...]:
+        return self.allowed if self.allowed is not None else tuple(tuple(range(n)) for _ in range(n))
+
+    def table(self, n: int) -> TaskTable:
+        """The table this section describes, for ``n`` robots."""
+        first = None
+        if self.positions is not None:
+            first = [Task(k, k, tuple(map(float, p)), frozenset(a))
+                     for k, (p, a) in enumerate(zip(self.positions, self.first_allowed(n), strict=True))]  # fmt: skip
+        return TaskTable(n, seed=self.seed, bounds=self.bounds, share=self.share, first=first)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The section as a scenario file holds it."""
+        doc: dict[str, Any] = {"seed": self.seed, "bounds": list(self.bounds), "share": self.share, "serve": self.serve}
+        if self.positions is not None:
+            doc["positions"] = [list(p) for p in self.positions]
+            doc["allowed"] = [list(a) for a in self.first_allowed(len(self.positions))]
+        return doc
+
+
+def task_spec(spec: Any) -> TaskSpec | None:
+    """``tasks:`` of a scenario file (absent: None); checked against the team by :meth:`TaskSpec.validate`."""
+    if spec is None:
+        return None
+    if not isinstance(spec, dict):
+        raise ScenarioError(f"'tasks' must be a mapping, got {spec!r}")
+    unknown = sorted(set(spec) - {"seed", "bounds", "share", "serve", "positions", "allowed"})
+    if unknown:
+        raise ScenarioError(
+            f"tasks: unknown field(s) {unknown}; expected seed, bounds, share, serve, positions, allowed"
+        )
+    given = dict(spec)
+    try:
+        if "bounds" in given:
+            low, high = map(float, given["bounds"])
+            given["bounds"] = (low, high)
+        if "share" in given:
+            given["share"] = float(given["share"])
+        if "positions" in given:
+            given["positions"] = tuple((float(x), float(y)) for x, y in given["positions"])
+        if "allowed" in given:
+            given["allowed"] = tuple(tuple(robots) for robots in given["allowed"])
+    except (TypeError, ValueError):
+        raise ScenarioError("tasks: bounds must be [low, high], positions a list of [x, y], allowed a list of "
+                            "lists of robot ids, share a number") from None  # fmt: skip
+    return TaskSpec(**given)

@@ -211,7 +211,9 @@ class DistributedControlGuidance(Guidance):
 
     def _check_timeout(self) -> None:
         """Close the open round once its wait has run out (longer while a neighbour has
-        never been heard: see ``FIRST_DATA_TIMEOUT_SEC``)."""
+        never been heard: see ``FIRST_DATA_TIMEOUT_SEC``); give a neighbour matched late
+        the message it missed."""
+        self.communicator.resend_to_late_readers()
         if self._open_since is None:
             return
         unheard = not set(self.in_neighbors) <= self.communicator.heard

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from choirbot_interfaces.srv import PositionTaskService, TaskCompletionService
 
+from choirbot.core.graphs import unreached
 from choirbot.core.simplex import SimplexAgent, basis_problem
 from choirbot.errors import ScenarioError
 from choirbot.guidance.optimization import OptimizationGuidance
@@ -100,3 +101,7 @@ class TaskAssignmentGuidance(OptimizationGuidance):
     def check_scenario(cls, scenario: Any) -> None:
         if scenario.tasks is None:
             raise ScenarioError(f"{scenario.guidance.cls} needs a task table: give the scenario a 'tasks' section")
+        apart = unreached(scenario.adjacency, [0])
+        if apart:
+            raise ScenarioError(f"the graph is not connected: agents {apart} never hear from agent 0, and a team "
+                                "assigns its tasks together")  # fmt: skip

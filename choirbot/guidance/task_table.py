@@ -14,6 +14,7 @@ from __future__ import annotations
 import sys
 from typing import Any
 
+import numpy as np
 from choirbot_interfaces.msg import PositionTask, PositionTaskArray
 from choirbot_interfaces.srv import PositionTaskService, TaskCompletionService
 from rclpy.parameter import Parameter
@@ -32,7 +33,9 @@ LATCHED = QoSProfile(depth=1, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
 class TaskTableNode(LeanNode):
     """ROS parameters: ``N`` (robots, and tasks open at a time), ``seed`` (0),
     ``bounds`` ([-3.0, 3.0]: where tasks appear, on both axes, m), ``share`` (1.0: the
-    chance that a robot may serve a task; its slot's robot always may)."""
+    chance that a robot may serve a task; its slot's robot always may); optionally the
+    first tasks, ``first_positions`` (x, y of each, in a row) and ``first_allowed``
+    (row k: who may serve task k, N numbers 0 or 1; by default everyone)."""
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("task_table", **node_kwargs)
@@ -40,10 +43,15 @@ class TaskTableNode(LeanNode):
         seed = declare(self, "seed", 0, "seed of the tasks' draws")
         bounds = declare(self, "bounds", [-3.0, 3.0], "where tasks appear, on both axes (m)")
         share = declare(self, "share", 1.0, "chance that a robot may serve a task")
+        first = None
+        if "first_positions" in self._parameter_overrides:  # the first tasks, given rather than drawn
+            xy = declare(self, "first_positions", Parameter.Type.DOUBLE_ARRAY, "x, y of each first task (m)")
+            mask = declare(self, "first_allowed", [1] * n * n, "who may serve each first task: N x N of 0 or 1")
+            first = _first_tasks(n, xy, mask, self.get_fully_qualified_name())
         try:
             if len(bounds) != 2:
                 raise ValueError(f"bounds must be (low, high), got {list(bounds)}")
-            self.table = TaskTable(n, seed=seed, bounds=(bounds[0], bounds[1]), share=share)
+            self.table = TaskTable(n, seed=seed, bounds=(bounds[0], bounds[1]), share=share, first=first)
         except ValueError as exc:
             raise ParameterError(f"{self.get_fully_qualified_name()}: {exc}") from None
         self.lists: dict[int, list[Task]] = {}
@@ -82,6 +90,15 @@ class TaskTableNode(LeanNode):
         self._issued()
         response.success, response.label = True, self.table.label
         return response
+
+
+def _first_tasks(n: int, xy: list[float], mask: list[int], name: str) -> list[Task]:
+    if len(xy) != 2 * n or len(mask) != n * n:
+        raise ParameterError(f"{name}: parameters 'first_positions' and 'first_allowed' must hold 2 N = {2 * n} "
+                             f"and N x N = {n * n} numbers, got {len(xy)} and {len(mask)}")  # fmt: skip
+    rows = np.reshape(mask, (n, n))
+    return [Task(k, k, (float(xy[2 * k]), float(xy[2 * k + 1])), frozenset(np.flatnonzero(rows[k]).tolist()))
+            for k in range(n)]  # fmt: skip
 
 
 def task_record(task: Task) -> dict:

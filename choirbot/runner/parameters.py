@@ -88,6 +88,9 @@ def node_parameters(
     if scenario.tasks is not None:
         t = scenario.tasks
         params["/task_table"] = {"N": scenario.n, "seed": t.seed, "bounds": list(t.bounds), "share": t.share}
+        if t.positions is not None:
+            mask = [int(i in robots) for robots in t.first_allowed(scenario.n) for i in range(scenario.n)]
+            params["/task_table"].update(first_positions=[float(v) for p in t.positions for v in p], first_allowed=mask)
     guidance_values = _law_values(law.guidance, scenario.guidance.parameters, scenario.n)
     if law.controller is not None:
         controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)

@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.core.task_metrics import distance_driven, task_report
+from choirbot.core.task_metrics import distance_driven, solve_report, task_report
 from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, SOLVES, TASKS, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
@@ -183,10 +183,12 @@ class Session:
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
         metrics.update(held_report(figures, self.events))
-        if plan.law.optimizes:
+        if plan.scenario.tasks is not None:
             metrics["tasks"] = task_report(figures.get(SOLVES, {}), figures.get(TASKS, {}), plan.scenario.n,
                                            plan.scenario.rate_hz, until_s=self.stepped.sim_s)  # fmt: skip
             metrics["tasks"]["distance_m"] = distance_driven(states[:, :, :2]) if len(times) else None
+        elif plan.law.optimizes:
+            metrics["solves"] = solve_report(figures.get(SOLVES, {}))
         if plan.rehearsal:
             metrics["rehearsal"] = rehearsal_report(plan, self.link.monitor.pose_topic("<ns>"), figures)
         if self.fault is not None and self.fault.killed_at is not None:

@@ -71,6 +71,9 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
                     return True, (f"converged: {convergence.name} under {scenario.tolerance_m:g} m "
                                   f"for {scenario.hold_s:g} s")  # fmt: skip
             if t >= duration:
+                if plan.scenario.tasks is not None:
+                    return False, (f"served {len(served())} of {plan.scenario.tasks.serve} tasks within "
+                                   f"{plan.duration_from} {duration:g} s of sim time")  # fmt: skip
                 if convergence is None:
                     return True, f"ran the whole {plan.duration_from} {duration:g} s of sim time"
                 return False, f"not converged within {plan.duration_from} {duration:g} s of sim time"

@@ -1,0 +1,100 @@
+"""Dynamic task assignment end to end (docs/optimisation.md): the scenario's TurtleBot3s
+serve their tasks, every solve the team finishes costs what the centralised solver
+(``scipy.optimize.linear_sum_assignment``) finds, the same solves in every layout, a
+run repeats to the last bit, and a neighbour killed mid-solve ends that solve, named,
+without a hang. Also the docs' own small optimisation law, as written there."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from choirbot.core.scenario import load_scenario
+from choirbot.runner import run
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "choirbot_examples" / "scenarios"
+DOCS = ROOT / "docs" / "optimisation.md"
+
+pytestmark = pytest.mark.slow
+
+
+def judged(metrics: dict) -> list[dict]:
+    """The solves the team finished; each checked to be an assignment at the optimum."""
+    solves = [s for s in metrics["tasks"]["solves"] if "optimal" in s]
+    for s in solves:
+        assert s["valid"] and s["optimal"], s
+        assert s["cost"] == pytest.approx(s["optimum"], rel=1e-9)
+        assert len(set(s["assignment"])) == len(s["assignment"]) == len(s["positions"])  # every robot, no task twice
+    return solves
+
+
+def serving(name: str, serve: int):
+    scenario = load_scenario(SCENARIOS / name)
+    scenario.tasks = dataclasses.replace(scenario.tasks, serve=serve)
+    return scenario
+
+
+def test_the_scenario_serves_its_tasks_optimally_and_repeats_to_the_bit(tmp_path):
+    first = run(SCENARIOS / "task_assignment.yaml", out=tmp_path / "a", plots=False)
+    again = run(SCENARIOS / "task_assignment.yaml", out=tmp_path / "b", plots=False)
+    assert first.succeeded and first.end_reason == "served 12 tasks"
+    tasks = first.metrics["tasks"]
+    assert tasks["tasks_served"] == 12 and tasks["all_optimal"]
+    solves = judged(first.metrics)
+    assert len(solves) >= 6 and max(s["rounds"] for s in solves) / 20.0 <= 1.0  # a solve within 1 s of sim time
+    assert len(tasks["distance_m"]) == 4 and min(tasks["distance_m"]) > 1.0
+    assert tasks["time_to_assignment_s"]["max"] < 5.0
+    assert first.metrics["safety"]["contacts"]["steps"] == 0
+    assert (first.folder / "trajectories.csv").read_bytes() == (again.folder / "trajectories.csv").read_bytes()
+    assert again.metrics["tasks"]["solves"] == tasks["solves"]
+
+
+@pytest.mark.parametrize("layout", ["per-agent", "per-node"])
+def test_every_layout_makes_the_same_solves(tmp_path, layout):
+    single = run(serving("task_assignment.yaml", 4), out=tmp_path / "single", plots=False)
+    other = run(serving("task_assignment.yaml", 4), out=tmp_path / layout, plots=False, layout=layout)
+    assert other.succeeded and other.metrics["tasks"]["tasks_served"] == 4
+    assert judged(other.metrics) == judged(single.metrics)
+
+
+def test_eight_robots_on_a_sparse_graph(tmp_path):
+    result = run(serving("task_assignment_8.yaml", 10), out=tmp_path, plots=False)
+    assert result.succeeded and result.metrics["tasks"]["tasks_served"] == 10
+    solves = judged(result.metrics)
+    assert solves and all(len(s["positions"]) == 8 for s in solves)
+
+
+def test_a_neighbour_killed_mid_solve_ends_the_solve_named(tmp_path):
+    # agent 0 relays between agents 2 and 3: killed in the first solve's rounds
+    result = run(SCENARIOS / "task_assignment.yaml", out=tmp_path, plots=False, kill_agent=0, at=0.3, duration=4.0)
+    assert not result.succeeded and "served 0 of 12 tasks" in result.end_reason
+    first = result.metrics["tasks"]["solves"][0]
+    assert set(first["failed"]) >= {"agent_2", "agent_3"}, first  # agent 0's neighbours
+    assert all("no data from agent(s) [0]" in why for why in first["failed"].values())
+    assert result.metrics["fault"]["killed"] == "agent_0"
+
+
+def documented(name: str) -> str:
+    match = re.search(rf"<!-- {re.escape(name)} -->\n```\w+\n(.*?)\n```", DOCS.read_text(), re.S)
+    assert match, f"{DOCS} shows no {name}"
+    return match.group(1) + "\n"
+
+
+def test_the_docs_optimisation_law_runs_as_written(tmp_path):
+    (tmp_path / "gather.py").write_text(documented("gather.py"))
+    (tmp_path / "gather.yaml").write_text(documented("gather.yaml"))
+    result = run(tmp_path / "gather.yaml", out=tmp_path / "run", plots=False)
+    assert result.succeeded
+    start = np.array(yaml.safe_load(documented("gather.yaml"))["initial"]["positions"])
+    centroid = start.mean(axis=0)
+    final = np.array(result.metrics["final_positions_m"])[:, :2]
+    assert np.abs(final - (centroid + (start - centroid) / 2)).max() < 0.03  # arrival_m 0.02, consensus's error
+    assert all(agent["held"] == {} for agent in result.metrics["held_steps"].values())
+    (solve,) = result.metrics["solves"]
+    assert set(solve["rounds"].values()) == {100}  # the law's rounds parameter, at every robot
