@@ -34,6 +34,11 @@ def judged(metrics: dict) -> list[dict]:
     return solves
 
 
+def without_wall(solves: list[dict]) -> list[dict]:
+    """Solves without their wall time, which differs from run to run."""
+    return [{k: v for k, v in s.items() if k != "wall_s"} for s in solves]
+
+
 def serving(name: str, serve: int):
     scenario = load_scenario(SCENARIOS / name)
     scenario.tasks = dataclasses.replace(scenario.tasks, serve=serve)
@@ -52,7 +57,7 @@ def test_the_scenario_serves_its_tasks_optimally_and_repeats_to_the_bit(tmp_path
     assert tasks["time_to_assignment_s"]["max"] < 5.0
     assert first.metrics["safety"]["contacts"]["steps"] == 0
     assert (first.folder / "trajectories.csv").read_bytes() == (again.folder / "trajectories.csv").read_bytes()
-    assert again.metrics["tasks"]["solves"] == tasks["solves"]
+    assert without_wall(again.metrics["tasks"]["solves"]) == without_wall(tasks["solves"])
 
 
 @pytest.mark.parametrize("layout", ["per-agent", "per-node"])
@@ -60,7 +65,7 @@ def test_every_layout_makes_the_same_solves(tmp_path, layout):
     single = run(serving("task_assignment.yaml", 4), out=tmp_path / "single", plots=False)
     other = run(serving("task_assignment.yaml", 4), out=tmp_path / layout, plots=False, layout=layout)
     assert other.succeeded and other.metrics["tasks"]["tasks_served"] == 4
-    assert judged(other.metrics) == judged(single.metrics)
+    assert without_wall(judged(other.metrics)) == without_wall(judged(single.metrics))
 
 
 def test_eight_robots_on_a_sparse_graph(tmp_path):

@@ -133,3 +133,30 @@ def test_a_law_without_a_metric_still_has_a_video(tmp_path):
     bare = RunData(run.times, run.states, run.scenario, None, None)
     image, frames = gif_frames(write_video(tmp_path, bare, encoder="gif", size_px=160))
     assert len(frames) == 20 and image.size == (160, 160)
+
+
+def test_a_task_is_drawn_hollow_while_open_and_in_its_robots_colour_once_served():
+    from choirbot.core.task_metrics import TaskMark
+    from choirbot.viz.video import ROBOT_COLOURS, Frames
+
+    run = flagship_run(samples=200)
+    mark = TaskMark(seq_num=0, position=(0.0, 0.0), issued_s=2.0, served_s=6.0, robot=1)
+    run = RunData(run.times, run.states, run.scenario, run.convergence, run.tol, (mark,))
+    frames = Frames(run, size_px=480, fps=10, max_frames=100)
+    ax = frames.figure.axes[0]
+    x, y = ax.transData.transform(mark.position)
+    row, col = frames.size[1] - round(y), round(x)  # pixel rows count from the top
+
+    def around(t: float) -> np.ndarray:
+        frame = int(np.argmin(np.abs(run.times[frames.indices] - run.times[0] - t)))
+        pixels = np.asarray(frames.draw(frame)).reshape(frames.size[1], frames.size[0], 4)
+        return pixels[row - 8 : row + 9, col - 8 : col + 9, :3].astype(int)
+
+    def outline(box: np.ndarray) -> int:
+        return int((box.max(axis=2) < 80).sum())  # the diamond's black edge
+
+    served = np.array([int(ROBOT_COLOURS[1][k : k + 2], 16) for k in (1, 3, 5)])
+    before, opened, done = around(1.0), around(4.0), around(8.0)
+    assert outline(before) == 0 and outline(opened) > 10  # issued at 2 s
+    assert np.abs(opened[8, 8] - before[8, 8]).max() < 30  # hollow: the background shows through
+    assert np.abs(done[8, 8] - served).max() < 40, done[8, 8]  # served at 6 s by robot 1

@@ -8,19 +8,21 @@ import numpy as np
 
 from choirbot.core.metrics import Convergence
 from choirbot.core.scenario import Scenario
+from choirbot.core.task_metrics import TaskMark
 
 
 @dataclass
 class RunData:
     """Samples ``times`` (T,) and ``states`` (T, N, 5: x, y, yaw, v, w), the scenario
     (graph, target, robot model), the law's convergence metric (None if it names none)
-    and the run's tolerance."""
+    and the run's tolerance; a task assignment's tasks (:class:`TaskMark`)."""
 
     times: np.ndarray
     states: np.ndarray
     scenario: Scenario
     convergence: Convergence | None
     tol: float | None
+    tasks: tuple[TaskMark, ...] = ()
 
     @property
     def t(self) -> np.ndarray:

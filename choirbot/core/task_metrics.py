@@ -9,6 +9,7 @@ and the table's lists and the tasks served (``TASKS``).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -49,9 +50,8 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
     for key, record in solves.items():
         robot = int(key.split()[0].rsplit("_", 1)[1])
         by_solve.setdefault(record["solve"], {})[robot] = record
-    served = sorted(((v["t"], int(k.split()[1]), v["robot"]) for k, v in tasks.items() if k.startswith("task ")))
-    if until_s is not None:
-        served = [s for s in served if s[0] <= until_s + 1e-9]
+    everything = sorted((v["t"], int(k.split()[1]), v["robot"]) for k, v in tasks.items() if k.startswith("task "))
+    served = [s for s in everything if until_s is None or s[0] <= until_s + 1e-9]
     report: list[dict] = []
     assigned_at: dict[int, float] = {}  # seq_num -> when a finished solve first gave it to a robot
     labels = {int(k.split()[1]) for k in tasks if k.startswith("label ")}
@@ -72,6 +72,7 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
             slots = [p["slot"] for p in ordered]
             begun = ordered[0]["t"]
             rounds = max(p["rounds"] for p in ordered)
+            entry["wall_s"] = max(p["wall_s"] for p in ordered)  # from its first round to the last robot's done
             judged = judge_solve(positions, list_tasks, slots)
             entry.update(t=begun, rounds=rounds, positions=positions.tolist(), tasks=list_tasks,
                          assignment=[p["seq_num"] for p in ordered], **judged)  # fmt: skip
@@ -80,11 +81,14 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
             for p in ordered:
                 assigned_at.setdefault(p["seq_num"], begun + rounds / rate_hz)
         report.append(entry)
-    issued_at = _issue_times(tasks, served)
+    issued_at, where = _issue_times(tasks, everything), _task_positions(tasks)
     waits = [assigned_at[q] - issued_at[q] for _, q, _ in served if q in assigned_at and q in issued_at]
     judged = [e for e in report if "optimal" in e]
+    issued = [{"seq_num": q, "t": t, "position": where[q]} for q, t in sorted(issued_at.items())
+              if until_s is None or t <= until_s + 1e-9]  # fmt: skip
     return {
         "tasks_served": len(served),
+        "issued": issued,
         "served": [{"t": t, "seq_num": q, "robot": r} for t, q, r in served],
         "solves": report,
         "solves_finished": len(judged),
@@ -116,9 +120,38 @@ def _issue_times(tasks: dict[str, Any], served: list[tuple[float, int, int]]) ->
     for key in sorted((k for k in tasks if k.startswith("label ")), key=lambda k: int(k.split()[1])):
         for task in tasks[key]:
             q, n = task["seq_num"], len(tasks[key])
-            if q not in issued:
-                issued[q] = serve_time.get(q - n, 0.0) if q >= n else 0.0
+            if q < n:
+                issued[q] = 0.0
+            elif q not in issued and q - n in serve_time:
+                issued[q] = serve_time[q - n]
     return issued
+
+
+def _task_positions(tasks: dict[str, Any]) -> dict[int, list[float]]:
+    return {t["seq_num"]: t["position"] for key, value in tasks.items() if key.startswith("label ") for t in value}
+
+
+@dataclass(frozen=True)
+class TaskMark:
+    """A task as the plots and the video draw it: where, when it was issued, and when
+    and by which robot it was served (None: still open at the run's end)."""
+
+    seq_num: int
+    position: tuple[float, float]
+    issued_s: float
+    served_s: float | None = None
+    robot: int | None = None
+
+
+def task_marks(report: dict[str, Any]) -> list[TaskMark]:
+    """The tasks of a :func:`task_report` (``metrics.json``'s ``tasks``)."""
+    served = {s["seq_num"]: s for s in report["served"]}
+    marks = []
+    for task in report["issued"]:
+        by = served.get(task["seq_num"])
+        marks.append(TaskMark(task["seq_num"], tuple(task["position"]), task["t"],
+                              None if by is None else by["t"], None if by is None else by["robot"]))  # fmt: skip
+    return marks
 
 
 def _spread(values: list[float]) -> dict[str, float] | None:

@@ -153,6 +153,7 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     def _begin(self) -> None:
         self.begun, self.begun_at, self.solving, self.solve_round = self.solve, self.solve_start, True, 0
+        self._begun_wall = time.monotonic()
         if self._law("begin_solve", self.begin_solve):
             self._law("message", lambda: self._set_message(self.message()))
 
@@ -195,7 +196,8 @@ class OptimizationGuidance(DistributedControlGuidance):
                 return
             self.goal, self._arrived = None, False
             if self._law("finish", self.finish):
-                record = {"solve": self.begun, "start_round": self.begun_at, "rounds": self.solve_round}
+                wall = round(time.monotonic() - self._begun_wall, 4)  # the benchmark's: it differs run to run
+                record = {"solve": self.begun, "start_round": self.begun_at, "rounds": self.solve_round, "wall_s": wall}
                 hand_over(SOLVES, {f"{self._name} solve {self.begun}": {**record, **self.solve_record()}})
                 self.get_logger().info(f"solve {self.begun} done in {self.solve_round} rounds")
         elif self.solve_round >= self.max_rounds:

@@ -13,6 +13,7 @@ import numpy as np
 
 from choirbot.core.metrics import contacts_until, summarize
 from choirbot.core.run_data import RunData
+from choirbot.core.task_metrics import TaskMark
 from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED
 from choirbot.ros.figures import CONTACTS, HELD_STEPS, LATE_STEPS, PUBLISHED, SAFETY_FILTER, WATCHDOG
@@ -52,12 +53,14 @@ def sample_metrics(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarr
     return metrics
 
 
-def plot_samples(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, events: Events) -> str | None:
-    """The PNGs and the video of the samples; what went wrong, if anything: a video
-    encoder that fails must not cost the run its metrics."""
+def plot_samples(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, events: Events,
+                 tasks: tuple[TaskMark, ...] = ()) -> str | None:  # fmt: skip
+    """The PNGs and the video of the samples (and of a task assignment's ``tasks``);
+    what went wrong, if anything: a video encoder that fails must not cost the run its
+    metrics."""
     sc = plan.scenario
     try:
-        plot_results(folder, RunData(times, states, sc, plan.convergence, sc.tolerance_m))
+        plot_results(folder, RunData(times, states, sc, plan.convergence, sc.tolerance_m, tasks))
     except ChoirbotError as exc:
         events.warning(f"warning: {exc}")
         return str(exc)

@@ -10,6 +10,7 @@ import numpy as np
 
 from choirbot.core.run_data import RunData
 from choirbot.core.scenario import Scenario, load_scenario
+from choirbot.core.task_metrics import task_marks
 from choirbot.errors import ChoirbotError
 from choirbot.runner.laws import Law, resolve_law
 
@@ -58,7 +59,10 @@ def read_run(folder: Path) -> RunData:
     rows = np.atleast_2d(np.loadtxt(folder / TRAJECTORIES_FILE, delimiter=",", skiprows=1))
     scenario, law = _scenario(folder / SCENARIO_FILE)
     states = rows[:, 1:].reshape(len(rows), -1, 5)
-    return RunData(rows[:, 0], states, scenario, law.convergence, scenario.tolerance_m)
+    metrics = folder / METRICS_FILE
+    tasks = json.loads(metrics.read_text()).get("tasks") if metrics.exists() else None
+    marks = tuple(task_marks(tasks)) if tasks else ()  # a task assignment's, drawn too
+    return RunData(rows[:, 0], states, scenario, law.convergence, scenario.tolerance_m, marks)
 
 
 def _scenario(path: Path) -> tuple[Scenario, Law]:

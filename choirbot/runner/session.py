@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.core.task_metrics import distance_driven, solve_report, task_report
+from choirbot.core.task_metrics import distance_driven, solve_report, task_marks, task_report
 from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, SOLVES, TASKS, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
@@ -198,7 +198,8 @@ class Session:
             metrics["recording"] = self.recorder.report(published)
         write_metrics(self.folder, metrics)
         if plan.plots and len(times):
-            error = plot_samples(plan, self.folder, times, states, self.events)
+            tasks = tuple(task_marks(metrics["tasks"])) if "tasks" in metrics else ()
+            error = plot_samples(plan, self.folder, times, states, self.events, tasks)
             metrics["performance"]["cpu_s"] = round(self.cpu.elapsed(), 2)  # the video's process included
             metrics.update({"plot_error": error} if error else {})
             write_metrics(self.folder, metrics)

@@ -23,12 +23,16 @@ def draw_trajectories(ax, run: RunData) -> None:
     """Every robot's path (leaders' ends as squares), and where the law takes the team:
     its ``goal``, or the target moved onto the team with the graph's edges."""
     positions, scenario = run.states[:, :, :2], run.scenario
+    colours = []
     for i in range(positions.shape[1]):
         leader = i in scenario.leaders
         label = _label(f"agent {i}" + (" (leader)" if leader else ""), positions.shape[1])
         (line,) = ax.plot(positions[:, i, 0], positions[:, i, 1], lw=1.2, label=label)
+        colours.append(line.get_color())
         ax.plot(*positions[0, i], "o", color=line.get_color(), mfc="none")
         ax.plot(*positions[-1, i], "s" if leader else "o", color=line.get_color())
+    if run.tasks:
+        draw_tasks(ax, run, colours)
     c = run.convergence
     if c is not None and c.goal is not None:
         ax.plot(*np.asarray(c.goal(positions[-1], scenario)).T, "k--x", lw=0.8, label=c.goal_label)
@@ -40,6 +44,21 @@ def draw_trajectories(ax, run: RunData) -> None:
     ends = "o start, ● end" + (", ■ leader" if scenario.leaders else "")
     ax.set(aspect="equal", title=f"trajectories ({ends})", xlabel="x (m)", ylabel="y (m)")
     ax.legend(fontsize=7)
+
+
+def draw_tasks(ax, run: RunData, colours: list[str]) -> None:
+    """A task assignment's tasks: each served one filled in the colour of the robot that
+    served it, those still open at the end hollow."""
+    served = [m for m in run.tasks if m.robot is not None]
+    still = [m for m in run.tasks if m.robot is None]
+    if served:
+        xy = np.array([m.position for m in served])
+        ax.scatter(xy[:, 0], xy[:, 1], marker="D", s=28, c=[colours[m.robot] for m in served], edgecolors="k",
+                   linewidths=0.5, zorder=3, label=f"task served ({len(served)}), by the robot of its colour")  # fmt: skip
+    if still:
+        xy = np.array([m.position for m in still])
+        ax.scatter(xy[:, 0], xy[:, 1], marker="D", s=28, facecolors="none", edgecolors="k", linewidths=0.8,
+                   zorder=3, label="task open at the end")  # fmt: skip
 
 
 def _label(text: str, lines: int) -> str | None:

@@ -137,16 +137,23 @@ class Frames:
                                      edgecolors=["k" if i in leaders else "w" for i in range(n)],
                                      linewidths=[1.8 if i in leaders else 0.6 for i in range(n)])  # fmt: skip
         self.cross = 0.012 * width * np.array([[[-1, -1], [1, 1]], [[-1, 1], [1, -1]]])
-        self.animated = [self.target_lines, self.lines, self.robots]
+        # a task assignment's tasks: open ones hollow, served ones in the colour of the robot that served them
+        self.tasks = ax.scatter(np.empty(0), np.empty(0), marker="D", s=30, linewidths=0.7, zorder=2)
+        self.task_colours = colours
+        self.animated = [self.target_lines, self.tasks, self.lines, self.robots]
         for artist in [self.paths, *self.animated]:
             artist.set_animated(True)
             ax.add_collection(artist)
         if self.views[0].edge_errors is None:  # no desired lengths: grey edges
-            legend = "grey: the graph's edges · --x target"
+            legend = "grey: the graph's edges"
         else:  # the scale error_colours uses
-            legend = f"edges: green under {run.tol or 0.05:g} m, red at {RED_AT_TOLERANCES:g}× that · --x target"
+            legend = f"edges: green under {run.tol or 0.05:g} m, red at {RED_AT_TOLERANCES:g}× that"
+        if any(len(target) for target in self.targets):
+            legend += " · --x target"
         if leaders:
             legend += " · black outline: leader"
+        if run.tasks:
+            legend += " · ◇ open task, ◆ served (by the robot of its colour)"
         self.figure.text(0.02, 0.935, legend, fontsize=6.5, color="0.35", va="center")
 
     def draw(self, frame: int) -> memoryview:
@@ -167,6 +174,8 @@ class Frames:
         self.lines.set_color(view.edge_colours() + [CROSS] * len(crosses))
         self.lines.set_linewidth([1.8] * len(edges) + [1.0] * len(crosses))
         self.robots.set_verts(self._triangles(view))
+        if self.run.tasks:
+            self._show_tasks(view.elapsed)
         for artist in self.animated:
             self.figure.draw_artist(artist)
         pixels = self.canvas.buffer_rgba()
@@ -175,6 +184,15 @@ class Frames:
 
     def __iter__(self) -> Iterator[memoryview]:
         return (self.draw(f) for f in range(len(self)))
+
+    def _show_tasks(self, t: float) -> None:
+        """The tasks issued by ``t`` (s into the run): open hollow, served filled."""
+        shown = [m for m in self.run.tasks if m.issued_s <= t]
+        served = [m.served_s is not None and m.served_s <= t for m in shown]
+        self.tasks.set_offsets(np.array([m.position for m in shown]).reshape(-1, 2))
+        self.tasks.set_facecolors([self.task_colours[m.robot] if done else "none"
+                                   for m, done in zip(shown, served, strict=True)])  # fmt: skip
+        self.tasks.set_edgecolors(["k"] * len(shown))
 
     def _triangles(self, view: TeamView) -> np.ndarray:
         """Each robot as a triangle pointing along its yaw, leaders a size larger."""
@@ -238,7 +256,8 @@ def _target_path(view: TeamView, adjacency: np.ndarray, *, as_path: bool) -> np.
 
 def _frame(run: RunData, targets: list[np.ndarray]) -> tuple[tuple[float, float], tuple[float, float], float]:
     """Square axes limits that hold every sample and every target drawn, with a margin."""
-    points = np.concatenate([run.states[:, :, :2].reshape(-1, 2), *targets])
+    tasks = np.array([m.position for m in run.tasks]).reshape(-1, 2)
+    points = np.concatenate([run.states[:, :, :2].reshape(-1, 2), tasks, *targets])
     points = points[np.isfinite(points).all(axis=1)]
     if len(points) == 0:
         points = np.zeros((1, 2))
