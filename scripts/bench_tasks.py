@@ -64,8 +64,8 @@ def central_times(solves: list[dict], adjacency: np.ndarray, repeat: int) -> tup
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--scenario", type=Path, nargs="+", default=[SCENARIOS / "task_assignment.yaml",
-                                                                      SCENARIOS / "task_assignment_8.yaml"])  # fmt: skip
+    default = [SCENARIOS / "task_assignment.yaml", SCENARIOS / "task_assignment_8.yaml"]
+    parser.add_argument("--scenario", type=Path, nargs="+", default=default, help="task assignment scenarios")
     parser.add_argument("--repeat", type=int, default=20, help="times each central solve is repeated")
     args = parser.parse_args()
     print(f"{'scenario':24} {'N':>2} {'solves':>6} {'rounds':>11} {'sim s':>11} {'team wall s':>13} "

@@ -82,6 +82,7 @@ def test_a_neighbour_killed_mid_solve_ends_the_solve_named(tmp_path):
     first = result.metrics["tasks"]["solves"][0]
     assert set(first["failed"]) >= {"agent_2", "agent_3"}, first  # agent 0's neighbours
     assert all("no data from agent(s) [0]" in why for why in first["failed"].values())
+    assert first["acted_on_by"] == ["agent_1"]  # two hops away: it finished on the bases it had
     assert result.metrics["fault"]["killed"] == "agent_0"
 
 

@@ -60,15 +60,20 @@ def test_the_report_lists_every_solve_and_times_each_task_from_issue_to_assignme
              "task 0": {"robot": 0, "t": 2.0}, "task 1": {"robot": 1, "t": 2.5}}  # fmt: skip
     tasks["label 2"][0]["seq_num"] = 2  # slot 0's second task
     tasks["label 3"][0]["seq_num"], tasks["label 3"][1]["seq_num"] = 2, 3
-    solves = {"agent_0 solve 1": {"solve": 1, "rounds": 4, "wall_s": 0.1, "position": [0, 0], "slot": 0, "seq_num": 0, "t": 0.0},
-              "agent_1 solve 1": {"solve": 1, "rounds": 5, "wall_s": 0.2, "position": [0, 0], "slot": 1, "seq_num": 1, "t": 0.0},
-              "agent_0 solve 2": {"solve": 2, "rounds": 3, "wall_s": 0.1, "position": [1, 0], "slot": 0, "seq_num": 2, "t": 2.5},
+
+    def part(solve, rounds, wall, position, slot, seq_num, t):
+        return {"solve": solve, "rounds": rounds, "wall_s": wall, "position": position, "slot": slot,
+                "seq_num": seq_num, "t": t}  # fmt: skip
+
+    solves = {"agent_0 solve 1": part(1, 4, 0.1, [0, 0], 0, 0, 0.0),
+              "agent_1 solve 1": part(1, 5, 0.2, [0, 0], 1, 1, 0.0),
+              "agent_0 solve 2": part(2, 3, 0.1, [1, 0], 0, 2, 2.5),
               "agent_1 solve 3": {"solve": 3, "failed": LOST, "rounds": 2}}  # fmt: skip
     report = task_report(solves, tasks, 2, 10.0)
     first, second, third = report["solves"]
     assert (first["optimal"], first["cost"], first["rounds"], first["assignment"]) == (True, 2.0, 5, [0, 1])
     assert first["wall_s"] == 0.2  # the last robot's
-    assert "superseded" in second and third["failed"] == {"agent_1": LOST}
+    assert "superseded" in second and third["failed"] == {"agent_1": LOST} and third["acted_on_by"] == []
     assert report["tasks_served"] == 2 and report["all_optimal"]
     assert report["time_to_assignment_s"] == {"mean": 0.5, "max": 0.5}  # both issued at 0, assigned at 0.5
     assert task_report(solves, tasks, 2, 10.0, until_s=2.2)["tasks_served"] == 1

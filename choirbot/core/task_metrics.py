@@ -61,6 +61,7 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
         failed = {r: p["failed"] for r, p in parts.items() if "failed" in p}
         if failed:
             entry["failed"] = {f"agent_{r}": why for r, why in sorted(failed.items())}
+            entry["acted_on_by"] = [f"agent_{r}" for r in sorted(parts) if r not in failed]  # on what they had
         elif not parts and solve > max(by_solve, default=0):
             entry["unfinished"] = "the run ended first"
         elif len(parts) < n:

@@ -53,8 +53,9 @@ def draw_tasks(ax, run: RunData, colours: list[str]) -> None:
     still = [m for m in run.tasks if m.robot is None]
     if served:
         xy = np.array([m.position for m in served])
+        label = f"task served ({len(served)}), by the robot of its colour"
         ax.scatter(xy[:, 0], xy[:, 1], marker="D", s=28, c=[colours[m.robot] for m in served], edgecolors="k",
-                   linewidths=0.5, zorder=3, label=f"task served ({len(served)}), by the robot of its colour")  # fmt: skip
+                   linewidths=0.5, zorder=3, label=label)  # fmt: skip
     if still:
         xy = np.array([m.position for m in still])
         ax.scatter(xy[:, 0], xy[:, 1], marker="D", s=28, facecolors="none", edgecolors="k", linewidths=0.8,
