@@ -53,7 +53,7 @@ FIRST_DATA_TIMEOUT_SEC = 10.0
 
 class _Message(NamedTuple):
     """A received message's fields (the stamp is not used); ``header``: those of its
-    kind's own (an OptimizationData's solve and start)."""
+    kind's own (an OptimizationData's solve, newest and start)."""
 
     sender: int
     recipient: int
@@ -80,19 +80,22 @@ def _pack_neighbor(sender, recipient, round_number, stamp_ns, shape, payload, he
 
 
 def _pack_optimization(sender, recipient, round_number, stamp_ns, shape, payload, header) -> bytes:
-    solve, start = header
-    return optimization_data_bytes(sender, solve, start, round_number, stamp_ns, shape, payload)
+    if recipient != -1:
+        raise ValueError("an OptimizationData goes to every out-neighbour: it has no recipient")
+    solve, newest, start = header
+    return optimization_data_bytes(sender, solve, start, round_number, newest, stamp_ns, shape, payload)
 
 
 def _read_optimization(data: bytes) -> _Message:
-    sender, solve, start, round_number, shape, payload = read_optimization_data(data)
-    return _Message(sender, -1, round_number, shape, payload, (solve, start))
+    sender, solve, start, round_number, newest, shape, payload = read_optimization_data(data)
+    return _Message(sender, -1, round_number, shape, payload, (solve, newest, start))
 
 
 #: NeighborData on ``/agent_j/communicator``: a distributed-control law's states.
 NEIGHBOR_WIRE = Wire(NeighborData, TOPIC_PATTERN, _pack_neighbor, lambda data: _Message(*read_neighbor_data(data)))
-#: OptimizationData on ``/agent_j/optimization``: the rounds of a distributed solve,
-#: with the solve's number and first round (see :mod:`choirbot.guidance.optimization`).
+#: OptimizationData on ``/agent_j/optimization``: the rounds of a distributed solve; its
+#: header is (the solve the payload is a round of, the newest solve the sender knows, the
+#: round that one begins at) (see :mod:`choirbot.guidance.optimization`).
 OPTIMIZATION_WIRE = Wire(OptimizationData, "/agent_{}/optimization", _pack_optimization, _read_optimization)
 
 
@@ -216,7 +219,7 @@ class Communicator:
     ) -> None:
         """Start a round: publish its data (arguments as for :meth:`neighbors_exchange`),
         stamped ``stamp_ns`` (default: now, on the owner's clock), with the ``header``
-        fields of its wire's type (an OptimizationData's solve and start).
+        fields of its wire's type (an OptimizationData's solve, newest and start).
 
         The first time, it waits (at most ``timeout_sec``) until every out-neighbour's
         subscription is matched, so that the first round is not lost to discovery.

@@ -82,6 +82,19 @@ def test_neighbor_data_both_ways(shape, payload):
     assert cdr.read_neighbor_data(data) == (3, -1, 2**40 + 5, shape, tuple(payload))
 
 
+@pytest.mark.parametrize(("shape", "payload"), [((7, 2), list(range(14))), ((), []), ((3,), [1.0, -2.0, 0.5])])
+def test_optimization_data_both_ways(shape, payload):
+    from choirbot_interfaces.msg import OptimizationData
+
+    payload = [float(p) for p in payload]
+    msg = OptimizationData(sender=1, solve=4, start=2**33 + 7, round=2**40 + 5, newest=6, shape=list(shape),
+                           payload=payload)  # fmt: skip
+    msg.stamp.sec, msg.stamp.nanosec = 12, 340
+    data = cdr.optimization_data_bytes(1, 4, 2**33 + 7, 2**40 + 5, 6, 12_000_000_340, shape, payload)
+    assert deserialize_message(data, OptimizationData) == msg  # rclpy pads an empty payload's end: lengths may differ
+    assert cdr.read_optimization_data(data) == (1, 4, 2**33 + 7, 2**40 + 5, 6, shape, tuple(payload))
+
+
 def test_the_task_and_optimisation_types_keep_every_field_on_the_wire():
     """ChoiRbot's task types by their names, and what a distributed solve exchanges."""
     from choirbot_interfaces.msg import OptimizationData, PositionTask, PositionTaskArray
@@ -92,9 +105,10 @@ def test_the_task_and_optimisation_types_keep_every_field_on_the_wire():
     back = deserialize_message(serialize_message(tasks), PositionTaskArray)
     assert (back.tasks[0].coordinates.tolist(), back.tasks[0].id, back.tasks[0].seq_num) == ([1.5, -2.0], 1, 7)
     assert (back.all_tasks_count, back.label) == (4, 3)
-    basis = OptimizationData(sender=2, solve=3, round=5, shape=[2, 3], payload=[0.0, 1.0, 2.5, 1.0, 0.0, 3.25])
+    basis = OptimizationData(sender=2, solve=3, start=2**40 + 1, round=5, newest=4, shape=[2, 3],
+                             payload=[0.0, 1.0, 2.5, 1.0, 0.0, 3.25])  # fmt: skip
     back = deserialize_message(serialize_message(basis), OptimizationData)
-    assert (back.sender, back.solve, back.round, back.shape.tolist()) == (2, 3, 5, [2, 3])
-    assert back.payload.tolist() == [0.0, 1.0, 2.5, 1.0, 0.0, 3.25]
+    assert (back.sender, back.solve, back.start, back.round, back.newest) == (2, 3, 2**40 + 1, 5, 4)
+    assert back.shape.tolist() == [2, 3] and back.payload.tolist() == [0.0, 1.0, 2.5, 1.0, 0.0, 3.25]
     assert PositionTaskService.Request(agent_id=1).agent_id == 1
     assert TaskCompletionService.Request(agent_id=1, task_seq_num=7).task_seq_num == 7

@@ -114,6 +114,7 @@ def test_a_malformed_basis_is_named_and_an_agents_own_costs_stay_its_own():
     assert "whole numbers" in basis_problem(n, np.vstack([good[:4], [[99, 0]]]))
     assert "twice" in basis_problem(n, np.vstack([good[:4], good[:1]]))
     assert "negative" in basis_problem(n, good * [1, -1] - [0, 1])
+    assert "artificial column's cost must be 0" in basis_problem(n, good + np.array([[0, 1.0]] + [[0, 0]] * 4))
     liar = good.copy()
     liar[:, 1] = 0.0  # a neighbour claiming this agent's columns cost nothing
     agent.update([liar])

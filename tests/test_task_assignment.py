@@ -80,10 +80,12 @@ def test_a_neighbour_killed_mid_solve_ends_the_solve_named(tmp_path):
     result = run(SCENARIOS / "task_assignment.yaml", out=tmp_path, plots=False, kill_agent=0, at=0.3, duration=4.0)
     assert not result.succeeded and "served 0 of 12 tasks" in result.end_reason
     first = result.metrics["tasks"]["solves"][0]
-    assert set(first["failed"]) >= {"agent_2", "agent_3"}, first  # agent 0's neighbours
-    assert all("no data from agent(s) [0]" in why for why in first["failed"].values())
-    assert first["acted_on_by"] == ["agent_1"]  # two hops away: it finished on the bases it had
+    failed = first["failed"]
+    assert failed["agent_2"] == failed["agent_3"] == "no data from agent(s) [0] within 1 s", first  # its neighbours
+    assert failed["agent_1"].startswith("agent(s) [2] sent no round of solve 1")  # two hops away
+    assert first["acted_on_by"] == []  # every robot holds, none drives on a part of the solve
     assert result.metrics["fault"]["killed"] == "agent_0"
+    assert result.metrics["fault"]["others"] == {"agent_1": {"kept_going": False}}
 
 
 def documented(name: str) -> str:

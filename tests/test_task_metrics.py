@@ -68,7 +68,7 @@ def test_the_report_lists_every_solve_and_times_each_task_from_issue_to_assignme
     solves = {"agent_0 solve 1": part(1, 4, 0.1, [0, 0], 0, 0, 0.0),
               "agent_1 solve 1": part(1, 5, 0.2, [0, 0], 1, 1, 0.0),
               "agent_0 solve 2": part(2, 3, 0.1, [1, 0], 0, 2, 2.5),
-              "agent_1 solve 3": {"solve": 3, "failed": LOST, "rounds": 2}}  # fmt: skip
+              "agent_1 solve 3": {"solve": 3, "failed": LOST, "rounds": 2, "t": 3.0}}  # fmt: skip
     report = task_report(solves, tasks, 2, 10.0)
     first, second, third = report["solves"]
     assert (first["optimal"], first["cost"], first["rounds"], first["assignment"]) == (True, 2.0, 5, [0, 1])

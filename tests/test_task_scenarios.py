@@ -33,6 +33,8 @@ def with_tasks(**tasks) -> dict:
         (with_tasks(positions=[*FIRST[:3], [3.5, 0.0]]), "tasks.positions[3] = (3.5, 0) is outside the world"),
         (with_tasks(allowed=[[0]] * 4), "give tasks.positions too"),
         (with_tasks(positions=FIRST, allowed=[[0], [1], [2], [7]]), "tasks.allowed[3] must list robot ids in 0..3"),
+        (with_tasks(positions=FIRST, allowed=[[0], [1], [2, 3]]), "each of the 4 first tasks, got 3"),
+        (with_tasks(positions=FIRST, allowed=[[0], [1], [2], [True]]), "tasks.allowed[3] must list robot ids"),
         (with_tasks(share=1.5), "tasks.share must be a probability"),
         (with_tasks(serve=0), "tasks.serve must be a whole number >= 1"),
         (with_tasks(bounds=[2, -2]), "tasks.bounds must be [low, high] with low < high"),
@@ -50,6 +52,12 @@ def test_the_law_needs_a_connected_graph_and_a_table():
     apart = {**SCENARIO, "graph": {"edges": [[0, 2], [1, 3]]}}
     with pytest.raises(ChoirbotError, match=r"the graph is not connected: agents \[1, 3\] never hear from agent 0"):
         make_plan(scenario_from_dict(apart), RunOptions())
+    one_way = {**SCENARIO, "graph": {"adjacency": [[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0, 0, 0]]}}
+    with pytest.raises(ChoirbotError, match=r"agent 0 never hears from agents \[1, 2, 3\]"):
+        make_plan(scenario_from_dict(one_way), RunOptions())
+    varying = {**SCENARIO, "graph": {"edges": [[0, 2], [0, 3], [1, 2]], "time_varying": {"p": 0.5}}}
+    with pytest.raises(ChoirbotError, match="a time-varying graph"):
+        make_plan(scenario_from_dict(varying), RunOptions())
     untabled = {k: v for k, v in SCENARIO.items() if k != "tasks"}
     with pytest.raises(ChoirbotError, match="needs a task table: give the scenario a 'tasks' section"):
         make_plan(scenario_from_dict(untabled), RunOptions())

@@ -41,8 +41,8 @@ def test_lists_are_kept_by_label_and_served_tasks_renew_their_slot(context, exec
         assert [list(t.coordinates) for t in answer.tasks] == [list(t.position) for t in reference.tasks_for(i)]
 
     task = reference.tasks_for(2)[0]
-    done = call(executor, completion, TaskCompletionService.Request(agent_id=2, task_seq_num=task.seq_num))
-    assert (done.success, done.label) == (True, 2)
+    done = call(executor, completion, TaskCompletionService.Request(agent_id=2, task_seq_num=task.seq_num, start=9))
+    assert (done.success, done.label, done.start) == (True, 2, 9)
     reference.serve(2, task.seq_num)
     newest = call(executor, lists, PositionTaskService.Request(agent_id=2)).tasks
     assert newest.label == 2 and [t.seq_num for t in newest.tasks] == [t.seq_num for t in reference.tasks_for(2)]
@@ -53,10 +53,14 @@ def test_lists_are_kept_by_label_and_served_tasks_renew_their_slot(context, exec
 
     again = call(executor, completion, TaskCompletionService.Request(agent_id=2, task_seq_num=task.seq_num))
     assert not again.success and "not open" in again.message and again.label == 2
+    sooner = reference.tasks_for(0)[0]  # a report asking for a sooner start, taken after one asking for a later
+    second = call(executor, completion, TaskCompletionService.Request(agent_id=0, task_seq_num=sooner.seq_num, start=8))
+    assert (second.label, second.start) == (3, 9)  # never before the earlier list's
+    reference.serve(0, sooner.seq_num)
     other = next(t for t in reference.open if 2 not in t.allowed)
     refused = call(executor, completion, TaskCompletionService.Request(agent_id=2, task_seq_num=other.seq_num))
     assert not refused.success and "may not serve it" in refused.message
-    spin_until(executor, lambda: published and published[-1].label == 2, 10.0, "the latched list")
+    spin_until(executor, lambda: published and published[-1].label == 3, 10.0, "the latched list")
     assert len(published[-1].tasks) == 4
     table.destroy_node()
     robot.destroy_node()

@@ -164,6 +164,8 @@ def basis_problem(n: int, message: np.ndarray) -> str:
         return "a basis lists a column twice"
     if (message[:, 1] < 0).any():
         return "a basis's costs must not be negative"
+    if (message[columns < m, 1] != 0).any():
+        return "an artificial column's cost must be 0"
     return ""
 
 
@@ -189,7 +191,6 @@ class SimplexAgent:
         self.basis = list(range(self.m))
         self.basis = self._optimal(self.own)
         self.unchanged = 0
-        self.rounds = 0
 
     @property
     def done(self) -> bool:
@@ -199,8 +200,8 @@ class SimplexAgent:
         """The basis, a column and its cost a row."""
         return np.column_stack([self.basis, self._costs[self.basis]]).astype(float)
 
-    def update(self, received: Sequence[np.ndarray]) -> bool:
-        """One round on the in-neighbours' messages; whether the basis changed."""
+    def update(self, received: Sequence[np.ndarray]) -> None:
+        """One round on the in-neighbours' messages."""
         heard = []
         for message in received:
             columns = message[:, 0].astype(int)
@@ -208,10 +209,7 @@ class SimplexAgent:
             self._costs[columns[theirs]] = message[theirs, 1]
             heard.extend(columns.tolist())
         new = self._optimal([*self.own, *self.basis, *heard])
-        changed = new != self.basis
-        self.basis, self.unchanged = new, 0 if changed else self.unchanged + 1
-        self.rounds += 1
-        return changed
+        self.basis, self.unchanged = new, 0 if new != self.basis else self.unchanged + 1
 
     def program(self) -> Program:
         """The assignment program as far as this agent knows its costs."""

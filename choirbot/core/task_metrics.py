@@ -46,15 +46,12 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
     replaced before every robot finished it, and one that failed, say so), the tasks
     served (up to ``until_s``, the run's end), and how long each served task waited from
     its issue to its assignment."""
-    by_solve: dict[int, dict[int, dict]] = {}
-    for key, record in solves.items():
-        robot = int(key.split()[0].rsplit("_", 1)[1])
-        by_solve.setdefault(record["solve"], {})[robot] = record
+    by_solve = _by_solve(solves, until_s)
     everything = sorted((v["t"], int(k.split()[1]), v["robot"]) for k, v in tasks.items() if k.startswith("task "))
     served = [s for s in everything if until_s is None or s[0] <= until_s + 1e-9]
     report: list[dict] = []
     assigned_at: dict[int, float] = {}  # seq_num -> when a finished solve first gave it to a robot
-    labels = {int(k.split()[1]) for k in tasks if k.startswith("label ")}
+    labels = set(range(1, len(served) + 2))  # the first list, and one more per task served by the end
     for solve in sorted(labels | set(by_solve)):
         parts = by_solve.get(solve, {})
         entry: dict[str, Any] = {"solve": solve}
@@ -77,12 +74,10 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
             judged = judge_solve(positions, list_tasks, slots)
             entry.update(t=begun, rounds=rounds, positions=positions.tolist(), tasks=list_tasks,
                          assignment=[p["seq_num"] for p in ordered], **judged)  # fmt: skip
-            if until_s is not None and begun > until_s:
-                continue
             for p in ordered:
                 assigned_at.setdefault(p["seq_num"], begun + rounds / rate_hz)
         report.append(entry)
-    issued_at, where = _issue_times(tasks, everything), _task_positions(tasks)
+    issued_at, where = _issue_times(tasks, everything, n), _task_positions(tasks)
     waits = [assigned_at[q] - issued_at[q] for _, q, _ in served if q in assigned_at and q in issued_at]
     judged = [e for e in report if "optimal" in e]
     issued = [{"seq_num": q, "t": t, "position": where[q]} for q, t in sorted(issued_at.items())
@@ -99,28 +94,37 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
     }
 
 
-def solve_report(solves: dict[str, dict]) -> list[dict[str, Any]]:
-    """Any optimisation law's solves: per solve, the rounds each robot took, and why it
-    failed at any that failed."""
-    by_solve: dict[int, dict[str, dict]] = {}
-    for key, record in solves.items():
-        by_solve.setdefault(record["solve"], {})[key.split()[0]] = record
+def solve_report(solves: dict[str, dict], until_s: float | None = None) -> list[dict[str, Any]]:
+    """Any optimisation law's solves (begun by ``until_s``): per solve, the rounds each
+    robot took, and why it failed at any that failed."""
     report = []
-    for solve, parts in sorted(by_solve.items()):
-        entry: dict[str, Any] = {"solve": solve, "rounds": {a: p["rounds"] for a, p in sorted(parts.items())}}
-        failed = {a: p["failed"] for a, p in sorted(parts.items()) if "failed" in p}
+    for solve, parts in sorted(_by_solve(solves, until_s).items()):
+        rounds = {f"agent_{r}": p["rounds"] for r, p in sorted(parts.items())}
+        entry: dict[str, Any] = {"solve": solve, "rounds": rounds}
+        failed = {f"agent_{r}": p["failed"] for r, p in sorted(parts.items()) if "failed" in p}
         report.append({**entry, "failed": failed} if failed else entry)
     return report
 
 
-def _issue_times(tasks: dict[str, Any], served: list[tuple[float, int, int]]) -> dict[int, float]:
-    """When each task was issued: the first list that holds it came out when the task
-    before it in its slot was served (the first lists' at 0)."""
+def _by_solve(solves: dict[str, dict], until_s: float | None) -> dict[int, dict[int, dict]]:
+    """The agents' records (keyed "agent_i solve s") by solve and robot, of the solves
+    begun by ``until_s``."""
+    by_solve: dict[int, dict[int, dict]] = {}
+    for key, record in solves.items():
+        if until_s is None or record["t"] <= until_s + 1e-9:
+            robot = int(key.split()[0].rsplit("_", 1)[1])
+            by_solve.setdefault(record["solve"], {})[robot] = record
+    return by_solve
+
+
+def _issue_times(tasks: dict[str, Any], served: list[tuple[float, int, int]], n: int) -> dict[int, float]:
+    """When each task was issued: when the task before it in its slot (``seq_num - n``)
+    was served (the first ``n`` at 0)."""
     serve_time = {q: t for t, q, _ in served}
     issued: dict[int, float] = {}
     for key in sorted((k for k in tasks if k.startswith("label ")), key=lambda k: int(k.split()[1])):
         for task in tasks[key]:
-            q, n = task["seq_num"], len(tasks[key])
+            q = task["seq_num"]
             if q < n:
                 issued[q] = 0.0
             elif q not in issued and q - n in serve_time:

@@ -145,8 +145,12 @@ class TaskSpec:
                 raise ScenarioError(f"tasks.positions[{k}] = ({x:g}, {y:g}) is outside the world the tasks are in "
                                     f"(tasks.bounds: [{low:g}, {high:g}] on both axes)")  # fmt: skip
         allowed = self.first_allowed(n)
+        if len(allowed) != n:
+            given = len(allowed)
+            raise ScenarioError(f"tasks.allowed must list who may serve each of the {n} first tasks, got {given}")
         for k, robots in enumerate(allowed):
-            if not robots or not all(isinstance(i, int) and 0 <= i < n for i in robots):
+            ids = all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < n for i in robots)
+            if not robots or not ids:
                 raise ScenarioError(f"tasks.allowed[{k}] must list robot ids in 0..{n - 1}, got {list(robots)}")
         possible = np.array([[0.0 if i in robots else 1.0 for robots in allowed] for i in range(n)])
         rows, cols = linear_sum_assignment(possible)

@@ -18,17 +18,14 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from choirbot.communicator import OPTIMIZATION_WIRE
+from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, OPTIMIZATION_WIRE
 from choirbot.core.parameters import LawParameter
 from choirbot.core.planner import PointToPointPlanner
-from choirbot.errors import where_it_failed
+from choirbot.errors import ScenarioError, where_it_failed
+from choirbot.guidance.calls import PendingCalls
 from choirbot.guidance.distributed_control import HELD_NEIGHBOURS, DistributedControlGuidance
-from choirbot.ros.figures import SOLVES, hand_over
+from choirbot.ros.figures import LAW_ERRORS, SOLVES, hand_over
 from choirbot.ros.params import declare
-
-#: Wall seconds a service call the next round needs (the task table's answer) may take
-#: before the agent gives up on it and goes on without.
-CALL_TIMEOUT_SEC = 5.0
 
 
 class OptimizationGuidance(DistributedControlGuidance):
@@ -37,21 +34,24 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     Solves are numbered; every agent begins solve ``s`` at the same round, its
     ``start``. The first (``solves_at_start``) begins at round 0, the run's first step;
-    a law starts another with :meth:`request_solve`: it begins ``graph_diameter`` rounds
-    after the next, by when every agent has heard of it (each message carries the newest
-    solve its sender knows, and its start). A newer solve replaces one still running.
+    a law starts another with :meth:`request_solve`, at a start no sooner than
+    :meth:`next_start`: ``graph_diameter`` rounds after the next, by when every agent
+    has heard of it (each message carries the newest solve its sender knows, and its
+    start). A newer solve replaces one still running.
 
     In a round of a solve each agent sends :meth:`message` to its out-neighbours, and
     :meth:`update` takes its in-neighbours' (in the order of ``in_neigh``), until it
     says the agent is done (it keeps sending its last message: the others may still
     need it); :meth:`finish` then sets :attr:`goal`, unless the agent has heard of a
-    newer solve meanwhile (its problem has changed: the newer one will say). A solve fails, the robot holds and
-    the run's report says why, when a neighbour's data miss a round (their wait,
-    ``exchange_timeout_sec``, ran out), when it takes more than ``max_rounds``, or
-    when the law's code raises.
+    newer solve meanwhile (its problem has changed: the newer one will say). A solve
+    fails, the robot holds and the run's report says why, when a neighbour's round of
+    it is missing (its data did not come within ``exchange_timeout_sec``, or it is not
+    in the solve: its own failed), when it takes more than ``max_rounds``, or when the
+    law's code raises.
 
-    ROS parameter ``graph_diameter`` (default N - 1, the most it can be): the runner
-    gives the scenario's graph's.
+    A round waits (boundedly) for the answers of the service calls the law makes with
+    :meth:`call`. ROS parameter ``graph_diameter`` (default N - 1, the most it can be):
+    the runner gives the scenario's graph's.
     """
 
     wire = OPTIMIZATION_WIRE
@@ -74,16 +74,16 @@ class OptimizationGuidance(DistributedControlGuidance):
         self.solve, self.solve_start = (1, 0) if self.solves_at_start else (0, None)
         self.solving = False
         self.solve_round = 0  # rounds of the running (or last) solve done
-        #: The solve begun last: the one the rounds are for (:attr:`solve` may be newer).
+        #: The solve begun last, the one the rounds are for (:attr:`solve` may be newer), and its start.
         self.begun, self.begun_at = 0, 0
         self._message = np.zeros(self.communicator.expected_shape)
+        self._message_of = 0  # the solve the message is a round of (0: none)
         #: Where the robot is to go (x, y), or None: it holds.
         self.goal: np.ndarray | None = None
         self._arrived = False
-        self.failures = 0
-        self._calls: dict[str, list] = {}  # what -> [client, request, on_reply, sent]
-        self._deferred: tuple[int, int | None] | None = None  # the round waiting for them
-        self._deferred_since = 0.0  # since when (monotonic)
+        self._calls = PendingCalls(self._answer, self._settled, self._given_up)
+        self._deferred: tuple[int, int | None] | None = None  # the round waiting for the calls
+        self._rounds_opened = False
 
     # -- what a law writes -------------------------------------------------------------
 
@@ -97,7 +97,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         return ""
 
     def begin_solve(self) -> None:
-        """Solve :attr:`solve` begins: set up from ``self.current_pose``."""
+        """Solve :attr:`begun` begins: set up from ``self.current_pose``."""
         raise NotImplementedError
 
     def message(self) -> np.ndarray:
@@ -119,28 +119,42 @@ class OptimizationGuidance(DistributedControlGuidance):
         """What the run's report lists of this agent's part in a finished solve."""
         return {}
 
-    def request_solve(self, solve: int) -> None:
-        """Begin solve ``solve`` (newer than :attr:`solve`), at every agent, as soon as
-        all have heard of it."""
-        self._hear(solve, self.round_number + 1 + self.graph_diameter)
-
     def solve_announced(self, solve: int) -> None:
         """This agent has heard of a newer solve (before it begins). Nothing, by default."""
 
+    def next_start(self) -> int:
+        """The soonest round a solve asked for now can begin at, at every agent."""
+        return self.round_number + 1 + self.graph_diameter
+
+    def request_solve(self, solve: int, start: int | None = None) -> None:
+        """Begin solve ``solve`` (newer than :attr:`solve`) at round ``start`` (default
+        and at the soonest: :meth:`next_start`), at every agent."""
+        self._hear(solve, max(start or 0, self.next_start()))
+
     def call(self, what: str, client: Any, request: Any, on_reply: Callable[[Any], None]) -> None:
-        """Call a service (once it is there); the next round waits for its reply (at
-        most :data:`CALL_TIMEOUT_SEC`), so that every agent's rounds see the same answers."""
-        self._calls[what] = [client, request, on_reply, False]
-        self._send_calls()
+        """Call a service (once it is there); the next round waits for the answer, so that
+        every agent's rounds see the same answers. The wait is at most half the
+        exchange's (``exchange_timeout_sec``, before the first round half of
+        :data:`~choirbot.communicator.FIRST_DATA_TIMEOUT_SEC`): the neighbours wait for
+        that round too. An answer that comes later is still taken. What ``on_reply``
+        raises is named in the log and the report, and the robot holds."""
+        self._calls.call(what, client, request, on_reply)
+
+    @classmethod
+    def check_scenario(cls, scenario: Any) -> None:
+        if scenario.edge_probability < 1:
+            raise ScenarioError(f"{scenario.guidance.cls} solves on the graph as it is: a time-varying graph "
+                                "(graph.time_varying) would drop rounds of its solves")  # fmt: skip
 
     # -- the rounds --------------------------------------------------------------------
 
     def _open_round(self, now_ns: int, stamp_ns: int | None = None) -> None:
-        if self._calls:  # the round waits for the answers it needs
-            if self._deferred is None:
-                self._deferred_since = time.monotonic()
+        if self._calls.waiting:  # the round waits for the answers it needs
             self._deferred = (now_ns, stamp_ns)
+            if not self.lockstep:  # on timers the robot must not keep its last command meanwhile
+                self.send_input(self.hold_input())
             return
+        self._rounds_opened = True
         super()._open_round(now_ns, stamp_ns)
 
     def shared_state(self) -> np.ndarray:
@@ -149,19 +163,20 @@ class OptimizationGuidance(DistributedControlGuidance):
         return self._message
 
     def round_header(self) -> tuple[int, ...]:
-        return (self.solve, self.solve_start or 0)
+        return (self._message_of, self.solve, self.solve_start or 0)
 
     def _begin(self) -> None:
         self.begun, self.begun_at, self.solving, self.solve_round = self.solve, self.solve_start, True, 0
+        self._message_of = 0  # until this solve's first message is made
         self._begun_wall = time.monotonic()
-        if self._law("begin_solve", self.begin_solve):
-            self._law("message", lambda: self._set_message(self.message()))
+        if self._solve_code("begin_solve", self.begin_solve):
+            self._solve_code("message", lambda: self._set_message(self.message()))
 
     def _set_message(self, message: np.ndarray) -> None:
         message = np.asarray(message, dtype=float)
         if message.shape != self.communicator.expected_shape:
             raise ValueError(f"message() gave shape {message.shape}, not {self.communicator.expected_shape}")
-        self._message = message
+        self._message, self._message_of = message, self.begun
 
     def _act(self, data: dict[int, np.ndarray]) -> None:
         missing = set(self.in_neighbors) - set(data)
@@ -169,25 +184,28 @@ class OptimizationGuidance(DistributedControlGuidance):
             self._report_holding(missing)
         for j in self.in_neighbors:
             if j in data:
-                self._hear(*self.communicator.header(j))
+                self._hear(*self.communicator.header(j)[1:])
         if missing:
             if self.solving:
-                wait = self.communicator.timeout_sec
-                self._fail(f"no data from agent(s) {sorted(missing)} within {wait:g} s")
+                self._fail(f"no data from agent(s) {sorted(missing)} within {self.communicator.timeout_sec:g} s")
             self.held[HELD_NEIGHBOURS] += 1
             self.send_input(self.hold_input())
             return
         if self.solving:
-            self._round([data[j] for j in self.in_neighbors])
+            outside = [j for j in self.in_neighbors if self.communicator.header(j)[0] != self.begun]
+            if outside:
+                self._fail(f"agent(s) {outside} sent no round of solve {self.begun} (theirs failed or never began)")
+            else:
+                self._round([data[j] for j in self.in_neighbors])
         self.usable += 1
         self.send_input(self._drive())
 
     def _round(self, received: list[np.ndarray]) -> None:
-        done = self._law("update", lambda: self.update(received))
+        done = self._solve_code("update", lambda: self.update(received))
         if not self.solving:
             return
         self.solve_round += 1
-        if not self._law("message", lambda: self._set_message(self.message())):
+        if not self._solve_code("message", lambda: self._set_message(self.message())):
             return
         if done:
             self.solving = False
@@ -195,29 +213,43 @@ class OptimizationGuidance(DistributedControlGuidance):
                 self.get_logger().info(f"solve {self.begun} done, but solve {self.solve} is coming: not acted on")
                 return
             self.goal, self._arrived = None, False
-            if self._law("finish", self.finish):
+            if self._solve_code("finish", self.finish):
                 wall = round(time.monotonic() - self._begun_wall, 4)  # the benchmark's: it differs run to run
-                record = {"solve": self.begun, "start_round": self.begun_at, "rounds": self.solve_round, "wall_s": wall}
-                hand_over(SOLVES, {f"{self._name} solve {self.begun}": {**record, **self.solve_record()}})
+                record = {**self._record(), "start_round": self.begun_at, "wall_s": wall, **self.solve_record()}
+                hand_over(SOLVES, {f"{self._name} solve {self.begun}": record})
                 self.get_logger().info(f"solve {self.begun} done in {self.solve_round} rounds")
         elif self.solve_round >= self.max_rounds:
             self._fail(f"not done within max_rounds = {self.max_rounds}")
 
-    def _law(self, what: str, function: Callable[[], Any]) -> Any:
-        """Call the law's code; a raise fails the solve (and gives False)."""
+    def _record(self) -> dict:
+        """What every record of this agent's part in the solve begun holds."""
+        return {"solve": self.begun, "rounds": self.solve_round, "t": self.begun_at / self.update_frequency}
+
+    def _solve_code(self, what: str, function: Callable[[], Any]) -> Any:
+        """Call the law's code for the running solve; a raise fails the solve (and gives False)."""
         try:
             result = function()
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
-            self._fail(f"{what} raised {where_it_failed(exc, __file__, inspect.getsourcefile(type(self)))}")
+            self._fail(f"{what} raised {self._where(exc)}")
             return False
         return True if result is None else result
 
     def _fail(self, why: str) -> None:
-        """End the running solve: the robot holds until another one succeeds."""
-        self.solving, self.goal, self.failures = False, None, self.failures + 1
+        """End the running solve: the robot holds until another one succeeds, and its
+        neighbours' rounds of the solve fail too (its messages are of none)."""
+        self.solving, self.goal, self._message_of = False, None, 0
         self.get_logger().error(f"solve {self.begun} failed at its round {self.solve_round}: {why}; holding")
-        hand_over(SOLVES, {f"{self._name} solve {self.begun}": {"solve": self.begun, "failed": why,
-                                                                 "rounds": self.solve_round}})  # fmt: skip
+        hand_over(SOLVES, {f"{self._name} solve {self.begun}": {**self._record(), "failed": why}})
+
+    def _law_error(self, what: str, why: str) -> None:
+        """The law's code outside a solve's rounds went wrong: the robot holds; say so."""
+        self.goal = None
+        self.get_logger().error(f"{what}: {why}; holding")
+        when = f"{self._name} at t = {self.round_number / self.update_frequency:g} s"
+        hand_over(LAW_ERRORS, {when: f"{what}: {why}"})
+
+    def _where(self, exc: Exception) -> str:
+        return where_it_failed(exc, __file__, inspect.getsourcefile(type(self)))
 
     def _hear(self, solve: int, start: int) -> None:
         if solve > self.solve:
@@ -232,7 +264,10 @@ class OptimizationGuidance(DistributedControlGuidance):
         if self.planner.arrived(position, self.goal):
             if not self._arrived:
                 self._arrived = True
-                self._law("arrive", self.arrive)
+                try:
+                    self.arrive()
+                except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
+                    self._law_error("arrive", f"raised {self._where(exc)}")
             return np.zeros(3)
         return np.append(self.planner.velocity(position, self.goal), 0.0)
 
@@ -242,27 +277,21 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     # -- service calls that rounds wait for --------------------------------------------
 
-    def _send_calls(self) -> None:
-        waited = time.monotonic() - self._deferred_since if self._deferred is not None else 0.0
-        for what, call in list(self._calls.items()):
-            client, request, on_reply, sent = call
-            if not sent and client.service_is_ready():
-                call[3] = True
-                future = client.call_async(request)
-                future.add_done_callback(lambda f, what=what, on_reply=on_reply: self._replied(what, f, on_reply))
-            elif waited > CALL_TIMEOUT_SEC:
-                self.get_logger().error(f"{what}: no answer within {CALL_TIMEOUT_SEC:g} s; going on without it")
-                self._replied(what, None, None)
+    def _answer(self, what: str, on_reply: Callable[[Any], None], response: Any) -> None:
+        try:
+            on_reply(response)
+        except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
+            self._law_error(f"the answer to {what}", f"raised {self._where(exc)}")
 
-    def _replied(self, what: str, future: Any, on_reply: Callable[[Any], None] | None) -> None:
-        if self._calls.pop(what, None) is None:
-            return  # given up on already
-        if on_reply is not None:
-            self._law(f"the answer to {what}", lambda: on_reply(future.result()))
-        if not self._calls and self._deferred is not None:
+    def _settled(self) -> None:
+        if self._deferred is not None:
             deferred, self._deferred = self._deferred, None
-            super()._open_round(*deferred)
+            self._open_round(*deferred)
+
+    def _given_up(self, what: str, waited: float) -> None:
+        self._law_error(what, f"no answer within {waited:.2f} s; the rounds go on without it")
 
     def _check_timeout(self) -> None:
-        self._send_calls()
+        wait = self.communicator.timeout_sec if self._rounds_opened else FIRST_DATA_TIMEOUT_SEC
+        self._calls.poll(wait / 2)
         super()._check_timeout()

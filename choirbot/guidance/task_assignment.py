@@ -25,7 +25,10 @@ class TaskAssignmentGuidance(OptimizationGuidance):
     until then); there it reports the task served (``/task_completion``), holds, and
     asks for the solve of the list the table issues.
 
-    Each round it sends its basis: ``2N - 1`` columns, each with its cost."""
+    Each round it sends its basis: ``2N - 1`` columns, each with its cost. The round a
+    new list's solve begins at is the table's to say (the latest asked for so far), so
+    that two tasks served at once begin the same solve whatever order their reports
+    reach the table in."""
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -79,12 +82,11 @@ class TaskAssignmentGuidance(OptimizationGuidance):
     def solve_record(self) -> dict:
         slot, seq_num = self.task
         cost = float(np.linalg.norm(self.goal - self._position))
-        return {"position": self._position.tolist(), "slot": slot, "seq_num": seq_num, "cost": cost,
-                "t": self.begun_at / self.update_frequency}  # fmt: skip
+        return {"position": self._position.tolist(), "slot": slot, "seq_num": seq_num, "cost": cost}
 
     def arrive(self) -> None:
         _, seq_num = self.task
-        request = TaskCompletionService.Request(agent_id=self.agent_id, task_seq_num=seq_num)
+        request = TaskCompletionService.Request(agent_id=self.agent_id, task_seq_num=seq_num, start=self.next_start())
         self.call(f"served task {seq_num}", self._completion_client, request, self._served)
 
     def _served(self, response: TaskCompletionService.Response) -> None:
@@ -95,13 +97,15 @@ class TaskAssignmentGuidance(OptimizationGuidance):
         t = self.round_number / self.update_frequency
         self.get_logger().info(f"served task {seq_num} at t = {t:.2f} s")
         hand_over(TASKS, {f"task {seq_num}": {"robot": self.agent_id, "t": t}})
-        self.request_solve(response.label)
+        self.request_solve(response.label, response.start)
 
     @classmethod
     def check_scenario(cls, scenario: Any) -> None:
+        super().check_scenario(scenario)
         if scenario.tasks is None:
             raise ScenarioError(f"{scenario.guidance.cls} needs a task table: give the scenario a 'tasks' section")
-        apart = unreached(scenario.adjacency, [0])
-        if apart:
-            raise ScenarioError(f"the graph is not connected: agents {apart} never hear from agent 0, and a team "
-                                "assigns its tasks together")  # fmt: skip
+        a = scenario.adjacency
+        deaf, unheard = unreached(a, [0]), unreached(a.T, [0])  # strongly connected: 0 reaches all, all reach 0
+        if deaf or unheard:
+            who = f"agents {deaf} never hear from agent 0" if deaf else f"agent 0 never hears from agents {unheard}"
+            raise ScenarioError(f"the graph is not connected: {who}, and a team assigns its tasks together")

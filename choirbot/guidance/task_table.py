@@ -4,7 +4,8 @@ assignment, and the services the robots use, around :class:`choirbot.core.tasks.
 Services: ``/task_list`` (choirbot_interfaces/srv/PositionTaskService: the open tasks a
 robot may serve, of the newest list or of the one its ``label`` names: the robots of
 a solve all solve on the same list, however late they ask) and ``/task_completion``
-(TaskCompletionService: a robot has served a task; the answer names the new list).
+(TaskCompletionService: a robot has served a task; the answer names the new list, and
+the round its solve begins at: the latest any robot has asked for).
 Publishes every open task on ``/task_table/tasks`` (PositionTaskArray, latched), for
 whoever watches.
 """
@@ -55,6 +56,7 @@ class TaskTableNode(LeanNode):
         except ValueError as exc:
             raise ParameterError(f"{self.get_fully_qualified_name()}: {exc}") from None
         self.lists: dict[int, list[Task]] = {}
+        self.start = 0  # the round the newest list's solve begins at
         self._publisher = self.create_publisher(PositionTaskArray, TASKS_TOPIC, LATCHED)
         self._issued()
         self.create_service(PositionTaskService, "/task_list", self._list)
@@ -85,10 +87,12 @@ class TaskTableNode(LeanNode):
         except TaskError as exc:
             self.get_logger().error(str(exc))
             response.success, response.message, response.label = False, str(exc), self.table.label
+            response.start = self.start
             return response
         self.get_logger().info(f"agent_{request.agent_id} served task {task.seq_num}")
+        self.start = max(self.start, request.start)  # a later list's solve never begins before an earlier one's
         self._issued()
-        response.success, response.label = True, self.table.label
+        response.success, response.label, response.start = True, self.table.label, self.start
         return response
 
 

@@ -27,7 +27,7 @@ _V6 = struct.Struct("<6d")
 _TIME = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
 _NEIGHBOR_HEAD = struct.Struct("<iiQiII")  # sender, recipient, round, stamp, shape's length
-_OPTIMIZATION_HEAD = struct.Struct("<iIQQiII")  # sender, solve, start, round, stamp, shape's length
+_OPTIMIZATION_HEAD = struct.Struct("<iIQQIiII")  # sender, solve, start, round, newest, stamp, shape's length
 
 
 def split_ns(stamp_ns: int) -> tuple[int, int]:
@@ -140,18 +140,19 @@ def read_neighbor_data(data: bytes) -> tuple[int, int, int, tuple[int, ...], tup
     return (sender, recipient, round_number, *_read_array(data, order, 4 + _NEIGHBOR_HEAD.size, rank))
 
 
-def optimization_data_bytes(sender: int, solve: int, start: int, round_number: int, stamp_ns: int,
+def optimization_data_bytes(sender: int, solve: int, start: int, round_number: int, newest: int, stamp_ns: int,
                             shape: tuple[int, ...], payload: list[float]) -> bytes:  # fmt: skip
     """choirbot_interfaces/OptimizationData."""
-    head = _OPTIMIZATION_HEAD.pack(sender, solve, start, round_number, *split_ns(stamp_ns), len(shape))
+    head = _OPTIMIZATION_HEAD.pack(sender, solve, start, round_number, newest, *split_ns(stamp_ns), len(shape))
     return _with_array(head, shape, payload)
 
 
-def read_optimization_data(data: bytes) -> tuple[int, int, int, int, tuple[int, ...], tuple[float, ...]]:
-    """(sender, solve, start, round, shape, payload) of a serialized OptimizationData."""
+def read_optimization_data(data: bytes) -> tuple[int, int, int, int, int, tuple[int, ...], tuple[float, ...]]:
+    """(sender, solve, start, round, newest, shape, payload) of a serialized OptimizationData."""
     order = _order(data)
-    sender, solve, start, round_number, _, _, rank = struct.unpack_from(order + "iIQQiII", data, 4)
-    return (sender, solve, start, round_number, *_read_array(data, order, 4 + _OPTIMIZATION_HEAD.size, rank))
+    sender, solve, start, round_number, newest, _, _, rank = struct.unpack_from(order + "iIQQIiII", data, 4)
+    head = (sender, solve, start, round_number, newest)
+    return (*head, *_read_array(data, order, 4 + _OPTIMIZATION_HEAD.size, rank))
 
 
 def _with_array(head: bytes, shape: tuple[int, ...], payload: list[float]) -> bytes:

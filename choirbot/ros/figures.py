@@ -40,6 +40,9 @@ LAW_HOLDS = "law holds"
 #: each agent's part in each solve of an optimisation law, by "agent_i solve s"
 #: (:mod:`choirbot.guidance.optimization`): its rounds, and what the law adds;
 SOLVES = "solves"
+#: what an optimisation law's code outside its solves got wrong (an answer it could
+#: not take, a service that did not answer), by "agent_i at t = T s";
+LAW_ERRORS = "law errors"
 #: a task table's lists, by "label L", and the tasks served, by "task q" (the robot,
 #: and the sim time its report was for);
 TASKS = "tasks"

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, solve_report, task_marks, task_report
-from choirbot.ros.figures import FIGURES_VARIABLE, LAW_HOLDS, PUBLISHED, SOLVES, TASKS, FiguresTail
+from choirbot.ros.figures import FIGURES_VARIABLE, LAW_ERRORS, LAW_HOLDS, PUBLISHED, SOLVES, TASKS, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
@@ -101,6 +101,9 @@ class Session:
             if kind == LAW_HOLDS:
                 for ns, what in figures.items():
                     self.events.warning(f"warning: {ns}'s law {what}")
+            if kind == LAW_ERRORS:
+                for where, what in figures.items():
+                    self.events.warning(f"warning: {where}: {what}")
         return self._handed_over.merged
 
     def start(self) -> float:
@@ -188,7 +191,9 @@ class Session:
                                            plan.scenario.rate_hz, until_s=self.stepped.sim_s)  # fmt: skip
             metrics["tasks"]["distance_m"] = distance_driven(states[:, :, :2]) if len(times) else None
         elif plan.law.optimizes:
-            metrics["solves"] = solve_report(figures.get(SOLVES, {}))
+            metrics["solves"] = solve_report(figures.get(SOLVES, {}), until_s=self.stepped.sim_s)
+        if figures.get(LAW_ERRORS):
+            metrics["law_errors"] = dict(sorted(figures[LAW_ERRORS].items()))
         if plan.rehearsal:
             metrics["rehearsal"] = rehearsal_report(plan, self.link.monitor.pose_topic("<ns>"), figures)
         if self.fault is not None and self.fault.killed_at is not None:

@@ -3,14 +3,15 @@
 
 # Id of the sending agent (0..N-1).
 int32 sender
-# Which solve this is: the newest the sender knows of (for a task assignment, the
-# task table's label, PositionTaskArray.label, it solves for).
+# The solve this payload is a round of (0: none begun yet). For a task assignment, the
+# task table's label (PositionTaskArray.label) it solves for.
 uint32 solve
-# The round the solve begins at (every agent begins it at the same round).
+# The round the newest solve (below) begins at: every agent begins it at that round.
 uint64 start
-# Exchange round: the control tick this data belongs to (from the shared clock);
-# round - start is the round of the solve.
+# Exchange round: the control tick this data belongs to (from the shared clock).
 uint64 round
+# The newest solve the sender knows of (it may not have begun).
+uint32 newest
 # When the data was sent (sender's clock; sim time when use_sim_time is set).
 builtin_interfaces/Time stamp
 # Shape of the payload array (row-major), e.g. a basis of m columns and their costs: [m, 2].
