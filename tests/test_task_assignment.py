@@ -45,9 +45,15 @@ def serving(name: str, serve: int):
     return scenario
 
 
-def test_the_scenario_serves_its_tasks_optimally_and_repeats_to_the_bit(tmp_path):
-    first = run(SCENARIOS / "task_assignment.yaml", out=tmp_path / "a", plots=False)
-    again = run(SCENARIOS / "task_assignment.yaml", out=tmp_path / "b", plots=False)
+@pytest.fixture(scope="module")
+def twice(tmp_path_factory) -> tuple:
+    """The scenario run twice, in ``single``."""
+    folder = tmp_path_factory.mktemp("task_assignment")
+    return tuple(run(SCENARIOS / "task_assignment.yaml", out=folder / name, plots=False) for name in "ab")
+
+
+def test_the_scenario_serves_its_tasks_optimally_and_repeats_to_the_bit(twice):
+    first, again = twice
     assert first.succeeded and first.end_reason == "served 12 tasks"
     tasks = first.metrics["tasks"]
     assert tasks["tasks_served"] == 12 and tasks["all_optimal"]
@@ -61,11 +67,11 @@ def test_the_scenario_serves_its_tasks_optimally_and_repeats_to_the_bit(tmp_path
 
 
 @pytest.mark.parametrize("layout", ["per-agent", "per-node"])
-def test_every_layout_makes_the_same_solves(tmp_path, layout):
-    single = run(serving("task_assignment.yaml", 4), out=tmp_path / "single", plots=False)
+def test_every_layout_makes_the_same_solves(twice, tmp_path, layout):
     other = run(serving("task_assignment.yaml", 4), out=tmp_path / layout, plots=False, layout=layout)
     assert other.succeeded and other.metrics["tasks"]["tasks_served"] == 4
-    assert without_wall(judged(other.metrics)) == without_wall(judged(single.metrics))
+    solves = without_wall(judged(other.metrics))
+    assert solves and solves == without_wall(judged(twice[0].metrics))[: len(solves)]  # the run's first solves
 
 
 def test_eight_robots_on_a_sparse_graph(tmp_path):
@@ -106,3 +112,29 @@ def test_the_docs_optimisation_law_runs_as_written(tmp_path):
     assert all(agent["held"] == {} for agent in result.metrics["held_steps"].values())
     (solve,) = result.metrics["solves"]
     assert set(solve["rounds"].values()) == {100}  # the law's rounds parameter, at every robot
+
+
+UNANSWERED = """
+from std_srvs.srv import Empty
+
+from gather import Gather
+
+
+class AsksNobody(Gather):
+    def arrive(self):  # a service nobody offers: the rounds wait for it, boundedly
+        self.call("nobody", self.create_client(Empty, "/nobody"), Empty.Request(), lambda response: None)
+"""
+
+
+def test_a_service_that_never_answers_holds_the_rounds_up_only_boundedly(tmp_path):
+    (tmp_path / "gather.py").write_text(documented("gather.py"))
+    (tmp_path / "asks.py").write_text(UNANSWERED)
+    scenario = yaml.safe_load(documented("gather.yaml"))
+    scenario["guidance"]["class"] = "asks:AsksNobody"
+    (tmp_path / "asks.yaml").write_text(yaml.safe_dump(scenario))
+    result = run(tmp_path / "asks.yaml", out=tmp_path / "run", plots=False)
+    assert result.complete and result.metrics["sim_time_s"] >= 19.9  # the run went on to its end
+    errors = result.metrics["law_errors"]
+    assert len(errors) == 5 and all(e.startswith("nobody: no answer within ") for e in errors.values()), errors
+    waits = [float(e.split("within ")[1].split(" s")[0]) for e in errors.values()]
+    assert all(0.5 <= w < 1.5 for w in waits), waits  # half the exchange's 1 s wait, checked every 0.1 s
