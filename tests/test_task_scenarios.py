@@ -80,3 +80,8 @@ def test_the_command_line_refuses_it_with_exit_2(tmp_path):
     assert result.returncode == 2, result.stdout + result.stderr
     assert "cannot all be served at once" in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_a_rehearsal_of_an_optimisation_law_is_refused():
+    with pytest.raises(ChoirbotError, match="runs in lockstep only for now"):
+        make_plan(scenario_from_dict(SCENARIO), RunOptions(rehearsal=True))

@@ -21,7 +21,7 @@ import numpy as np
 from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, OPTIMIZATION_WIRE
 from choirbot.core.parameters import LawParameter
 from choirbot.core.planner import PointToPointPlanner
-from choirbot.errors import ScenarioError, where_it_failed
+from choirbot.errors import ParameterError, ScenarioError, where_it_failed
 from choirbot.guidance.calls import PendingCalls
 from choirbot.guidance.distributed_control import HELD_NEIGHBOURS, DistributedControlGuidance
 from choirbot.ros.figures import LAW_ERRORS, SOLVES, hand_over
@@ -66,6 +66,9 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
+        if not self.lockstep:
+            raise ParameterError(f"{self.get_fully_qualified_name()}: {type(self).__name__} is an optimisation law: "
+                                 "it runs in lockstep only for now (parameter 'lockstep' true)")  # fmt: skip
         self.graph_diameter: int = declare(self, "graph_diameter", self.n_agents - 1, "the graph's diameter")
         self.planner = PointToPointPlanner(self.gain, self.max_speed, self.arrival_m)
         self.communicator.expected_shape = tuple(self.message_shape())
@@ -151,8 +154,6 @@ class OptimizationGuidance(DistributedControlGuidance):
     def _open_round(self, now_ns: int, stamp_ns: int | None = None) -> None:
         if self._calls.waiting:  # the round waits for the answers it needs
             self._deferred = (now_ns, stamp_ns)
-            if not self.lockstep:  # on timers the robot must not keep its last command meanwhile
-                self.send_input(self.hold_input())
             return
         self._rounds_opened = True
         super()._open_round(now_ns, stamp_ns)

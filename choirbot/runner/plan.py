@@ -231,6 +231,9 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         law = resolve_law(sc)
     except ChoirbotError as exc:
         raise type(exc)(f"{where}{exc}") from None
+    if o.rehearsal and law.optimizes:
+        raise OptionError(f"{where}{sc.guidance.cls} is an optimisation law: it runs in lockstep only for now, "
+                          "and a rehearsal runs its agents on timers (docs/optimisation.md)")  # fmt: skip
     convergence = law.convergence
     for option, key in (("tol", "tolerance_m"), ("hold", "hold_s")):
         given = getattr(o, option) if getattr(o, option) is not None else getattr(sc, key)
