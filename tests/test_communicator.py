@@ -184,3 +184,31 @@ def test_data_from_a_round_far_ahead_is_dropped_not_taken_as_the_newest(agents, 
         received = exchange_all(comms, payloads, round_number)[0]
         np.testing.assert_array_equal(received[1], payloads[1])
     assert comms[0].rejected == 1
+
+
+def test_an_optimisation_round_with_a_malformed_basis_is_dropped_and_counted(context, executor):
+    """OptimizationData on /agent_j/optimization: its header reaches the owner, and a
+    payload the law calls malformed (a basis with a repeated column), or NaN, is dropped."""
+    from choirbot_interfaces.msg import OptimizationData
+
+    from choirbot.communicator import OPTIMIZATION_WIRE
+    from choirbot.core.simplex import basis_problem
+
+    owner = Node("owner", namespace="agent_0", context=context)
+    comm = Communicator(owner, 0, [1], timeout_sec=0.5, wire=OPTIMIZATION_WIRE, blocking=False)
+    comm.expected_shape, comm.payload_problem = (3, 2), lambda basis: basis_problem(2, basis)
+    rogue = Node("rogue", context=context)
+    pub = rogue.create_publisher(OptimizationData, OPTIMIZATION_WIRE.topic_pattern.format(1), QOS)
+    executor.add_node(owner)
+    spin_until(executor, lambda: pub.get_subscription_count() >= 1, 10.0, "the publisher to match")
+    good = [0.0, 0.0, 1.0, 0.0, 3.0, 2.5]  # columns 0, 1, 3 of a 2-robot assignment, and their costs
+    for payload in ([0.0, 0.0, 0.0, 0.0, 3.0, 2.5], [0.0, 0.0, 1.0, 0.0, 3.0, float("nan")], good):
+        pub.publish(OptimizationData(sender=1, solve=2, start=4, round=5, newest=3, shape=[3, 2], payload=payload))
+    spin_until(executor, lambda: 1 in comm.heard, 10.0, "the well-formed round")
+    comm.neighbors_send(np.zeros((3, 2)), [], True, round_number=5, header=(0, 3, 4))
+    received = comm.round_result([1], final=True)
+    np.testing.assert_array_equal(received[1], np.reshape(good, (3, 2)))
+    assert comm.header(1) == (2, 3, 4) and comm.rejected == 2  # (its solve, the newest, that one's start)
+    comm.destroy()
+    rogue.destroy_node()
+    owner.destroy_node()
