@@ -57,6 +57,8 @@ def test_the_scenario_serves_its_tasks_optimally_and_repeats_to_the_bit(twice):
     assert first.succeeded and first.end_reason == "served 12 tasks"
     tasks = first.metrics["tasks"]
     assert tasks["tasks_served"] == 12 and tasks["all_optimal"]
+    assert not [s for s in tasks["solves"] if "failed" in s] and "law_errors" not in first.metrics
+    assert any("superseded" in s for s in tasks["solves"])  # tasks served within a few rounds of each other
     solves = judged(first.metrics)
     assert len(solves) >= 6 and max(s["rounds"] for s in solves) / 20.0 <= 1.0  # a solve within 1 s of sim time
     assert len(tasks["distance_m"]) == 4 and min(tasks["distance_m"]) > 1.0
@@ -77,6 +79,7 @@ def test_every_layout_makes_the_same_solves(twice, tmp_path, layout):
 def test_eight_robots_on_a_sparse_graph(tmp_path):
     result = run(serving("task_assignment_8.yaml", 10), out=tmp_path, plots=False)
     assert result.succeeded and result.metrics["tasks"]["tasks_served"] == 10
+    assert not [s for s in result.metrics["tasks"]["solves"] if "failed" in s]
     solves = judged(result.metrics)
     assert solves and all(len(s["positions"]) == 8 for s in solves)
 

@@ -57,7 +57,7 @@ def test_the_report_lists_every_solve_and_times_each_task_from_issue_to_assignme
     tasks = {"label 1": tasks_at([[1, 0], [0, 1]], [[0, 1], [0, 1]]),
              "label 2": tasks_at([[3, 0], [0, 1]], [[0, 1], [0, 1]]),
              "label 3": tasks_at([[3, 0], [0, 2]], [[0, 1], [0, 1]]),
-             "task 0": {"robot": 0, "t": 2.0}, "task 1": {"robot": 1, "t": 2.5}}  # fmt: skip
+             "task 0": {"robot": 0, "t": 2.0, "label": 2}, "task 1": {"robot": 1, "t": 2.5, "label": 3}}  # fmt: skip
     tasks["label 2"][0]["seq_num"] = 2  # slot 0's second task
     tasks["label 3"][0]["seq_num"], tasks["label 3"][1]["seq_num"] = 2, 3
 

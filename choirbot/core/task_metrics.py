@@ -51,7 +51,7 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
     served = [s for s in everything if until_s is None or s[0] <= until_s + 1e-9]
     report: list[dict] = []
     assigned_at: dict[int, float] = {}  # seq_num -> when a finished solve first gave it to a robot
-    labels = set(range(1, len(served) + 2))  # the first list, and one more per task served by the end
+    labels = {1} | {tasks[f"task {q}"]["label"] for _, q, _ in served}  # the first list, and those served ones made
     for solve in sorted(labels | set(by_solve)):
         parts = by_solve.get(solve, {})
         entry: dict[str, Any] = {"solve": solve}

@@ -2,7 +2,8 @@
 
 A lockstep round that needs an answer (the task table's list, its answer to a task
 served) is not opened until the answer is in: every agent's rounds then see the same
-answers, whatever the machine's load. The wait is bounded; a call that outlasts it no
+answers, whatever the machine's load. The wait is bounded, one deadline for the round
+(calls made while it waits, from an answer, share it); a call that outlasts it no
 longer holds the rounds up, and its answer, when it comes, is still taken.
 """
 
@@ -19,7 +20,6 @@ class _Call:
     client: Any
     request: Any
     on_reply: Callable[[Any], None]
-    made_at: float
     sent: bool = False
     waited_for: bool = True  # the rounds wait for its answer
 
@@ -27,15 +27,16 @@ class _Call:
 class PendingCalls:
     """The calls a node has made and not had answered.
 
-    :param on_reply: ``(what, call's on_reply, response)``: runs an answer's handler
-        (the owner names what it raises).
+    :param on_reply: ``(what, call's on_reply, future)``: runs an answer's handler on
+        the future's result (the owner names what it raises).
     :param on_settled: called when the rounds no longer wait for any answer.
-    :param on_given_up: ``(what, seconds)``: a call has outlasted its wait.
+    :param on_given_up: ``(what, seconds)``: a call has outlasted the round's wait.
     """
 
     def __init__(self, on_reply: Callable[[str, Callable[[Any], None], Any], None], on_settled: Callable[[], None],
                  on_given_up: Callable[[str, float], None]) -> None:  # fmt: skip
         self._calls: dict[str, _Call] = {}
+        self._since = 0.0  # when (monotonic) the rounds began to wait
         self._on_reply, self._on_settled, self._on_given_up = on_reply, on_settled, on_given_up
 
     @property
@@ -45,28 +46,31 @@ class PendingCalls:
 
     def call(self, what: str, client: Any, request: Any, on_reply: Callable[[Any], None]) -> None:
         """Call ``client``'s service with ``request`` once it is there (see :meth:`poll`)."""
-        self._calls[what] = _Call(client, request, on_reply, time.monotonic())
+        if not self.waiting:
+            self._since = time.monotonic()
+        self._calls[what] = _Call(client, request, on_reply)
         self.poll(float("inf"))
 
     def poll(self, limit_sec: float) -> None:
-        """Send the calls whose service has appeared; stop waiting for any made more than
-        ``limit_sec`` ago."""
-        now = time.monotonic()
+        """Send the calls whose service has appeared; once the rounds have waited more
+        than ``limit_sec``, stop waiting for any."""
+        waited = time.monotonic() - self._since
         for what, call in list(self._calls.items()):
             if not call.sent and call.client.service_is_ready():
                 call.sent = True
                 future = call.client.call_async(call.request)
                 future.add_done_callback(lambda f, what=what: self._answered(what, f))
-            if call.waited_for and now - call.made_at > limit_sec:
-                call.waited_for = False
-                self._on_given_up(what, now - call.made_at)
-                if not self.waiting:
-                    self._on_settled()
+        if self.waiting and waited > limit_sec:
+            for what, call in self._calls.items():
+                if call.waited_for:
+                    call.waited_for = False
+                    self._on_given_up(what, waited)
+            self._on_settled()
 
     def _answered(self, what: str, future: Any) -> None:
         call = self._calls.pop(what, None)
         if call is None:
             return
-        self._on_reply(what, call.on_reply, future.result())
+        self._on_reply(what, call.on_reply, future)
         if call.waited_for and not self.waiting:
             self._on_settled()

@@ -19,6 +19,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, OPTIMIZATION_WIRE
+from choirbot.core.graphs import unreached
 from choirbot.core.parameters import LawParameter
 from choirbot.core.planner import PointToPointPlanner
 from choirbot.errors import ParameterError, ScenarioError, where_it_failed
@@ -42,8 +43,9 @@ class OptimizationGuidance(DistributedControlGuidance):
     In a round of a solve each agent sends :meth:`message` to its out-neighbours, and
     :meth:`update` takes its in-neighbours' (in the order of ``in_neigh``), until it
     says the agent is done (it keeps sending its last message: the others may still
-    need it); :meth:`finish` then sets :attr:`goal`, unless the agent has heard of a
-    newer solve meanwhile (its problem has changed: the newer one will say). A solve
+    need it); :meth:`finish` then sets :attr:`goal`. An agent that hears of a newer
+    solve leaves the one it is in (its problem has changed: the newer one will say),
+    and keeps its goal meanwhile. A solve
     fails, the robot holds and the run's report says why, when a neighbour's round of
     it is missing (its data did not come within ``exchange_timeout_sec``, or it is not
     in the solve: its own failed), when it takes more than ``max_rounds``, or when the
@@ -66,9 +68,11 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
+        name = f"{self.get_fully_qualified_name()}: {type(self).__name__} is an optimisation law"
         if not self.lockstep:
-            raise ParameterError(f"{self.get_fully_qualified_name()}: {type(self).__name__} is an optimisation law: "
-                                 "it runs in lockstep only for now (parameter 'lockstep' true)")  # fmt: skip
+            raise ParameterError(f"{name}: it runs in lockstep only for now (parameter 'lockstep' true)")
+        if self.edge_probability < 1:
+            raise ParameterError(f"{name}: it solves on the graph as it is (parameter 'edge_probability' 1)")
         self.graph_diameter: int = declare(self, "graph_diameter", self.n_agents - 1, "the graph's diameter")
         self.planner = PointToPointPlanner(self.gain, self.max_speed, self.arrival_m)
         self.communicator.expected_shape = tuple(self.message_shape())
@@ -86,6 +90,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         self._arrived = False
         self._calls = PendingCalls(self._answer, self._settled, self._given_up)
         self._deferred: tuple[int, int | None] | None = None  # the round waiting for the calls
+        self._errors = 0  # law errors so far
         self._rounds_opened = False
 
     # -- what a law writes -------------------------------------------------------------
@@ -148,6 +153,11 @@ class OptimizationGuidance(DistributedControlGuidance):
         if scenario.edge_probability < 1:
             raise ScenarioError(f"{scenario.guidance.cls} solves on the graph as it is: a time-varying graph "
                                 "(graph.time_varying) would drop rounds of its solves")  # fmt: skip
+        a = scenario.adjacency
+        deaf, unheard = unreached(a, [0]), unreached(a.T, [0])  # strongly connected: 0 reaches all, all reach 0
+        if deaf or unheard:
+            who = f"agents {deaf} never hear from agent 0" if deaf else f"agent 0 never hears from agents {unheard}"
+            raise ScenarioError(f"the graph is not connected: {who}, and the team solves together")
 
     # -- the rounds --------------------------------------------------------------------
 
@@ -186,6 +196,10 @@ class OptimizationGuidance(DistributedControlGuidance):
         for j in self.in_neighbors:
             if j in data:
                 self._hear(*self.communicator.header(j)[1:])
+        if self.solving and self.solve != self.begun:  # its problem has changed: the newer solve will say
+            self.solving = False
+            self.get_logger().info(f"solve {self.begun} left at its round {self.solve_round}: solve {self.solve} "
+                                   "is coming")  # fmt: skip
         if missing:
             if self.solving:
                 self._fail(f"no data from agent(s) {sorted(missing)} within {self.communicator.timeout_sec:g} s")
@@ -210,9 +224,6 @@ class OptimizationGuidance(DistributedControlGuidance):
             return
         if done:
             self.solving = False
-            if self.solve != self.begun:  # its problem has changed meanwhile: the newer solve will say
-                self.get_logger().info(f"solve {self.begun} done, but solve {self.solve} is coming: not acted on")
-                return
             self.goal, self._arrived = None, False
             if self._solve_code("finish", self.finish):
                 wall = round(time.monotonic() - self._begun_wall, 4)  # the benchmark's: it differs run to run
@@ -245,9 +256,13 @@ class OptimizationGuidance(DistributedControlGuidance):
     def _law_error(self, what: str, why: str) -> None:
         """The law's code outside a solve's rounds went wrong: the robot holds; say so."""
         self.goal = None
-        self.get_logger().error(f"{what}: {why}; holding")
-        when = f"{self._name} at t = {self.round_number / self.update_frequency:g} s"
-        hand_over(LAW_ERRORS, {when: f"{what}: {why}"})
+        self._report_error(what, f"{why}; holding")
+
+    def _report_error(self, what: str, why: str) -> None:
+        self._errors += 1
+        self.get_logger().error(f"{what}: {why}")
+        t = self.round_number / self.update_frequency
+        hand_over(LAW_ERRORS, {f"{self._name} error {self._errors}": f"t = {t:g} s: {what}: {why}"})
 
     def _where(self, exc: Exception) -> str:
         return where_it_failed(exc, __file__, inspect.getsourcefile(type(self)))
@@ -278,9 +293,9 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     # -- service calls that rounds wait for --------------------------------------------
 
-    def _answer(self, what: str, on_reply: Callable[[Any], None], response: Any) -> None:
+    def _answer(self, what: str, on_reply: Callable[[Any], None], future: Any) -> None:
         try:
-            on_reply(response)
+            on_reply(future.result())
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
             self._law_error(f"the answer to {what}", f"raised {self._where(exc)}")
 
@@ -290,7 +305,8 @@ class OptimizationGuidance(DistributedControlGuidance):
             self._open_round(*deferred)
 
     def _given_up(self, what: str, waited: float) -> None:
-        self._law_error(what, f"no answer within {waited:.2f} s; the rounds go on without it")
+        """The robot keeps its goal: the answer may yet come."""
+        self._report_error(what, f"no answer within {waited:.2f} s; the rounds go on without it")
 
     def _check_timeout(self) -> None:
         wait = self.communicator.timeout_sec if self._rounds_opened else FIRST_DATA_TIMEOUT_SEC

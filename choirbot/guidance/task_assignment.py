@@ -11,7 +11,6 @@ from typing import Any
 import numpy as np
 from choirbot_interfaces.srv import PositionTaskService, TaskCompletionService
 
-from choirbot.core.graphs import unreached
 from choirbot.core.simplex import SimplexAgent, basis_problem
 from choirbot.errors import ScenarioError
 from choirbot.guidance.optimization import OptimizationGuidance
@@ -86,26 +85,23 @@ class TaskAssignmentGuidance(OptimizationGuidance):
 
     def arrive(self) -> None:
         _, seq_num = self.task
+        t = self.round_number / self.update_frequency
         request = TaskCompletionService.Request(agent_id=self.agent_id, task_seq_num=seq_num, start=self.next_start())
-        self.call(f"served task {seq_num}", self._completion_client, request, self._served)
+        self.call(f"served task {seq_num}", self._completion_client, request, lambda r: self._served(seq_num, t, r))
 
-    def _served(self, response: TaskCompletionService.Response) -> None:
-        _, seq_num = self.task
-        self.task = self.goal = None
+    def _served(self, seq_num: int, t: float, response: TaskCompletionService.Response) -> None:
+        """The table's answer to task ``seq_num`` served at ``t``; the robot holds there
+        until the next solve, unless one has given it another task meanwhile."""
+        if self.task is not None and self.task[1] == seq_num:
+            self.task = self.goal = None
         if not response.success:
             raise RuntimeError(f"the task table refused task {seq_num}: {response.message}")
-        t = self.round_number / self.update_frequency
         self.get_logger().info(f"served task {seq_num} at t = {t:.2f} s")
-        hand_over(TASKS, {f"task {seq_num}": {"robot": self.agent_id, "t": t}})
+        hand_over(TASKS, {f"task {seq_num}": {"robot": self.agent_id, "t": t, "label": response.label}})
         self.request_solve(response.label, response.start)
 
     @classmethod
     def check_scenario(cls, scenario: Any) -> None:
-        super().check_scenario(scenario)
         if scenario.tasks is None:
             raise ScenarioError(f"{scenario.guidance.cls} needs a task table: give the scenario a 'tasks' section")
-        a = scenario.adjacency
-        deaf, unheard = unreached(a, [0]), unreached(a.T, [0])  # strongly connected: 0 reaches all, all reach 0
-        if deaf or unheard:
-            who = f"agents {deaf} never hear from agent 0" if deaf else f"agent 0 never hears from agents {unheard}"
-            raise ScenarioError(f"the graph is not connected: {who}, and a team assigns its tasks together")
+        super().check_scenario(scenario)

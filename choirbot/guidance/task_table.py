@@ -100,6 +100,8 @@ def _first_tasks(n: int, xy: list[float], mask: list[int], name: str) -> list[Ta
     if len(xy) != 2 * n or len(mask) != n * n:
         raise ParameterError(f"{name}: parameters 'first_positions' and 'first_allowed' must hold 2 N = {2 * n} "
                              f"and N x N = {n * n} numbers, got {len(xy)} and {len(mask)}")  # fmt: skip
+    if not set(mask) <= {0, 1}:
+        raise ParameterError(f"{name}: parameter 'first_allowed' must hold only 0 and 1, got {sorted(set(mask))}")
     rows = np.reshape(mask, (n, n))
     return [Task(k, k, (float(xy[2 * k]), float(xy[2 * k + 1])), frozenset(np.flatnonzero(rows[k]).tolist()))
             for k in range(n)]  # fmt: skip
