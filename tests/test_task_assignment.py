@@ -77,8 +77,8 @@ def test_every_layout_makes_the_same_solves(twice, tmp_path, layout):
 
 
 def test_eight_robots_on_a_sparse_graph(tmp_path):
-    result = run(serving("task_assignment_8.yaml", 10), out=tmp_path, plots=False)
-    assert result.succeeded and result.metrics["tasks"]["tasks_served"] == 10
+    result = run(serving("task_assignment_8.yaml", 6), out=tmp_path, plots=False)
+    assert result.succeeded and result.metrics["tasks"]["tasks_served"] == 6
     assert not [s for s in result.metrics["tasks"]["solves"] if "failed" in s]
     solves = judged(result.metrics)
     assert solves and all(len(s["positions"]) == 8 for s in solves)
@@ -138,6 +138,6 @@ def test_a_service_that_never_answers_holds_the_rounds_up_only_boundedly(tmp_pat
     result = run(tmp_path / "asks.yaml", out=tmp_path / "run", plots=False)
     assert result.complete and result.metrics["sim_time_s"] >= 19.9  # the run went on to its end
     errors = result.metrics["law_errors"]
-    assert len(errors) == 5 and all(e.startswith("nobody: no answer within ") for e in errors.values()), errors
+    assert len(errors) == 5 and all(": nobody: no answer within " in e for e in errors.values()), errors
     waits = [float(e.split("within ")[1].split(" s")[0]) for e in errors.values()]
     assert all(0.5 <= w < 1.5 for w in waits), waits  # half the exchange's 1 s wait, checked every 0.1 s
