@@ -7,6 +7,7 @@ neighbours, :class:`OptimizationGuidance`), declares its parameters as
 
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import LawParameter
+from choirbot.guidance.aggregative import AggregativeGuidance
 from choirbot.guidance.bearing import BearingFormationGuidance
 from choirbot.guidance.containment import ContainmentGuidance
 from choirbot.guidance.distributed_control import DistributedControlGuidance
@@ -18,6 +19,7 @@ from choirbot.guidance.optimization import OptimizationGuidance
 from choirbot.guidance.task_assignment import TaskAssignmentGuidance
 
 __all__ = [
+    "AggregativeGuidance",
     "BearingFormationGuidance",
     "ContainmentGuidance",
     "Convergence",
