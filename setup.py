@@ -47,6 +47,7 @@ setup(
         "imageio-ffmpeg",  # the ffmpeg that encodes every run's video (choirbot.viz.video)
         "foxglove-sdk",  # --foxglove: the live Foxglove server (choirbot.viz.foxglove_server)
         "scipy",  # the optimisation layer's centralised references (linear_sum_assignment)
+        "clarabel",  # the MPC's QPs (choirbot.core.mpc)
     ],
     # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags;
     # setuptools: colcon's way of installing this package, run by tests/test_colcon.py;
@@ -58,6 +59,7 @@ setup(
             "ruff",
             "mcap-ros2-support",
             "quadprog",
+            "osqp",  # scripts/bench_mpc.py: the QP solver the MPC does not use, measured
             "setuptools",
             "python-xlib",
             "websockets",

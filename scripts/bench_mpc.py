@@ -1,0 +1,87 @@
+#!/usr/bin/env python3
+"""Which QP solver the MPC uses, measured: Clarabel against OSQP on the same QPs.
+
+    python3 run.py python scripts/bench_mpc.py [--steps S] [--repeat R]
+
+Runs ChoiRbot's MPC example (4 agents from its start, choirbot.core.mpc) in closed
+loop, keeps every QP the agents solve on the way, and solves each again with Clarabel
+(interior point, the project's choice) and with OSQP (ADMM, its default tolerances and
+with 1e-8 ones), side by side: the time per QP, the largest constraint violation and
+the largest difference in cost from Clarabel's. Prints each and the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from choirbot.core.mpc import Mpc, Qp
+
+
+def choirbot_start() -> np.ndarray:
+    np.random.seed(10)
+    return np.random.uniform(5, 5.5, 4)[:, None]
+
+
+def the_qps(mpc: Mpc, steps: int) -> list[Qp]:
+    """Every agent's QP of a closed loop (the distributed MPC's order)."""
+    x = choirbot_start()
+    n, t = len(x), mpc.horizon
+    plans, qps = [np.repeat(x[i][None], t, axis=0) for i in range(n)], []
+    for _ in range(steps):
+        u, shifted = np.zeros_like(x), list(plans)
+        for i in range(n):
+            qp = mpc.qp(x[i][None], [[plans[j] for j in range(n) if j != i]])
+            qps.append(qp)
+            xi, ui = mpc.local_plan(x[i], [plans[j] for j in range(n) if j != i])
+            plans[i], shifted[i], u[i] = xi[:t], mpc.continue_plan(xi), ui[0]
+        plans, x = shifted, x + mpc.ts * np.clip(u, -mpc.u_max, mpc.u_max)
+    return qps
+
+
+def with_osqp(qp: Qp, eps: float | None) -> np.ndarray:
+    lower = np.concatenate([qp.b[: qp.equalities], np.full(len(qp.b) - qp.equalities, -np.inf)])
+    solver = osqp.OSQP()
+    tolerances = {} if eps is None else {"eps_abs": eps, "eps_rel": eps, "polishing": True}
+    solver.setup(sp.triu(qp.p, format="csc"), np.zeros(qp.p.shape[0]), qp.a, lower, qp.b, verbose=False,
+                 **tolerances)  # fmt: skip
+    return solver.solve().x
+
+
+def violation(qp: Qp, z: np.ndarray) -> float:
+    r = qp.a @ z - qp.b
+    return float(max(np.abs(r[: qp.equalities]).max(), max(r[qp.equalities :].max(), 0.0)))
+
+
+def timed(solve, qps: list[Qp], repeat: int) -> tuple[float, list[np.ndarray]]:
+    start = time.perf_counter()
+    for _ in range(repeat):
+        out = [solve(qp) for qp in qps]
+    return (time.perf_counter() - start) / (repeat * len(qps)), out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=20, help="closed-loop steps (4 QPs each)")
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    qps = the_qps(Mpc(), args.steps)
+    reference_s, reference = timed(Qp.solve, qps, args.repeat)
+    cost = [float(z @ qp.p @ z / 2) for qp, z in zip(qps, reference, strict=True)]
+    print(f"{len(qps)} QPs of {qps[0].p.shape[0]} variables, {len(qps[0].b)} constraints")
+    print(f"{'solver':24} {'ms per QP':>9} {'worst violation':>15} {'worst cost gap':>14} {'x Clarabel':>10}")
+    rows = [("Clarabel", reference_s, reference), *[
+        (name, *timed(lambda qp, eps=eps: with_osqp(qp, eps), qps, args.repeat))
+        for name, eps in (("OSQP, default tolerances", None), ("OSQP, 1e-8, polished", 1e-8))]]  # fmt: skip
+    for name, seconds, solutions in rows:
+        worst = max(violation(qp, z) for qp, z in zip(qps, solutions, strict=True))
+        gap = max(abs(float(z @ qp.p @ z / 2) - c) for qp, z, c in zip(qps, solutions, cost, strict=True))
+        print(f"{name:24} {seconds * 1e3:9.3f} {worst:15.2e} {gap:14.2e} {seconds / reference_s:10.2f}")
+
+
+if __name__ == "__main__":
+    main()
