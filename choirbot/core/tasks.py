@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from choirbot.errors import ChoirbotError, ScenarioError
 
@@ -152,6 +151,8 @@ class TaskSpec:
             ids = all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < n for i in robots)
             if not robots or not ids:
                 raise ScenarioError(f"tasks.allowed[{k}] must list robot ids in 0..{n - 1}, got {list(robots)}")
+        from scipy.optimize import linear_sum_assignment  # here: every process reads scenarios, few give tasks
+
         possible = np.array([[0.0 if i in robots else 1.0 for robots in allowed] for i in range(n)])
         rows, cols = linear_sum_assignment(possible)
         stuck = sorted(int(k) for i, k in zip(rows, cols, strict=True) if possible[i, k])

@@ -113,7 +113,8 @@ class OptimizationGuidance(DistributedControlGuidance):
         raise NotImplementedError
 
     def update(self, received: list[np.ndarray]) -> bool:
-        """One round on the in-neighbours' messages; whether this agent is done."""
+        """One round on the in-neighbours' messages; whether this agent is done (a true
+        value: done; false or None: not yet)."""
         raise NotImplementedError
 
     def finish(self) -> None:
@@ -180,7 +181,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         self.begun, self.begun_at, self.solving, self.solve_round = self.solve, self.solve_start, True, 0
         self._message_of = 0  # until this solve's first message is made
         self._begun_wall = time.monotonic()
-        if self._solve_code("begin_solve", self.begin_solve):
+        if self._solve_code("begin_solve", self.begin_solve)[0]:
             self._solve_code("message", lambda: self._set_message(self.message()))
 
     def _set_message(self, message: np.ndarray) -> None:
@@ -216,16 +217,16 @@ class OptimizationGuidance(DistributedControlGuidance):
         self.send_input(self._drive())
 
     def _round(self, received: list[np.ndarray]) -> None:
-        done = self._solve_code("update", lambda: self.update(received))
-        if not self.solving:
+        ok, done = self._solve_code("update", lambda: self.update(received))
+        if not ok:
             return
         self.solve_round += 1
-        if not self._solve_code("message", lambda: self._set_message(self.message())):
+        if not self._solve_code("message", lambda: self._set_message(self.message()))[0]:
             return
         if done:
             self.solving = False
             self.goal, self._arrived = None, False
-            if self._solve_code("finish", self.finish):
+            if self._solve_code("finish", self.finish)[0]:
                 wall = round(time.monotonic() - self._begun_wall, 4)  # the benchmark's: it differs run to run
                 record = {**self._record(), "start_round": self.begun_at, "wall_s": wall, **self.solve_record()}
                 hand_over(SOLVES, {f"{self._name} solve {self.begun}": record})
@@ -237,14 +238,14 @@ class OptimizationGuidance(DistributedControlGuidance):
         """What every record of this agent's part in the solve begun holds."""
         return {"solve": self.begun, "rounds": self.solve_round, "t": self.begun_at / self.update_frequency}
 
-    def _solve_code(self, what: str, function: Callable[[], Any]) -> Any:
-        """Call the law's code for the running solve; a raise fails the solve (and gives False)."""
+    def _solve_code(self, what: str, function: Callable[[], Any]) -> tuple[bool, Any]:
+        """Call the law's code for the running solve: whether it returned, and what; a
+        raise fails the solve."""
         try:
-            result = function()
+            return True, function()
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
             self._fail(f"{what} raised {self._where(exc)}")
-            return False
-        return True if result is None else result
+            return False, None
 
     def _fail(self, why: str) -> None:
         """End the running solve: the robot holds until another one succeeds, and its

@@ -9,9 +9,26 @@
   Fast DDS sends one every 3 s by default; every 0.25 s here. Only the timing
   changes (more heartbeats and acknowledgements): any ROS 2 node matches these
   writers as before.
+
+  Likewise a participant whose first announcements another missed (both starting at
+  once, on a busy machine) was found only at its next one, 3 s later by default: a
+  third to a half of the flagship's start-ups took 3.6-3.9 s instead of 0.7-0.9 s
+  (docs/speed.md). Every 0.5 s here; the lease (20 s) is unchanged.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <participant profile_name="choirbot_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <leaseAnnouncement>
+              <sec>0</sec>
+              <nanosec>500000000</nanosec>
+            </leaseAnnouncement>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
     <data_writer profile_name="choirbot_writer" is_default_profile="true">
       <times>
         <heartbeatPeriod>
