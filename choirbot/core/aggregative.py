@@ -74,6 +74,11 @@ class Surveillance:
         return (self.g_int * p + self.g_tgt * b - (self.g_tgt - self.g_shape) * sigma) / (self.g_int + self.g_shape)
 
 
+def metropolis_weight(degree: float, their_degree: float) -> float:
+    """The Metropolis-Hastings weight of an edge between robots of these degrees."""
+    return 1.0 / (1.0 + max(degree, their_degree))
+
+
 def metropolis_weights(adjacency: np.ndarray) -> np.ndarray:
     """The Metropolis-Hastings weights of an undirected graph: ``W_ij = 1 / (1 +
     max(d_i, d_j))`` for neighbours, the rest of the row on the diagonal. Doubly
@@ -83,7 +88,7 @@ def metropolis_weights(adjacency: np.ndarray) -> np.ndarray:
     if not np.array_equal(a, a.T):
         raise ValueError("Metropolis weights need an undirected graph")
     degree = a.sum(axis=1)
-    w = a / (1.0 + np.maximum.outer(degree, degree))
+    w = a * np.vectorize(metropolis_weight)(degree[:, None], degree[None, :])
     np.fill_diagonal(w, 1.0 - w.sum(axis=1))
     return w
 

@@ -163,10 +163,8 @@ class Mpc:
         """The plans the QP gives (:meth:`qp`), solved by Clarabel."""
         n, d, t = len(x0), x0.shape[1], self.horizon
         z = self.qp(x0, others, coupled).solve().reshape(n, (2 * t + 1) * d)
-        return (z[:, : (t + 1) * d].reshape(n, t + 1, d).squeeze(0) if not coupled else
-                z[:, : (t + 1) * d].reshape(n, t + 1, d),
-                z[:, (t + 1) * d :].reshape(n, t, d).squeeze(0) if not coupled else
-                z[:, (t + 1) * d :].reshape(n, t, d))  # fmt: skip
+        states, inputs = z[:, : (t + 1) * d].reshape(n, t + 1, d), z[:, (t + 1) * d :].reshape(n, t, d)
+        return (states, inputs) if coupled else (states[0], inputs[0])
 
 
 def closed_loop(mpc: Mpc, x0: np.ndarray, steps: int, *, central: bool = False) -> tuple[np.ndarray, np.ndarray]:

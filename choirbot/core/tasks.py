@@ -122,10 +122,10 @@ class TaskSpec:
 
     def validate(self, n: int) -> None:
         """:raises ScenarioError: naming the field, for a team of ``n``."""
-        for name in ("seed", "serve"):
+        for name, least in (("seed", 0), ("serve", 1)):
             value = getattr(self, name)
-            if not (isinstance(value, int) and not isinstance(value, bool) and value >= (name == "serve")):
-                raise ScenarioError(f"tasks.{name} must be a whole number >= {int(name == 'serve')}, got {value!r}")
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= least):
+                raise ScenarioError(f"tasks.{name} must be a whole number >= {least}, got {value!r}")
         low, high = self.bounds
         if not (np.isfinite(low) and np.isfinite(high) and low < high):
             raise ScenarioError(f"tasks.bounds must be [low, high] with low < high, got {list(self.bounds)}")

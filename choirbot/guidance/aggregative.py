@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from choirbot.core.aggregative import AggregativeAgent, Surveillance
+from choirbot.core.aggregative import AggregativeAgent, Surveillance, metropolis_weight
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import LawParameter
 from choirbot.errors import ScenarioError
@@ -70,8 +70,7 @@ class AggregativeGuidance(OptimizationGuidance):
         return np.vstack([self.agent.message(), [len(self.in_neighbors), 0.0]])
 
     def update(self, received: list[np.ndarray]) -> bool:
-        mine = len(self.in_neighbors)
-        weights = [1.0 / (1.0 + max(mine, m[2, 0])) for m in received]  # Metropolis
+        weights = [metropolis_weight(len(self.in_neighbors), m[2, 0]) for m in received]
         self.agent.update(1.0 - sum(weights), [(w, m[:2]) for w, m in zip(weights, received, strict=True)])
         self.goal = self.agent.x
         return False  # it lasts the run

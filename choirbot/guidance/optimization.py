@@ -91,7 +91,6 @@ class OptimizationGuidance(DistributedControlGuidance):
         self._calls = PendingCalls(self._answer, self._settled, self._given_up)
         self._deferred: tuple[int, int | None] | None = None  # the round waiting for the calls
         self._errors = 0  # law errors so far
-        self._rounds_opened = False
 
     # -- what a law writes -------------------------------------------------------------
 
@@ -166,7 +165,6 @@ class OptimizationGuidance(DistributedControlGuidance):
         if self._calls.waiting:  # the round waits for the answers it needs
             self._deferred = (now_ns, stamp_ns)
             return
-        self._rounds_opened = True
         super()._open_round(now_ns, stamp_ns)
 
     def shared_state(self) -> np.ndarray:
@@ -310,6 +308,6 @@ class OptimizationGuidance(DistributedControlGuidance):
         self._report_error(what, f"no answer within {waited:.2f} s; the rounds go on without it")
 
     def _check_timeout(self) -> None:
-        wait = self.communicator.timeout_sec if self._rounds_opened else FIRST_DATA_TIMEOUT_SEC
+        wait = self.communicator.timeout_sec if self._last_round is not None else FIRST_DATA_TIMEOUT_SEC
         self._calls.poll(wait / 2)
         super()._check_timeout()

@@ -91,6 +91,7 @@ def node_parameters(
         if t.positions is not None:
             mask = [int(i in robots) for robots in t.first_allowed(scenario.n) for i in range(scenario.n)]
             params["/task_table"].update(first_positions=[float(v) for p in t.positions for v in p], first_allowed=mask)
+    solving = {"graph_diameter": diameter(scenario.adjacency)} if law.optimizes else {}  # an optimisation law's
     guidance_values = _law_values(law.guidance, scenario.guidance.parameters, scenario.n)
     if law.controller is not None:
         controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)
@@ -116,8 +117,7 @@ def node_parameters(
                             edge_period_sec=scenario.edge_period_s)  # fmt: skip
         if scenario.leaders:
             guidance["is_leader"] = i in scenario.leaders
-        if law.optimizes:
-            guidance["graph_diameter"] = diameter(scenario.adjacency)
+        guidance.update(solving)
         params[f"/{ns}/guidance"] = guidance
         if latched:
             guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", law.guidance.wire.topic_pattern.format(i)])
