@@ -47,7 +47,7 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
     served (up to ``until_s``, the run's end), and how long each served task waited from
     its issue to its assignment."""
     by_solve = _by_solve(solves, until_s)
-    everything = sorted((v["t"], int(k.split()[1]), v["robot"]) for k, v in tasks.items() if k.startswith("task "))
+    everything = served_tasks(tasks)
     served = [s for s in everything if until_s is None or s[0] <= until_s + 1e-9]
     report: list[dict] = []
     assigned_at: dict[int, float] = {}  # seq_num -> when a finished solve first gave it to a robot
@@ -92,6 +92,12 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
         "rounds_max": max((e["rounds"] for e in judged), default=None),
         "time_to_assignment_s": _spread(waits),
     }
+
+
+def served_tasks(tasks: dict[str, Any]) -> list[tuple[float, int, int]]:
+    """The tasks served, as the robots handed them over (keyed "task q"): (sim time,
+    seq_num, robot) each, in the order served."""
+    return sorted((v["t"], int(k.split()[1]), v["robot"]) for k, v in tasks.items() if k.startswith("task "))
 
 
 def solve_report(solves: dict[str, dict], until_s: float | None = None) -> list[dict[str, Any]]:

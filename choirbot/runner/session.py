@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.core.task_metrics import distance_driven, solve_report, task_marks, task_report
+from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
 from choirbot.ros.figures import FIGURES_VARIABLE, LAW_ERRORS, LAW_HOLDS, PUBLISHED, SOLVES, TASKS, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
@@ -140,8 +140,8 @@ class Session:
     def step(self) -> tuple[bool, str]:
         """Run until decided (:func:`choirbot.runner.stepping.step`)."""
 
-        def served() -> list[float]:
-            return [v["t"] for k, v in self.figures().get(TASKS, {}).items() if k.startswith("task ")]
+        def served() -> list[float]:  # as check() last read them: no file read per turn of the loop
+            return [t for t, _, _ in served_tasks(self._handed_over.merged.get(TASKS, {}))]
 
         return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at, served)
 

@@ -37,7 +37,7 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
     """Spin until the run is decided; return whether it achieved what it had to (converged
     by the law's metric, served the scenario's ``tasks.serve`` tasks, or, for a law that
     names neither, ran its whole duration) and why it ended. ``stepped`` is kept up to
-    date as samples come in; ``served()``: the sim times tasks were served at so far.
+    date as samples come in; ``served()``: the sim times tasks were served at so far, in order.
 
     :raises RunError: when sim time stalls.
     """
@@ -56,7 +56,7 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
         if not recording.times:
             continue
         if plan.scenario.tasks is not None:  # the run ends at the first sample from the last task's serving
-            due = sorted(served())[plan.scenario.tasks.serve - 1 :][:1]
+            due = served()[plan.scenario.tasks.serve - 1 :][:1]
             if due and recording.times[-1] >= due[0]:
                 k = bisect.bisect_left(recording.times, due[0] - 1e-9)
                 stepped.end_sample, stepped.sim_s = k, recording.times[k]
