@@ -19,7 +19,7 @@ import numpy as np
 import osqp
 import scipy.sparse as sp
 
-from choirbot.core.mpc import Mpc, Qp
+from choirbot.core.mpc import Mpc, Qp, agent_step
 
 
 def choirbot_start() -> np.ndarray:
@@ -30,16 +30,13 @@ def choirbot_start() -> np.ndarray:
 def the_qps(mpc: Mpc, steps: int) -> list[Qp]:
     """Every agent's QP of a closed loop (the distributed MPC's order)."""
     x = choirbot_start()
-    n, t = len(x), mpc.horizon
-    plans, qps = [np.repeat(x[i][None], t, axis=0) for i in range(n)], []
+    plans, qps = {i: mpc.first_plan(x[i]) for i in range(len(x))}, []
     for _ in range(steps):
-        u, shifted = np.zeros_like(x), list(plans)
-        for i in range(n):
-            qp = mpc.qp(x[i][None], [[plans[j] for j in range(n) if j != i]])
-            qps.append(qp)
-            xi, ui = mpc.local_plan(x[i], [plans[j] for j in range(n) if j != i])
-            plans[i], shifted[i], u[i] = xi[:t], mpc.continue_plan(xi), ui[0]
-        plans, x = shifted, x + mpc.ts * np.clip(u, -mpc.u_max, mpc.u_max)
+        u, shifted = np.zeros_like(x), dict(plans)
+        for i in range(len(x)):
+            qps.append(mpc.qp(x[i][None], [[plans[j] for j in plans if j != i]]))
+            u[i], plans[i], shifted[i] = agent_step(mpc, i, x[i], plans)
+        plans, x = shifted, x + mpc.ts * u
     return qps
 
 

@@ -11,6 +11,8 @@ import numpy as np
 
 #: A metric of the team: positions (N, 2) and the scenario -> a number (m).
 Metric = Callable[[np.ndarray, Any], float]
+#: One panel of a law's own time series: its title, unit, values (T, K) and labels (K).
+Series = tuple[str, str, np.ndarray, list[str]]
 
 
 @dataclass(frozen=True)
@@ -28,6 +30,12 @@ class Convergence:
     :param components: its parts over the team, for the plot: positions and scenario ->
         (values (K,), labels); the metric is their largest.
     :param report: more entries for ``metrics.json`` from the final positions.
+    :param record_report: more entries for ``metrics.json`` from the whole record:
+        times (T,), positions (T, N, 2) and scenario (what a law is judged by over its
+        run: an MPC's constraints at every sample).
+    :param series: the law's own time series, drawn under the metric in ``plot_file``:
+        times, positions and scenario -> panels, each (title, unit, values (T, K),
+        labels (K)).
     :param plot_file: the PNG of the metric over time, in the results folder.
     :param goal: where the law takes the team, as a path (K, 2) drawn on the
         trajectories plot (a row of NaN breaks it), from the final positions and the
@@ -43,6 +51,8 @@ class Convergence:
     hold_s: float = 2.0
     components: Callable[[np.ndarray, Any], tuple[np.ndarray, list[str]]] | None = None
     report: Callable[[np.ndarray, Any], dict] | None = None
+    record_report: Callable[[np.ndarray, np.ndarray, Any], dict] | None = None
+    series: Callable[[np.ndarray, np.ndarray, Any], list[Series]] | None = None
     plot_file: str = "convergence.png"
     goal: Callable[[np.ndarray, Any], np.ndarray] | None = None
     goal_label: str = "goal"
@@ -137,6 +147,8 @@ def summarize(
         out[f"final_{convergence.key}"] = float(errors[-1])
         if convergence.report is not None:
             out.update(convergence.report(positions[-1], scenario))
+        if convergence.record_report is not None:
+            out.update(convergence.record_report(times, positions, scenario))
         out["convergence_time_s"] = float(watch.since - times[0]) if converged else None
     out["min_pairwise_distance_m"] = float(min(min_pairwise_distance(p) for p in positions))
     out.update(final_positions_m=positions[-1].tolist(), sim_time_s=float(times[-1] - times[0]), samples=len(times))

@@ -37,7 +37,8 @@ class LawParameter:
         give it (or ``derive`` computes it).
     :param description: what it is, with its unit: error messages and ``params.yaml``.
     :param kind: one of :data:`KINDS`; by default the kind of ``default``.
-    :param columns: for a matrix, the length of every row.
+    :param columns: for a matrix, the length of every row, or ``"square"``: as many as
+        it has rows (a weight matrix's).
     :param length: for ``floats``, how many numbers (for a matrix, how many rows) each
         value holds: a number, or ``"N"``, the team's size; None: any.
     :param per_agent: the scenario gives one value per agent (a list of N), and each
@@ -50,7 +51,7 @@ class LawParameter:
     default: Any = None
     description: str = ""
     kind: str = ""
-    columns: int | None = None
+    columns: int | str | None = None
     length: int | str | None = None
     per_agent: bool = False
     positive: bool = False
@@ -68,8 +69,9 @@ class LawParameter:
             object.__setattr__(self, "kind", kind)
         if self.kind not in KINDS:
             raise TypeError(f"LawParameter kind must be one of {KINDS}, got {self.kind!r}")
-        if self.kind == "matrix" and not self.columns:
-            raise TypeError("a matrix LawParameter needs columns")
+        square = self.columns == "square"
+        if self.kind == "matrix" and not (square or (isinstance(self.columns, int) and self.columns > 0)):
+            raise TypeError("a matrix LawParameter needs columns: a positive number or 'square'")
         counted = isinstance(self.length, int) and not isinstance(self.length, bool) and self.length > 0
         if self.length is not None and (self.kind not in ("floats", "matrix") or not (self.length == "N" or counted)):
             raise TypeError("a LawParameter's length is for floats or a matrix: a positive number or 'N'")
@@ -80,7 +82,7 @@ class LawParameter:
         """One agent's value as a ROS parameter value (float, int, bool, str, or a
         list of floats), in a team of ``n``; :raises ScenarioError: naming ``where``."""
         if self.kind in ("floats", "matrix"):
-            array = _floats(value, where, self.kind, self.columns)
+            array = _floats(value, where, self)
             length = n if self.length == "N" else self.length
             if length is not None and len(array) != length:
                 what = "numbers" if self.kind == "floats" else "rows"
@@ -115,8 +117,27 @@ class LawParameter:
         if self.kind == "floats":
             return np.array(value, dtype=float)
         if self.kind == "matrix":
-            return np.array(value, dtype=float).reshape(-1, self.columns)
+            return np.array(value, dtype=float).reshape(-1, self.matrix_columns(len(value)))
         return value
+
+    def matrix_columns(self, size: int) -> int | None:
+        """The columns of this matrix parameter sent flattened as ``size`` numbers (None:
+        no matrix of its shape has that many)."""
+        if self.columns == "square":
+            side = round(size**0.5)
+            return side if side * side == size and size else None
+        return self.columns if size % self.columns == 0 else None
+
+    @property
+    def shape_words(self) -> str:
+        """What shape its values have, in words."""
+        if self.kind == "floats":
+            return "a list of numbers"
+        return (
+            "a square matrix (a list of rows)"
+            if self.columns == "square"
+            else f"a list of rows of {self.columns} numbers"
+        )
 
 
 def number(value: Any, where: str, *, integer: bool = False) -> float | int:
@@ -128,16 +149,16 @@ def number(value: Any, where: str, *, integer: bool = False) -> float | int:
     return int(value) if integer else float(value)
 
 
-def _floats(value: Any, where: str, kind: str, columns: int | None) -> np.ndarray:
-    shape = "a list of numbers" if kind == "floats" else f"a list of rows of {columns} numbers"
+def _floats(value: Any, where: str, spec: LawParameter) -> np.ndarray:
+    kind, columns, shape = spec.kind, spec.columns, spec.shape_words
     try:
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
         raise ScenarioError(f"{where} must be {shape}, got {value!r}") from None
     if isinstance(value, (str, bool)) or array.ndim != (1 if kind == "floats" else 2) or array.size == 0:
         raise ScenarioError(f"{where} must be {shape}, got {value!r}")
-    if kind == "matrix" and array.shape[1] != columns:
-        raise ScenarioError(f"{where} must be {shape}, got rows of {array.shape[1]}")
+    if kind == "matrix" and array.shape[1] != (array.shape[0] if columns == "square" else columns):
+        raise ScenarioError(f"{where} must be {shape}, got {array.shape[0]} row(s) of {array.shape[1]}")
     if not np.all(np.isfinite(array)):
         raise ScenarioError(f"{where} must hold finite numbers, got {value!r}")
     return array

@@ -15,6 +15,7 @@ from choirbot.guidance.formation import FormationControlGuidance
 from choirbot.guidance.go_to_goal import GoToGoalGuidance
 from choirbot.guidance.guidance import Guidance
 from choirbot.guidance.leader_follower import LeaderFollowerGuidance
+from choirbot.guidance.mpc import MpcGuidance
 from choirbot.guidance.optimization import OptimizationGuidance
 from choirbot.guidance.task_assignment import TaskAssignmentGuidance
 
@@ -29,6 +30,7 @@ __all__ = [
     "Guidance",
     "LawParameter",
     "LeaderFollowerGuidance",
+    "MpcGuidance",
     "OptimizationGuidance",
     "TaskAssignmentGuidance",
 ]

@@ -25,7 +25,7 @@ from choirbot.core.planner import PointToPointPlanner
 from choirbot.errors import ParameterError, ScenarioError, where_it_failed
 from choirbot.guidance.calls import PendingCalls
 from choirbot.guidance.distributed_control import HELD_NEIGHBOURS, DistributedControlGuidance
-from choirbot.ros.figures import LAW_ERRORS, SOLVES, hand_over
+from choirbot.ros.figures import LAW_ERRORS, LAW_FIGURES, SOLVES, hand_over
 from choirbot.ros.params import declare
 
 
@@ -127,6 +127,11 @@ class OptimizationGuidance(DistributedControlGuidance):
         """What the run's report lists of this agent's part in a finished solve."""
         return {}
 
+    def law_figures(self) -> dict:
+        """What the run's report lists of this agent's work as its node stops (an MPC's
+        QP times), JSON-able; nothing, by default."""
+        return {}
+
     def solve_announced(self, solve: int) -> None:
         """This agent has heard of a newer solve (before it begins). Nothing, by default."""
 
@@ -212,7 +217,7 @@ class OptimizationGuidance(DistributedControlGuidance):
             else:
                 self._round([data[j] for j in self.in_neighbors])
         self.usable += 1
-        self.send_input(self._drive())
+        self.send_input(self.command())
 
     def _round(self, received: list[np.ndarray]) -> None:
         ok, done = self._solve_code("update", lambda: self.update(received))
@@ -271,8 +276,10 @@ class OptimizationGuidance(DistributedControlGuidance):
             self.solve, self.solve_start = solve, start
             self.solve_announced(solve)
 
-    def _drive(self) -> np.ndarray:
-        """Towards the goal (the planner's velocity); stopped there, or without one."""
+    def command(self) -> np.ndarray:
+        """The robot's input this round (3,), while its neighbours' data are in: by
+        default towards :attr:`goal` (the planner's velocity), stopped there or without
+        one. A law that computes its input itself (an MPC) returns it instead."""
         position = self.current_pose.position
         if self.goal is None:
             return np.zeros(3)
@@ -285,6 +292,12 @@ class OptimizationGuidance(DistributedControlGuidance):
                     self._law_error("arrive", f"raised {self._where(exc)}")
             return np.zeros(3)
         return np.append(self.planner.velocity(position, self.goal), 0.0)
+
+    def report(self) -> None:
+        super().report()
+        figures = self.law_figures() if hasattr(self, "_calls") else {}  # a node whose start failed has none
+        if figures:
+            hand_over(LAW_FIGURES, {self._name: figures})
 
     @property
     def _name(self) -> str:

@@ -43,6 +43,9 @@ SOLVES = "solves"
 #: what an optimisation law's code outside its solves got wrong (an answer it could
 #: not take, a service that did not answer), by "agent_i at t = T s";
 LAW_ERRORS = "law errors"
+#: what an optimisation law reports of its own work as its node stops, by agent (an
+#: MPC's QP times: :meth:`choirbot.guidance.OptimizationGuidance.law_figures`);
+LAW_FIGURES = "law figures"
 #: a task table's lists, by "label L", and the tasks served, by "task q" (the robot,
 #: and the sim time its report was for);
 TASKS = "tasks"

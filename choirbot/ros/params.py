@@ -131,8 +131,8 @@ def declare_law_parameters(node: Node, defaults: Mapping[str, Any] | None = None
             read_only=True,
         )
         where = f"{node.get_fully_qualified_name()}: parameter '{name}'"
-        if spec.kind == "matrix" and len(raw) % spec.columns:
-            raise ParameterError(f"{where} must hold rows of {spec.columns} values, got {len(raw)} values")
+        if spec.kind == "matrix" and spec.matrix_columns(len(raw)) is None:
+            raise ParameterError(f"{where} must be {spec.shape_words}, flattened: got {len(raw)} values")
         value = spec.from_ros(raw)
         if spec.positive and not (np.all(np.asarray(value) > 0) and np.all(np.isfinite(value))):
             raise ParameterError(f"{where} must be positive, got {raw}")

@@ -89,7 +89,7 @@ def _law_code(where: str, function, *args):
 
 
 def _check_convergence(law: Law, scenario: Scenario) -> None:
-    """A law's metric and what goes with it (components, report, goal), tried once on
+    """A law's metric and what goes with it (components, reports, goal, series), tried once on
     the start: a broken one is named now, not at the end of the run."""
     c = law.convergence
     where = f"{scenario.guidance.cls}.convergence"
@@ -104,6 +104,9 @@ def _check_convergence(law: Law, scenario: Scenario) -> None:
     for name in ("components", "report", "goal"):
         if getattr(c, name) is not None:
             _law_code(f"{where}.{name}, on the start positions,", getattr(c, name), start, scenario)
+    for name in ("record_report", "series"):  # a record of one sample: the start
+        if getattr(c, name) is not None:
+            _law_code(f"{where}.{name}, on the start,", getattr(c, name), np.zeros(1), start[None], scenario)
 
 
 def _resolve(spec: NodeSpec, scenario: Scenario, section: str, base: type) -> type:

@@ -10,7 +10,16 @@ from pathlib import Path
 
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
-from choirbot.ros.figures import FIGURES_VARIABLE, LAW_ERRORS, LAW_HOLDS, PUBLISHED, SOLVES, TASKS, FiguresTail
+from choirbot.ros.figures import (
+    FIGURES_VARIABLE,
+    LAW_ERRORS,
+    LAW_FIGURES,
+    LAW_HOLDS,
+    PUBLISHED,
+    SOLVES,
+    TASKS,
+    FiguresTail,
+)
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
@@ -194,6 +203,8 @@ class Session:
             metrics["solves"] = solve_report(figures.get(SOLVES, {}), until_s=self.stepped.sim_s)
         if figures.get(LAW_ERRORS):
             metrics["law_errors"] = dict(sorted(figures[LAW_ERRORS].items()))
+        if figures.get(LAW_FIGURES):
+            metrics["law_figures"] = dict(sorted(figures[LAW_FIGURES].items()))
         if plan.rehearsal:
             metrics["rehearsal"] = rehearsal_report(plan, self.link.monitor.pose_topic("<ns>"), figures)
         if self.fault is not None and self.fault.killed_at is not None:

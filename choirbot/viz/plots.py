@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from choirbot.core.graphs import edges
-from choirbot.core.metrics import align_target, min_pairwise_distance
+from choirbot.core.metrics import Series, align_target, min_pairwise_distance
 from choirbot.core.run_data import RunData
 
 LEGEND_MAX = 12  # robots or edges named in a legend
@@ -83,6 +83,16 @@ def draw_convergence(ax, run: RunData) -> None:
     ax.legend(fontsize=7, ncol=2)
 
 
+def draw_series(ax, run: RunData, panel: Series) -> None:
+    """One panel of the law's own time series (:attr:`Convergence.series`)."""
+    title, unit, values, labels = panel
+    for k, label in enumerate(labels):
+        ax.plot(run.t, values[:, k], lw=0.9, label=_label(label, len(labels)))
+    ax.axhline(0.0, color="k", ls=":", lw=0.6)
+    ax.set(title=title, xlabel="sim time (s)", ylabel=unit)
+    ax.legend(fontsize=7, ncol=2)
+
+
 def draw_min_distance(ax, run: RunData) -> None:
     ax.plot(run.t, [min_pairwise_distance(p) for p in run.states[:, :, :2]])
     ax.axhline(run.collision_m, color="r", ls=":", label=f"touching {run.collision_m:g} m")
@@ -123,15 +133,19 @@ def plot_pngs(folder: Path, run: RunData) -> list[Path]:
     if run.convergence is not None:
         views.append((run.convergence.plot_file, draw_convergence, (8, 5)))
     views.append(("min_distance.png", draw_min_distance, (8, 4)))
+    series = run.convergence.series(run.times, run.states[:, :, :2], run.scenario) if run.convergence else None
     summary = Figure(figsize=(16 if len(views) == 3 else 11, 5))
     axes = summary.subplots(1, len(views))
     for ax, (_, draw, _) in zip(axes, views, strict=True):
         draw(ax, run)
     figures = {"plot.png": summary}
-    for name, draw, size in views:
-        fig = Figure(figsize=size)
-        ax = fig.subplots()
-        draw(ax, run)
+    for name, draw, (width, height) in views:
+        panels = series if series and draw is draw_convergence else []
+        fig = Figure(figsize=(width, height * (1 + 0.7 * len(panels))))
+        axes = fig.subplots(1 + len(panels), 1, squeeze=False, sharex=bool(panels))[:, 0]
+        draw(axes[0], run)
+        for ax, panel in zip(axes[1:], panels, strict=True):
+            draw_series(ax, run, panel)
         figures[name] = fig
     rows = 2 if run.scenario.model.unicycle else 1
     fig = Figure(figsize=(8, 3.5 * rows))
