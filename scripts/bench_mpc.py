@@ -1,25 +1,38 @@
 #!/usr/bin/env python3
-"""Which QP solver the MPC uses, measured: Clarabel against OSQP on the same QPs.
+"""Which QP solver the MPC uses, measured: Clarabel against OSQP on the same QPs; and
+what the optimisation laws cost on robots: QP time per step, rounds per iterate.
 
-    python3 run.py python scripts/bench_mpc.py [--steps S] [--repeat R]
+    python3 run.py python scripts/bench_mpc.py [--steps S] [--repeat R] [--no-runs]
 
 Runs ChoiRbot's MPC example (4 agents from its start, choirbot.core.mpc) in closed
 loop, keeps every QP the agents solve on the way, and solves each again with Clarabel
 (interior point, the project's choice) and with OSQP (ADMM, its default tolerances and
 with 1e-8 ones), side by side: the time per QP, the largest constraint violation and
 the largest difference in cost from Clarabel's. Prints each and the ratios.
+
+Then runs the MPC scenarios (``mpc.yaml``, ``mpc_planar.yaml``) and the aggregative
+one (lockstep, ``single``) and prints, from each run's ``metrics.json``: the robots'
+QP time per step (each robot's mean, and the largest) beside the centralised MPC's,
+which the run times in the runner's process; and rounds per iterate (an iterate: an
+MPC sample, an aggregative step), with the rounds and sim time to converge.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
 from choirbot.core.mpc import Mpc, Qp, agent_step
+from choirbot.core.scenario import load_scenario
+from choirbot.runner import run
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
 
 
 def choirbot_start() -> np.ndarray:
@@ -65,6 +78,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=20, help="closed-loop steps (4 QPs each)")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--no-runs", action="store_true", help="the solvers only, no scenario runs")
     args = parser.parse_args()
     qps = the_qps(Mpc(), args.steps)
     reference_s, reference = timed(Qp.solve, qps, args.repeat)
@@ -78,6 +92,31 @@ def main() -> None:
         worst = max(violation(qp, z) for qp, z in zip(qps, solutions, strict=True))
         gap = max(abs(float(z @ qp.p @ z / 2) - c) for qp, z, c in zip(qps, solutions, cost, strict=True))
         print(f"{name:24} {seconds * 1e3:9.3f} {worst:15.2e} {gap:14.2e} {seconds / reference_s:10.2f}")
+
+    if not args.no_runs:
+        print()
+        on_robots()
+
+
+def on_robots() -> None:
+    """QP time per step and rounds per iterate, from runs of the scenarios."""
+    print(f"{'scenario':22} {'robot QP ms mean/max':>20} {'centralised ms':>14} {'x robot':>7} "
+          f"{'rounds/iterate':>14} {'rounds to 5 cm':>14} {'sim s':>6}")  # fmt: skip
+    with tempfile.TemporaryDirectory() as folder:
+        for name in ("mpc", "mpc_planar", "aggregative"):
+            scenario = load_scenario(SCENARIOS / f"{name}.yaml")
+            m = run(scenario, out=Path(folder) / name, plots=False).metrics
+            rate, t = scenario.rate_hz, m["convergence_time_s"]
+            rounds = f"{t * rate:14.0f}" if t is not None else f"{'never':>14}"
+            if name.startswith("mpc"):
+                figures = m["law_figures"].values()
+                mean = np.mean([f["qp_ms_mean"] for f in figures])
+                central = m["mpc"]["centralised_qp_ms"]["mean"]
+                per_iterate = scenario.parameter("sample_s") * rate
+                qp = f"{mean:9.2f}/{max(f['qp_ms_max'] for f in figures):<10.2f} {central:14.2f} {central / mean:7.2f}"
+            else:
+                per_iterate, qp = 1, f"{'(no QP)':>20} {'':14} {'':7}"
+            print(f"{name:22} {qp} {per_iterate:14.0f} {rounds} {t or 0:6.1f}")
 
 
 if __name__ == "__main__":
