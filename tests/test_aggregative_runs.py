@@ -28,14 +28,15 @@ def optimum(doc: dict) -> np.ndarray:
 
 
 @pytest.mark.slow
-def test_integrators_reach_the_optimum_and_repeat_in_any_layout(tmp_path):
-    first = run(SCENARIOS / "aggregative.yaml", out=tmp_path / "a", plots=False)
-    again = run(SCENARIOS / "aggregative.yaml", out=tmp_path / "b", plots=False, layout="per-agent")
-    assert first.converged and again.converged
-    final = np.array(first.metrics["final_positions_m"])[:, :2]
+def test_integrators_reach_the_optimum_and_repeat_in_every_layout(tmp_path):
+    runs = [run(SCENARIOS / "aggregative.yaml", out=tmp_path / layout, plots=False, layout=layout)
+            for layout in ("single", "per-agent", "per-node")]  # fmt: skip
+    assert all(r.converged for r in runs)
+    final = np.array(runs[0].metrics["final_positions_m"])[:, :2]
     assert np.linalg.norm(final - optimum(DOC), axis=1).max() < 0.05
-    assert first.metrics["final_max_optimum_distance_m"] < 0.05
-    assert (first.folder / "trajectories.csv").read_bytes() == (again.folder / "trajectories.csv").read_bytes()
+    assert runs[0].metrics["final_max_optimum_distance_m"] < 0.05
+    first = (runs[0].folder / "trajectories.csv").read_bytes()
+    assert all((r.folder / "trajectories.csv").read_bytes() == first for r in runs[1:])
 
 
 @pytest.mark.slow

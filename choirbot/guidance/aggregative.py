@@ -29,9 +29,14 @@ def _distances(positions: np.ndarray, scenario: Any) -> tuple[np.ndarray, list[s
 
 
 def _optimum_marks(positions: np.ndarray, scenario: Any) -> np.ndarray:
-    """The optimum's points, and the target, each a piece of its own (NaN rows break the path)."""
-    points = np.vstack([_cost(scenario).optimum(scenario.parameter("intruders")), scenario.parameter("target")])
-    return np.stack([points, np.full_like(points, np.nan)], axis=1).reshape(-1, 2)
+    """Each robot's optimum joined to its intruder, and the team's barycentre (where the
+    robots are) to the target: pieces of two points each (NaN rows break the path)."""
+    optimum = _cost(scenario).optimum(scenario.parameter("intruders"))
+    ends = [
+        *zip(optimum, scenario.parameter("intruders"), strict=True),
+        (positions.mean(axis=0), scenario.parameter("target")),
+    ]
+    return np.array([point for a, b in ends for point in (a, b, (np.nan, np.nan))])
 
 
 class AggregativeGuidance(OptimizationGuidance):
@@ -55,7 +60,7 @@ class AggregativeGuidance(OptimizationGuidance):
         components=_distances,
         plot_file="optimum_distances.png",
         goal=_optimum_marks,
-        goal_label="optimum, target",
+        goal_label="optimum - intruder, barycentre - target",
     )
 
     def message_shape(self) -> tuple[int, ...]:

@@ -133,7 +133,8 @@ def plot_pngs(folder: Path, run: RunData) -> list[Path]:
     if run.convergence is not None:
         views.append((run.convergence.plot_file, draw_convergence, (8, 5)))
     views.append(("min_distance.png", draw_min_distance, (8, 4)))
-    series = run.convergence.series(run.times, run.states[:, :, :2], run.scenario) if run.convergence else None
+    c = run.convergence
+    series = c.series(run.times, run.states[:, :, :2], run.scenario) if c is not None and c.series else []
     summary = Figure(figsize=(16 if len(views) == 3 else 11, 5))
     axes = summary.subplots(1, len(views))
     for ax, (_, draw, _) in zip(axes, views, strict=True):
