@@ -78,8 +78,8 @@ def test_a_start_or_a_step_that_cannot_be_kept_is_named():
      ({"q": np.array([[1.0, 0.0]])}, r"Q must be a square matrix, got shape \(1, 2\)"),
      ({"r": np.diag([1.0, -1.0]), "q": np.eye(2)}, "R must be positive definite, but its least eigenvalue is -1"),
      ({"q": np.array([[1.0, 2.0], [0.0, 1.0]]), "r": np.eye(2)}, "Q must be symmetric"),
-     ({"q": np.eye(2)}, "Q is 2 x 2 and R 1 x 1")],  # fmt: skip
-)
+     ({"q": np.eye(2)}, "Q is 2 x 2 and R 1 x 1")],
+)  # fmt: skip
 def test_bad_weights_and_bounds_are_named(weights, message):
     with pytest.raises(ValueError, match=message):
         Mpc(**weights)
