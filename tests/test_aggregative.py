@@ -10,7 +10,7 @@ import pytest
 from scipy.optimize import minimize
 
 from choirbot.core import graphs
-from choirbot.core.aggregative import Surveillance, aggregative_tracking, metropolis_weights
+from choirbot.core.aggregative import Intruders, Surveillance, aggregative_tracking, metropolis_weights
 
 
 def problem(seed: int, n: int, weights: tuple[float, float, float]) -> tuple[Surveillance, np.ndarray]:
@@ -34,7 +34,7 @@ def test_the_robots_iterates_reach_the_optimum_over_the_graph(graph):
         adjacency = graphs._from_edges(n, [(i, i + 1) for i in range(n - 1)])
     cost, p = problem(2, n, (1.0, 1.0, 0.5))
     start = np.random.default_rng(0).uniform(-3, 3, (n, 2))
-    x = aggregative_tracking(cost, p, adjacency, start, stepsize=0.05, rounds=1000)
+    x = aggregative_tracking(cost, Intruders(p), adjacency, start, stepsize=0.05, rounds=1000)
     np.testing.assert_allclose(x, cost.optimum(p), atol=1e-6)
 
 
@@ -53,3 +53,18 @@ def test_bad_weights_are_named():
         Surveillance(np.zeros(2), g_int=-1.0)
     with pytest.raises(ValueError, match="g_int \\+ g_shape"):
         Surveillance(np.zeros(2), g_int=0.0, g_tgt=1.0, g_shape=0.0)
+
+
+def test_moving_intruders_are_tracked_with_a_lag_in_proportion_to_their_speed():
+    cost, p = problem(2, 6, (1.0, 1.0, 0.5))
+    start = np.random.default_rng(0).uniform(-3, 3, (6, 2))
+    lags = []
+    for radius in (0.5, 1.0):
+        intruders = Intruders(p, radius, period_s=60.0)
+        np.testing.assert_allclose(intruders.at(17.0).mean(axis=0), p.mean(axis=0), atol=1e-12)  # sigma* stays put
+        x = aggregative_tracking(cost, intruders, graphs.ring(6), start, stepsize=0.05, rounds=1200, round_s=0.05)
+        lags.append(np.linalg.norm(x - cost.optimum(intruders.at(1200 * 0.05)), axis=1).max())
+    assert lags[1] < 0.02  # 1 m circles once a minute: the optimum moves at 7 cm/s
+    assert lags[1] == pytest.approx(2 * lags[0], rel=1e-6)  # the tracking error is linear in the speed
+    with pytest.raises(ValueError, match="radius must be >= 0"):
+        Intruders(p, -1.0)

@@ -47,6 +47,14 @@ def test_turtlebots_reach_the_optimum(tmp_path):
     assert np.linalg.norm(final - optimum(DOC), axis=1).max() < 0.05  # the same problem as the integrators'
 
 
+@pytest.mark.slow
+def test_moving_intruders_are_tracked_within_5_cm(tmp_path):
+    result = run(SCENARIOS / "aggregative_moving.yaml", out=tmp_path, plots=False)
+    assert result.converged  # within 5 cm of the moving optimum for 30 s
+    tracking = result.metrics["tracking"]
+    assert tracking["max_m_last_half"] < 0.05 and tracking["max_m"] > 1.0  # it started far
+
+
 def with_parameters(**parameters) -> dict:
     return {**DOC, "guidance": {**DOC["guidance"], "parameters": {**DOC["guidance"]["parameters"], **parameters}}}
 
@@ -56,6 +64,7 @@ def with_parameters(**parameters) -> dict:
     [
         (with_parameters(g_int=-1.0), "guidance.parameters: the cost's weights must be >= 0"),
         (with_parameters(intruders=[[0.0, 0.0]] * 5), "intruders"),
+        (with_parameters(intruder_radius_m=-0.5), "guidance.parameters: the intruders' radius must be >= 0"),
         ({**DOC, "graph": {"adjacency": np.roll(np.eye(6, dtype=int), 1, axis=1).tolist()}}, "must be undirected"),
     ],
 )

@@ -74,6 +74,38 @@ class Surveillance:
         return (self.g_int * p + self.g_tgt * b - (self.g_tgt - self.g_shape) * sigma) / (self.g_int + self.g_shape)
 
 
+@dataclass(frozen=True)
+class Intruders:
+    """Where the intruders are at sim time t (s): each on a circle of ``radius`` about
+    its ``centres`` row (N, d), once round every ``period_s``, their phases ``2 pi i / N``
+    apart (so their mean, and the optimal barycentre, stay still); ``radius`` 0: still."""
+
+    centres: np.ndarray
+    radius: float = 0.0
+    period_s: float = 60.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "centres", np.asarray(self.centres, dtype=float))
+        if self.radius < 0 or not self.period_s > 0:
+            raise ValueError(f"the intruders' radius must be >= 0 and their period positive, got {self.radius}, "
+                             f"{self.period_s}")  # fmt: skip
+
+    def at(self, t: float) -> np.ndarray:
+        """Every intruder at ``t`` (N, d)."""
+        return np.array([self.of(i, t) for i in range(len(self.centres))])
+
+    def of(self, i: int, t: float) -> np.ndarray:
+        """Intruder ``i`` at ``t`` (d,)."""
+        return moving_intruder(self.centres[i], i, len(self.centres), self.radius, self.period_s, t)
+
+
+def moving_intruder(centre: np.ndarray, i: int, n: int, radius: float, period_s: float, t: float) -> np.ndarray:
+    """Intruder ``i`` of ``n`` at sim time ``t``, as :class:`Intruders` moves it: what a
+    robot that knows only its own intruder computes."""
+    phase = 2 * np.pi * (t / period_s + i / n)
+    return np.asarray(centre, dtype=float) + radius * np.array([np.cos(phase), np.sin(phase)])
+
+
 def metropolis_weight(degree: float, their_degree: float) -> float:
     """The Metropolis-Hastings weight of an edge between robots of these degrees."""
     return 1.0 / (1.0 + max(degree, their_degree))
@@ -121,16 +153,18 @@ class AggregativeAgent:
         self.x, self.s, self.y = x, s, y
 
 
-def aggregative_tracking(cost: Surveillance, intruders: np.ndarray, adjacency: np.ndarray, x0: np.ndarray,
-                         stepsize: float, rounds: int) -> np.ndarray:  # fmt: skip
+def aggregative_tracking(cost: Surveillance, intruders: Intruders, adjacency: np.ndarray, x0: np.ndarray,
+                         stepsize: float, rounds: int, round_s: float = 0.05) -> np.ndarray:  # fmt: skip
     """Every robot's iterate after ``rounds`` synchronous rounds (N, d), each robot an
-    :class:`AggregativeAgent` talking to its neighbours only, as each robot's guidance runs one."""
+    :class:`AggregativeAgent` talking to its neighbours only, as each robot's guidance
+    runs one; round k (of ``round_s`` s) sees the intruders where they are at its start."""
     w = metropolis_weights(adjacency)
     n = len(x0)
-    agents = [AggregativeAgent(cost, intruders[i], x0[i], stepsize) for i in range(n)]
+    agents = [AggregativeAgent(cost, intruders.of(i, 0.0), x0[i], stepsize) for i in range(n)]
     heard = [neighbors(adjacency, i)[0] for i in range(n)]
-    for _ in range(rounds):
+    for k in range(rounds):
         sent = [agent.message() for agent in agents]
         for i, agent in enumerate(agents):
+            agent.intruder = intruders.of(i, k * round_s)
             agent.update(float(w[i, i]), [(float(w[i, j]), sent[j]) for j in heard[i]])
     return np.array([agent.x for agent in agents])

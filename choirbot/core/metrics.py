@@ -42,6 +42,10 @@ class Convergence:
         scenario (default: the scenario's target, moved onto the team, with the
         graph's edges).
     :param goal_label: what ``goal`` is, for the plot's legend.
+    :param timed: ``metric``, ``components``, ``report`` and ``goal`` take the sim time
+        (s) too, after the scenario: the law's problem moves with time (moving
+        intruders). The runner calls them through :meth:`value`, :meth:`parts`,
+        :meth:`final_report` and :meth:`goal_at`.
     """
 
     name: str
@@ -56,6 +60,7 @@ class Convergence:
     plot_file: str = "convergence.png"
     goal: Callable[[np.ndarray, Any], np.ndarray] | None = None
     goal_label: str = "goal"
+    timed: bool = False
 
     def __post_init__(self) -> None:
         if self.metric is None:
@@ -63,13 +68,32 @@ class Convergence:
                 raise TypeError("Convergence needs a metric or components (the metric is then their largest)")
             components = self.components
 
-            def largest(positions: np.ndarray, scenario: Any) -> float:
-                return float(np.max(components(positions, scenario)[0]))
+            def largest(positions: np.ndarray, scenario: Any, *t: float) -> float:
+                return float(np.max(components(positions, scenario, *t)[0]))
 
             object.__setattr__(self, "metric", largest)
         taken = ("plot.png", "trajectories.png", "min_distance.png", "commands.png")
         if not self.plot_file.endswith(".png") or "/" in self.plot_file or self.plot_file in taken:
             raise ValueError(f"Convergence.plot_file must be a PNG's name other than {taken}, got {self.plot_file!r}")
+
+    def value(self, positions: np.ndarray, scenario: Any, t: float) -> float:
+        """The metric of positions (N, 2) at sim time ``t`` (s)."""
+        return float(self.metric(positions, scenario, *self._at(t)))
+
+    def parts(self, positions: np.ndarray, scenario: Any, t: float) -> tuple[np.ndarray, list[str]]:
+        """The metric's components at sim time ``t``."""
+        return self.components(positions, scenario, *self._at(t))
+
+    def final_report(self, positions: np.ndarray, scenario: Any, t: float) -> dict:
+        """``report``'s entries for the final positions, at sim time ``t`` (none without one)."""
+        return {} if self.report is None else self.report(positions, scenario, *self._at(t))
+
+    def goal_at(self, positions: np.ndarray, scenario: Any, t: float) -> np.ndarray:
+        """``goal``'s path at sim time ``t``."""
+        return np.asarray(self.goal(positions, scenario, *self._at(t)), dtype=float)
+
+    def _at(self, t: float) -> tuple[float, ...]:
+        return (float(t),) if self.timed else ()
 
 
 @dataclass
@@ -137,7 +161,7 @@ def summarize(
     if convergence is not None:
         tol = convergence.tolerance_m if tol is None else tol
         hold_sec = convergence.hold_s if hold_sec is None else hold_sec
-        errors = np.array([convergence.metric(p, scenario) for p in positions])
+        errors = np.array([convergence.value(p, scenario, t) for p, t in zip(positions, times, strict=True)])
         watch = ConvergenceWatch(tol, hold_sec)
         converged = False
         for t, e in zip(times, errors, strict=True):
@@ -145,8 +169,7 @@ def summarize(
         out["converged"] = bool(converged)
         out[f"initial_{convergence.key}"] = float(errors[0])
         out[f"final_{convergence.key}"] = float(errors[-1])
-        if convergence.report is not None:
-            out.update(convergence.report(positions[-1], scenario))
+        out.update(convergence.final_report(positions[-1], scenario, times[-1]))
         if convergence.record_report is not None:
             out.update(convergence.record_report(times, positions, scenario))
         out["convergence_time_s"] = float(watch.since - times[0]) if converged else None

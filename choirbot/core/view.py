@@ -88,13 +88,13 @@ def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Converge
     pairs = edges(scenario.adjacency)
     errors = target = None
     if convergence is not None and convergence.goal is not None:
-        target = np.asarray(convergence.goal(positions, scenario), dtype=float)
+        target = convergence.goal_at(positions, scenario, t)
     elif scenario.target is not None:  # a shape up to where it is: its lengths are the law's
         desired = scenario.target[:, :2]
         target = align_target(positions, desired)
         errors = np.array([np.linalg.norm(positions[i] - positions[j]) - np.linalg.norm(desired[i] - desired[j])
                            for i, j in pairs])  # fmt: skip
-    metric = None if convergence is None else float(convergence.metric(positions, scenario))
+    metric = None if convergence is None else convergence.value(positions, scenario, t)
     return TeamView(
         t=float(t),
         elapsed=float(t - start),

@@ -98,12 +98,12 @@ def _check_convergence(law: Law, scenario: Scenario) -> None:
     if not isinstance(c, Convergence):
         raise ScenarioError(f"{where} must be a choirbot.guidance.Convergence or None, got {c!r}")
     start = scenario.initial_positions[:, :2]
-    value = float(_law_code(f"{where}.metric, on the start positions,", c.metric, start, scenario))
+    value = _law_code(f"{where}.metric, on the start positions,", c.value, start, scenario, 0.0)
     if not np.isfinite(value):
         raise ScenarioError(f"{where}: its metric is {value} at the start positions, not a finite number")
-    for name in ("components", "report", "goal"):
+    for name, call in (("components", c.parts), ("report", c.final_report), ("goal", c.goal_at)):
         if getattr(c, name) is not None:
-            _law_code(f"{where}.{name}, on the start positions,", getattr(c, name), start, scenario)
+            _law_code(f"{where}.{name}, on the start positions,", call, start, scenario, 0.0)
     for name in ("record_report", "series"):  # a record of one sample: the start
         if getattr(c, name) is not None:
             _law_code(f"{where}.{name}, on the start,", getattr(c, name), np.zeros(1), start[None], scenario)

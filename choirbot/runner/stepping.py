@@ -67,7 +67,7 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
             stepped.end_sample, stepped.sim_s, stepped.wall_s = k, t, time.monotonic() - unpaused_at
             views.show(t, recording.states[k])
             if watch is not None and not (fault is not None and fault.pending):
-                if watch.update(t, convergence.metric(recording.states[k][:, :2], scenario)):
+                if watch.update(t, convergence.value(recording.states[k][:, :2], scenario, t)):
                     return True, (f"converged: {convergence.name} under {scenario.tolerance_m:g} m "
                                   f"for {scenario.hold_s:g} s")  # fmt: skip
             if t >= duration:
@@ -86,7 +86,7 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
 
 def _progress(plan: Plan, t: float, positions, stepped: Stepped, events: Events) -> None:
     c = plan.convergence
-    metric = "" if c is None else f"{c.name} {c.metric(positions, plan.scenario):7.4f} m   "
+    metric = "" if c is None else f"{c.name} {c.value(positions, plan.scenario, t):7.4f} m   "
     min_distance, rtf = min_pairwise_distance(positions), t / max(stepped.wall_s, 1e-9)
     status = f"t = {t:6.1f} s   {metric}min distance {min_distance:5.2f} m   real-time factor {rtf:4.2f}"
     events.emit("progress", status, t=t, duration=plan.scenario.duration_s, metric=metric,

@@ -35,7 +35,7 @@ def draw_trajectories(ax, run: RunData) -> None:
         draw_tasks(ax, run, colours)
     c = run.convergence
     if c is not None and c.goal is not None:
-        ax.plot(*np.asarray(c.goal(positions[-1], scenario)).T, "k--x", lw=0.8, label=c.goal_label)
+        ax.plot(*c.goal_at(positions[-1], scenario, run.times[-1]).T, "k--x", lw=0.8, label=c.goal_label)
     elif scenario.target is not None:
         aligned = align_target(positions[-1], scenario.target[:, :2])
         for i, j in edges(scenario.adjacency):
@@ -72,12 +72,13 @@ def draw_convergence(ax, run: RunData) -> None:
     c = run.convergence
     positions = run.states[:, :, :2]
     if c.components is not None:
-        series = [c.components(p, run.scenario) for p in positions]
+        series = [c.parts(p, run.scenario, t) for p, t in zip(positions, run.times, strict=True)]
         values, labels = np.array([v for v, _ in series]), series[0][1]
         for k, label in enumerate(labels):
             ax.semilogy(run.t, values[:, k], lw=0.9, label=_label(label, len(labels)))
     else:
-        ax.semilogy(run.t, [c.metric(p, run.scenario) for p in positions], lw=1.2, label=c.name)
+        metric = [c.value(p, run.scenario, t) for p, t in zip(positions, run.times, strict=True)]
+        ax.semilogy(run.t, metric, lw=1.2, label=c.name)
     ax.axhline(run.tol, color="k", ls=":", label=f"tol {run.tol:g} m")
     ax.set(title=c.name, xlabel="sim time (s)", ylabel="m")
     ax.legend(fontsize=7, ncol=2)
