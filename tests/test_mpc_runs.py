@@ -70,6 +70,36 @@ def test_a_neighbour_killed_is_named_and_the_others_hold(tmp_path):
     assert np.all(final > 3.5)  # where they were at 3 s: each held
 
 
+PUSHED = """
+from choirbot.guidance import MpcGuidance
+
+
+class Pushed(MpcGuidance):
+    \"\"\"Agent 1 finds itself 3 m further out from t = 5 s: no plan keeps the coupling.\"\"\"
+
+    def _state_at_the_sample(self):
+        x = super()._state_at_the_sample()
+        return x + 3.0 if self.agent_id == 1 and self.round_number >= 50 else x
+"""
+
+
+@pytest.mark.slow
+def test_a_qp_with_no_solution_at_run_time_is_named_and_every_robot_holds(tmp_path):
+    (tmp_path / "pushed.py").write_text(PUSHED)
+    doc = {**DOC, "guidance": {**DOC["guidance"], "class": "pushed.py:Pushed"}}
+    (tmp_path / "pushed.yaml").write_text(yaml.safe_dump(doc))
+    result = run(tmp_path / "pushed.yaml", out=tmp_path / "run", plots=False, duration=8.0)
+    assert not result.converged
+    failed = result.metrics["solves"][0]["failed"]
+    assert (
+        "agent 1's QP at t = 5.1 s: no plan from [5.5104] keeps within 2 of agent 0's (|u| <= 0.5)" in failed["agent_1"]
+    )
+    assert "agent(s) [1] sent no round of solve 1" in failed["agent_2"]
+    assert sorted(failed) == [f"agent_{i}" for i in range(4)]
+    at_5 = np.array(result.metrics["final_positions_m"])[:, 0]
+    assert np.all(np.abs(at_5 - at_5.mean()) < 0.5) and np.all(at_5 > 2.0)  # they stopped where they were
+
+
 def with_parameters(**parameters) -> dict:
     return {**DOC, "guidance": {**DOC["guidance"], "parameters": {**DOC["guidance"]["parameters"], **parameters}}}
 
