@@ -1,28 +1,26 @@
 """The simulator's worlds: differential-drive robots in pybullet, driven by (v, w)
 commands, and integrators (points driven by a velocity or an acceleration) in numpy.
 
-No rclpy here: :mod:`sim_bridge.simulator` wraps a world in a ROS node. Every pybullet
-call passes its world's client id, so several worlds can live in one process.
+Every world implements :class:`World` and is built from the robot model it simulates
+(:data:`WORLDS`: by the simulator's ``mode``), so a model's limits, footprint and body
+are the model's own, never another's. No rclpy here: :mod:`sim_bridge.simulator`
+wraps a world in a ROS node. Every pybullet call passes its world's client id, so
+several worlds can live in one process.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
+from typing import Protocol
 
 import numpy as np
 import pybullet as pb
 
 from choirbot.core.integrators import unicycle_step
 from choirbot.core.robots import RobotModel
-from choirbot.core.unicycle import (
-    BURGER,
-    BURGER_FOOTPRINT_RADIUS_M,
-    UnicycleLimits,
-    clamp_command,
-    wheel_speeds,
-    yaw_from_quaternion,
-)
+from choirbot.core.unicycle import UnicycleLimits, clamp_command, wheel_speeds, yaw_from_quaternion
 
 WHEEL_TORQUE_NM = 0.1  # below what the tyres' friction carries, so wheels do not slip
 
@@ -46,20 +44,65 @@ class _Robot:
     right: int
 
 
-def urdf_path() -> str:
-    return str(resources.files("sim_bridge") / "urdf" / "turtlebot3_burger.urdf")
+def urdf_path(model: RobotModel) -> str:
+    """The file of a model's body (:attr:`RobotModel.urdf`)."""
+    if model.urdf is None:
+        raise ValueError(f"a {model.name} has no body file")
+    return str(resources.files("sim_bridge") / "urdf" / model.urdf)
 
 
-class World:
-    """What both kinds of world share: a pybullet client, robots by name, clamped commands.
+class World(Protocol):
+    """What the simulator asks of a world: robots by name, placed, commanded (each
+    command clamped to the model's limits, and counted when it is), stepped, read back,
+    and checked for contact."""
+
+    dt: float  # s, one step
+    clamped_commands: int
+
+    @property
+    def names(self) -> list[str]: ...
+
+    def add_robot(self, name: str, x: float, y: float, yaw: float) -> None: ...
+
+    def set_command(self, name: str, a: float, b: float) -> tuple[float, float]:
+        """Drive a robot by its command's two numbers, clamped; returns what is applied."""
+        ...
+
+    def command(self, name: str) -> tuple[float, float]: ...
+
+    def stop(self, name: str) -> bool:
+        """Command the robot to stop (the watchdog); whether that changed anything."""
+        ...
+
+    def step(self, steps: int = 1) -> None: ...
+
+    def state(self, name: str) -> RobotState: ...
+
+    def touching(self) -> list[tuple[str, str]]:
+        """Pairs of robots in contact now."""
+        ...
+
+    def close(self) -> None: ...
+
+
+def _wheels(model: RobotModel, world: str) -> UnicycleLimits:
+    if model.wheels is None:
+        raise ValueError(f"the {world} world drives differential-drive robots; a {model.name} has no wheels")
+    return model.wheels
+
+
+class UnicycleWorld:
+    """What both unicycle worlds share: a pybullet client, robots by name, commands
+    clamped to the model's wheels' limits.
 
     :param physics_dt_sec: step (s).
-    :param limits: speed limits applied to every command.
+    :param model: the robot model (a differential-drive one).
     """
 
-    def __init__(self, physics_dt_sec: float = 1 / 200, limits: UnicycleLimits = BURGER) -> None:
+    def __init__(self, physics_dt_sec: float, model: RobotModel) -> None:
         self.dt = physics_dt_sec
-        self.limits = limits
+        self.model = model
+        self.limits = _wheels(model, type(self).__name__)
         self.clamped_commands = 0
         self._commands: dict[str, tuple[float, float]] = {}
         self._client = pb.connect(pb.DIRECT)
@@ -83,10 +126,6 @@ class World:
         if name in self._commands:
             raise ValueError(f"a robot named {name!r} already exists")
 
-    def touching(self) -> list[tuple[str, str]]:
-        """Pairs of robots in contact now (as pybullet finds them)."""
-        raise NotImplementedError
-
     def stop(self, name: str) -> bool:
         """Command the robot to stop (the watchdog); whether that changed anything."""
         if self._commands[name] == (0.0, 0.0):
@@ -99,11 +138,12 @@ class World:
             pb.disconnect(self._client)
 
 
-class DiffDriveWorld(World):
+class DiffDriveWorld(UnicycleWorld):
     """Robots on a flat floor, moved by their velocity-controlled wheels (``dynamic`` mode)."""
 
-    def __init__(self, physics_dt_sec: float = 1 / 200, limits: UnicycleLimits = BURGER) -> None:
-        super().__init__(physics_dt_sec, limits)
+    def __init__(self, physics_dt_sec: float, model: RobotModel) -> None:
+        super().__init__(physics_dt_sec, model)
+        self._urdf = urdf_path(model)
         self._robots: dict[str, _Robot] = {}
         self._names_by_body: dict[int, str] = {}
         pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
@@ -119,7 +159,7 @@ class DiffDriveWorld(World):
         """Place a robot with its footprint at (x, y), heading ``yaw`` (rad)."""
         self._check_new(name)
         body = pb.loadURDF(
-            urdf_path(),
+            self._urdf,
             [x, y, 0.001],
             pb.getQuaternionFromEuler([0, 0, yaw]),
             physicsClientId=self._client,
@@ -175,19 +215,19 @@ class DiffDriveWorld(World):
         return RobotState(float(pos[0]), float(pos[1]), yaw_from_quaternion(*quat), float(v), float(w))
 
 
-class KinematicWorld(World):
+class KinematicWorld(UnicycleWorld):
     """Unicycles integrated exactly at every step (``kinematic`` mode, for large teams).
 
     No wheels and no contact dynamics: each robot is a cylinder of the footprint's
     radius that pybullet only places, so that collisions can still be queried.
     """
 
-    def __init__(self, physics_dt_sec: float = 1 / 200, limits: UnicycleLimits = BURGER) -> None:
-        super().__init__(physics_dt_sec, limits)
+    def __init__(self, physics_dt_sec: float, model: RobotModel) -> None:
+        super().__init__(physics_dt_sec, model)
         self._poses: dict[str, np.ndarray] = {}
         self._bodies: dict[str, int] = {}
         self._shape = pb.createCollisionShape(
-            pb.GEOM_CYLINDER, radius=BURGER_FOOTPRINT_RADIUS_M, height=0.19, physicsClientId=self._client
+            pb.GEOM_CYLINDER, radius=model.footprint_radius, height=0.19, physicsClientId=self._client
         )
 
     def add_robot(self, name: str, x: float, y: float, yaw: float) -> None:
@@ -229,7 +269,7 @@ class KinematicWorld(World):
         xy = np.array([self._poses[n][:2] for n in names])
         return [
             (a, b)
-            for a, b in _close_pairs(names, xy, 2 * BURGER_FOOTPRINT_RADIUS_M + 1e-3)
+            for a, b in _close_pairs(names, xy, 2 * self.model.footprint_radius + 1e-3)
             if pb.getClosestPoints(self._bodies[a], self._bodies[b], 0.0, physicsClientId=self._client)
         ]
 
@@ -343,9 +383,9 @@ def _clamp_rows(u: np.ndarray, limit: float) -> np.ndarray:
     return np.where(norm > limit, u * (limit / np.maximum(norm, 1e-300)), u)
 
 
-#: The worlds by the simulator's ``mode``; each takes (physics_dt_sec, model).
-WORLDS = {
-    "dynamic": lambda dt, model: DiffDriveWorld(dt),
-    "kinematic": lambda dt, model: KinematicWorld(dt),
+#: The worlds by the simulator's ``mode``; each is built from (physics_dt_sec, model).
+WORLDS: dict[str, Callable[[float, RobotModel], World]] = {
+    "dynamic": DiffDriveWorld,
+    "kinematic": KinematicWorld,
     "integrator": IntegratorWorld,
 }

@@ -163,9 +163,10 @@ def test_kinematic_mode_integrates_the_unicycle_exactly(context, executor):
 
 
 def test_kinematic_world_reports_overlapping_robots():
+    from choirbot.core.robots import ROBOTS
     from sim_bridge.world import KinematicWorld
 
-    world = KinematicWorld()
+    world = KinematicWorld(1 / 200, ROBOTS["turtlebot3_burger"])
     world.add_robot("a", 0.0, 0.0, 0.0)
     world.add_robot("b", 0.5, 0.0, np.pi)
     assert world.touching() == []
@@ -194,6 +195,32 @@ def test_every_world_reports_robots_in_contact(mode, steps):
     world.step(steps)  # wheels then push against each other; points overlap, not yet through
     assert world.touching() == [("a", "b")]
     world.close()
+
+
+@pytest.mark.parametrize("mode", ["dynamic", "kinematic"])
+def test_a_world_simulates_its_own_model_not_a_burger(mode):
+    """A wider, slower differential-drive robot: its footprint and its limits are the
+    world's, and a model without wheels is refused, named."""
+    from dataclasses import replace
+
+    from choirbot.core.robots import ROBOTS
+    from choirbot.core.unicycle import BURGER
+    from sim_bridge.world import WORLDS
+
+    burger = ROBOTS["turtlebot3_burger"]
+    slow = replace(burger, name="wide", footprint_radius=0.4, wheels=replace(BURGER, max_linear=0.1))
+    world = WORLDS[mode](1 / 200, slow)
+    world.add_robot("a", 0.0, 0.0, 0.0)
+    assert world.set_command("a", 0.2, 0.0) == (0.1, 0.0) and world.clamped_commands == 1
+    world.close()
+    if mode == "kinematic":  # footprints 0.4 m: touching at 0.79 m apart, where Burgers are not
+        world = WORLDS[mode](1 / 200, slow)
+        world.add_robot("a", 0.0, 0.0, 0.0)
+        world.add_robot("b", 0.79, 0.0, 0.0)
+        assert world.touching() == [("a", "b")]
+        world.close()
+    with pytest.raises(ValueError, match="drives differential-drive robots; a single_integrator has no wheels"):
+        WORLDS[mode](1 / 200, ROBOTS["single_integrator"])
 
 
 def test_unknown_mode_is_named(context):

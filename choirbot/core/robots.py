@@ -9,7 +9,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from choirbot.core.unicycle import BURGER, BURGER_FIRMWARE, BURGER_FOOTPRINT_RADIUS_M, TURTLEBOT3_COMMAND_STEP
+from choirbot.core.unicycle import (
+    BURGER,
+    BURGER_FIRMWARE,
+    BURGER_FOOTPRINT_RADIUS_M,
+    TURTLEBOT3_COMMAND_STEP,
+    UnicycleLimits,
+)
 
 #: With a safety filter (:mod:`choirbot.safety`) the node that commands a robot publishes
 #: its command on the command topic plus this (``cmd_vel_des``, ``velocity_des``...),
@@ -46,6 +52,8 @@ class RobotModel:
     max_angular: float | None = None  # rad/s (unicycles)
     max_acceleration: float | None = None  # m/s^2 (double integrators)
     default_controller: str | None = None  # "module:Class", for robots that need one
+    wheels: UnicycleLimits | None = None  # a differential-drive robot's wheels and limits
+    urdf: str | None = None  # its body in the pybullet world: a file of sim_bridge/urdf
 
     @property
     def unicycle(self) -> bool:
@@ -68,6 +76,8 @@ ROBOTS = {
             footprint_radius=BURGER_FOOTPRINT_RADIUS_M,
             modes=("dynamic", "kinematic"),
             default_controller="choirbot.controller:UnicycleVelocityController",
+            wheels=BURGER,
+            urdf="turtlebot3_burger.urdf",
         ),
         # ChoiRbot's SingleIntegrator and DoubleIntegrator, with limits a lab robot has.
         RobotModel(

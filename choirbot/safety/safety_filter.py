@@ -26,7 +26,7 @@ from choirbot.core.safety import (
     unicycle_filter,
     unicycle_keep_right,
 )
-from choirbot.core.unicycle import BURGER, UnicycleLimits, yaw_from_quaternion
+from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
 from choirbot.ros.figures import SAFETY_FILTER
 from choirbot.ros.node import LeanNode
@@ -74,9 +74,7 @@ class SafetyFilter(LeanNode):
             "projection_distance_m",
             declare(self, "projection_distance_m", PROJECTION_DISTANCE_M, "a unicycle's point ahead of the axle (m)"),
         )
-        self._limits = UnicycleLimits(
-            self.model.max_speed, self.model.max_angular or np.inf, BURGER.wheel_radius, BURGER.wheel_separation
-        )
+        self._limits = self.model.wheels  # a unicycle's (integrators have none)
         self.rule = DeadlockRule(
             detect_s=require_positive(
                 self, "deadlock_detect_s", declare(self, "deadlock_detect_s", 0.5, "blocked this long: deadlock (s)")

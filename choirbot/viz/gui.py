@@ -18,6 +18,7 @@ import pybullet as pb
 import pybullet_data
 from visualization_msgs.msg import MarkerArray
 
+from choirbot.core.robots import RobotModel
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.ros.figures import FAILED, READY, hand_over
 from choirbot.ros.node import LeanNode
@@ -67,7 +68,7 @@ class TeamWindow:
     points, debug lines for the edges, debug text for the caption. The camera frames the
     first scene, looking down at the team."""
 
-    def __init__(self, unicycle: bool, footprint_radius: float) -> None:
+    def __init__(self, model: RobotModel) -> None:
         # pybullet's window otherwise redraws as fast as it can: with software OpenGL
         # (Mesa's llvmpipe, as under Xvfb) that took 1.5 cores here; one llvmpipe thread
         # at 20 frames a second, 0.7 (its physics thread spins regardless)
@@ -75,7 +76,7 @@ class TeamWindow:
         size = f"--width={WINDOW_PX[0]} --height={WINDOW_PX[1]}"
         # without an X server, pybullet ends the process ("cannot connect to X server")
         self.client = pb.connect(pb.GUI, options=f"{size} --minGraphicsUpdateTimeMs={1000 / FRAME_HZ:.0f}")
-        self.unicycle, self.radius = unicycle, footprint_radius
+        self.model = model
         pb.configureDebugVisualizer(pb.COV_ENABLE_GUI, 0, physicsClientId=self.client)  # no side panels
         pb.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self.client)
         pb.loadURDF("plane.urdf", physicsClientId=self.client)
@@ -130,12 +131,12 @@ class TeamWindow:
 
     def _robot_bodies(self) -> list[int]:
         """A TurtleBot3 on a coloured disc, or (an integrator) a disc of its footprint."""
-        disc = self._body(pb.GEOM_CYLINDER, DISC_COLOUR, radius=max(self.radius, 0.2), length=0.02)
-        if not self.unicycle:
+        disc = self._body(pb.GEOM_CYLINDER, DISC_COLOUR, radius=max(self.model.footprint_radius, 0.2), length=0.02)
+        if self.model.urdf is None:
             return [disc]
         from sim_bridge.world import urdf_path
 
-        return [disc, pb.loadURDF(urdf_path(), useFixedBase=True, physicsClientId=self.client)]
+        return [disc, pb.loadURDF(urdf_path(self.model), useFixedBase=True, physicsClientId=self.client)]
 
     def _body(self, shape: int, rgba: tuple, **size: float) -> int:
         visual = pb.createVisualShape(shape, rgbaColor=rgba, physicsClientId=self.client, **size)
@@ -170,7 +171,7 @@ def main(args: list[str] | None = None) -> int:
     node = TeamViewer()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    window = TeamWindow(node.model.unicycle, node.model.footprint_radius)
+    window = TeamWindow(node.model)
     print(WINDOW_OPEN, flush=True)
     hand_over(READY, {"viewer": True})
     try:
