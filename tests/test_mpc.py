@@ -66,7 +66,9 @@ def test_a_start_or_a_step_that_cannot_be_kept_is_named():
     with pytest.raises(InfeasibleMpcError, match=r"agent 1 starts at \[11.0\], outside"):
         closed_loop(mpc, np.array([[9.5], [11.0]]), 5)
     near, far = np.full((mpc.horizon, 1), 4.0), np.zeros((mpc.horizon, 1))
-    with pytest.raises(InfeasibleMpcError, match=r"keeps within 2 of agent 3's \(\|u\| <= 0.5\), which starts at"):
+    with pytest.raises(
+        InfeasibleMpcError, match=r"with \|u\| <= 0.5 keeps within 2 of agent 3's plan, which starts at"
+    ):
         mpc.local_plan(np.array([5.0]), {1: near, 3: far})  # 5 m from agent 3, held at 0
     with pytest.raises(InfeasibleMpcError, match=r"the state \[12.0\] is outside \|x\| <= 10"):
         mpc.local_plan(np.array([12.0]), {1: near})
@@ -78,7 +80,7 @@ def test_a_start_or_a_step_that_cannot_be_kept_is_named():
      ({"q": np.array([[1.0, 0.0]])}, r"Q must be a square matrix, got shape \(1, 2\)"),
      ({"r": np.diag([1.0, -1.0]), "q": np.eye(2)}, "R must be positive definite, but its least eigenvalue is -1"),
      ({"q": np.array([[1.0, 2.0], [0.0, 1.0]]), "r": np.eye(2)}, "Q must be symmetric"),
-     ({"q": np.eye(2)}, "Q is 2 x 2 and R 1 x 1")],
+     ({"q": np.eye(2)}, "Q is 2 x 2 but R is 1 x 1: they must be the same size")],
 )  # fmt: skip
 def test_bad_weights_and_bounds_are_named(weights, message):
     with pytest.raises(ValueError, match=message):

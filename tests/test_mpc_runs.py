@@ -91,13 +91,39 @@ def test_a_qp_with_no_solution_at_run_time_is_named_and_every_robot_holds(tmp_pa
     result = run(tmp_path / "pushed.yaml", out=tmp_path / "run", plots=False, duration=8.0)
     assert not result.converged
     failed = result.metrics["solves"][0]["failed"]
-    assert (
-        "agent 1's QP at t = 5.1 s: no plan from [5.5104] keeps within 2 of agent 0's (|u| <= 0.5)" in failed["agent_1"]
-    )
+    named = "agent 1's QP at t = 5.1 s: no plan from [5.5104] with |u| <= 0.5 keeps within 2 of agent 0's plan"
+    assert named in failed["agent_1"]
     assert "agent(s) [1] sent no round of solve 1" in failed["agent_2"]
     assert sorted(failed) == [f"agent_{i}" for i in range(4)]
     at_5 = np.array(result.metrics["final_positions_m"])[:, 0]
     assert np.all(np.abs(at_5 - at_5.mean()) < 0.5) and np.all(at_5 > 2.0)  # they stopped where they were
+
+
+BROKEN = """
+import numpy as np
+
+from choirbot.guidance import MpcGuidance
+
+
+class Broken(MpcGuidance):
+    \"\"\"Agent 3's input turns to NaN from t = 2 s.\"\"\"
+
+    def command(self):
+        u = super().command()
+        return u * np.nan if self.agent_id == 3 and self.round_number >= 20 else u
+"""
+
+
+@pytest.mark.slow
+def test_an_input_that_is_no_number_is_named_and_its_robot_holds(tmp_path):
+    (tmp_path / "broken.py").write_text(BROKEN)
+    doc = {**DOC, "guidance": {**DOC["guidance"], "class": "broken.py:Broken"}}
+    (tmp_path / "broken.yaml").write_text(yaml.safe_dump(doc))
+    result = run(tmp_path / "broken.yaml", out=tmp_path / "run", plots=False, duration=4.0)
+    held = result.metrics["held_steps"]["agent_3"]["held"]
+    assert list(held) == ["law gave no usable input"] and held["law gave no usable input"] >= 20
+    x = np.array(result.metrics["final_positions_m"])[:, 0]
+    assert x[3] == pytest.approx(5.374401941269306 - 0.5 * 1.7)  # moved 1.7 s, from 0.3 s, at 0.5 m/s
 
 
 def with_parameters(**parameters) -> dict:
@@ -111,14 +137,17 @@ def with_parameters(**parameters) -> dict:
          "the MPC cannot start: agents 0 and 1 start 2.5 apart, more than the coupling's 2 (initial.positions"),
         (with_parameters(x_max=5.2), "agent 0 starts at [5.3857], outside |x| <= 5.2"),
         (with_parameters(q=[[1.0, 0.0]]), "guidance.parameters.q must be a square matrix (a list of rows), got 1 row"),
-        (with_parameters(q=[[1.0, 0.0], [0.0, 1.0]]), "Q is 2 x 2 and R 1 x 1"),
+        (with_parameters(q=[[1.0, 0.0], [0.0, 1.0]]), "Q is 2 x 2 but R is 1 x 1"),
         (with_parameters(q=[[-1.0]]), "Q must be positive definite, but its least eigenvalue is -1"),
         (with_parameters(dimension=2, q=[[1.0, 0.0], [0.0, 1.0]], r=[[1.0, 0.5], [0.0, 1.0]]),
          "R must be symmetric"),
         (with_parameters(sample_s=0.25), "sample_s 0.25 s is 2.5 rounds at guidance.rate_hz 10"),
         (with_parameters(sample_s=0.3), "a whole number of at least N = 4"),
-        (with_parameters(u_max=1.5), "u_max 1.5 m/s asks more than a single_integrator's top speed, 1 m/s"),
+        (with_parameters(u_max=1.5), "u_max 1.5 m/s is more than a single_integrator's top speed, 1 m/s"),
         (with_parameters(dimension=3), "dimension must be 1 or 2"),
+        (with_parameters(dimension=2, q=[[1.0, 0.0], [0.0, 1.0]], r=[[1.0, 0.0], [0.0, 1.0]], u_max=0.8),
+         "u_max 0.8 m/s in each of 2 coordinates, 1.13 m/s diagonally, is more than a single_integrator's"),
+        (with_parameters(gain=2.0), "unknown parameter(s) ['gain']"),
         ({**DOC, "graph": "ring"}, "the graph lacks the edge(s) 2 -> 0"),
     ],
 )  # fmt: skip

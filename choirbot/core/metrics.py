@@ -155,7 +155,7 @@ def summarize(
 
     With a convergence metric: its initial and final values, and the convergence time
     (when the metric went under ``tol`` for good, provided it then stayed there for
-    ``hold_sec``; None otherwise), and what its ``report`` adds.
+    ``hold_sec``; None otherwise), and what its ``report`` and ``record_report`` add.
     """
     out: dict = {}
     if convergence is not None:

@@ -103,8 +103,8 @@ class Mpc:
             raise ValueError(f"the horizon must be at least 1 step, got {self.horizon}")
         q, r = _weight("Q", self.q), _weight("R", self.r)
         if q.shape != r.shape:
-            raise ValueError(f"Q is {q.shape[0]} x {q.shape[0]} and R {r.shape[0]} x {r.shape[0]}: the state and "
-                             "the input have as many coordinates")  # fmt: skip
+            raise ValueError(f"Q is {q.shape[0]} x {q.shape[0]} but R is {r.shape[0]} x {r.shape[0]}: they must be "
+                             "the same size, a row per coordinate of the state (and of the input)")  # fmt: skip
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "r", r)
 
@@ -156,8 +156,8 @@ class Mpc:
                     self._solve(x0[None], [[plan]])
                 except InfeasibleMpcError:
                     raise InfeasibleMpcError(
-                        f"no plan from {np.round(x0, 4).tolist()} keeps within {self.coupling:g} of agent {j}'s "
-                        f"(|u| <= {self.u_max:g}), which starts at {np.round(plan[0], 4).tolist()}"
+                        f"no plan from {np.round(x0, 4).tolist()} with |u| <= {self.u_max:g} keeps within "
+                        f"{self.coupling:g} of agent {j}'s plan, which starts at {np.round(plan[0], 4).tolist()}"
                     ) from None
             raise
 

@@ -184,10 +184,16 @@ def _law_code(function: Callable, where: str, *args: Any) -> Any:
 
 
 def law_parameters(cls: type) -> dict[str, LawParameter]:
-    """The parameters a class declares, its bases' included (by name, bases first)."""
+    """The parameters a class declares, its bases' included (by name, bases first); a
+    class that sets a base's parameter to None takes it away (a law without the base's
+    planner has no use for its gains)."""
     found: dict[str, LawParameter] = {}
     for klass in reversed(cls.__mro__):
-        found.update({k: v for k, v in vars(klass).items() if isinstance(v, LawParameter)})
+        for name, value in vars(klass).items():
+            if isinstance(value, LawParameter):
+                found[name] = value
+            elif value is None:
+                found.pop(name, None)
     return found
 
 

@@ -48,7 +48,7 @@ def _tracking(times: np.ndarray, positions: np.ndarray, scenario: Any) -> dict:
     if float(scenario.parameter("intruder_radius_m")) == 0 or len(times) < 2:
         return {}
     error = np.array([_distances(p, scenario, t)[0].max() for p, t in zip(positions, times, strict=True)])
-    late = error[times >= times[-1] / 2]
+    late = error[times >= (times[0] + times[-1]) / 2]
     return {"tracking": {"max_m_last_half": float(late.max()), "mean_m_last_half": float(late.mean()),
                          "max_m": float(error.max())}}  # fmt: skip
 

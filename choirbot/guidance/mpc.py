@@ -16,6 +16,7 @@ integrator). ChoiRbot's graph: a ring with every agent sending to agent 0.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -27,11 +28,12 @@ from choirbot.errors import ScenarioError
 from choirbot.guidance.optimization import OptimizationGuidance
 
 
-def mpc_of(scenario: Any) -> Mpc:
-    """The scenario's MPC problem. :raises ValueError: naming what is wrong with it."""
-    p = scenario.parameter
+def mpc_of(parameter: Callable[[str], Any]) -> Mpc:
+    """The MPC problem of the law's parameters, each by name (a scenario's
+    ``parameter``, or a node's attributes). :raises ValueError: naming what is wrong."""
+    p = parameter
     return Mpc(int(p("horizon")), float(p("sample_s")), float(p("x_max")), float(p("u_max")), float(p("coupling")),
-               p("q"), p("r"))  # fmt: skip
+               np.asarray(p("q"), dtype=float), np.asarray(p("r"), dtype=float))  # fmt: skip
 
 
 def _states(positions: np.ndarray, scenario: Any) -> np.ndarray:
@@ -75,7 +77,7 @@ def mpc_report(times: np.ndarray, positions: np.ndarray, scenario: Any) -> dict:
     margin (negative: broken), the closed loop's cost, and the same closed loop computed
     here from the first sample, distributed (how far the robots strayed from it) and
     centralised (its cost, and its QPs' times)."""
-    mpc = mpc_of(scenario)
+    mpc = mpc_of(scenario.parameter)
     x = _states(positions[sample_rows(times, scenario)], scenario)
     if len(x) < 2:
         return {"mpc": {"samples": len(x)}}
@@ -88,15 +90,15 @@ def mpc_report(times: np.ndarray, positions: np.ndarray, scenario: Any) -> dict:
         "final_state_max_m": float(np.abs(x[-1]).max()),
         "closed_loop_cost": robots.cost(mpc),
     }  # fmt: skip
-    try:
-        mine, central = (closed_loop(mpc, x[0], len(x) - 1, central=c) for c in (False, True))
-    except InfeasibleMpcError as exc:  # the robots strayed from a start the core can follow
-        return {"mpc": {**report, "centralised": f"none: {exc}"}}
+    try:  # the distributed loop could fail where the robots strayed from it
+        report["distance_from_the_cores_loop_m"] = float(np.abs(x - closed_loop(mpc, x[0], len(x) - 1).states).max())
+    except InfeasibleMpcError as exc:
+        report["distance_from_the_cores_loop_m"] = f"none: the core's loop from the first sample fails: {exc}"
+    central = closed_loop(mpc, x[0], len(x) - 1, central=True)  # a feasible start always has a centralised plan
     return {"mpc": {
         **report,
         "centralised_cost": central.cost(mpc),
         "cost_gap": robots.cost(mpc) / central.cost(mpc) - 1 if central.cost(mpc) > 0 else 0.0,
-        "distance_from_the_cores_loop_m": float(np.abs(x - mine.states).max()),
         "centralised_qp_ms": {"mean": 1e3 * float(np.mean(central.qp_s)), "max": 1e3 * float(np.max(central.qp_s))},
     }}  # fmt: skip
 
@@ -131,6 +133,7 @@ class MpcGuidance(OptimizationGuidance):
     goals = LawParameter(kind="floats", per_agent=True, length=2, derive=lambda sc: np.zeros((sc.n, 2)),
                          description="each robot's goal (x, y), its state's origin, m")  # fmt: skip
     max_rounds = LawParameter(10**9, "most rounds the solve may take (it lasts the run)", positive=True)
+    gain = max_speed = arrival_m = None  # no planner: the MPC computes the input itself
     convergence = Convergence(
         name="max distance to the goal",
         key="max_goal_distance_m",
@@ -146,11 +149,13 @@ class MpcGuidance(OptimizationGuidance):
         return (self.n_agents + 1, self.horizon, self.dimension)
 
     def begin_solve(self) -> None:
-        self.mpc = Mpc(self.horizon, self.sample_s, self.x_max, self.u_max, self.coupling, self.q, self.r)
+        self.mpc = mpc_of(lambda name: getattr(self, name))
         self.rounds_per_sample = round(self.sample_s * self.update_frequency)
         self.u = np.zeros(self.dimension)  # the input held
         self.next_u: np.ndarray | None = None  # the next sample's, once planned
         self.qp_s: list[float] = []
+        # The others' plans, filled by agent 0 at round 0 (the solve's start) before anyone reads them;
+        # zeros till then (a message with NaN would be dropped as broken)
         self.table = np.zeros((self.n_agents, self.horizon, self.dimension))
         self.next_plan = self.mpc.first_plan(self._state_at_the_sample())
 
@@ -215,7 +220,7 @@ class MpcGuidance(OptimizationGuidance):
         if dimension not in (1, 2):
             raise ScenarioError(f"guidance.parameters.dimension must be 1 or 2, got {dimension}")
         try:
-            mpc = mpc_of(scenario)
+            mpc = mpc_of(scenario.parameter)
         except ValueError as exc:
             raise ScenarioError(f"guidance.parameters: {exc}") from None
         if mpc.d != dimension:
@@ -226,8 +231,13 @@ class MpcGuidance(OptimizationGuidance):
                                 f"{scenario.rate_hz:g}: the MPC needs a whole number of at least N = {n}, "
                                 "one per agent's turn")  # fmt: skip
         if mpc.u_max * np.sqrt(dimension) > scenario.model.max_speed + 1e-9:
-            raise ScenarioError(f"guidance.parameters.u_max {mpc.u_max:g} m/s asks more than a {scenario.robot}'s "
-                                f"top speed, {scenario.model.max_speed:g} m/s")  # fmt: skip
+            diagonal = (
+                f" in each of {dimension} coordinates, {mpc.u_max * np.sqrt(dimension):.3g} m/s diagonally,"
+                if dimension > 1
+                else ""
+            )
+            raise ScenarioError(f"guidance.parameters.u_max {mpc.u_max:g} m/s{diagonal} is more than a "
+                                f"{scenario.robot}'s top speed, {scenario.model.max_speed:g} m/s")  # fmt: skip
         try:
             mpc.check_start(_states(scenario.initial_positions[:, :2], scenario))
         except InfeasibleMpcError as exc:

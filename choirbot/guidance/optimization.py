@@ -24,7 +24,13 @@ from choirbot.core.parameters import LawParameter
 from choirbot.core.planner import PointToPointPlanner
 from choirbot.errors import ParameterError, ScenarioError, where_it_failed
 from choirbot.guidance.calls import PendingCalls
-from choirbot.guidance.distributed_control import HELD_NEIGHBOURS, DistributedControlGuidance
+from choirbot.guidance.distributed_control import (
+    HELD_NEIGHBOURS,
+    HELD_OUTPUT,
+    HELD_RAISED,
+    DistributedControlGuidance,
+    usable_input,
+)
 from choirbot.ros.figures import LAW_ERRORS, LAW_FIGURES, SOLVES, hand_over
 from choirbot.ros.params import declare
 
@@ -74,7 +80,8 @@ class OptimizationGuidance(DistributedControlGuidance):
         if self.edge_probability < 1:
             raise ParameterError(f"{name}: it solves on the graph as it is (parameter 'edge_probability' 1)")
         self.graph_diameter: int = declare(self, "graph_diameter", self.n_agents - 1, "the graph's diameter")
-        self.planner = PointToPointPlanner(self.gain, self.max_speed, self.arrival_m)
+        #: The planner layer (None for a law that takes its parameters away: it computes its input itself).
+        self.planner = None if self.gain is None else PointToPointPlanner(self.gain, self.max_speed, self.arrival_m)
         self.communicator.expected_shape = tuple(self.message_shape())
         self.communicator.payload_problem = self.message_problem
         #: The newest solve this agent knows of, and the round it begins at.
@@ -216,8 +223,16 @@ class OptimizationGuidance(DistributedControlGuidance):
                 self._fail(f"agent(s) {outside} sent no round of solve {self.begun} (theirs failed or never began)")
             else:
                 self._round([data[j] for j in self.in_neighbors])
+        try:
+            u = usable_input(self.command())
+        except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: hold, and name it
+            self._hold_for_the_law(HELD_RAISED, f"command() raised {self._where(exc)}")
+            return
+        if isinstance(u, str):
+            self._hold_for_the_law(HELD_OUTPUT, f"command() {u}")
+            return
         self.usable += 1
-        self.send_input(self.command())
+        self.send_input(u)
 
     def _round(self, received: list[np.ndarray]) -> None:
         ok, done = self._solve_code("update", lambda: self.update(received))
