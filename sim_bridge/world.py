@@ -35,6 +35,10 @@ class RobotState:
     v: float  # m/s, forward
     w: float  # rad/s
     vy: float = 0.0  # m/s, to the left (integrators; a unicycle has none)
+    z: float = 0.0  # m, up (flyers)
+    vz: float = 0.0  # m/s, up
+    roll: float = 0.0  # rad
+    pitch: float = 0.0  # rad
 
 
 @dataclass

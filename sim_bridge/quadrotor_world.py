@@ -1,0 +1,247 @@
+"""Quadrotors in pybullet: rigid bodies lifted by four rotors, each rotor's thrust and
+drag torque from its motor (:mod:`choirbot.core.quadrotor`), under gravity, on a floor.
+
+Each robot runs its on-board controller every physics step, as a Crazyflie runs its
+own: a velocity command moves its position setpoint, and the controller turns that
+into the four motors' thrusts, clamped to what a motor gives (and counted when they
+are). A flyer goes through phases: ``landed`` (motors off), ``taking off`` (to a
+height), ``flying`` (commanded), ``landing``, and ``crashed`` (tilted past
+:data:`CRASH_TILT_RAD`, or on the floor while flying: motors off).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pybullet as pb
+
+from choirbot.core.quadrotor import (
+    CRAZYFLIE,
+    BodyState,
+    Gains,
+    QuadrotorParams,
+    Setpoint,
+    clamp_thrusts,
+    motor_thrusts,
+    wrench,
+)
+from choirbot.core.robots import RobotModel
+
+from .world import RobotState
+
+#: A flyer tilted further than this has crashed (rad).
+CRASH_TILT_RAD = np.radians(75.0)
+#: Speeds of taking off and landing (m/s), and how close to its height a flyer that
+#: takes off must come, and how slow, to be flying (m, m/s).
+TAKEOFF_SPEED, LANDING_SPEED, ARRIVED_M, SETTLED_M_S = 0.5, 0.4, 0.02, 0.05
+LANDED, TAKING_OFF, FLYING, LANDING, CRASHED = "landed", "taking off", "flying", "landing", "crashed"
+OPEN_LOOP = "open loop"  # motors held at given thrusts (set_motors)
+
+
+@dataclass
+class _Flyer:
+    body: int
+    setpoint: Setpoint
+    phase: str = LANDED
+    height: float = 0.0  # the takeoff's
+    command: np.ndarray = field(default_factory=lambda: np.zeros(3))  # velocity, m/s, world frame
+    phases: list[tuple[float, str]] = field(default_factory=list)  # (sim time, phase entered)
+    motors: np.ndarray = field(default_factory=lambda: np.zeros(4))  # open loop's thrusts, N
+
+
+class QuadrotorWorld:
+    """Quadrotors of one model (``mode`` ``rigid``): see the module docstring.
+
+    :param physics_dt_sec: step (s); the controller runs every step (240 Hz or faster).
+    :param model: the robot model (its speed limit; its body: :data:`CRAZYFLIE`).
+    """
+
+    def __init__(self, physics_dt_sec: float, model: RobotModel, params: QuadrotorParams = CRAZYFLIE,
+                 gains: Gains | None = None) -> None:  # fmt: skip
+        self.dt, self.model, self.params, self.gains = physics_dt_sec, model, params, gains or Gains()
+        self.clamped_commands = 0
+        self.clamped_motors = 0  # physics steps with a motor's thrust clamped
+        self.time = 0.0
+        self._flyers: dict[str, _Flyer] = {}
+        self._names_by_body: dict[int, str] = {}
+        self._client = pb.connect(pb.DIRECT)
+        pb.setGravity(0, 0, -9.81, physicsClientId=self._client)
+        pb.setTimeStep(physics_dt_sec, physicsClientId=self._client)
+        plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=self._client)
+        self._floor = pb.createMultiBody(0, plane, physicsClientId=self._client)
+        self._shape = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=params.radius, height=params.height,
+                                              physicsClientId=self._client)  # fmt: skip
+
+    @property
+    def names(self) -> list[str]:
+        return list(self._flyers)
+
+    def add_robot(self, name: str, x: float, y: float, yaw: float) -> None:
+        """Place a landed flyer on the floor at (x, y), heading ``yaw``."""
+        if name in self._flyers:
+            raise ValueError(f"a robot named {name!r} already exists")
+        c = self._client
+        z = self.params.height / 2
+        orientation = pb.getQuaternionFromEuler([0, 0, yaw])
+        body = pb.createMultiBody(self.params.mass, self._shape, basePosition=[x, y, z], baseOrientation=orientation,
+                                  physicsClientId=c)  # fmt: skip
+        pb.changeDynamics(body, -1, localInertiaDiagonal=list(self.params.inertia), linearDamping=0.0,
+                          angularDamping=0.0, physicsClientId=c)  # fmt: skip
+        self._flyers[name] = _Flyer(body, Setpoint(np.array([x, y, z]), yaw=yaw), phases=[(self.time, LANDED)])
+        self._names_by_body[body] = name
+
+    def takeoff(self, name: str, height: float) -> None:
+        """Take off to ``height`` (m) where the flyer is; it is ``flying`` once there."""
+        if not height > 0:
+            raise ValueError(f"a takeoff height must be positive, got {height}")
+        flyer = self._flyers[name]
+        if flyer.phase == CRASHED:
+            return
+        flyer.height = height
+        flyer.setpoint.position = self._body(flyer).position.copy()
+        self._enter(flyer, TAKING_OFF)
+
+    def land(self, name: str) -> None:
+        """Descend where the flyer is; the motors stop once it is down."""
+        flyer = self._flyers[name]
+        if flyer.phase in (TAKING_OFF, FLYING, OPEN_LOOP):
+            flyer.setpoint.position = self._body(flyer).position.copy()
+            self._enter(flyer, LANDING)
+
+    def go_to(self, name: str, goal: tuple[float, float, float]) -> None:
+        """Move a flying flyer's setpoint to ``goal`` (m) at once: a step it settles to."""
+        flyer = self._flyers[name]
+        if flyer.phase == FLYING:
+            flyer.setpoint.position = np.array(goal, dtype=float)
+            flyer.command = np.zeros(3)
+
+    def set_motors(self, name: str, thrusts: tuple[float, float, float, float]) -> None:
+        """Hold the motors at these thrusts (N), its controller off (open loop: to check
+        the body against its physics); ``land`` or ``takeoff`` take it back."""
+        flyer = self._flyers[name]
+        flyer.motors = clamp_thrusts(self.params, np.array(thrusts, dtype=float))[0]
+        self._enter(flyer, OPEN_LOOP)
+
+    def phase(self, name: str) -> str:
+        return self._flyers[name].phase
+
+    def phases(self, name: str) -> list[tuple[float, str]]:
+        """The phases the flyer went through: (sim time entered, phase)."""
+        return list(self._flyers[name].phases)
+
+    def command(self, name: str) -> tuple[float, ...]:
+        return tuple(float(c) for c in self._flyers[name].command)
+
+    def set_command(self, name: str, vx: float, vy: float, vz: float = 0.0) -> tuple[float, ...]:
+        """Fly at a velocity (world frame), clamped to the model's top speed; a flyer
+        that is not ``flying`` keeps it for when it is. Returns what is applied."""
+        u = np.array([vx, vy, vz], dtype=float)
+        speed = float(np.linalg.norm(u))
+        if speed > self.model.max_speed:
+            u *= self.model.max_speed / speed
+            self.clamped_commands += 1
+        self._flyers[name].command = u
+        return self.command(name)
+
+    def stop(self, name: str) -> bool:
+        """The watchdog: a flyer whose commands stop lands. Whether that changed anything."""
+        flyer = self._flyers[name]
+        was = flyer.phase
+        flyer.command = np.zeros(3)
+        self.land(name)
+        return flyer.phase != was
+
+    def step(self, steps: int = 1) -> None:
+        for _ in range(steps):
+            for flyer in self._flyers.values():
+                self._control(flyer)
+            pb.stepSimulation(physicsClientId=self._client)
+            self.time += self.dt
+
+    def _control(self, flyer: _Flyer) -> None:
+        """One step of the flyer's phase and its on-board controller."""
+        state = self._body(flyer)
+        sp, dt = flyer.setpoint, self.dt
+        tilt = float(np.arccos(np.clip(state.rotation[2, 2], -1.0, 1.0)))
+        if flyer.phase != CRASHED and (tilt > CRASH_TILT_RAD or (flyer.phase == FLYING and self._grounded(flyer))):
+            self._enter(flyer, CRASHED)
+        if flyer.phase in (LANDED, CRASHED):
+            return
+        if flyer.phase == OPEN_LOOP:
+            self._apply(flyer, state, flyer.motors)
+            return
+        if flyer.phase == TAKING_OFF:
+            sp.velocity = np.array([0.0, 0.0, TAKEOFF_SPEED])
+            sp.position[2] = min(sp.position[2] + TAKEOFF_SPEED * dt, flyer.height)
+            if sp.position[2] >= flyer.height:
+                sp.velocity = np.zeros(3)
+                if abs(state.position[2] - flyer.height) < ARRIVED_M and np.linalg.norm(state.velocity) < SETTLED_M_S:
+                    self._enter(flyer, FLYING)
+        elif flyer.phase == FLYING:
+            sp.velocity = flyer.command.copy()
+            sp.position = sp.position + dt * sp.velocity
+        elif flyer.phase == LANDING:
+            sp.velocity = np.array([0.0, 0.0, -LANDING_SPEED])
+            sp.position[2] = max(sp.position[2] - LANDING_SPEED * dt, 0.0)
+            if self._grounded(flyer):
+                self._enter(flyer, LANDED)
+                return
+        thrusts, clamped = clamp_thrusts(self.params, motor_thrusts(self.params, self.gains, state, sp))
+        self.clamped_motors += clamped
+        self._apply(flyer, state, thrusts)
+
+    def _apply(self, flyer: _Flyer, state: BodyState, thrusts: np.ndarray) -> None:
+        """Each rotor's thrust at the rotor, along the body's z; the drag torques about it."""
+        c = self._client
+        for rotor, f in zip(self.params.rotors, thrusts, strict=True):
+            pb.applyExternalForce(flyer.body, -1, [0.0, 0.0, float(f)], rotor.tolist(), pb.LINK_FRAME,
+                                  physicsClientId=c)  # fmt: skip
+        yaw_torque = wrench(self.params, thrusts)[1][2]
+        pb.applyExternalTorque(flyer.body, -1, (state.rotation[:, 2] * yaw_torque).tolist(), pb.WORLD_FRAME,
+                               physicsClientId=c)  # fmt: skip
+
+    def _grounded(self, flyer: _Flyer) -> bool:
+        """On the floor: touching it, or within a millimetre of resting on it."""
+        if pb.getContactPoints(flyer.body, self._floor, physicsClientId=self._client):
+            return True
+        return self._body(flyer).position[2] < self.params.height / 2 + 1e-3
+
+    def _enter(self, flyer: _Flyer, phase: str) -> None:
+        flyer.phase = phase
+        flyer.phases.append((round(self.time, 9), phase))
+        if phase in (LANDED, CRASHED):
+            flyer.command = np.zeros(3)
+
+    def _body(self, flyer: _Flyer) -> BodyState:
+        c = self._client
+        position, quaternion = pb.getBasePositionAndOrientation(flyer.body, physicsClientId=c)
+        velocity, angular = pb.getBaseVelocity(flyer.body, physicsClientId=c)
+        rotation = np.array(pb.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
+        return BodyState(np.array(position), np.array(velocity), rotation, rotation.T @ np.array(angular))
+
+    def state(self, name: str) -> RobotState:
+        """Pose and velocity from the physics engine; the body-frame forward and lateral
+        speeds, as the other worlds give them."""
+        flyer = self._flyers[name]
+        s = self._body(flyer)
+        roll, pitch, yaw = pb.getEulerFromQuaternion(
+            pb.getBasePositionAndOrientation(flyer.body, physicsClientId=self._client)[1]
+        )
+        c, si = np.cos(yaw), np.sin(yaw)
+        (vx, vy, vz), (x, y, z) = s.velocity, s.position
+        return RobotState(float(x), float(y), float(yaw), float(c * vx + si * vy), float(s.rates[2]),
+                          float(-si * vx + c * vy), float(z), float(vz), float(roll), float(pitch))  # fmt: skip
+
+    def touching(self) -> list[tuple[str, str]]:
+        """Pairs of flyers in contact after the last step."""
+        pairs = set()
+        for contact in pb.getContactPoints(physicsClientId=self._client):
+            a, b = self._names_by_body.get(contact[1]), self._names_by_body.get(contact[2])
+            if a is not None and b is not None and a != b:
+                pairs.add((min(a, b), max(a, b)))
+        return sorted(pairs)
+
+    def close(self) -> None:
+        if pb.isConnected(self._client):
+            pb.disconnect(self._client)
