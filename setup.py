@@ -1,9 +1,10 @@
 """choirbot: one pip-installable project holding the library, the examples and the simulator.
 
-``pip install .`` also builds the rosidl interface packages in ``choirbot_interfaces/`` and
-``vendor/tf2_msgs/`` (CMake, through scikit-build-core) and installs them into the same
-environment prefix. ``vendor/tf2_msgs`` is upstream's tf2_msgs (``/tf``), which the
-ROS 2 Jazzy wheels do not include.
+``pip install .`` also builds the rosidl interface packages in ``choirbot_interfaces/``,
+``vendor/tf2_msgs/`` and ``vendor/crazyflie_interfaces/`` (CMake, through
+scikit-build-core) and installs them into the same environment prefix. The vendored ones
+are upstream's tf2_msgs (``/tf``) and Crazyswarm2's crazyflie_interfaces, which the ROS 2
+Jazzy wheels do not include.
 """
 
 from pathlib import Path
@@ -13,6 +14,7 @@ from setuptools import find_packages, setup
 HERE = Path(__file__).resolve().parent
 INTERFACES = (HERE / "choirbot_interfaces").as_uri()
 TF2_MSGS = (HERE / "vendor" / "tf2_msgs").as_uri()
+CRAZYFLIE_INTERFACES = (HERE / "vendor" / "crazyflie_interfaces").as_uri()
 
 setup(
     name="choirbot",
@@ -37,6 +39,7 @@ setup(
     install_requires=[
         f"ros-choirbot-interfaces @ {INTERFACES}",
         f"ros-vendor-tf2-msgs @ {TF2_MSGS}",
+        f"ros-vendor-crazyflie-interfaces @ {CRAZYFLIE_INTERFACES}",
         "ros-jazzy-rclpy[fastrtps]",
         "ros-jazzy-common-interfaces",
         "numpy",
