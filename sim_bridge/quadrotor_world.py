@@ -2,9 +2,10 @@
 drag torque from its motor (:mod:`choirbot.core.quadrotor`), under gravity, on a floor.
 
 Each robot runs its on-board controller every physics step, as a Crazyflie runs its
-own: a velocity command moves its position setpoint, and the controller turns that
-into the four motors' thrusts, clamped to what a motor gives (and counted when they
-are). A flyer goes through phases: ``landed`` (motors off), ``taking off`` (to a
+own. Its command is a full-state setpoint (Crazyswarm2's ``cmd_full_state``: a position
+and a velocity, world frame), which moves on at its velocity until the next; the
+controller turns it into the four motors' thrusts, clamped to what a motor gives (and
+counted when they are). A flyer goes through phases: ``landed`` (motors off), ``taking off`` (to a
 height), ``flying`` (commanded), ``landing``, and ``crashed`` (tilted past
 :data:`CRASH_TILT_RAD`, or on the floor while flying: motors off).
 """
@@ -45,7 +46,8 @@ class _Flyer:
     setpoint: Setpoint
     phase: str = LANDED
     height: float = 0.0  # the takeoff's
-    command: np.ndarray = field(default_factory=lambda: np.zeros(3))  # velocity, m/s, world frame
+    command: np.ndarray = field(default_factory=lambda: np.zeros(6))  # the last setpoint: position, velocity
+    fresh: bool = False  # a setpoint not taken yet
     phases: list[tuple[float, str]] = field(default_factory=list)  # (sim time, phase entered)
     motors: np.ndarray = field(default_factory=lambda: np.zeros(4))  # open loop's thrusts, N
 
@@ -113,8 +115,8 @@ class QuadrotorWorld:
         """Move a flying flyer's setpoint to ``goal`` (m) at once: a step it settles to."""
         flyer = self._flyers[name]
         if flyer.phase == FLYING:
-            flyer.setpoint.position = np.array(goal, dtype=float)
-            flyer.command = np.zeros(3)
+            flyer.setpoint.position, flyer.setpoint.velocity = np.array(goal, dtype=float), np.zeros(3)
+            flyer.fresh = False
 
     def set_motors(self, name: str, thrusts: tuple[float, float, float, float]) -> None:
         """Hold the motors at these thrusts (N), its controller off (open loop: to check
@@ -133,22 +135,27 @@ class QuadrotorWorld:
     def command(self, name: str) -> tuple[float, ...]:
         return tuple(float(c) for c in self._flyers[name].command)
 
-    def set_command(self, name: str, vx: float, vy: float, vz: float = 0.0) -> tuple[float, ...]:
-        """Fly at a velocity (world frame), clamped to the model's top speed; a flyer
-        that is not ``flying`` keeps it for when it is. Returns what is applied."""
-        u = np.array([vx, vy, vz], dtype=float)
-        speed = float(np.linalg.norm(u))
+    def set_command(self, name: str, *setpoint: float) -> tuple[float, ...]:
+        """A full-state setpoint: position (m) and velocity (m/s), world frame, six
+        numbers; the velocity clamped to the model's top speed (and counted). A flyer
+        that is not ``flying`` ignores it (its takeoff or landing rules its setpoint).
+        Returns what is applied."""
+        u = np.array(setpoint, dtype=float)
+        if u.shape != (6,):
+            raise ValueError(f"a full-state setpoint is a position and a velocity, 6 numbers; got {len(u)}")
+        speed = float(np.linalg.norm(u[3:]))
         if speed > self.model.max_speed:
-            u *= self.model.max_speed / speed
+            u[3:] *= self.model.max_speed / speed
             self.clamped_commands += 1
-        self._flyers[name].command = u
-        return self.command(name)
+        flyer = self._flyers[name]
+        if flyer.phase == FLYING:
+            flyer.command, flyer.fresh = u, True
+        return tuple(float(c) for c in u)
 
     def stop(self, name: str) -> bool:
         """The watchdog: a flyer whose commands stop lands. Whether that changed anything."""
         flyer = self._flyers[name]
         was = flyer.phase
-        flyer.command = np.zeros(3)
         self.land(name)
         return flyer.phase != was
 
@@ -179,7 +186,8 @@ class QuadrotorWorld:
                 if abs(state.position[2] - flyer.height) < ARRIVED_M and np.linalg.norm(state.velocity) < SETTLED_M_S:
                     self._enter(flyer, FLYING)
         elif flyer.phase == FLYING:
-            sp.velocity = flyer.command.copy()
+            if flyer.fresh:
+                sp.position, sp.velocity, flyer.fresh = flyer.command[:3].copy(), flyer.command[3:].copy(), False
             sp.position = sp.position + dt * sp.velocity
         elif flyer.phase == LANDING:
             sp.velocity = np.array([0.0, 0.0, -LANDING_SPEED])
@@ -210,8 +218,8 @@ class QuadrotorWorld:
     def _enter(self, flyer: _Flyer, phase: str) -> None:
         flyer.phase = phase
         flyer.phases.append((round(self.time, 9), phase))
-        if phase in (LANDED, CRASHED):
-            flyer.command = np.zeros(3)
+        if phase == FLYING:  # hovering where it has come to, until a setpoint says otherwise
+            flyer.setpoint.velocity, flyer.fresh = np.zeros(3), False
 
     def _body(self, flyer: _Flyer) -> BodyState:
         c = self._client

@@ -42,6 +42,8 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from choirbot_interfaces.msg import SensedRobots, TeamState
 from choirbot_interfaces.srv import SpawnRobot
+from crazyflie_interfaces.msg import FullState
+from crazyflie_interfaces.srv import Land
 from geometry_msgs.msg import Pose, TransformStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -57,11 +59,11 @@ from tf2_msgs.msg import TFMessage
 from choirbot.core.frames import odometry_from_start
 from choirbot.core.metrics import contacts_until
 from choirbot.core.safety import sensed_within
-from choirbot.core.unicycle import quantize_command, yaw_quaternion
+from choirbot.core.unicycle import quantize_command, rpy_quaternion, yaw_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import OdometryWriter, clock_bytes, read_twist, read_vector3
 from choirbot.ros.commands import declare_stamped, twist_type
-from choirbot.ros.figures import CONTACTS, LATE_STEPS
+from choirbot.ros.figures import CONTACTS, FLIGHT, LATE_STEPS
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
@@ -69,7 +71,8 @@ from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
 from .mocap import WORLD_FRAME, MocapStandIn
-from .world import WORLDS, RobotState
+from .modes import WORLDS
+from .world import RobotState
 
 #: Lockstep: wall seconds after which a step's odometry is sent again to robots that
 #: have not answered it.
@@ -84,7 +87,7 @@ CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRA
 
 
 class Simulator(LeanNode):
-    """ROS node around one of :data:`sim_bridge.world.WORLDS` (see module docstring).
+    """ROS node around one of :data:`sim_bridge.modes.WORLDS` (see module docstring).
 
     Parameters: ``robot`` (the model, ``turtlebot3_burger`` by default), ``mode`` (its
     world: for a TurtleBot3 ``dynamic``, wheels and contacts, the default, or
@@ -168,6 +171,12 @@ class Simulator(LeanNode):
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
         self.mocap = MocapStandIn(self) if declare(self, "mocap_rate_hz", 0.0, "motion capture (Hz); 0: off") else None
         self.model = declare_robot(self)
+        #: Where each flyer takes off to as it is spawned (m): one height for every one,
+        #: or one for each of ``spawn_namespaces``.
+        self.takeoff_heights: list[float] = [
+            require_positive(self, "takeoff_heights_m", h)
+            for h in declare(self, "takeoff_heights_m", [1.0], "flyers take off to these heights (m)")
+        ]
         robot = self.model.name
         self.stamped = declare_stamped(self)
         mode = declare(self, "mode", "", f"world: one of {list(self.model.modes)} (default: the first)")
@@ -210,6 +219,8 @@ class Simulator(LeanNode):
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn, qos_profile=QoSProfile(depth=1000))
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
         self.create_service(Empty, "/unpause_physics", lambda req, res: self._set_paused(False, res))
+        if self.model.flies:  # Crazyswarm2's: every flyer lands where it is
+            self.create_service(Land, "/all/land", self._land_all)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:  # steps come from the commands; this timer paces and catches late robots
             self.create_timer(min(self._wall_per_tick or 0.05, 0.05), self._lockstep_timer, clock=steady)
@@ -268,7 +279,16 @@ class Simulator(LeanNode):
 
         return firmware
 
+    def _land_all(self, request: Land.Request, response: Land.Response) -> Land.Response:
+        for name in self.world.names:
+            self.world.land(name)
+        self.get_logger().info(f"at t = {self.sim_time_ns * 1e-9:.2f} s: every flyer lands")
+        return response
+
     def report(self) -> None:
+        if self.model.flies:
+            phases = {name: self.world.phases(name) for name in self.world.names}
+            log_counts(self, FLIGHT, {**phases, "clamped_motor_steps": self.world.clamped_motors})
         self.get_logger().info(
             f"at t = {self.sim_time_ns * 1e-9:.2f} s: {self.world.clamped_commands} commands clamped to the "
             f"robot's limits, {self.rejected_commands} dropped (NaN/inf), {self.watchdog_stops} watchdog stops"
@@ -321,6 +341,11 @@ class Simulator(LeanNode):
         if self.model.unicycle:
             on_twist = lambda data, name=name: self._on_command(name, *read_twist(data, self.stamped))  # noqa: E731
             self.create_subscription(twist_type(self.stamped), topic, on_twist, 10, raw=True)
+        elif self.model.flies:
+            on_setpoint = lambda msg, name=name: self._on_command(name, *full_state_setpoint(msg))  # noqa: E731
+            self.create_subscription(FullState, topic, on_setpoint, 10)
+            heights = self.takeoff_heights
+            self.world.takeoff(name, heights[len(self._odom_pubs) - 1] if len(heights) > 1 else heights[0])
         else:
             on_vector = lambda data, name=name: self._on_command(name, *read_vector3(data)[:2])  # noqa: E731
             self.create_subscription(Vector3, topic, on_vector, 10, raw=True)
@@ -384,9 +409,10 @@ class Simulator(LeanNode):
         radius = self.model.footprint_radius
         return f"would overlap {other!r} ({gap:.3f} m apart, less than two footprint radii = {2 * radius:g} m)"
 
-    def _on_command(self, name: str, a: float, b: float) -> None:
-        """A robot's command: (v, w) of a cmd_vel, or the (x, y) of a velocity or acceleration."""
-        if not (math.isfinite(a) and math.isfinite(b)):
+    def _on_command(self, name: str, *command: float) -> None:
+        """A robot's command: (v, w) of a cmd_vel, the (x, y) of a velocity or
+        acceleration, or a flyer's setpoint (position, velocity)."""
+        if not all(math.isfinite(c) for c in command):
             self.rejected_commands += 1
             self.get_logger().warning(
                 f"dropped {self.model.command_topic} with NaN/inf for {name} ({self.rejected_commands} so far)",
@@ -394,8 +420,8 @@ class Simulator(LeanNode):
             )
             return
         if self._firmware is not None:
-            a, b = self._firmware(a, b)
-        self.world.set_command(name, a, b)
+            command = self._firmware(*command)
+        self.world.set_command(name, *command)
         self._last_cmd_ns[name] = self.sim_time_ns
         if self.lockstep:
             self._arrived.add(name)
@@ -538,7 +564,7 @@ class Simulator(LeanNode):
         states = [self.world.state(name) for name in names]
         msg = TeamState(names=names)
         msg.header.stamp, msg.header.frame_id = self._stamp(), WORLD_FRAME
-        for field in ("x", "y", "yaw", "v", "vy", "w"):
+        for field in ("x", "y", "yaw", "v", "vy", "w", "z", "vz"):
             setattr(msg, field, [getattr(s, field) for s in states])
         publish_counted(self._team_pub, msg, self.published)
 
@@ -555,18 +581,19 @@ class Simulator(LeanNode):
         if self.odom_from_start:
             x, y, yaw = odometry_from_start(self._start[name], (x, y, yaw))
         odom, truth = self._writers[name]
-        _, _, qz, qw = yaw_quaternion(yaw)
-        data = odom.pack(self.sim_time_ns, x, y, qz, qw, s.v, s.vy, s.w)
+        qx, qy, qz, qw = rpy_quaternion(s.roll, s.pitch, yaw)
+        data = odom.pack(self.sim_time_ns, x, y, qz, qw, s.v, s.vy, s.w, s.z, qx, qy, s.vz)
         publish_counted(self._odom_pubs[name], data, self.published)
         if self._tf_pub is not None:
             tf = TransformStamped(child_frame_id=self.frame(name, "base_footprint"))
             tf.header.stamp, tf.header.frame_id = self._stamp(), self.frame(name, "odom")
-            tf.transform.translation.x, tf.transform.translation.y = x, y
-            tf.transform.rotation.z, tf.transform.rotation.w = qz, qw
+            tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = x, y, s.z
+            r = tf.transform.rotation
+            r.x, r.y, r.z, r.w = qx, qy, qz, qw
             publish_counted(self._tf_pub, TFMessage(transforms=[tf]), self.published)
         if name in self._truth_pubs:
-            _, _, qz, qw = yaw_quaternion(s.yaw)
-            data = truth.pack(self.sim_time_ns, s.x, s.y, qz, qw, s.v, s.vy, s.w)
+            qx, qy, qz, qw = rpy_quaternion(s.roll, s.pitch, s.yaw)
+            data = truth.pack(self.sim_time_ns, s.x, s.y, qz, qw, s.v, s.vy, s.w, s.z, qx, qy, s.vz)
             publish_counted(self._truth_pubs[name], data, self.published)
 
     def _publish_sensed(self, name: str, states: dict[str, RobotState], sensed: list[str]) -> None:
@@ -584,6 +611,12 @@ class Simulator(LeanNode):
             msg.poses.append(pose)
             msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy))
         publish_counted(self._sensed_pubs[name], msg, self.published)
+
+
+def full_state_setpoint(msg: FullState) -> tuple[float, ...]:
+    """A full-state setpoint's position and velocity (world frame), as a flyer's world takes them."""
+    p, v = msg.pose.position, msg.twist.linear
+    return p.x, p.y, p.z, v.x, v.y, v.z
 
 
 def main(args: list[str] | None = None) -> int:

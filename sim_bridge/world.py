@@ -2,7 +2,7 @@
 commands, and integrators (points driven by a velocity or an acceleration) in numpy.
 
 Every world implements :class:`World` and is built from the robot model it simulates
-(:data:`WORLDS`: by the simulator's ``mode``), so a model's limits, footprint and body
+(:data:`sim_bridge.modes.WORLDS`: by the simulator's ``mode``), so a model's limits, footprint and body
 are the model's own, never another's. No rclpy here: :mod:`sim_bridge.simulator`
 wraps a world in a ROS node. Every pybullet call passes its world's client id, so
 several worlds can live in one process.
@@ -10,7 +10,6 @@ several worlds can live in one process.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from typing import Protocol
@@ -68,11 +67,12 @@ class World(Protocol):
 
     def add_robot(self, name: str, x: float, y: float, yaw: float) -> None: ...
 
-    def set_command(self, name: str, a: float, b: float) -> tuple[float, float]:
-        """Drive a robot by its command's two numbers, clamped; returns what is applied."""
+    def set_command(self, name: str, *command: float) -> tuple[float, ...]:
+        """Drive a robot by its command's numbers (a unicycle's (v, w), an integrator's
+        (x, y), a flyer's full-state setpoint), clamped; returns what is applied."""
         ...
 
-    def command(self, name: str) -> tuple[float, float]: ...
+    def command(self, name: str) -> tuple[float, ...]: ...
 
     def stop(self, name: str) -> bool:
         """Command the robot to stop (the watchdog); whether that changed anything."""
@@ -385,11 +385,3 @@ class IntegratorWorld:
 def _clamp_rows(u: np.ndarray, limit: float) -> np.ndarray:
     norm = np.linalg.norm(u, axis=1, keepdims=True)
     return np.where(norm > limit, u * (limit / np.maximum(norm, 1e-300)), u)
-
-
-#: The worlds by the simulator's ``mode``; each is built from (physics_dt_sec, model).
-WORLDS: dict[str, Callable[[float, RobotModel], World]] = {
-    "dynamic": DiffDriveWorld,
-    "kinematic": KinematicWorld,
-    "integrator": IntegratorWorld,
-}

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from choirbot.core.recording import STATE_COLUMNS
 from choirbot.core.scenario import load_scenario
 from choirbot.ros.bag import odometry_samples
 from choirbot.runner import run
@@ -20,9 +21,9 @@ REPEAT_SEC = 2.0
 
 
 def samples(out: Path) -> tuple[np.ndarray, np.ndarray]:
-    """A results folder's trajectories.csv: times (T,) and states (T, N, 5), every digit."""
+    """A results folder's trajectories.csv: times (T,) and states (T, N, 7), every digit."""
     rows = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1)
-    return rows[:, 0], rows[:, 1:].reshape(len(rows), -1, 5)
+    return rows[:, 0], rows[:, 1:].reshape(len(rows), -1, len(STATE_COLUMNS))
 
 
 def check_containment(metrics: dict, final: np.ndarray, scenario) -> None:

@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 from foxglove_client import TIMEOUT, FoxgloveClient, receive
 
+from choirbot.core.recording import STATE_COLUMNS
 from choirbot.core.scenario import load_scenario
 from choirbot.core.view import TeamView, team_view
 from choirbot.runner.laws import resolve_law
@@ -202,7 +203,7 @@ def test_a_client_watches_the_flagship_run_live(tmp_path) -> None:
     for poses, metric in zip(got[POSES], got[METRIC], strict=False):
         assert poses.log_time == metric.log_time
         (row,) = rows[rows[:, 0] == poses.log_time * 1e-9]  # the sample the view was made of
-        positions = row[1:].reshape(-1, 5)[:, :2]
+        positions = row[1:].reshape(-1, len(STATE_COLUMNS))[:, :2]
         xy = [[p["position"]["x"], p["position"]["y"]] for p in poses.message["poses"]]
         np.testing.assert_array_equal(xy, positions)
         assert metric.message["data"] == law.convergence.metric(positions, scenario)

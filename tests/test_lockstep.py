@@ -230,14 +230,14 @@ def test_two_flagship_runs_one_beside_cpu_hogs_end_in_the_same_place(tmp_path):
 def test_a_recording_samples_by_stamp_whatever_the_arrival_order():
     from choirbot.core.recording import Recording
 
-    steps = [(k * 10**7, i, (float(k), float(i), 0.0, 0.0, 0.0)) for k in range(20) for i in range(3)]
+    steps = [(k * 10**7, i, (float(k), float(i), 0.0, 0.0, 0.0, 0.0, 0.0)) for k in range(20) for i in range(3)]
     in_order, shuffled = Recording(3, 5 * 10**7), Recording(3, 5 * 10**7)
     for stamp, i, state in steps:
         in_order.add(i, stamp, state)
     rng = np.random.default_rng(1)
     for stamp, i, state in steps[1:]:  # robot 0's first odometry is lost, and robots interleave
         if rng.random() < 0.5 and stamp > 0:
-            shuffled.add((i + 1) % 3, stamp, (float(stamp // 10**7), float((i + 1) % 3), 0.0, 0.0, 0.0))
+            shuffled.add((i + 1) % 3, stamp, (float(stamp // 10**7), float((i + 1) % 3), 0.0, 0.0, 0.0, 0.0, 0.0))
         shuffled.add(i, stamp, state)
     assert in_order.times == pytest.approx([0.0, 0.05, 0.1, 0.15])
     assert shuffled.times[1:] == in_order.times[1:]  # the first period's sample is its first complete stamp

@@ -92,7 +92,7 @@ def test_a_1_m_step_settles_within_2_s_with_little_overshoot(world):
 def test_commands_past_the_limits_are_clamped_and_counted(world):
     world.takeoff("cf", 1.0)
     fly(world, 4.0)
-    assert world.set_command("cf", 3.0, 0.0, 4.0) == pytest.approx((0.6, 0.0, 0.8))  # 1 m/s at most
+    assert world.set_command("cf", 0.0, 0.0, 1.0, 3.0, 0.0, 4.0) == pytest.approx((0, 0, 1, 0.6, 0.0, 0.8))  # 1 m/s
     assert world.clamped_commands == 1
     world.go_to("cf", (0.0, 0.0, 3.0))  # 2 m up at once: more than 2.25 times its weight asked
     fly(world, 3.0)
@@ -120,8 +120,9 @@ def test_a_flyer_flipped_over_has_crashed_and_its_motors_stop(world):
 def test_the_watchdog_lands_a_flyer_whose_commands_stop(world):
     world.takeoff("cf", 1.0)
     fly(world, 4.0)
-    world.set_command("cf", 0.3, 0.0, 0.0)
+    world.set_command("cf", 0.0, 0.0, 1.0, 0.3, 0.0, 0.0)
     fly(world, 1.0)
+    assert world.state("cf").x == pytest.approx(0.3, abs=0.02)  # the setpoint moved on at its velocity
     assert world.stop("cf")
     fly(world, 4.0)
     assert world.phase("cf") == LANDED and world.state("cf").z < 0.02

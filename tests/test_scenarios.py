@@ -101,7 +101,7 @@ def test_the_rigid_variant_is_rigid():
             "a team needs at least 2 robots, got N = 1",
         ),
         (f"{PAIR}{FORMATION}\nname: a/b", "name must be letters, digits, '_', '-' or '.' (a folder name), got 'a/b'"),
-        (f"{PAIR}{FORMATION}\nrobot: [a]", "robot must be one of ['double_integrator', 'single_integrator'"),
+        (f"{PAIR}{FORMATION}\nrobot: [a]", "robot must be one of ['crazyflie', 'double_integrator', 'single_int"),
         (
             "N: 2\ngraph: ring\ninitial: {perturbation: {seed: 1}}",
             "perturbs the target, but it has no target",
@@ -113,7 +113,8 @@ def test_the_rigid_variant_is_rigid():
         ),
         (
             f"{PAIR}{FORMATION}\nrobot: rover",
-            "robot must be one of ['double_integrator', 'single_integrator', 'turtlebot3_burger'], got 'rover'",
+            "robot must be one of ['crazyflie', 'double_integrator', 'single_integrator', 'turtlebot3_burger'], "
+            "got 'rover'",
         ),
         (
             f"{PAIR}{FORMATION}\nrobot: single_integrator\nsimulator_mode: dynamic",

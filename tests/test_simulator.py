@@ -182,7 +182,7 @@ def test_every_world_reports_robots_in_contact(mode, steps):
     """Two robots driven into each other: the wheeled world's pybullet contacts (and
     the integrators' overlapping discs) name the pair."""
     from choirbot.core.robots import ROBOTS
-    from sim_bridge.world import WORLDS
+    from sim_bridge.modes import WORLDS
 
     model = ROBOTS["turtlebot3_burger" if mode == "dynamic" else "single_integrator"]
     world = WORLDS[mode](1 / 200, model)
@@ -205,7 +205,7 @@ def test_a_world_simulates_its_own_model_not_a_burger(mode):
 
     from choirbot.core.robots import ROBOTS
     from choirbot.core.unicycle import BURGER
-    from sim_bridge.world import WORLDS
+    from sim_bridge.modes import WORLDS
 
     burger = ROBOTS["turtlebot3_burger"]
     slow = replace(burger, name="wide", footprint_radius=0.4, wheels=replace(BURGER, max_linear=0.1))

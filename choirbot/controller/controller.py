@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections import Counter
 from typing import Any
 
@@ -47,24 +46,91 @@ class Controller(LeanNode):
         """Called after each new pose (nothing by default)."""
 
 
-class UnicycleVelocityController(Controller):
+class PairedVelocityController(Controller):
+    """What a controller that takes the guidance's ``velocity`` (geometry_msgs/Vector3,
+    world frame) shares: each velocity paired with the odometry it is for, and the
+    robot stopped when the pose goes stale. A subclass turns a velocity into its robot's
+    command (:meth:`command`) and says how that robot stops (:meth:`stop`).
+
+    ROS parameter ``lockstep`` (default false): each velocity is turned into a command
+    with the first odometry newer than the one the previous command used, waiting for
+    it if need be, so that step k's command uses step k's pose (the guidance's
+    velocity for step k can overtake step k's odometry on its way here). Otherwise the
+    latest odometry is used, and a velocity that comes when the pose source has been
+    quiet for ``pose_timeout_sec`` (wall seconds) stops the robot; so does the process
+    going down (:meth:`stop_robot`).
+    """
+
+    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
+        super().__init__(pos_handler, pos_topic, **node_kwargs)
+        self.rejected_velocities = 0
+        self.lockstep: bool = declare(self, "lockstep", False, "pair each velocity with the next odometry")
+        self.pose_timeout_sec: float = require_positive(
+            self,
+            "pose_timeout_sec",
+            declare(self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: stop (timers; wall s)"),
+        )
+        self._used_stamp: int | None = None  # stamp of the odometry the last command used
+        self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
+        self.published: Counter[str] = Counter()
+        self.create_subscription(Vector3, "velocity", self.control_callback, 10, raw=True)
+
+    def command(self, u: np.ndarray) -> None:
+        """Command the robot to move at the world-frame velocity ``u`` (3,), from
+        ``self.current_pose``."""
+        raise NotImplementedError
+
+    def stop(self) -> None:
+        """Command the robot to stop."""
+        raise NotImplementedError
+
+    def control_callback(self, data: bytes) -> None:
+        """A velocity, serialized (:mod:`choirbot.ros.cdr`: one per step)."""
+        u = np.array(read_vector3(data))
+        if not np.isfinite(u).all():
+            self.rejected_velocities += 1
+            self.get_logger().warning(
+                f"dropped a velocity with NaN/inf ({self.rejected_velocities} so far)", throttle_duration_sec=5.0
+            )
+            return
+        if self.lockstep and (self.current_pose.stamp_ns is None or self.current_pose.stamp_ns == self._used_stamp):
+            self._pending = u  # its odometry is still on the way
+            return
+        self._command(u)
+
+    def on_pose(self) -> None:
+        if self._pending is not None:
+            u, self._pending = self._pending, None
+            self._command(u)
+
+    def _command(self, u: np.ndarray) -> None:
+        if self.current_pose.orientation is None:
+            return
+        if not self.lockstep and self.current_pose.age() > self.pose_timeout_sec:
+            self.get_logger().warning(
+                f"no pose for {self.pose_timeout_sec:g} s: stopping the robot", throttle_duration_sec=5.0
+            )
+            self.stop()
+            return
+        self._used_stamp = self.current_pose.stamp_ns
+        self.command(u)
+
+    def report(self) -> None:
+        if hasattr(self, "published"):
+            log_published(self, self.published)
+
+
+class UnicycleVelocityController(PairedVelocityController):
     """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame), publishes ``cmd_vel``
     (geometry_msgs/Twist, or with ROS parameter ``enable_stamped_cmd_vel`` TwistStamped,
-    stamped with the odometry it was computed from: :mod:`choirbot.ros.commands`).
+    stamped with the odometry it was computed from: :mod:`choirbot.ros.commands`), each
+    velocity paired with its odometry (:class:`PairedVelocityController`).
 
     The map is :func:`choirbot.core.unicycle.create_si_to_uni_map` with the ROS parameters
     ``linear_gain`` (k, default 0.5) and ``angular_gain`` (s, rad/s, default pi/8),
     clamped to ``max_linear_speed`` (m/s) and ``max_angular_speed`` (rad/s), which
     default to the TurtleBot3 Burger's 0.22 and 2.84; a velocity of at most ``deadband``
     (m/s, default 0.005) stops the robot rather than turn it in place.
-
-    ROS parameter ``lockstep`` (default false): each velocity is turned into a command
-    with the first odometry newer than the one the previous command used, waiting for
-    it if need be, so that step k's command uses step k's heading (the guidance's
-    velocity for step k can overtake step k's odometry on its way here). Otherwise the
-    latest odometry is used, and a velocity that comes when the pose source has been
-    quiet for ``pose_timeout_sec`` (wall seconds) stops the robot; so does the process
-    going down (:meth:`stop_robot`).
     """
 
     linear_gain = LawParameter(0.5, "k: v = k * (velocity along the heading)", positive=True)
@@ -81,53 +147,16 @@ class UnicycleVelocityController(Controller):
         self._si_to_uni = create_si_to_uni_map(
             linear_gain=self.linear_gain, angular_gain=self.angular_gain, limits=limits, deadband=self.deadband
         )
-        self.rejected_velocities = 0
-        self.lockstep: bool = declare(self, "lockstep", False, "pair each velocity with the next odometry")
-        self.pose_timeout_sec: float = require_positive(
-            self,
-            "pose_timeout_sec",
-            declare(self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: stop (timers; wall s)"),
-        )
-        self._used_stamp: int | None = None  # stamp of the odometry the last command used
-        self._pending: tuple[float, float] | None = None  # a velocity waiting for its odometry (lockstep)
-        self.published: Counter[str] = Counter()
         self.stamped = declare_stamped(self)
         self.publisher_ = self.create_publisher(
             twist_type(self.stamped), "cmd_vel", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
         )
-        self.create_subscription(Vector3, "velocity", self.control_callback, 10, raw=True)
 
-    def control_callback(self, data: bytes) -> None:
-        """A velocity, serialized (:mod:`choirbot.ros.cdr`: one per step)."""
-        u = read_vector3(data)[:2]
-        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
-            self.rejected_velocities += 1
-            self.get_logger().warning(
-                f"dropped a velocity with NaN/inf ({self.rejected_velocities} so far)", throttle_duration_sec=5.0
-            )
-            return
-        if self.lockstep and (self.current_pose.stamp_ns is None or self.current_pose.stamp_ns == self._used_stamp):
-            self._pending = u  # its odometry is still on the way
-            return
-        self._command(u)
+    def command(self, u: np.ndarray) -> None:
+        self.send_input(*self._si_to_uni.one(float(u[0]), float(u[1]), self.current_pose.yaw))
 
-    def on_pose(self) -> None:
-        if self._pending is not None:
-            u, self._pending = self._pending, None
-            self._command(u)
-
-    def _command(self, u: tuple[float, float]) -> None:
-        if self.current_pose.orientation is None:
-            return
-        if not self.lockstep and self.current_pose.age() > self.pose_timeout_sec:
-            self.get_logger().warning(
-                f"no pose for {self.pose_timeout_sec:g} s: stopping the robot", throttle_duration_sec=5.0
-            )
-            self.send_input(0.0, 0.0)
-            return
-        self._used_stamp = self.current_pose.stamp_ns
-        v, w = self._si_to_uni.one(*u, self.current_pose.yaw)
-        self.send_input(v, w)
+    def stop(self) -> None:
+        self.send_input(0.0, 0.0)
 
     def send_input(self, v: float, w: float) -> None:
         msg = twist_message(v, w, self.stamped, self._used_stamp)
@@ -138,8 +167,4 @@ class UnicycleVelocityController(Controller):
         """On timers, the process is going down: command zero once (a real TurtleBot3
         keeps its last command). In lockstep the simulator stops the robot itself."""
         if not self.lockstep:
-            self.send_input(0.0, 0.0)
-
-    def report(self) -> None:
-        if hasattr(self, "published"):
-            log_published(self, self.published)
+            self.stop()

@@ -62,28 +62,29 @@ def distances_from_shape(adjacency: np.ndarray, shape: np.ndarray) -> np.ndarray
 
 
 def rigidity_matrix(positions: np.ndarray, edge_list: list[tuple[int, int]]) -> np.ndarray:
-    """The rigidity matrix (E, 2N) of a planar framework: row (i, j) holds p_i - p_j at
-    robot i's columns and p_j - p_i at robot j's."""
-    n = len(positions)
-    matrix = np.zeros((len(edge_list), 2 * n))
+    """The rigidity matrix (E, d N) of a framework in d dimensions (the positions'
+    columns): row (i, j) holds p_i - p_j at robot i's columns and p_j - p_i at robot j's."""
+    n, d = positions.shape
+    matrix = np.zeros((len(edge_list), d * n))
     for k, (i, j) in enumerate(edge_list):
-        d = positions[i, :2] - positions[j, :2]
-        matrix[k, 2 * i : 2 * i + 2] = d
-        matrix[k, 2 * j : 2 * j + 2] = -d
+        diff = positions[i] - positions[j]
+        matrix[k, d * i : d * i + d] = diff
+        matrix[k, d * j : d * j + d] = -diff
     return matrix
 
 
-def rigidity(positions: np.ndarray, distances: np.ndarray) -> dict:
-    """Whether the graph of ``distances`` is infinitesimally rigid at ``positions`` (2-D).
+def rigidity(positions: np.ndarray, distances: np.ndarray, dims: int = 2) -> dict:
+    """Whether the graph of ``distances`` is infinitesimally rigid at ``positions`` in
+    ``dims`` dimensions (their first ``dims`` columns).
 
-    It is when the rigidity matrix has rank 2N - 3: then, near the target, meeting every
-    edge length fixes the shape up to rotation, translation and reflection (locally:
-    far from it, another shape may fit the same lengths unless the graph is globally
-    rigid).
+    It is when the rigidity matrix has rank d N - d (d + 1) / 2 (2N - 3 in the plane,
+    3N - 6 in space): then, near the target, meeting every edge length fixes the shape
+    up to rotation, translation and reflection (locally: far from it, another shape may
+    fit the same lengths unless the graph is globally rigid).
     """
     edge_list = edges(distances)
-    rank = int(np.linalg.matrix_rank(rigidity_matrix(positions, edge_list)))
-    required = 2 * len(positions) - 3
+    rank = int(np.linalg.matrix_rank(rigidity_matrix(np.asarray(positions)[:, :dims], edge_list)))
+    required = dims * len(positions) - dims * (dims + 1) // 2
     return {"rank": rank, "required": required, "edges": len(edge_list), "rigid": rank >= required}
 
 
@@ -121,15 +122,16 @@ def target_distances(scenario: Any) -> np.ndarray:
     """
     if scenario.target is None:
         raise ScenarioError("guidance.parameters.weights (desired distances) is missing, and there is no target")
-    return distances_from_shape(scenario.adjacency, scenario.target[:, :2])
+    return distances_from_shape(scenario.adjacency, scenario.target[:, : scenario.model.dims])
 
 
-def rigidity_line(rigid: dict) -> str:
+def rigidity_line(rigid: dict, dims: int = 2) -> str:
     """What :func:`rigidity` found, in a sentence."""
     verdict = (
         "infinitesimally rigid: near the target, meeting every distance means reaching its shape"
         if rigid["rigid"]
         else "NOT infinitesimally rigid: robots can meet every distance and still stop in a distorted shape"
     )
-    rank = f"rank {rigid['rank']} of {rigid['required']} (2N-3) with {rigid['edges']} edges"
+    formula = "3N-6" if dims == 3 else "2N-3"
+    rank = f"rank {rigid['rank']} of {rigid['required']} ({formula}) with {rigid['edges']} edges"
     return f"rigidity at the target: {rank}: {verdict}"

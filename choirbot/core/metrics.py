@@ -72,7 +72,7 @@ class Convergence:
                 return float(np.max(components(positions, scenario, *t)[0]))
 
             object.__setattr__(self, "metric", largest)
-        taken = ("plot.png", "trajectories.png", "min_distance.png", "commands.png")
+        taken = ("plot.png", "trajectories.png", "min_distance.png", "commands.png", "altitude.png")
         if not self.plot_file.endswith(".png") or "/" in self.plot_file or self.plot_file in taken:
             raise ValueError(f"Convergence.plot_file must be a PNG's name other than {taken}, got {self.plot_file!r}")
 

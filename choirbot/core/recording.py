@@ -8,11 +8,23 @@ import numpy as np
 
 #: Samples per sim second of a run's recording (trajectories.csv, the metrics, the views).
 SAMPLE_RATE_HZ = 20.0
+#: What a recording holds of each robot at each sample: position and heading, forward
+#: speed (an integrator's: its speed) and turn rate, and height and climb rate (zero
+#: for ground robots).
+STATE_COLUMNS = ("x", "y", "yaw", "v", "w", "z", "vz")
+#: The columns of a position in 2 or 3 dimensions.
+POSITION_COLUMNS = {2: [0, 1], 3: [0, 1, 5]}
+
+
+def positions_of(states: np.ndarray, dims: int) -> np.ndarray:
+    """The positions (..., N, dims) of states (..., N, len(STATE_COLUMNS)): x and y, and
+    for a model that flies (``dims`` 3) z."""
+    return np.asarray(states)[..., POSITION_COLUMNS[dims]]
 
 
 @dataclass
 class Recording:
-    """Samples of every robot: ``times`` (T,), ``states`` (T, N, 5) as x, y, yaw, v, w.
+    """Samples of every robot: ``times`` (T,), ``states`` (T, N, 7) as :data:`STATE_COLUMNS`.
 
     :meth:`add` takes the robots' states one by one; a sample is the states of every
     robot with one stamp (the simulator publishes them together), the first complete
@@ -34,7 +46,7 @@ class Recording:
             return False
         if stamp_ns not in self._pending and len(self._pending) >= 100:  # a robot went silent: forget old stamps
             del self._pending[min(self._pending)]
-        states = self._pending.setdefault(stamp_ns, np.full((self.n, 5), np.nan))
+        states = self._pending.setdefault(stamp_ns, np.full((self.n, len(STATE_COLUMNS)), np.nan))
         states[i] = state
         if np.isnan(states).any():
             return False
@@ -42,7 +54,7 @@ class Recording:
         return self.add_team(stamp_ns, states)
 
     def add_team(self, stamp_ns: int, states: np.ndarray) -> bool:
-        """Every robot's state (N, 5) at ``stamp_ns``; whether it made a sample."""
+        """Every robot's state (N, 7) at ``stamp_ns``; whether it made a sample."""
         if not self._wanted(stamp_ns):
             return False
         self._last_period = stamp_ns // self.period_ns
@@ -55,4 +67,4 @@ class Recording:
         return self._last_period is None or stamp_ns // self.period_ns > self._last_period
 
     def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.array(self.times), np.array(self.states).reshape(len(self.times), self.n, 5)
+        return np.array(self.times), np.array(self.states).reshape(len(self.times), self.n, len(STATE_COLUMNS))

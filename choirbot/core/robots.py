@@ -54,10 +54,16 @@ class RobotModel:
     default_controller: str | None = None  # "module:Class", for robots that need one
     wheels: UnicycleLimits | None = None  # a differential-drive robot's wheels and limits
     urdf: str | None = None  # its body in the pybullet world: a file of sim_bridge/urdf
+    dims: int = 2  # it moves in the plane (2) or flies (3)
+    physics_hz: float | None = None  # the least physics rate its world needs (None: a step per clock tick)
 
     @property
     def unicycle(self) -> bool:
         return self.command_topic == "cmd_vel"
+
+    @property
+    def flies(self) -> bool:
+        return self.dims == 3
 
     @property
     def needs_controller(self) -> bool:
@@ -87,6 +93,19 @@ ROBOTS = {
             max_speed=1.0,
             footprint_radius=0.1,
             modes=("integrator",),
+        ),
+        # A Crazyflie 2.x (choirbot.core.quadrotor): it takes Crazyswarm2's full-state
+        # setpoints, which its controller makes of the guidance's 3-D velocity.
+        RobotModel(
+            "crazyflie",
+            input="velocity",
+            command_topic="cmd_full_state",
+            max_speed=1.0,
+            footprint_radius=0.06,
+            modes=("rigid",),
+            default_controller="choirbot.controller:FullStateController",
+            dims=3,
+            physics_hz=240.0,
         ),
         RobotModel(
             "double_integrator",

@@ -124,10 +124,15 @@ class Scenario:
     hold_s: float | None = None
     duration_s: float = 120.0
     folder: Path | None = None
+    #: A flying team's takeoff height (m), one for all or one per flyer: each starts on
+    #: the floor, takes off to it, and lands after the run (1 m by default).
+    takeoff_height_m: float | list[float] | None = None
 
     def __post_init__(self) -> None:
         if self.initial_yaws is None:
             self.initial_yaws = np.zeros(self.n)
+        if self.takeoff_height_m is None and ROBOTS.get(self.robot) is not None and ROBOTS[self.robot].flies:
+            self.takeoff_height_m = DEFAULT_TAKEOFF_HEIGHT_M
         if not self.simulator_mode and self.robot in ROBOTS:
             self.simulator_mode = ROBOTS[self.robot].modes[0]
         self.validate()
@@ -187,6 +192,7 @@ class Scenario:
             raise ScenarioError(
                 f"simulator_mode must be one of {list(model.modes)} for {self.robot}, got {self.simulator_mode!r}"
             )
+        self._validate_flight(model)
         radius = model.footprint_radius
         xy = self.initial_positions[:, :2]
         for i in range(n):
@@ -228,6 +234,24 @@ class Scenario:
         if not np.isfinite(self.rate_hz) or self.rate_hz <= 0:
             raise ScenarioError(f"guidance.rate_hz must be positive, got {self.rate_hz}")
 
+    def _validate_flight(self, model: RobotModel) -> None:
+        """A flyer's takeoff height; a ground robot's target in the plane."""
+        if not model.flies:
+            if self.takeoff_height_m is not None:
+                raise ScenarioError(f"takeoff_height_m is for robots that fly; a {self.robot} does not")
+            if self.target is not None and np.any(self.target[:, 2] != 0):
+                raise ScenarioError(f"target.positions: a {self.robot} moves in the plane, so their z must be 0")
+            return
+        h = np.atleast_1d(np.asarray(self.takeoff_height_m, dtype=float))
+        if h.ndim != 1 or len(h) not in (1, self.n) or not np.all(np.isfinite(h) & (h > 0)):
+            raise ScenarioError(f"takeoff_height_m must be a positive height (m), or one per flyer (N = {self.n}), "
+                                f"got {self.takeoff_height_m!r}")  # fmt: skip
+
+    @property
+    def takeoff_heights(self) -> np.ndarray:
+        """Each flyer's takeoff height (N,), m."""
+        return np.broadcast_to(np.asarray(self.takeoff_height_m, dtype=float), (self.n,)).copy()
+
     def _validate_leaders(self) -> None:
         leaders = self.leaders
         ids = isinstance(leaders, list) and all(isinstance(k, Integral) and not isinstance(k, bool) for k in leaders)
@@ -248,6 +272,8 @@ FILE_NAMES = {"initial_positions": "initial.positions", "initial_yaws": "initial
 
 #: The run's tolerance and times, by their names in a scenario file and in :class:`Scenario`.
 TIMES = ("tolerance_m", "hold_s", "duration_s")
+#: A flying team's takeoff height unless its scenario says (m).
+DEFAULT_TAKEOFF_HEIGHT_M = 1.0
 
 SIMULATOR_MODES = tuple(sorted({mode for model in ROBOTS.values() for mode in model.modes}))
 
@@ -317,7 +343,7 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
     parameters as given), so that :func:`load_scenario` reads back the same scenario."""
     doc: dict[str, Any] = {"name": scenario.name, "robot": scenario.robot, "simulator_mode": scenario.simulator_mode}
     if scenario.target is not None:
-        doc["target"] = {"positions": scenario.target[:, :2].tolist()}
+        doc["target"] = {"positions": scenario.target[:, : scenario.model.dims].tolist()}
     doc["graph"] = {"adjacency": scenario.adjacency.astype(int).tolist()}
     if scenario.edge_probability < 1:
         doc["graph"]["time_varying"] = {"p": scenario.edge_probability, "seed": scenario.edge_seed,
@@ -340,6 +366,8 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
     c = scenario.controller
     doc["controller"] = "none" if c is None else {"class": c.cls, "parameters": c.parameters}
     doc.update({key: getattr(scenario, key) for key in TIMES if getattr(scenario, key) is not None})
+    if scenario.takeoff_height_m is not None:
+        doc["takeoff_height_m"] = scenario.takeoff_height_m
     path.write_text(plain_yaml(doc))
     return path
 
@@ -385,7 +413,7 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
 
 FIELDS = {"name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "watchdog", "N", "target",
           "graph", "leaders", "safety", "initial", "guidance", "controller", "tolerance_m", "hold_s",
-          "duration_s", "tasks"}  # fmt: skip
+          "duration_s", "tasks", "takeoff_height_m"}  # fmt: skip
 
 
 def scenario_from_dict(
@@ -418,6 +446,11 @@ def scenario_from_dict(
     fields = ("name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "leaders")
     extra: dict[str, Any] = {k: doc[k] for k in fields if k in doc}
     extra.update({key: _number(key, doc[key]) for key in TIMES if key in doc})
+    if "takeoff_height_m" in doc:
+        h = doc["takeoff_height_m"]
+        extra["takeoff_height_m"] = (
+            [_number("takeoff_height_m", v) for v in h] if isinstance(h, list) else _number("takeoff_height_m", h)
+        )
     return Scenario(
         adjacency=adjacency,
         initial_positions=positions,
@@ -532,8 +565,8 @@ def _target(spec: dict, side: float | None) -> tuple[np.ndarray, float | None]:
             raise ScenarioError(f"target.grid needs rows, cols >= 2 and a positive spacing, got {g!r}")
         xy = grid(rows, cols, spacing)
     else:
-        xy = _matrix("target.positions", spec["positions"], columns=(2, 3))[:, :2]
-    return np.column_stack([xy, np.zeros(len(xy))]), None
+        xy = _matrix("target.positions", spec["positions"], columns=(2, 3))  # in 3-D for a flying team
+    return np.column_stack([xy, np.zeros(len(xy))])[:, :3], None
 
 
 GRAPHS = ("adjacency", "edges", "generated", "ring", "complete", "random")

@@ -12,6 +12,7 @@ import numpy as np
 
 from choirbot.core.graphs import edges
 from choirbot.core.metrics import Convergence, align_target
+from choirbot.core.recording import positions_of
 
 #: Colours (r, g, b in 0..1) of an edge at no error and far off it.
 GOOD, FAR = np.array([0.1, 0.7, 0.2]), np.array([0.85, 0.1, 0.1])
@@ -84,17 +85,18 @@ def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Converge
     """The view of one sample, stamped ``t`` (s; the run started at ``start``):
     ``states`` (N, >= 3: x, y, yaw, ...) of ``scenario``'s team, judged by the law's
     ``convergence`` (None if it names none) at ``tol``."""
-    positions = np.asarray(states)[:, :2]
+    positions = np.asarray(states)[:, :2]  # drawn from above
+    judged = positions_of(states, scenario.model.dims)  # what the law's metric takes
     pairs = edges(scenario.adjacency)
     errors = target = None
     if convergence is not None and convergence.goal is not None:
-        target = convergence.goal_at(positions, scenario, t)
+        target = convergence.goal_at(judged, scenario, t)[:, :2]
     elif scenario.target is not None:  # a shape up to where it is: its lengths are the law's
         desired = scenario.target[:, :2]
         target = align_target(positions, desired)
         errors = np.array([np.linalg.norm(positions[i] - positions[j]) - np.linalg.norm(desired[i] - desired[j])
                            for i, j in pairs])  # fmt: skip
-    metric = None if convergence is None else convergence.value(positions, scenario, t)
+    metric = None if convergence is None else convergence.value(judged, scenario, t)
     return TeamView(
         t=float(t),
         elapsed=float(t - start),

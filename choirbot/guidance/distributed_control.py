@@ -122,6 +122,10 @@ class DistributedControlGuidance(Guidance):
             self, "edge_period_sec", declare(self, "edge_period_sec", DEFAULT_EDGE_PERIOD_S, "sim s between draws")
         )
         self.is_leader: bool = declare(self, "is_leader", False, "whether the scenario lists this agent as a leader")
+        #: The dimensions the robot moves in: 2 (the plane) or 3 (it flies: its law's input is 3 numbers).
+        self.dims: int = declare(self, "dims", 2, "the robot moves in the plane (2) or flies (3)")
+        if self.dims not in (2, 3):
+            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'dims' must be 2 or 3, got {self.dims}")
         self.update_frequency: float = require_positive(
             self, "update_frequency", declare(self, "update_frequency", float(update_frequency), "control rate (Hz)")
         )
@@ -266,7 +270,7 @@ class DistributedControlGuidance(Guidance):
             )
             data = {j: data[j] for j in up}
         try:
-            u = usable_input(self.evaluate_velocity(data))
+            u = usable_input(self.evaluate_velocity(data), self.dims)
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: hold, and name it
             law_file = inspect.getsourcefile(type(self))
             self._hold_for_the_law(HELD_RAISED, f"raised {where_it_failed(exc, __file__, law_file)}")
@@ -338,13 +342,15 @@ class DistributedControlGuidance(Guidance):
         self.holding = missing
 
 
-def usable_input(u: Any) -> np.ndarray | str:
+def usable_input(u: Any, dims: int = 2) -> np.ndarray | str:
     """A law's result as the input to publish, (3,) (a planar law's (2,) with a zero
-    z), or what was wrong with it, in words."""
+    z: for a robot in the plane, ``dims`` 2), or what was wrong with it, in words."""
     try:
         array = np.asarray(u, dtype=float)
     except (TypeError, ValueError):
         return f"returned {u!r}, not 2 or 3 finite numbers"
+    if array.shape == (2,) and dims == 3:
+        return f"returned {u!r}, 2 numbers for a robot that flies: its input is 3 (x, y, z)"
     if array.shape == (2,):
         array = np.append(array, 0.0)
     if array.shape != (3,) or not np.isfinite(array).all():

@@ -31,7 +31,7 @@ def _report(positions: np.ndarray, scenario: Any) -> dict:
     """Every edge's error; with a target, the shape error once the target is moved onto the team."""
     report = {"final_edge_errors_m": edge_errors(positions, scenario.parameter("weights")).tolist()}
     if scenario.target is not None:
-        report["final_shape_error_procrustes_m"] = procrustes_error(positions, scenario.target[:, :2])
+        report["final_shape_error_procrustes_m"] = procrustes_error(positions, scenario.target[:, : positions.shape[1]])
     return report
 
 
@@ -90,8 +90,8 @@ class FormationControlGuidance(DistributedControlGuidance):
         :func:`choirbot.core.formation.rigidity`)."""
         if scenario.target is None:
             return [], {}
-        rigid = rigidity(scenario.target, scenario.parameter("weights"))
-        return [rigidity_line(rigid)], {"rigidity": rigid}
+        rigid = rigidity(scenario.target, scenario.parameter("weights"), scenario.model.dims)
+        return [rigidity_line(rigid, scenario.model.dims)], {"rigidity": rigid}
 
     def _check_weights(self) -> None:
         name = self.get_fully_qualified_name()

@@ -224,7 +224,7 @@ class OptimizationGuidance(DistributedControlGuidance):
             else:
                 self._round([data[j] for j in self.in_neighbors])
         try:
-            u = usable_input(self.command())
+            u = usable_input(self.command(), self.dims)
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: hold, and name it
             self._hold_for_the_law(HELD_RAISED, f"command() raised {self._where(exc)}")
             return

@@ -146,7 +146,8 @@ def odometry_samples(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Every robot's state from a bag's ``/<ns>/odom``, sampled as the monitor does.
 
-    :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 5: x, y, yaw, v, w).
+    :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 7: the columns of
+        :data:`~choirbot.core.recording.STATE_COLUMNS`).
     """
     index = {f"/{ns}/odom": i for i, ns in enumerate(namespaces)}
     recording = Recording(len(namespaces), round(1e9 / rate_hz))

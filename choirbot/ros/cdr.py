@@ -92,16 +92,17 @@ class OdometryWriter:
         at += len(child)
         self._frames = tail + child + bytes(-at % 8)
 
-    def pack(self, stamp_ns: int, x: float, y: float, qz: float, qw: float, v: float, vy: float, w: float) -> bytes:
-        """Pose (x, y, 0) with orientation (0, 0, qz, qw); twist (v, vy, 0) and (0, 0, w)."""
+    def pack(self, stamp_ns: int, x: float, y: float, qz: float, qw: float, v: float, vy: float, w: float,
+             z: float = 0.0, qx: float = 0.0, qy: float = 0.0, vz: float = 0.0) -> bytes:  # fmt: skip
+        """Pose (x, y, z) with orientation (qx, qy, qz, qw); twist (v, vy, vz) and (0, 0, w)."""
         return b"".join(
             (
                 _LE,
                 _TIME.pack(*split_ns(stamp_ns)),
                 self._frames,
-                _POSE.pack(x, y, 0.0, 0.0, 0.0, qz, qw),
+                _POSE.pack(x, y, z, qx, qy, qz, qw),
                 _COVARIANCE,
-                _V6.pack(v, vy, 0.0, 0.0, 0.0, w),
+                _V6.pack(v, vy, vz, 0.0, 0.0, w),
                 _COVARIANCE,
             )
         )

@@ -28,6 +28,9 @@ LATE_STEPS = "lockstep late steps"
 #: the robots' contacts (the simulator's): clock steps with any contact, pairs in
 #: contact summed over steps, and distinct pairs that ever touched;
 CONTACTS = "contacts"
+#: each flyer's flight (the simulator's): the phases it went through, (sim time, phase),
+#: by robot, and the physics steps in which a motor's thrust was clamped;
+FLIGHT = "flight"
 #: what each safety filter did, by agent;
 SAFETY_FILTER = "safety filter"
 #: what each robot's watchdog did, by robot;

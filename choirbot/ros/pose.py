@@ -170,10 +170,11 @@ class PoseDifferentiator:
         return stamp_ns, np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w, *v])
 
 
-def odometry_state(data: bytes, holonomic: bool = False) -> tuple[int, tuple[float, float, float, float, float]]:
-    """A robot's stamp (ns) and (x, y, yaw, v, w), the columns of every recording, from
-    its serialized odometry: v is the forward speed (twist.linear.x), or, for a
-    ``holonomic`` robot (an integrator), its speed |twist.linear|."""
+def odometry_state(data: bytes, holonomic: bool = False) -> tuple[int, tuple[float, ...]]:
+    """A robot's stamp (ns) and its state as every recording holds it
+    (:data:`~choirbot.core.recording.STATE_COLUMNS`), from its serialized odometry: v is
+    the forward speed (twist.linear.x), or, for a ``holonomic`` robot (an integrator, a
+    flyer), its horizontal speed; vz the climb rate (twist.linear.z)."""
     return _state(*read_odometry(data), holonomic)
 
 
@@ -182,6 +183,6 @@ def mocap_state(differ: PoseDifferentiator, msg: PoseStamped, holonomic: bool = 
     return _state(*differ.update(msg), holonomic)
 
 
-def _state(stamp: int, v: np.ndarray, holonomic: bool) -> tuple[int, tuple[float, float, float, float, float]]:
+def _state(stamp: int, v: np.ndarray, holonomic: bool) -> tuple[int, tuple[float, ...]]:
     speed = float(np.hypot(v[7], v[8])) if holonomic else v[7]
-    return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12])
+    return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12], v[2], v[9])

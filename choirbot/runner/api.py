@@ -158,6 +158,7 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
         extra.update(startup_wall_time_s=round(startup, 3), processes=session.supervisor.process_count)
         events.note(f"all {sc.n} agents up after {startup:.1f} s; running")
         achieved, why = session.step()
+        session.land()
         extra.update(complete=True, end_reason=why)
         events.emit("ended", why, outcome="done")
     except (Interrupted, KeyboardInterrupt) as exc:

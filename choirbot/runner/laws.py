@@ -30,7 +30,7 @@ from choirbot.errors import ScenarioError, where_it_failed
 #: parameters must be named otherwise.
 RESERVED = {
     "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
-                 "input_topic", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time",
+                 "input_topic", "dims", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time",
                  "graph_diameter"},
     "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel"},
 }  # fmt: skip
@@ -97,7 +97,7 @@ def _check_convergence(law: Law, scenario: Scenario) -> None:
         return
     if not isinstance(c, Convergence):
         raise ScenarioError(f"{where} must be a choirbot.guidance.Convergence or None, got {c!r}")
-    start = scenario.initial_positions[:, :2]
+    start = scenario.initial_positions[:, : scenario.model.dims]
     value = _law_code(f"{where}.metric, on the start positions,", c.value, start, scenario, 0.0)
     if not np.isfinite(value):
         raise ScenarioError(f"{where}: its metric is {value} at the start positions, not a finite number")

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from choirbot_interfaces.msg import TeamState
@@ -103,7 +104,7 @@ class TeamMonitor(LeanNode):
         v, vy = np.asarray(msg.v)[k], np.asarray(msg.vy)[k]
         speed = np.hypot(v, vy) if self.holonomic else v
         states = np.column_stack([np.asarray(msg.x)[k], np.asarray(msg.y)[k], np.asarray(msg.yaw)[k], speed,
-                                  np.asarray(msg.w)[k]])  # fmt: skip
+                                  np.asarray(msg.w)[k], np.asarray(msg.z)[k], np.asarray(msg.vz)[k]])  # fmt: skip
         stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
         self.latest_stamp_ns = [stamp_ns] * len(self.namespaces)
         if self.recording.add_team(stamp_ns, states):
@@ -169,12 +170,13 @@ class MonitorLink:
                 raise RunError(f"{bound}: still waiting for {what}")
             self.executor.spin_once(timeout_sec=0.05)
 
-    def call(self, service: str, deadline: float, bound: str) -> None:
-        """Call ``service`` (std_srvs/Empty) and wait for its answer."""
-        client = self.monitor.create_client(Empty, service)
+    def call(self, service: str, deadline: float, bound: str, srv_type: Any = Empty) -> None:
+        """Call ``service`` (std_srvs/Empty, or ``srv_type`` with its default request) and
+        wait for its answer."""
+        client = self.monitor.create_client(srv_type, service)
         try:
             self.spin_until(client.service_is_ready, deadline, service, bound)
-            future = client.call_async(Empty.Request())
+            future = client.call_async(srv_type.Request())
             self.spin_until(future.done, deadline, f"{service} to answer", bound)
         finally:
             self.monitor.destroy_client(client)

@@ -56,7 +56,8 @@ def node_parameters(
     (no lockstep: timers on wall time, each agent knowing where its robot's odometry
     started), and a simulator that rehearses such robots (:func:`rehearsal_simulator`)."""
     rate, model = scenario.rate_hz, scenario.model
-    physics = rate * max(1, math.ceil(PHYSICS_RATE_HZ / rate)) if model.unicycle else rate
+    needs = PHYSICS_RATE_HZ if model.unicycle else model.physics_hz or rate  # the least its world steps at
+    physics = rate * max(1, math.ceil(needs / rate - 1e-9))
     simulator: dict = {
         "paused": True,
         "lockstep": not deployment,
@@ -66,6 +67,7 @@ def node_parameters(
         "physics_rate_hz": physics,
         "robot": scenario.robot,
         "mode": scenario.simulator_mode,
+        **({"takeoff_heights_m": scenario.takeoff_heights.tolist()} if scenario.model.flies else {}),
         # the team, spawned with the world
         "spawn_namespaces": list(scenario.namespaces),
         "spawn_poses": np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws]).ravel().tolist(),
@@ -110,6 +112,7 @@ def node_parameters(
             "update_frequency": rate,
             "exchange_timeout_sec": DEPLOYMENT_EXCHANGE_TIMEOUT_SEC if deployment else EXCHANGE_TIMEOUT_SEC,
             "input_topic": model.input,
+            **({"dims": model.dims} if model.flies else {}),
             **{name: values[i] for name, values in guidance_values.items()},
         }
         if scenario.edge_probability < 1:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from choirbot.core.metrics import contacts_until, summarize
+from choirbot.core.recording import positions_of
 from choirbot.core.run_data import RunData
 from choirbot.core.task_metrics import TaskMark
 from choirbot.errors import ChoirbotError
@@ -43,11 +44,11 @@ class CpuClock:
 
 
 def sample_metrics(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, figures: dict) -> dict:
-    """What the samples (``times`` (T,), ``states`` (T, N, 5), up to the run's end) say:
+    """What the samples (``times`` (T,), ``states`` (T, N, 7), up to the run's end) say:
     the law's metric, distances, final positions and the run's safety; writes
     ``trajectories.csv``."""
     sc = plan.scenario
-    metrics = summarize(times, states[:, :, :2], sc, plan.convergence, sc.tolerance_m, sc.hold_s)
+    metrics = summarize(times, positions_of(states, sc.model.dims), sc, plan.convergence, sc.tolerance_m, sc.hold_s)
     metrics["safety"] = safety_report(plan, metrics["min_pairwise_distance_m"], round(times[-1] * 1e9), figures)
     write_trajectories(folder, times, states, sc.namespaces)
     return metrics
@@ -110,6 +111,17 @@ def never_usable(figures: dict) -> list[str]:
     """The agents whose law never gave a usable input (as they handed over)."""
     rounds = figures.get(HELD_STEPS, {})
     return sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS)
+
+
+def flight_report(flight: dict, events: Events) -> dict:
+    """A flying team's flight: each flyer's phases, (sim time, phase), the physics steps
+    with a motor clamped, and the flyers that crashed (said at once)."""
+    phases = {name: value for name, value in flight.items() if isinstance(value, list)}
+    crashed = sorted(name for name, value in phases.items() if any(phase == "crashed" for _, phase in value))
+    if crashed:
+        events.warning(f"warning: {', '.join(crashed)} crashed (tilted over, or down on the floor while flying)")
+    return {"phases": dict(sorted(phases.items())), "crashed": crashed,
+            "clamped_motor_steps": flight.get("clamped_motor_steps", 0)}  # fmt: skip
 
 
 def held_report(figures: dict, events: Events) -> dict:

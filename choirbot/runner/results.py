@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from choirbot.core.recording import STATE_COLUMNS
 from choirbot.core.run_data import RunData
 from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.core.task_metrics import task_marks
@@ -30,9 +31,9 @@ def write_metrics(folder: Path, metrics: dict) -> Path:
 
 
 def write_trajectories(folder: Path, times: np.ndarray, states: np.ndarray, namespaces: list[str]) -> Path:
-    """One row per sample: t, then x, y, yaw, v, w of each robot."""
+    """One row per sample: t, then each robot's state (:data:`STATE_COLUMNS`)."""
     path = folder / TRAJECTORIES_FILE
-    header = ["t"] + [f"{ns}_{q}" for ns in namespaces for q in ("x", "y", "yaw", "v", "w")]
+    header = ["t"] + [f"{ns}_{q}" for ns in namespaces for q in STATE_COLUMNS]
     rows = np.column_stack([times, states.reshape(len(times), -1)])
     # every digit: the file holds the samples exactly (lockstep runs repeat to the bit)
     np.savetxt(path, rows, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
@@ -58,7 +59,7 @@ def read_run(folder: Path) -> RunData:
             raise ChoirbotError(f"{folder / name} not found: is {folder} the results folder of a run?")
     rows = np.atleast_2d(np.loadtxt(folder / TRAJECTORIES_FILE, delimiter=",", skiprows=1))
     scenario, law = _scenario(folder / SCENARIO_FILE)
-    states = rows[:, 1:].reshape(len(rows), -1, 5)
+    states = rows[:, 1:].reshape(len(rows), -1, len(STATE_COLUMNS))
     metrics = folder / METRICS_FILE
     tasks = json.loads(metrics.read_text()).get("tasks") if metrics.exists() else None
     marks = tuple(task_marks(tasks)) if tasks else ()  # a task assignment's, drawn too

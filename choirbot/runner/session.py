@@ -8,10 +8,13 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
+
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
 from choirbot.ros.figures import (
     FIGURES_VARIABLE,
+    FLIGHT,
     LAW_ERRORS,
     LAW_FIGURES,
     LAW_HOLDS,
@@ -28,6 +31,7 @@ from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import graph_complete
 from choirbot.runner.report import (
     CpuClock,
+    flight_report,
     held_report,
     never_usable,
     performance,
@@ -42,6 +46,9 @@ from choirbot.runner.supervisor import Supervisor
 from choirbot.runner.watchers import RECORDER_SETTLE_SEC, Recorder, Views, Window
 
 POLL_SEC = 0.2  # polling the children costs: a fast run spins often
+#: After a flying team's run: the longest wall wait for every flyer to land, and the
+#: height (m) under which a flyer is down (a Crazyflie rests at 0.0125 m).
+LANDING_WALL_S, LANDED_Z_M = 60.0, 0.02
 
 
 class Session:
@@ -154,6 +161,25 @@ class Session:
 
         return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at, served)
 
+    def land(self) -> None:
+        """A flying team lands after its run, every flyer where it is (``/all/land``, as
+        Crazyswarm2's), and the run waits, boundedly, until every one is down."""
+        if not self.plan.scenario.model.flies or not self.supervisor.simulator_alive:
+            return
+        from crazyflie_interfaces.srv import Land
+
+        link, deadline = self.link, time.monotonic() + LANDING_WALL_S
+        bound = f"landing took longer than {LANDING_WALL_S:g} s of wall time"
+        link.call("/all/land", deadline, bound, Land)
+
+        def down() -> bool:
+            states = link.monitor.recording.states
+            return bool(states) and bool(
+                np.all(states[-1][:, 5] < LANDED_Z_M) & np.all(np.abs(states[-1][:, 6]) < 0.05)
+            )
+
+        link.spin_until(down, deadline, "every flyer to land", bound)
+
     def close(self, achieved: bool, reason: str) -> None:
         """Stop everything: physics first (robots stand still, and nothing publishes,
         while the nodes go down), the team, then tell the agents started elsewhere that
@@ -203,6 +229,8 @@ class Session:
             metrics["solves"] = solve_report(figures.get(SOLVES, {}), until_s=self.stepped.sim_s)
         if figures.get(LAW_ERRORS):
             metrics["law_errors"] = dict(sorted(figures[LAW_ERRORS].items()))
+        if figures.get(FLIGHT):
+            metrics["flight"] = flight_report(figures[FLIGHT], self.events)
         if figures.get(LAW_FIGURES):
             metrics["law_figures"] = dict(sorted(figures[LAW_FIGURES].items()))
         if plan.rehearsal:

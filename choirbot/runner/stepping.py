@@ -13,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from choirbot.core.metrics import ConvergenceWatch, min_pairwise_distance
+from choirbot.core.recording import positions_of
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
 from choirbot.runner.monitor import MonitorLink, RunError
@@ -67,7 +68,8 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
             stepped.end_sample, stepped.sim_s, stepped.wall_s = k, t, time.monotonic() - unpaused_at
             views.show(t, recording.states[k])
             if watch is not None and not (fault is not None and fault.pending):
-                if watch.update(t, convergence.value(recording.states[k][:, :2], scenario, t)):
+                positions = positions_of(recording.states[k], scenario.model.dims)
+                if watch.update(t, convergence.value(positions, scenario, t)):
                     return True, (f"converged: {convergence.name} under {scenario.tolerance_m:g} m "
                                   f"for {scenario.hold_s:g} s")  # fmt: skip
             if t >= duration:
@@ -81,7 +83,8 @@ def step(plan: Plan, link: MonitorLink, views: Views, fault: FaultInjector | Non
             fault.inject_when_due()
         if time.monotonic() >= next_progress:
             next_progress += events.progress_period_s
-            _progress(plan, recording.times[-1], recording.states[-1][:, :2], stepped, events)
+            _progress(plan, recording.times[-1], positions_of(recording.states[-1], plan.scenario.model.dims), stepped,
+                      events)  # fmt: skip
 
 
 def _progress(plan: Plan, t: float, positions, stepped: Stepped, events: Events) -> None:

@@ -35,7 +35,7 @@ def draw_trajectories(ax, run: RunData) -> None:
         draw_tasks(ax, run, colours)
     c = run.convergence
     if c is not None and c.goal is not None:
-        ax.plot(*c.goal_at(positions[-1], scenario, run.times[-1]).T, "k--x", lw=0.8, label=c.goal_label)
+        ax.plot(*c.goal_at(run.positions[-1], scenario, run.times[-1])[:, :2].T, "k--x", lw=0.8, label=c.goal_label)
     elif scenario.target is not None:
         aligned = align_target(positions[-1], scenario.target[:, :2])
         for i, j in edges(scenario.adjacency):
@@ -70,7 +70,7 @@ def _label(text: str, lines: int) -> str | None:
 def draw_convergence(ax, run: RunData) -> None:
     """The law's metric over time (each of its components, if it has them), against the tolerance."""
     c = run.convergence
-    positions = run.states[:, :, :2]
+    positions = run.positions
     if c.components is not None:
         series = [c.parts(p, run.scenario, t) for p, t in zip(positions, run.times, strict=True)]
         values, labels = np.array([v for v, _ in series]), series[0][1]
@@ -95,13 +95,22 @@ def draw_series(ax, run: RunData, panel: Series) -> None:
 
 
 def draw_min_distance(ax, run: RunData) -> None:
-    ax.plot(run.t, [min_pairwise_distance(p) for p in run.states[:, :, :2]])
+    ax.plot(run.t, [min_pairwise_distance(p) for p in run.positions])
     ax.axhline(run.collision_m, color="r", ls=":", label=f"touching {run.collision_m:g} m")
     if run.scenario.safety is not None:
         kept = run.scenario.safety.distance_m
         ax.axhline(kept, color="g", ls="--", lw=0.8, label=f"safety distance {kept:g} m")
     ax.set(title="minimum distance between robots", xlabel="sim time (s)", ylabel="m", ylim=(0, None))
     ax.legend(fontsize=7)
+
+
+def draw_altitude(ax, run: RunData) -> None:
+    """A flying team's height over time, each flyer's takeoff height dotted."""
+    for i in range(run.states.shape[1]):
+        (line,) = ax.plot(run.t, run.states[:, i, 5], lw=0.9, label=_label(f"agent {i}", run.states.shape[1]))
+        ax.axhline(run.scenario.takeoff_heights[i], color=line.get_color(), ls=":", lw=0.6)
+    ax.set(title="height of each flyer (dotted: its takeoff height)", xlabel="sim time (s)", ylabel="m", ylim=(0, None))
+    ax.legend(fontsize=7, ncol=2)
 
 
 def draw_commands(axes, run: RunData) -> None:
@@ -135,7 +144,7 @@ def plot_pngs(folder: Path, run: RunData) -> list[Path]:
         views.append((run.convergence.plot_file, draw_convergence, (8, 5)))
     views.append(("min_distance.png", draw_min_distance, (8, 4)))
     c = run.convergence
-    series = c.series(run.times, run.states[:, :, :2], run.scenario) if c is not None and c.series else []
+    series = c.series(run.times, run.positions, run.scenario) if c is not None and c.series else []
     summary = Figure(figsize=(16 if len(views) == 3 else 11, 5))
     axes = summary.subplots(1, len(views))
     for ax, (_, draw, _) in zip(axes, views, strict=True):
@@ -154,6 +163,10 @@ def plot_pngs(folder: Path, run: RunData) -> list[Path]:
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)
     draw_commands(axes[:, 0], run)
     figures["commands.png"] = fig
+    if run.scenario.model.flies:
+        fig = Figure(figsize=(8, 4))
+        draw_altitude(fig.subplots(), run)
+        figures["altitude.png"] = fig
     paths = []
     for name, fig in figures.items():
         fig.tight_layout()

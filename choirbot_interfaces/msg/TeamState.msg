@@ -15,3 +15,6 @@ float64[] yaw
 float64[] v
 float64[] vy
 float64[] w
+# Height (m) and climb rate (m/s, world frame): zero for ground robots; a flyer's.
+float64[] z
+float64[] vz

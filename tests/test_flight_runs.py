@@ -1,0 +1,82 @@
+"""A flying team end to end: six Crazyflies take off from the floor, form a regular
+octahedron with the flagship's distance law in 3-D, and land, over real DDS with the
+rigid-body world (docs/quadrotors.md); judged by the target's edge lengths in 3-D and
+by each flyer's phases; the run repeats to the last bit. A flying scenario it cannot
+fly is named before anything starts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from choirbot.core.formation import edge_errors
+from choirbot.core.scenario import scenario_from_dict
+from choirbot.errors import ChoirbotError
+from choirbot.guidance.distributed_control import usable_input
+from choirbot.runner import run
+from choirbot.runner.plan import RunOptions, make_plan
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
+DOC = yaml.safe_load((SCENARIOS / "octahedron.yaml").read_text())
+
+
+@pytest.mark.slow
+def test_six_crazyflies_take_off_form_an_octahedron_and_land_and_repeat(tmp_path):
+    first = run(SCENARIOS / "octahedron.yaml", out=tmp_path / "a", plots=False)
+    assert first.converged
+    final = np.array(first.metrics["final_positions_m"])
+    assert final.shape == (6, 3) and final[:, 2].min() > 0.5  # in the air, in 3-D
+    target = np.array(DOC["target"]["positions"])
+    lengths = np.linalg.norm(target[:, None] - target[None], axis=2) * (1 - np.eye(6))
+    assert np.abs(edge_errors(final, lengths)).max() < 0.05  # every edge of the octahedron, in 3-D
+    flight = first.metrics["flight"]
+    assert flight["crashed"] == []
+    for name, phases in flight["phases"].items():
+        assert [p for _, p in phases] == ["landed", "taking off", "flying", "landing", "landed"], name
+    again = run(SCENARIOS / "octahedron.yaml", out=tmp_path / "b", plots=False)
+    assert (first.folder / "trajectories.csv").read_bytes() == (again.folder / "trajectories.csv").read_bytes()
+
+
+@pytest.mark.slow
+def test_a_flyer_whose_agent_is_killed_lands_and_the_others_hover(tmp_path):
+    result = run(SCENARIOS / "octahedron.yaml", out=tmp_path, plots=False, kill_agent=2, at=5.0, duration=10.0)
+    phases = result.metrics["flight"]["phases"]
+    (landing_at, _), (landed_at, _) = phases["agent_2"][-2:]
+    assert [p for _, p in phases["agent_2"][-2:]] == ["landing", "landed"] and 5.0 < landing_at <= 6.0
+    assert landed_at < result.metrics["sim_time_s"]  # down before the run's end, by its watchdog
+    others = [phases[f"agent_{i}"] for i in (0, 1, 3, 4, 5)]
+    assert all(p[-3][1] == "flying" and p[-2][0] >= 10.0 for p in others)  # they flew on until the run's end
+
+
+def scenario(**fields) -> dict:
+    return {**DOC, **fields}
+
+
+@pytest.mark.parametrize(
+    ("doc", "named"),
+    [
+        (scenario(takeoff_height_m=-1.0), "takeoff_height_m must be a positive height (m)"),
+        (scenario(takeoff_height_m=[1.0, 1.2]), "or one per flyer (N = 6)"),
+        (scenario(initial={"positions": [[0.0, 0.0], [0.05, 0.0], [1, 1], [2, 2], [3, 3], [4, 4]]}),
+         "initial.positions of agent_0 and agent_1 are 0.050 m apart: robots would overlap"),
+        ({**scenario(robot="single_integrator"), "guidance": DOC["guidance"]},
+         "takeoff_height_m is for robots that fly; a single_integrator does not"),
+        ({k: v for k, v in scenario(robot="single_integrator").items() if k != "takeoff_height_m"},
+         "target.positions: a single_integrator moves in the plane, so their z must be 0"),
+    ],
+)  # fmt: skip
+def test_a_flying_scenario_it_cannot_fly_is_named(doc, named):
+    with pytest.raises(ChoirbotError) as error:
+        make_plan(scenario_from_dict(doc), RunOptions())
+    assert named in str(error.value)
+
+
+def test_a_law_that_gives_a_flyer_2_numbers_is_named():
+    assert (
+        usable_input([0.1, 0.2], dims=3)
+        == "returned [0.1, 0.2], 2 numbers for a robot that flies: its input is 3 (x, y, z)"
+    )
+    assert usable_input([0.1, 0.2]).tolist() == [0.1, 0.2, 0.0]
