@@ -36,6 +36,7 @@ CRASH_TILT_RAD = np.radians(75.0)
 #: Speeds of taking off and landing (m/s), and how close to its height a flyer that
 #: takes off must come, and how slow, to be flying (m, m/s).
 TAKEOFF_SPEED, LANDING_SPEED, ARRIVED_M, SETTLED_M_S = 0.5, 0.4, 0.02, 0.05
+TAKEOFF_EASE = 2.0  # 1/s
 LANDED, TAKING_OFF, FLYING, LANDING, CRASHED = "landed", "taking off", "flying", "landing", "crashed"
 OPEN_LOOP = "open loop"  # motors held at given thrusts (set_motors)
 
@@ -46,7 +47,7 @@ class _Flyer:
     setpoint: Setpoint
     phase: str = LANDED
     height: float = 0.0  # the takeoff's
-    command: np.ndarray = field(default_factory=lambda: np.zeros(6))  # the last setpoint: position, velocity
+    command: np.ndarray = field(default_factory=lambda: np.zeros(9))  # the last setpoint: position, velocity, acc
     fresh: bool = False  # a setpoint not taken yet
     phases: list[tuple[float, str]] = field(default_factory=list)  # (sim time, phase entered)
     motors: np.ndarray = field(default_factory=lambda: np.zeros(4))  # open loop's thrusts, N
@@ -116,6 +117,7 @@ class QuadrotorWorld:
         flyer = self._flyers[name]
         if flyer.phase == FLYING:
             flyer.setpoint.position, flyer.setpoint.velocity = np.array(goal, dtype=float), np.zeros(3)
+            flyer.setpoint.acceleration = np.zeros(3)
             flyer.fresh = False
 
     def set_motors(self, name: str, thrusts: tuple[float, float, float, float]) -> None:
@@ -136,16 +138,17 @@ class QuadrotorWorld:
         return tuple(float(c) for c in self._flyers[name].command)
 
     def set_command(self, name: str, *setpoint: float) -> tuple[float, ...]:
-        """A full-state setpoint: position (m) and velocity (m/s), world frame, six
-        numbers; the velocity clamped to the model's top speed (and counted). A flyer
-        that is not ``flying`` ignores it (its takeoff or landing rules its setpoint).
-        Returns what is applied."""
-        u = np.array(setpoint, dtype=float)
-        if u.shape != (6,):
-            raise ValueError(f"a full-state setpoint is a position and a velocity, 6 numbers; got {len(u)}")
-        speed = float(np.linalg.norm(u[3:]))
+        """A full-state setpoint: position (m), velocity (m/s) and acceleration (m/s^2,
+        zero if left out), world frame; the velocity clamped to the model's top speed
+        (and counted). A flyer that is not ``flying`` ignores it (its takeoff or landing
+        rules its setpoint). Returns what is applied."""
+        u = np.zeros(9)
+        if len(setpoint) not in (6, 9):
+            raise ValueError(f"a full-state setpoint is a position, a velocity and an acceleration; got {setpoint}")
+        u[: len(setpoint)] = setpoint
+        speed = float(np.linalg.norm(u[3:6]))
         if speed > self.model.max_speed:
-            u[3:] *= self.model.max_speed / speed
+            u[3:6] *= self.model.max_speed / speed
             self.clamped_commands += 1
         flyer = self._flyers[name]
         if flyer.phase == FLYING:
@@ -179,16 +182,19 @@ class QuadrotorWorld:
             self._apply(flyer, state, flyer.motors)
             return
         if flyer.phase == TAKING_OFF:
-            sp.velocity = np.array([0.0, 0.0, TAKEOFF_SPEED])
-            sp.position[2] = min(sp.position[2] + TAKEOFF_SPEED * dt, flyer.height)
-            if sp.position[2] >= flyer.height:
-                sp.velocity = np.zeros(3)
-                if abs(state.position[2] - flyer.height) < ARRIVED_M and np.linalg.norm(state.velocity) < SETTLED_M_S:
-                    self._enter(flyer, FLYING)
+            # up at TAKEOFF_SPEED, slowing over the last metres (a time constant of 1 / TAKEOFF_EASE s)
+            climb = min(TAKEOFF_SPEED, TAKEOFF_EASE * (flyer.height - sp.position[2]))
+            sp.velocity = np.array([0.0, 0.0, climb])
+            sp.position[2] = min(sp.position[2] + climb * dt, flyer.height)
+            if abs(state.position[2] - flyer.height) < ARRIVED_M and np.linalg.norm(state.velocity) < SETTLED_M_S:
+                sp.position[2] = flyer.height  # hovering there
+                self._enter(flyer, FLYING)
         elif flyer.phase == FLYING:
             if flyer.fresh:
-                sp.position, sp.velocity, flyer.fresh = flyer.command[:3].copy(), flyer.command[3:].copy(), False
-            sp.position = sp.position + dt * sp.velocity
+                sp.position, sp.velocity = flyer.command[:3].copy(), flyer.command[3:6].copy()
+                sp.acceleration, flyer.fresh = flyer.command[6:].copy(), False
+            sp.position = sp.position + dt * sp.velocity + dt**2 / 2 * sp.acceleration
+            sp.velocity = sp.velocity + dt * sp.acceleration
         elif flyer.phase == LANDING:
             sp.velocity = np.array([0.0, 0.0, -LANDING_SPEED])
             sp.position[2] = max(sp.position[2] - LANDING_SPEED * dt, 0.0)
@@ -219,7 +225,7 @@ class QuadrotorWorld:
         flyer.phase = phase
         flyer.phases.append((round(self.time, 9), phase))
         if phase == FLYING:  # hovering where it has come to, until a setpoint says otherwise
-            flyer.setpoint.velocity, flyer.fresh = np.zeros(3), False
+            flyer.setpoint.velocity, flyer.setpoint.acceleration, flyer.fresh = np.zeros(3), np.zeros(3), False
 
     def _body(self, flyer: _Flyer) -> BodyState:
         c = self._client

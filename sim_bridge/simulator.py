@@ -614,9 +614,9 @@ class Simulator(LeanNode):
 
 
 def full_state_setpoint(msg: FullState) -> tuple[float, ...]:
-    """A full-state setpoint's position and velocity (world frame), as a flyer's world takes them."""
-    p, v = msg.pose.position, msg.twist.linear
-    return p.x, p.y, p.z, v.x, v.y, v.z
+    """A full-state setpoint's position, velocity and acceleration (world frame), as a flyer's world takes them."""
+    p, v, a = msg.pose.position, msg.twist.linear, msg.acc
+    return p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z
 
 
 def main(args: list[str] | None = None) -> int:

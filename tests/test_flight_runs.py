@@ -51,6 +51,23 @@ def test_a_flyer_whose_agent_is_killed_lands_and_the_others_hover(tmp_path):
     assert all(p[-3][1] == "flying" and p[-2][0] >= 10.0 for p in others)  # they flew on until the run's end
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("layout", ["single", "per-agent", "per-node"])
+def test_choirbots_quadrotor_bearing_formation_takes_off_converges_in_3d_and_lands(tmp_path, layout):
+    result = run(SCENARIOS / "quadrotor_bearing.yaml", out=tmp_path / "a", plots=False, layout=layout)
+    assert result.converged and result.metrics["final_max_bearing_error_m"] < 0.05
+    final = np.array(result.metrics["final_positions_m"])
+    np.testing.assert_allclose(final[:2, :2], [[1.0, 0.0], [2.0, 0.0]], atol=1e-6)  # the leaders held
+    # the square's bearings: the followers above (2, 1) and (1, 1), at the leaders' height, in 3-D
+    np.testing.assert_allclose(final[2:], [[2.0, 1.0, final[0, 2]], [1.0, 1.0, final[0, 2]]], atol=0.05)
+    assert abs(final[0, 2] - 1.0) < 0.02  # at the takeoff height
+    flight = result.metrics["flight"]
+    assert flight["crashed"] == [] and all(p[-1][1] == "landed" for p in flight["phases"].values())
+    if layout == "single":
+        again = run(SCENARIOS / "quadrotor_bearing.yaml", out=tmp_path / "b", plots=False)
+        assert (result.folder / "trajectories.csv").read_bytes() == (again.folder / "trajectories.csv").read_bytes()
+
+
 def scenario(**fields) -> dict:
     return {**DOC, **fields}
 

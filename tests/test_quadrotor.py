@@ -92,7 +92,7 @@ def test_a_1_m_step_settles_within_2_s_with_little_overshoot(world):
 def test_commands_past_the_limits_are_clamped_and_counted(world):
     world.takeoff("cf", 1.0)
     fly(world, 4.0)
-    assert world.set_command("cf", 0.0, 0.0, 1.0, 3.0, 0.0, 4.0) == pytest.approx((0, 0, 1, 0.6, 0.0, 0.8))  # 1 m/s
+    assert world.set_command("cf", 0.0, 0.0, 1.0, 3.0, 0.0, 4.0) == pytest.approx((0, 0, 1, 0.6, 0, 0.8, 0, 0, 0))
     assert world.clamped_commands == 1
     world.go_to("cf", (0.0, 0.0, 3.0))  # 2 m up at once: more than 2.25 times its weight asked
     fly(world, 3.0)

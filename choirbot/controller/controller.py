@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections import Counter
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from geometry_msgs.msg import Vector3
@@ -11,6 +11,7 @@ from rclpy.parameter import Parameter
 
 from choirbot.core.parameters import LawParameter
 from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
+from choirbot.errors import ParameterError
 from choirbot.ros.cdr import read_vector3
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type
 from choirbot.ros.node import LeanNode
@@ -61,8 +62,15 @@ class PairedVelocityController(Controller):
     going down (:meth:`stop_robot`).
     """
 
+    #: What it may take from the guidance (ROS parameter ``input_topic``: the first by default).
+    inputs: ClassVar[tuple[str, ...]] = ("velocity",)
+
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
+        self.input_topic: str = declare(self, "input_topic", self.inputs[0], f"the guidance's input: {self.inputs}")
+        if self.input_topic not in self.inputs:
+            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'input_topic' must be one of "
+                                 f"{list(self.inputs)}, got {self.input_topic!r}")  # fmt: skip
         self.rejected_velocities = 0
         self.lockstep: bool = declare(self, "lockstep", False, "pair each velocity with the next odometry")
         self.pose_timeout_sec: float = require_positive(
@@ -73,10 +81,10 @@ class PairedVelocityController(Controller):
         self._used_stamp: int | None = None  # stamp of the odometry the last command used
         self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
         self.published: Counter[str] = Counter()
-        self.create_subscription(Vector3, "velocity", self.control_callback, 10, raw=True)
+        self.create_subscription(Vector3, self.input_topic, self.control_callback, 10, raw=True)
 
     def command(self, u: np.ndarray) -> None:
-        """Command the robot to move at the world-frame velocity ``u`` (3,), from
+        """Command the robot with the guidance's world-frame input ``u`` (3,), from
         ``self.current_pose``."""
         raise NotImplementedError
 

@@ -1,5 +1,5 @@
-"""A quadrotor's controller on the agent's side: the guidance's velocity as the
-full-state setpoints a Crazyflie takes (Crazyswarm2's ``cmd_full_state``)."""
+"""A quadrotor's controller on the agent's side: the guidance's velocity or acceleration
+as the full-state setpoints a Crazyflie takes (Crazyswarm2's ``cmd_full_state``)."""
 
 from __future__ import annotations
 
@@ -11,35 +11,68 @@ from crazyflie_interfaces.msg import FullState
 from choirbot.controller.controller import PairedVelocityController
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 
+#: How far (m) the robot may be from the double integrator an acceleration drives before
+#: it starts again where the robot is; and, for a double integrator at rest told to stay
+#: so (a leader), before it starts again there (so that it holds where it came to once
+#: its takeoff is over, not where it was a moment before).
+RESYNC_M, STILL_RESYNC_M = 0.05, 0.01
+
 
 class FullStateController(PairedVelocityController):
-    """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame, 3-D), publishes
-    ``cmd_full_state`` (crazyflie_interfaces/FullState): the position the robot's pose
-    had, the velocity to fly at from there, no acceleration; stamped with that pose.
-    The robot's on-board controller tracks it (:mod:`sim_bridge.quadrotor_world`: the
-    setpoint moves on at its velocity between two). Stopping is a setpoint where the
-    robot is, at rest: it hovers there. Each velocity is paired with its odometry
+    """Subscribes the guidance's input (geometry_msgs/Vector3, world frame, 3-D) on its
+    ROS parameter ``input_topic``, ``velocity`` (the default) or ``acceleration``, and
+    publishes ``cmd_full_state`` (crazyflie_interfaces/FullState), stamped with the pose
+    it was made from. For a velocity: the position the robot's pose had, and the
+    velocity to fly at from there (no acceleration). For an acceleration: the state of a
+    double integrator driven by the accelerations (so that the robot flies as ChoiRbot's
+    double integrators do, its own velocity damped by the tracking), started at rest
+    where the robot is, and again whenever the robot is more than :data:`RESYNC_M` from
+    it (as while it takes off; :data:`RESYNC_M`, and for a robot told to stand still
+    :data:`STILL_RESYNC_M`: the leaders of a bearing formation, whose acceleration is
+    zero, then hold where their takeoff ended). The robot's on-board controller tracks it
+    (:mod:`sim_bridge.quadrotor_world`: the setpoint moves on with its velocity and
+    acceleration between two). Stopping is a setpoint where the robot is, at rest: it
+    hovers there. Each input is paired with its odometry
     (:class:`~choirbot.controller.controller.PairedVelocityController`)."""
+
+    inputs = ("velocity", "acceleration")
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
+        #: The double integrator's state (position, velocity) and its pose's stamp (acceleration input).
+        self._reference: tuple[np.ndarray, np.ndarray, int] | None = None
         self.publisher_ = self.create_publisher(FullState, "cmd_full_state", PUBLISHER_DEPTH,
                                                 qos_overriding_options=OVERRIDABLE)  # fmt: skip
 
     def command(self, u: np.ndarray) -> None:
-        self.send_setpoint(self.current_pose.position, u)
+        pose = self.current_pose
+        if self.input_topic == "velocity":
+            self.send_setpoint(pose.position, u, np.zeros(3))
+            return
+        stamp, ref = pose.stamp_ns, self._reference
+        still = ref is not None and not np.any(ref[1]) and not np.any(u) and not np.any(self._last_u)
+        off = np.inf if ref is None else float(np.linalg.norm(ref[0] - pose.position))
+        if ref is None or stamp <= ref[2] or off > (STILL_RESYNC_M if still else RESYNC_M):
+            p, v = pose.position.copy(), np.zeros(3)  # at rest: a velocity it had then would last
+        else:  # the last setpoint, moved on as the robot's controller moves it
+            dt = (stamp - ref[2]) * 1e-9
+            p, v = ref[0] + dt * ref[1] + dt**2 / 2 * self._last_u, ref[1] + dt * self._last_u
+        self._reference, self._last_u = (p, v, stamp), u
+        self.send_setpoint(p, v, u)
 
     def stop(self) -> None:
-        self.send_setpoint(self.current_pose.position, np.zeros(3))
+        self._reference = None
+        self.send_setpoint(self.current_pose.position, np.zeros(3), np.zeros(3))
 
-    def send_setpoint(self, position: np.ndarray, velocity: np.ndarray) -> None:
+    def send_setpoint(self, position: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray) -> None:
         msg = FullState()
         if self._used_stamp is not None:
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self._used_stamp, 10**9)
         msg.header.frame_id = "world"
-        p, v = msg.pose.position, msg.twist.linear
+        p, v, a = msg.pose.position, msg.twist.linear, msg.acc
         p.x, p.y, p.z = (float(c) for c in position)
         v.x, v.y, v.z = (float(c) for c in velocity)
+        a.x, a.y, a.z = (float(c) for c in acceleration)
         msg.pose.orientation.w = 1.0  # heading 0, as the controller keeps it
         # In lockstep the simulator waits for this robot's first command: it must arrive.
         publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)

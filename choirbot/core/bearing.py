@@ -103,8 +103,9 @@ def bearing_goal(bearings: np.ndarray, leaders: list[int], leader_positions: np.
 
 def bearing_errors(positions: np.ndarray, bearings: np.ndarray, leaders: list[int]) -> np.ndarray:
     """Every follower's distance (m) to where the bearings and the leaders' current
-    positions put it (:func:`bearing_goal`), in id order; planar positions (N, 2) and
-    bearings (N, N, 2 or 3: the plane's part is used)."""
-    goal = bearing_goal(bearings[:, :, :2], leaders, positions[leaders, :2])
+    positions put it (:func:`bearing_goal`), in id order; positions (N, d), planar (d 2)
+    or in space (d 3), and bearings (N, N, 3: their first d coordinates are used)."""
+    d = positions.shape[1]
+    goal = bearing_goal(bearings[:, :, :d], leaders, positions[leaders])
     followers = [i for i in range(len(positions)) if i not in leaders]
-    return np.linalg.norm(positions[followers, :2] - goal[followers], axis=1)
+    return np.linalg.norm(positions[followers] - goal[followers], axis=1)

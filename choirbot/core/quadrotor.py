@@ -106,10 +106,11 @@ class Gains:
 @dataclass
 class Setpoint:
     """Where the controller takes the robot: a position (3,), the velocity it moves at
-    (3,, fed forward), and the heading (rad)."""
+    and the acceleration it moves with (3, each: fed forward), and the heading (rad)."""
 
     position: np.ndarray
     velocity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    acceleration: np.ndarray = field(default_factory=lambda: np.zeros(3))
     yaw: float = 0.0
 
 
@@ -128,7 +129,7 @@ def motor_thrusts(params: QuadrotorParams, gains: Gains, state: BodyState, setpo
     """Each motor's thrust (4,), N, that takes ``state`` towards ``setpoint``, before the
     motors' limits (:func:`clamp_thrusts`)."""
     kp, kv = np.array(gains.position), np.array(gains.velocity)
-    a = kp * (setpoint.position - state.position) + kv * (setpoint.velocity - state.velocity)
+    a = kp * (setpoint.position - state.position) + kv * (setpoint.velocity - state.velocity) + setpoint.acceleration
     horizontal = np.linalg.norm(a[:2])
     most = GRAVITY * np.tan(gains.max_tilt)  # the most a tilt up to max_tilt gives at hover
     if horizontal > most:

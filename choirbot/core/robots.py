@@ -55,11 +55,17 @@ class RobotModel:
     wheels: UnicycleLimits | None = None  # a differential-drive robot's wheels and limits
     urdf: str | None = None  # its body in the pybullet world: a file of sim_bridge/urdf
     dims: int = 2  # it moves in the plane (2) or flies (3)
+    other_inputs: tuple[str, ...] = ()  # what else a guidance may compute for it (through its controller)
     physics_hz: float | None = None  # the least physics rate its world needs (None: a step per clock tick)
 
     @property
     def unicycle(self) -> bool:
         return self.command_topic == "cmd_vel"
+
+    @property
+    def inputs(self) -> tuple[str, ...]:
+        """What a guidance may compute for it: ``input`` first."""
+        return (self.input, *self.other_inputs)
 
     @property
     def flies(self) -> bool:
@@ -105,6 +111,7 @@ ROBOTS = {
             modes=("rigid",),
             default_controller="choirbot.controller:FullStateController",
             dims=3,
+            other_inputs=("acceleration",),  # ChoiRbot's bearing formation of quadrotors
             physics_hz=240.0,
         ),
         RobotModel(

@@ -127,6 +127,9 @@ class Scenario:
     #: A flying team's takeoff height (m), one for all or one per flyer: each starts on
     #: the floor, takes off to it, and lands after the run (1 m by default).
     takeoff_height_m: float | list[float] | None = None
+    #: What the law computes, when the model takes more than one input (the runner sets
+    #: it from the law: :attr:`input`).
+    law_input: str | None = None
 
     def __post_init__(self) -> None:
         if self.initial_yaws is None:
@@ -149,6 +152,12 @@ class Scenario:
     @property
     def model(self) -> RobotModel:
         return ROBOTS[self.robot]
+
+    @property
+    def input(self) -> str:
+        """What the guidance computes for this team, and the topic it publishes it on:
+        ``velocity`` or ``acceleration``."""
+        return self.law_input or self.model.input
 
     @property
     def rate_hz(self) -> float:

@@ -1,4 +1,5 @@
-"""Bearing-based formation control of double integrators: ChoiRbot's
+"""Bearing-based formation control of double integrators (and of quadrotors through their
+acceleration): ChoiRbot's
 ``BearingFormationControlGuidance``."""
 
 from __future__ import annotations
@@ -22,8 +23,8 @@ def _bearings(scenario: Any) -> np.ndarray:
 
 
 def _check_bearings(value: Any, scenario: Any) -> None:
-    """Planar unit bearings (N per agent: the parameter's ``length``), on the graph's
-    edges only, opposite on each edge."""
+    """Unit bearings (N per agent: the parameter's ``length``), planar for robots in the
+    plane, on the graph's edges only, opposite on each edge."""
     g = np.asarray(value, dtype=float)
     edge = scenario.adjacency.T > 0  # edge[i, j]: i hears j
     stray = np.argwhere(~edge & np.any(g != 0, axis=2))
@@ -31,16 +32,18 @@ def _check_bearings(value: Any, scenario: Any) -> None:
         i, j = stray[0]
         raise ScenarioError(f"bearings[{i}][{j}] must be zero: {i} does not hear {j}")
     for i, j in np.argwhere(edge):
-        if g[i, j, 2] != 0 or abs(np.linalg.norm(g[i, j]) - 1) > 1e-6:
-            raise ScenarioError(f"bearings[{i}][{j}] (from {i} to its neighbour {j}) must be a planar unit vector")
+        planar = not scenario.model.flies
+        if (planar and g[i, j, 2] != 0) or abs(np.linalg.norm(g[i, j]) - 1) > 1e-6:
+            kind = "a planar unit vector" if planar else "a unit vector"
+            raise ScenarioError(f"bearings[{i}][{j}] (from {i} to its neighbour {j}) must be {kind}")
         if edge[j, i] and not np.allclose(g[j, i], -g[i, j], atol=1e-6):
             raise ScenarioError(f"bearings[{j}][{i}] must be the opposite of bearings[{i}][{j}]")
 
 
 def _placed(positions: np.ndarray, scenario: Any) -> np.ndarray:
-    """Where the bearings and the leaders' current positions put every robot (N, 2)."""
-    leaders = scenario.leaders
-    return bearing_goal(scenario.parameter("bearings")[:, :, :2], leaders, positions[leaders, :2])
+    """Where the bearings and the leaders' current positions (N, d) put every robot (N, d)."""
+    leaders, d = scenario.leaders, positions.shape[1]
+    return bearing_goal(scenario.parameter("bearings")[:, :, :d], leaders, positions[leaders])
 
 
 def _errors(positions: np.ndarray, scenario: Any) -> np.ndarray:
@@ -88,4 +91,4 @@ class BearingFormationGuidance(DistributedControlGuidance):
         if not scenario.leaders:
             raise ScenarioError("leaders is empty: the bearing formation needs leaders to fix its scale and place")
         validate_undirected(scenario.adjacency, "bearing law")
-        _placed(scenario.initial_positions, scenario)
+        _placed(scenario.initial_positions[:, : scenario.model.dims], scenario)

@@ -32,7 +32,7 @@ RESERVED = {
     "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
                  "input_topic", "dims", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time",
                  "graph_diameter"},
-    "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel"},
+    "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel", "input_topic"},
 }  # fmt: skip
 
 
@@ -70,9 +70,11 @@ def resolve_law(scenario: Scenario) -> Law:
     if scenario.controller is not None:
         controller = _resolve(scenario.controller, scenario, "controller", Controller)
     law = Law(guidance, controller)
-    computes, takes = guidance.computes, scenario.model.input
-    if computes is not None and computes != takes:
-        raise ScenarioError(f"{scenario.guidance.cls}: its input is {computes}, but a {scenario.robot} takes {takes}")
+    computes, takes = guidance.computes, scenario.model.inputs
+    if computes is not None and computes not in takes:
+        raise ScenarioError(f"{scenario.guidance.cls}: its input is {computes}, but a {scenario.robot} takes "
+                            f"{' or '.join(takes)}")  # fmt: skip
+    scenario.law_input = computes if computes is not None and len(takes) > 1 else None
     _law_code(f"{scenario.guidance.cls}.check_scenario", guidance.check_scenario, scenario)
     _check_convergence(law, scenario)
     return law

@@ -111,7 +111,7 @@ def node_parameters(
             "out_neigh": out_neigh,
             "update_frequency": rate,
             "exchange_timeout_sec": DEPLOYMENT_EXCHANGE_TIMEOUT_SEC if deployment else EXCHANGE_TIMEOUT_SEC,
-            "input_topic": model.input,
+            "input_topic": scenario.input,
             **({"dims": model.dims} if model.flies else {}),
             **{name: values[i] for name, values in guidance_values.items()},
         }
@@ -123,9 +123,11 @@ def node_parameters(
         guidance.update(solving)
         params[f"/{ns}/guidance"] = guidance
         if latched:
-            guidance["qos_overrides"] = _latched([f"/{ns}/{model.input}", law.guidance.wire.topic_pattern.format(i)])
+            guidance["qos_overrides"] = _latched([f"/{ns}/{scenario.input}", law.guidance.wire.topic_pattern.format(i)])
         if law.controller is not None:
             controller = {**timing, "agent_id": i, **stamped}
+            if model.other_inputs:  # which of them it takes from the guidance
+                controller["input_topic"] = scenario.input
             controller.update((name, values[i]) for name, values in controller_values.items())
             if latched:
                 controller["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])

@@ -42,9 +42,9 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     return not (
         m.count_publishers(f"/{ns}/odom") < 1  # the robot, spawned with the world
         or m.count_subscribers(pose_topic) < 1 + controller + plan.rehearsal
-        or m.count_publishers(f"/{ns}/{model.input}") < 1
+        or m.count_publishers(f"/{ns}/{scenario.input}") < 1
         # the controller or the robot itself (and this monitor)
-        or m.count_subscribers(f"/{ns}/{model.input}") < 1 + bool(m.records_inputs)
+        or m.count_subscribers(f"/{ns}/{scenario.input}") < 1 + bool(m.records_inputs)
         or (controller and not linked(m, command))
         or m.count_subscribers(plan.law.guidance.wire.topic_pattern.format(i)) < len(out_neigh)
         or (scenario.safety is not None and not linked(m, command + NOMINAL_SUFFIX, f"/{ns}/sensed_robots"))

@@ -94,7 +94,7 @@ def performance(plan: Plan, stepped: Stepped, clock_hz: float, figures: dict, cp
     sim_s, wall_s = stepped.sim_s, stepped.wall_s
     published = figures.get(PUBLISHED, {})
     stepped_s = (published.get("/clock", 1) - 1) / clock_hz  # the simulator's steps
-    inputs = [published.get(f"/{ns}/{plan.scenario.model.input}", 0) for ns in plan.scenario.namespaces]
+    inputs = [published.get(f"/{ns}/{plan.scenario.input}", 0) for ns in plan.scenario.namespaces]
     return {
         "sim_time_s": round(sim_s, 3),
         "stepping_wall_time_s": round(wall_s, 3),

@@ -139,7 +139,7 @@ def recorded_topics(plan: Plan) -> list[str]:
     guidance's input, its robot's command, its neighbour data, and with a safety filter
     the nominal command and the sensed robots), and the team's view."""
     model = plan.scenario.model
-    names = ["odom", model.input, *([model.command_topic] if model.needs_controller else []), "communicator"]
+    names = ["odom", plan.scenario.input, *([model.command_topic] if model.needs_controller else []), "communicator"]
     if plan.scenario.safety is not None:
         names += [model.command_topic + NOMINAL_SUFFIX, "sensed_robots"]
     agents = [f"/{ns}/{name}" for ns in plan.scenario.namespaces for name in names]
