@@ -7,7 +7,8 @@ and a velocity, world frame), which moves on at its velocity until the next; the
 controller turns it into the four motors' thrusts, clamped to what a motor gives (and
 counted when they are). A flyer goes through phases: ``landed`` (motors off), ``taking off`` (to a
 height), ``flying`` (commanded), ``landing``, and ``crashed`` (tilted past
-:data:`CRASH_TILT_RAD`, or on the floor while flying: motors off).
+:data:`CRASH_TILT_RAD`, on the floor while flying, or touching another flyer in the
+air: motors off).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from choirbot.core.quadrotor import (
 )
 from choirbot.core.robots import RobotModel
 
-from .world import RobotState
+from .world import RobotState, contact_pairs
 
 #: A flyer tilted further than this has crashed (rad).
 CRASH_TILT_RAD = np.radians(75.0)
@@ -54,7 +55,8 @@ class _Flyer:
 
 
 class QuadrotorWorld:
-    """Quadrotors of one model (``mode`` ``rigid``): see the module docstring.
+    """Quadrotors of one model (``mode`` ``rigid``), a :class:`~sim_bridge.world.FlyingWorld`:
+    see the module docstring.
 
     :param physics_dt_sec: step (s); the controller runs every step (240 Hz or faster).
     :param model: the robot model (its speed limit; its body: :data:`CRAZYFLIE`).
@@ -168,6 +170,10 @@ class QuadrotorWorld:
                 self._control(flyer)
             pb.stepSimulation(physicsClientId=self._client)
             self.time += self.dt
+            for pair in self.touching():  # two flyers that touch have crashed (one onto the other, on landing)
+                for name in pair:
+                    if self._flyers[name].phase in (TAKING_OFF, FLYING, LANDING):
+                        self._enter(self._flyers[name], CRASHED)
 
     def _control(self, flyer: _Flyer) -> None:
         """One step of the flyer's phase and its on-board controller."""
@@ -223,9 +229,10 @@ class QuadrotorWorld:
 
     def _enter(self, flyer: _Flyer, phase: str) -> None:
         flyer.phase = phase
+        flyer.setpoint.acceleration = np.zeros(3)  # a setpoint's feed-forward is its own phase's
         flyer.phases.append((round(self.time, 9), phase))
         if phase == FLYING:  # hovering where it has come to, until a setpoint says otherwise
-            flyer.setpoint.velocity, flyer.setpoint.acceleration, flyer.fresh = np.zeros(3), np.zeros(3), False
+            flyer.setpoint.velocity, flyer.fresh = np.zeros(3), False
 
     def _body(self, flyer: _Flyer) -> BodyState:
         c = self._client
@@ -249,12 +256,7 @@ class QuadrotorWorld:
 
     def touching(self) -> list[tuple[str, str]]:
         """Pairs of flyers in contact after the last step."""
-        pairs = set()
-        for contact in pb.getContactPoints(physicsClientId=self._client):
-            a, b = self._names_by_body.get(contact[1]), self._names_by_body.get(contact[2])
-            if a is not None and b is not None and a != b:
-                pairs.add((min(a, b), max(a, b)))
-        return sorted(pairs)
+        return contact_pairs(self._client, self._names_by_body)
 
     def close(self) -> None:
         if pb.isConnected(self._client):

@@ -59,7 +59,7 @@ from tf2_msgs.msg import TFMessage
 from choirbot.core.frames import odometry_from_start
 from choirbot.core.metrics import contacts_until
 from choirbot.core.safety import sensed_within
-from choirbot.core.unicycle import quantize_command, rpy_quaternion, yaw_quaternion
+from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import OdometryWriter, clock_bytes, read_twist, read_vector3
 from choirbot.ros.commands import declare_stamped, twist_type
@@ -150,7 +150,6 @@ class Simulator(LeanNode):
         self.publish_tf: bool = declare(self, "publish_tf", False, "odom -> base_footprint on /tf")
         self.odom_from_start: bool = declare(self, "odom_from_start", False, "odometry starts at zero at the spawn")
         self.ground_truth: bool = declare(self, "publish_ground_truth", False, "/<ns>/ground_truth (world frame)")
-        self._firmware = self._declare_firmware()
         self.sensing_range: float = require_non_negative(
             self,
             "sensing_range_m",
@@ -171,12 +170,12 @@ class Simulator(LeanNode):
         self._tick_ns = round(1e9 / rates["clock_rate_hz"])
         self.mocap = MocapStandIn(self) if declare(self, "mocap_rate_hz", 0.0, "motion capture (Hz); 0: off") else None
         self.model = declare_robot(self)
-        #: Where each flyer takes off to as it is spawned (m): one height for every one,
-        #: or one for each of ``spawn_namespaces``.
-        self.takeoff_heights: list[float] = [
-            require_positive(self, "takeoff_heights_m", h)
-            for h in declare(self, "takeoff_heights_m", [1.0], "flyers take off to these heights (m)")
-        ]
+        self._firmware = self._declare_firmware() if self.model.unicycle else None  # a TurtleBot3's board
+        self.takeoff_heights = self._declare_takeoff_heights()
+        if self.model.physics_hz is not None and rates["physics_rate_hz"] < self.model.physics_hz - 1e-9:
+            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'physics_rate_hz' must be at least "
+                                 f"{self.model.physics_hz:g} for a {self.model.name}, "
+                                 f"got {rates['physics_rate_hz']:g}")  # fmt: skip
         robot = self.model.name
         self.stamped = declare_stamped(self)
         mode = declare(self, "mode", "", f"world: one of {list(self.model.modes)} (default: the first)")
@@ -249,6 +248,22 @@ class Simulator(LeanNode):
                 f"multiple of '{slow}' ({rates[slow]:g})"
             )
         return round(ratio)
+
+    def _declare_takeoff_heights(self) -> dict[str, float]:
+        """Where each flyer takes off to as it is spawned (m), by namespace (\"\": any other
+        robot's): one height for every one, or one for each of ``spawn_namespaces``."""
+        heights = declare(self, "takeoff_heights_m", [1.0], "flyers take off to these heights (m)")
+        for h in heights:
+            require_positive(self, "takeoff_heights_m", h)
+        if len(heights) == 1:
+            return {"": heights[0]}
+        names = self._parameter_overrides.get("spawn_namespaces")
+        names = list(names.value) if names is not None else []
+        if len(heights) != len(names):
+            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'takeoff_heights_m' must hold one "
+                                 f"height, or one per robot of 'spawn_namespaces' ({len(names)}), "
+                                 f"got {len(heights)}")  # fmt: skip
+        return {"": heights[0], **dict(zip(names, heights, strict=True))}
 
     def _declare_firmware(self) -> Callable[[float, float], tuple[float, float]] | None:
         """A TurtleBot3's own handling of its commands, as its board's: ``command_step``
@@ -344,8 +359,7 @@ class Simulator(LeanNode):
         elif self.model.flies:
             on_setpoint = lambda msg, name=name: self._on_command(name, *full_state_setpoint(msg))  # noqa: E731
             self.create_subscription(FullState, topic, on_setpoint, 10)
-            heights = self.takeoff_heights
-            self.world.takeoff(name, heights[len(self._odom_pubs) - 1] if len(heights) > 1 else heights[0])
+            self.world.takeoff(name, self.takeoff_heights.get(name, self.takeoff_heights[""]))
         else:
             on_vector = lambda data, name=name: self._on_command(name, *read_vector3(data)[:2])  # noqa: E731
             self.create_subscription(Vector3, topic, on_vector, 10, raw=True)
@@ -411,7 +425,7 @@ class Simulator(LeanNode):
 
     def _on_command(self, name: str, *command: float) -> None:
         """A robot's command: (v, w) of a cmd_vel, the (x, y) of a velocity or
-        acceleration, or a flyer's setpoint (position, velocity)."""
+        acceleration, or a flyer's full-state setpoint (position, velocity, acceleration)."""
         if not all(math.isfinite(c) for c in command):
             self.rejected_commands += 1
             self.get_logger().warning(
@@ -581,19 +595,18 @@ class Simulator(LeanNode):
         if self.odom_from_start:
             x, y, yaw = odometry_from_start(self._start[name], (x, y, yaw))
         odom, truth = self._writers[name]
-        qx, qy, qz, qw = rpy_quaternion(s.roll, s.pitch, yaw)
-        data = odom.pack(self.sim_time_ns, x, y, qz, qw, s.v, s.vy, s.w, s.z, qx, qy, s.vz)
+        _, _, qz, qw = yaw_quaternion(yaw)  # base_footprint: the heading, its twist's frame (a flyer's tilt left out)
+        data = odom.pack(self.sim_time_ns, x, y, qz, qw, s.v, s.vy, s.w, s.z, s.vz)
         publish_counted(self._odom_pubs[name], data, self.published)
         if self._tf_pub is not None:
             tf = TransformStamped(child_frame_id=self.frame(name, "base_footprint"))
             tf.header.stamp, tf.header.frame_id = self._stamp(), self.frame(name, "odom")
             tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = x, y, s.z
-            r = tf.transform.rotation
-            r.x, r.y, r.z, r.w = qx, qy, qz, qw
+            tf.transform.rotation.z, tf.transform.rotation.w = qz, qw
             publish_counted(self._tf_pub, TFMessage(transforms=[tf]), self.published)
         if name in self._truth_pubs:
-            qx, qy, qz, qw = rpy_quaternion(s.roll, s.pitch, s.yaw)
-            data = truth.pack(self.sim_time_ns, s.x, s.y, qz, qw, s.v, s.vy, s.w, s.z, qx, qy, s.vz)
+            _, _, qz, qw = yaw_quaternion(s.yaw)
+            data = truth.pack(self.sim_time_ns, s.x, s.y, qz, qw, s.v, s.vy, s.w, s.z, s.vz)
             publish_counted(self._truth_pubs[name], data, self.published)
 
     def _publish_sensed(self, name: str, states: dict[str, RobotState], sensed: list[str]) -> None:

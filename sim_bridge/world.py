@@ -89,6 +89,30 @@ class World(Protocol):
     def close(self) -> None: ...
 
 
+class FlyingWorld(World, Protocol):
+    """What the simulator also asks of a world of flyers (:attr:`RobotModel.flies`)."""
+
+    clamped_motors: int  # physics steps with a motor's thrust clamped
+
+    def takeoff(self, name: str, height: float) -> None: ...
+
+    def land(self, name: str) -> None: ...
+
+    def phases(self, name: str) -> list[tuple[float, str]]:
+        """The flight phases the robot went through: (sim time entered, phase)."""
+        ...
+
+
+def contact_pairs(client: int, names_by_body: dict[int, str]) -> list[tuple[str, str]]:
+    """Pairs of named bodies with contact points after a pybullet world's last step."""
+    pairs = set()
+    for contact in pb.getContactPoints(physicsClientId=client):
+        a, b = names_by_body.get(contact[1]), names_by_body.get(contact[2])
+        if a is not None and b is not None and a != b:
+            pairs.add((min(a, b), max(a, b)))
+    return sorted(pairs)
+
+
 def _wheels(model: RobotModel, world: str) -> UnicycleLimits:
     if model.wheels is None:
         raise ValueError(f"the {world} world drives differential-drive robots; a {model.name} has no wheels")
@@ -182,12 +206,7 @@ class DiffDriveWorld(UnicycleWorld):
 
     def touching(self) -> list[tuple[str, str]]:
         """Pairs of robots with contact points after the last physics step."""
-        pairs = set()
-        for contact in pb.getContactPoints(physicsClientId=self._client):
-            a, b = self._names_by_body.get(contact[1]), self._names_by_body.get(contact[2])
-            if a is not None and b is not None and a != b:
-                pairs.add((min(a, b), max(a, b)))
-        return sorted(pairs)
+        return contact_pairs(self._client, self._names_by_body)
 
     def set_command(self, name: str, v: float, w: float) -> tuple[float, float]:
         """Drive a robot at (v m/s, w rad/s), clamped to the limits; returns what is applied."""

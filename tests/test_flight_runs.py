@@ -77,6 +77,9 @@ def scenario(**fields) -> dict:
     [
         (scenario(takeoff_height_m=-1.0), "takeoff_height_m must be a positive height (m)"),
         (scenario(takeoff_height_m=[1.0, 1.2]), "or one per flyer (N = 6)"),
+        (scenario(safety="on"), "safety: not yet for a flying team (docs/quadrotors.md)"),
+        (scenario(initial={"positions": [[0.8, 0.0, 0.5], *([[float(k), 2.0, 0.0] for k in range(5)])]}),
+         "flyers start on the floor, so their z must be 0"),
         (scenario(initial={"positions": [[0.0, 0.0], [0.05, 0.0], [1, 1], [2, 2], [3, 3], [4, 4]]}),
          "initial.positions of agent_0 and agent_1 are 0.050 m apart: robots would overlap"),
         ({**scenario(robot="single_integrator"), "guidance": DOC["guidance"]},
@@ -89,6 +92,11 @@ def test_a_flying_scenario_it_cannot_fly_is_named(doc, named):
     with pytest.raises(ChoirbotError) as error:
         make_plan(scenario_from_dict(doc), RunOptions())
     assert named in str(error.value)
+
+
+def test_a_rehearsal_of_a_flying_team_is_refused():
+    with pytest.raises(ChoirbotError, match="--rehearsal: not yet for a flying team"):
+        make_plan(scenario_from_dict(DOC), RunOptions(rehearsal=True))
 
 
 def test_a_law_that_gives_a_flyer_2_numbers_is_named():

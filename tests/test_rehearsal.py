@@ -13,6 +13,7 @@ from rclpy.node import Node
 from test_run_formation import assert_nothing_left, orchestrator
 from tf2_msgs.msg import TFMessage
 
+from choirbot.core.recording import STATE_COLUMNS
 from choirbot.runner import run
 from choirbot.runner.plan import FLAGSHIP
 
@@ -64,7 +65,8 @@ def test_a_killed_agent_s_robot_is_stopped_by_its_watchdog(tmp_path):
     metrics = result.metrics
     fault = metrics["fault"]
     samples = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1)
-    times, xy = samples[:, 0] - samples[0, 0], samples[:, 11:13]  # agent_2's x, y
+    at = 1 + 2 * len(STATE_COLUMNS)  # agent_2's x, y
+    times, xy = samples[:, 0] - samples[0, 0], samples[:, at : at + 2]
     before = (times >= fault["at_s"] - 0.5) & (times <= fault["at_s"])
     moved = np.linalg.norm(xy[before][-1] - xy[before][0]) / np.ptp(times[before])
     assert moved > 0.02, f"agent_2's robot was not moving when its agent was killed ({moved:.3f} m/s)"

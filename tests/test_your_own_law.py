@@ -16,6 +16,8 @@ import numpy as np
 import pytest
 import yaml
 
+from choirbot.core.recording import STATE_COLUMNS
+
 ROOT = Path(__file__).resolve().parents[1]
 CHOIRBOT = Path(sys.executable).parent / "choirbot"
 RUN_PY = [sys.executable, str(ROOT / "run.py"), "run"]  # the README's command
@@ -56,7 +58,7 @@ def run(command: list[str], folder: Path, out: Path, *options: str) -> dict:
 def final_odometry(out: Path) -> np.ndarray:
     """Each robot's last (x, y) as its odometry reported it."""
     rows = np.loadtxt(out / "trajectories.csv", delimiter=",", skiprows=1)
-    return rows[-1, 1:].reshape(-1, 5)[:, :2]
+    return rows[-1, 1:].reshape(-1, len(STATE_COLUMNS))[:, :2]
 
 
 def assert_displacements_within(positions: np.ndarray, tolerance: float) -> None:

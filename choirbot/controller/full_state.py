@@ -9,6 +9,7 @@ import numpy as np
 from crazyflie_interfaces.msg import FullState
 
 from choirbot.controller.controller import PairedVelocityController
+from choirbot.core.parameters import LawParameter
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 
 #: How far (m) the robot may be from the double integrator an acceleration drives before
@@ -37,10 +38,13 @@ class FullStateController(PairedVelocityController):
 
     inputs = ("velocity", "acceleration")
 
+    max_speed = LawParameter(1.0, "the double integrator's top speed, the robot's (m/s)", positive=True)
+
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
         #: The double integrator's state (position, velocity) and its pose's stamp (acceleration input).
         self._reference: tuple[np.ndarray, np.ndarray, int] | None = None
+        self._last_u = np.zeros(3)  # the acceleration it moves with
         self.publisher_ = self.create_publisher(FullState, "cmd_full_state", PUBLISHER_DEPTH,
                                                 qos_overriding_options=OVERRIDABLE)  # fmt: skip
 
@@ -50,13 +54,17 @@ class FullStateController(PairedVelocityController):
             self.send_setpoint(pose.position, u, np.zeros(3))
             return
         stamp, ref = pose.stamp_ns, self._reference
-        still = ref is not None and not np.any(ref[1]) and not np.any(u) and not np.any(self._last_u)
-        off = np.inf if ref is None else float(np.linalg.norm(ref[0] - pose.position))
-        if ref is None or stamp <= ref[2] or off > (STILL_RESYNC_M if still else RESYNC_M):
-            p, v = pose.position.copy(), np.zeros(3)  # at rest: a velocity it had then would last
-        else:  # the last setpoint, moved on as the robot's controller moves it
-            dt = (stamp - ref[2]) * 1e-9
+        if ref is not None:  # the last setpoint, moved on to this pose's time as the robot's controller moves it
+            dt = max(stamp - ref[2], 0) * 1e-9
             p, v = ref[0] + dt * ref[1] + dt**2 / 2 * self._last_u, ref[1] + dt * self._last_u
+            speed = float(np.linalg.norm(v))
+            if speed > self.max_speed:  # as the robot clamps it
+                v *= self.max_speed / speed
+            still = not np.any(ref[1]) and not np.any(u) and not np.any(self._last_u)
+            if float(np.linalg.norm(p - pose.position)) > (STILL_RESYNC_M if still else RESYNC_M):
+                ref = None
+        if ref is None:
+            p, v = pose.position.copy(), np.zeros(3)  # at rest: a velocity it had then would last
         self._reference, self._last_u = (p, v, stamp), u
         self.send_setpoint(p, v, u)
 

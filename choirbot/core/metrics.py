@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-#: A metric of the team: positions (N, 2) and the scenario -> a number (m).
+#: A metric of the team: positions (N, 2), or (N, 3) for a flying team, and the scenario -> a number (m).
 Metric = Callable[[np.ndarray, Any], float]
 #: One panel of a law's own time series: its title, unit, values (T, K) and labels (K).
 Series = tuple[str, str, np.ndarray, list[str]]
@@ -24,14 +24,14 @@ class Convergence:
 
     :param name: what it is, in words ("max edge error"): progress lines, plots.
     :param key: its name in ``metrics.json``: ``initial_<key>`` and ``final_<key>``.
-    :param metric: positions (N, 2) and scenario -> m; by default the largest of
+    :param metric: positions (N, 2; N, 3 for a flying team) and scenario -> m; by default the largest of
         ``components``.
     :param tolerance_m: converged under this (m).
     :param components: its parts over the team, for the plot: positions and scenario ->
         (values (K,), labels); the metric is their largest.
     :param report: more entries for ``metrics.json`` from the final positions.
     :param record_report: more entries for ``metrics.json`` from the whole record:
-        times (T,), positions (T, N, 2) and scenario (what a law is judged by over its
+        times (T,), positions (T, N, 2 or 3) and scenario (what a law is judged by over its
         run: an MPC's constraints at every sample).
     :param series: the law's own time series, drawn under the metric in ``plot_file``:
         times, positions and scenario -> panels, each (title, unit, values (T, K),
@@ -77,7 +77,7 @@ class Convergence:
             raise ValueError(f"Convergence.plot_file must be a PNG's name other than {taken}, got {self.plot_file!r}")
 
     def value(self, positions: np.ndarray, scenario: Any, t: float) -> float:
-        """The metric of positions (N, 2) at sim time ``t`` (s)."""
+        """The metric of positions (N, 2 or 3) at sim time ``t`` (s)."""
         return float(self.metric(positions, scenario, *self._at(t)))
 
     def parts(self, positions: np.ndarray, scenario: Any, t: float) -> tuple[np.ndarray, list[str]]:
@@ -151,7 +151,7 @@ def summarize(
     tol: float | None = None,
     hold_sec: float | None = None,
 ) -> dict:
-    """Metrics of a run from samples ``times`` (T,) and ``positions`` (T, N, 2).
+    """Metrics of a run from samples ``times`` (T,) and ``positions`` (T, N, 2 or 3).
 
     With a convergence metric: its initial and final values, and the convergence time
     (when the metric went under ``tol`` for good, provided it then stayed there for

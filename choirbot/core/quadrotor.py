@@ -23,6 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 GRAVITY = 9.81  # m/s^2
+#: The most downward acceleration the controller asks, as a share of g (thrust on, upright).
+MAX_DESCENT = 0.7
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,7 @@ def motor_thrusts(params: QuadrotorParams, gains: Gains, state: BodyState, setpo
     most = GRAVITY * np.tan(gains.max_tilt)  # the most a tilt up to max_tilt gives at hover
     if horizontal > most:
         a[:2] *= most / horizontal
+    a[2] = max(a[2], -MAX_DESCENT * GRAVITY)  # never less than no thrust: the body stays upright
     force = params.mass * (a + np.array([0.0, 0.0, GRAVITY]))
     rotation = state.rotation
     thrust = max(float(force @ rotation[:, 2]), 0.0)
@@ -160,11 +163,6 @@ def wrench(params: QuadrotorParams, thrusts: np.ndarray) -> tuple[float, np.ndar
     """The collective thrust (N) and body torques (3,), N m, of the motors' ``thrusts``."""
     w = params.mixer @ thrusts
     return float(w[0]), w[1:]
-
-
-def rpm_of(params: QuadrotorParams, thrusts: np.ndarray) -> np.ndarray:
-    """Each motor's speed (rpm) for its thrust."""
-    return np.sqrt(np.maximum(thrusts, 0.0) / params.kf)
 
 
 def _vee(m: np.ndarray) -> np.ndarray:

@@ -251,6 +251,14 @@ class Scenario:
             if self.target is not None and np.any(self.target[:, 2] != 0):
                 raise ScenarioError(f"target.positions: a {self.robot} moves in the plane, so their z must be 0")
             return
+        not_yet = {"safety": self.safety is not None, f"pose_source {self.pose_source}": self.pose_source != "odom",
+                   "watchdog": self.watchdog_s is not None}  # fmt: skip
+        for what, given in not_yet.items():
+            if given:
+                raise ScenarioError(f"{what}: not yet for a flying team (docs/quadrotors.md); leave it out")
+        if np.any(self.initial_positions[:, 2] != 0):
+            raise ScenarioError("initial.positions: flyers start on the floor, so their z must be 0 (they take off to "
+                                "takeoff_height_m)")  # fmt: skip
         h = np.atleast_1d(np.asarray(self.takeoff_height_m, dtype=float))
         if h.ndim != 1 or len(h) not in (1, self.n) or not np.all(np.isfinite(h) & (h > 0)):
             raise ScenarioError(f"takeoff_height_m must be a positive height (m), or one per flyer (N = {self.n}), "

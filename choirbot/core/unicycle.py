@@ -138,14 +138,6 @@ def yaw_quaternion(yaw: float) -> tuple[float, float, float, float]:
     return 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)
 
 
-def rpy_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """The quaternion (x, y, z, w) of roll, pitch and yaw (about x, then y, then z, fixed axes)."""
-    cr, sr, cp, sp = math.cos(roll / 2), math.sin(roll / 2), math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return (sr * cp * cy - cr * sp * sy, cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy,
-            cr * cp * cy + sr * sp * sy)  # fmt: skip
-
-
 def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
     """Heading (rad) of a quaternion (x, y, z, w), for a robot moving in the plane."""
     return float(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))

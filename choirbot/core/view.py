@@ -92,9 +92,9 @@ def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Converge
     if convergence is not None and convergence.goal is not None:
         target = convergence.goal_at(judged, scenario, t)[:, :2]
     elif scenario.target is not None:  # a shape up to where it is: its lengths are the law's
-        desired = scenario.target[:, :2]
-        target = align_target(positions, desired)
-        errors = np.array([np.linalg.norm(positions[i] - positions[j]) - np.linalg.norm(desired[i] - desired[j])
+        desired = scenario.target[:, : judged.shape[1]]
+        target = align_target(judged, desired)[:, :2]  # moved onto the team in its own dimensions, seen from above
+        errors = np.array([np.linalg.norm(judged[i] - judged[j]) - np.linalg.norm(desired[i] - desired[j])
                            for i, j in pairs])  # fmt: skip
     metric = None if convergence is None else convergence.value(judged, scenario, t)
     return TeamView(

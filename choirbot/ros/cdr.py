@@ -93,14 +93,14 @@ class OdometryWriter:
         self._frames = tail + child + bytes(-at % 8)
 
     def pack(self, stamp_ns: int, x: float, y: float, qz: float, qw: float, v: float, vy: float, w: float,
-             z: float = 0.0, qx: float = 0.0, qy: float = 0.0, vz: float = 0.0) -> bytes:  # fmt: skip
-        """Pose (x, y, z) with orientation (qx, qy, qz, qw); twist (v, vy, vz) and (0, 0, w)."""
+             z: float = 0.0, vz: float = 0.0) -> bytes:  # fmt: skip
+        """Pose (x, y, z) with the heading's orientation (0, 0, qz, qw); twist (v, vy, vz) and (0, 0, w)."""
         return b"".join(
             (
                 _LE,
                 _TIME.pack(*split_ns(stamp_ns)),
                 self._frames,
-                _POSE.pack(x, y, z, qx, qy, qz, qw),
+                _POSE.pack(x, y, z, 0.0, 0.0, qz, qw),
                 _COVARIANCE,
                 _V6.pack(v, vy, vz, 0.0, 0.0, w),
                 _COVARIANCE,

@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 
 from choirbot.core.metrics import at_rest_since, held_since
+from choirbot.core.recording import positions_of
 from choirbot.ros.spin import KILL_NODES_SIGNAL
 from choirbot.runner.events import Events
 from choirbot.runner.monitor import MonitorLink
@@ -78,7 +79,7 @@ class FaultInjector:
             if i == victim:
                 continue
             log = monitor.inputs[i]
-            if victim in scenario.neighbors(i)[0] and scenario.model.input == "acceleration":
+            if victim in scenario.neighbors(i)[0] and scenario.input == "acceleration":
                 report["neighbors"][ns] = {"final_speed_mps": float(abs(final[i, 3]))}
             elif victim in scenario.neighbors(i)[0]:  # i hears the victim: it must hold
                 since = held_since(log, self.killed_at)
@@ -90,6 +91,6 @@ class FaultInjector:
                 report["others"][ns] = {"kept_going": any(u > 0 for t, u in log if t > self.killed_at)}
         report["killed_robot_final_speed_mps"] = float(abs(final[victim, 3]))
         times, states = recording.arrays()
-        rest = at_rest_since(times, states[:, victim, :2], self.killed_at)
+        rest = at_rest_since(times, positions_of(states, scenario.model.dims)[:, victim], self.killed_at)
         report["killed_robot_at_rest_after_s"] = None if rest is None else round(rest - self.killed_at, 3)
         return report

@@ -25,6 +25,8 @@ from choirbot.ros.qos import PUBLISHER_DEPTH
 from choirbot.ros.run_end import QOS as RUN_END_QOS
 from choirbot.ros.run_end import RUN_END_TOPIC, run_end_message
 
+#: Wall seconds after which the runner calls a service again that has not answered.
+CALL_RETRY_SEC = 2.0
 #: Wall seconds the runner waits for every agent to have heard that its run ended.
 RUN_END_DELIVERY_SEC = 2.0
 
@@ -171,13 +173,22 @@ class MonitorLink:
             self.executor.spin_once(timeout_sec=0.05)
 
     def call(self, service: str, deadline: float, bound: str, srv_type: Any = Empty) -> None:
-        """Call ``service`` (std_srvs/Empty, or ``srv_type`` with its default request) and
-        wait for its answer."""
+        """Call ``service`` (std_srvs/Empty, or ``srv_type`` with its default request:
+        calls that may be made twice) and wait for its answer. The call is made again
+        every :data:`CALL_RETRY_SEC` without one: a server that has not matched this
+        client's reader yet drops its answer ("failed to send response (timeout)"), and
+        on a loaded machine a run waited out its whole start-up for an unpause that had
+        been done at once."""
         client = self.monitor.create_client(srv_type, service)
         try:
             self.spin_until(client.service_is_ready, deadline, service, bound)
-            future = client.call_async(srv_type.Request())
-            self.spin_until(future.done, deadline, f"{service} to answer", bound)
+            futures = [client.call_async(srv_type.Request())]
+            while not any(f.done() for f in futures):
+                retry = time.monotonic() + CALL_RETRY_SEC
+                answered_or_due = lambda at=retry: any(f.done() for f in futures) or time.monotonic() > at  # noqa: E731
+                self.spin_until(answered_or_due, deadline, f"{service} to answer", bound)  # raises past the deadline
+                if not any(f.done() for f in futures):
+                    futures.append(client.call_async(srv_type.Request()))
         finally:
             self.monitor.destroy_client(client)
 

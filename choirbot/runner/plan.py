@@ -284,6 +284,8 @@ def _rehearse(scenario: Scenario, *, rate_given: bool) -> None:
     poses from motion capture, every robot (that a zero command stops) has a watchdog,
     and the guidance runs at :data:`REHEARSAL_RATE_HZ` (docs/real-robots.md)."""
     model = scenario.model
+    if model.flies:
+        raise OptionError(f"--rehearsal: not yet for a flying team ({scenario.robot}: docs/quadrotors.md)")
     scenario.enable_stamped_cmd_vel = scenario.enable_stamped_cmd_vel or model.unicycle
     scenario.pose_source = "mocap"
     if scenario.watchdog_s is None and model.input != "acceleration":

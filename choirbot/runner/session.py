@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from choirbot.core.recording import SAMPLE_RATE_HZ
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
 from choirbot.ros.figures import (
@@ -47,8 +48,9 @@ from choirbot.runner.watchers import RECORDER_SETTLE_SEC, Recorder, Views, Windo
 
 POLL_SEC = 0.2  # polling the children costs: a fast run spins often
 #: After a flying team's run: the longest wall wait for every flyer to land, and the
-#: height (m) under which a flyer is down (a Crazyflie rests at 0.0125 m).
-LANDING_WALL_S, LANDED_Z_M = 60.0, 0.02
+#: height (m) under which a flyer still for LANDED_FOR_S (sim) is down (a Crazyflie
+#: rests at 0.0125 m; one that crashed onto its side, at 0.06).
+LANDING_WALL_S, LANDED_Z_M, LANDED_FOR_S = 60.0, 0.07, 1.0
 
 
 class Session:
@@ -172,11 +174,12 @@ class Session:
         bound = f"landing took longer than {LANDING_WALL_S:g} s of wall time"
         link.call("/all/land", deadline, bound, Land)
 
-        def down() -> bool:
-            states = link.monitor.recording.states
-            return bool(states) and bool(
-                np.all(states[-1][:, 5] < LANDED_Z_M) & np.all(np.abs(states[-1][:, 6]) < 0.05)
-            )
+        def down() -> bool:  # every flyer low and still for a second: on the floor, upright or not
+            recent = link.monitor.recording.states[-round(SAMPLE_RATE_HZ * LANDED_FOR_S) :]
+            if len(recent) < SAMPLE_RATE_HZ * LANDED_FOR_S:
+                return False
+            z, vz = np.array(recent)[:, :, 5], np.array(recent)[:, :, 6]
+            return bool(np.all(z < LANDED_Z_M) and np.all(np.abs(vz) < 0.02))
 
         link.spin_until(down, deadline, "every flyer to land", bound)
 

@@ -37,7 +37,7 @@ def draw_trajectories(ax, run: RunData) -> None:
     if c is not None and c.goal is not None:
         ax.plot(*c.goal_at(run.positions[-1], scenario, run.times[-1])[:, :2].T, "k--x", lw=0.8, label=c.goal_label)
     elif scenario.target is not None:
-        aligned = align_target(positions[-1], scenario.target[:, :2])
+        aligned = align_target(run.positions[-1], scenario.target[:, : run.positions.shape[2]])[:, :2]
         for i, j in edges(scenario.adjacency):
             ax.plot(*aligned[[i, j]].T, "k--", lw=0.6)
         ax.plot(*aligned.T, "kx", label="target (aligned)")

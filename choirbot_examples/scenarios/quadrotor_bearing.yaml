@@ -25,7 +25,7 @@ takeoff_height_m: 1.0    # its altitude
 
 guidance:
   class: choirbot.guidance:BearingFormationGuidance
-  rate_hz: 100.0          # its frequency
+  rate_hz: 50.0           # ChoiRbot's is 100: half the steps for the same flight
   parameters:
     kp: 1.0
     kd: 5.0
