@@ -52,6 +52,9 @@ LAW_FIGURES = "law figures"
 #: a task table's lists, by "label L", and the tasks served, by "task q" (the robot,
 #: and the sim time its report was for);
 TASKS = "tasks"
+#: the nodes a fault destroyed in a process that goes on (``single``), by namespace:
+#: the runner's sign that they are gone, which the graph gives only as discovery allows;
+DESTROYED = "destroyed nodes"
 #: The kind of figures that say a process is ready (``{"recorder": true}``, ...).
 READY = "ready"
 #: ... and those that say it failed (``{"viewer": "TypeError: ..."}``).

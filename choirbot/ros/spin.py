@@ -26,7 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from choirbot.errors import ChoirbotError
 from choirbot.ros.executor import LeanExecutor
-from choirbot.ros.figures import PUBLISHED, hand_over
+from choirbot.ros.figures import DESTROYED, PUBLISHED, hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import use_toolbox_dds_profile
 from choirbot.ros.run_end import RunEndListener
@@ -209,8 +209,10 @@ def _profiled() -> Iterator[None]:
 def _destroy(executor: SingleThreadedExecutor, victims: list[Node], nodes: list[Node]) -> None:
     """Fault injection: destroy ``victims`` at once, without delivering what they published."""
     names = ", ".join(n.get_fully_qualified_name() for n in victims)
+    namespace = victims[0].get_namespace().strip("/")
     victims[0].get_logger().warning(f"fault injection: destroying {names} (signal {KILL_NODES_SIGNAL.name})")
     for node in victims:
         executor.remove_node(node)
         node.destroy_node()
         nodes.remove(node)
+    hand_over(DESTROYED, {namespace: names})

@@ -10,6 +10,7 @@ from collections.abc import Callable
 
 from choirbot.core.metrics import at_rest_since, held_since
 from choirbot.core.recording import positions_of
+from choirbot.ros.figures import DESTROYED
 from choirbot.ros.spin import KILL_NODES_SIGNAL
 from choirbot.runner.events import Events
 from choirbot.runner.monitor import MonitorLink
@@ -29,10 +30,13 @@ class FaultInjector:
     far behind the runner runs. Then physics goes on.
     """
 
-    def __init__(self, plan: Plan, link: MonitorLink, supervisor: Supervisor, events: Events) -> None:
+    def __init__(self, plan: Plan, link: MonitorLink, supervisor: Supervisor, events: Events,
+                 figures: Callable[[], dict]) -> None:  # fmt: skip
+        """``figures``: what the run's processes have handed over so far."""
         if plan.fault is None:
             raise ValueError("a fault injector needs a plan with a fault")
         self.plan, self.link, self.supervisor, self.events = plan, link, supervisor, events
+        self.figures = figures
         self.fault: Fault = plan.fault
         self.killed_at: float | None = None  # sim time of the injection
 
@@ -50,8 +54,8 @@ class FaultInjector:
         if victims is None:  # single: its nodes live in the team's process
             os.kill(self.supervisor.sim.process.pid, KILL_NODES_SIGNAL)
             how = f"destroyed {ns}'s nodes in the {self.supervisor.sim.name} process ({KILL_NODES_SIGNAL.name})"
-            monitor = self.link.monitor
-            gone = lambda: f"/{ns}" not in {space for _, space in monitor.get_node_names_and_namespaces()}  # noqa: E731
+            # the process says so once they are destroyed: the graph would say it only as discovery allows
+            gone = lambda: ns in self.figures().get(DESTROYED, {})  # noqa: E731
         else:
             self.supervisor.victims += victims
             for victim in victims:

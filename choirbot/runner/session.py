@@ -81,7 +81,8 @@ class Session:
         self.views: Views | None = None
         self.window: Window | None = None
         self.recorder: Recorder | None = None
-        self.fault = None if plan.fault is None else FaultInjector(plan, self.link, self.supervisor, events)
+        fault = None if plan.fault is None else FaultInjector(plan, self.link, self.supervisor, events, self.figures)
+        self.fault = fault
         self.stepped = Stepped()
         self.unpaused_at = 0.0  # wall (monotonic) time sim time started
         self._next_poll = 0.0
