@@ -180,7 +180,8 @@ class QuadrotorWorld:
         state = self._body(flyer)
         sp, dt = flyer.setpoint, self.dt
         tilt = float(np.arccos(np.clip(state.rotation[2, 2], -1.0, 1.0)))
-        if flyer.phase != CRASHED and (tilt > CRASH_TILT_RAD or (flyer.phase == FLYING and self._grounded(flyer))):
+        down = flyer.phase == FLYING and self._grounded(flyer, state)
+        if flyer.phase != CRASHED and (tilt > CRASH_TILT_RAD or down):
             self._enter(flyer, CRASHED)
         if flyer.phase in (LANDED, CRASHED):
             return
@@ -204,7 +205,7 @@ class QuadrotorWorld:
         elif flyer.phase == LANDING:
             sp.velocity = np.array([0.0, 0.0, -LANDING_SPEED])
             sp.position[2] = max(sp.position[2] - LANDING_SPEED * dt, 0.0)
-            if self._grounded(flyer):
+            if self._grounded(flyer, state):
                 self._enter(flyer, LANDED)
                 return
         thrusts, clamped = clamp_thrusts(self.params, motor_thrusts(self.params, self.gains, state, sp))
@@ -221,11 +222,11 @@ class QuadrotorWorld:
         pb.applyExternalTorque(flyer.body, -1, (state.rotation[:, 2] * yaw_torque).tolist(), pb.WORLD_FRAME,
                                physicsClientId=c)  # fmt: skip
 
-    def _grounded(self, flyer: _Flyer) -> bool:
-        """On the floor: touching it, or within a millimetre of resting on it."""
+    def _grounded(self, flyer: _Flyer, state: BodyState) -> bool:
+        """On the floor (``state``: the flyer's now): touching it, or within a millimetre of resting on it."""
         if pb.getContactPoints(flyer.body, self._floor, physicsClientId=self._client):
             return True
-        return self._body(flyer).position[2] < self.params.height / 2 + 1e-3
+        return state.position[2] < self.params.height / 2 + 1e-3
 
     def _enter(self, flyer: _Flyer, phase: str) -> None:
         flyer.phase = phase

@@ -83,12 +83,18 @@ class Pushed(MpcGuidance):
 """
 
 
+def run_law(tmp_path: Path, source: str, cls: str, **options):
+    """mpc.yaml with its guidance a subclass of MpcGuidance written in ``source``, in its
+    own file beside the scenario."""
+    (tmp_path / f"{cls.lower()}.py").write_text(source)
+    doc = {**DOC, "guidance": {**DOC["guidance"], "class": f"{cls.lower()}.py:{cls}"}}
+    (tmp_path / f"{cls.lower()}.yaml").write_text(yaml.safe_dump(doc))
+    return run(tmp_path / f"{cls.lower()}.yaml", out=tmp_path / "run", plots=False, **options)
+
+
 @pytest.mark.slow
 def test_a_qp_with_no_solution_at_run_time_is_named_and_every_robot_holds(tmp_path):
-    (tmp_path / "pushed.py").write_text(PUSHED)
-    doc = {**DOC, "guidance": {**DOC["guidance"], "class": "pushed.py:Pushed"}}
-    (tmp_path / "pushed.yaml").write_text(yaml.safe_dump(doc))
-    result = run(tmp_path / "pushed.yaml", out=tmp_path / "run", plots=False, duration=8.0)
+    result = run_law(tmp_path, PUSHED, "Pushed", duration=8.0)
     assert not result.converged
     failed = result.metrics["solves"][0]["failed"]
     named = "agent 1's QP at t = 5.1 s: no plan from [5.5104] with |u| <= 0.5 keeps within 2 of agent 0's plan"
@@ -116,10 +122,7 @@ class Broken(MpcGuidance):
 
 @pytest.mark.slow
 def test_an_input_that_is_no_number_is_named_and_its_robot_holds(tmp_path):
-    (tmp_path / "broken.py").write_text(BROKEN)
-    doc = {**DOC, "guidance": {**DOC["guidance"], "class": "broken.py:Broken"}}
-    (tmp_path / "broken.yaml").write_text(yaml.safe_dump(doc))
-    result = run(tmp_path / "broken.yaml", out=tmp_path / "run", plots=False, duration=4.0)
+    result = run_law(tmp_path, BROKEN, "Broken", duration=4.0)
     held = result.metrics["held_steps"]["agent_3"]["held"]
     assert list(held) == ["law gave no usable input"] and held["law gave no usable input"] >= 20
     x = np.array(result.metrics["final_positions_m"])[:, 0]

@@ -119,7 +119,8 @@ def flight_report(flight: dict, events: Events) -> dict:
     phases = {name: value for name, value in flight.items() if isinstance(value, list)}
     crashed = sorted(name for name, value in phases.items() if any(phase == "crashed" for _, phase in value))
     if crashed:
-        events.warning(f"warning: {', '.join(crashed)} crashed (tilted over, or down on the floor while flying)")
+        events.warning(f"warning: {', '.join(crashed)} crashed (tilted over, down on the floor while flying, or "
+                       "against another flyer)")  # fmt: skip
     return {"phases": dict(sorted(phases.items())), "crashed": crashed,
             "clamped_motor_steps": flight.get("clamped_motor_steps", 0)}  # fmt: skip
 

@@ -81,8 +81,9 @@ class Session:
         self.views: Views | None = None
         self.window: Window | None = None
         self.recorder: Recorder | None = None
-        fault = None if plan.fault is None else FaultInjector(plan, self.link, self.supervisor, events, self.figures)
-        self.fault = fault
+        self.fault = (
+            None if plan.fault is None else FaultInjector(plan, self.link, self.supervisor, events, self.figures)
+        )
         self.stepped = Stepped()
         self.unpaused_at = 0.0  # wall (monotonic) time sim time started
         self._next_poll = 0.0
@@ -179,8 +180,8 @@ class Session:
             recent = link.monitor.recording.states[-round(SAMPLE_RATE_HZ * LANDED_FOR_S) :]
             if len(recent) < SAMPLE_RATE_HZ * LANDED_FOR_S:
                 return False
-            z, vz = np.array(recent)[:, :, 5], np.array(recent)[:, :, 6]
-            return bool(np.all(z < LANDED_Z_M) and np.all(np.abs(vz) < 0.02))
+            states = np.array(recent)
+            return bool(np.all(states[:, :, 5] < LANDED_Z_M) and np.all(np.abs(states[:, :, 6]) < 0.02))
 
         link.spin_until(down, deadline, "every flyer to land", bound)
 
