@@ -75,6 +75,7 @@ class QuadrotorWorld:
         pb.setTimeStep(physics_dt_sec, physicsClientId=self._client)
         plane = pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=self._client)
         self._floor = pb.createMultiBody(0, plane, physicsClientId=self._client)
+        self._rotors = params.rotors.tolist()  # where each rotor's thrust acts, as pybullet takes it
         self._shape = pb.createCollisionShape(pb.GEOM_CYLINDER, radius=params.radius, height=params.height,
                                               physicsClientId=self._client)  # fmt: skip
 
@@ -215,9 +216,8 @@ class QuadrotorWorld:
     def _apply(self, flyer: _Flyer, state: BodyState, thrusts: np.ndarray) -> None:
         """Each rotor's thrust at the rotor, along the body's z; the drag torques about it."""
         c = self._client
-        for rotor, f in zip(self.params.rotors, thrusts, strict=True):
-            pb.applyExternalForce(flyer.body, -1, [0.0, 0.0, float(f)], rotor.tolist(), pb.LINK_FRAME,
-                                  physicsClientId=c)  # fmt: skip
+        for rotor, f in zip(self._rotors, thrusts.tolist(), strict=True):
+            pb.applyExternalForce(flyer.body, -1, [0.0, 0.0, f], rotor, pb.LINK_FRAME, physicsClientId=c)
         yaw_torque = wrench(self.params, thrusts)[1][2]
         pb.applyExternalTorque(flyer.body, -1, (state.rotation[:, 2] * yaw_torque).tolist(), pb.WORLD_FRAME,
                                physicsClientId=c)  # fmt: skip

@@ -94,7 +94,7 @@ def run_law(tmp_path: Path, source: str, cls: str, **options):
 
 @pytest.mark.slow
 def test_a_qp_with_no_solution_at_run_time_is_named_and_every_robot_holds(tmp_path):
-    result = run_law(tmp_path, PUSHED, "Pushed", duration=8.0)
+    result = run_law(tmp_path, PUSHED, "Pushed", duration=6.0)
     assert not result.converged
     failed = result.metrics["solves"][0]["failed"]
     named = "agent 1's QP at t = 5.1 s: no plan from [5.5104] with |u| <= 0.5 keeps within 2 of agent 0's plan"

@@ -19,6 +19,7 @@ motor gives.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -65,16 +66,17 @@ class QuadrotorParams:
         """The motor speed at which the four carry the weight."""
         return float(np.sqrt(self.weight / (4 * self.kf)))
 
-    @property
+    @cached_property
     def rotors(self) -> np.ndarray:
         """The rotors' positions (4, 3) in the body frame (m)."""
         a = self.arm / np.sqrt(2)
         return np.array([[a, -a, 0.0], [-a, -a, 0.0], [-a, a, 0.0], [a, a, 0.0]])
 
-    @property
+    @cached_property
     def mixer(self) -> np.ndarray:
         """The map (4, 4) from the motors' thrusts to the collective thrust (N) and the
-        body torques (N m) about x, y and z."""
+        body torques (N m) about x, y and z (computed once: the controller asks for it
+        at every physics step)."""
         r = self.rotors
         return np.vstack([np.ones(4), r[:, 1], -r[:, 0], np.array(self.spin) * self.km / self.kf])
 
@@ -104,6 +106,11 @@ class Gains:
     rate: tuple[float, float, float] = (50.0, 50.0, 30.0)
     max_tilt: float = np.radians(30.0)
 
+    @cached_property
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The gains as arrays, made once: the controller takes them at every physics step."""
+        return {name: np.array(getattr(self, name)) for name in ("position", "velocity", "attitude", "rate")}
+
 
 @dataclass
 class Setpoint:
@@ -130,7 +137,7 @@ class BodyState:
 def motor_thrusts(params: QuadrotorParams, gains: Gains, state: BodyState, setpoint: Setpoint) -> np.ndarray:
     """Each motor's thrust (4,), N, that takes ``state`` towards ``setpoint``, before the
     motors' limits (:func:`clamp_thrusts`)."""
-    kp, kv = np.array(gains.position), np.array(gains.velocity)
+    kp, kv = gains.arrays["position"], gains.arrays["velocity"]
     a = kp * (setpoint.position - state.position) + kv * (setpoint.velocity - state.velocity) + setpoint.acceleration
     horizontal = np.linalg.norm(a[:2])
     most = GRAVITY * np.tan(gains.max_tilt)  # the most a tilt up to max_tilt gives at hover
@@ -142,13 +149,13 @@ def motor_thrusts(params: QuadrotorParams, gains: Gains, state: BodyState, setpo
     thrust = max(float(force @ rotation[:, 2]), 0.0)
     z = force / np.linalg.norm(force) if np.linalg.norm(force) > 1e-9 else np.array([0.0, 0.0, 1.0])
     heading = np.array([np.cos(setpoint.yaw), np.sin(setpoint.yaw), 0.0])
-    y = np.cross(z, heading)
+    y = _cross(z, heading)
     y /= np.linalg.norm(y)
-    desired = np.column_stack([np.cross(y, z), y, z])
+    desired = np.column_stack([_cross(y, z), y, z])
     e_r = _vee(desired.T @ rotation - rotation.T @ desired) / 2
     inertia = np.array(params.inertia)
-    torque = inertia * (-np.array(gains.attitude) * e_r - np.array(gains.rate) * state.rates)
-    torque += np.cross(state.rates, inertia * state.rates)
+    torque = inertia * (-gains.arrays["attitude"] * e_r - gains.arrays["rate"] * state.rates)
+    torque += _cross(state.rates, inertia * state.rates)
     return np.linalg.solve(params.mixer, np.concatenate([[thrust], torque]))
 
 
@@ -163,6 +170,12 @@ def wrench(params: QuadrotorParams, thrusts: np.ndarray) -> tuple[float, np.ndar
     """The collective thrust (N) and body torques (3,), N m, of the motors' ``thrusts``."""
     w = params.mixer @ thrusts
     return float(w[0]), w[1:]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of two 3-vectors (numpy's cross costs a tenth of a millisecond more a
+    call, three calls a flyer a physics step)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _vee(m: np.ndarray) -> np.ndarray:
