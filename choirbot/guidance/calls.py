@@ -4,7 +4,11 @@ A lockstep round that needs an answer (the task table's list, its answer to a ta
 served) is not opened until the answer is in: every agent's rounds then see the same
 answers, whatever the machine's load. The wait is bounded, one deadline for the round
 (calls made while it waits, from an answer, share it); a call that outlasts it no
-longer holds the rounds up, and its answer, when it comes, is still taken.
+longer holds the rounds up, and its answer, when it comes, is still taken. A call that
+may be made twice (``repeatable``: a question, not a report) is made again every
+:data:`RESEND_SEC` without an answer: a server that has not matched the caller's reader
+yet drops its answer ("failed to send response (timeout)"), and on a loaded machine a
+robot so lost its first task list and the whole team its run.
 """
 
 from __future__ import annotations
@@ -14,13 +18,17 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+#: Wall seconds after which a repeatable call without an answer is made again.
+RESEND_SEC = 0.25
+
 
 @dataclass
 class _Call:
     client: Any
     request: Any
     on_reply: Callable[[Any], None]
-    sent: bool = False
+    repeatable: bool = False
+    sent_at: float | None = None  # when (monotonic) it was last sent
     waited_for: bool = True  # the rounds wait for its answer
 
 
@@ -44,20 +52,25 @@ class PendingCalls:
         """Whether the next round waits for an answer."""
         return any(call.waited_for for call in self._calls.values())
 
-    def call(self, what: str, client: Any, request: Any, on_reply: Callable[[Any], None]) -> None:
-        """Call ``client``'s service with ``request`` once it is there (see :meth:`poll`)."""
+    def call(self, what: str, client: Any, request: Any, on_reply: Callable[[Any], None],
+             repeatable: bool = False) -> None:  # fmt: skip
+        """Call ``client``'s service with ``request`` once it is there (see :meth:`poll`);
+        ``repeatable``: it may be made again until answered."""
         if not self.waiting:
             self._since = time.monotonic()
-        self._calls[what] = _Call(client, request, on_reply)
+        self._calls[what] = _Call(client, request, on_reply, repeatable)
         self.poll(float("inf"))
 
     def poll(self, limit_sec: float) -> None:
-        """Send the calls whose service has appeared; once the rounds have waited more
-        than ``limit_sec``, stop waiting for any."""
-        waited = time.monotonic() - self._since
+        """Send the calls whose service has appeared (a repeatable one again, unanswered
+        for :data:`RESEND_SEC`); once the rounds have waited more than ``limit_sec``,
+        stop waiting for any."""
+        now = time.monotonic()
+        waited = now - self._since
         for what, call in list(self._calls.items()):
-            if not call.sent and call.client.service_is_ready():
-                call.sent = True
+            due = call.sent_at is None or (call.repeatable and now - call.sent_at > RESEND_SEC)
+            if due and call.client.service_is_ready():
+                call.sent_at = now
                 future = call.client.call_async(call.request)
                 future.add_done_callback(lambda f, what=what: self._answered(what, f))
         if self.waiting and waited > limit_sec:

@@ -151,14 +151,18 @@ class OptimizationGuidance(DistributedControlGuidance):
         and at the soonest: :meth:`next_start`), at every agent."""
         self._hear(solve, max(start or 0, self.next_start()))
 
-    def call(self, what: str, client: Any, request: Any, on_reply: Callable[[Any], None]) -> None:
+    def call(self, what: str, client: Any, request: Any, on_reply: Callable[[Any], None],
+             repeatable: bool = False) -> None:  # fmt: skip
         """Call a service (once it is there); the next round waits for the answer, so that
         every agent's rounds see the same answers. The wait is at most half the
         exchange's (``exchange_timeout_sec``, before the first round half of
         :data:`~choirbot.communicator.FIRST_DATA_TIMEOUT_SEC`): the neighbours wait for
         that round too. An answer that comes later is still taken. What ``on_reply``
-        raises is named in the log and the report, and the robot holds."""
-        self._calls.call(what, client, request, on_reply)
+        raises is named in the log and the report, and the robot holds. A
+        ``repeatable`` call (a question the server may answer twice) is made again while
+        its answer has not come: a loaded server can drop one
+        (:mod:`choirbot.guidance.calls`)."""
+        self._calls.call(what, client, request, on_reply, repeatable)
 
     @classmethod
     def check_scenario(cls, scenario: Any) -> None:

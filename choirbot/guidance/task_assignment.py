@@ -48,7 +48,8 @@ class TaskAssignmentGuidance(OptimizationGuidance):
 
     def solve_announced(self, solve: int) -> None:
         request = PositionTaskService.Request(agent_id=self.agent_id, label=solve)
-        self.call(f"task list {solve}", self._list_client, request, lambda r, s=solve: self._got_list(s, r))
+        self.call(f"task list {solve}", self._list_client, request, lambda r, s=solve: self._got_list(s, r),
+                  repeatable=True)  # fmt: skip
 
     def _got_list(self, solve: int, response: PositionTaskService.Response) -> None:
         if response.tasks.label != solve:
