@@ -22,6 +22,7 @@ from choirbot.core.quadrotor import (
     CRAZYFLIE,
     BodyState,
     Gains,
+    Path,
     QuadrotorParams,
     Setpoint,
     clamp_thrusts,
@@ -47,9 +48,11 @@ class _Flyer:
     body: int
     setpoint: Setpoint
     phase: str = LANDED
-    height: float = 0.0  # the takeoff's
+    height: float = 0.0  # the takeoff's, or the landing's (where the motors stop)
+    path: Path | None = None  # a takeoff's, landing's or go_to's with a duration
     command: np.ndarray = field(default_factory=lambda: np.zeros(9))  # the last setpoint: position, velocity, acc
     fresh: bool = False  # a setpoint not taken yet
+    on_setpoints: bool = False  # flying on setpoints (not on a takeoff or go_to of its own)
     phases: list[tuple[float, str]] = field(default_factory=list)  # (sim time, phase entered)
     motors: np.ndarray = field(default_factory=lambda: np.zeros(4))  # open loop's thrusts, N
 
@@ -97,31 +100,45 @@ class QuadrotorWorld:
         self._flyers[name] = _Flyer(body, Setpoint(np.array([x, y, z]), yaw=yaw), phases=[(self.time, LANDED)])
         self._names_by_body[body] = name
 
-    def takeoff(self, name: str, height: float) -> None:
-        """Take off to ``height`` (m) where the flyer is; it is ``flying`` once there."""
+    def takeoff(self, name: str, height: float, duration: float = 0.0) -> None:
+        """Take off to ``height`` (m) where the flyer is, over ``duration`` s (0: at
+        :data:`TAKEOFF_SPEED`, easing in); it is ``flying`` once there."""
         if not height > 0:
             raise ValueError(f"a takeoff height must be positive, got {height}")
         flyer = self._flyers[name]
         if flyer.phase == CRASHED:
             return
         flyer.height = height
-        flyer.setpoint.position = self._body(flyer).position.copy()
+        here = self._body(flyer).position
+        flyer.setpoint.position = here.copy()
         self._enter(flyer, TAKING_OFF)
+        flyer.path = Path(here, np.array([here[0], here[1], height]), self.time, duration) if duration > 0 else None
 
-    def land(self, name: str) -> None:
-        """Descend where the flyer is; the motors stop once it is down."""
+    def land(self, name: str, height: float = 0.0, duration: float = 0.0) -> None:
+        """Descend where the flyer is, over ``duration`` s (0: at :data:`LANDING_SPEED`),
+        to ``height`` (m); the motors stop once it is there, or down."""
         flyer = self._flyers[name]
         if flyer.phase in (TAKING_OFF, FLYING, OPEN_LOOP):
-            flyer.setpoint.position = self._body(flyer).position.copy()
+            here = self._body(flyer).position
+            flyer.setpoint.position, flyer.height = here.copy(), max(height, 0.0)
             self._enter(flyer, LANDING)
+            goal = np.array([here[0], here[1], min(flyer.height, here[2])])
+            flyer.path = Path(here, goal, self.time, duration) if duration > 0 else None
 
-    def go_to(self, name: str, goal: tuple[float, float, float]) -> None:
-        """Move a flying flyer's setpoint to ``goal`` (m) at once: a step it settles to."""
+    def go_to(self, name: str, goal: tuple[float, float, float], duration: float = 0.0, *,
+              yaw: float | None = None, relative: bool = False) -> None:  # fmt: skip
+        """Take a flying flyer's setpoint to ``goal`` (m; with ``relative``, from where
+        its setpoint is) and heading ``yaw`` (rad; None: its own): over ``duration`` s,
+        or at once (0: a step it settles to). A setpoint that comes meanwhile takes over."""
         flyer = self._flyers[name]
         if flyer.phase == FLYING:
-            flyer.setpoint.position, flyer.setpoint.velocity = np.array(goal, dtype=float), np.zeros(3)
-            flyer.setpoint.acceleration = np.zeros(3)
-            flyer.fresh = False
+            sp = flyer.setpoint
+            start = sp.position.copy()
+            end = start + goal if relative else np.array(goal, dtype=float)
+            flyer.path = Path(start, end, self.time, duration) if duration > 0 else None
+            sp.position, sp.velocity, sp.acceleration = end, np.zeros(3), np.zeros(3)
+            sp.yaw = sp.yaw if yaw is None else float(yaw)
+            flyer.fresh = flyer.on_setpoints = False
 
     def set_motors(self, name: str, thrusts: tuple[float, float, float, float]) -> None:
         """Hold the motors at these thrusts (N), its controller off (open loop: to check
@@ -155,15 +172,17 @@ class QuadrotorWorld:
             self.clamped_commands += 1
         flyer = self._flyers[name]
         if flyer.phase == FLYING:
-            flyer.command, flyer.fresh = u, True
+            flyer.command, flyer.fresh, flyer.on_setpoints = u, True, True
         return tuple(float(c) for c in u)
 
     def stop(self, name: str) -> bool:
-        """The watchdog: a flyer whose commands stop lands. Whether that changed anything."""
+        """The watchdog: a flyer whose setpoints stop lands (one on a takeoff or a
+        ``go_to`` of its own goes on). Whether that changed anything."""
         flyer = self._flyers[name]
-        was = flyer.phase
+        if not flyer.on_setpoints:
+            return False
         self.land(name)
-        return flyer.phase != was
+        return flyer.phase == LANDING
 
     def step(self, steps: int = 1) -> None:
         for _ in range(steps):
@@ -189,11 +208,15 @@ class QuadrotorWorld:
         if flyer.phase == OPEN_LOOP:
             self._apply(flyer, state, flyer.motors)
             return
+        if flyer.phase == FLYING and flyer.fresh:  # a setpoint takes over from a go_to
+            flyer.path = None
+        if flyer.path is not None:
+            sp.position, sp.velocity, sp.acceleration = flyer.path.at(self.time + dt)
         if flyer.phase == TAKING_OFF:
-            # up at TAKEOFF_SPEED, slowing over the last metres (a time constant of 1 / TAKEOFF_EASE s)
-            climb = min(TAKEOFF_SPEED, TAKEOFF_EASE * (flyer.height - sp.position[2]))
-            sp.velocity = np.array([0.0, 0.0, climb])
-            sp.position[2] = min(sp.position[2] + climb * dt, flyer.height)
+            if flyer.path is None:  # up at TAKEOFF_SPEED, slowing over the last metres (1 / TAKEOFF_EASE s)
+                climb = min(TAKEOFF_SPEED, TAKEOFF_EASE * (flyer.height - sp.position[2]))
+                sp.velocity = np.array([0.0, 0.0, climb])
+                sp.position[2] = min(sp.position[2] + climb * dt, flyer.height)
             if abs(state.position[2] - flyer.height) < ARRIVED_M and np.linalg.norm(state.velocity) < SETTLED_M_S:
                 sp.position[2] = flyer.height  # hovering there
                 self._enter(flyer, FLYING)
@@ -201,12 +224,17 @@ class QuadrotorWorld:
             if flyer.fresh:
                 sp.position, sp.velocity = flyer.command[:3].copy(), flyer.command[3:6].copy()
                 sp.acceleration, flyer.fresh = flyer.command[6:].copy(), False
-            sp.position = sp.position + dt * sp.velocity + dt**2 / 2 * sp.acceleration
-            sp.velocity = sp.velocity + dt * sp.acceleration
+            if flyer.path is None:
+                sp.position = sp.position + dt * sp.velocity + dt**2 / 2 * sp.acceleration
+                sp.velocity = sp.velocity + dt * sp.acceleration
+            elif flyer.path.done(self.time + dt):
+                flyer.path = None  # holding at its goal
         elif flyer.phase == LANDING:
-            sp.velocity = np.array([0.0, 0.0, -LANDING_SPEED])
-            sp.position[2] = max(sp.position[2] - LANDING_SPEED * dt, 0.0)
-            if self._grounded(flyer, state):
+            if flyer.path is None:
+                sp.velocity = np.array([0.0, 0.0, -LANDING_SPEED])
+                sp.position[2] = max(sp.position[2] - LANDING_SPEED * dt, flyer.height)
+            low = flyer.height > 0 and state.position[2] <= flyer.height + ARRIVED_M / 2
+            if self._grounded(flyer, state) or low:  # motors off
                 self._enter(flyer, LANDED)
                 return
         thrusts, clamped = clamp_thrusts(self.params, motor_thrusts(self.params, self.gains, state, sp))
@@ -229,7 +257,7 @@ class QuadrotorWorld:
         return state.position[2] < self.params.height / 2 + 1e-3
 
     def _enter(self, flyer: _Flyer, phase: str) -> None:
-        flyer.phase = phase
+        flyer.phase, flyer.path, flyer.on_setpoints = phase, None, False
         flyer.setpoint.acceleration = np.zeros(3)  # a setpoint's feed-forward is its own phase's
         flyer.phases.append((round(self.time, 9), phase))
         if phase == FLYING:  # hovering where it has come to, until a setpoint says otherwise

@@ -6,8 +6,11 @@ its command topic, by the ``robot`` model (:data:`choirbot.core.robots.ROBOTS`):
 ``/<ns>/cmd_vel`` (geometry_msgs/Twist, or TwistStamped with
 ``enable_stamped_cmd_vel``, as a Jazzy TurtleBot3) for a TurtleBot3, ``/<ns>/velocity`` or
 ``/<ns>/acceleration`` (geometry_msgs/Vector3, world frame) for a single or double
-integrator (whose odometry has yaw 0, so its twist is in the world frame too).
-With ``sensing_range_m`` set, also publishes ``/<ns>/sensed_robots``
+integrator (whose odometry has yaw 0, so its twist is in the world frame too), and
+for a Crazyflie what Crazyswarm2's server serves (:mod:`sim_bridge.crazyswarm`:
+``cmd_full_state`` in, ``pose`` and /tf out, ``takeoff``, ``land`` and ``go_to``, and
+``/all/...``); a flyer takes off to ``takeoff_heights_m`` as it is spawned, or
+with 0 waits on the floor for a takeoff call. With ``sensing_range_m`` set, also publishes ``/<ns>/sensed_robots``
 (choirbot_interfaces/SensedRobots: the other robots within that range, a range
 sensor's view, with each odometry message). As real TurtleBot3s in a lab (parameters
 in :data:`choirbot.core.robots.REAL_TURTLEBOT3`) it can prefix the robots' frames by
@@ -42,8 +45,6 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from choirbot_interfaces.msg import SensedRobots, TeamState
 from choirbot_interfaces.srv import SpawnRobot
-from crazyflie_interfaces.msg import FullState
-from crazyflie_interfaces.srv import Land
 from geometry_msgs.msg import Pose, TransformStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
@@ -70,6 +71,7 @@ from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
+from .crazyswarm import CrazyswarmServer
 from .mocap import WORLD_FRAME, MocapStandIn
 from .modes import WORLDS
 from .world import RobotState
@@ -218,8 +220,13 @@ class Simulator(LeanNode):
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn, qos_profile=QoSProfile(depth=1000))
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
         self.create_service(Empty, "/unpause_physics", lambda req, res: self._set_paused(False, res))
-        if self.model.flies:  # Crazyswarm2's: every flyer lands where it is
-            self.create_service(Land, "/all/land", self._land_all)
+        self.crazyswarm = None
+        if self.model.flies:  # served as Crazyswarm2 serves real ones
+            rates["pose_rate_hz"] = require_positive(
+                self, "pose_rate_hz", declare(self, "pose_rate_hz", 10.0, "each flyer's /<name>/pose per sim second")
+            )
+            self._pose_every = self._ratio(rates, "clock_rate_hz", "pose_rate_hz")
+            self.crazyswarm = CrazyswarmServer(self, self.world, self._on_command, self.published, self._stamp)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.lockstep:  # steps come from the commands; this timer paces and catches late robots
             self.create_timer(min(self._wall_per_tick or 0.05, 0.05), self._lockstep_timer, clock=steady)
@@ -252,9 +259,10 @@ class Simulator(LeanNode):
     def _declare_takeoff_heights(self) -> dict[str, float]:
         """Where each flyer takes off to as it is spawned (m), by namespace (\"\": any other
         robot's): one height for every one, or one for each of ``spawn_namespaces``."""
-        heights = declare(self, "takeoff_heights_m", [1.0], "flyers take off to these heights (m)")
+        heights = declare(self, "takeoff_heights_m", [0.0], "flyers take off to these heights (m) as spawned; "
+                          "0: wait on the floor for a takeoff call")  # fmt: skip
         for h in heights:
-            require_positive(self, "takeoff_heights_m", h)
+            require_non_negative(self, "takeoff_heights_m", h, "wait for a takeoff call")
         if len(heights) == 1:
             return {"": heights[0]}
         names = self._parameter_overrides.get("spawn_namespaces")
@@ -293,12 +301,6 @@ class Simulator(LeanNode):
             return quantize_command(v, w, step) if step else (v, w)
 
         return firmware
-
-    def _land_all(self, request: Land.Request, response: Land.Response) -> Land.Response:
-        for name in self.world.names:
-            self.world.land(name)
-        self.get_logger().info(f"at t = {self.sim_time_ns * 1e-9:.2f} s: every flyer lands")
-        return response
 
     def report(self) -> None:
         if self.model.flies:
@@ -356,10 +358,11 @@ class Simulator(LeanNode):
         if self.model.unicycle:
             on_twist = lambda data, name=name: self._on_command(name, *read_twist(data, self.stamped))  # noqa: E731
             self.create_subscription(twist_type(self.stamped), topic, on_twist, 10, raw=True)
-        elif self.model.flies:
-            on_setpoint = lambda msg, name=name: self._on_command(name, *full_state_setpoint(msg))  # noqa: E731
-            self.create_subscription(FullState, topic, on_setpoint, 10)
-            self.world.takeoff(name, self.takeoff_heights.get(name, self.takeoff_heights[""]))
+        elif self.crazyswarm is not None:
+            self.crazyswarm.add(name)
+            height = self.takeoff_heights.get(name, self.takeoff_heights[""])
+            if height > 0:
+                self.world.takeoff(name, height)
         else:
             on_vector = lambda data, name=name: self._on_command(name, *read_vector3(data)[:2])  # noqa: E731
             self.create_subscription(Vector3, topic, on_vector, 10, raw=True)
@@ -512,6 +515,8 @@ class Simulator(LeanNode):
         self._ticks += 1
         if self.mocap is not None:
             self.mocap.tick(self._ticks)
+        if self.crazyswarm is not None and self._ticks % self._pose_every == 0:
+            self.crazyswarm.publish_poses()
         if self.lockstep:
             self._publish_step()
             return
@@ -624,12 +629,6 @@ class Simulator(LeanNode):
             msg.poses.append(pose)
             msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy))
         publish_counted(self._sensed_pubs[name], msg, self.published)
-
-
-def full_state_setpoint(msg: FullState) -> tuple[float, ...]:
-    """A full-state setpoint's position, velocity and acceleration (world frame), as a flyer's world takes them."""
-    p, v, a = msg.pose.position, msg.twist.linear, msg.acc
-    return p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z
 
 
 def main(args: list[str] | None = None) -> int:

@@ -93,10 +93,14 @@ class FlyingWorld(World, Protocol):
     """What the simulator also asks of a world of flyers (:attr:`RobotModel.flies`)."""
 
     clamped_motors: int  # physics steps with a motor's thrust clamped
+    time: float  # sim time (s)
 
-    def takeoff(self, name: str, height: float) -> None: ...
+    def takeoff(self, name: str, height: float, duration: float = 0.0) -> None: ...
 
-    def land(self, name: str) -> None: ...
+    def land(self, name: str, height: float = 0.0, duration: float = 0.0) -> None: ...
+
+    def go_to(self, name: str, goal: tuple[float, float, float], duration: float = 0.0, *,
+              yaw: float | None = None, relative: bool = False) -> None: ...  # fmt: skip
 
     def phases(self, name: str) -> list[tuple[float, str]]:
         """The flight phases the robot went through: (sim time entered, phase)."""

@@ -44,10 +44,10 @@ def test_six_crazyflies_take_off_form_an_octahedron_and_land_and_repeat(tmp_path
 def test_a_flyer_whose_agent_is_killed_lands_and_the_others_hover(tmp_path):
     result = run(SCENARIOS / "octahedron.yaml", out=tmp_path, plots=False, kill_agent=2, at=5.0, duration=10.0)
     phases = result.metrics["flight"]["phases"]
-    (landing_at, _), (landed_at, _) = phases["agent_2"][-2:]
-    assert [p for _, p in phases["agent_2"][-2:]] == ["landing", "landed"] and 5.0 < landing_at <= 6.0
+    (landing_at, _), (landed_at, _) = phases["cf2"][-2:]
+    assert [p for _, p in phases["cf2"][-2:]] == ["landing", "landed"] and 5.0 < landing_at <= 6.0
     assert landed_at < result.metrics["sim_time_s"]  # down before the run's end, by its watchdog
-    others = [phases[f"agent_{i}"] for i in (0, 1, 3, 4, 5)]
+    others = [phases[f"cf{i}"] for i in (0, 1, 3, 4, 5)]
     assert all(p[-3][1] == "flying" and p[-2][0] >= 10.0 for p in others)  # they flew on until the run's end
 
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from choirbot.core.quadrotor import CRAZYFLIE, GRAVITY, BodyState, Gains, Setpoint, motor_thrusts, wrench
+from choirbot.core.quadrotor import CRAZYFLIE, GRAVITY, BodyState, Gains, Path, Setpoint, motor_thrusts, wrench
 from choirbot.core.robots import RobotModel
 from sim_bridge.quadrotor_world import CRASHED, FLYING, LANDED, QuadrotorWorld
 
@@ -126,6 +126,46 @@ def test_the_watchdog_lands_a_flyer_whose_commands_stop(world):
     assert world.stop("cf")
     fly(world, 4.0)
     assert world.phase("cf") == LANDED and world.state("cf").z < 0.02
+
+
+def test_a_flyer_on_its_own_takeoff_or_go_to_is_not_landed_by_the_watchdog(world):
+    world.takeoff("cf", 1.0)
+    fly(world, 4.0)
+    assert not world.stop("cf")  # hovering where its takeoff ended, as a Crazyflie's high-level commander does
+    world.set_command("cf", 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
+    world.go_to("cf", (0.5, 0.0, 1.0), 1.0)  # a go_to takes over from the setpoints
+    assert not world.stop("cf") and world.phase("cf") == FLYING
+
+
+def test_a_path_moves_from_rest_to_rest_with_its_own_derivatives():
+    path = Path(np.zeros(3), np.array([1.0, -2.0, 0.5]), t0=1.0, duration=2.0)
+    assert np.abs(path.at(0.5)).max() == 0.0  # at rest at its start before it begins
+    end = path.at(3.0)
+    assert end[0] == pytest.approx([1.0, -2.0, 0.5]) and np.abs(end[1:]).max() < 1e-12
+    assert path.at(2.0)[1] == pytest.approx(1.875 * np.array([1.0, -2.0, 0.5]) / 2.0)  # 15/8 of the mean speed
+    h = 1e-6
+    for t in (1.3, 2.0, 2.7):  # velocity and acceleration are the position's derivatives
+        assert (path.at(t + h)[0] - path.at(t - h)[0]) / (2 * h) == pytest.approx(path.at(t)[1], abs=1e-6)
+        assert (path.at(t + h)[1] - path.at(t - h)[1]) / (2 * h) == pytest.approx(path.at(t)[2], abs=1e-5)
+
+
+def test_takeoff_go_to_and_land_take_the_durations_asked(world):
+    world.takeoff("cf", 0.6, duration=2.0)
+    fly(world, 3.0)
+    (_, _), (took_off, _), (flying, _) = world.phases("cf")
+    assert 1.7 < flying - took_off < 2.2  # flying once within 2 cm of its height, and settled: near the end
+    start = world.time
+    world.go_to("cf", (1.0, 0.0, 0.0), 1.5, yaw=0.5, relative=True)
+    track = fly(world, 2.5)
+    halfway = track[np.searchsorted(track[:, 0], start + 0.75), 1]
+    assert halfway == pytest.approx(0.5, abs=0.05)  # along the path (a step would be at 0.9 m by now)
+    arrived = track[np.flatnonzero(np.abs(track[:, 1] - 1.0) > 0.02)[-1], 0] - start
+    assert arrived < 1.6 and track[:, 1].max() < 1.02  # overshoot 1.6 cm: the attitude lags as it brakes
+    assert world.state("cf").yaw == pytest.approx(0.5, abs=0.01) and world.state("cf").z == pytest.approx(0.6, abs=0.01)
+    world.land("cf", duration=1.5)
+    fly(world, 2.5)
+    (landing, _), (landed, phase) = world.phases("cf")[-2:]
+    assert phase == LANDED and 1.2 < landed - landing < 1.8
 
 
 def test_the_controller_holds_a_level_hover_with_the_weight_shared():

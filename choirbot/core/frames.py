@@ -52,3 +52,13 @@ def odometry_from_start(start: Planar, pose: Planar) -> Planar:
     dx, dy = pose[0] - x0, pose[1] - y0
     yaw = float(np.angle(np.exp(1j * (pose[2] - yaw0))))
     return float(c * dx + s * dy), float(-s * dx + c * dy), yaw
+
+
+def euler_quaternion(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """The quaternion (x, y, z, w) of a rotation by ``yaw`` about z, then ``pitch`` about
+    the new y, then ``roll`` about the new x (ROS's and pybullet's roll-pitch-yaw)."""
+    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
+    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
+    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
+    return (float(sr * cp * cy - cr * sp * sy), float(cr * sp * cy + sr * cp * sy),
+            float(cr * cp * sy - sr * sp * cy), float(cr * cp * cy + sr * sp * sy))  # fmt: skip

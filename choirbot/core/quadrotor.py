@@ -124,6 +124,28 @@ class Setpoint:
 
 
 @dataclass(frozen=True)
+class Path:
+    """A rest-to-rest move from ``start`` to ``goal`` (3,) over ``duration`` s from sim
+    time ``t0``, of least jerk (a quintic in time, as a Crazyflie's high-level commander
+    plans its ``takeoff``, ``land`` and ``go_to``); at rest at ``goal`` afterwards."""
+
+    start: np.ndarray
+    goal: np.ndarray
+    t0: float
+    duration: float
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity and acceleration at sim time ``t``."""
+        s = min(max((t - self.t0) / self.duration, 0.0), 1.0)
+        d, T = self.goal - self.start, self.duration
+        return (self.start + d * (s**3 * (10 - 15 * s + 6 * s**2)), d * (30 * s**2 * (1 - s) ** 2) / T,
+                d * (60 * s * (1 - s) * (1 - 2 * s)) / T**2)  # fmt: skip
+
+    def done(self, t: float) -> bool:
+        return t >= self.t0 + self.duration - 1e-9
+
+
+@dataclass(frozen=True)
 class BodyState:
     """A rigid body's state: position (3,), velocity (3,) in the world frame, rotation
     (3, 3) from the body to the world frame, angular velocity (3,) in the body frame."""

@@ -57,6 +57,10 @@ class RobotModel:
     dims: int = 2  # it moves in the plane (2) or flies (3)
     other_inputs: tuple[str, ...] = ()  # what else a guidance may compute for it (through its controller)
     physics_hz: float | None = None  # the least physics rate its world needs (None: a step per clock tick)
+    #: Its robots' own names, by agent id, when a server of its own names them apart from
+    #: the agents (Crazyswarm2's ``cf0``...: ``/cf0/cmd_full_state``, ``/cf0/odom``);
+    #: None: robot i lives in its agent's namespace, ``agent_i``, as a TurtleBot3 does.
+    robot_names: str | None = None
 
     @property
     def unicycle(self) -> bool:
@@ -113,6 +117,7 @@ ROBOTS = {
             dims=3,
             other_inputs=("acceleration",),  # ChoiRbot's bearing formation of quadrotors
             physics_hz=240.0,
+            robot_names="cf{}",
         ),
         RobotModel(
             "double_integrator",

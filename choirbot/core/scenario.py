@@ -127,6 +127,9 @@ class Scenario:
     #: A flying team's takeoff height (m), one for all or one per flyer: each starts on
     #: the floor, takes off to it, and lands after the run (1 m by default).
     takeoff_height_m: float | list[float] | None = None
+    #: A flying team's robots by name, as Crazyswarm2's ``crazyflies.yaml`` names them
+    #: (``cf231``...); None: the model's (``cf0``...). See :attr:`robots`.
+    robot_names: list[str] | None = None
     #: What the law computes, when the model takes more than one input (the runner sets
     #: it from the law: :attr:`input`).
     law_input: str | None = None
@@ -148,6 +151,15 @@ class Scenario:
     def namespaces(self) -> list[str]:
         """Robot i lives in ``agent_i``: the communicator addresses neighbours by id."""
         return [f"agent_{i}" for i in range(self.n)]
+
+    @property
+    def robots(self) -> list[str]:
+        """Robot i's own namespace, where its odometry and commands are: its agent's, or
+        its server's name for it (a Crazyflie's ``cf0``)."""
+        if self.robot_names is not None:
+            return list(self.robot_names)
+        pattern = self.model.robot_names
+        return [pattern.format(i) for i in range(self.n)] if pattern else self.namespaces
 
     @property
     def model(self) -> RobotModel:
@@ -248,6 +260,9 @@ class Scenario:
         if not model.flies:
             if self.takeoff_height_m is not None:
                 raise ScenarioError(f"takeoff_height_m is for robots that fly; a {self.robot} does not")
+            if self.robot_names is not None:
+                raise ScenarioError(f"robot_names is for flyers, named by their server; a {self.robot} lives in its "
+                                    "agent's namespace (agent_i)")  # fmt: skip
             if self.target is not None and np.any(self.target[:, 2] != 0):
                 raise ScenarioError(f"target.positions: a {self.robot} moves in the plane, so their z must be 0")
             return
@@ -259,6 +274,13 @@ class Scenario:
         if np.any(self.initial_positions[:, 2] != 0):
             raise ScenarioError("initial.positions: flyers start on the floor, so their z must be 0 (they take off to "
                                 "takeoff_height_m)")  # fmt: skip
+        names = self.robot_names
+        if names is not None and not (
+            isinstance(names, list) and len(names) == self.n and len(set(names)) == self.n
+            and all(isinstance(name, str) and re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", name) for name in names)
+        ):  # fmt: skip
+            raise ScenarioError(f"robot_names must name each of the N = {self.n} flyers once, each a ROS name "
+                                f"(a letter, then letters, digits or '_'), got {names!r}")  # fmt: skip
         h = np.atleast_1d(np.asarray(self.takeoff_height_m, dtype=float))
         if h.ndim != 1 or len(h) not in (1, self.n) or not np.all(np.isfinite(h) & (h > 0)):
             raise ScenarioError(f"takeoff_height_m must be a positive height (m), or one per flyer (N = {self.n}), "
@@ -385,6 +407,8 @@ def save_scenario(scenario: Scenario, path: Path) -> Path:
     doc.update({key: getattr(scenario, key) for key in TIMES if getattr(scenario, key) is not None})
     if scenario.takeoff_height_m is not None:
         doc["takeoff_height_m"] = scenario.takeoff_height_m
+    if scenario.robot_names is not None:
+        doc["robot_names"] = list(scenario.robot_names)
     path.write_text(plain_yaml(doc))
     return path
 
@@ -430,7 +454,7 @@ def load_scenario(path: str | Path, *, side: float | None = None, seed: int | No
 
 FIELDS = {"name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "watchdog", "N", "target",
           "graph", "leaders", "safety", "initial", "guidance", "controller", "tolerance_m", "hold_s",
-          "duration_s", "tasks", "takeoff_height_m"}  # fmt: skip
+          "duration_s", "tasks", "takeoff_height_m", "robot_names"}  # fmt: skip
 
 
 def scenario_from_dict(
@@ -460,7 +484,7 @@ def scenario_from_dict(
     robot = doc.get("robot", "turtlebot3_burger")
     if not isinstance(robot, str):
         raise ScenarioError(f"robot must be one of {sorted(ROBOTS)}, got {robot!r}")
-    fields = ("name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "leaders")
+    fields = ("name", "robot", "simulator_mode", "enable_stamped_cmd_vel", "pose_source", "leaders", "robot_names")
     extra: dict[str, Any] = {k: doc[k] for k in fields if k in doc}
     extra.update({key: _number(key, doc[key]) for key in TIMES if key in doc})
     if "takeoff_height_m" in doc:

@@ -68,11 +68,10 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
 
         classes["watchdog"] = CommandWatchdog
     roles = ROLES[:-1] + (("watchdog",) if args.with_simulator else ())
-    remaps = remappings(scenario, law)
     for i in args.id:
         if not 0 <= i < scenario.n:
             raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")
-        ns = scenario.namespaces[i]
+        ns, remaps = scenario.namespaces[i], remappings(scenario, law, i)
         for role in roles if args.node is None else (args.node,):
             if classes.get(role) is None:
                 continue  # a robot that takes the guidance's input itself, or no safety filter or watchdog
@@ -80,7 +79,7 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
             if i == args.doomed_agent:
                 doomed.append(len(nodes))
             rules = [arg for rule in remaps.get(role, []) for arg in ("-r", rule)]
-            pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": "odom"}
+            pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": f"/{scenario.robots[i]}/odom"}
             nodes.append(partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
                                  cli_args=["--ros-args", *rules] if rules else None))  # fmt: skip
     if not nodes:

@@ -48,6 +48,7 @@ class TeamMonitor(LeanNode):
     def __init__(
         self,
         namespaces: list[str],
+        robots: list[str] | None = None,
         sample_rate_hz: float = SAMPLE_RATE_HZ,
         *,
         record_inputs: str | None = None,
@@ -58,6 +59,7 @@ class TeamMonitor(LeanNode):
     ) -> None:
         super().__init__("run_monitor", **node_kwargs)
         self.namespaces = namespaces
+        self.robots = robots or namespaces  # each agent's robot, by its name on the team state or motion capture
         self.recording = Recording(len(namespaces), round(1e9 / sample_rate_hz))
         self.new_samples = 0
         #: Per agent, (sim time, |u|) of every input its guidance published (only with
@@ -69,12 +71,12 @@ class TeamMonitor(LeanNode):
         #: Per robot, the stamp (ns) of the latest state received.
         self.latest_stamp_ns: list[int] = [-1] * len(namespaces)
         self.mocap = mocap
-        for i, ns in enumerate(namespaces):
+        for i, (ns, robot) in enumerate(zip(namespaces, self.robots, strict=True)):
             if mocap:
                 differ = PoseDifferentiator()
                 self.create_subscription(
                     PoseStamped,
-                    self.pose_topic(ns),
+                    self.pose_topic(robot),
                     lambda msg, i=i, differ=differ: self._on_state(i, *mocap_state(differ, msg, holonomic)),
                     qos_profile_sensor_data,
                 )
@@ -94,14 +96,14 @@ class TeamMonitor(LeanNode):
     def _on_team(self, msg: TeamState) -> None:
         if msg.names != self._order[0]:
             where = {name: k for k, name in enumerate(msg.names)}
-            missing = [ns for ns in self.namespaces if ns not in where]
+            missing = [robot for robot in self.robots if robot not in where]
             if missing:
                 self.get_logger().warning(
                     f"{TEAM_STATE_TOPIC} lists no {missing[:5]}{'...' if len(missing) > 5 else ''}: not recorded",
                     throttle_duration_sec=5.0,
                 )
                 return
-            self._order = (msg.names, [where[ns] for ns in self.namespaces])
+            self._order = (msg.names, [where[robot] for robot in self.robots])
         k = self._order[1]
         v, vy = np.asarray(msg.v)[k], np.asarray(msg.vy)[k]
         speed = np.hypot(v, vy) if self.holonomic else v

@@ -37,6 +37,8 @@ LOCKSTEP_TIMEOUT_SEC = 2.0
 #: On real robots (timers), how old a neighbour's data may be before an agent holds:
 #: its robot moves at most 5 cm meanwhile.
 DEPLOYMENT_EXCHANGE_TIMEOUT_SEC = 0.25
+#: Crazyswarm2's default rate of a flyer's ``pose`` (its firmware logging's), Hz.
+POSE_RATE_HZ = 10.0
 
 
 def node_parameters(
@@ -67,9 +69,9 @@ def node_parameters(
         "physics_rate_hz": physics,
         "robot": scenario.robot,
         "mode": scenario.simulator_mode,
-        **({"takeoff_heights_m": scenario.takeoff_heights.tolist()} if scenario.model.flies else {}),
+        **(_flying(scenario, rate) if model.flies else {}),
         # the team, spawned with the world
-        "spawn_namespaces": list(scenario.namespaces),
+        "spawn_namespaces": scenario.robots,
         "spawn_poses": np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws]).ravel().tolist(),
     }
     if deployment:
@@ -85,7 +87,7 @@ def node_parameters(
     stamped = {"enable_stamped_cmd_vel": True} if scenario.enable_stamped_cmd_vel or as_real else {}
     simulator.update(stamped)
     if latched:
-        simulator["qos_overrides"] = _latched(f"/{ns}/odom" for ns in scenario.namespaces)
+        simulator["qos_overrides"] = _latched(f"/{robot}/odom" for robot in scenario.robots)
     params: dict[str, dict] = {"/simulator": simulator}
     if scenario.tasks is not None:
         t = scenario.tasks
@@ -130,7 +132,7 @@ def node_parameters(
                 controller["input_topic"] = scenario.input
             controller.update((name, values[i]) for name, values in controller_values.items())
             if latched:
-                controller["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
+                controller["qos_overrides"] = _latched([f"/{scenario.robots[i]}/{model.command_topic}"])
             params[f"/{ns}/controller"] = controller
         if safety is not None:
             params[f"/{ns}/safety"] = {
@@ -154,18 +156,23 @@ def node_parameters(
     return params
 
 
-def remappings(scenario: Scenario, law: Law) -> dict[str, list[str]]:
-    """ROS remapping rules by node role: with a safety filter, the node that commands the
-    robot (its controller, or a guidance that drives the robot itself) publishes the
-    nominal command (``cmd_vel_des``...), which the filter turns into the command; with
-    a watchdog on the robot, the agent's last node publishes ``cmd_vel_agent``..., which
-    the watchdog passes on."""
+def remappings(scenario: Scenario, law: Law, agent: int) -> dict[str, list[str]]:
+    """Agent ``agent``'s ROS remapping rules by node role: with a safety filter, the node
+    that commands the robot (its controller, or a guidance that drives the robot itself)
+    publishes the nominal command (``cmd_vel_des``...), which the filter turns into the
+    command; with a watchdog on the robot, the agent's last node publishes
+    ``cmd_vel_agent``..., which the watchdog passes on. A robot outside its agent's
+    namespace (a Crazyflie's ``cf0``) gets the command on its own
+    (``/cf0/cmd_full_state``)."""
     topic, rules = scenario.model.command_topic, {}
     last = _commanding_role(law)
     if scenario.safety is not None:
         rules[last], last = [f"{topic}:={topic}{NOMINAL_SUFFIX}"], "safety"
     if scenario.watchdog_s is not None:
-        rules[last] = [f"{topic}:={topic}{WATCHED_SUFFIX}"]
+        rules[last], last = [f"{topic}:={topic}{WATCHED_SUFFIX}"], "watchdog"
+    robot = scenario.robots[agent]
+    if robot != scenario.namespaces[agent]:
+        rules.setdefault(last, []).append(f"{topic}:=/{robot}/{topic}")
     return rules
 
 
@@ -190,6 +197,13 @@ def rehearsal_simulator(scenario: Scenario) -> dict:
     profile = REAL_TURTLEBOT3 if scenario.model.unicycle else {}
     return {"real_time_factor": 1.0, "clock_rate_hz": REHEARSAL_CLOCK_HZ, "physics_rate_hz": physics,
             **profile, **MOCAP_STAND_IN}  # fmt: skip
+
+
+def _flying(scenario: Scenario, clock_hz: float) -> dict:
+    """A flying team's simulator: it takes off as spawned, and serves each flyer's pose
+    at Crazyswarm2's 10 Hz or just below (a whole number of clock ticks apart)."""
+    return {"takeoff_heights_m": scenario.takeoff_heights.tolist(),
+            "pose_rate_hz": clock_hz / max(1, math.ceil(clock_hz / POSE_RATE_HZ - 1e-9))}  # fmt: skip
 
 
 def _commanding_role(law: Law) -> str:

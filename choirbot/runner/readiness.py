@@ -33,22 +33,22 @@ def graph_complete(plan: Plan, monitor: TeamMonitor, *, viewer: bool, recorded: 
 
 def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     scenario, model = plan.scenario, plan.scenario.model
-    ns = scenario.namespaces[i]
+    ns, robot = scenario.namespaces[i], scenario.robots[i]
     controller = int(plan.law.controller is not None)
     _, out_neigh = scenario.neighbors(i)
     # the guidance, (the controller,) and in a rehearsal this monitor
-    pose_topic = m.pose_topic(ns) if plan.rehearsal else f"/{ns}/odom"
-    command = f"/{ns}/{model.command_topic}"
+    pose_topic = m.pose_topic(robot) if plan.rehearsal else f"/{robot}/odom"
+    command, agents = f"/{robot}/{model.command_topic}", f"/{ns}/{model.command_topic}"  # the robot's; the agent's own
     return not (
-        m.count_publishers(f"/{ns}/odom") < 1  # the robot, spawned with the world
+        m.count_publishers(f"/{robot}/odom") < 1  # the robot, spawned with the world
         or m.count_subscribers(pose_topic) < 1 + controller + plan.rehearsal
         or m.count_publishers(f"/{ns}/{scenario.input}") < 1
         # the controller or the robot itself (and this monitor)
         or m.count_subscribers(f"/{ns}/{scenario.input}") < 1 + bool(m.records_inputs)
         or (controller and not linked(m, command))
         or m.count_subscribers(plan.law.guidance.wire.topic_pattern.format(i)) < len(out_neigh)
-        or (scenario.safety is not None and not linked(m, command + NOMINAL_SUFFIX, f"/{ns}/sensed_robots"))
-        or (scenario.watchdog_s is not None and not linked(m, command + WATCHED_SUFFIX))
+        or (scenario.safety is not None and not linked(m, agents + NOMINAL_SUFFIX, f"/{robot}/sensed_robots"))
+        or (scenario.watchdog_s is not None and not linked(m, agents + WATCHED_SUFFIX))
     )
 
 

@@ -72,6 +72,7 @@ class Session:
         sc = plan.scenario
         monitor = {
             "namespaces": sc.namespaces,
+            "robots": sc.robots,
             "record_inputs": sc.input if plan.fault is not None else None,
             "holonomic": not sc.model.unicycle,
             "step_period_s": None if plan.rehearsal else 1.0 / sc.rate_hz,

@@ -138,9 +138,12 @@ def recorded_topics(plan: Plan) -> list[str]:
     """Topics ``record`` writes: /clock, every agent's topics (its odometry, its
     guidance's input, its robot's command, its neighbour data, and with a safety filter
     the nominal command and the sensed robots), and the team's view."""
-    model = plan.scenario.model
-    names = ["odom", plan.scenario.input, *([model.command_topic] if model.needs_controller else []), "communicator"]
-    if plan.scenario.safety is not None:
-        names += [model.command_topic + NOMINAL_SUFFIX, "sensed_robots"]
-    agents = [f"/{ns}/{name}" for ns in plan.scenario.namespaces for name in names]
+    sc = plan.scenario
+    model = sc.model
+    names = [sc.input, *([model.command_topic + NOMINAL_SUFFIX] if sc.safety is not None else [])]
+    robots = ["odom", *([model.command_topic] if model.needs_controller else [])]
+    robots += ["sensed_robots"] if sc.safety is not None else []
+    agents = [f"/{ns}/{name}" for ns in sc.namespaces for name in names]
+    agents += [plan.law.guidance.wire.topic_pattern.format(i) for i in range(sc.n)]  # the neighbour data
+    agents += [f"/{robot}/{name}" for robot in sc.robots for name in robots]
     return ["/clock", *agents, MARKERS_TOPIC, METRIC_TOPIC]

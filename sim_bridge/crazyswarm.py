@@ -1,0 +1,136 @@
+"""Crazyswarm2's server for the simulator's flyers, as ``crazyflie_server`` serves real
+Crazyflies (IMRCLab/crazyswarm2), so that a client of it flies these unchanged.
+
+Per flyer ``<name>`` (``cf0``...): ``/<name>/cmd_full_state``
+(``crazyflie_interfaces/msg/FullState``) in; ``/<name>/pose``
+(``geometry_msgs/PoseStamped``, frame ``world``, its full attitude) and the same as
+``world -> <name>`` on ``/tf`` out, at ``pose_rate_hz`` of sim time (Crazyswarm2's
+default logging rate, 10 Hz, unless told); the services ``/<name>/takeoff``,
+``/<name>/land`` and ``/<name>/go_to`` (``crazyflie_interfaces/srv``: a height or a
+goal, and a duration: 0 for the world's own speeds, see
+:class:`~sim_bridge.quadrotor_world.QuadrotorWorld`), and ``/all/takeoff``, ``/all/land``
+and ``/all/go_to`` for the team. A request for a group (``group_mask`` not 0) moves
+nobody: these flyers belong to no group. A request that makes no sense (a height that
+is not positive, a negative duration) is refused in the log, and nobody moves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from crazyflie_interfaces.msg import FullState
+from crazyflie_interfaces.srv import GoTo, Land, Takeoff
+from geometry_msgs.msg import PoseStamped, TransformStamped
+from tf2_msgs.msg import TFMessage
+
+from choirbot.core.frames import euler_quaternion
+from choirbot.ros.node import LeanNode
+from choirbot.ros.qos import PUBLISHER_DEPTH, publish_counted
+
+from .mocap import WORLD_FRAME
+from .world import FlyingWorld
+
+#: Crazyswarm2's name for the whole team's services.
+ALL = "all"
+
+
+def full_state_setpoint(msg: FullState) -> tuple[float, ...]:
+    """A full-state setpoint's position, velocity and acceleration (world frame), as a flyer's world takes them."""
+    p, v, a = msg.pose.position, msg.twist.linear, msg.acc
+    return p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z
+
+
+class CrazyswarmServer:
+    """The server's topics and services on ``node`` (the simulator), for the flyers of ``world``.
+
+    :param on_setpoint: called with a flyer's name and its setpoint's nine numbers.
+    :param published: the node's count of messages published, by topic.
+    """
+
+    def __init__(self, node: LeanNode, world: FlyingWorld, on_setpoint: Callable[..., None],
+                 published: Any, stamp: Callable[[], Any]) -> None:  # fmt: skip
+        self.node, self.world, self.on_setpoint, self.published, self.stamp = node, world, on_setpoint, published, stamp
+        self._pose_pubs: dict[str, Any] = {}
+        self._tf_pub = node.create_publisher(TFMessage, "/tf", PUBLISHER_DEPTH)
+        self._serve(f"/{ALL}", None)
+
+    def add(self, name: str) -> None:
+        """A flyer spawned: its setpoints, its pose, its services."""
+        n = self.node
+        n.create_subscription(FullState, f"/{name}/cmd_full_state",
+                              lambda msg: self.on_setpoint(name, *full_state_setpoint(msg)), 10)  # fmt: skip
+        self._pose_pubs[name] = n.create_publisher(PoseStamped, f"/{name}/pose", PUBLISHER_DEPTH)
+        self._serve(f"/{name}", name)
+
+    def _serve(self, prefix: str, name: str | None) -> None:
+        n = self.node
+        n.create_service(Takeoff, f"{prefix}/takeoff", lambda req, res: self._takeoff(name, req, res))
+        n.create_service(Land, f"{prefix}/land", lambda req, res: self._land(name, req, res))
+        n.create_service(GoTo, f"{prefix}/go_to", lambda req, res: self._go_to(name, req, res))
+
+    def publish_poses(self) -> None:
+        """Every flyer's pose on ``/<name>/pose``, and all of them on /tf in one message."""
+        stamp, transforms = self.stamp(), []
+        for name, pub in self._pose_pubs.items():
+            s = self.world.state(name)
+            msg = PoseStamped()
+            msg.header.stamp, msg.header.frame_id = stamp, WORLD_FRAME
+            p, q = msg.pose.position, msg.pose.orientation
+            p.x, p.y, p.z = s.x, s.y, s.z
+            q.x, q.y, q.z, q.w = euler_quaternion(s.roll, s.pitch, s.yaw)
+            publish_counted(pub, msg, self.published)
+            tf = TransformStamped(header=msg.header, child_frame_id=name)
+            t = tf.transform.translation
+            t.x, t.y, t.z = p.x, p.y, p.z
+            tf.transform.rotation = q
+            transforms.append(tf)
+        if transforms:
+            publish_counted(self._tf_pub, TFMessage(transforms=transforms), self.published)
+
+    def _flyers(self, name: str | None, what: str, group_mask: int, *numbers: tuple[str, float, bool]) -> list[str]:
+        """The flyers a request moves (``name``'s, or the team's), or none if it is
+        refused: ``numbers`` are (field, value, whether it is right)."""
+        who = name or ALL
+        bad = [f"{field} = {value:g}" for field, value, right in numbers if not (math.isfinite(value) and right)]
+        log = self.node.get_logger()
+        if bad:
+            log.error(f"[{who}] {what} refused: {', '.join(bad)}")
+            return []
+        if group_mask:
+            log.warning(f"[{who}] {what} for group mask {group_mask}: these flyers are in no group, none moves")
+            return []
+        log.info(f"[{who}] {what} at t = {self.world.time:.2f} s")
+        return [name] if name is not None else self.world.names
+
+    def _takeoff(self, name: str | None, req: Takeoff.Request, res: Takeoff.Response) -> Takeoff.Response:
+        duration = _seconds(req.duration)
+        what = f"takeoff(height={req.height:g} m, duration={duration:g} s)"
+        for flyer in self._flyers(name, what, req.group_mask, ("height", req.height, req.height > 0),
+                                  ("duration", duration, duration >= 0)):  # fmt: skip
+            self.world.takeoff(flyer, req.height, duration)
+        return res
+
+    def _land(self, name: str | None, req: Land.Request, res: Land.Response) -> Land.Response:
+        duration = _seconds(req.duration)
+        what = f"land(height={req.height:g} m, duration={duration:g} s)"
+        for flyer in self._flyers(name, what, req.group_mask, ("height", req.height, req.height >= 0),
+                                  ("duration", duration, duration >= 0)):  # fmt: skip
+            self.world.land(flyer, req.height, duration)
+        return res
+
+    def _go_to(self, name: str | None, req: GoTo.Request, res: GoTo.Response) -> GoTo.Response:
+        duration, g = _seconds(req.duration), req.goal
+        what = f"go_to(goal=({g.x:g}, {g.y:g}, {g.z:g}) m, yaw={req.yaw:g} rad, duration={duration:g} s" + (
+            ", relative)" if req.relative else ")"
+        )
+        numbers = [("goal.x", g.x, True), ("goal.y", g.y, True), ("goal.z", g.z, req.relative or g.z >= 0),
+                   ("yaw", req.yaw, True), ("duration", duration, duration >= 0)]  # fmt: skip
+        for flyer in self._flyers(name, what, req.group_mask, *numbers):
+            self.world.go_to(flyer, (g.x, g.y, g.z), duration, yaw=req.yaw, relative=req.relative)
+        return res
+
+
+def _seconds(duration: Any) -> float:
+    return duration.sec + duration.nanosec * 1e-9
