@@ -9,7 +9,8 @@ default logging rate, 10 Hz, unless told); the services ``/<name>/takeoff``,
 ``/<name>/land`` and ``/<name>/go_to`` (``crazyflie_interfaces/srv``: a height or a
 goal, and a duration: 0 for the world's own speeds, see
 :class:`~sim_bridge.quadrotor_world.QuadrotorWorld`), and ``/all/takeoff``, ``/all/land``
-and ``/all/go_to`` for the team. A request for a group (``group_mask`` not 0) moves
+and ``/all/go_to`` for the team; ``/<name>/notify_setpoints_stop`` is answered (a
+high-level command here always takes over from setpoints). A request for a group (``group_mask`` not 0) moves
 nobody: these flyers belong to no group. A request that makes no sense (a height that
 is not positive, a negative duration) is refused in the log, and nobody moves.
 """
@@ -21,7 +22,7 @@ from collections.abc import Callable
 from typing import Any
 
 from crazyflie_interfaces.msg import FullState
-from crazyflie_interfaces.srv import GoTo, Land, Takeoff
+from crazyflie_interfaces.srv import GoTo, Land, NotifySetpointsStop, Takeoff
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from tf2_msgs.msg import TFMessage
 
@@ -63,6 +64,8 @@ class CrazyswarmServer:
                               lambda msg: self.on_setpoint(name, *full_state_setpoint(msg)), 10)  # fmt: skip
         self._pose_pubs[name] = n.create_publisher(PoseStamped, f"/{name}/pose", PUBLISHER_DEPTH)
         self._serve(f"/{name}", name)
+        # the setpoints give way to the high-level commands: here they always do
+        n.create_service(NotifySetpointsStop, f"/{name}/notify_setpoints_stop", lambda req, res: res)
 
     def _serve(self, prefix: str, name: str | None) -> None:
         n = self.node

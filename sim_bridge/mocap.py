@@ -14,10 +14,9 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from rclpy.qos import qos_profile_sensor_data
 
-from choirbot.core.unicycle import yaw_quaternion
+from choirbot.core.frames import MOCAP_TOPIC, euler_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.params import declare, require_non_negative
-from choirbot.ros.pose import MOCAP_TOPIC
 from choirbot.ros.qos import publish_counted
 
 #: The frame motion capture reports in (vrpn_mocap's default).
@@ -28,8 +27,8 @@ class MocapStandIn:
     """Part of the simulator node ``sim``, from its ROS parameters: ``mocap_rate_hz``
     (samples per sim second; the clock rate a whole multiple of it), ``mocap_latency_sec``
     (sim seconds from capture to publication; the stamp is the capture's),
-    ``mocap_noise_m`` and ``mocap_noise_rad`` (standard deviations of position and yaw
-    noise), ``mocap_dropout`` (chance a sample of a robot is lost) and ``mocap_seed``."""
+    ``mocap_noise_m`` and ``mocap_noise_rad`` (standard deviations of the noise of
+    each coordinate, and of the yaw), ``mocap_dropout`` (chance a sample of a robot is lost) and ``mocap_seed``."""
 
     def __init__(self, sim: Any) -> None:
         self.sim = sim
@@ -76,12 +75,13 @@ class MocapStandIn:
 
     def _capture(self, name: str) -> PoseStamped:
         s = self.sim.world.state(name)
-        dx, dy = self.rng.normal(0.0, self.noise_m, 2) if self.noise_m else (0.0, 0.0)
+        dx, dy, dz = self.rng.normal(0.0, self.noise_m, 3) if self.noise_m else (0.0, 0.0, 0.0)
         yaw = s.yaw + (self.rng.normal(0.0, self.noise_rad) if self.noise_rad else 0.0)
         msg = PoseStamped()
         msg.header.stamp = self.sim._stamp()
         msg.header.frame_id = WORLD_FRAME
-        msg.pose.position.x, msg.pose.position.y = s.x + dx, s.y + dy
+        p = msg.pose.position
+        p.x, p.y, p.z = s.x + dx, s.y + dy, s.z + dz
         q = msg.pose.orientation
-        q.x, q.y, q.z, q.w = yaw_quaternion(yaw)
+        q.x, q.y, q.z, q.w = euler_quaternion(s.roll, s.pitch, yaw)  # a flyer's tilt too
         return msg

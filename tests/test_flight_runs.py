@@ -17,6 +17,7 @@ from choirbot.core.scenario import scenario_from_dict
 from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import usable_input
 from choirbot.runner import run
+from choirbot.runner.parameters import remappings
 from choirbot.runner.plan import RunOptions, make_plan
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
@@ -41,14 +42,25 @@ def test_six_crazyflies_take_off_form_an_octahedron_and_land_and_repeat(tmp_path
 
 
 @pytest.mark.slow
-def test_a_flyer_whose_agent_is_killed_lands_and_the_others_hover(tmp_path):
-    result = run(SCENARIOS / "octahedron.yaml", out=tmp_path, plots=False, kill_agent=2, at=5.0, duration=10.0)
-    phases = result.metrics["flight"]["phases"]
-    (landing_at, _), (landed_at, _) = phases["cf2"][-2:]
-    assert [p for _, p in phases["cf2"][-2:]] == ["landing", "landed"] and 5.0 < landing_at <= 6.0
-    assert landed_at < result.metrics["sim_time_s"]  # down before the run's end, by its watchdog
+def test_a_rehearsal_flies_as_on_crazyswarm2_and_a_killed_agents_flyer_is_landed_by_its_watchdog(tmp_path):
+    """Real time, agents on timers in processes of their own, poses from motion capture,
+    and a watchdog per flyer: agent 2's lands its flyer through Crazyswarm2's services
+    once agent 2 is killed. (The simulator's own watchdog, which lands a flyer in a
+    lockstep run, is off here: tests/test_crazyswarm.py has it.)"""
+    result = run(SCENARIOS / "octahedron.yaml", out=tmp_path, plots=False, rehearsal=True, kill_agent=2, at=8.0,
+                 duration=11.0)  # fmt: skip
+    m = result.metrics
+    assert m["rehearsal"]["judged_from"] == "/vrpn_mocap/<ns>/pose" and m["layout"] == "per-agent"
+    watchdogs = m["rehearsal"]["watchdogs"]
+    assert watchdogs.pop("agent_2")["stops"] == 1 and all("stops" not in w for w in watchdogs.values())
+    assert all(w["forwarded"] > 150 for w in watchdogs.values())  # 20 Hz, 8 s of flight and more
+    phases = m["flight"]["phases"]
+    (landing_at, _), (landed_at, phase) = phases["cf2"][-2:]
+    assert phase == "landed" and 8.0 < landing_at < 8.7  # its watchdog's 0.25 s, and the kill's own delay
+    assert 1.8 < landed_at - landing_at < 3.0  # the watchdog's landing: 2.5 s to 4 cm, motors off
     others = [phases[f"cf{i}"] for i in (0, 1, 3, 4, 5)]
-    assert all(p[-3][1] == "flying" and p[-2][0] >= 10.0 for p in others)  # they flew on until the run's end
+    assert all(p[-3][1] == "flying" and p[-2][0] >= 11.0 for p in others)  # they flew on until the run's end
+    assert m["flight"]["crashed"] == [] and m["fault"]["killed_robot_at_rest_after_s"] < 3.5
 
 
 @pytest.mark.slow
@@ -78,6 +90,9 @@ def scenario(**fields) -> dict:
         (scenario(takeoff_height_m=-1.0), "takeoff_height_m must be a positive height (m)"),
         (scenario(takeoff_height_m=[1.0, 1.2]), "or one per flyer (N = 6)"),
         (scenario(safety="on"), "safety: not yet for a flying team (docs/quadrotors.md)"),
+        (scenario(robot_names=["cf1", "cf2", "cf3", "cf4", "cf5", "cf1"]), "robot_names must name each of the N = 6"),
+        (scenario(robot_names=["cf1", "cf2"]), "robot_names must name each of the N = 6 flyers once"),
+        (scenario(robot_names=["cf 1", "cf2", "cf3", "cf4", "cf5", "cf6"]), "each a ROS name"),
         (scenario(initial={"positions": [[0.8, 0.0, 0.5], *([[float(k), 2.0, 0.0] for k in range(5)])]}),
          "flyers start on the floor, so their z must be 0"),
         (scenario(initial={"positions": [[0.0, 0.0], [0.05, 0.0], [1, 1], [2, 2], [3, 3], [4, 4]]}),
@@ -86,6 +101,8 @@ def scenario(**fields) -> dict:
          "takeoff_height_m is for robots that fly; a single_integrator does not"),
         ({k: v for k, v in scenario(robot="single_integrator").items() if k != "takeoff_height_m"},
          "target.positions: a single_integrator moves in the plane, so their z must be 0"),
+        ({k: v for k, v in scenario(robot="single_integrator", robot_names=list("abcdef")).items()
+          if k != "takeoff_height_m"}, "robot_names is for flyers, named by their server"),
     ],
 )  # fmt: skip
 def test_a_flying_scenario_it_cannot_fly_is_named(doc, named):
@@ -94,9 +111,16 @@ def test_a_flying_scenario_it_cannot_fly_is_named(doc, named):
     assert named in str(error.value)
 
 
-def test_a_rehearsal_of_a_flying_team_is_refused():
-    with pytest.raises(ChoirbotError, match="--rehearsal: not yet for a flying team"):
-        make_plan(scenario_from_dict(DOC), RunOptions(rehearsal=True))
+def test_a_flying_team_s_rehearsal_names_its_robots_as_crazyswarm2_does():
+    plan = make_plan(scenario_from_dict({**DOC, "robot_names": [f"cf{k}" for k in range(230, 236)]}),
+                     RunOptions(rehearsal=True))  # fmt: skip
+    params = plan.node_parameters()
+    assert params["/agent_1/guidance"]["mocap_topic"] == "/vrpn_mocap/cf231/pose"
+    assert params["/simulator"]["spawn_namespaces"][1] == "cf231" and params["/simulator"]["cmd_vel_timeout_sec"] == 0
+    assert remappings(plan.scenario, plan.law, 1) == {
+        "controller": ["cmd_full_state:=cmd_full_state_agent"],
+        "watchdog": ["cmd_full_state:=/cf231/cmd_full_state", "notify_setpoints_stop:=/cf231/notify_setpoints_stop",
+                     "land:=/cf231/land"]}  # fmt: skip
 
 
 def test_a_law_that_gives_a_flyer_2_numbers_is_named():

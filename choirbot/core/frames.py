@@ -15,6 +15,8 @@ from choirbot.core.unicycle import yaw_from_quaternion
 #: Where an agent's pose comes from (ROS parameter ``pose_source``, scenario field of
 #: the same name): its robot's odometry, motion capture, or the simulator's ground truth.
 POSE_SOURCES = ("odom", "mocap", "ground_truth")
+#: Where vrpn_mocap publishes a tracked body (``{name}``: the robot's namespace).
+MOCAP_TOPIC = "/vrpn_mocap/{name}/pose"
 
 
 def odometry_in_frame(values: np.ndarray, start: np.ndarray) -> np.ndarray:
@@ -30,15 +32,17 @@ def odometry_in_frame(values: np.ndarray, start: np.ndarray) -> np.ndarray:
     return out
 
 
-def velocities_between(before: tuple[int, float, float, float], after: tuple[int, float, float, float]) -> np.ndarray:
-    """Linear (body frame, 3) and angular (3) velocity from two planar poses
-    (stamp ns, x, y, yaw), as a unicycle's odometry would report them."""
+def velocities_between(before: tuple[float, ...], after: tuple[float, ...]) -> np.ndarray:
+    """Linear (3: forward and sideways in the body frame, and up) and angular (3)
+    velocity from two poses (stamp ns, x, y, yaw, and optionally z), as a robot's
+    odometry reports them (a flyer's: its heading's frame, tilt left out)."""
     dt = (after[0] - before[0]) * 1e-9
     vx, vy = (after[1] - before[1]) / dt, (after[2] - before[2]) / dt
+    vz = (after[4] - before[4]) / dt if len(after) > 4 else 0.0
     yaw = after[3]
     c, s = np.cos(yaw), np.sin(yaw)
     turn = np.angle(np.exp(1j * (after[3] - before[3]))) / dt  # wrapped to (-pi, pi]
-    return np.array([c * vx + s * vy, -s * vx + c * vy, 0.0, 0.0, 0.0, turn])
+    return np.array([c * vx + s * vy, -s * vx + c * vy, vz, 0.0, 0.0, turn])
 
 
 Planar = tuple[float, float, float]  # x, y, yaw

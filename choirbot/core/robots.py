@@ -61,6 +61,9 @@ class RobotModel:
     #: the agents (Crazyswarm2's ``cf0``...: ``/cf0/cmd_full_state``, ``/cf0/odom``);
     #: None: robot i lives in its agent's namespace, ``agent_i``, as a TurtleBot3 does.
     robot_names: str | None = None
+    #: Services on the robot its watchdog (:mod:`choirbot.safety.watchdog`) calls to stop
+    #: it, when a zero command would not (a Crazyflie lands); in the robot's namespace.
+    stop_services: tuple[str, ...] = ()
 
     @property
     def unicycle(self) -> bool:
@@ -118,6 +121,7 @@ ROBOTS = {
             other_inputs=("acceleration",),  # ChoiRbot's bearing formation of quadrotors
             physics_hz=240.0,
             robot_names="cf{}",
+            stop_services=("notify_setpoints_stop", "land"),
         ),
         RobotModel(
             "double_integrator",

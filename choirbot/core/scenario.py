@@ -266,8 +266,7 @@ class Scenario:
             if self.target is not None and np.any(self.target[:, 2] != 0):
                 raise ScenarioError(f"target.positions: a {self.robot} moves in the plane, so their z must be 0")
             return
-        not_yet = {"safety": self.safety is not None, f"pose_source {self.pose_source}": self.pose_source != "odom",
-                   "watchdog": self.watchdog_s is not None}  # fmt: skip
+        not_yet = {"safety": self.safety is not None, "pose_source ground_truth": self.pose_source == "ground_truth"}
         for what, given in not_yet.items():
             if given:
                 raise ScenarioError(f"{what}: not yet for a flying team (docs/quadrotors.md); leave it out")

@@ -15,7 +15,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.time import Time
 
-from choirbot.core.frames import POSE_SOURCES, odometry_in_frame, velocities_between
+from choirbot.core.frames import MOCAP_TOPIC, POSE_SOURCES, odometry_in_frame, velocities_between
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import read_odometry
@@ -64,8 +64,6 @@ class Pose:
 #: controller stops the robot: they would otherwise act on where the robot was.
 POSE_TIMEOUT_SEC = 0.5
 _ALIASES = {"pubsub": "odom"}  # ChoiRbot's name for the odometry handler
-#: Where vrpn_mocap publishes a tracked body (``{name}``: the agent's namespace).
-MOCAP_TOPIC = "/vrpn_mocap/{name}/pose"
 #: The simulator's ground truth of each robot (nav_msgs/Odometry in the world frame).
 GROUND_TRUTH_TOPIC = "ground_truth"
 #: Where a simulator publishes every robot's state at once (choirbot_interfaces/TeamState).
@@ -154,12 +152,12 @@ class PoseDifferentiator:
 
     def __init__(self, baseline_ns: int = 50_000_000) -> None:
         self.baseline_ns = baseline_ns
-        self._history: deque[tuple[int, float, float, float]] = deque()
+        self._history: deque[tuple[int, float, float, float, float]] = deque()
 
     def update(self, msg: PoseStamped) -> tuple[int, np.ndarray]:
         p, q = msg.pose.position, msg.pose.orientation
         stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
-        now = (stamp_ns, p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        now = (stamp_ns, p.x, p.y, yaw_from_quaternion(q.x, q.y, q.z, q.w), p.z)
         history = self._history
         if history and stamp_ns <= history[-1][0]:
             history.clear()  # out of order, or the clock went back: start again

@@ -17,10 +17,11 @@ from rclpy.time import Time
 from std_msgs.msg import String
 from std_srvs.srv import Empty
 
+from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.recording import SAMPLE_RATE_HZ, Recording
 from choirbot.errors import ChoirbotError
 from choirbot.ros.node import LeanNode
-from choirbot.ros.pose import MOCAP_TOPIC, TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
+from choirbot.ros.pose import TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
 from choirbot.ros.qos import PUBLISHER_DEPTH
 from choirbot.ros.run_end import QOS as RUN_END_QOS
 from choirbot.ros.run_end import RUN_END_TOPIC, run_end_message

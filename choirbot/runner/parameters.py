@@ -15,6 +15,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
+from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.graphs import diameter
 from choirbot.core.parameters import law_parameters
 from choirbot.core.recording import SAMPLE_RATE_HZ
@@ -102,6 +103,8 @@ def node_parameters(
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
         pose = {"pose_source": scenario.pose_source}
+        if scenario.pose_source == "mocap" and scenario.robots[i] != ns:  # tracked by the robot's name
+            pose["mocap_topic"] = MOCAP_TOPIC.format(name=scenario.robots[i])
         if as_real:  # a real robot's odometry starts at zero where it stands
             pose["start_pose"] = [*map(float, scenario.initial_positions[i, :2]), float(scenario.initial_yaws[i])]
         timing = {"use_sim_time": False, "lockstep": not deployment, **pose}
@@ -172,7 +175,8 @@ def remappings(scenario: Scenario, law: Law, agent: int) -> dict[str, list[str]]
         rules[last], last = [f"{topic}:={topic}{WATCHED_SUFFIX}"], "watchdog"
     robot = scenario.robots[agent]
     if robot != scenario.namespaces[agent]:
-        rules.setdefault(last, []).append(f"{topic}:=/{robot}/{topic}")
+        services = scenario.model.stop_services if last == "watchdog" else ()
+        rules.setdefault(last, []).extend(f"{name}:=/{robot}/{name}" for name in (topic, *services))
     return rules
 
 
@@ -192,9 +196,12 @@ MOCAP_STAND_IN = {
 
 def rehearsal_simulator(scenario: Scenario) -> dict:
     """The simulator of a rehearsal: free-running in real time, its robots as real
-    TurtleBot3s (:data:`~choirbot.core.robots.REAL_TURTLEBOT3`), motion capture on."""
-    physics = REHEARSAL_CLOCK_HZ * max(1, math.ceil(PHYSICS_RATE_HZ / REHEARSAL_CLOCK_HZ))
-    profile = REAL_TURTLEBOT3 if scenario.model.unicycle else {}
+    TurtleBot3s (:data:`~choirbot.core.robots.REAL_TURTLEBOT3`), motion capture on; a
+    flyer's own watchdog off (the robot's watchdog node lands it)."""
+    model = scenario.model
+    needs = model.physics_hz or PHYSICS_RATE_HZ
+    physics = REHEARSAL_CLOCK_HZ * max(1, math.ceil(needs / REHEARSAL_CLOCK_HZ - 1e-9))
+    profile = REAL_TURTLEBOT3 if model.unicycle else {"cmd_vel_timeout_sec": 0.0} if model.flies else {}
     return {"real_time_factor": 1.0, "clock_rate_hz": REHEARSAL_CLOCK_HZ, "physics_rate_hz": physics,
             **profile, **MOCAP_STAND_IN}  # fmt: skip
 

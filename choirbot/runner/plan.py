@@ -281,14 +281,13 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
 
 def _rehearse(scenario: Scenario, *, rate_given: bool) -> None:
     """What a real deployment changes: TurtleBot3s take TwistStamped, agents take their
-    poses from motion capture, every robot (that a zero command stops) has a watchdog,
-    and the guidance runs at :data:`REHEARSAL_RATE_HZ` (docs/real-robots.md)."""
+    poses from motion capture, every robot (that a zero command stops, or a flyer, which
+    its watchdog lands) has a watchdog, and the guidance of a ground robot runs at
+    :data:`REHEARSAL_RATE_HZ` (docs/real-robots.md, docs/quadrotors.md)."""
     model = scenario.model
-    if model.flies:
-        raise OptionError(f"--rehearsal: not yet for a flying team ({scenario.robot}: docs/quadrotors.md)")
     scenario.enable_stamped_cmd_vel = scenario.enable_stamped_cmd_vel or model.unicycle
     scenario.pose_source = "mocap"
     if scenario.watchdog_s is None and model.input != "acceleration":
         scenario.watchdog_s = WATCHDOG_TIMEOUT_S
-    if not rate_given:
+    if not rate_given and not model.flies:  # a flyer's setpoints come at its scenario's rate
         scenario.guidance.rate_hz = REHEARSAL_RATE_HZ

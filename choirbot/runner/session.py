@@ -48,9 +48,9 @@ from choirbot.runner.watchers import RECORDER_SETTLE_SEC, Recorder, Views, Windo
 
 POLL_SEC = 0.2  # polling the children costs: a fast run spins often
 #: After a flying team's run: the longest wall wait for every flyer to land, and the
-#: height (m) under which a flyer still for LANDED_FOR_S (sim) is down (a Crazyflie
-#: rests at 0.0125 m; one that crashed onto its side, at 0.06).
-LANDING_WALL_S, LANDED_Z_M, LANDED_FOR_S = 60.0, 0.07, 1.0
+#: height (m) under which a flyer that stays within LANDED_STILL_M (m) for LANDED_FOR_S
+#: (sim s) is down (a Crazyflie rests at 0.0125 m; one that crashed onto its side, at 0.06).
+LANDING_WALL_S, LANDED_Z_M, LANDED_FOR_S, LANDED_STILL_M = 60.0, 0.07, 1.0, 0.005
 
 
 class Session:
@@ -182,7 +182,8 @@ class Session:
             if len(recent) < SAMPLE_RATE_HZ * LANDED_FOR_S:
                 return False
             states = np.array(recent)
-            return bool(np.all(states[:, :, 5] < LANDED_Z_M) and np.all(np.abs(states[:, :, 6]) < 0.02))
+            z = states[:, :, 5]  # heights only: a climb rate from motion capture's poses is too noisy
+            return bool(np.all(z < LANDED_Z_M) and np.all(np.ptp(z, axis=0) < LANDED_STILL_M))
 
         link.spin_until(down, deadline, "every flyer to land", bound)
 

@@ -6,7 +6,10 @@ laptop whose Wi-Fi drops, leaves its robot driving. This node runs on the robot,
 between the agent and the robot: the agent's last node publishes ``cmd_vel_agent``
 (a remap, see :data:`~choirbot.core.robots.WATCHED_SUFFIX`), and the watchdog passes
 each command on to ``cmd_vel`` as it comes, and commands zero once none has come for
-``timeout_sec`` of wall time.
+``timeout_sec`` of wall time. A Crazyflie's (``cmd_full_state``) lands it instead, as
+Crazyswarm2 lands one: ``notify_setpoints_stop`` (the setpoints give way to the
+high-level commander), then ``land``, both remapped to the robot's
+(:data:`~choirbot.core.robots.RobotModel.stop_services`).
 """
 
 from __future__ import annotations
@@ -16,6 +19,9 @@ import time
 from collections import Counter
 from typing import Any
 
+from builtin_interfaces.msg import Duration
+from crazyflie_interfaces.msg import FullState
+from crazyflie_interfaces.srv import Land, NotifySetpointsStop
 from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
@@ -28,13 +34,18 @@ from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published
 
+#: How a watchdog lands a Crazyflie (Crazyswarm2's examples' values): motors off at
+#: 4 cm, reached in 2.5 s.
+LAND_HEIGHT_M, LAND_DURATION_SEC = 0.04, 2.5
+
 
 class CommandWatchdog(LeanNode):
     """Subscribes ``<command>_agent``, publishes ``<command>`` (``cmd_vel``: Twist, or
     TwistStamped with ``enable_stamped_cmd_vel``; an integrator's ``velocity``).
 
     ROS parameters: ``robot`` (the model), ``enable_stamped_cmd_vel``, ``timeout_sec``
-    (wall seconds, default :data:`WATCHDOG_TIMEOUT_S`). A command holding NaN or inf is
+    (wall seconds, default :data:`WATCHDOG_TIMEOUT_S`), and for a flyer
+    ``land_duration_sec`` (:data:`LAND_DURATION_SEC`). A command holding NaN or inf is
     dropped. A double integrator is refused: a zero acceleration does not stop it.
     """
 
@@ -48,8 +59,13 @@ class CommandWatchdog(LeanNode):
             self, "timeout_sec", declare(self, "timeout_sec", WATCHDOG_TIMEOUT_S, "no command this long: stop (wall s)")
         )
         self.stamped = declare_stamped(self) if self.model.unicycle else False
-        kind = twist_type(self.stamped) if self.model.unicycle else Vector3
+        kind = twist_type(self.stamped) if self.model.unicycle else FullState if self.model.flies else Vector3
         topic = self.model.command_topic
+        if self.model.flies:
+            self.land_duration = require_positive(self, "land_duration_sec", declare(
+                self, "land_duration_sec", LAND_DURATION_SEC, "a landing's duration (s)"))  # fmt: skip
+            self._notify = self.create_client(NotifySetpointsStop, "notify_setpoints_stop")
+            self._land = self.create_client(Land, "land")
         self.publisher_ = self.create_publisher(kind, topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
         self.create_subscription(kind, topic + WATCHED_SUFFIX, self._on_command, 10)
         self.counts: Counter[str] = Counter()
@@ -61,7 +77,13 @@ class CommandWatchdog(LeanNode):
         self.get_logger().info(f"{topic}{WATCHED_SUFFIX} -> {topic}, zero after {self.timeout_sec:g} s of none")
 
     def _on_command(self, msg: Any) -> None:
-        values = twist_values(msg) if self.model.unicycle else (msg.x, msg.y, msg.z)
+        if self.model.unicycle:
+            values = twist_values(msg)
+        elif self.model.flies:
+            p, v, a = msg.pose.position, msg.twist.linear, msg.acc
+            values = (p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z)
+        else:
+            values = (msg.x, msg.y, msg.z)
         if not all(math.isfinite(v) for v in values):
             self.counts["rejected"] += 1
             self.get_logger().warning("dropped a command with NaN/inf", throttle_duration_sec=5.0)
@@ -79,8 +101,15 @@ class CommandWatchdog(LeanNode):
         self.stop_robot()
 
     def stop_robot(self) -> None:
-        """Command zero (also when this node's process is told to stop)."""
+        """Command zero, or land a flyer (also when this node's process is told to stop).
+        A flyer's calls are not waited for: no callback of this node's executor blocks."""
         self._stopped = True
+        if self.model.flies:
+            self._notify.call_async(NotifySetpointsStop.Request())
+            seconds = int(self.land_duration)
+            duration = Duration(sec=seconds, nanosec=round((self.land_duration - seconds) * 1e9))
+            self._land.call_async(Land.Request(height=LAND_HEIGHT_M, duration=duration))
+            return
         if self.model.unicycle:
             msg = twist_message(0.0, 0.0, self.stamped, self.get_clock().now().nanoseconds)
         else:
