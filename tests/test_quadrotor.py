@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from choirbot.core.landing import stacked
 from choirbot.core.quadrotor import CRAZYFLIE, GRAVITY, BodyState, Gains, Path, Setpoint, motor_thrusts, wrench
 from choirbot.core.robots import RobotModel
 from sim_bridge.quadrotor_world import CRASHED, FLYING, LANDED, QuadrotorWorld
@@ -172,3 +173,8 @@ def test_the_controller_holds_a_level_hover_with_the_weight_shared():
     state = BodyState(np.array([0.0, 0.0, 1.0]), np.zeros(3), np.eye(3), np.zeros(3))
     thrusts = motor_thrusts(CRAZYFLIE, Gains(), state, Setpoint(np.array([0.0, 0.0, 1.0])))
     assert thrusts == pytest.approx(np.full(4, CRAZYFLIE.mass * GRAVITY / 4))
+
+
+def test_a_flyer_above_another_is_named_before_the_team_lands():
+    positions = np.array([[0.0, 0.0, 0.9], [1.0, 0.0, 1.0], [0.05, 0.02, 1.7], [1.13, 0.0, 0.5]])
+    assert stacked(positions, 0.12) == [(2, 0, pytest.approx(np.hypot(0.05, 0.02)))]  # 1 and 3: 0.13 m aside

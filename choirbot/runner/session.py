@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from choirbot.core.landing import stacked
 from choirbot.core.recording import SAMPLE_RATE_HZ
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
@@ -174,6 +175,11 @@ class Session:
         from crazyflie_interfaces.srv import Land
 
         link, deadline = self.link, time.monotonic() + LANDING_WALL_S
+        sc, states = self.plan.scenario, link.monitor.recording.states
+        above = stacked(np.asarray(states[-1])[:, [0, 1, 5]], 2 * sc.model.footprint_radius) if states else []
+        for upper, lower, gap in above:
+            self.events.warning(f"warning: {sc.robots[upper]} is above {sc.robots[lower]} ({gap:.3f} m aside): "
+                                "landing where they are, it comes down on it")  # fmt: skip
         bound = f"landing took longer than {LANDING_WALL_S:g} s of wall time"
         link.call("/all/land", deadline, bound, Land)
 
