@@ -160,3 +160,28 @@ def test_a_task_is_drawn_hollow_while_open_and_in_its_robots_colour_once_served(
     assert outline(before) == 0 and outline(opened) > 10  # issued at 2 s
     assert np.abs(opened[8, 8] - before[8, 8]).max() < 30  # hollow: the background shows through
     assert np.abs(done[8, 8] - served).max() < 40, done[8, 8]  # served at 6 s by robot 1
+
+
+def test_a_flying_team_is_seen_from_the_side_under_the_top_view_at_its_heights():
+    """The octahedron taking off: in the side view, under the top view on its x axis,
+    each flyer's square is at its height."""
+    from choirbot.core.recording import STATE_COLUMNS
+    from choirbot.viz.video import ROBOT_COLOURS, Frames
+
+    scenario = load_scenario(Path(FLAGSHIP).parent / "octahedron.yaml")
+    times = np.arange(100) / 20.0
+    states = np.zeros((100, 6, len(STATE_COLUMNS)))
+    states[..., :2] = scenario.initial_positions[:, :2]
+    states[..., 5] = np.minimum(times[:, None] * 0.5, scenario.takeoff_heights)  # climbing at 0.5 m/s
+    frames = Frames(RunData(times, states, scenario, resolve_law(scenario).convergence, 0.05), size_px=480, fps=10,
+                    max_frames=100)  # fmt: skip
+    top, side = frames.figure.axes
+    assert side.get_xlim() == top.get_xlim() and side.get_ylim()[1] > scenario.takeoff_heights.max()
+    pixels = np.asarray(frames.draw(len(frames) - 1)).reshape(frames.size[1], frames.size[0], 4)[..., :3].astype(int)
+    colour = np.array([int(ROBOT_COLOURS[0][k : k + 2], 16) for k in (1, 3, 5)])
+    x, z = states[-1, 0, 0], states[-1, 0, 5]
+    px, py = side.transData.transform((x, z))
+    row, col = frames.size[1] - round(py), round(px)
+    assert np.abs(pixels[row, col] - colour).max() < 40, pixels[row, col]  # flyer 0's square, at its height
+    px, py = side.transData.transform((x, z + 0.3))
+    assert np.abs(pixels[frames.size[1] - round(py), round(px)] - colour).max() > 60  # not above it

@@ -55,11 +55,32 @@ def test_markers_carry_the_view_and_the_window_reads_them_back():
     msg = team_markers(view, Time(sec=3, nanosec=250_000_000))
     scene = scene_of(msg)
     np.testing.assert_allclose([r[:2] for r in scene.robots], view.positions)
-    np.testing.assert_allclose([r[2] for r in scene.robots], view.yaws, atol=1e-12)
+    np.testing.assert_allclose([r[3] for r in scene.robots], view.yaws, atol=1e-12)
     assert len(scene.segments) == len(view.edges)
     np.testing.assert_allclose([s[2] for s in scene.segments], view.edge_colours(), atol=1e-6)
-    np.testing.assert_allclose(scene.targets, view.target)
+    np.testing.assert_allclose(np.array(scene.targets)[:, :2], view.target)
     assert scene.caption == f"t =   3.2 s   max edge error {view.metric:.3f} m (tol 0.05 m)"
+
+
+def test_a_flying_team_is_drawn_in_3d_at_its_heights():
+    """The octahedron's flyers and its target, moved onto them in 3-D: every view's
+    markers at the flyers' heights, the edges between them, the target's points too."""
+    scenario = load_scenario(SCENARIOS / "octahedron.yaml")
+    law = resolve_law(scenario)
+    flying = scenario.target + np.array([0.3, -0.2, 1.0])
+    states = np.zeros((6, 7))
+    states[:, [0, 1, 5]] = flying  # x, y, z
+    view = team_view(2.0, states, scenario, law.convergence, 0.05)
+    np.testing.assert_allclose(view.positions_3d, flying)
+    np.testing.assert_allclose(view.target_points_3d, flying, atol=1e-9)  # the target moved onto the team in 3-D
+    np.testing.assert_allclose(view.edge_errors, 0.0, atol=1e-9)
+    scene = scene_of(team_markers(view, Time(sec=2)))
+    np.testing.assert_allclose([r[:3] for r in scene.robots], flying)
+    np.testing.assert_allclose(scene.targets, flying, atol=1e-9)
+    i, j = view.edges[0]
+    np.testing.assert_allclose(scene.segments[0][:2], (flying[i], flying[j]))
+    ground = flagship_view()  # a team in the plane: above the floor by the markers' lift
+    assert ground.heights is None and {r[2] for r in scene_of(team_markers(ground, Time())).robots} == {0.05}
 
 
 def test_nothing_is_published_until_somebody_subscribes(context, executor):

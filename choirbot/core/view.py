@@ -34,6 +34,8 @@ class TeamView:
         its own (a bearing formation's scale, a containment's hull).
     :param target: (K, 2) where the law takes the team (the target moved onto the team,
         or the law's goal), or None.
+    :param heights: a flying team's heights (N,) and its target's (K,), m; None for a
+        team in the plane (seen from above, as everything else here).
     :param metric_name: the law's convergence metric in words, or None.
     :param metric: its value (m), or None.
     :param tol: its tolerance (m), or None.
@@ -49,6 +51,8 @@ class TeamView:
     metric_name: str | None
     metric: float | None
     tol: float | None
+    heights: np.ndarray | None = None
+    target_heights: np.ndarray | None = None
 
     def caption(self) -> str:
         """Time into the run, and the law's metric against its tolerance."""
@@ -60,9 +64,25 @@ class TeamView:
     @property
     def target_points(self) -> np.ndarray:
         """The target's points (K', 2) without the NaN rows that break it into pieces."""
+        return self._target_points()[:, :2]
+
+    @property
+    def target_points_3d(self) -> np.ndarray:
+        """The same in 3-D (K', 3): at their heights, or on the floor."""
+        return self._target_points()
+
+    def _target_points(self) -> np.ndarray:
         if self.target is None:
-            return np.empty((0, 2))
-        return self.target[np.isfinite(self.target).all(axis=1)]
+            return np.empty((0, 3))
+        z = self.target_heights if self.target_heights is not None else np.zeros(len(self.target))
+        points = np.column_stack([self.target, z])
+        return points[np.isfinite(points).all(axis=1)]
+
+    @property
+    def positions_3d(self) -> np.ndarray:
+        """The robots (N, 3): at their heights, or on the floor."""
+        z = self.heights if self.heights is not None else np.zeros(len(self.positions))
+        return np.column_stack([self.positions, z])
 
     def edge_colours(self) -> list[tuple[float, float, float]]:
         """One colour per edge: green at no error shading to red at
@@ -90,10 +110,10 @@ def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Converge
     pairs = edges(scenario.adjacency)
     errors = target = None
     if convergence is not None and convergence.goal is not None:
-        target = convergence.goal_at(judged, scenario, t)[:, :2]
+        target = convergence.goal_at(judged, scenario, t)
     elif scenario.target is not None:  # a shape up to where it is: its lengths are the law's
         desired = scenario.target[:, : judged.shape[1]]
-        target = align_target(judged, desired)[:, :2]  # moved onto the team in its own dimensions, seen from above
+        target = align_target(judged, desired)  # moved onto the team in its own dimensions
         errors = np.array([np.linalg.norm(judged[i] - judged[j]) - np.linalg.norm(desired[i] - desired[j])
                            for i, j in pairs])  # fmt: skip
     metric = None if convergence is None else convergence.value(judged, scenario, t)
@@ -104,8 +124,10 @@ def team_view(t: float, states: np.ndarray, scenario: Any, convergence: Converge
         yaws=np.asarray(states)[:, 2].copy(),
         edges=pairs,
         edge_errors=errors,
-        target=target,
+        target=None if target is None else target[:, :2].copy(),
         metric_name=None if convergence is None else convergence.name,
         metric=metric,
         tol=tol,
+        heights=judged[:, 2].copy() if judged.shape[1] == 3 else None,
+        target_heights=target[:, 2].copy() if target is not None and target.shape[1] == 3 else None,
     )

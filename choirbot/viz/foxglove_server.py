@@ -154,10 +154,10 @@ class FoxgloveView:
                     timestamp=stamp,
                     parent_frame_id=self.frame,
                     child_frame_id=self._name(i),
-                    translation=Vector3(x=x, y=y, z=0.0),
+                    translation=Vector3(x=x, y=y, z=z),
                     rotation=_yaw_quaternion(yaw),
                 )
-                for i, ((x, y), yaw) in enumerate(zip(view.positions.tolist(), view.yaws.tolist(), strict=True))
+                for i, ((x, y, z), yaw) in enumerate(zip(view.positions_3d.tolist(), view.yaws.tolist(), strict=True))
             ]
             self._tf.log(FrameTransforms(transforms=transforms), log_time=log_time)
         if self._scene.has_sinks():
@@ -169,12 +169,14 @@ class FoxgloveView:
         return self.names[i] if i < len(self.names) else f"robot_{i}"
 
     def _scene_update(self, view: TeamView, stamp: Timestamp) -> SceneUpdate:
-        """The three entities, replaced whole on every update (same ids)."""
+        """The three entities, replaced whole on every update (same ids): in 3-D, a
+        flying team's at its heights."""
         cylinders, arrows, texts = [], [], []
-        for i, ((x, y), yaw) in enumerate(zip(view.positions.tolist(), view.yaws.tolist(), strict=True)):
+        positions = view.positions_3d
+        for i, ((x, y, z), yaw) in enumerate(zip(positions.tolist(), view.yaws.tolist(), strict=True)):
             cylinders.append(
                 CylinderPrimitive(
-                    pose=Pose(position=Vector3(x=x, y=y, z=ROBOT_HEIGHT / 2), orientation=IDENTITY),
+                    pose=Pose(position=Vector3(x=x, y=y, z=z + ROBOT_HEIGHT / 2), orientation=IDENTITY),
                     size=self._robot_size,
                     bottom_scale=1.0,
                     top_scale=1.0,
@@ -183,7 +185,7 @@ class FoxgloveView:
             )
             arrows.append(
                 ArrowPrimitive(
-                    pose=Pose(position=Vector3(x=x, y=y, z=ROBOT_HEIGHT + 0.01), orientation=_yaw_quaternion(yaw)),
+                    pose=Pose(position=Vector3(x=x, y=y, z=z + ROBOT_HEIGHT + 0.01), orientation=_yaw_quaternion(yaw)),
                     shaft_length=self.radius,
                     shaft_diameter=0.025,
                     head_length=0.06,
@@ -193,7 +195,7 @@ class FoxgloveView:
             )
             texts.append(
                 TextPrimitive(
-                    pose=Pose(position=Vector3(x=x, y=y, z=ROBOT_HEIGHT + 0.15), orientation=IDENTITY),
+                    pose=Pose(position=Vector3(x=x, y=y, z=z + ROBOT_HEIGHT + 0.15), orientation=IDENTITY),
                     billboard=True,
                     font_size=14.0,
                     scale_invariant=True,
@@ -203,9 +205,10 @@ class FoxgloveView:
             )
         points, colours = [], []
         for (i, j), (r, g, b) in zip(view.edges, view.edge_colours(), strict=True):
-            a, c = view.positions[i], view.positions[j]
+            a, c = positions[i], positions[j]
             colour = Color(r=r, g=g, b=b, a=1.0)
-            points += [Point3(x=float(a[0]), y=float(a[1]), z=0.02), Point3(x=float(c[0]), y=float(c[1]), z=0.02)]
+            points += [Point3(x=float(a[0]), y=float(a[1]), z=float(a[2]) + 0.02),
+                       Point3(x=float(c[0]), y=float(c[1]), z=float(c[2]) + 0.02)]  # fmt: skip
             colours += [colour, colour]
         lines = [
             LinePrimitive(
@@ -218,11 +221,11 @@ class FoxgloveView:
         ]
         spheres = [
             SpherePrimitive(
-                pose=Pose(position=Vector3(x=x, y=y, z=TARGET_RADIUS), orientation=IDENTITY),
+                pose=Pose(position=Vector3(x=x, y=y, z=z or TARGET_RADIUS), orientation=IDENTITY),
                 size=TARGET_SIZE,
                 color=TARGET_COLOUR,
             )
-            for x, y in view.target_points.tolist()
+            for x, y, z in view.target_points_3d.tolist()
         ]
 
         def entity(entity_id: str, **primitives: Any) -> SceneEntity:
@@ -281,8 +284,8 @@ def _yaw_quaternion(yaw: float) -> Quaternion:
 
 def _poses(view: TeamView) -> list[Pose]:
     return [
-        Pose(position=Vector3(x=x, y=y, z=0.0), orientation=_yaw_quaternion(yaw))
-        for (x, y), yaw in zip(view.positions.tolist(), view.yaws.tolist(), strict=True)
+        Pose(position=Vector3(x=x, y=y, z=z), orientation=_yaw_quaternion(yaw))
+        for (x, y, z), yaw in zip(view.positions_3d.tolist(), view.yaws.tolist(), strict=True)
     ]
 
 

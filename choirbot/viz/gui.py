@@ -32,15 +32,16 @@ FRAME_HZ = 20.0  # how often the window takes the latest markers, and at most re
 WINDOW_OPEN = "viewer: window open"
 DISC_COLOUR = (0.15, 0.35, 0.85, 0.8)  # under each robot: a TurtleBot3 is small seen from metres away
 TARGET_COLOUR = (0.1, 0.1, 0.1, 0.5)
+FLYING_VIEW_M = 2.0  # the height a flying team's view holds (m)
 
 
 @dataclass
 class Scene:
     """What a MarkerArray holds, as the window draws it."""
 
-    robots: list[tuple[float, float, float]] = field(default_factory=list)  # x, y, yaw by robot id
-    segments: list[tuple[tuple, tuple, tuple]] = field(default_factory=list)  # (from, to, rgb)
-    targets: list[tuple[float, float]] = field(default_factory=list)
+    robots: list[tuple[float, float, float, float]] = field(default_factory=list)  # x, y, z, yaw by robot id
+    segments: list[tuple[tuple, tuple, tuple]] = field(default_factory=list)  # (from, to: x, y, z; rgb)
+    targets: list[tuple[float, float, float]] = field(default_factory=list)
     caption: str = ""
 
 
@@ -50,13 +51,14 @@ def scene_of(msg: MarkerArray) -> Scene:
     for m in msg.markers:
         if m.ns == ROBOTS:
             q = m.pose.orientation
-            robots[m.id] = (m.pose.position.x, m.pose.position.y, yaw_from_quaternion(q.x, q.y, q.z, q.w))
+            p = m.pose.position
+            robots[m.id] = (p.x, p.y, p.z, yaw_from_quaternion(q.x, q.y, q.z, q.w))
         elif m.ns == EDGES:
             for k in range(0, len(m.points) - 1, 2):
                 a, b, c = m.points[k], m.points[k + 1], m.colors[k]
-                scene.segments.append(((a.x, a.y), (b.x, b.y), (c.r, c.g, c.b)))
+                scene.segments.append(((a.x, a.y, a.z), (b.x, b.y, b.z), (c.r, c.g, c.b)))
         elif m.ns == TARGET:
-            scene.targets = [(p.x, p.y) for p in m.points]
+            scene.targets = [(p.x, p.y, p.z) for p in m.points]
         elif m.ns == CAPTION:
             scene.caption = m.text
     scene.robots = [robots[i] for i in sorted(robots)]
@@ -95,23 +97,23 @@ class TeamWindow:
         pb.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 0, physicsClientId=c)
         if not self.framed:
             self._frame(scene)
-        for k, (x, y, yaw) in enumerate(scene.robots):
+        for k, (x, y, z, yaw) in enumerate(scene.robots):
             if k == len(self.robots):
                 self.robots.append(self._robot_bodies())
+            z = z if self.model.flies else 0.0  # a ground robot's markers float clear of the floor; it does not
             for body in self.robots[k]:
                 pb.resetBasePositionAndOrientation(
-                    body, (x, y, 0.0), pb.getQuaternionFromEuler((0, 0, yaw)), physicsClientId=c
+                    body, (x, y, z), pb.getQuaternionFromEuler((0, 0, yaw)), physicsClientId=c
                 )
-        for k, (x, y) in enumerate(scene.targets):
+        for k, point in enumerate(scene.targets):
             if k == len(self.targets):
                 self.targets.append(self._body(pb.GEOM_SPHERE, TARGET_COLOUR, radius=0.1))
-            pb.resetBasePositionAndOrientation(self.targets[k], (x, y, Z), (0, 0, 0, 1), physicsClientId=c)
+            pb.resetBasePositionAndOrientation(self.targets[k], point, (0, 0, 0, 1), physicsClientId=c)
         for body in self.targets[len(scene.targets) :]:  # fewer points than before: out of sight
             pb.resetBasePositionAndOrientation(body, (0, 0, -10), (0, 0, 0, 1), physicsClientId=c)
         for k, (a, b, rgb) in enumerate(scene.segments):
             replace = self.lines[k] if k < len(self.lines) else -1
-            line = pb.addUserDebugLine((*a, Z), (*b, Z), rgb, lineWidth=3, replaceItemUniqueId=replace,
-                                       physicsClientId=c)  # fmt: skip
+            line = pb.addUserDebugLine(a, b, rgb, lineWidth=3, replaceItemUniqueId=replace, physicsClientId=c)
             if replace < 0:
                 self.lines.append(line)
         while len(self.lines) > len(scene.segments):
@@ -121,12 +123,15 @@ class TeamWindow:
         pb.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 1, physicsClientId=c)
 
     def _frame(self, scene: Scene) -> None:
-        points = [(x, y) for x, y, _ in scene.robots] + scene.targets
+        points = [(x, y, z) for x, y, z, _ in scene.robots] + scene.targets
         xs, ys = [p[0] for p in points], [p[1] for p in points]
-        centre = ((min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, 0.0)
-        extent = max(max(xs) - min(xs), max(ys) - min(ys), 1.0) + 1.0
-        pb.resetDebugVisualizerCamera(0.75 * extent, 0, -65, centre, physicsClientId=self.client)
-        self.caption_at = (min(xs) - 0.5, max(ys) + 0.8, Z)
+        # a flying team is framed on the floor, before its takeoff: frame the air above it too
+        height = max(FLYING_VIEW_M, *(p[2] for p in points)) if self.model.flies else 0.0
+        centre = ((min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, height / 2)
+        extent = max(max(xs) - min(xs), max(ys) - min(ys), height, 1.0) + 1.0
+        pitch = -30 if self.model.flies else -65  # a flying team seen from the side enough to show its heights
+        pb.resetDebugVisualizerCamera(0.75 * extent, 0, pitch, centre, physicsClientId=self.client)
+        self.caption_at = (min(xs) - 0.5, max(ys) + 0.8, height + Z)
         self.framed = True
 
     def _robot_bodies(self) -> list[int]:

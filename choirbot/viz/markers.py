@@ -10,6 +10,7 @@ Foxglove's display frame) to it. Nothing is built or sent while nobody subscribe
 
 from __future__ import annotations
 
+import numpy as np
 import rclpy.time
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
@@ -40,10 +41,12 @@ def team_markers(view: TeamView, stamp: Time, frame: str = VIEW_FRAME) -> Marker
         m.pose.orientation.w = 1.0
         return m
 
+    lift = np.array([0.0, 0.0, 0.0 if view.heights is not None else Z])  # a ground team's, clear of the floor
+    positions, targets = view.positions_3d + lift, view.target_points_3d + lift
     markers = []
-    for i, ((x, y), yaw) in enumerate(zip(view.positions, view.yaws, strict=True)):
+    for i, ((x, y, z), yaw) in enumerate(zip(positions, view.yaws, strict=True)):
         arrow = marker(ROBOTS, Marker.ARROW, i)
-        arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z = float(x), float(y), Z
+        arrow.pose.position.x, arrow.pose.position.y, arrow.pose.position.z = float(x), float(y), float(z)
         q = arrow.pose.orientation
         q.x, q.y, q.z, q.w = yaw_quaternion(yaw)
         arrow.scale.x, arrow.scale.y, arrow.scale.z = 0.3, 0.08, 0.08
@@ -52,16 +55,16 @@ def team_markers(view: TeamView, stamp: Time, frame: str = VIEW_FRAME) -> Marker
     lines = marker(EDGES, Marker.LINE_LIST)
     lines.scale.x = 0.03
     for (i, j), colour in zip(view.edges, view.edge_colours(), strict=True):
-        lines.points += [_point(view.positions[i]), _point(view.positions[j])]
+        lines.points += [_point(positions[i]), _point(positions[j])]
         lines.colors += [_colour(colour)] * 2
     markers.append(lines)
     points = marker(TARGET, Marker.SPHERE_LIST)
     points.scale.x = points.scale.y = points.scale.z = 0.12
     points.color = _colour(TARGET_COLOUR, 0.5)
-    points.points = [_point(p) for p in view.target_points]
+    points.points = [_point(p) for p in targets]
     markers.append(points)
     caption = marker(CAPTION, Marker.TEXT_VIEW_FACING)
-    caption.pose.position = _point(view.positions.min(axis=0) - 0.5)
+    caption.pose.position = _point([*(view.positions.min(axis=0) - 0.5), Z])
     caption.scale.z = 0.25
     caption.color = _colour((0.0, 0.0, 0.0))
     caption.text = view.caption()
@@ -70,7 +73,7 @@ def team_markers(view: TeamView, stamp: Time, frame: str = VIEW_FRAME) -> Marker
 
 
 def _point(p) -> Point:
-    return Point(x=float(p[0]), y=float(p[1]), z=Z)
+    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
 
 
 def _colour(rgb: tuple[float, float, float], alpha: float = 1.0) -> ColorRGBA:

@@ -4,7 +4,8 @@ folder (``animation.gif`` where no MP4 encoder is found), and small GIFs for doc
 Every frame draws a :class:`choirbot.core.view.TeamView`: the robots as triangles
 pointing where they head (leaders outlined in black), their paths so far, the graph's
 edges coloured by their error, the target (dashed, crosses), and the sim time with the
-law's metric. Every run writes one, so a frame must be cheap: the axes are drawn once
+law's metric; seen from above, and for a flying team also from the side, under it
+(:mod:`choirbot.viz.side_view`). Every run writes one, so a frame must be cheap: the axes are drawn once
 and only the moving artists are redrawn onto that background (blitting), and frames go
 straight from matplotlib's buffer to the encoder. The MP4 encoder is the ffmpeg that
 ``imageio-ffmpeg`` bundles (pip-installable), else an ``ffmpeg`` on PATH; without
@@ -30,6 +31,7 @@ from PIL import Image, ImageDraw, ImageFont
 from choirbot.core.graphs import edge_path
 from choirbot.core.view import RED_AT_TOLERANCES, TeamView, error_colours, team_view
 from choirbot.errors import ChoirbotError
+from choirbot.viz.side_view import SideView, side_top
 
 if TYPE_CHECKING:
     from choirbot.core.run_data import RunData
@@ -115,7 +117,8 @@ class Frames:
 
     def _artists(self) -> None:
         run, scenario = self.run, self.run.scenario
-        ax = self.figure.add_axes((0.1, 0.05, 0.86, 0.86))
+        flies = scenario.model.flies  # the top view over a side view, on the same x axis
+        ax = self.figure.add_axes((0.22, 0.33, 0.6, 0.6) if flies else (0.1, 0.05, 0.86, 0.86))
         ax.tick_params(labelsize=7, length=2, pad=2)
         ax.grid(True, lw=0.4, color="0.9")
         ax.set_axisbelow(True)
@@ -144,6 +147,13 @@ class Frames:
         for artist in [self.paths, *self.animated]:
             artist.set_animated(True)
             ax.add_collection(artist)
+        self.side = None
+        if flies:
+            side = self.figure.add_axes((0.22, 0.06, 0.6, 0.22), sharex=ax)
+            side.tick_params(labelsize=7, length=2, pad=2)
+            side.grid(True, lw=0.4, color="0.9")
+            top = side_top(run.states, [v.target_points_3d[:, 2] for v in self.views])
+            self.side = SideView(side, top, paths, colours, self.marker, self.cross)
         if self.views[0].edge_errors is None:  # no desired lengths: grey edges
             legend = "grey: the graph's edges"
         else:  # the scale error_colours uses
@@ -166,6 +176,8 @@ class Frames:
         if k > self.trails_to:
             self.paths.set_segments(list(self.run.states[self.trails_to : k + 1, :, :2].transpose(1, 0, 2)))
             self.figure.draw_artist(self.paths)
+            if self.side is not None:
+                self.side.draw_trails(self.figure, self.run.states[self.trails_to : k + 1])
             self.trails, self.trails_to = self.canvas.copy_from_bbox(self.figure.bbox), k
         self.target_lines.set_segments(_pieces(self.targets[frame]))
         edges = [view.positions[[i, j]] for i, j in view.edges]
@@ -178,6 +190,8 @@ class Frames:
             self._show_tasks(view.elapsed)
         for artist in self.animated:
             self.figure.draw_artist(artist)
+        if self.side is not None:
+            self.side.draw(self.figure, view, view.edge_colours(), CROSS)
         pixels = self.canvas.buffer_rgba()
         self.caption.draw(np.asarray(pixels), self._caption(view))
         return pixels
