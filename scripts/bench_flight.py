@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """What a flying team costs: six Crazyflies, rigid-body physics at the rate the model
-needs, beside the physics alone.
+needs, beside the physics alone, and beside the same team as points (``--mode
+kinematic``).
 
     python3 run.py python scripts/bench_flight.py [--scenario FILE] [--repeat R]
 
@@ -10,8 +11,9 @@ real-time factor, the physics rate, and the CPU cores the whole run kept busy. T
 in this process right after it, steps the same world
 (:class:`sim_bridge.quadrotor_world.QuadrotorWorld`, as many flyers, each hovering
 under its on-board controller) for as many physics steps, with no ROS: the limit.
-Machines here are shared and noisy, so the ratio of the two, measured side by side,
-is the comparable number.
+Then the same run in the kinematic world (flyers as points, a step per clock tick).
+Machines here are shared and noisy, so the ratios, measured side by side, are the
+comparable numbers.
 """
 
 from __future__ import annotations
@@ -39,8 +41,9 @@ def physics_rate(scenario_file: Path) -> float:
     return node_parameters(scenario, resolve_law(scenario))["/simulator"]["physics_rate_hz"]
 
 
-def the_run(scenario_file: Path, folder: Path) -> dict:
-    argv = [sys.executable, str(ROOT / "run.py"), "run", str(scenario_file), "--out", str(folder), "--no-plots"]
+def the_run(scenario_file: Path, folder: Path, mode: str) -> dict:
+    argv = [sys.executable, str(ROOT / "run.py"), "run", str(scenario_file), "--out", str(folder), "--no-plots",
+            "--mode", mode]  # fmt: skip
     done = subprocess.run(argv, capture_output=True, text=True)
     if done.returncode != 0:
         print(done.stdout[-2000:], done.stderr[-2000:], sep="\n", file=sys.stderr)
@@ -68,17 +71,23 @@ def main() -> int:
     args = parser.parse_args()
     rate = physics_rate(args.scenario)
     n = load_scenario(args.scenario).n
-    print(f"{'N':>3} {'physics Hz':>10} {'sim s':>6} {'wall s':>7} {'real-time':>9} {'cores':>5} "
-          f"{'physics alone s':>15} {'x physics':>9}")  # fmt: skip
+    print(f"{'N':>3} {'world':>9} {'physics Hz':>10} {'sim s':>6} {'wall s':>7} {'real-time':>9} {'cores':>5} "
+          f"{'physics alone s':>15} {'x physics':>9} {'x rigid':>7}")  # fmt: skip
     for k in range(args.repeat):
         with tempfile.TemporaryDirectory() as folder:
-            metrics = the_run(args.scenario, Path(folder) / f"run{k}")
-        perf = metrics["performance"]
+            rigid = the_run(args.scenario, Path(folder) / f"rigid{k}", "rigid")
+            kinematic = the_run(args.scenario, Path(folder) / f"kinematic{k}", "kinematic")
+        perf = rigid["performance"]
         steps = math.ceil(perf["sim_time_s"] * rate)
         limit = the_limit(args.scenario, steps, rate)
         wall = perf["stepping_wall_time_s"]
-        print(f"{n:3d} {rate:10.0f} {perf['sim_time_s']:6.1f} {wall:7.2f} {perf['real_time_factor']:9.2f} "
-              f"{perf['cpu_s'] / metrics['wall_time_s']:5.2f} {limit:15.2f} {wall / limit:9.1f}")  # fmt: skip
+        print(f"{n:3d} {'rigid':>9} {rate:10.0f} {perf['sim_time_s']:6.1f} {wall:7.2f} {perf['real_time_factor']:9.2f} "
+              f"{perf['cpu_s'] / rigid['wall_time_s']:5.2f} {limit:15.2f} {wall / limit:9.1f} {1.0:7.2f}")  # fmt: skip
+        fast = kinematic["performance"]
+        print(f"{n:3d} {'kinematic':>9} {'per tick':>10} {fast['sim_time_s']:6.1f} "
+              f"{fast['stepping_wall_time_s']:7.2f} {fast['real_time_factor']:9.2f} "
+              f"{fast['cpu_s'] / kinematic['wall_time_s']:5.2f} {'-':>15} {'-':>9} "
+              f"{fast['real_time_factor'] / perf['real_time_factor']:7.2f}")  # fmt: skip
     return 0
 
 

@@ -59,6 +59,7 @@ from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import odometry_from_start
 from choirbot.core.metrics import contacts_until
+from choirbot.core.robots import EXACT_MODES
 from choirbot.core.safety import sensed_within
 from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
@@ -174,10 +175,6 @@ class Simulator(LeanNode):
         self.model = declare_robot(self)
         self._firmware = self._declare_firmware() if self.model.unicycle else None  # a TurtleBot3's board
         self.takeoff_heights = self._declare_takeoff_heights()
-        if self.model.physics_hz is not None and rates["physics_rate_hz"] < self.model.physics_hz - 1e-9:
-            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'physics_rate_hz' must be at least "
-                                 f"{self.model.physics_hz:g} for a {self.model.name}, "
-                                 f"got {rates['physics_rate_hz']:g}")  # fmt: skip
         robot = self.model.name
         self.stamped = declare_stamped(self)
         mode = declare(self, "mode", "", f"world: one of {list(self.model.modes)} (default: the first)")
@@ -187,6 +184,11 @@ class Simulator(LeanNode):
                 f"{self.get_fully_qualified_name()}: parameter 'mode' must be one of {list(self.model.modes)} "
                 f"for a {robot}, got {mode!r}"
             )
+        least = None if mode in EXACT_MODES else self.model.physics_hz
+        if least is not None and rates["physics_rate_hz"] < least - 1e-9:
+            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'physics_rate_hz' must be at least "
+                                 f"{least:g} for a {robot} in the {mode} world, "
+                                 f"got {rates['physics_rate_hz']:g}")  # fmt: skip
         self.world = WORLDS[mode](self._tick_ns * 1e-9 / self._substeps, self.model)
         self.sim_time_ns = 0
         self._ticks = 0

@@ -41,6 +41,18 @@ def test_six_crazyflies_take_off_form_an_octahedron_and_land_and_repeat(tmp_path
     assert (first.folder / "trajectories.csv").read_bytes() == (again.folder / "trajectories.csv").read_bytes()
 
 
+def test_the_octahedron_flies_as_points_in_the_kinematic_world_and_repeats(tmp_path):
+    """``--mode kinematic``: the flyers follow their setpoints exactly, one step per
+    clock tick; the same law, the same phases, the same edge lengths reached."""
+    first = run(SCENARIOS / "octahedron.yaml", out=tmp_path / "a", plots=False, mode="kinematic")
+    assert first.converged and first.metrics["final_max_edge_error_m"] < 0.05
+    assert first.metrics["flight"]["crashed"] == [] and first.metrics["flight"]["clamped_motor_steps"] == 0
+    for name, phases in first.metrics["flight"]["phases"].items():
+        assert [p for _, p in phases] == ["landed", "taking off", "flying", "landing", "landed"], name
+    again = run(SCENARIOS / "octahedron.yaml", out=tmp_path / "b", plots=False, mode="kinematic")
+    assert (first.folder / "trajectories.csv").read_bytes() == (again.folder / "trajectories.csv").read_bytes()
+
+
 @pytest.mark.slow
 def test_a_rehearsal_flies_as_on_crazyswarm2_and_a_killed_agents_flyer_is_landed_by_its_watchdog(tmp_path):
     """Real time, agents on timers in processes of their own, poses from motion capture,

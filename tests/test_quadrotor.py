@@ -11,7 +11,9 @@ import pytest
 from choirbot.core.landing import stacked
 from choirbot.core.quadrotor import CRAZYFLIE, GRAVITY, BodyState, Gains, Path, Setpoint, motor_thrusts, wrench
 from choirbot.core.robots import RobotModel
-from sim_bridge.quadrotor_world import CRASHED, FLYING, LANDED, QuadrotorWorld
+from sim_bridge.flyers import CRASHED, FLYING, LANDED
+from sim_bridge.point_flyers import PointFlyerWorld
+from sim_bridge.quadrotor_world import QuadrotorWorld
 
 DT = 1 / 240
 MODEL = RobotModel("crazyflie", input="velocity", command_topic="velocity", max_speed=1.0, footprint_radius=0.06,
@@ -178,3 +180,33 @@ def test_the_controller_holds_a_level_hover_with_the_weight_shared():
 def test_a_flyer_above_another_is_named_before_the_team_lands():
     positions = np.array([[0.0, 0.0, 0.9], [1.0, 0.0, 1.0], [0.05, 0.02, 1.7], [1.13, 0.0, 0.5]])
     assert stacked(positions, 0.12) == [(2, 0, pytest.approx(np.hypot(0.05, 0.02)))]  # 1 and 3: 0.13 m aside
+
+
+def test_a_point_flyer_follows_its_setpoint_as_a_double_integrator_and_lands():
+    """The kinematic world: the flyer is where its setpoint is; a setpoint with an
+    acceleration moves it by ``v t + a t^2 / 2`` exactly; two that overlap crash."""
+    w = PointFlyerWorld(0.05, MODEL)
+    w.add_robot("cf", 0.0, 0.0, 0.0)
+    w.add_robot("other", 1.0, 0.0, 0.0)
+    w.takeoff("cf", 1.0)
+    for _ in range(100):
+        w.step()
+    assert w.phase("cf") == FLYING and w.state("cf").z == 1.0 and w.phase("other") == LANDED
+    w.set_command("cf", 0.0, 0.0, 1.0, 0.2, 0.0, 0.0, 0.1, 0.0, 0.0)
+    for _ in range(20):  # 1 s
+        w.step()
+    assert w.state("cf").x == pytest.approx(0.2 + 0.1 / 2, abs=1e-12)
+    assert w.state("cf").v == pytest.approx(0.2 + 0.1, abs=1e-12)
+    w.land("cf")
+    for _ in range(60):
+        w.step()
+    assert [p for _, p in w.phases("cf")] == ["landed", "taking off", "flying", "landing", "landed"]
+    assert w.state("cf").z == pytest.approx(CRAZYFLIE.height / 2)
+    w.takeoff("cf", 0.5)
+    w.takeoff("other", 0.5)
+    for _ in range(60):
+        w.step()
+    w.go_to("cf", (1.0, 0.0, 0.5), 1.0)  # into the other one
+    for _ in range(40):
+        w.step()
+    assert w.phase("cf") == w.phase("other") == "crashed" and w.state("cf").z == pytest.approx(CRAZYFLIE.height / 2)

@@ -31,6 +31,11 @@ WATCHED_SUFFIX = "_agent"
 WATCHDOG_TIMEOUT_S = 0.25
 
 
+#: Worlds that move their robots exactly as commanded, at any step: a physics rate of
+#: one step per clock tick will do (:attr:`RobotModel.physics_hz` is a physical world's).
+EXACT_MODES = ("kinematic", "integrator")
+
+
 @dataclass(frozen=True)
 class RobotModel:
     """One kind of robot.
@@ -56,7 +61,7 @@ class RobotModel:
     urdf: str | None = None  # its body in the pybullet world: a file of sim_bridge/urdf
     dims: int = 2  # it moves in the plane (2) or flies (3)
     other_inputs: tuple[str, ...] = ()  # what else a guidance may compute for it (through its controller)
-    physics_hz: float | None = None  # the least physics rate its world needs (None: a step per clock tick)
+    physics_hz: float | None = None  # the least physics rate its physical world needs (None: a step per clock tick)
     #: Its robots' own names, by agent id, when a server of its own names them apart from
     #: the agents (Crazyswarm2's ``cf0``...: ``/cf0/cmd_full_state``, ``/cf0/odom``);
     #: None: robot i lives in its agent's namespace, ``agent_i``, as a TurtleBot3 does.
@@ -115,7 +120,7 @@ ROBOTS = {
             command_topic="cmd_full_state",
             max_speed=1.0,
             footprint_radius=0.06,
-            modes=("rigid",),
+            modes=("rigid", "kinematic"),
             default_controller="choirbot.controller:FullStateController",
             dims=3,
             other_inputs=("acceleration",),  # ChoiRbot's bearing formation of quadrotors

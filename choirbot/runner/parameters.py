@@ -19,7 +19,7 @@ from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.graphs import diameter
 from choirbot.core.parameters import law_parameters
 from choirbot.core.recording import SAMPLE_RATE_HZ
-from choirbot.core.robots import NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
+from choirbot.core.robots import EXACT_MODES, NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
 
@@ -59,7 +59,8 @@ def node_parameters(
     (no lockstep: timers on wall time, each agent knowing where its robot's odometry
     started), and a simulator that rehearses such robots (:func:`rehearsal_simulator`)."""
     rate, model = scenario.rate_hz, scenario.model
-    needs = PHYSICS_RATE_HZ if model.unicycle else model.physics_hz or rate  # the least its world steps at
+    exact = scenario.simulator_mode in EXACT_MODES
+    needs = PHYSICS_RATE_HZ if model.unicycle else rate if exact else model.physics_hz or rate  # its world's least
     physics = rate * max(1, math.ceil(needs / rate - 1e-9))
     simulator: dict = {
         "paused": True,
