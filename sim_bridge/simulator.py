@@ -569,9 +569,10 @@ class Simulator(LeanNode):
         if self._sensed_pubs and names:
             everyone = list(states)
             index = {name: k for k, name in enumerate(everyone)}
-            xy = np.array([(states[n].x, states[n].y) for n in everyone])
+            # where each is: in the plane, or a flyer in 3-D
+            where = np.array([(states[n].x, states[n].y, states[n].z)[: self.model.dims] for n in everyone])
             for name in names:
-                in_range = sensed_within(xy, index[name], self.sensing_range)
+                in_range = sensed_within(where, index[name], self.sensing_range)
                 self._publish_sensed(name, states, [everyone[k] for k in in_range])
 
     def _publish_team(self, now: bool = False) -> None:
@@ -624,12 +625,12 @@ class Simulator(LeanNode):
         for other in sensed:
             s = states[other]
             pose = Pose()
-            pose.position.x, pose.position.y = s.x, s.y
+            pose.position.x, pose.position.y, pose.position.z = s.x, s.y, s.z
             q = pose.orientation
             q.x, q.y, q.z, q.w = yaw_quaternion(s.yaw)
             c, sn = math.cos(s.yaw), math.sin(s.yaw)
             msg.poses.append(pose)
-            msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy))
+            msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy, z=s.vz))
         publish_counted(self._sensed_pubs[name], msg, self.published)
 
 

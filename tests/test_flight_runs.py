@@ -54,6 +54,32 @@ def test_the_octahedron_flies_as_points_in_the_kinematic_world_and_repeats(tmp_p
 
 
 @pytest.mark.slow
+def test_six_flyers_swap_through_the_centre_kept_apart_in_3d_by_their_safety_filters(tmp_path):
+    """``crazyflie_swap.yaml``: every path crosses at the centre, at 1 m. Filtered (in
+    3-D, between each law and its controller), every pair stays 0.3 m apart and every
+    flyer reaches its goal; unfiltered, they all crash. In the kinematic world, which
+    flies the flyers as the filter's single integrators (the rigid world: 0.36 m)."""
+    swap = SCENARIOS / "crazyflie_swap.yaml"
+    result = run(swap, out=tmp_path / "on", plots=False, mode="kinematic")
+    assert result.succeeded, result.end_reason
+    m = result.metrics
+    assert m["min_pairwise_distance_m"] >= 0.3 - 0.01 and m["flight"]["crashed"] == []
+    assert m["safety"]["filter"]["deadlocks"] >= 1 and m["safety"]["filter"]["braked"] == 0
+    off = run(swap, out=tmp_path / "off", plots=False, mode="kinematic", safety="off", duration=12.0)
+    assert sorted(off.metrics["flight"]["crashed"]) == [f"cf{i}" for i in range(6)]
+
+
+@pytest.mark.slow
+def test_the_bearing_formations_double_integrators_filtered_in_3d_converge_as_unfiltered(tmp_path):
+    """The filter on each follower's 3-D acceleration (a double integrator's barrier),
+    before its controller: every step filtered, the formation as without it."""
+    result = run(SCENARIOS / "quadrotor_bearing.yaml", out=tmp_path, plots=False, safety="on", mode="kinematic")
+    assert result.succeeded and result.metrics["final_max_bearing_error_m"] < 0.05
+    filters = result.metrics["safety"]["filter"]["agents"]
+    assert all(f["commands"] >= result.metrics["sim_time_s"] * 50 for f in filters.values())
+
+
+@pytest.mark.slow
 def test_a_rehearsal_flies_as_on_crazyswarm2_and_a_killed_agents_flyer_is_landed_by_its_watchdog(tmp_path):
     """Real time, agents on timers in processes of their own, poses from motion capture,
     and a watchdog per flyer: agent 2's lands its flyer through Crazyswarm2's services
@@ -101,7 +127,7 @@ def scenario(**fields) -> dict:
     [
         (scenario(takeoff_height_m=-1.0), "takeoff_height_m must be a positive height (m)"),
         (scenario(takeoff_height_m=[1.0, 1.2]), "or one per flyer (N = 6)"),
-        (scenario(safety="on"), "safety: not yet for a flying team (docs/quadrotors.md)"),
+        (scenario(pose_source="ground_truth"), "pose_source ground_truth: not yet for a flying team"),
         (scenario(robot_names=["cf1", "cf2", "cf3", "cf4", "cf5", "cf1"]), "robot_names must name each of the N = 6"),
         (scenario(robot_names=["cf1", "cf2"]), "robot_names must name each of the N = 6 flyers once"),
         (scenario(robot_names=["cf 1", "cf2", "cf3", "cf4", "cf5", "cf6"]), "each a ROS name"),

@@ -17,6 +17,7 @@ from choirbot.core.formation import team_velocities
 from choirbot.core.integrators import unicycle_step
 from choirbot.core.safety import (
     BRAKE,
+    DEFAULT_GAIN,
     DeadlockRule,
     double_integrator_filter,
     keep_right,
@@ -92,6 +93,39 @@ def test_closed_form_solves_each_robots_qp_as_quadprog_does():
         else:
             np.testing.assert_allclose(ours, theirs, atol=1e-7)
     assert 0 < infeasible < 300  # both kinds were tried
+
+
+def test_in_3d_the_qp_is_solved_as_quadprog_solves_it():
+    """A flyer's QP: three unknowns, corners of three planes among the candidates."""
+    rng = np.random.default_rng(1)
+    infeasible = 0
+    for _ in range(300):
+        k = rng.integers(1, 10)
+        A, b, u_nom = rng.normal(size=(k, 3)), rng.normal(size=k), rng.normal(size=3) * 2
+        ours, theirs = project_onto_halfplanes(u_nom, A, b), qp(u_nom, A, b)
+        if theirs is None:
+            infeasible += 1
+            assert ours is None
+        else:
+            np.testing.assert_allclose(ours, theirs, atol=1e-7)
+    assert 0 < infeasible < 300
+
+
+def test_double_integrators_in_3d_meet_head_on_at_an_angle_and_stop_short():
+    """Two flyers driven at each other, one from above: the 3-D filter keeps them D
+    apart in space, within its acceleration limit; unfiltered, they would meet."""
+    p = np.array([[-1.0, 0.0, 1.0], [1.0, 0.1, 1.6]])
+    v = np.array([[0.4, 0.0, 0.1], [-0.4, 0.0, -0.2]])
+    dt, closest = 0.01, np.inf
+    for _ in range(int(10 / dt)):
+        nominal = [-(p[i] - p[1 - i]) - v[i] for i in range(2)]
+        a = np.array([double_integrator_filter(nominal[i], p[i], v[i], p[[1 - i]], v[[1 - i]], safety_distance=D,
+                                               limit=1.0, dims=3).u for i in range(2)])  # fmt: skip
+        assert np.abs(a).max() <= 1.0 + 1e-9
+        p, v = p + dt * v + 0.5 * dt**2 * a, v + dt * a
+        closest = min(closest, float(np.linalg.norm(p[0] - p[1])))
+    assert D - 0.01 <= closest < D + 0.05
+    assert keep_right(np.array([1.0, 0.0, 0.3])) == pytest.approx([0.0, -1.0, 0.3])  # a sidestep, its climb kept
 
 
 def test_a_safe_nominal_input_passes_unchanged():
@@ -297,7 +331,7 @@ def test_the_tight_grid_converges_filtered_in_a_numpy_model_of_its_loop():
         for i in range(n):
             gaps = np.linalg.norm(poses[:, :2] - poses[i, :2], axis=1)
             others = poses[(gaps <= safety.sensing_radius_m) & (gaps > 0)]
-            kept = dict(safety_distance=safety.distance_m, limits=BURGER, gain=safety.gain)
+            kept = dict(safety_distance=safety.distance_m, limits=BURGER, gain=safety.gain or DEFAULT_GAIN)
             result = unicycle_filter(*commands[i], poses[i], others, **kept)
             v, w = commands[i]
             speeds = np.hypot([v, result.u[0]], [0.05 * w, 0.05 * result.u[1]])

@@ -181,11 +181,12 @@ def test_pose_source_and_watchdog_read_back(tmp_path):
 
 
 def test_safety_defaults_and_reads_back(tmp_path):
-    """``safety: on`` takes the defaults (three footprint radii, Robotarium's gain, a 1 m
-    sensor); a saved scenario keeps what it was given; ``off`` (the default) is none."""
+    """``safety: on`` takes the defaults (three footprint radii, the gain left to the
+    filter, which takes Robotarium's for velocities, a 1 m sensor); a saved scenario
+    keeps what it was given; ``off`` (the default) is none."""
     pair = f"{PAIR}target: {{positions: [[0, 0], [1, 0]]}}\n{FORMATION}"
     on = resolved(f"{pair}\nsafety: on")
-    assert (on.safety.distance_m, on.safety.gain, on.safety.sensing_radius_m) == (0.315, 100.0, 1.0)
+    assert (on.safety.distance_m, on.safety.gain, on.safety.sensing_radius_m) == (0.315, None, 1.0)
     given = resolved(f"{pair}\nsafety: {{distance_m: 0.4, gain: 10}}")
     again = resolved(save_scenario(given, tmp_path / "s.yaml"))
     assert vars(again.safety) == vars(given.safety) == {"distance_m": 0.4, "gain": 10, "sensing_radius_m": 1.0}

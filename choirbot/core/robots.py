@@ -123,6 +123,7 @@ ROBOTS = {
             modes=("rigid", "kinematic"),
             default_controller="choirbot.controller:FullStateController",
             dims=3,
+            max_acceleration=5.0,  # its controller's tilt bound, 30 degrees: g tan 30 = 5.7 m/s^2, rounded down
             other_inputs=("acceleration",),  # ChoiRbot's bearing formation of quadrotors
             physics_hz=240.0,
             robot_names="cf{}",

@@ -27,6 +27,7 @@ by each other away from their goals) has its own rule: :func:`keep_right`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 
@@ -61,12 +62,15 @@ class Filtered:
 
 
 def project_onto_halfplanes(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-    """The point nearest ``u_nom`` (2,) with ``A u <= b`` (A (K, 2), b (K,)), or None
-    when there is none: the exact solution of the two-variable QP.
+    """The point nearest ``u_nom`` (d,) with ``A u <= b`` (A (K, d), b (K,)), or None
+    when there is none: the exact solution of the QP in the plane (d = 2) or in space
+    (d = 3, a flyer's).
 
-    The optimum lies where at most two independent constraints hold with equality, so
-    it is among: ``u_nom``, its projection on each constraint's line, and the corner of
-    each pair of lines; the feasible candidate nearest ``u_nom`` is the optimum.
+    The optimum is ``u_nom`` projected onto the intersection of the planes of the
+    constraints that hold with equality there, at most d independent ones, so it is
+    among: ``u_nom``, its projection onto each plane, onto each two planes'
+    intersection (a corner in the plane, a line in space), and in space each three
+    planes' corner; the feasible candidate nearest ``u_nom`` is the optimum.
     """
     u_nom = np.asarray(u_nom, dtype=float)
     if A.shape[0] == 0:
@@ -79,14 +83,21 @@ def project_onto_halfplanes(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray) -> 
     if np.any(~rows & (b < -tol)):
         return None
     A, b, norms2, tol = A[rows], b[rows], norms2[rows], tol[rows]
-    excess = (A @ u_nom - b) / norms2
-    first, second = np.triu_indices(len(b), 1)
-    a1, a2 = A[first], A[second]
-    det = a1[:, 0] * a2[:, 1] - a1[:, 1] * a2[:, 0]
-    ok = np.abs(det) > 1e-12 * np.sqrt(norms2[first] * norms2[second])
-    a1, a2, b1, b2, det = a1[ok], a2[ok], b[first[ok]], b[second[ok]], det[ok]
-    corners = np.column_stack([(b1 * a2[:, 1] - b2 * a1[:, 1]) / det, (a1[:, 0] * b2 - a2[:, 0] * b1) / det])
-    points = np.vstack([u_nom - excess[:, None] * A, corners])
+    excess = A @ u_nom - b
+    points = [u_nom - (excess / norms2)[:, None] * A]  # onto each plane
+    first, second = np.triu_indices(len(b), 1)  # onto each two planes' intersection, in closed form
+    g11, g22, g12 = norms2[first], norms2[second], np.einsum("ij,ij->i", A[first], A[second])
+    det = g11 * g22 - g12**2
+    ok = det > 1e-12 * g11 * g22  # independent planes only
+    r1, r2, det = excess[first[ok]], excess[second[ok]], det[ok]
+    w1, w2 = (g22[ok] * r1 - g12[ok] * r2) / det, (g11[ok] * r2 - g12[ok] * r1) / det
+    points.append(u_nom - w1[:, None] * A[first[ok]] - w2[:, None] * A[second[ok]])
+    if len(u_nom) == 3 and len(b) >= 3:  # a flyer's: onto each three planes' corner
+        sets = np.array(list(combinations(range(len(b)), 3)))
+        planes = A[sets]  # (M, 3, 3)
+        ok = np.abs(np.linalg.det(planes)) > 1e-12 * np.sqrt(np.prod(norms2[sets], axis=1))
+        points.append(np.linalg.solve(planes[ok], b[sets[ok]][..., None])[..., 0])
+    points = np.vstack(points)
     feasible = np.all(points @ A.T <= b + tol, axis=1)
     if not np.any(feasible):
         return None
@@ -95,36 +106,37 @@ def project_onto_halfplanes(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray) -> 
 
 
 def pair_halfplanes(
-    position: np.ndarray, others: np.ndarray, safety_distance: float, gain: float
+    position: np.ndarray, others: np.ndarray, safety_distance: float, gain: float, dims: int = 2
 ) -> tuple[np.ndarray, np.ndarray]:
     """Robot i's half of each pair's constraint: rows ``-2 (x_i - x_j)^T u <= gain h^3 / 2``,
-    ``h = |x_i - x_j|^2 - D^2``, one per sensed robot j (``others`` (K, 2))."""
-    others = np.asarray(others, dtype=float).reshape(-1, 2)
-    diff = np.asarray(position, dtype=float)[:2] - others
+    ``h = |x_i - x_j|^2 - D^2``, one per sensed robot j (``others`` (K, dims))."""
+    others = np.asarray(others, dtype=float).reshape(-1, dims)
+    diff = np.asarray(position, dtype=float)[:dims] - others
     h = np.einsum("ij,ij->i", diff, diff) - safety_distance**2
     return -2.0 * diff, 0.5 * gain * h**3
 
 
-def box_halfplanes(limit: float | None) -> tuple[np.ndarray, np.ndarray]:
-    """``|u_x|, |u_y| <= limit`` as four half-planes (none for ``limit`` None)."""
+def box_halfplanes(limit: float | None, dims: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """``|u_k| <= limit`` for each of the ``dims`` coordinates, as half-spaces (none for
+    ``limit`` None)."""
     if limit is None:
-        return np.zeros((0, 2)), np.zeros(0)
-    return np.array([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]]), np.full(4, float(limit))
+        return np.zeros((0, dims)), np.zeros(0)
+    return np.vstack([np.eye(dims), -np.eye(dims)]), np.full(2 * dims, float(limit))
 
 
-def solve(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, limit: float | None) -> Filtered:
+def solve(u_nom: np.ndarray, A: np.ndarray, b: np.ndarray, limit: float | None, dims: int = 2) -> Filtered:
     """The input nearest ``u_nom`` under the sensed robots' rows ``A u <= b`` and the
     box ``limit``, then scaled to ``|u| <= limit``: scaling towards zero keeps a safe
     input safe while ``h >= 0`` (zero is safe, the set convex)."""
-    u_nom = np.asarray(u_nom, dtype=float)[:2]
+    u_nom = np.asarray(u_nom, dtype=float)[:dims]
     if not np.all(np.isfinite(u_nom)) or not np.all(np.isfinite(b)):
-        return Filtered(np.zeros(2), BRAKE)  # a broken input, or a sensed robot's: stop
-    box_A, box_b = box_halfplanes(limit)
+        return Filtered(np.zeros(dims), BRAKE)  # a broken input, or a sensed robot's: stop
+    box_A, box_b = box_halfplanes(limit, dims)
     A_all, b_all = np.vstack([A, box_A]), np.concatenate([b, box_b])
     u = project_onto_halfplanes(u_nom, A_all, b_all)
     if u is None:
-        return Filtered(np.zeros(2), BRAKE)
-    speed = float(np.hypot(*u))
+        return Filtered(np.zeros(dims), BRAKE)
+    speed = float(np.linalg.norm(u))
     if limit is not None and speed > limit:
         u = u * (limit / speed)
     return Filtered(u_nom, "nominal") if u is u_nom else Filtered(u, "filtered")
@@ -138,11 +150,12 @@ def single_integrator_filter(
     safety_distance: float,
     gain: float = DEFAULT_GAIN,
     limit: float | None = None,
+    dims: int = 2,
 ) -> Filtered:
-    """A single integrator's safe velocity (2,) nearest ``u_nom``, given the sensed
-    robots' positions ``others`` (K, 2); ``limit``: the largest speed (m/s), or None."""
-    A, b = pair_halfplanes(position, others, safety_distance, gain)
-    return solve(u_nom, A, b, limit)
+    """A single integrator's safe velocity (dims,) nearest ``u_nom``, given the sensed
+    robots' positions ``others`` (K, dims); ``limit``: the largest speed (m/s), or None."""
+    A, b = pair_halfplanes(position, others, safety_distance, gain, dims)
+    return solve(u_nom, A, b, limit, dims)
 
 
 def projection_point(pose: np.ndarray, distance: float = PROJECTION_DISTANCE_M) -> np.ndarray:
@@ -196,8 +209,10 @@ def double_integrator_filter(
     safety_distance: float,
     gain: float = DEFAULT_DI_GAIN,
     limit: float | None = None,
+    dims: int = 2,
 ) -> Filtered:
-    """A double integrator's safe acceleration (2,) nearest ``a_nom``.
+    """A double integrator's safe acceleration (dims,) nearest ``a_nom``, in the plane
+    or (``dims`` 3) in space.
 
     ``h = |dp|^2 - D^2`` has relative degree two: the barrier is ``psi = h' + k h`` with
     ``psi' + k psi >= 0`` (k = ``gain``), i.e. per pair
@@ -206,17 +221,17 @@ def double_integrator_filter(
     no acceleration in the box satisfies every half: a robot too fast to avoid a
     collision within its limit.
     """
-    others = np.asarray(others, dtype=float).reshape(-1, 2)
-    dp = np.asarray(position, dtype=float)[:2] - others
-    dv = np.asarray(velocity, dtype=float)[:2] - np.asarray(others_velocity, dtype=float).reshape(-1, 2)
+    others = np.asarray(others, dtype=float).reshape(-1, dims)
+    dp = np.asarray(position, dtype=float)[:dims] - others
+    dv = np.asarray(velocity, dtype=float)[:dims] - np.asarray(others_velocity, dtype=float).reshape(-1, dims)
     h = np.einsum("ij,ij->i", dp, dp) - safety_distance**2
     h_dot = 2.0 * np.einsum("ij,ij->i", dp, dv)
     b = 0.5 * (2.0 * np.einsum("ij,ij->i", dv, dv) + 2.0 * gain * h_dot + gain**2 * h)
-    result = solve(a_nom, -2.0 * dp, b, limit)
+    result = solve(a_nom, -2.0 * dp, b, limit, dims)
     if result.status != BRAKE:
         return result
-    brake = -gain * np.asarray(velocity, dtype=float)[:2]
-    size = float(np.hypot(*brake))
+    brake = -gain * np.asarray(velocity, dtype=float)[:dims]
+    size = float(np.linalg.norm(brake))
     if limit is not None and size > limit:
         brake *= limit / size
     return Filtered(brake, BRAKE)
@@ -226,10 +241,11 @@ def keep_right(u_nom: np.ndarray, angle: float = np.pi / 2) -> np.ndarray:
     """The deadlock rule's input: the nominal one turned clockwise by ``angle`` (a
     sidestep to the right, by default). Robots stopped face to face all sidestep the
     same way, as traffic keeps right: a symmetric crossing turns into a roundabout,
-    which each robot leaves once its own way is free."""
+    which each robot leaves once its own way is free. A flyer's (3,) turns about the
+    vertical: its climb is kept."""
     c, s = np.cos(angle), np.sin(angle)
-    u = np.asarray(u_nom, dtype=float)[:2]
-    return np.array([c * u[0] + s * u[1], -s * u[0] + c * u[1]])
+    u = np.asarray(u_nom, dtype=float)
+    return np.array([c * u[0] + s * u[1], -s * u[0] + c * u[1], *u[2:3]])
 
 
 def unicycle_keep_right(
@@ -276,8 +292,9 @@ class DeadlockRule:
 
 
 def sensed_within(positions: np.ndarray, index: int, sensing_range: float) -> np.ndarray:
-    """Indices of the robots within ``sensing_range`` (centre to centre) of robot
-    ``index``, itself excluded: what its range sensor reports."""
-    d = np.linalg.norm(positions[:, :2] - positions[index, :2], axis=1)
+    """Indices of the robots within ``sensing_range`` (centre to centre, in the plane or
+    in 3-D as ``positions`` (N, 2 or 3) are) of robot ``index``, itself excluded: what
+    its range sensor reports."""
+    d = np.linalg.norm(positions - positions[index], axis=1)
     d[index] = np.inf
     return np.flatnonzero(d <= sensing_range)

@@ -24,7 +24,6 @@ from choirbot.core import graphs
 from choirbot.core.frames import POSE_SOURCES
 from choirbot.core.parameters import number
 from choirbot.core.robots import ROBOTS, WATCHDOG_TIMEOUT_S, RobotModel
-from choirbot.core.safety import DEFAULT_DI_GAIN, DEFAULT_GAIN
 from choirbot.core.shapes import grid, hexagon_corners, polygon
 from choirbot.core.tasks import TaskSpec, task_spec
 from choirbot.errors import ScenarioError
@@ -54,16 +53,19 @@ class NodeSpec:
 @dataclass
 class SafetySpec:
     """``safety:``: each robot's safety filter (:mod:`choirbot.safety`): the distance it
-    keeps (m, centre to centre), its barrier gain (see :mod:`choirbot.core.safety`), and
-    the range of the sensor it sees others with (m)."""
+    keeps (m, centre to centre), its barrier gain (see :mod:`choirbot.core.safety`; None:
+    the default for what it filters, Robotarium's for velocities, a double integrator's
+    for accelerations), and the range of the sensor it sees others with (m)."""
 
     distance_m: float
-    gain: float
+    gain: float | None = None
     sensing_radius_m: float = 1.0
 
     def validate(self, footprint_radius: float) -> None:
         for name in ("distance_m", "gain", "sensing_radius_m"):
             value = getattr(self, name)
+            if name == "gain" and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value <= 0:
                 raise ScenarioError(f"safety.{name} must be a positive number, got {value!r}")
         if self.distance_m < 2 * footprint_radius:
@@ -80,10 +82,9 @@ class SafetySpec:
 
 def default_safety(model: RobotModel) -> SafetySpec:
     """The safety filter a scenario gets with ``safety: on`` (or ``--safety on``):
-    three footprint radii apart, Robotarium's gain (a double integrator's own), a 1 m
+    three footprint radii apart, the barrier's default gain for what it filters, a 1 m
     sensor."""
-    gain = DEFAULT_DI_GAIN if model.input == "acceleration" else DEFAULT_GAIN
-    return SafetySpec(distance_m=round(3 * model.footprint_radius, 3), gain=gain)
+    return SafetySpec(distance_m=round(3 * model.footprint_radius, 3))
 
 
 @dataclass
@@ -170,6 +171,12 @@ class Scenario:
         """What the guidance computes for this team, and the topic it publishes it on:
         ``velocity`` or ``acceleration``."""
         return self.law_input or self.model.input
+
+    @property
+    def filtered_topic(self) -> str:
+        """What a safety filter filters: the robot's command, or a flyer's law's input
+        (which its controller turns into setpoints)."""
+        return self.input if self.model.flies else self.model.command_topic
 
     @property
     def rate_hz(self) -> float:
@@ -266,10 +273,10 @@ class Scenario:
             if self.target is not None and np.any(self.target[:, 2] != 0):
                 raise ScenarioError(f"target.positions: a {self.robot} moves in the plane, so their z must be 0")
             return
-        not_yet = {"safety": self.safety is not None, "pose_source ground_truth": self.pose_source == "ground_truth"}
-        for what, given in not_yet.items():
-            if given:
-                raise ScenarioError(f"{what}: not yet for a flying team (docs/quadrotors.md); leave it out")
+        if self.pose_source == "ground_truth":
+            raise ScenarioError(
+                "pose_source ground_truth: not yet for a flying team (docs/quadrotors.md); leave it out"
+            )
         if np.any(self.initial_positions[:, 2] != 0):
             raise ScenarioError("initial.positions: flyers start on the floor, so their z must be 0 (they take off to "
                                 "takeoff_height_m)")  # fmt: skip

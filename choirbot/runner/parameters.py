@@ -145,17 +145,18 @@ def node_parameters(
                 "robot": scenario.robot,
                 **stamped,
                 "safety_distance_m": float(safety.distance_m),
-                "gain": float(safety.gain),
+                "gain": float(safety.gain or 0.0),  # 0: the node's default for what it filters
+                **({"input_topic": scenario.input} if model.flies else {}),
             }
             if latched:
-                params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{model.command_topic}"])
+                params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{scenario.filtered_topic}"])
         if scenario.watchdog_s is not None:
             params[f"/{ns}/watchdog"] = {"robot": scenario.robot, **stamped, "timeout_sec": scenario.watchdog_s}
     if safety is not None and latched:  # the law's node publishes the nominal command, the simulator sensing
-        upstream = _commanding_role(law)
-        simulator["qos_overrides"].update(_latched(f"/{ns}/sensed_robots" for ns in scenario.namespaces))
+        upstream = _upstream_of_safety(scenario, law)
+        simulator["qos_overrides"].update(_latched(f"/{robot}/sensed_robots" for robot in scenario.robots))
         for ns in scenario.namespaces:
-            topic = f"/{ns}/{model.command_topic}{NOMINAL_SUFFIX}"
+            topic = f"/{ns}/{scenario.filtered_topic}{NOMINAL_SUFFIX}"
             params[f"/{ns}/{upstream}"]["qos_overrides"].update(_latched([topic]))
     return params
 
@@ -171,13 +172,19 @@ def remappings(scenario: Scenario, law: Law, agent: int) -> dict[str, list[str]]
     topic, rules = scenario.model.command_topic, {}
     last = _commanding_role(law)
     if scenario.safety is not None:
-        rules[last], last = [f"{topic}:={topic}{NOMINAL_SUFFIX}"], "safety"
+        filtered = scenario.filtered_topic
+        rules[_upstream_of_safety(scenario, law)] = [f"{filtered}:={filtered}{NOMINAL_SUFFIX}"]
+        if filtered == topic:  # the filter commands the robot
+            last = "safety"
     if scenario.watchdog_s is not None:
-        rules[last], last = [f"{topic}:={topic}{WATCHED_SUFFIX}"], "watchdog"
+        rules.setdefault(last, []).append(f"{topic}:={topic}{WATCHED_SUFFIX}")
+        last = "watchdog"
     robot = scenario.robots[agent]
     if robot != scenario.namespaces[agent]:
         services = scenario.model.stop_services if last == "watchdog" else ()
         rules.setdefault(last, []).extend(f"{name}:=/{robot}/{name}" for name in (topic, *services))
+        if scenario.safety is not None:  # what the robot senses
+            rules.setdefault("safety", []).append(f"sensed_robots:=/{robot}/sensed_robots")
     return rules
 
 
@@ -212,6 +219,12 @@ def _flying(scenario: Scenario, clock_hz: float) -> dict:
     at Crazyswarm2's 10 Hz or just below (a whole number of clock ticks apart)."""
     return {"takeoff_heights_m": scenario.takeoff_heights.tolist(),
             "pose_rate_hz": clock_hz / max(1, math.ceil(clock_hz / POSE_RATE_HZ - 1e-9))}  # fmt: skip
+
+
+def _upstream_of_safety(scenario: Scenario, law: Law) -> str:
+    """The node whose output the safety filter filters: a flyer's guidance (the filter
+    sits before its controller), or the node that commands the robot."""
+    return "guidance" if scenario.model.flies else _commanding_role(law)
 
 
 def _commanding_role(law: Law) -> str:

@@ -39,6 +39,7 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     # the guidance, (the controller,) and in a rehearsal this monitor
     pose_topic = m.pose_topic(robot) if plan.rehearsal else f"/{robot}/odom"
     command, agents = f"/{robot}/{model.command_topic}", f"/{ns}/{model.command_topic}"  # the robot's; the agent's own
+    nominal = f"/{ns}/{scenario.filtered_topic}{NOMINAL_SUFFIX}"  # with a safety filter, what it filters
     return not (
         m.count_publishers(f"/{robot}/odom") < 1  # the robot, spawned with the world
         or m.count_subscribers(pose_topic) < 1 + controller + plan.rehearsal
@@ -47,7 +48,7 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
         or m.count_subscribers(f"/{ns}/{scenario.input}") < 1 + bool(m.records_inputs)
         or (controller and not linked(m, command))
         or m.count_subscribers(plan.law.guidance.wire.topic_pattern.format(i)) < len(out_neigh)
-        or (scenario.safety is not None and not linked(m, agents + NOMINAL_SUFFIX, f"/{robot}/sensed_robots"))
+        or (scenario.safety is not None and not linked(m, nominal, f"/{robot}/sensed_robots"))
         or (scenario.watchdog_s is not None and not linked(m, agents + WATCHED_SUFFIX))
     )
 

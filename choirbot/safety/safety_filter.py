@@ -27,6 +27,7 @@ from choirbot.core.safety import (
     unicycle_keep_right,
 )
 from choirbot.core.unicycle import yaw_from_quaternion
+from choirbot.errors import ParameterError
 from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
 from choirbot.ros.figures import SAFETY_FILTER
 from choirbot.ros.node import LeanNode
@@ -44,10 +45,12 @@ class SafetyFilter(LeanNode):
     ``sensed_robots`` (choirbot_interfaces/SensedRobots); publishes ``<command>``, the
     nearest command that keeps the robot ``safety_distance_m`` from every sensed robot
     (:mod:`choirbot.core.safety`, by the robot model: ``cmd_vel`` for a TurtleBot3,
-    ``velocity`` or ``acceleration`` for an integrator). A robot deadlocked by others
-    follows the keep-right rule (:class:`~choirbot.core.safety.DeadlockRule`).
+    ``velocity`` or ``acceleration`` for an integrator; for a flyer, in 3-D, its law's
+    ``input_topic``, ``velocity`` or ``acceleration``, which its controller then
+    takes). A robot deadlocked by others follows the keep-right rule
+    (:class:`~choirbot.core.safety.DeadlockRule`).
 
-    ROS parameters: ``agent_id``, ``robot`` (the model), ``enable_stamped_cmd_vel`` (a
+    ROS parameters: ``agent_id``, ``robot`` (the model), ``input_topic`` (a flyer's), ``enable_stamped_cmd_vel`` (a
     TurtleBot3's commands are TwistStamped: :mod:`choirbot.ros.commands`), ``safety_distance_m``,
     ``gain`` (the barrier's; the model's default when 0), ``limit`` (an integrator's
     largest velocity or acceleration; 0: the model's), ``projection_distance_m`` (a
@@ -64,7 +67,15 @@ class SafetyFilter(LeanNode):
         self.distance: float = require_positive(
             self, "safety_distance_m", declare(self, "safety_distance_m", 0.3, "centre-to-centre distance kept (m)")
         )
-        order2 = self.model.input == "acceleration"
+        self.dims = self.model.dims
+        topic = self.model.command_topic
+        if self.model.flies:  # between the law and the controller
+            topic = declare(self, "input_topic", self.model.input, f"the law's input: one of {list(self.model.inputs)}")
+            if topic not in self.model.inputs:
+                raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'input_topic' must be one of "
+                                     f"{list(self.model.inputs)}, got {topic!r}")  # fmt: skip
+        order2 = topic == "acceleration"
+        self.order2 = order2
         gain = declare(self, "gain", 0.0, "barrier gain (0: the model's default)")
         self.gain = gain if gain > 0 else (DEFAULT_DI_GAIN if order2 else DEFAULT_GAIN)
         limit = declare(self, "limit", 0.0, "largest velocity or acceleration of an integrator (0: the model's)")
@@ -93,7 +104,6 @@ class SafetyFilter(LeanNode):
         self.counts: Counter[str] = Counter()
         self.active_s = self.max_change = self.total_change = 0.0
         self.published: Counter[str] = Counter()
-        topic = self.model.command_topic
         self.stamped = declare_stamped(self) if self.model.unicycle else False
         kind = twist_type(self.stamped) if self.model.unicycle else Vector3
         self.publisher_ = self.create_publisher(kind, topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
@@ -114,7 +124,7 @@ class SafetyFilter(LeanNode):
             self._send(self._stop())
 
     def _on_command(self, msg: Any) -> None:
-        nominal = twist_values(msg) if self.model.unicycle else (msg.x, msg.y)
+        nominal = twist_values(msg) if self.model.unicycle else (msg.x, msg.y, msg.z)[: self.dims]
         self._pending = nominal
         self._try()
 
@@ -160,14 +170,14 @@ class SafetyFilter(LeanNode):
         self._send(self._filter(np.array(nominal, dtype=float), stamp))
 
     def _others(self) -> tuple[np.ndarray, np.ndarray]:
-        """The sensed robots' poses (K, 3) as x, y, yaw, and velocities (K, 2)."""
+        """The sensed robots' poses (K, 4) as x, y, yaw, z, and velocities (K, dims)."""
         msg = self.sensed
         poses = np.array(
             [(p.position.x, p.position.y,
-              yaw_from_quaternion(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w))
+              yaw_from_quaternion(p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w), p.position.z)
              for p in msg.poses]
-        ).reshape(-1, 3)  # fmt: skip
-        velocities = np.array([(v.x, v.y) for v in msg.velocities]).reshape(-1, 2)
+        ).reshape(-1, 4)  # fmt: skip
+        velocities = np.array([(v.x, v.y, v.z)[: self.dims] for v in msg.velocities]).reshape(-1, self.dims)
         return poses, velocities
 
     def _filter(self, nominal: np.ndarray, stamp: int) -> np.ndarray:
@@ -197,16 +207,16 @@ class SafetyFilter(LeanNode):
         pose = self.current_pose
         if self.model.unicycle:
             state = np.array([pose.position[0], pose.position[1], pose.yaw])
-            return unicycle_filter(*nominal, state, poses, safety_distance=self.distance, limits=self._limits,
+            return unicycle_filter(*nominal, state, poses[:, :3], safety_distance=self.distance, limits=self._limits,
                                    gain=self.gain, projection_distance=self.projection)  # fmt: skip
-        if self.model.input == "acceleration":
+        where = poses[:, [0, 1, 3]] if self.dims == 3 else poses[:, :2]
+        if self.order2:
             return double_integrator_filter(
-                nominal, pose.position, pose.world_velocity, poses[:, :2], velocities,
-                safety_distance=self.distance, gain=self.gain, limit=self.limit,
+                nominal, pose.position, pose.world_velocity, where, velocities,
+                safety_distance=self.distance, gain=self.gain, limit=self.limit, dims=self.dims,
             )  # fmt: skip
-        return single_integrator_filter(
-            nominal, pose.position, poses[:, :2], safety_distance=self.distance, gain=self.gain, limit=self.limit
-        )
+        return single_integrator_filter(nominal, pose.position, where, safety_distance=self.distance, gain=self.gain,
+                                        limit=self.limit, dims=self.dims)  # fmt: skip
 
     def _keep_right(self, nominal: np.ndarray) -> np.ndarray:
         if self.model.unicycle:
@@ -217,19 +227,19 @@ class SafetyFilter(LeanNode):
         """How fast a command moves the robot's filtered point (a unicycle's projection point)."""
         if self.model.unicycle:
             return float(np.hypot(command[0], self.projection * command[1]))
-        return float(np.hypot(command[0], command[1]))
+        return float(np.linalg.norm(command))
 
     def _stop(self) -> np.ndarray:
         """What stops the robot: zero, or a double integrator's brake."""
-        if self.model.input == "acceleration" and self.current_pose.velocity is not None:
-            return -STOP_BRAKE_GAIN * self.current_pose.world_velocity[:2]
-        return np.zeros(2)
+        if self.order2 and self.current_pose.velocity is not None:
+            return -STOP_BRAKE_GAIN * self.current_pose.world_velocity[: self.dims]
+        return np.zeros(2 if self.model.unicycle else self.dims)
 
     def _send(self, command: np.ndarray) -> None:
         if self.model.unicycle:
             msg = twist_message(command[0], command[1], self.stamped, self.current_pose.stamp_ns)
         else:
-            msg = Vector3(x=float(command[0]), y=float(command[1]))
+            msg = Vector3(x=float(command[0]), y=float(command[1]), z=float(command[2]) if self.dims == 3 else 0.0)
         # In lockstep the simulator waits for this robot's first command: it must arrive.
         publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
 
