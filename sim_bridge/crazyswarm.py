@@ -2,7 +2,8 @@
 Crazyflies (IMRCLab/crazyswarm2), so that a client of it flies these unchanged.
 
 Per flyer ``<name>`` (``cf0``...): ``/<name>/cmd_full_state``
-(``crazyflie_interfaces/msg/FullState``) in; ``/<name>/pose``
+(``crazyflie_interfaces/msg/FullState``) and ``/<name>/cmd_hover`` (``Hover``: a
+velocity in the heading's frame at a height) in; ``/<name>/pose``
 (``geometry_msgs/PoseStamped``, frame ``world``, its full attitude) and the same as
 ``world -> <name>`` on ``/tf`` out, at ``pose_rate_hz`` of sim time (Crazyswarm2's
 default logging rate, 10 Hz, unless told); the services ``/<name>/takeoff``,
@@ -21,7 +22,7 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from crazyflie_interfaces.msg import FullState
+from crazyflie_interfaces.msg import FullState, Hover
 from crazyflie_interfaces.srv import GoTo, Land, NotifySetpointsStop, Takeoff
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from tf2_msgs.msg import TFMessage
@@ -62,10 +63,19 @@ class CrazyswarmServer:
         n = self.node
         n.create_subscription(FullState, f"/{name}/cmd_full_state",
                               lambda msg: self.on_setpoint(name, *full_state_setpoint(msg)), 10)  # fmt: skip
+        n.create_subscription(Hover, f"/{name}/cmd_hover", lambda msg: self._hover(name, msg), 10)
         self._pose_pubs[name] = n.create_publisher(PoseStamped, f"/{name}/pose", PUBLISHER_DEPTH)
         self._serve(f"/{name}", name)
         # the setpoints give way to the high-level commands: here they always do
         n.create_service(NotifySetpointsStop, f"/{name}/notify_setpoints_stop", lambda req, res: res)
+
+    def _hover(self, name: str, msg: Hover) -> None:
+        """A hover setpoint (a teleoperator's, Crazyswarm2's ``vel_mux``): a velocity in
+        the heading's frame at a height, flown from where the flyer is. Its yaw rate is
+        not taken: these flyers hold their heading."""
+        s = self.world.state(name)
+        c, si = math.cos(s.yaw), math.sin(s.yaw)
+        self.on_setpoint(name, s.x, s.y, msg.z_distance, c * msg.vx - si * msg.vy, si * msg.vx + c * msg.vy, 0.0)
 
     def _serve(self, prefix: str, name: str | None) -> None:
         n = self.node

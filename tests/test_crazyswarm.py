@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 from builtin_interfaces.msg import Duration
 from conftest import spin_until
-from crazyflie_interfaces.msg import FullState
+from crazyflie_interfaces.msg import FullState, Hover
 from crazyflie_interfaces.srv import GoTo, Land, Takeoff
 from geometry_msgs.msg import Point, PoseStamped
 from rclpy.node import Node
@@ -82,8 +82,9 @@ def test_a_crazyswarm2_client_takes_off_moves_and_lands_a_crazyflie(server, exec
 
 
 def test_full_state_setpoints_fly_a_crazyflie_the_client_took_off(server, executor):
-    """A setpoint on /cf0/cmd_full_state, as a Crazyswarm2 client streams them: the flyer
-    follows it once flying; when the setpoints stop, the simulator lands it."""
+    """A setpoint on /cf1/cmd_full_state, as a Crazyswarm2 client streams them: the flyer
+    follows it once flying; when the setpoints stop, the simulator lands it. Hover
+    setpoints on /cf0/cmd_hover fly cf0 at their speed and height."""
     sim, client = server
     call(executor, client, Takeoff, "/all/takeoff", Takeoff.Request(height=0.4))
     spin_until(executor, lambda: sim.world.phase("cf1") == "flying", 20.0, "the team to be flying")
@@ -94,5 +95,8 @@ def test_full_state_setpoints_fly_a_crazyflie_the_client_took_off(server, execut
     spin_until(executor, lambda: sim.world.command("cf1")[:3] == (1.0, 0.5, 0.6), 10.0, "the setpoint to arrive")
     spin_until(executor, lambda: abs(sim.world.state("cf1").y - 0.5) < 0.01, 20.0, "cf1 at the setpoint")
     client.destroy_timer(timer)
+    hover = client.create_publisher(Hover, "/cf0/cmd_hover", 10)  # a teleoperator's: 0.2 m/s ahead, at 0.7 m
+    timer = client.create_timer(0.02, lambda: hover.publish(Hover(vx=0.2, z_distance=0.7)))
     spin_until(executor, lambda: sim.world.phase("cf1") == "landed", 20.0, "cf1 landed by the watchdog")
-    assert sim.world.phase("cf0") == "flying"  # on its own takeoff: it hovers on
+    spin_until(executor, lambda: abs(sim.world.state("cf0").z - 0.7) < 0.01, 20.0, "cf0 at 0.7 m")
+    assert sim.world.state("cf0").v == pytest.approx(0.2, abs=0.02)  # flying ahead at the hover's speed
