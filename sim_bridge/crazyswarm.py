@@ -8,12 +8,13 @@ velocity in the heading's frame at a height) in; ``/<name>/pose``
 ``world -> <name>`` on ``/tf`` out, at ``pose_rate_hz`` of sim time (Crazyswarm2's
 default logging rate, 10 Hz, unless told); the services ``/<name>/takeoff``,
 ``/<name>/land`` and ``/<name>/go_to`` (``crazyflie_interfaces/srv``: a height or a
-goal, and a duration: 0 for the world's own speeds, see
-:class:`~sim_bridge.quadrotor_world.QuadrotorWorld`), and ``/all/takeoff``, ``/all/land``
+goal, and a duration: 0 for the world's own speeds, see :mod:`sim_bridge.flyers`),
+and ``/all/takeoff``, ``/all/land``
 and ``/all/go_to`` for the team; ``/<name>/notify_setpoints_stop`` is answered (a
 high-level command here always takes over from setpoints). A request for a group (``group_mask`` not 0) moves
-nobody: these flyers belong to no group. A request that makes no sense (a height that
-is not positive, a negative duration) is refused in the log, and nobody moves.
+nobody: these flyers belong to no group. A request that makes no sense (a takeoff
+height that is not positive, a negative duration, a goal lower than
+:data:`MIN_GOAL_Z_M`) is refused in the log, and nobody moves.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import euler_quaternion
+from choirbot.ros.commands import full_state_values
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import PUBLISHER_DEPTH, publish_counted
 
@@ -36,18 +38,15 @@ from .world import FlyingWorld
 
 #: Crazyswarm2's name for the whole team's services.
 ALL = "all"
-
-
-def full_state_setpoint(msg: FullState) -> tuple[float, ...]:
-    """A full-state setpoint's position, velocity and acceleration (world frame), as a flyer's world takes them."""
-    p, v, a = msg.pose.position, msg.twist.linear, msg.acc
-    return p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z
+#: The lowest a ``go_to`` may take a flyer (m): lower, its body would fly into the floor.
+MIN_GOAL_Z_M = 0.05
 
 
 class CrazyswarmServer:
     """The server's topics and services on ``node`` (the simulator), for the flyers of ``world``.
 
-    :param on_setpoint: called with a flyer's name and its setpoint's nine numbers.
+    :param on_setpoint: called with a flyer's name and its setpoint's numbers (a
+        position and a velocity, and an acceleration if it has one).
     :param published: the node's count of messages published, by topic.
     """
 
@@ -62,7 +61,7 @@ class CrazyswarmServer:
         """A flyer spawned: its setpoints, its pose, its services."""
         n = self.node
         n.create_subscription(FullState, f"/{name}/cmd_full_state",
-                              lambda msg: self.on_setpoint(name, *full_state_setpoint(msg)), 10)  # fmt: skip
+                              lambda msg: self.on_setpoint(name, *full_state_values(msg)), 10)  # fmt: skip
         n.create_subscription(Hover, f"/{name}/cmd_hover", lambda msg: self._hover(name, msg), 10)
         self._pose_pubs[name] = n.create_publisher(PoseStamped, f"/{name}/pose", PUBLISHER_DEPTH)
         self._serve(f"/{name}", name)
@@ -138,7 +137,10 @@ class CrazyswarmServer:
         what = f"go_to(goal=({g.x:g}, {g.y:g}, {g.z:g}) m, yaw={req.yaw:g} rad, duration={duration:g} s" + (
             ", relative)" if req.relative else ")"
         )
-        numbers = [("goal.x", g.x, True), ("goal.y", g.y, True), ("goal.z", g.z, req.relative or g.z >= 0),
+        # where each flyer would end up: none lower than MIN_GOAL_Z_M (into the floor)
+        lowest = min((self.world.state(f).z for f in ([name] if name else self.world.names)), default=0.0)
+        end_z = lowest + g.z if req.relative else g.z
+        numbers = [("goal.x", g.x, True), ("goal.y", g.y, True), ("goal.z", g.z, end_z >= MIN_GOAL_Z_M),
                    ("yaw", req.yaw, True), ("duration", duration, duration >= 0)]  # fmt: skip
         for flyer in self._flyers(name, what, req.group_mask, *numbers):
             self.world.go_to(flyer, (g.x, g.y, g.z), duration, yaw=req.yaw, relative=req.relative)

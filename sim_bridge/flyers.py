@@ -87,19 +87,21 @@ class FlyerPhases:
 
     def land(self, name: str, height: float = 0.0, duration: float = 0.0) -> None:
         """Descend where the flyer is, over ``duration`` s (0: at :data:`LANDING_SPEED`),
-        to ``height`` (m); the motors stop once it is there, or down."""
+        to ``height`` (m; one not below the flyer: the floor); the motors stop once it
+        is there, or down."""
         flyer = self._flyers[name]
         if flyer.phase in (TAKING_OFF, FLYING, OPEN_LOOP):
             here = self._position(flyer)
-            flyer.setpoint.position, flyer.height = here.copy(), max(height, 0.0)
+            below = 0.0 < height < here[2] - ARRIVED_M
+            flyer.setpoint.position, flyer.height = here.copy(), height if below else 0.0
             self._enter(flyer, LANDING)
             goal = np.array([here[0], here[1], min(flyer.height, here[2])])
             flyer.path = Path(here, goal, self.time, duration) if duration > 0 else None
 
     def go_to(self, name: str, goal: tuple[float, float, float], duration: float = 0.0, *,
               yaw: float | None = None, relative: bool = False) -> None:  # fmt: skip
-        """Take a flying flyer's setpoint to ``goal`` (m; with ``relative``, from where
-        its setpoint is) and heading ``yaw`` (rad; None: its own): over ``duration`` s,
+        """Take a flying flyer's setpoint to ``goal`` (m) and heading ``yaw`` (rad; None:
+        its own), or with ``relative`` by them from its setpoint: over ``duration`` s,
         or at once (0: a step it settles to). A setpoint that comes meanwhile takes over."""
         flyer = self._flyers[name]
         if flyer.phase == FLYING:
@@ -108,7 +110,8 @@ class FlyerPhases:
             end = start + goal if relative else np.array(goal, dtype=float)
             flyer.path = Path(start, end, self.time, duration) if duration > 0 else None
             sp.position, sp.velocity, sp.acceleration = end, np.zeros(3), np.zeros(3)
-            sp.yaw = sp.yaw if yaw is None else float(yaw)
+            if yaw is not None:
+                sp.yaw = sp.yaw + float(yaw) if relative else float(yaw)
             flyer.fresh = flyer.on_setpoints = False
 
     def phase(self, name: str) -> str:
@@ -184,6 +187,13 @@ class FlyerPhases:
                 self._enter(flyer, LANDED)
                 return False
         return True
+
+    def _crash_touching(self, pairs: list[tuple[str, str]]) -> None:
+        """Two flyers in the air that touch have crashed (one onto the other, on landing)."""
+        for pair in pairs:
+            for name in pair:
+                if self._flyers[name].phase in (TAKING_OFF, FLYING, LANDING):
+                    self._enter(self._flyers[name], CRASHED)
 
     def _enter(self, flyer: Flyer, phase: str) -> None:
         flyer.phase, flyer.path, flyer.on_setpoints = phase, None, False

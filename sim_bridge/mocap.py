@@ -75,7 +75,8 @@ class MocapStandIn:
 
     def _capture(self, name: str) -> PoseStamped:
         s = self.sim.world.state(name)
-        dx, dy, dz = self.rng.normal(0.0, self.noise_m, 3) if self.noise_m else (0.0, 0.0, 0.0)
+        dims = self.sim.model.dims  # a ground robot's height is no measurement
+        dx, dy, dz = (*self.rng.normal(0.0, self.noise_m, dims), 0.0)[:3] if self.noise_m else (0.0, 0.0, 0.0)
         yaw = s.yaw + (self.rng.normal(0.0, self.noise_rad) if self.noise_rad else 0.0)
         msg = PoseStamped()
         msg.header.stamp = self.sim._stamp()

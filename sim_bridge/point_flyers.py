@@ -6,8 +6,8 @@ the same phases, takeoffs, landings and ``go_to`` paths as the rigid world's). A
 driven by accelerations (the full-state setpoints of
 :class:`~choirbot.controller.FullStateController`, which integrates them) is so a
 double integrator in 3-D, one driven by velocities a single integrator. Two flyers
-whose bodies (the model's cylinder) overlap in the air have crashed; a crashed flyer
-drops to the floor.
+whose bodies (the model's cylinder) overlap in the air have crashed, and so has one
+flown into the floor; a crashed flyer drops to it.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 from choirbot.core.quadrotor import CRAZYFLIE, QuadrotorParams
 from choirbot.core.robots import RobotModel
 
-from .flyers import CRASHED, LANDED, Flyer, FlyerPhases
+from .flyers import CRASHED, FLYING, Flyer, FlyerPhases
 from .world import RobotState
 
 
@@ -42,14 +42,14 @@ class PointFlyerWorld(FlyerPhases):
                 if self._advance(flyer, state[:3], state[3:]):
                     sp = flyer.setpoint
                     state[:3], state[3:] = sp.position, sp.velocity
-                    state[2] = max(state[2], self._rest)  # on the floor at the lowest
+                    if state[2] < self._rest:  # into the floor
+                        state[2], state[5] = self._rest, 0.0
+                        if flyer.phase == FLYING:  # as the rigid world's, it has crashed
+                            self._enter(flyer, CRASHED)
                 else:
                     state[2], state[3:] = self._rest, 0.0  # motors off: down, and still
             self.time += self.dt
-            for pair in self.touching():
-                for name in pair:
-                    if self._flyers[name].phase not in (LANDED, CRASHED):
-                        self._enter(self._flyers[name], CRASHED)
+            self._crash_touching(self.touching())
 
     def _position(self, flyer: Flyer) -> np.ndarray:
         return self._states[flyer.body][:3].copy()

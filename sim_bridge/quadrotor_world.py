@@ -24,7 +24,7 @@ from choirbot.core.quadrotor import (
 )
 from choirbot.core.robots import RobotModel
 
-from .flyers import CRASHED, FLYING, LANDING, OPEN_LOOP, TAKING_OFF, Flyer, FlyerPhases
+from .flyers import CRASHED, FLYING, OPEN_LOOP, Flyer, FlyerPhases
 from .world import RobotState, contact_pairs
 
 #: A flyer tilted further than this has crashed (rad).
@@ -78,10 +78,7 @@ class QuadrotorWorld(FlyerPhases):
                 self._control(name, flyer)
             pb.stepSimulation(physicsClientId=self._client)
             self.time += self.dt
-            for pair in self.touching():  # two flyers that touch have crashed (one onto the other, on landing)
-                for name in pair:
-                    if self._flyers[name].phase in (TAKING_OFF, FLYING, LANDING):
-                        self._enter(self._flyers[name], CRASHED)
+            self._crash_touching(self.touching())
 
     def _control(self, name: str, flyer: Flyer) -> None:
         """One step of the flyer's phase and its on-board controller."""

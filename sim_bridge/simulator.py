@@ -59,7 +59,7 @@ from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import odometry_from_start
 from choirbot.core.metrics import contacts_until
-from choirbot.core.robots import EXACT_MODES
+from choirbot.core.robots import CRAZYSWARM_POSE_RATE_HZ, EXACT_MODES
 from choirbot.core.safety import sensed_within
 from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
@@ -106,7 +106,9 @@ class Simulator(LeanNode):
     then published every step), ``frame_prefix``, ``publish_tf``, ``odom_from_start``,
     ``publish_ground_truth`` (false), ``team_state_rate_hz`` (0, off: every robot's state
     in one message on ``/team/state``, for watchers of the whole team), ``spawn_namespaces``
-    and ``spawn_poses`` (the robots to spawn at start), ``command_step``,
+    and ``spawn_poses`` (the robots to spawn at start), for flyers ``takeoff_heights_m``
+    (where each takes off to as spawned; 0: it waits for a takeoff call) and
+    ``pose_rate_hz`` (``/<name>/pose``, Crazyswarm2's 10 Hz), ``command_step``,
     ``firmware_max_linear``, ``firmware_max_angular`` (0: none), the motion capture's (``mocap_rate_hz``, 0: off;
     :class:`~sim_bridge.mocap.MocapStandIn`) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
     later than this is counted late and no longer waited for, until its commands come
@@ -225,7 +227,9 @@ class Simulator(LeanNode):
         self.crazyswarm = None
         if self.model.flies:  # served as Crazyswarm2 serves real ones
             rates["pose_rate_hz"] = require_positive(
-                self, "pose_rate_hz", declare(self, "pose_rate_hz", 10.0, "each flyer's /<name>/pose per sim second")
+                self,
+                "pose_rate_hz",
+                declare(self, "pose_rate_hz", CRAZYSWARM_POSE_RATE_HZ, "each flyer's /<name>/pose per sim second"),
             )
             self._pose_every = self._ratio(rates, "clock_rate_hz", "pose_rate_hz")
             self.crazyswarm = CrazyswarmServer(self, self.world, self._on_command, self.published, self._stamp)

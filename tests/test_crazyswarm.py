@@ -4,6 +4,8 @@ watches it on /cf0/pose and /tf, over real DDS."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from builtin_interfaces.msg import Duration
 from conftest import spin_until
@@ -20,12 +22,12 @@ from sim_bridge.simulator import Simulator
 REST_Z = CRAZYFLIE.height / 2  # a landed flyer's centre
 
 
-@pytest.fixture
-def server(context, executor):
-    """Two Crazyflies on the floor, waiting for a takeoff call, free-running at 4 times real time."""
+def crazyswarm_server(context, executor, **extra):
+    """Two Crazyflies on the floor, waiting for a takeoff call, free-running at 4 times
+    real time; and a client node."""
     params = {"robot": "crazyflie", "mode": "rigid", "physics_rate_hz": 240.0, "clock_rate_hz": 40.0,
               "odom_rate_hz": 20.0, "real_time_factor": 4.0, "spawn_namespaces": ["cf0", "cf1"],
-              "spawn_poses": [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]}  # fmt: skip
+              "spawn_poses": [0.0, 0.0, 0.0, 1.0, 0.0, 0.0], **extra}  # fmt: skip
     sim = Simulator(context=context, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     client = Node("crazyswarm_client", context=context)
     for node in (sim, client):
@@ -33,6 +35,17 @@ def server(context, executor):
     yield sim, client
     for node in (sim, client):
         node.destroy_node()
+
+
+@pytest.fixture
+def server(context, executor):
+    yield from crazyswarm_server(context, executor)
+
+
+@pytest.fixture
+def real_server(context, executor):
+    """As real Crazyflies: no landing of their own when setpoints stop (a rehearsal's)."""
+    yield from crazyswarm_server(context, executor, cmd_vel_timeout_sec=0.0)
 
 
 def call(executor, node: Node, srv_type, name: str, request) -> None:
@@ -72,6 +85,8 @@ def test_a_crazyswarm2_client_takes_off_moves_and_lands_a_crazyflie(server, exec
     # nonsense and other groups move nobody
     call(executor, client, Takeoff, "/all/takeoff", Takeoff.Request(height=-1.0))
     call(executor, client, Land, "/all/land", Land.Request(group_mask=2))
+    call(executor, client, GoTo, "/cf0/go_to", GoTo.Request(goal=Point(z=-0.79), relative=True))  # 1 cm up: too low
+    assert sim.world.command("cf0") == (0.0,) * 9 and sim.world.state("cf0").z == pytest.approx(0.8, abs=0.01)
     assert [p for _, p in sim.world.phases("cf1")] == ["landed"] and sim.world.phase("cf0") == "flying"
 
     call(executor, client, Land, "/all/land", Land.Request(height=0.0, duration=Duration(sec=2)))
@@ -100,3 +115,38 @@ def test_full_state_setpoints_fly_a_crazyflie_the_client_took_off(server, execut
     spin_until(executor, lambda: sim.world.phase("cf1") == "landed", 20.0, "cf1 landed by the watchdog")
     spin_until(executor, lambda: abs(sim.world.state("cf0").z - 0.7) < 0.01, 20.0, "cf0 at 0.7 m")
     assert sim.world.state("cf0").v == pytest.approx(0.2, abs=0.02)  # flying ahead at the hover's speed
+
+
+def test_a_flyers_watchdog_lands_it_through_crazyswarm2s_services_and_then_passes_nothing_on(
+    real_server, executor, context
+):
+    """The watchdog between an agent and its Crazyflie, remapped to the flyer's names as
+    the runner remaps it: setpoints pass while they come; once they stop it lands the
+    flyer (notify_setpoints_stop, land), and a setpoint after that is not passed on."""
+    from choirbot.core.scenario import load_scenario
+    from choirbot.runner.laws import resolve_law
+    from choirbot.runner.parameters import remappings
+    from choirbot.safety import FlyerWatchdog
+
+    sim, client = real_server
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "choirbot_examples/scenarios/octahedron.yaml")
+    scenario.watchdog_s = 0.25
+    rules = [arg for rule in remappings(scenario, resolve_law(scenario), 0)["watchdog"] for arg in ("-r", rule)]
+    watchdog = FlyerWatchdog(context=context, namespace="agent_0", cli_args=["--ros-args", *rules],
+                             parameter_overrides=[Parameter("robot", value="crazyflie")])  # fmt: skip
+    executor.add_node(watchdog)
+    call(executor, client, Takeoff, "/cf0/takeoff", Takeoff.Request(height=0.5))
+    spin_until(executor, lambda: sim.world.phase("cf0") == "flying", 20.0, "cf0 to be flying")
+    setpoint = FullState()
+    setpoint.pose.position.x, setpoint.pose.position.z = 0.3, 0.5
+    agent = client.create_publisher(FullState, "/agent_0/cmd_full_state_agent", 10)
+    timer = client.create_timer(0.02, lambda: agent.publish(setpoint))
+    spin_until(executor, lambda: abs(sim.world.state("cf0").x - 0.3) < 0.01, 20.0, "cf0 at the agent's setpoint")
+    client.destroy_timer(timer)  # the agent dies
+    spin_until(executor, lambda: sim.world.phase("cf0") == "landed", 20.0, "cf0 landed by its watchdog")
+    phases = [p for _, p in sim.world.phases("cf0")]
+    assert phases[-2:] == ["landing", "landed"] and watchdog.counts["stops"] == 1, watchdog.counts
+    spin_until(executor, lambda: agent.publish(setpoint) or watchdog.counts["after_landing"] > 0, 10.0,
+               "a setpoint after the landing")  # fmt: skip
+    assert [p for _, p in sim.world.phases("cf0")] == phases  # it stays down
+    watchdog.destroy_node()

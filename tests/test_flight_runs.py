@@ -86,19 +86,19 @@ def test_a_rehearsal_flies_as_on_crazyswarm2_and_a_killed_agents_flyer_is_landed
     once agent 2 is killed. (The simulator's own watchdog, which lands a flyer in a
     lockstep run, is off here: tests/test_crazyswarm.py has it.)"""
     result = run(SCENARIOS / "octahedron.yaml", out=tmp_path, plots=False, rehearsal=True, kill_agent=2, at=8.0,
-                 duration=11.0)  # fmt: skip
+                 duration=12.5)  # fmt: skip
     m = result.metrics
     assert m["rehearsal"]["judged_from"] == "/vrpn_mocap/<ns>/pose" and m["layout"] == "per-agent"
     watchdogs = m["rehearsal"]["watchdogs"]
     assert watchdogs.pop("agent_2")["stops"] == 1 and all("stops" not in w for w in watchdogs.values())
-    assert all(w["forwarded"] > 150 for w in watchdogs.values())  # 20 Hz, 8 s of flight and more
+    assert all(w["forwarded"] > 150 and "after_landing" not in w for w in watchdogs.values())  # 20 Hz, 12 s
     phases = m["flight"]["phases"]
     (landing_at, _), (landed_at, phase) = phases["cf2"][-2:]
-    assert phase == "landed" and 8.0 < landing_at < 8.7  # its watchdog's 0.25 s, and the kill's own delay
+    assert phase == "landed" and 8.9 < landing_at < 9.7  # its watchdog's 1 s, and the kill's own delay
     assert 1.8 < landed_at - landing_at < 3.0  # the watchdog's landing: 2.5 s to 4 cm, motors off
     others = [phases[f"cf{i}"] for i in (0, 1, 3, 4, 5)]
-    assert all(p[-3][1] == "flying" and p[-2][0] >= 11.0 for p in others)  # they flew on until the run's end
-    assert m["flight"]["crashed"] == [] and m["fault"]["killed_robot_at_rest_after_s"] < 3.5
+    assert all(p[-3][1] == "flying" and p[-2][0] >= 12.5 for p in others)  # they flew on until the run's end
+    assert m["flight"]["crashed"] == [] and m["fault"]["killed_robot_at_rest_after_s"] < 5.0
 
 
 @pytest.mark.slow
@@ -131,6 +131,8 @@ def scenario(**fields) -> dict:
         (scenario(robot_names=["cf1", "cf2", "cf3", "cf4", "cf5", "cf1"]), "robot_names must name each of the N = 6"),
         (scenario(robot_names=["cf1", "cf2"]), "robot_names must name each of the N = 6 flyers once"),
         (scenario(robot_names=["cf 1", "cf2", "cf3", "cf4", "cf5", "cf6"]), "each a ROS name"),
+        (scenario(robot_names=["cf1", "all", "cf3", "agent_0", "cf5", "cf6"]),
+         "robot_names: ['all', 'agent_0'] are taken"),
         (scenario(initial={"positions": [[0.8, 0.0, 0.5], *([[float(k), 2.0, 0.0] for k in range(5)])]}),
          "flyers start on the floor, so their z must be 0"),
         (scenario(initial={"positions": [[0.0, 0.0], [0.05, 0.0], [1, 1], [2, 2], [3, 3], [4, 4]]}),

@@ -178,8 +178,10 @@ def test_the_controller_holds_a_level_hover_with_the_weight_shared():
 
 
 def test_a_flyer_above_another_is_named_before_the_team_lands():
-    positions = np.array([[0.0, 0.0, 0.9], [1.0, 0.0, 1.0], [0.05, 0.02, 1.7], [1.13, 0.0, 0.5]])
-    assert stacked(positions, 0.12) == [(2, 0, pytest.approx(np.hypot(0.05, 0.02)))]  # 1 and 3: 0.13 m aside
+    positions = np.array([[0.0, 0.0, 0.9], [1.0, 0.0, 1.0], [0.05, 0.02, 1.7], [1.13, 0.0, 0.5],
+                          [3.0, 0.0, 0.0125], [3.05, 0.0, 0.0125], [5.0, 0.0, 1.0], [5.05, 0.0, 1.01]])  # fmt: skip
+    # 1 and 3: 0.13 m aside; 4 and 5 both down, 6 and 7 side by side: they land apart
+    assert stacked(positions, 0.12, 0.025) == [(2, 0, pytest.approx(np.hypot(0.05, 0.02)))]
 
 
 def test_a_point_flyer_follows_its_setpoint_as_a_double_integrator_and_lands():
@@ -210,3 +212,20 @@ def test_a_point_flyer_follows_its_setpoint_as_a_double_integrator_and_lands():
     for _ in range(40):
         w.step()
     assert w.phase("cf") == w.phase("other") == "crashed" and w.state("cf").z == pytest.approx(CRAZYFLIE.height / 2)
+    low = PointFlyerWorld(0.05, MODEL)
+    low.add_robot("cf", 0.0, 0.0, 0.0)
+    low.takeoff("cf", 0.5)
+    for _ in range(60):
+        low.step()
+    low.go_to("cf", (0.0, 0.0, -0.2), 1.0)  # flown into the floor, as in the rigid world
+    for _ in range(40):
+        low.step()
+    assert low.phase("cf") == "crashed" and low.state("cf").vz == 0.0
+
+
+def test_a_landing_to_a_height_not_below_the_flyer_lands_it_on_the_floor(world):
+    world.takeoff("cf", 0.5)
+    fly(world, 3.0)
+    world.land("cf", height=0.8)  # above it: Crazyswarm2's planner would climb, then stop the motors in the air
+    fly(world, 3.0)
+    assert world.phase("cf") == LANDED and world.state("cf").z == pytest.approx(CRAZYFLIE.height / 2, abs=2e-3)

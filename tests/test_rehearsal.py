@@ -32,8 +32,16 @@ def test_the_hexagon_converges_in_a_rehearsal_with_real_robots_interfaces(tmp_pa
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(observer)
         seen: dict = {}
+        wanted = [f"/{ns}/{topic}" for ns in NAMESPACES for topic in ("cmd_vel", "cmd_vel_agent")]
+        wanted += [f"/vrpn_mocap/{ns}/pose" for ns in NAMESPACES]
         deadline = time.monotonic() + 120.0
-        while time.monotonic() < deadline and proc.poll() is None and len(frames) < len(NAMESPACES):
+        # until every frame is on /tf and every command topic in this observer's graph
+        # (on a loaded machine an outside observer discovers them late: issue 30's)
+        while (
+            time.monotonic() < deadline
+            and proc.poll() is None
+            and not (len(frames) == len(NAMESPACES) and all(topic in seen for topic in wanted))
+        ):
             executor.spin_once(timeout_sec=0.1)
             if len(frames) == len(NAMESPACES):
                 seen = dict(observer.get_topic_names_and_types())

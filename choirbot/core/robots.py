@@ -31,6 +31,8 @@ WATCHED_SUFFIX = "_agent"
 WATCHDOG_TIMEOUT_S = 0.25
 
 
+#: Crazyswarm2's default rate of a flyer's ``pose`` (its firmware's logging), Hz.
+CRAZYSWARM_POSE_RATE_HZ = 10.0
 #: Worlds that move their robots exactly as commanded, at any step: a physics rate of
 #: one step per clock tick will do (:attr:`RobotModel.physics_hz` is a physical world's).
 EXACT_MODES = ("kinematic", "integrator")
@@ -69,6 +71,8 @@ class RobotModel:
     #: Services on the robot its watchdog (:mod:`choirbot.safety.watchdog`) calls to stop
     #: it, when a zero command would not (a Crazyflie lands); in the robot's namespace.
     stop_services: tuple[str, ...] = ()
+    #: Wall seconds without a command after which its watchdog stops it.
+    watchdog_timeout_s: float = WATCHDOG_TIMEOUT_S
 
     @property
     def unicycle(self) -> bool:
@@ -128,6 +132,9 @@ ROBOTS = {
             physics_hz=240.0,
             robot_names="cf{}",
             stop_services=("notify_setpoints_stop", "land"),
+            # a landing is no zero command, to be undone by the next: not for a stall of a
+            # loaded machine (seen: 0.25 s in a rehearsal beside two busy loops)
+            watchdog_timeout_s=1.0,
         ),
         RobotModel(
             "double_integrator",

@@ -150,7 +150,8 @@ class Scenario:
 
     @property
     def namespaces(self) -> list[str]:
-        """Robot i lives in ``agent_i``: the communicator addresses neighbours by id."""
+        """Agent i's nodes live in ``agent_i``: the communicator addresses neighbours by
+        id. Its robot's topics are in :attr:`robots`."""
         return [f"agent_{i}" for i in range(self.n)]
 
     @property
@@ -287,6 +288,10 @@ class Scenario:
         ):  # fmt: skip
             raise ScenarioError(f"robot_names must name each of the N = {self.n} flyers once, each a ROS name "
                                 f"(a letter, then letters, digits or '_'), got {names!r}")  # fmt: skip
+        taken = [name for name in names or () if name == "all" or re.fullmatch(r"agent_\d+", name)]
+        if taken:
+            raise ScenarioError(f"robot_names: {taken} are taken ('all' is the team's services, agent_i an agent's "
+                                "namespace): name the flyers otherwise")  # fmt: skip
         h = np.atleast_1d(np.asarray(self.takeoff_height_m, dtype=float))
         if h.ndim != 1 or len(h) not in (1, self.n) or not np.all(np.isfinite(h) & (h > 0)):
             raise ScenarioError(f"takeoff_height_m must be a positive height (m), or one per flyer (N = {self.n}), "
@@ -509,7 +514,7 @@ def scenario_from_dict(
         edge_seed=edge_seed,
         edge_period_s=edge_period,
         safety=_safety(doc.get("safety", "off"), robot),
-        watchdog_s=_watchdog(doc.get("watchdog", "off")),
+        watchdog_s=_watchdog(doc.get("watchdog", "off"), ROBOTS.get(robot)),
         tasks=_field("tasks", task_spec, doc.get("tasks")),
         folder=folder,
         **extra,
@@ -716,15 +721,16 @@ def _safety(spec: Any, robot: str) -> SafetySpec | None:
     return SafetySpec(**{**vars(default_safety(ROBOTS[robot])), **spec})
 
 
-def _watchdog(spec: Any) -> float | None:
-    """``watchdog``: ``off`` (the default), ``on`` (the watchdog's default timeout), or
+def _watchdog(spec: Any, model: RobotModel | None) -> float | None:
+    """``watchdog``: ``off`` (the default), ``on`` (the robot's default timeout), or
     ``{timeout_s: T}``; the timeout in wall seconds (see :mod:`choirbot.safety.watchdog`)."""
     if spec in ("off", False):
         return None
+    default = model.watchdog_timeout_s if model is not None else WATCHDOG_TIMEOUT_S
     if spec in ("on", True):
-        return WATCHDOG_TIMEOUT_S
+        return default
     _keys("watchdog", spec, {"timeout_s"})
-    return _number("watchdog.timeout_s", spec.get("timeout_s", WATCHDOG_TIMEOUT_S))
+    return _number("watchdog.timeout_s", spec.get("timeout_s", default))
 
 
 def _guidance(spec: dict) -> NodeSpec:

@@ -5,6 +5,7 @@ Only ``linear.x`` and ``angular.z`` carry anything."""
 
 from __future__ import annotations
 
+from crazyflie_interfaces.msg import FullState
 from geometry_msgs.msg import Twist, TwistStamped
 from rclpy.node import Node
 
@@ -35,3 +36,10 @@ def twist_values(msg: Twist | TwistStamped) -> tuple[float, float]:
     """(v, w) of either type."""
     twist = msg.twist if isinstance(msg, TwistStamped) else msg
     return twist.linear.x, twist.angular.z
+
+
+def full_state_values(msg: FullState) -> tuple[float, ...]:
+    """A Crazyswarm2 full-state setpoint's position, velocity and acceleration (world
+    frame): the nine numbers a flyer's world takes."""
+    p, v, a = msg.pose.position, msg.twist.linear, msg.acc
+    return p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z

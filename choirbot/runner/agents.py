@@ -64,9 +64,9 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
 
         classes["safety"] = SafetyFilter
     if scenario.watchdog_s is not None:
-        from choirbot.safety import CommandWatchdog
+        from choirbot.safety import CommandWatchdog, FlyerWatchdog
 
-        classes["watchdog"] = CommandWatchdog
+        classes["watchdog"] = FlyerWatchdog if scenario.model.flies else CommandWatchdog
     roles = ROLES[:-1] + (("watchdog",) if args.with_simulator else ())
     for i in args.id:
         if not 0 <= i < scenario.n:

@@ -90,9 +90,9 @@ class TeamMonitor(LeanNode):
             self.create_subscription(TeamState, TEAM_STATE_TOPIC, self._on_team, PUBLISHER_DEPTH)
         self._order: tuple[list[str], list[int]] = ([], [])  # the latest names, and where each robot is in them
 
-    def pose_topic(self, ns: str) -> str:
-        """Where this monitor reads robot ``ns``'s pose."""
-        return MOCAP_TOPIC.format(name=ns) if self.mocap else TEAM_STATE_TOPIC
+    def pose_topic(self, robot: str) -> str:
+        """Where this monitor reads ``robot``'s pose (a robot's name: ``agent_0``, ``cf0``)."""
+        return MOCAP_TOPIC.format(name=robot) if self.mocap else TEAM_STATE_TOPIC
 
     def _on_team(self, msg: TeamState) -> None:
         if msg.names != self._order[0]:

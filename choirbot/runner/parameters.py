@@ -19,7 +19,13 @@ from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.graphs import diameter
 from choirbot.core.parameters import law_parameters
 from choirbot.core.recording import SAMPLE_RATE_HZ
-from choirbot.core.robots import EXACT_MODES, NOMINAL_SUFFIX, REAL_TURTLEBOT3, WATCHED_SUFFIX
+from choirbot.core.robots import (
+    CRAZYSWARM_POSE_RATE_HZ,
+    EXACT_MODES,
+    NOMINAL_SUFFIX,
+    REAL_TURTLEBOT3,
+    WATCHED_SUFFIX,
+)
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
 
@@ -38,8 +44,6 @@ LOCKSTEP_TIMEOUT_SEC = 2.0
 #: On real robots (timers), how old a neighbour's data may be before an agent holds:
 #: its robot moves at most 5 cm meanwhile.
 DEPLOYMENT_EXCHANGE_TIMEOUT_SEC = 0.25
-#: Crazyswarm2's default rate of a flyer's ``pose`` (its firmware logging's), Hz.
-POSE_RATE_HZ = 10.0
 
 
 def node_parameters(
@@ -59,19 +63,15 @@ def node_parameters(
     (no lockstep: timers on wall time, each agent knowing where its robot's odometry
     started), and a simulator that rehearses such robots (:func:`rehearsal_simulator`)."""
     rate, model = scenario.rate_hz, scenario.model
-    exact = scenario.simulator_mode in EXACT_MODES
-    needs = PHYSICS_RATE_HZ if model.unicycle else rate if exact else model.physics_hz or rate  # its world's least
-    physics = rate * max(1, math.ceil(needs / rate - 1e-9))
     simulator: dict = {
         "paused": True,
         "lockstep": not deployment,
         "lockstep_timeout_sec": LOCKSTEP_TIMEOUT_SEC,
         "real_time_factor": float(real_time_factor),
         "clock_rate_hz": rate,
-        "physics_rate_hz": physics,
+        "physics_rate_hz": _physics_rate(scenario, rate),
         "robot": scenario.robot,
         "mode": scenario.simulator_mode,
-        **(_flying(scenario, rate) if model.flies else {}),
         # the team, spawned with the world
         "spawn_namespaces": scenario.robots,
         "spawn_poses": np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws]).ravel().tolist(),
@@ -80,6 +80,8 @@ def node_parameters(
         simulator.update(rehearsal_simulator(scenario))
     else:  # the run's monitor samples the team state (a rehearsal is judged by motion capture)
         simulator["team_state_rate_hz"] = SAMPLE_RATE_HZ if rate % SAMPLE_RATE_HZ == 0 else rate
+    if model.flies:
+        simulator.update(_flying(scenario, simulator["clock_rate_hz"]))
     if pause_at_sec is not None:
         simulator["pause_at_sec"] = float(pause_at_sec)
     safety = scenario.safety
@@ -207,18 +209,28 @@ def rehearsal_simulator(scenario: Scenario) -> dict:
     TurtleBot3s (:data:`~choirbot.core.robots.REAL_TURTLEBOT3`), motion capture on; a
     flyer's own watchdog off (the robot's watchdog node lands it)."""
     model = scenario.model
-    needs = model.physics_hz or PHYSICS_RATE_HZ
-    physics = REHEARSAL_CLOCK_HZ * max(1, math.ceil(needs / REHEARSAL_CLOCK_HZ - 1e-9))
     profile = REAL_TURTLEBOT3 if model.unicycle else {"cmd_vel_timeout_sec": 0.0} if model.flies else {}
-    return {"real_time_factor": 1.0, "clock_rate_hz": REHEARSAL_CLOCK_HZ, "physics_rate_hz": physics,
-            **profile, **MOCAP_STAND_IN}  # fmt: skip
+    return {"real_time_factor": 1.0, "clock_rate_hz": REHEARSAL_CLOCK_HZ,
+            "physics_rate_hz": _physics_rate(scenario, REHEARSAL_CLOCK_HZ), **profile, **MOCAP_STAND_IN}  # fmt: skip
+
+
+def _physics_rate(scenario: Scenario, clock_hz: float) -> float:
+    """The least physics rate the scenario's world needs, a whole number of steps per
+    clock tick: :data:`PHYSICS_RATE_HZ` for wheels, the model's own for a physical world
+    (a Crazyflie's rigid bodies), a step per tick for worlds that move exactly."""
+    model = scenario.model
+    if model.unicycle:
+        needs = PHYSICS_RATE_HZ
+    else:
+        needs = clock_hz if scenario.simulator_mode in EXACT_MODES else model.physics_hz or clock_hz
+    return clock_hz * max(1, math.ceil(needs / clock_hz - 1e-9))
 
 
 def _flying(scenario: Scenario, clock_hz: float) -> dict:
     """A flying team's simulator: it takes off as spawned, and serves each flyer's pose
     at Crazyswarm2's 10 Hz or just below (a whole number of clock ticks apart)."""
     return {"takeoff_heights_m": scenario.takeoff_heights.tolist(),
-            "pose_rate_hz": clock_hz / max(1, math.ceil(clock_hz / POSE_RATE_HZ - 1e-9))}  # fmt: skip
+            "pose_rate_hz": clock_hz / max(1, math.ceil(clock_hz / CRAZYSWARM_POSE_RATE_HZ - 1e-9))}  # fmt: skip
 
 
 def _upstream_of_safety(scenario: Scenario, law: Law) -> str:

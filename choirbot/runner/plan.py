@@ -21,7 +21,6 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from choirbot.core.robots import WATCHDOG_TIMEOUT_S
 from choirbot.core.scenario import SIMULATOR_MODES, Scenario, default_safety, load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.laws import Law, resolve_law
@@ -288,6 +287,6 @@ def _rehearse(scenario: Scenario, *, rate_given: bool) -> None:
     scenario.enable_stamped_cmd_vel = scenario.enable_stamped_cmd_vel or model.unicycle
     scenario.pose_source = "mocap"
     if scenario.watchdog_s is None and model.input != "acceleration":
-        scenario.watchdog_s = WATCHDOG_TIMEOUT_S
+        scenario.watchdog_s = model.watchdog_timeout_s
     if not rate_given and not model.flies:  # a flyer's setpoints come at its scenario's rate
         scenario.guidance.rate_hz = REHEARSAL_RATE_HZ

@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from choirbot.core.landing import stacked
-from choirbot.core.recording import SAMPLE_RATE_HZ
+from choirbot.core.quadrotor import CRAZYFLIE
+from choirbot.core.recording import POSITION_COLUMNS, SAMPLE_RATE_HZ, STATE_COLUMNS
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
 from choirbot.ros.figures import (
@@ -176,7 +177,8 @@ class Session:
 
         link, deadline = self.link, time.monotonic() + LANDING_WALL_S
         sc, states = self.plan.scenario, link.monitor.recording.states
-        above = stacked(np.asarray(states[-1])[:, [0, 1, 5]], 2 * sc.model.footprint_radius) if states else []
+        body = (2 * sc.model.footprint_radius, CRAZYFLIE.height)
+        above = stacked(np.asarray(states[-1])[:, POSITION_COLUMNS[3]], *body) if states else []
         for upper, lower, gap in above:
             self.events.warning(f"warning: {sc.robots[upper]} is above {sc.robots[lower]} ({gap:.3f} m aside): "
                                 "landing where they are, it comes down on it")  # fmt: skip
@@ -188,7 +190,7 @@ class Session:
             if len(recent) < SAMPLE_RATE_HZ * LANDED_FOR_S:
                 return False
             states = np.array(recent)
-            z = states[:, :, 5]  # heights only: a climb rate from motion capture's poses is too noisy
+            z = states[:, :, STATE_COLUMNS.index("z")]  # heights only: a climb rate from motion capture's is too noisy
             return bool(np.all(z < LANDED_Z_M) and np.all(np.ptp(z, axis=0) < LANDED_STILL_M))
 
         link.spin_until(down, deadline, "every flyer to land", bound)

@@ -54,7 +54,7 @@ class Views:
         self._foxglove_level = logger.level
         logger.setLevel(logging.CRITICAL)
         try:
-            self.foxglove = FoxgloveView(self.plan.scenario.namespaces, port=self.plan.foxglove, frame=VIEW_FRAME,
+            self.foxglove = FoxgloveView(self.plan.scenario.robots, port=self.plan.foxglove, frame=VIEW_FRAME,
                                          radius=self.plan.scenario.model.footprint_radius)  # fmt: skip
         except RuntimeError as exc:  # the port is taken
             self.close()

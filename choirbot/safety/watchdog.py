@@ -6,10 +6,8 @@ laptop whose Wi-Fi drops, leaves its robot driving. This node runs on the robot,
 between the agent and the robot: the agent's last node publishes ``cmd_vel_agent``
 (a remap, see :data:`~choirbot.core.robots.WATCHED_SUFFIX`), and the watchdog passes
 each command on to ``cmd_vel`` as it comes, and commands zero once none has come for
-``timeout_sec`` of wall time. A Crazyflie's (``cmd_full_state``) lands it instead, as
-Crazyswarm2 lands one: ``notify_setpoints_stop`` (the setpoints give way to the
-high-level commander), then ``land``, both remapped to the robot's
-(:data:`~choirbot.core.robots.RobotModel.stop_services`).
+``timeout_sec`` of wall time. A Crazyflie's (:class:`FlyerWatchdog`, on
+``cmd_full_state``) lands it instead, as Crazyswarm2 lands one.
 """
 
 from __future__ import annotations
@@ -25,9 +23,9 @@ from crazyflie_interfaces.srv import Land, NotifySetpointsStop
 from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
-from choirbot.core.robots import WATCHDOG_TIMEOUT_S, WATCHED_SUFFIX
+from choirbot.core.robots import WATCHED_SUFFIX
 from choirbot.errors import ParameterError
-from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
+from choirbot.ros.commands import declare_stamped, full_state_values, twist_message, twist_type, twist_values
 from choirbot.ros.figures import WATCHDOG
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
@@ -35,8 +33,8 @@ from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts, log_published
 
 #: How a watchdog lands a Crazyflie (Crazyswarm2's examples' values): motors off at
-#: 4 cm, reached in 2.5 s.
-LAND_HEIGHT_M, LAND_DURATION_SEC = 0.04, 2.5
+#: 4 cm, reached in 2.5 s; and how long it waits for the answer before it asks again.
+LAND_HEIGHT_M, LAND_DURATION_SEC, LAND_RETRY_SEC = 0.04, 2.5, 1.0
 
 
 class CommandWatchdog(LeanNode):
@@ -44,10 +42,11 @@ class CommandWatchdog(LeanNode):
     TwistStamped with ``enable_stamped_cmd_vel``; an integrator's ``velocity``).
 
     ROS parameters: ``robot`` (the model), ``enable_stamped_cmd_vel``, ``timeout_sec``
-    (wall seconds, default :data:`WATCHDOG_TIMEOUT_S`), and for a flyer
-    ``land_duration_sec`` (:data:`LAND_DURATION_SEC`). A command holding NaN or inf is
+    (wall seconds, default the model's ``watchdog_timeout_s``). A command holding NaN or inf is
     dropped. A double integrator is refused: a zero acceleration does not stop it.
     """
+
+    STOPS = "zero"  # what it does when commands stop, in its log
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("watchdog", **node_kwargs)
@@ -56,35 +55,35 @@ class CommandWatchdog(LeanNode):
         if self.model.input == "acceleration":
             raise ParameterError(f"{name}: a {self.model.name} cannot be stopped by a zero command: no watchdog for it")
         self.timeout_sec: float = require_positive(
-            self, "timeout_sec", declare(self, "timeout_sec", WATCHDOG_TIMEOUT_S, "no command this long: stop (wall s)")
+            self,
+            "timeout_sec",
+            declare(self, "timeout_sec", self.model.watchdog_timeout_s, "no command this long: stop (wall s)"),
         )
         self.stamped = declare_stamped(self) if self.model.unicycle else False
-        kind = twist_type(self.stamped) if self.model.unicycle else FullState if self.model.flies else Vector3
         topic = self.model.command_topic
-        if self.model.flies:
-            self.land_duration = require_positive(self, "land_duration_sec", declare(
-                self, "land_duration_sec", LAND_DURATION_SEC, "a landing's duration (s)"))  # fmt: skip
-            self._notify = self.create_client(NotifySetpointsStop, "notify_setpoints_stop")
-            self._land = self.create_client(Land, "land")
-        self.publisher_ = self.create_publisher(kind, topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
-        self.create_subscription(kind, topic + WATCHED_SUFFIX, self._on_command, 10)
+        self.publisher_ = self.create_publisher(self._kind(), topic, PUBLISHER_DEPTH,
+                                                qos_overriding_options=OVERRIDABLE)  # fmt: skip
+        self.create_subscription(self._kind(), topic + WATCHED_SUFFIX, self._on_command, 10)
         self.counts: Counter[str] = Counter()
         self.published: Counter[str] = Counter()
         self._last: float | None = None  # wall (monotonic) time of the latest command
         self._stopped = True  # the robot stands until the first command
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.timeout_sec / 5, self._check, clock=steady)
-        self.get_logger().info(f"{topic}{WATCHED_SUFFIX} -> {topic}, zero after {self.timeout_sec:g} s of none")
+        self.get_logger().info(
+            f"{topic}{WATCHED_SUFFIX} -> {topic}, {self._stops} after {self.timeout_sec:g} s of none"
+        )
+
+    _stops = "zero"  # what it does when commands stop, in its log
+
+    def _kind(self) -> type:
+        return twist_type(self.stamped) if self.model.unicycle else Vector3
+
+    def _values(self, msg: Any) -> tuple[float, ...]:
+        return twist_values(msg) if self.model.unicycle else (msg.x, msg.y, msg.z)
 
     def _on_command(self, msg: Any) -> None:
-        if self.model.unicycle:
-            values = twist_values(msg)
-        elif self.model.flies:
-            p, v, a = msg.pose.position, msg.twist.linear, msg.acc
-            values = (p.x, p.y, p.z, v.x, v.y, v.z, a.x, a.y, a.z)
-        else:
-            values = (msg.x, msg.y, msg.z)
-        if not all(math.isfinite(v) for v in values):
+        if not all(math.isfinite(v) for v in self._values(msg)):
             self.counts["rejected"] += 1
             self.get_logger().warning("dropped a command with NaN/inf", throttle_duration_sec=5.0)
             return
@@ -101,15 +100,8 @@ class CommandWatchdog(LeanNode):
         self.stop_robot()
 
     def stop_robot(self) -> None:
-        """Command zero, or land a flyer (also when this node's process is told to stop).
-        A flyer's calls are not waited for: no callback of this node's executor blocks."""
+        """Command zero (also when this node's process is told to stop)."""
         self._stopped = True
-        if self.model.flies:
-            self._notify.call_async(NotifySetpointsStop.Request())
-            seconds = int(self.land_duration)
-            duration = Duration(sec=seconds, nanosec=round((self.land_duration - seconds) * 1e9))
-            self._land.call_async(Land.Request(height=LAND_HEIGHT_M, duration=duration))
-            return
         if self.model.unicycle:
             msg = twist_message(0.0, 0.0, self.stamped, self.get_clock().now().nanoseconds)
         else:
@@ -120,3 +112,57 @@ class CommandWatchdog(LeanNode):
         if hasattr(self, "published"):
             log_counts(self, WATCHDOG, {self.get_namespace().strip("/"): dict(self.counts)})
             log_published(self, self.published)
+
+
+class FlyerWatchdog(CommandWatchdog):
+    """A Crazyflie's watchdog: passes ``cmd_full_state_agent`` on to ``cmd_full_state``
+    (``crazyflie_interfaces/msg/FullState``), and when none has come for ``timeout_sec``
+    lands the flyer as Crazyswarm2 does: ``notify_setpoints_stop``, then ``land``
+    (remapped to the robot's services by the runner). It asks again every
+    :data:`LAND_RETRY_SEC` until the landing is answered, and forwards nothing more
+    afterwards: setpoints to a landed Crazyflie would start its motors. ROS parameter
+    ``land_duration_sec`` besides the others (:data:`LAND_DURATION_SEC`)."""
+
+    STOPS = "land"
+
+    def __init__(self, **node_kwargs: Any) -> None:
+        super().__init__(**node_kwargs)
+        self.land_duration = require_positive(self, "land_duration_sec", declare(
+            self, "land_duration_sec", LAND_DURATION_SEC, "a landing's duration (s)"))  # fmt: skip
+        self._notify = self.create_client(NotifySetpointsStop, "notify_setpoints_stop")
+        self._land = self.create_client(Land, "land")
+        self._landing: tuple[float, Any] | None = None  # when the landing was asked for, and its answer
+
+    def _kind(self) -> type:
+        return FullState
+
+    def _values(self, msg: Any) -> tuple[float, ...]:
+        return full_state_values(msg)
+
+    def _on_command(self, msg: Any) -> None:
+        if self._landing is not None:
+            self.counts["after_landing"] += 1
+            self.get_logger().warning("a setpoint after the flyer was landed: not passed on", throttle_duration_sec=5.0)
+            return
+        super()._on_command(msg)
+
+    def _check(self) -> None:
+        if self._landing is not None:
+            asked, answer = self._landing
+            if not answer.done() and time.monotonic() - asked > LAND_RETRY_SEC:
+                self._ask_to_land()  # lost, or nobody served it yet
+            return
+        super()._check()
+
+    def stop_robot(self) -> None:
+        """Land the flyer (also when this node's process is told to stop: then the
+        request is sent, not waited for). No callback of this node's executor blocks."""
+        self._stopped = True
+        if self._landing is None:
+            self._ask_to_land()
+
+    def _ask_to_land(self) -> None:
+        self._notify.call_async(NotifySetpointsStop.Request())
+        seconds = int(self.land_duration)
+        duration = Duration(sec=seconds, nanosec=round((self.land_duration - seconds) * 1e9))
+        self._landing = (time.monotonic(), self._land.call_async(Land.Request(height=LAND_HEIGHT_M, duration=duration)))
