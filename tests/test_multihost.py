@@ -20,6 +20,11 @@ SCENARIO = ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml"
 WHY_NOT = netns_hosts.cannot_create_namespaces()
 
 
+#: A run here takes 15 s alone, 45 s beside two busy loops; one full suite saw a run hang
+#: after its end (the simulator and the agents had ended, no metrics written).
+ORCHESTRATOR_TIMEOUT_S = 150
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(bool(WHY_NOT), reason=WHY_NOT)
 @pytest.mark.parametrize("discovery", ["multicast", "static-peers"])
@@ -38,10 +43,14 @@ def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
                                             stderr=subprocess.STDOUT, env=env), log))  # fmt: skip
         out = tmp_path / "run"
         orchestrator = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--external-agents"]
-        result = subprocess.run(
-            ["ip", "netns", "exec", net["A"][0], *orchestrator, "--out", str(out)],
-            capture_output=True, text=True, env=env, timeout=300,
-        )  # fmt: skip
+        result = subprocess.Popen(["ip", "netns", "exec", net["A"][0], *orchestrator, "--out", str(out)],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                  env={**env, "PYTHONFAULTHANDLER": "1"})  # fmt: skip
+        try:
+            result.stdout, result.stderr = result.communicate(timeout=ORCHESTRATOR_TIMEOUT_S)
+        except subprocess.TimeoutExpired:  # where it hangs: every thread's stack (faulthandler, on SIGABRT)
+            result.send_signal(signal.SIGABRT)
+            result.stdout, result.stderr = result.communicate(timeout=20)
         for proc, log in agents:  # they end with their run (choirbot.ros.run_end)
             try:
                 proc.wait(timeout=20)
