@@ -93,7 +93,8 @@ def test_a_rehearsal_flies_as_on_crazyswarm2_and_a_killed_agents_flyer_is_landed
     assert all(w["forwarded"] > 150 and "after_landing" not in w for w in watchdogs.values())  # 20 Hz, 12 s
     phases = m["flight"]["phases"]
     (landing_at, _), (landed_at, phase) = phases["cf2"][-2:]
-    assert phase == "landed" and 8.9 < landing_at < 9.7  # its watchdog's 1 s, and the kill's own delay
+    # its watchdog's 1 s after the last setpoint (the kill is at a step at most 50 ms before 8 s), and delays
+    assert phase == "landed" and 8.8 < landing_at < 9.8
     assert 1.8 < landed_at - landing_at < 3.0  # the watchdog's landing: 2.5 s to 4 cm, motors off
     others = [phases[f"cf{i}"] for i in (0, 1, 3, 4, 5)]
     assert all(p[-3][1] == "flying" and p[-2][0] >= 12.5 for p in others)  # they flew on until the run's end

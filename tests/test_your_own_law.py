@@ -105,12 +105,12 @@ def test_a_time_varying_graph_converges_slower_and_repeats_to_the_last_bit(tmp_p
         write_scenario(folder, "single_integrator", "DisplacementFormation", graph=graph)
     finals = []
     for k in range(2):
-        metrics = run([str(CHOIRBOT), "run"], varying, tmp_path / f"run{k}")
+        metrics = run([str(CHOIRBOT), "run"], varying, tmp_path / f"run{k}", "--no-plots")
         assert metrics["converged"]
         finals.append((metrics["sim_time_s"], metrics["final_positions_m"]))
     assert finals[0] == finals[1]
     assert_displacements_within(final_odometry(tmp_path / "run0"), 0.1)
-    fixed = run([str(CHOIRBOT), "run"], static, tmp_path / "static_run")
+    fixed = run([str(CHOIRBOT), "run"], static, tmp_path / "static_run", "--no-plots")
     assert fixed["convergence_time_s"] < metrics["convergence_time_s"]
 
 
