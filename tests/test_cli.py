@@ -175,12 +175,14 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
         result = run(FLAGSHIP, out=out, record=bag, plots=False)
     assert result.succeeded, result.end_reason
     counts: Counter = Counter()
-    frames = set()
+    frames, clock = set(), []
     with open(bag, "rb") as f:  # decodes every message with the bag's own schemas
         for _, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
             counts[channel.topic] += 1
             if channel.topic.endswith("/odom"):
                 frames.add((msg.header.frame_id, msg.child_frame_id))
+            if channel.topic == "/clock":
+                clock.append(msg.clock.sec + msg.clock.nanosec * 1e-9)
     assert frames == {("odom", "base_footprint")}
     recording = result.metrics["recording"]
     # /clock; odom, cmd_vel, velocity, communicator per agent; the team's markers and metric
@@ -192,7 +194,8 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
     info = cli_offline("bag", "info", str(bag))
     assert "Topic: /agent_0/odom | Type: nav_msgs/msg/Odometry | Count: " in info
     duration = float(re.search(r"Duration: +([0-9.]+)s", info).group(1))  # logged in sim time, as the run ran
-    assert result.metrics["sim_time_s"] <= duration <= result.metrics["sim_time_s"] + 2.0, duration
+    # (the simulator steps on until the runner's pause reaches it: on a loaded machine, seconds more)
+    assert result.metrics["sim_time_s"] <= duration and abs(duration - (max(clock) - min(clock))) < 0.1, duration
     plots = cli_offline("plot", str(bag), "--scenario", str(out / "scenario.yaml"), "--out", str(tmp_path / "plots"))
     assert len(plots.split()) == 6  # five PNGs and the video
     assert (tmp_path / "plots" / "trajectories.png").read_bytes()[:4] == b"\x89PNG"

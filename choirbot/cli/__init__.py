@@ -126,6 +126,10 @@ def main(argv: list[str] | None = None) -> int:
             return VERBS[(args.group, args.verb)](node, args)
         except ExternalShutdownException:  # SIGTERM: rclpy shut the context down; the same as Ctrl-C
             return 0
+        except Exception:
+            if not rclpy.ok():  # SIGTERM between two spins: the next one fails on the shut-down context
+                return 0
+            raise
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
