@@ -80,12 +80,15 @@ def pair_violations(x: np.ndarray, u: np.ndarray) -> float:
     return worst
 
 
-def test_closed_form_solves_each_robots_qp_as_quadprog_does():
-    rng = np.random.default_rng(0)
+@pytest.mark.parametrize(("dims", "most", "seed"), [(2, 7, 0), (3, 9, 1)])
+def test_closed_form_solves_each_robots_qp_as_quadprog_does(dims, most, seed):
+    """In the plane, and a flyer's in space: three unknowns, corners of three planes
+    among the candidates."""
+    rng = np.random.default_rng(seed)
     infeasible = 0
     for _ in range(300):
-        k = rng.integers(1, 8)
-        A, b, u_nom = rng.normal(size=(k, 2)), rng.normal(size=k), rng.normal(size=2) * 2
+        k = rng.integers(1, most + 1)
+        A, b, u_nom = rng.normal(size=(k, dims)), rng.normal(size=k), rng.normal(size=dims) * 2
         ours, theirs = project_onto_halfplanes(u_nom, A, b), qp(u_nom, A, b)
         if theirs is None:
             infeasible += 1
@@ -93,22 +96,6 @@ def test_closed_form_solves_each_robots_qp_as_quadprog_does():
         else:
             np.testing.assert_allclose(ours, theirs, atol=1e-7)
     assert 0 < infeasible < 300  # both kinds were tried
-
-
-def test_in_3d_the_qp_is_solved_as_quadprog_solves_it():
-    """A flyer's QP: three unknowns, corners of three planes among the candidates."""
-    rng = np.random.default_rng(1)
-    infeasible = 0
-    for _ in range(300):
-        k = rng.integers(1, 10)
-        A, b, u_nom = rng.normal(size=(k, 3)), rng.normal(size=k), rng.normal(size=3) * 2
-        ours, theirs = project_onto_halfplanes(u_nom, A, b), qp(u_nom, A, b)
-        if theirs is None:
-            infeasible += 1
-            assert ours is None
-        else:
-            np.testing.assert_allclose(ours, theirs, atol=1e-7)
-    assert 0 < infeasible < 300
 
 
 def test_double_integrators_in_3d_meet_head_on_at_an_angle_and_stop_short():
