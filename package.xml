@@ -28,7 +28,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <!-- clarabel (the MPC's QP solver) comes from PyPI: rosdep knows no key for it
        (docs/colcon.md) -->
-  <!-- pybullet, mcap, imageio-ffmpeg and foxglove-sdk come from pip (docs/colcon.md) -->
+  <!-- pybullet, mcap, imageio-ffmpeg, foxglove-sdk, dask[distributed] and pyarrow (sweeps) come
+       from pip (docs/colcon.md) -->
 
   <test_depend>python3-pytest</test_depend>
 

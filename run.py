@@ -3,6 +3,7 @@
 
     python3 run.py formation [options]   run the flagship (scripts/run_formation.py)
     python3 run.py run SCENARIO.yaml [options]   run any scenario (choirbot run)
+    python3 run.py sweep SWEEP.yaml [options]    many runs of one on Dask (choirbot sweep)
     python3 run.py test [pytest options] run the test suite
     python3 run.py python [args]         the project's Python, e.g. to run another script
 
@@ -33,6 +34,7 @@ PACKAGING = ["setup.py", "setup.cfg", "pyproject.toml", "package.xml", "choirbot
 COMMANDS = {
     "formation": [str(ROOT / "scripts" / "run_formation.py")],
     "run": ["-m", "choirbot.cli", "run"],
+    "sweep": ["-m", "choirbot.cli", "sweep"],
     "test": ["-m", "pytest", str(ROOT / "tests")],
     "python": [],
 }

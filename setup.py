@@ -30,7 +30,7 @@ setup(
     package_data={
         "choirbot.ros": ["fastdds.xml"],
         "sim_bridge": ["urdf/*.urdf"],
-        "choirbot_examples": ["scenarios/*.yaml"],
+        "choirbot_examples": ["scenarios/*.yaml", "sweeps/*.yaml"],
     },
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/choirbot"]),
@@ -51,6 +51,8 @@ setup(
         "foxglove-sdk",  # --foxglove: the live Foxglove server (choirbot.viz.foxglove_server)
         "scipy",  # the optimisation layer's centralised references (linear_sum_assignment)
         "clarabel",  # the MPC's QPs (choirbot.core.mpc)
+        "dask[distributed]",  # sweeps: their runs on a Dask cluster (choirbot.sweep)
+        "pyarrow",  # a sweep's table in Parquet (choirbot.sweep.table)
     ],
     # mcap-ros2-support: an MCAP reader that is not this project's, to check its bags;
     # setuptools: colcon's way of installing this package, run by tests/test_colcon.py;

@@ -1,6 +1,7 @@
 """``choirbot``: run a scenario, and ros2cli's everyday verbs for machines without a ROS install.
 
     choirbot run SCENARIO.yaml [options]   run it end to end (``choirbot run --help``)
+    choirbot sweep SWEEP.yaml [options]    many runs of it on Dask (``choirbot sweep --help``)
     choirbot topic list [-t]            choirbot topic echo TOPIC [TYPE] [--once]
     choirbot topic info TOPIC [-v]      choirbot topic hz TOPIC [--window N]
     choirbot node list                  choirbot topic bw TOPIC [--window N]
@@ -39,6 +40,8 @@ def parser() -> argparse.ArgumentParser:
                    help="seconds to discover the graph first (1.0), then on until it stops changing")  # fmt: skip
     groups = p.add_subparsers(dest="group", required=True)
     groups.add_parser("run", help="run a scenario end to end (options: choirbot run --help)", add_help=False)
+    groups.add_parser("sweep", help="many runs of a scenario on Dask (options: choirbot sweep --help)",
+                      add_help=False)  # fmt: skip
     topic = groups.add_parser("topic", help="topics").add_subparsers(dest="verb", required=True)
     lst = topic.add_parser("list", help="list topics")
     lst.add_argument("-t", "--show-types", action="store_true", help="also show each topic's type")
@@ -104,6 +107,10 @@ def main(argv: list[str] | None = None) -> int:
         from choirbot.cli.run import main as run
 
         return run(rest)
+    if args.group == "sweep":
+        from choirbot.cli.sweep import main as sweep
+
+        return sweep(rest)
     if rest:
         parser().error(f"unrecognized arguments: {' '.join(rest)}")
     try:
