@@ -136,12 +136,13 @@ def _run_on_dask(todo: list[SweepRun], folder: Path, scenario_folder: Path, vers
         if on_progress:
             on_progress(progress)
         for future in as_completed(list(runs)):
-            r = runs[future]
+            r = runs.pop(future)
             try:
                 row = future.result()
             except Exception as exc:  # the task raised, or its workers kept dying: the run failed
                 row = {**failed_row(f"{type(exc).__name__}: {exc}"), "run": r.index, "repeat": r.repeat,
                        "key": r.key, "values": dict(r.values)}  # fmt: skip
+            future.release()  # kept, the result would be run again if its worker died
             append_row(folder, row)
             progress.done += 1
             progress.failed += row["outcome"] == "failed"

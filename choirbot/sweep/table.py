@@ -19,7 +19,7 @@ CSV_FILE = "results.csv"
 #: Every row's columns, after the run's index and before its varied values.
 COLUMNS = ("run", "repeat", "key", "outcome", "converged", "convergence_time_s", "metric", "final_metric",
            "min_distance_m", "sim_time_s", "wall_time_s", "real_time_factor", "failure_reason", "folder",
-           "host", "code_version")  # fmt: skip
+           "host", "worker", "code_version")  # fmt: skip
 #: What became of a run: it converged; it ran to its end without (or its law names no
 #: convergence metric); or it failed (a process died, start-up timed out, a worker was lost).
 OUTCOMES = ("converged", "not converged", "ran", "failed")

@@ -39,7 +39,7 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     scenario_folder = Path(task["scenario_folder"])
     mine = code_version(scenario_folder)
     row = {"run": task["index"], "repeat": task["repeat"], "key": task["key"], "values": task["values"],
-           "folder": task["folder"], "host": socket.gethostname(), "code_version": mine}  # fmt: skip
+           "folder": task["folder"], "host": socket.gethostname(), "worker": _worker(), "code_version": mine}  # fmt: skip
     if mine != task["code_version"]:
         reason = (f"{row['host']} runs another version of the code ({mine}, the sweep's is {task['code_version']}): "
                   "install the same on every worker")  # fmt: skip
@@ -51,6 +51,16 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
         return {**failed_row(str(exc)), **row}
     c = result.plan.convergence
     return {**row_of(result.metrics, None if c is None else c.key), **row}
+
+
+def _worker() -> str:
+    """The Dask worker's address ("" outside one)."""
+    from distributed import get_worker
+
+    try:
+        return get_worker().address
+    except ValueError:
+        return ""
 
 
 @contextmanager
