@@ -40,8 +40,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         path = folder / "seeds.yaml"
-        path.write_text(yaml.safe_dump({"scenario": str(FLAGSHIP), "options": {"duration": 60},
-                                        "vary": {"initial.perturbation.seed": {"range": [1, args.runs + 1]}}}))  # fmt: skip
+        seeds = {"initial.perturbation.seed": {"range": [1, args.runs + 1]}}
+        path.write_text(yaml.safe_dump({"scenario": str(FLAGSHIP), "options": {"duration": 60}, "vary": seeds}))
         sweep = load_sweep(path)
         started = time.monotonic()
         for r in sweep.runs(code_version(sweep.folder)):
@@ -53,7 +53,7 @@ def main() -> int:
             result = run_sweep(sweep, out=folder / f"sweep-{workers}", workers=workers)
             walls[workers] = time.monotonic() - started
             if result.failed or len(result.rows) != args.runs:
-                print(f"the sweep with {workers} workers: {result.failed} failed of {len(result.rows)}", file=sys.stderr)
+                print(f"{workers} workers: {result.failed} failed of {len(result.rows)}", file=sys.stderr)
                 return 1
         runs_wall = sum(r["wall_time_s"] for r in result.rows)
     n, w = args.runs, args.workers

@@ -13,7 +13,7 @@ import yaml
 from choirbot.cli import main as cli
 from choirbot.core.scenario import load_scenario
 from choirbot.sweep.plots import plot_sweep
-from choirbot.sweep.spec import SweepError, build_scenario, load_sweep
+from choirbot.sweep.spec import build_scenario, load_sweep
 from choirbot.sweep.table import append_row, read_rows, row_of, write_table
 from choirbot.sweep.version import code_version
 
@@ -32,8 +32,10 @@ def test_the_example_makes_sixty_runs_each_the_flagship_with_its_values():
     sweep = load_sweep(EXAMPLE)
     runs = sweep.runs("v1")
     assert len(runs) == 60 and len({r.key for r in runs}) == 60
-    assert [r.values for r in runs[:2]] == [{"guidance.parameters.gain": 0.05, "initial.perturbation.seed": 1},
-                                            {"guidance.parameters.gain": 0.05, "initial.perturbation.seed": 2}]  # fmt: skip
+    assert [tuple(r.values.items()) for r in runs[:2]] == [
+        (("guidance.parameters.gain", 0.05), ("initial.perturbation.seed", 1)),
+        (("guidance.parameters.gain", 0.05), ("initial.perturbation.seed", 2)),
+    ]
     sweep.check(runs)
     built = build_scenario(runs[21].scenario, sweep.folder)  # gain 0.1, seed 2
     alone = load_scenario(HEXAGON, seed=2)
@@ -134,8 +136,9 @@ def test_rows_are_kept_as_they_come_and_the_table_holds_the_latest_of_each(tmp_p
 
 def test_plots_bin_a_continuous_value_and_skip_what_has_no_data(tmp_path):
     rng = np.random.default_rng(1)
+    gains = rng.uniform(0.05, 0.2, 40)
     rows = [{"run": i, "values": {"gain": float(g)}, "converged": bool(g < 0.15), "outcome": "not converged",
-             "convergence_time_s": None, "final_metric": None} for i, g in enumerate(rng.uniform(0.05, 0.2, 40))]  # fmt: skip
+             "convergence_time_s": None, "final_metric": None} for i, g in enumerate(gains)]  # fmt: skip
     written = plot_sweep(tmp_path, rows, ["gain"])
     assert [p.name for p in written] == ["success_rate.png"]
     assert json.dumps(rows)  # rows stay plain data

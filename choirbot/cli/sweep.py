@@ -22,10 +22,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("sweep", type=Path, help="sweep file (YAML)")
     p.add_argument("--scheduler", metavar="tcp://HOST:8786",
                    help="a Dask scheduler started with 'dask scheduler' (default: a local cluster)")  # fmt: skip
-    p.add_argument("--workers", type=int, metavar="N", help="the local cluster's workers, one run each (default: cores)")
+    p.add_argument("--workers", type=int, metavar="N", help="the local cluster's workers, a run each (default: cores)")
     p.add_argument("--out", type=Path, help="the sweep's folder (default: the sweep file's out, or results/sweep-NAME)")
-    p.add_argument("--resume", action="store_true",
-                   help="finish the sweep in its folder: run only what has no row for this scenario, options and code")  # fmt: skip
+    p.add_argument("--resume", action="store_true", help="finish the sweep in its folder: run only what has no row yet")
     return p
 
 

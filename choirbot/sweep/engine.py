@@ -94,7 +94,8 @@ def run_sweep(sweep: Sweep, *, out: Path | None = None, scheduler: str | None = 
     folder = sweep_folder(sweep, out).resolve()
     kept = read_rows(folder)
     if kept and not resume:
-        raise SweepError(f"{folder} holds a sweep's results already ({len(kept)} row{'s' if len(kept) > 1 else ''}): --resume to finish it, "
+        rows = f"{len(kept)} row{'s' if len(kept) > 1 else ''}"
+        raise SweepError(f"{folder} holds a sweep's results already ({rows}): --resume to finish it, "
                          "or --out for a new folder")  # fmt: skip
     (folder / RUNS).mkdir(parents=True, exist_ok=True)
     shutil.copyfile(sweep.file, folder / SWEEP_FILE)
@@ -139,7 +140,7 @@ def _run_on_dask(todo: list[SweepRun], folder: Path, scenario_folder: Path, vers
             r = runs.pop(future)
             try:
                 row = future.result()
-            except Exception as exc:  # the task raised, or its workers kept dying: the run failed
+            except Exception as exc:  # noqa: BLE001 (the task raised, or its workers kept dying: the run failed)
                 row = {**failed_row(f"{type(exc).__name__}: {exc}"), "run": r.index, "repeat": r.repeat,
                        "key": r.key, "values": dict(r.values)}  # fmt: skip
             future.release()  # kept, the result would be run again if its worker died

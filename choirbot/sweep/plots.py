@@ -43,7 +43,9 @@ def plot_sweep(folder: Path, rows: list[Mapping[str, Any]], varied: list[str]) -
         fig = Figure(figsize=(5, 3.4), layout="constrained")
         ax = fig.subplots()
         first = varied[0] if varied else None
-        labels, groups = _groups([row["values"].get(first) for row, _ in times]) if first else (["all"], [range(len(times))])
+        labels, groups = (["all"], [range(len(times))])
+        if first:
+            labels, groups = _groups([row["values"].get(first) for row, _ in times])
         bins = np.histogram_bin_edges([t for _, t in times], bins="auto")
         for label, g in zip(labels, groups, strict=True):
             ax.hist([times[i][1] for i in g], bins=bins, histtype="step", lw=1.5,

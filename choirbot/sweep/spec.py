@@ -104,7 +104,7 @@ class Sweep:
         """The varied values of each run before repeats: every combination, or ``samples`` draws."""
         if self.combine == "product":
             grid = itertools.product(*(a.values for a in self.axes))
-            return [dict(zip((a.path for a in self.axes), combo)) for combo in grid]
+            return [dict(zip((a.path for a in self.axes), combo, strict=True)) for combo in grid]
         rng = np.random.default_rng(self.seed)
         return [{a.path: a.draw(rng) for a in self.axes} for _ in range(self.samples or 0)]
 
@@ -265,7 +265,7 @@ def _axis(path: str, spec: Any, combine: str) -> Axis:
             raise SweepError(f"{where}: an empty list of values")
         return Axis(path, tuple(spec))
     if isinstance(spec, dict) and len(spec) == 1:
-        (kind, args), = spec.items()
+        ((kind, args),) = spec.items()
         if kind == "range":
             return Axis(path, tuple(_range(where, args)))
         if kind == "linspace":
@@ -311,7 +311,8 @@ def _check_options(options: Mapping[str, Any], where: str = "options") -> None:
             raise SweepError(f"{where}: {name} is not for a sweep (it watches or records one run, or waits for "
                              "agents started by hand): run that one with choirbot run")  # fmt: skip
         if name not in known:
-            raise SweepError(f"{where}: unknown runner option {name!r}; the options are {sorted(known - set(NOT_IN_SWEEPS))}")
+            allowed = sorted(known - set(NOT_IN_SWEEPS))
+            raise SweepError(f"{where}: unknown runner option {name!r}; the options are {allowed}")
     if where == "options":
         try:
             RunOptions.of({**SWEEP_DEFAULTS, **options})

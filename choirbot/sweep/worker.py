@@ -39,7 +39,8 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     scenario_folder = Path(task["scenario_folder"])
     mine = code_version(scenario_folder)
     row = {"run": task["index"], "repeat": task["repeat"], "key": task["key"], "values": task["values"],
-           "folder": task["folder"], "host": socket.gethostname(), "worker": _worker(), "code_version": mine}  # fmt: skip
+           "folder": task["folder"], "host": socket.gethostname(), "worker": _worker(),
+           "code_version": mine}  # fmt: skip
     if mine != task["code_version"]:
         reason = (f"{row['host']} runs another version of the code ({mine}, the sweep's is {task['code_version']}): "
                   "install the same on every worker")  # fmt: skip
