@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 #: Relative difference within which the team's cost is the optimum.
 OPTIMUM_RTOL = 1e-9
@@ -31,6 +30,8 @@ def judge_solve(positions: np.ndarray, tasks: list[dict], slots: list[int]) -> d
     for slot, task in by_slot.items():
         for i in task["allowed"]:
             costs[i, slot] = float(np.linalg.norm(np.asarray(task["position"]) - positions[i]))
+    from scipy.optimize import linear_sum_assignment  # here: every run's report imports this module, few judge tasks
+
     rows, cols = linear_sum_assignment(costs)
     optimum = float(costs[rows, cols].sum())
     valid = sorted(slots) == sorted(by_slot) and all(i in by_slot[s]["allowed"] for i, s in enumerate(slots))

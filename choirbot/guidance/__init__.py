@@ -3,34 +3,39 @@
 A law subclasses :class:`DistributedControlGuidance` (or, solving a problem with its
 neighbours, :class:`OptimizationGuidance`), declares its parameters as
 :class:`LawParameter` attributes and, optionally, how it is judged (:class:`Convergence`).
+
+Each name is imported from its module when first used: a process that runs the
+formation law does not load the MPC's solvers (a third of a second at every start).
 """
 
-from choirbot.core.metrics import Convergence
-from choirbot.core.parameters import LawParameter
-from choirbot.guidance.aggregative import AggregativeGuidance
-from choirbot.guidance.bearing import BearingFormationGuidance
-from choirbot.guidance.containment import ContainmentGuidance
-from choirbot.guidance.distributed_control import DistributedControlGuidance
-from choirbot.guidance.formation import FormationControlGuidance
-from choirbot.guidance.go_to_goal import GoToGoalGuidance
-from choirbot.guidance.guidance import Guidance
-from choirbot.guidance.leader_follower import LeaderFollowerGuidance
-from choirbot.guidance.mpc import MpcGuidance
-from choirbot.guidance.optimization import OptimizationGuidance
-from choirbot.guidance.task_assignment import TaskAssignmentGuidance
+from __future__ import annotations
 
-__all__ = [
-    "AggregativeGuidance",
-    "BearingFormationGuidance",
-    "ContainmentGuidance",
-    "Convergence",
-    "DistributedControlGuidance",
-    "FormationControlGuidance",
-    "GoToGoalGuidance",
-    "Guidance",
-    "LawParameter",
-    "LeaderFollowerGuidance",
-    "MpcGuidance",
-    "OptimizationGuidance",
-    "TaskAssignmentGuidance",
-]
+from importlib import import_module
+from typing import Any
+
+_HOMES = {
+    "AggregativeGuidance": "choirbot.guidance.aggregative",
+    "BearingFormationGuidance": "choirbot.guidance.bearing",
+    "ContainmentGuidance": "choirbot.guidance.containment",
+    "Convergence": "choirbot.core.metrics",
+    "DistributedControlGuidance": "choirbot.guidance.distributed_control",
+    "FormationControlGuidance": "choirbot.guidance.formation",
+    "GoToGoalGuidance": "choirbot.guidance.go_to_goal",
+    "Guidance": "choirbot.guidance.guidance",
+    "LawParameter": "choirbot.core.parameters",
+    "LeaderFollowerGuidance": "choirbot.guidance.leader_follower",
+    "MpcGuidance": "choirbot.guidance.mpc",
+    "OptimizationGuidance": "choirbot.guidance.optimization",
+    "TaskAssignmentGuidance": "choirbot.guidance.task_assignment",
+}
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _HOMES:
+        return getattr(import_module(_HOMES[name]), name)
+    raise AttributeError(f"module 'choirbot.guidance' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__
