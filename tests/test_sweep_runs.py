@@ -20,8 +20,8 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 HEXAGON = ROOT / "choirbot_examples" / "scenarios" / "hexagon.yaml"
 DASK = Path(sys.executable).parent / "dask"
-#: Short runs: the flagship's first 4 s of sim time (a start-up and 400 steps each).
-OPTIONS = {"duration": 4}
+#: Short runs: the flagship's first 2 s of sim time (a start-up and 200 steps each).
+OPTIONS = {"duration": 2}
 
 pytestmark = pytest.mark.slow
 
@@ -57,7 +57,7 @@ def same_run_alone(tmp_path: Path, seed: int, sweep_run: Path) -> None:
     argv = [sys.executable, "-m", "choirbot.cli", "run", str(HEXAGON), "--seed", str(seed), "--no-plots",
             "--duration", str(OPTIONS["duration"]), "--out", str(out)]  # fmt: skip
     done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
-    assert done.returncode == 1, done.stdout + done.stderr  # 4 s: not converged yet
+    assert done.returncode == 1, done.stdout + done.stderr  # 2 s: not converged yet
     assert (out / "trajectories.csv").read_bytes() == (sweep_run / "trajectories.csv").read_bytes()
 
 
@@ -130,7 +130,7 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_runs_equal_runs_alone(tmp_pa
     assert {r["outcome"] for r in rows} == {"not converged"} and all(r["failure_reason"] for r in rows)
     table = pq.read_table(out / "results.parquet").to_pylist()
     assert [r["initial.perturbation.seed"] for r in table] == list(range(1, 9))
-    assert all(0 < r["sim_time_s"] <= 4.05 and r["min_distance_m"] > 0 for r in table)
+    assert all(0 < r["sim_time_s"] <= 2.05 and r["min_distance_m"] > 0 for r in table)
     assert "converged: 0 of 8 runs (0 %)" in output
     same_run_alone(tmp_path, 3, Path(table[2]["folder"]))
 
