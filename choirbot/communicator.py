@@ -26,6 +26,7 @@ from choirbot_interfaces.msg import NeighborData, OptimizationData
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from choirbot.core.auth import DUPLICATE, SequenceNumbers, Verifier, sign, team_key
 from choirbot.ros.cdr import (
     neighbor_data_bytes,
     optimization_data_bytes,
@@ -67,7 +68,7 @@ class _Message(NamedTuple):
 class Wire:
     """What an exchange sends: the message type, its topic (``{}``: the sender's id),
     and its serialized form both ways, ``pack(sender, recipient, round, stamp_ns,
-    shape, payload, header)`` and ``read(bytes) -> _Message``."""
+    shape, payload, header, sequence)`` (its tag zero) and ``read(bytes) -> _Message``."""
 
     msg_type: type
     topic_pattern: str
@@ -75,15 +76,15 @@ class Wire:
     read: Callable[[bytes], _Message]
 
 
-def _pack_neighbor(sender, recipient, round_number, stamp_ns, shape, payload, header) -> bytes:
-    return neighbor_data_bytes(sender, recipient, round_number, stamp_ns, shape, payload)
+def _pack_neighbor(sender, recipient, round_number, stamp_ns, shape, payload, header, sequence) -> bytes:
+    return neighbor_data_bytes(sender, recipient, round_number, stamp_ns, shape, payload, sequence)
 
 
-def _pack_optimization(sender, recipient, round_number, stamp_ns, shape, payload, header) -> bytes:
+def _pack_optimization(sender, recipient, round_number, stamp_ns, shape, payload, header, sequence) -> bytes:
     if recipient != -1:
         raise ValueError("an OptimizationData goes to every out-neighbour: it has no recipient")
     solve, newest, start = header
-    return optimization_data_bytes(sender, solve, start, round_number, newest, stamp_ns, shape, payload)
+    return optimization_data_bytes(sender, solve, start, round_number, newest, stamp_ns, shape, payload, sequence)
 
 
 def _read_optimization(data: bytes) -> _Message:
@@ -134,7 +135,16 @@ class Communicator:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
         self.wire = wire
+        #: Messages dropped, in all, and by in-neighbour (the topic's) and reason.
         self.rejected = 0
+        self.rejections: Counter[tuple[int, str]] = Counter()
+        #: The team's key (None: a run without one, nothing signed or checked; docs/faults.md).
+        self._key = team_key()
+        self._sequence = SequenceNumbers()
+        self._topic = wire.topic_pattern.format(agent_id)
+        self._verifiers = {} if self._key is None else {
+            j: Verifier(self._key, wire.topic_pattern.format(j)) for j in in_neighbors
+        }  # fmt: skip
         self.published: Counter[str] = Counter()
         #: Shape every neighbour's data must have (None: any); other data are dropped.
         self.expected_shape: tuple[int, ...] | None = None
@@ -170,9 +180,7 @@ class Communicator:
         # The owner's node publishes (only receiving needs the private node): its QoS
         # overrides come from the owner's parameters, and its process delivers what it
         # published before going down (choirbot.ros.spin.deliver_published).
-        self._publisher = node.create_publisher(
-            wire.msg_type, wire.topic_pattern.format(agent_id), QOS, qos_overriding_options=OVERRIDABLE
-        )
+        self._publisher = node.create_publisher(wire.msg_type, self._topic, QOS, qos_overriding_options=OVERRIDABLE)
         # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
         self._subscriptions = {
             j: self._node.create_subscription(
@@ -336,25 +344,29 @@ class Communicator:
         return all(self._fresh(j) for j in in_neighbors)
 
     def _message(self, array: np.ndarray, recipient: int, stamp_ns: int, header: tuple[int, ...]) -> bytes:
-        """A message of the wire's type, serialized."""
+        """A message of the wire's type, serialized, and signed with the team's key."""
         shape, payload = array.shape, array.ravel().tolist()
-        return self.wire.pack(self.agent_id, recipient, max(self._round, 0), stamp_ns, shape, payload, header)
+        sequence = 0 if self._key is None else self._sequence.take()
+        data = self.wire.pack(self.agent_id, recipient, max(self._round, 0), stamp_ns, shape, payload, header, sequence)
+        return sign(self._key, self._topic, data)
 
     def header(self, j: int) -> tuple[int, ...]:
         """The header fields of neighbour ``j``'s latest accepted message (see :class:`Wire`)."""
         return self._latest[j].header
 
     def _on_data(self, j: int, data: bytes) -> None:
+        if self._key is not None:  # first: a message not from the team costs its tag's check, no more
+            why = self._verifiers[j].check(data)
+            if why:
+                if why != DUPLICATE:
+                    self._reject(j, why, why)
+                return
         msg = self.wire.read(data)
         if msg.recipient not in (-1, self.agent_id):
             return  # meant for another out-neighbour of j
         problem = self._problem(j, msg)
         if problem:
-            self.rejected += 1
-            self._owner.get_logger().warning(
-                f"dropped data on {self.wire.topic_pattern.format(j)}: {problem} ({self.rejected} dropped so far)",
-                throttle_duration_sec=5.0,
-            )
+            self._reject(j, "invalid", problem)
             return
         last = self._latest.get(j)
         if last is not None and msg.round <= last.round:
@@ -364,6 +376,21 @@ class Communicator:
         self.heard.add(j)
         if self.on_receive is not None and not self._draining:
             self.on_receive()
+
+    def _reject(self, j: int, reason: str, problem: str) -> None:
+        self.rejected += 1
+        self.rejections[j, reason] += 1
+        self._owner.get_logger().warning(
+            f"dropped data on {self.wire.topic_pattern.format(j)}: {problem} ({self.rejected} dropped so far)",
+            throttle_duration_sec=5.0,
+        )
+
+    def rejection_counts(self) -> dict[str, dict[str, int]]:
+        """What was dropped, by in-neighbour and reason: ``{"agent_2": {"forged or altered": 40}}``."""
+        counts: dict[str, dict[str, int]] = {}
+        for (j, reason), n in sorted(self.rejections.items()):
+            counts.setdefault(f"agent_{j}", {})[reason] = n
+        return counts
 
     def _problem(self, j: int, msg: _Message) -> str:
         if msg.sender != j:

@@ -75,10 +75,11 @@ def test_odometry_both_ways(frame, child):
 )
 def test_neighbor_data_both_ways(shape, payload):
     payload = [float(p) for p in payload]
-    msg = NeighborData(sender=3, recipient=-1, round=2**40 + 5, shape=list(shape), payload=payload)
+    msg = NeighborData(sender=3, recipient=-1, round=2**40 + 5, shape=list(shape), payload=payload, sequence=2**60 + 9)
     msg.stamp.sec, msg.stamp.nanosec = 12, 340
-    data = cdr.neighbor_data_bytes(3, -1, 2**40 + 5, 12_000_000_340, shape, payload)
+    data = cdr.neighbor_data_bytes(3, -1, 2**40 + 5, 12_000_000_340, shape, payload, 2**60 + 9)
     assert same(data, msg)
+    assert len(data) % 8 == 4 and data[-40:-32] == (2**60 + 9).to_bytes(8, "little")  # the trailer: last, always
     assert cdr.read_neighbor_data(data) == (3, -1, 2**40 + 5, shape, tuple(payload))
 
 
@@ -88,10 +89,10 @@ def test_optimization_data_both_ways(shape, payload):
 
     payload = [float(p) for p in payload]
     msg = OptimizationData(sender=1, solve=4, start=2**33 + 7, round=2**40 + 5, newest=6, shape=list(shape),
-                           payload=payload)  # fmt: skip
+                           payload=payload, sequence=11)  # fmt: skip
     msg.stamp.sec, msg.stamp.nanosec = 12, 340
-    data = cdr.optimization_data_bytes(1, 4, 2**33 + 7, 2**40 + 5, 6, 12_000_000_340, shape, payload)
-    assert deserialize_message(data, OptimizationData) == msg  # rclpy pads an empty payload's end: lengths may differ
+    data = cdr.optimization_data_bytes(1, 4, 2**33 + 7, 2**40 + 5, 6, 12_000_000_340, shape, payload, 11)
+    assert same(data, msg)
     assert cdr.read_optimization_data(data) == (1, 4, 2**33 + 7, 2**40 + 5, 6, shape, tuple(payload))
 
 

@@ -27,7 +27,7 @@ from choirbot.core.scenario import DEFAULT_EDGE_PERIOD_S
 from choirbot.errors import ParameterError, where_it_failed
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.cdr import vector3_bytes
-from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS, hand_over
+from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS, REJECTED, hand_over
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
@@ -320,6 +320,9 @@ class DistributedControlGuidance(Guidance):
             log_published(self, self.published + self.communicator.published)
             rounds = {"usable": self.usable, "held": dict(sorted(self.held.items()))}
             log_counts(self, HELD_STEPS, {self.get_namespace().strip("/"): rounds})
+            rejected = self.communicator.rejection_counts()
+            if rejected:
+                log_counts(self, REJECTED, {self.get_namespace().strip("/"): rejected})
 
     def send_input(self, u: np.ndarray) -> None:
         """Publish ``u`` (3,), a usable input or the hold's."""

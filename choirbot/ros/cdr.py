@@ -28,6 +28,7 @@ _TIME = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
 _NEIGHBOR_HEAD = struct.Struct("<iiQiII")  # sender, recipient, round, stamp, shape's length
 _OPTIMIZATION_HEAD = struct.Struct("<iIQQIiII")  # sender, solve, start, round, newest, stamp, shape's length
+_ZERO_TAG = bytes(32)  # an authenticated message's tag (uint8[32]) before it is signed
 
 
 def split_ns(stamp_ns: int) -> tuple[int, int]:
@@ -126,12 +127,11 @@ def read_odometry(data: bytes) -> tuple[int, np.ndarray]:
     return sec * 10**9 + nanosec, np.array(pose + twist)
 
 
-def neighbor_data_bytes(
-    sender: int, recipient: int, round_number: int, stamp_ns: int, shape: tuple[int, ...], payload: list[float]
-) -> bytes:
-    """choirbot_interfaces/NeighborData."""
+def neighbor_data_bytes(sender: int, recipient: int, round_number: int, stamp_ns: int, shape: tuple[int, ...],
+                        payload: list[float], sequence: int = 0) -> bytes:  # fmt: skip
+    """choirbot_interfaces/NeighborData, its tag zero (:func:`choirbot.core.auth.sign` signs it)."""
     head = _NEIGHBOR_HEAD.pack(sender, recipient, round_number, *split_ns(stamp_ns), len(shape))
-    return _with_array(head, shape, payload)
+    return _with_array(head, shape, payload, sequence)
 
 
 def read_neighbor_data(data: bytes) -> tuple[int, int, int, tuple[int, ...], tuple[float, ...]]:
@@ -142,10 +142,10 @@ def read_neighbor_data(data: bytes) -> tuple[int, int, int, tuple[int, ...], tup
 
 
 def optimization_data_bytes(sender: int, solve: int, start: int, round_number: int, newest: int, stamp_ns: int,
-                            shape: tuple[int, ...], payload: list[float]) -> bytes:  # fmt: skip
-    """choirbot_interfaces/OptimizationData."""
+                            shape: tuple[int, ...], payload: list[float], sequence: int = 0) -> bytes:  # fmt: skip
+    """choirbot_interfaces/OptimizationData, its tag zero (as :func:`neighbor_data_bytes`)."""
     head = _OPTIMIZATION_HEAD.pack(sender, solve, start, round_number, newest, *split_ns(stamp_ns), len(shape))
-    return _with_array(head, shape, payload)
+    return _with_array(head, shape, payload, sequence)
 
 
 def read_optimization_data(data: bytes) -> tuple[int, int, int, int, int, tuple[int, ...], tuple[float, ...]]:
@@ -156,14 +156,15 @@ def read_optimization_data(data: bytes) -> tuple[int, int, int, int, int, tuple[
     return (*head, *_read_array(data, order, 4 + _OPTIMIZATION_HEAD.size, rank))
 
 
-def _with_array(head: bytes, shape: tuple[int, ...], payload: list[float]) -> bytes:
-    """A message ending in ``uint32[] shape, float64[] payload`` (its head packed, the
-    shape's length last)."""
+def _with_array(head: bytes, shape: tuple[int, ...], payload: list[float], sequence: int) -> bytes:
+    """A message ending in ``uint32[] shape, float64[] payload, uint64 sequence,
+    uint8[32] tag`` (its head packed, the shape's length last), the tag zero."""
     body = struct.pack(f"<{len(shape)}I", *shape)
-    at = len(head) + len(body)
+    at = len(head) + len(body) + 4
     count = struct.pack("<I", len(payload))
-    pad = bytes(-(at + 4) % 8) if payload else b""
-    return b"".join((_LE, head, body, count, pad, struct.pack(f"<{len(payload)}d", *payload)))
+    pad = bytes(-at % 8)  # before the payload's doubles, or else before the sequence
+    trailer = struct.pack("<Q", sequence) + _ZERO_TAG
+    return b"".join((_LE, head, body, count, pad, struct.pack(f"<{len(payload)}d", *payload), trailer))
 
 
 def _read_array(data: bytes, order: str, at: int, rank: int) -> tuple[tuple[int, ...], tuple[float, ...]]:

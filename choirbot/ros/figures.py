@@ -37,6 +37,9 @@ SAFETY_FILTER = "safety filter"
 WATCHDOG = "watchdog counts"
 #: each agent's rounds: how many its law gave a usable input for, how many it held and why;
 HELD_STEPS = "held steps"
+#: the neighbours' messages each agent dropped, by agent, then by the neighbour's
+#: topic, then by reason (forged, replayed, unsigned, invalid, ...: docs/faults.md);
+REJECTED = "rejected messages"
 #: as it happens, the first time an agent's law gives no usable input (by agent: what
 #: it gave, or what it raised), so that the run says so at once.
 LAW_HOLDS = "law holds"

@@ -17,6 +17,7 @@ a DDS domain of their own and a results folder of their own.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import signal
 import threading
@@ -28,6 +29,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from choirbot.core.auth import KEY_FILE_VARIABLE, KeyFileError, new_key_file, read_key_file, remove_key_file
 from choirbot.core.scenario import Scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.events import Events, RunEvent
@@ -117,16 +119,19 @@ def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = No
             events.note(line)
         for line in plan.warnings:
             events.warning(line)
+        key_file, made = team_key_file()  # before anything: a key file of the user's that cannot be used is bad input
         folder = prepare_folder(out, name)
         cpu = CpuClock()
         domain = claim_domain()
         try:
-            env = isolated_env(domain.domain_id)
+            env = {**isolated_env(domain.domain_id), KEY_FILE_VARIABLE: str(key_file)}
             with patched_environ(env), stop_requests(handle_signals) as stop:
                 _announce(plan, name, folder, env, events)
                 return _run(plan, folder, domain.domain_id, env, events, stop, cpu)
         finally:
             domain.release()
+            if made:
+                remove_key_file(key_file)
     finally:
         _RUNNING.release()
 
@@ -178,6 +183,24 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
             write_metrics(folder, metrics)
     judged = (plan.convergence is None or bool(metrics.get("converged"))) and not metrics.get("law_never_usable")
     return RunResult(metrics, folder, achieved and judged, plan)
+
+
+def team_key_file() -> tuple[Path, bool]:
+    """The team's key file (docs/faults.md#authenticated-team-messages): the one
+    :data:`~choirbot.core.auth.KEY_FILE_VARIABLE` names, checked (agents on other
+    machines share it), or else a new one for this run only (True: made here, removed
+    after the run). The key is never written into the results.
+
+    :raises OptionError: for a key file that cannot be used.
+    """
+    given = os.environ.get(KEY_FILE_VARIABLE)
+    if not given:
+        return new_key_file(), True
+    try:
+        read_key_file(given)
+    except KeyFileError as exc:
+        raise OptionError(f"{KEY_FILE_VARIABLE}: {exc}") from None
+    return Path(given), False
 
 
 @contextmanager

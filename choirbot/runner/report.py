@@ -6,6 +6,7 @@ from __future__ import annotations
 import resource
 import signal
 import time
+from collections import Counter
 from dataclasses import replace
 from pathlib import Path
 
@@ -17,7 +18,7 @@ from choirbot.core.run_data import RunData
 from choirbot.core.task_metrics import TaskMark
 from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED
-from choirbot.ros.figures import CONTACTS, HELD_STEPS, LATE_STEPS, PUBLISHED, SAFETY_FILTER, WATCHDOG
+from choirbot.ros.figures import CONTACTS, HELD_STEPS, LATE_STEPS, PUBLISHED, REJECTED, SAFETY_FILTER, WATCHDOG
 from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
 from choirbot.runner.results import read_run, write_trajectories
@@ -132,6 +133,18 @@ def held_report(figures: dict, events: Events) -> dict:
     if never:
         events.warning(f"warning: the law of {', '.join(never)} never gave a usable input: the run is no success")
     return {"held_steps": rounds, **({"law_never_usable": never} if never else {})}
+
+
+def traffic_report(figures: dict) -> dict:
+    """The team's traffic: authenticated with a key (always: the run's own, or the
+    user's), and every neighbour message an agent dropped, by agent, by the
+    neighbour whose topic it came on, and by reason; totals by reason."""
+    rejected = figures.get(REJECTED, {})
+    totals: Counter[str] = Counter()
+    for topics in rejected.values():
+        for reasons in topics.values():
+            totals.update(reasons)
+    return {"authenticated": True, "rejected": dict(sorted(rejected.items())), "rejected_by_reason": dict(totals)}
 
 
 def rehearsal_report(plan: Plan, judged_from: str, figures: dict) -> dict:

@@ -41,6 +41,7 @@ from choirbot.runner.report import (
     plot_samples,
     rehearsal_report,
     sample_metrics,
+    traffic_report,
 )
 from choirbot.runner.results import FIGURES, LOGS, PARAMS_FILE, SCENARIO_FILE, write_metrics
 from choirbot.runner.rosparams import write_params_file
@@ -236,6 +237,7 @@ class Session:
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
         metrics.update(held_report(figures, self.events))
+        metrics["team_traffic"] = traffic_report(figures)
         if plan.scenario.tasks is not None:
             metrics["tasks"] = task_report(figures.get(SOLVES, {}), figures.get(TASKS, {}), plan.scenario.n,
                                            plan.scenario.rate_hz, until_s=self.stepped.sim_s)  # fmt: skip

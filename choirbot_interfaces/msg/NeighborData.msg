@@ -13,3 +13,10 @@ builtin_interfaces/Time stamp
 uint32[] shape
 # The data itself, e.g. a position [x, y, z] in metres.
 float64[] payload
+
+# Authentication (docs/faults.md#authenticated-team-messages): a number that grows with
+# every message its sender sends, and HMAC-SHA256 under the team's key of the topic's
+# name and every byte of the serialized message before the tag (the 4-byte encapsulation
+# left out). All zero: unsigned (a run without a team key).
+uint64 sequence
+uint8[32] tag

@@ -1,0 +1,168 @@
+"""Authenticated team messages: a tag on every message, by HMAC-SHA256 under the team's key.
+
+DDS Security is not in the Fast DDS of the Jazzy wheels, so the team signs its own
+traffic, at the application level: a message ends in a sequence number (that grows with
+every message its sender sends) and a 32-byte tag, HMAC-SHA256 under the team's key of
+the topic's name and every byte of the message before the tag (its serialized form,
+the 4-byte encapsulation left out). A message whose tag does not match was forged or
+altered; one whose sequence number is not above its sender's last is a replay (or came
+out of order). The content stays readable (``choirbot topic echo``, bags): the tag
+proves who sent it, it hides nothing.
+
+The key is a file of 64 hexadecimal digits that only its owner may read (as ssh's keys):
+the runner writes one for each run (:func:`new_key_file`) and names it to its processes
+in :data:`KEY_FILE_VARIABLE`; agents on other machines are given a copy. No rclpy here.
+"""
+
+from __future__ import annotations
+
+import hmac
+import os
+import secrets
+import stat
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+from choirbot.errors import ChoirbotError
+
+#: The environment variable that names the team's key file to a run's processes.
+KEY_FILE_VARIABLE = "CHOIRBOT_TEAM_KEY_FILE"
+KEY_BYTES = 32
+TAG_BYTES = 32
+#: The trailer every authenticated message ends in: a uint64 sequence number, then the tag.
+TRAILER_BYTES = 8 + TAG_BYTES
+#: Longer messages are dropped before their tag is computed, so that a flood of big ones
+#: costs a bounded time each (a neighbour's data are a few numbers).
+MAX_MESSAGE_BYTES = 64 * 1024
+UNSIGNED = bytes(TAG_BYTES)
+
+# Why a message was rejected (the counts' keys in metrics.json):
+UNSIGNED_REASON = "unsigned"
+FORGED = "forged or altered"
+REPLAYED = "replayed or reordered"
+OVERSIZED = "oversized"
+#: Not a rejection: the last message accepted, again (a resend to late readers), dropped uncounted.
+DUPLICATE = "duplicate"
+
+
+class KeyFileError(ChoirbotError, ValueError):
+    """Raised for a key file that cannot be used (named for the user, never with the key)."""
+
+
+def new_key_file() -> Path:
+    """A fresh team key in a file of a new private folder (mode 0700, the file 0600),
+    outside any results folder: it is never written into a run's results or bags."""
+    folder = Path(tempfile.mkdtemp(prefix="choirbot-key-"))
+    path = folder / "team.key"
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as stream:
+        stream.write(secrets.token_hex(KEY_BYTES) + "\n")
+    return path
+
+
+def remove_key_file(path: Path) -> None:
+    """Remove a key file of :func:`new_key_file` and its folder."""
+    path.unlink(missing_ok=True)
+    try:
+        path.parent.rmdir()
+    except OSError:
+        pass
+
+
+def read_key_file(path: str | Path) -> bytes:
+    """The key in ``path``, checked: a regular file of this user's that nobody else may
+    read or write, holding 64 hexadecimal digits.
+
+    :raises KeyFileError: naming the file and what is wrong with it (never its content).
+    """
+    path = Path(path)
+    try:
+        info = path.stat()
+    except OSError as exc:
+        raise KeyFileError(f"team key file {path}: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise KeyFileError(f"team key file {path} is not a regular file")
+    if info.st_mode & 0o077:
+        mode = stat.filemode(info.st_mode)
+        raise KeyFileError(f"team key file {path} may be read or written by others ({mode}): chmod 600 {path}")
+    if info.st_uid != os.getuid():
+        raise KeyFileError(f"team key file {path} belongs to another user")
+    text = path.read_text().strip()
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != KEY_BYTES:
+        raise KeyFileError(f"team key file {path} must hold {2 * KEY_BYTES} hexadecimal digits")
+    return key
+
+
+def tag(key: bytes, topic: str, content: bytes) -> bytes:
+    """The tag of ``content`` (a message's bytes after its encapsulation, up to its tag) on ``topic``."""
+    return hmac.digest(key, topic.encode() + b"\0" + content, "sha256")
+
+
+def sign(key: bytes | None, topic: str, message: bytes) -> bytes:
+    """``message`` (serialized, ending in a zero tag) with its tag; unchanged without a key."""
+    if key is None:
+        return message
+    return message[:-TAG_BYTES] + tag(key, topic, message[4:-TAG_BYTES])
+
+
+class Verifier:
+    """Checks the messages of one topic's sender: each tag, and that sequence numbers
+    only grow; counts what it rejects by reason."""
+
+    def __init__(self, key: bytes, topic: str) -> None:
+        self._key, self._topic = key, topic
+        self._last = -1
+        self.rejected: Counter[str] = Counter()
+
+    def check(self, message: bytes) -> str:
+        """Why ``message`` must be dropped ("" if it may be read); a duplicate of the
+        last one accepted (a resend) is dropped too, and not counted."""
+        if len(message) > MAX_MESSAGE_BYTES:
+            return self._reject(OVERSIZED)
+        if len(message) < 4 + TRAILER_BYTES:
+            return self._reject(UNSIGNED_REASON)
+        claimed = message[-TAG_BYTES:]
+        if claimed == UNSIGNED:
+            return self._reject(UNSIGNED_REASON)
+        if not hmac.compare_digest(claimed, tag(self._key, self._topic, message[4:-TAG_BYTES])):
+            return self._reject(FORGED)
+        order = "little" if message[1] & 1 else "big"
+        sequence = int.from_bytes(message[-TRAILER_BYTES:-TAG_BYTES], order)
+        if sequence == self._last:
+            return DUPLICATE
+        if sequence < self._last:
+            return self._reject(REPLAYED)
+        self._last = sequence
+        return ""
+
+    def _reject(self, reason: str) -> str:
+        self.rejected[reason] += 1
+        return reason
+
+
+def team_key(environ: dict[str, str] | None = None) -> bytes | None:
+    """The team's key, from the file :data:`KEY_FILE_VARIABLE` names; None if it names none.
+
+    :raises KeyFileError: for a key file that cannot be used.
+    """
+    environ = os.environ if environ is None else environ
+    path = environ.get(KEY_FILE_VARIABLE)
+    return read_key_file(path) if path else None
+
+
+class SequenceNumbers:
+    """A sender's sequence numbers: from the wall clock's nanoseconds at its start, so
+    that a sender started again goes on above its old numbers, then one more each time."""
+
+    def __init__(self) -> None:
+        self._next = time.time_ns()
+
+    def take(self) -> int:
+        self._next += 1
+        return self._next
