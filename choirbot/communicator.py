@@ -26,7 +26,7 @@ from choirbot_interfaces.msg import NeighborData, OptimizationData
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from choirbot.core.auth import DUPLICATE, SequenceNumbers, Verifier, sign, team_key
+from choirbot.core.auth import DUPLICATE, SequenceNumbers, TopicMac, Verifier, sign, team_key
 from choirbot.ros.cdr import (
     neighbor_data_bytes,
     optimization_data_bytes,
@@ -139,12 +139,11 @@ class Communicator:
         self.rejected = 0
         self.rejections: Counter[tuple[int, str]] = Counter()
         #: The team's key (None: a run without one, nothing signed or checked; docs/faults.md).
-        self._key = team_key()
-        self._sequence = SequenceNumbers()
+        key = team_key()
         self._topic = wire.topic_pattern.format(agent_id)
-        self._verifiers = {} if self._key is None else {
-            j: Verifier(self._key, wire.topic_pattern.format(j)) for j in in_neighbors
-        }  # fmt: skip
+        self._mac = None if key is None else TopicMac(key, self._topic)
+        self._sequence = SequenceNumbers()
+        self._verifiers = {} if key is None else {j: Verifier(key, wire.topic_pattern.format(j)) for j in in_neighbors}
         self.published: Counter[str] = Counter()
         #: Shape every neighbour's data must have (None: any); other data are dropped.
         self.expected_shape: tuple[int, ...] | None = None
@@ -346,16 +345,16 @@ class Communicator:
     def _message(self, array: np.ndarray, recipient: int, stamp_ns: int, header: tuple[int, ...]) -> bytes:
         """A message of the wire's type, serialized, and signed with the team's key."""
         shape, payload = array.shape, array.ravel().tolist()
-        sequence = 0 if self._key is None else self._sequence.take()
+        sequence = 0 if self._mac is None else self._sequence.take()
         data = self.wire.pack(self.agent_id, recipient, max(self._round, 0), stamp_ns, shape, payload, header, sequence)
-        return sign(self._key, self._topic, data)
+        return sign(self._mac, data)
 
     def header(self, j: int) -> tuple[int, ...]:
         """The header fields of neighbour ``j``'s latest accepted message (see :class:`Wire`)."""
         return self._latest[j].header
 
     def _on_data(self, j: int, data: bytes) -> None:
-        if self._key is not None:  # first: a message not from the team costs its tag's check, no more
+        if self._verifiers:  # first: a message not from the team costs its tag's check, no more
             why = self._verifiers[j].check(data)
             if why:
                 if why != DUPLICATE:

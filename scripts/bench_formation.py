@@ -82,13 +82,15 @@ def heartbeat_profile(period_s: float, folder: Path) -> Path:
     return path
 
 
-def run_team(n: int, folder: Path, layout: str, env: dict[str, str], observer: bool = False) -> dict:
+def run_team(n: int, folder: Path, layout: str, env: dict[str, str], observer: bool = False,
+             auth: bool = True) -> dict:  # fmt: skip
     """One orchestrated run as a user starts it (``python3 run.py formation``; ``env``
     added to its environment), with ``observer``: a foreign process on its domain
     subscribed to every robot's odometry and /clock meanwhile; its metrics
     (``metrics.json``), its exit code and its wall time from the command to the prompt."""
     team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
     argv = [sys.executable, str(ROOT / "run.py"), "formation", "--out", str(folder), "--layout", layout, *team]
+    argv += [] if auth else ["--no-auth"]
     started = time.monotonic()
     run = subprocess.Popen(
         [*argv, "--startup-timeout", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -164,6 +166,7 @@ def measure(
     services: bool | None = None,
     observer: bool = False,
     profile: bool = False,
+    auth: bool = True,
 ) -> dict:
     """One configuration's row; ``services`` None: parameter services as the runner
     decides them (on, but for teams of more than 24 robots)."""
@@ -174,7 +177,7 @@ def measure(
         env[PROFILE_VARIABLE] = str(folder / "profiles" / "process")
     if heartbeat_s is not None:
         env[PROFILES_VARIABLE] = str(heartbeat_profile(heartbeat_s, folder))
-    m = run_team(n, folder, layout, env, observer)
+    m = run_team(n, folder, layout, env, observer, auth)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
     limit_s, limit_final = numpy_limit(scenario, perf["sim_time_s"])
@@ -185,6 +188,7 @@ def measure(
         "heartbeat_s": heartbeat_s,
         "parameter_services": services,
         "observer": observer,
+        "auth": auth,
         "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
@@ -250,6 +254,7 @@ COLUMNS = (
     ("heartbeat s", "heartbeat_s", "{:g}"),
     ("params", "parameter_services", "{}"),
     ("observer", "observer", "{}"),
+    ("auth", "auth", "{}"),
     ("mode", "simulator_mode", "{}"),
     ("conv", "converged", "{}"),
     ("sim s", "sim_time_s", "{:.1f}"),
@@ -318,6 +323,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--observer", action="store_true", help="every configuration also with a foreign odometry subscriber"
     )
+    parser.add_argument("--auth", action="store_true", help="every configuration with and without --no-auth")
     parser.add_argument("--profile", action="store_true", help="profile every run: where a step's time goes")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
@@ -335,13 +341,15 @@ def main(argv: list[str] | None = None) -> int:
             for heartbeat in args.heartbeats or [None]:
                 for services in (True, False) if args.parameter_services else (None,):
                     for observer in (False, True) if args.observer else (False,):
-                        tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
-                        tag += ("-no-parameter-services" if services is False else "") + (
-                            "-observed" if observer else ""
-                        )
-                        print(f"N = {n}, {tag} ...", flush=True)
-                        folder = out / f"N{n}-{tag}-{k}"
-                        rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile))
+                        for auth in (True, False) if args.auth else (True,):
+                            tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
+                            tag += ("-no-parameter-services" if services is False else "") + (
+                                "-observed" if observer else ""
+                            )
+                            tag += "" if auth else "-no-auth"
+                            print(f"N = {n}, {tag} ...", flush=True)
+                            folder = out / f"N{n}-{tag}-{k}"
+                            rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile, auth))
     print(table(rows))
     print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s (before), "
           f"{machine_speed():.2f} s (after)")  # fmt: skip
@@ -351,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"N = {row['N']:4}: " + ", ".join(f"{k} {v:.0%}" for k, v in row["profile"].items()))
     (out / "bench.json").write_text(json.dumps({"machine_speed_s": speed, "runs": rows}, indent=2) + "\n")
     scaling = not (
-        args.layouts or args.heartbeats or args.parameter_services or args.observer
+        args.layouts or args.heartbeats or args.parameter_services or args.observer or args.auth
     )  # the plot is of team sizes alone
     if scaling:
         plot(rows, out / "scaling.png")

@@ -3,6 +3,7 @@ team did not send, over real DDS."""
 
 from __future__ import annotations
 
+import hmac
 import os
 import threading
 
@@ -54,19 +55,21 @@ def test_a_key_file_is_private_holds_a_key_and_is_named_in_errors_never_shown(tm
 
 def test_forged_altered_replayed_reordered_and_unsigned_messages_are_rejected_by_reason(key_file):
     key = auth.read_key_file(key_file)
-    verifier = auth.Verifier(key, TOPIC)
-    first, second = auth.sign(key, TOPIC, message(10)), auth.sign(key, TOPIC, message(11))
+    verifier, mac = auth.Verifier(key, TOPIC), auth.TopicMac(key, TOPIC)
+    first, second = auth.sign(mac, message(10)), auth.sign(mac, message(11))
+    assert first[-32:] == hmac.digest(key, TOPIC.encode() + b"\0" + first[4:-32], "sha256")  # RFC 2104's, as hmac's
     assert verifier.check(first) == "" and verifier.check(second) == ""
     assert verifier.check(second) == auth.DUPLICATE  # a resend to a late reader: dropped, not counted
     assert verifier.check(first) == auth.REPLAYED
-    altered = bytearray(auth.sign(key, TOPIC, message(12)))
+    altered = bytearray(auth.sign(mac, message(12)))
     altered[20] ^= 1  # one bit of the payload
     assert verifier.check(bytes(altered)) == auth.FORGED
-    assert verifier.check(auth.sign(os.urandom(32), TOPIC, message(13))) == auth.FORGED  # another key
-    assert verifier.check(auth.sign(key, "/agent_1/communicator", message(14))) == auth.FORGED  # another topic's
+    assert verifier.check(auth.sign(auth.TopicMac(os.urandom(32), TOPIC), message(13))) == auth.FORGED  # another key
+    other_topic = auth.TopicMac(key, "/agent_1/communicator")
+    assert verifier.check(auth.sign(other_topic, message(14))) == auth.FORGED
     assert verifier.check(message(15)) == auth.UNSIGNED_REASON
     assert verifier.check(bytes(auth.MAX_MESSAGE_BYTES + 1)) == auth.OVERSIZED
-    assert verifier.check(auth.sign(key, TOPIC, message(16))) == ""  # the sender's next one still gets through
+    assert verifier.check(auth.sign(mac, message(16))) == ""  # the sender's next one still gets through
     assert verifier.rejected == {auth.REPLAYED: 1, auth.FORGED: 3, auth.UNSIGNED_REASON: 1, auth.OVERSIZED: 1}
 
 

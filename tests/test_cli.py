@@ -213,4 +213,5 @@ def test_help_and_unknown_commands_say_what_there_is():
     assert "--kill-agent ID" in run_help.stdout
     unknown = subprocess.run([sys.executable, str(ROOT / "run.py"), "frobnicate"], capture_output=True, text=True)
     assert unknown.returncode == 2
-    assert unknown.stderr.startswith("run.py: unknown command 'frobnicate'; the commands are formation, run, sweep, test")
+    commands = "the commands are formation, run, sweep, test"
+    assert unknown.stderr.startswith(f"run.py: unknown command 'frobnicate'; {commands}")

@@ -65,6 +65,8 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
     p.add_argument("--record", type=Path, metavar="FILE.mcap", help="record every agent topic and /clock")
     p.add_argument("--keep-going", action="store_true", help="report a crashed agent and go on with the rest")
     p.add_argument("--no-plots", dest="plots", action="store_false", help="no PNGs and no video (metrics only)")
+    p.add_argument("--no-auth", dest="auth", action="store_false",
+                   help="the team's messages unsigned, unchecked (docs/faults.md; never in a rehearsal)")  # fmt: skip
     p.add_argument(
         "--rehearsal",
         action="store_true",

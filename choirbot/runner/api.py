@@ -119,19 +119,23 @@ def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = No
             events.note(line)
         for line in plan.warnings:
             events.warning(line)
-        key_file, made = team_key_file()  # before anything: a key file of the user's that cannot be used is bad input
+        # before anything: a key file of the user's that cannot be used is bad input
+        key_file, made = team_key_file() if plan.auth else (None, False)
         folder = prepare_folder(out, name)
         cpu = CpuClock()
         domain = claim_domain()
         try:
-            env = {**isolated_env(domain.domain_id), KEY_FILE_VARIABLE: str(key_file)}
+            env = isolated_env(domain.domain_id)
+            env.pop(KEY_FILE_VARIABLE, None)
+            if key_file is not None:
+                env[KEY_FILE_VARIABLE] = str(key_file)
             with patched_environ(env), stop_requests(handle_signals) as stop:
                 _announce(plan, name, folder, env, events)
                 return _run(plan, folder, domain.domain_id, env, events, stop, cpu)
         finally:
             domain.release()
             if made:
-                remove_key_file(key_file)
+                remove_key_file(key_file)  # type: ignore[arg-type]
     finally:
         _RUNNING.release()
 

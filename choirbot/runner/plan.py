@@ -85,12 +85,13 @@ class RunOptions:
     kill_agent: int | None = None
     at: float = 5.0
     plots: bool = True
+    auth: bool = True  # the team's messages signed and checked (docs/faults.md#authenticated-team-messages)
 
     def __post_init__(self) -> None:
         for f in fields(self):
             if f.default is not None and not isinstance(f.default, bool) and getattr(self, f.name) is None:
                 raise OptionError(f"--{f.name.replace('_', '-')} must be given a value, got None")
-        for name in ("external_agents", "keep_going", "rehearsal", "gui", "plots", "foxglove_wait"):
+        for name in ("external_agents", "keep_going", "rehearsal", "gui", "plots", "foxglove_wait", "auth"):
             if not isinstance(getattr(self, name), bool):
                 raise OptionError(f"{name} must be True or False, got {getattr(self, name)!r}")
         _choice("layout", self.layout, LAYOUTS)
@@ -119,6 +120,9 @@ class RunOptions:
             raise OptionError(f"--foxglove PORT must be a port number (0: any free one), got {self.foxglove}")
         if self.foxglove_wait and self.foxglove is None:
             raise OptionError("--foxglove-wait waits for a client of --foxglove: give --foxglove too")
+        if self.rehearsal and not self.auth:
+            raise OptionError("--no-auth: a rehearsal is a deployment's, and a deployment's team traffic is always "
+                              "authenticated")  # fmt: skip
         if self.kill_agent is not None and self.external_agents:
             raise OptionError("--kill-agent needs agents this run starts, not --external-agents")
         if self.record is not None:
@@ -173,6 +177,7 @@ class Plan:
     rehearsal: bool
     gui: bool
     plots: bool
+    auth: bool = True
     record: Path | None = None
     foxglove: int | None = None
     foxglove_wait: bool = False
@@ -266,6 +271,7 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         rehearsal=o.rehearsal,
         gui=o.gui,
         plots=o.plots,
+        auth=o.auth,
         record=o.record,
         foxglove=o.foxglove,
         foxglove_wait=o.foxglove_wait,

@@ -237,7 +237,7 @@ class Session:
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
         metrics.update(held_report(figures, self.events))
-        metrics["team_traffic"] = traffic_report(figures)
+        metrics["team_traffic"] = traffic_report(plan, figures)
         if plan.scenario.tasks is not None:
             metrics["tasks"] = task_report(figures.get(SOLVES, {}), figures.get(TASKS, {}), plan.scenario.n,
                                            plan.scenario.rate_hz, until_s=self.stepped.sim_s)  # fmt: skip
