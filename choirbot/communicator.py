@@ -15,6 +15,7 @@ any kind) can carry many agents without nesting.
 from __future__ import annotations
 
 import math
+import struct
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
@@ -26,7 +27,7 @@ from choirbot_interfaces.msg import NeighborData, OptimizationData
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from choirbot.core.auth import DUPLICATE, SequenceNumbers, TopicMac, Verifier, sign, team_key
+from choirbot.core.auth import DUPLICATE, MALFORMED, SequenceNumbers, TopicMac, Verifier, sign, team_key
 from choirbot.ros.cdr import (
     neighbor_data_bytes,
     optimization_data_bytes,
@@ -46,6 +47,9 @@ QOS = QoSProfile(depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 #: is dropped: agents share a clock, so it is an impostor (or a clock far off), and
 #: taken as the newest it would make every true message after it look out of date.
 MAX_ROUND_LEAD_SEC = 5.0
+#: Why a message that passed its tag (or came without a key) was dropped: its content
+#: did not fit (see Communicator._problem).
+INVALID = "invalid"
 #: Wall seconds a lockstep round may wait for a neighbour never heard from yet: its
 #: first data come with the last of start-up (discovery, first calls, on a loaded
 #: machine many processes sharing two cores), which may outlast a round's wait.
@@ -360,12 +364,16 @@ class Communicator:
                 if why != DUPLICATE:
                     self._reject(j, why, why)
                 return
-        msg = self.wire.read(data)
+        try:
+            msg = self.wire.read(data)
+        except struct.error:  # lengths that run past its end
+            self._reject(j, MALFORMED, "malformed: its lengths run past its end")
+            return
         if msg.recipient not in (-1, self.agent_id):
             return  # meant for another out-neighbour of j
         problem = self._problem(j, msg)
         if problem:
-            self._reject(j, "invalid", problem)
+            self._reject(j, INVALID, problem)
             return
         last = self._latest.get(j)
         if last is not None and msg.round <= last.round:

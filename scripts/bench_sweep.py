@@ -36,6 +36,8 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=20, help="random starts of the flagship (seeds 1 to RUNS)")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
+    if args.workers < 2:
+        parser.error("--workers: the sweep is measured beside one of a single worker: give 2 or more")
     print(f"machine speed: 10,000,000 iterations of a Python loop in {machine_speed():.2f} s", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +11,8 @@ import yaml
 
 from choirbot.cli import main as cli
 from choirbot.core.scenario import load_scenario
-from choirbot.sweep.plots import plot_sweep
-from choirbot.sweep.spec import build_scenario, load_sweep
+from choirbot.sweep.plots import BINS, _groups, plot_sweep
+from choirbot.sweep.spec import SweepError, build_scenario, load_sweep
 from choirbot.sweep.table import append_row, read_rows, row_of, write_table
 from choirbot.sweep.version import code_version
 
@@ -141,4 +140,15 @@ def test_plots_bin_a_continuous_value_and_skip_what_has_no_data(tmp_path):
              "convergence_time_s": None, "final_metric": None} for i, g in enumerate(gains)]  # fmt: skip
     written = plot_sweep(tmp_path, rows, ["gain"])
     assert [p.name for p in written] == ["success_rate.png"]
-    assert json.dumps(rows)  # rows stay plain data
+    labels, groups = _groups([r["values"]["gain"] for r in rows])
+    assert len(groups) == BINS and sorted(i for g in groups for i in g) == list(range(40))
+    assert labels[0].startswith("0.05") and _groups([1, "a", 1]) == (["1", "a"], [[0, 2], [1]])
+
+
+def test_a_combination_given_twice_is_refused_and_a_random_draw_is_a_run_of_its_own(tmp_path):
+    path = sweep_file(tmp_path, vary={"initial.perturbation.seed": [1, 2, 1]})
+    with pytest.raises(SweepError, match=r"run 2 \(initial.perturbation.seed = 1, repeat 0\) is run 0 .* again"):
+        load_sweep(path).runs("v")
+    path = sweep_file(tmp_path, combine="random", samples=30, vary={"initial.perturbation.seed": [1, 2]})
+    runs = load_sweep(path).runs("v")
+    assert len({r.key for r in runs}) == 30 and {r.values["initial.perturbation.seed"] for r in runs} == {1, 2}

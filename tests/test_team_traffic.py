@@ -7,6 +7,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -21,10 +22,11 @@ EACH = 20
 
 pytestmark = pytest.mark.slow
 
-#: A participant on the run's domain that is not of the team: it listens to agent 2, then
-#: sends on agent 2's topic, under its id, EACH of: unsigned data (plausible, at the
-#: round it heard last), a copy of agent 2's latest with its payload changed (its tag
-#: kept), and agent 2's own first message again; then waits until the readers have them.
+#: A participant on the run's domain that is not of the team: it listens to agent 2's
+#: signed messages (and its own altered copies of them), then sends on agent 2's topic,
+#: under its id, EACH of: unsigned data (plausible, at the round it heard last), a copy
+#: of the latest signed message with its payload changed (its tag kept), and agent 2's
+#: own first message again; then waits until the readers have them.
 ROGUE = f"""
 import struct, sys, time
 import rclpy
@@ -61,8 +63,10 @@ time.sleep(float(sys.argv[1]))
 
 
 def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_path):
-    alone = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "alone", plots=False)
+    keys = set(Path(tempfile.gettempdir()).glob("choirbot-key-*"))
+    alone = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "alone", plots=False, auth=False)  # nothing signed
     assert alone.succeeded, alone.end_reason
+    assert alone.metrics["team_traffic"] == {"authenticated": False, "rejected": {}, "rejected_by_reason": {}}
     rogue = subprocess.Popen([sys.executable, "-c", ROGUE, "30"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              text=True)  # fmt: skip
     try:
@@ -80,7 +84,7 @@ def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_
     each = {auth.UNSIGNED_REASON: EACH, auth.FORGED: EACH, auth.REPLAYED: EACH}
     assert traffic["rejected"] == {f"agent_{k}": {"agent_2": each} for k in (1, 3, 5)}, traffic
     assert traffic["rejected_by_reason"] == {reason: 3 * n for reason, n in each.items()}
-    assert alone.metrics["team_traffic"] == {"authenticated": True, "rejected": {}, "rejected_by_reason": {}}
+    assert traffic["authenticated"] and set(Path(tempfile.gettempdir()).glob("choirbot-key-*")) == keys  # removed
 
 
 def test_an_agent_without_the_teams_key_is_not_heard(tmp_path, monkeypatch):

@@ -2,8 +2,9 @@
 
 Prints a progress line (runs done, failed, remaining, ETA) and the sweep's summary:
 the convergence rate, the convergence times, where the table and the plots are. Exit
-code 0 when every run has its row and none failed, 1 when some failed or the sweep was
-interrupted (``--resume`` finishes it), 2 for bad input.
+code 0 when every run has its row and none failed, 1 when some failed, the sweep was
+interrupted (``--resume`` finishes it) or its scheduler could not be reached, 2 for bad
+input.
 """
 
 from __future__ import annotations
@@ -12,8 +13,12 @@ import argparse
 import statistics
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from choirbot.errors import ChoirbotError
+
+if TYPE_CHECKING:
+    from choirbot.sweep.engine import Progress, SweepResult
 
 
 def parser() -> argparse.ArgumentParser:
@@ -56,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     return 1 if result.interrupted or result.failed else 0
 
 
-def summary(result) -> list[str]:
+def summary(result: SweepResult) -> list[str]:
     """The sweep in a few lines: what ran, the convergence rate and times, the files."""
     rows = result.rows
     lines = []
@@ -89,7 +94,7 @@ class ProgressLine:
         self.live = sys.stdout.isatty()
         self._drawn = False
 
-    def __call__(self, p) -> None:
+    def __call__(self, p: Progress) -> None:
         finished = p.skipped + p.done
         eta = "" if p.eta_s is None else f", ETA {_duration(p.eta_s)}"
         text = f"runs: {finished}/{p.total} done, {p.failed} failed, {p.remaining} remaining{eta}"

@@ -23,7 +23,6 @@ import secrets
 import stat
 import tempfile
 import time
-from collections import Counter
 from pathlib import Path
 
 from choirbot.errors import ChoirbotError
@@ -38,12 +37,16 @@ TRAILER_BYTES = 8 + TAG_BYTES
 #: costs a bounded time each (a neighbour's data are a few numbers).
 MAX_MESSAGE_BYTES = 64 * 1024
 UNSIGNED = bytes(TAG_BYTES)
+#: The encapsulation every team message starts with (CDR, little endian): the byte
+#: order is not under the tag, so a message in any other is dropped unread.
+LITTLE_ENDIAN_CDR = b"\x00\x01"
 
 # Why a message was rejected (the counts' keys in metrics.json):
 UNSIGNED_REASON = "unsigned"
 FORGED = "forged or altered"
 REPLAYED = "replayed or reordered"
 OVERSIZED = "oversized"
+MALFORMED = "malformed"
 #: Not a rejection: the last message accepted, again (a resend to late readers), dropped uncounted.
 DUPLICATE = "duplicate"
 
@@ -90,10 +93,11 @@ def read_key_file(path: str | Path) -> bytes:
         raise KeyFileError(f"team key file {path} may be read or written by others ({mode}): chmod 600 {path}")
     if info.st_uid != os.getuid():
         raise KeyFileError(f"team key file {path} belongs to another user")
-    text = path.read_text().strip()
     try:
-        key = bytes.fromhex(text)
-    except ValueError:
+        key = bytes.fromhex(path.read_text().strip())
+    except OSError as exc:
+        raise KeyFileError(f"team key file {path}: {exc.strerror}") from None
+    except ValueError:  # not hexadecimal digits, or not text at all
         key = b""
     if len(key) != KEY_BYTES:
         raise KeyFileError(f"team key file {path} must hold {2 * KEY_BYTES} hexadecimal digits")
@@ -103,7 +107,7 @@ def read_key_file(path: str | Path) -> bytes:
 class TopicMac:
     """HMAC-SHA256 under ``key`` of the messages of ``topic``: ``hmac.digest(key, topic
     + NUL + content, "sha256")``, with the key's padded blocks and the topic hashed once
-    (RFC 2104's inner and outer hashes, copied for each message): 1.2 us a message here
+    (RFC 2104's inner and outer hashes, copied for each message): a tag in 1.2 us here
     against 3.2 for ``hmac.digest``, at every agent's every round."""
 
     def __init__(self, key: bytes, topic: str) -> None:
@@ -129,37 +133,35 @@ def sign(mac: TopicMac | None, message: bytes) -> bytes:
 
 class Verifier:
     """Checks the messages of one topic's sender: each tag, and that sequence numbers
-    only grow; counts what it rejects by reason."""
+    only grow.
+
+    A verifier starts knowing no sequence number: with a key used for more than one
+    run (agents on other machines), a message recorded in an earlier run is taken if
+    it comes before the sender's first of this one (docs/faults.md)."""
 
     def __init__(self, key: bytes, topic: str) -> None:
         self._mac = TopicMac(key, topic)
         self._last = -1
-        self.rejected: Counter[str] = Counter()
 
     def check(self, message: bytes) -> str:
         """Why ``message`` must be dropped ("" if it may be read); a duplicate of the
         last one accepted (a resend) is dropped too, and not counted."""
         if len(message) > MAX_MESSAGE_BYTES:
-            return self._reject(OVERSIZED)
-        if len(message) < 4 + TRAILER_BYTES:
-            return self._reject(UNSIGNED_REASON)
+            return OVERSIZED
+        if len(message) < 4 + TRAILER_BYTES or message[:2] != LITTLE_ENDIAN_CDR:
+            return MALFORMED
         claimed = message[-TAG_BYTES:]
         if claimed == UNSIGNED:
-            return self._reject(UNSIGNED_REASON)
+            return UNSIGNED_REASON
         if not hmac.compare_digest(claimed, self._mac.tag(message[4:-TAG_BYTES])):
-            return self._reject(FORGED)
-        order = "little" if message[1] & 1 else "big"
-        sequence = int.from_bytes(message[-TRAILER_BYTES:-TAG_BYTES], order)
+            return FORGED
+        sequence = int.from_bytes(message[-TRAILER_BYTES:-TAG_BYTES], "little")
         if sequence == self._last:
             return DUPLICATE
         if sequence < self._last:
-            return self._reject(REPLAYED)
+            return REPLAYED
         self._last = sequence
         return ""
-
-    def _reject(self, reason: str) -> str:
-        self.rejected[reason] += 1
-        return reason
 
 
 def team_key(environ: dict[str, str] | None = None) -> bytes | None:
@@ -180,5 +182,6 @@ class SequenceNumbers:
         self._next = time.time_ns()
 
     def take(self) -> int:
+        """The next message's number."""
         self._next += 1
         return self._next

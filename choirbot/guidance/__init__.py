@@ -33,7 +33,8 @@ __all__ = sorted(_HOMES)
 
 def __getattr__(name: str) -> Any:
     if name in _HOMES:
-        return getattr(import_module(_HOMES[name]), name)
+        value = globals()[name] = getattr(import_module(_HOMES[name]), name)  # once
+        return value
     raise AttributeError(f"module 'choirbot.guidance' has no attribute {name!r}")
 
 

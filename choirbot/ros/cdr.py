@@ -20,6 +20,8 @@ import struct
 
 import numpy as np
 
+from choirbot.core.auth import UNSIGNED
+
 _LE = b"\x00\x01\x00\x00"  # encapsulation: CDR, little endian
 _COVARIANCE = bytes(36 * 8)  # the zero 6x6 covariance every simulated Odometry carries
 _V3 = struct.Struct("<3d")
@@ -28,7 +30,6 @@ _TIME = struct.Struct("<iI")
 _POSE = struct.Struct("<7d")
 _NEIGHBOR_HEAD = struct.Struct("<iiQiII")  # sender, recipient, round, stamp, shape's length
 _OPTIMIZATION_HEAD = struct.Struct("<iIQQIiII")  # sender, solve, start, round, newest, stamp, shape's length
-_ZERO_TAG = bytes(32)  # an authenticated message's tag (uint8[32]) before it is signed
 
 
 def split_ns(stamp_ns: int) -> tuple[int, int]:
@@ -163,7 +164,7 @@ def _with_array(head: bytes, shape: tuple[int, ...], payload: list[float], seque
     at = len(head) + len(body) + 4
     count = struct.pack("<I", len(payload))
     pad = bytes(-at % 8)  # before the payload's doubles, or else before the sequence
-    trailer = struct.pack("<Q", sequence) + _ZERO_TAG
+    trailer = struct.pack("<Q", sequence) + UNSIGNED  # the tag, zero until signed
     return b"".join((_LE, head, body, count, pad, struct.pack(f"<{len(payload)}d", *payload), trailer))
 
 

@@ -22,12 +22,14 @@ ROS arguments adds to the parameters (the simulator's, QoS overrides).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from functools import partial
 
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
+from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.ros.spin import NodeFactory, run_nodes
@@ -102,11 +104,17 @@ def main(argv: list[str] | None = None) -> int:
         help="as on real robots: timers on wall time, not lockstep; odometry from the scenario's start poses",
     )
     parser.add_argument(
+        "--no-auth", action="store_true", help="with --deployment: no team key (nothing signed, nothing checked)"
+    )
+    parser.add_argument(
         "--doomed-agent", type=int, metavar="ID", help="destroy this agent's nodes on SIGUSR1 (fault injection)"
     )
     args = parser.parse_args(remove_ros_args(argv)[1:])
     if not args.id and not args.with_simulator:
         parser.error("give at least one --id (or --with-simulator)")
+    if args.deployment and not args.no_auth and not os.environ.get(KEY_FILE_VARIABLE):
+        parser.error(f"--deployment: a deployment's team traffic is authenticated: set {KEY_FILE_VARIABLE} to the "
+                     "team's key file (docs/faults.md#authenticated-team-messages), or give --no-auth")  # fmt: skip
     try:
         nodes, doomed = agent_nodes(args)
     except ChoirbotError as exc:

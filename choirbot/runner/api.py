@@ -119,23 +119,24 @@ def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = No
             events.note(line)
         for line in plan.warnings:
             events.warning(line)
-        # before anything: a key file of the user's that cannot be used is bad input
-        key_file, made = team_key_file() if plan.auth else (None, False)
+        given = users_key_file() if plan.auth else None  # before anything: a key file that cannot be used
         folder = prepare_folder(out, name)
         cpu = CpuClock()
         domain = claim_domain()
+        # the run's own key, for the agents it starts (agents started elsewhere need the user's)
+        made = new_key_file() if plan.auth and given is None and not plan.external_agents else None
         try:
             env = isolated_env(domain.domain_id)
             env.pop(KEY_FILE_VARIABLE, None)
-            if key_file is not None:
-                env[KEY_FILE_VARIABLE] = str(key_file)
+            if given or made:
+                env[KEY_FILE_VARIABLE] = str(given or made)
             with patched_environ(env), stop_requests(handle_signals) as stop:
                 _announce(plan, name, folder, env, events)
                 return _run(plan, folder, domain.domain_id, env, events, stop, cpu)
         finally:
             domain.release()
-            if made:
-                remove_key_file(key_file)  # type: ignore[arg-type]
+            if made is not None:
+                remove_key_file(made)
     finally:
         _RUNNING.release()
 
@@ -189,22 +190,22 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
     return RunResult(metrics, folder, achieved and judged, plan)
 
 
-def team_key_file() -> tuple[Path, bool]:
-    """The team's key file (docs/faults.md#authenticated-team-messages): the one
-    :data:`~choirbot.core.auth.KEY_FILE_VARIABLE` names, checked (agents on other
-    machines share it), or else a new one for this run only (True: made here, removed
-    after the run). The key is never written into the results.
+def users_key_file() -> Path | None:
+    """The team's key file :data:`~choirbot.core.auth.KEY_FILE_VARIABLE` names, checked
+    (agents on other machines share it; docs/faults.md#authenticated-team-messages);
+    None if it names none (a run then makes a key of its own, never written into its
+    results, removed after it).
 
     :raises OptionError: for a key file that cannot be used.
     """
     given = os.environ.get(KEY_FILE_VARIABLE)
     if not given:
-        return new_key_file(), True
+        return None
     try:
         read_key_file(given)
     except KeyFileError as exc:
         raise OptionError(f"{KEY_FILE_VARIABLE}: {exc}") from None
-    return Path(given), False
+    return Path(given)
 
 
 @contextmanager

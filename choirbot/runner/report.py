@@ -135,16 +135,20 @@ def held_report(figures: dict, events: Events) -> dict:
     return {"held_steps": rounds, **({"law_never_usable": never} if never else {})}
 
 
-def traffic_report(plan: Plan, figures: dict) -> dict:
-    """The team's traffic: whether it was authenticated (with the run's own key, or
-    the user's), and every neighbour message an agent dropped, by agent, by the
-    neighbour whose topic it came on, and by reason; totals by reason."""
+def traffic_report(authenticated: bool, figures: dict) -> dict:
+    """The team's traffic: whether the run gave its agents a key (its own, or the
+    user's), and every neighbour message an agent dropped, by agent, by the neighbour
+    whose topic it came on, and by reason; totals by reason."""
     rejected = figures.get(REJECTED, {})
     totals: Counter[str] = Counter()
     for topics in rejected.values():
         for reasons in topics.values():
             totals.update(reasons)
-    return {"authenticated": plan.auth, "rejected": dict(sorted(rejected.items())), "rejected_by_reason": dict(totals)}
+    return {
+        "authenticated": authenticated,
+        "rejected": dict(sorted(rejected.items())),
+        "rejected_by_reason": dict(totals),
+    }
 
 
 def rehearsal_report(plan: Plan, judged_from: str, figures: dict) -> dict:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.landing import stacked
 from choirbot.core.quadrotor import CRAZYFLIE
 from choirbot.core.recording import POSITION_COLUMNS, SAMPLE_RATE_HZ, STATE_COLUMNS
@@ -237,7 +238,7 @@ class Session:
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
         metrics.update(held_report(figures, self.events))
-        metrics["team_traffic"] = traffic_report(plan, figures)
+        metrics["team_traffic"] = traffic_report(KEY_FILE_VARIABLE in self.supervisor.procs.env, figures)
         if plan.scenario.tasks is not None:
             metrics["tasks"] = task_report(figures.get(SOLVES, {}), figures.get(TASKS, {}), plan.scenario.n,
                                            plan.scenario.rate_hz, until_s=self.stepped.sim_s)  # fmt: skip

@@ -22,7 +22,7 @@ from typing import Any
 from choirbot.sweep.spec import Sweep, SweepError, SweepRun
 from choirbot.sweep.table import ROWS_FILE, append_row, failed_row, read_rows, write_table
 from choirbot.sweep.version import code_version
-from choirbot.sweep.worker import run_task, task_of
+from choirbot.sweep.worker import identity, run_task, task_of
 
 SWEEP_FILE = "sweep.yaml"
 RUNS = "runs"
@@ -98,7 +98,8 @@ def run_sweep(sweep: Sweep, *, out: Path | None = None, scheduler: str | None = 
         raise SweepError(f"{folder} holds a sweep's results already ({rows}): --resume to finish it, "
                          "or --out for a new folder")  # fmt: skip
     (folder / RUNS).mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(sweep.file, folder / SWEEP_FILE)
+    if sweep.file.resolve() != (folder / SWEEP_FILE).resolve():
+        shutil.copyfile(sweep.file, folder / SWEEP_FILE)
     done = {r.key for r in runs if r.key in kept and kept[r.key]["outcome"] != "failed"}
     todo = [r for r in runs if r.key not in done]
     progress = Progress(len(runs), len(done))
@@ -132,17 +133,16 @@ def _run_on_dask(todo: list[SweepRun], folder: Path, scenario_folder: Path, vers
         for r in todo:
             task = task_of(r, folder / RUNS / r.key, scenario_folder, version)
             future = client.submit(run_task, task, key=f"choirbot-run-{r.index}-{session}", retries=RETRIES, pure=False)
-            runs[future] = r
+            runs[future] = task
         progress.started = time.monotonic()  # the ETA from the runs' pace, not the cluster's start
         if on_progress:
             on_progress(progress)
         for future in as_completed(list(runs)):
-            r = runs.pop(future)
+            task = runs.pop(future)
             try:
                 row = future.result()
             except Exception as exc:  # noqa: BLE001 (the task raised, or its workers kept dying: the run failed)
-                row = {**failed_row(f"{type(exc).__name__}: {exc}"), "run": r.index, "repeat": r.repeat,
-                       "key": r.key, "values": dict(r.values)}  # fmt: skip
+                row = {**failed_row(f"{type(exc).__name__}: {exc}"), **identity(task)}
             future.release()  # kept, the result would be run again if its worker died
             append_row(folder, row)
             progress.done += 1

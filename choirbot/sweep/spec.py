@@ -6,7 +6,8 @@ A sweep file names a scenario file, the fields to vary by their dotted paths in 
 random sample), repeats, and the runner's options for every run. :func:`load_sweep`
 reads it into an immutable :class:`Sweep`; :meth:`Sweep.runs` expands it into the
 runs, each a scenario document of its own and a key that names its result. Nothing
-here starts a process, imports rclpy or Dask.
+here starts a process or imports Dask; :meth:`Sweep.check` plans every run as the
+runner would, which imports their laws.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import json
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
@@ -109,9 +110,16 @@ class Sweep:
         return [{a.path: a.draw(rng) for a in self.axes} for _ in range(self.samples or 0)]
 
     def runs(self, code_version: str) -> list[SweepRun]:
-        """Every run, in order, keyed with ``code_version`` (:func:`choirbot.sweep.version.code_version`)."""
-        runs = []
-        for point in self.points():
+        """Every run, in order, keyed with ``code_version`` (:func:`choirbot.sweep.version.code_version`).
+        A random sample's draws are runs of their own even where two draw the same values
+        (their keys hold the draw's number); a combination given twice is refused.
+
+        :raises SweepError: for a path through something other than a mapping, or a
+            combination that comes twice.
+        """
+        runs: list[SweepRun] = []
+        keys: dict[str, SweepRun] = {}
+        for draw, point in enumerate(self.points()):
             doc = copy.deepcopy(dict(self.scenario))
             options = {**SWEEP_DEFAULTS, **self.options}
             for path, value in point.items():
@@ -123,9 +131,14 @@ class Sweep:
                     except SweepError as exc:
                         raise SweepError(f"{self.file}: {exc}") from None
             for repeat in range(self.repeats):
-                key = run_key(doc, options, repeat, code_version)
-                runs.append(SweepRun(len(runs), repeat, MappingProxyType(dict(point)), MappingProxyType(doc),
-                                     MappingProxyType(options), key))  # fmt: skip
+                key = run_key(doc, options, repeat, code_version, draw if self.combine == "random" else None)
+                run = SweepRun(len(runs), repeat, MappingProxyType(dict(point)), MappingProxyType(doc),
+                               MappingProxyType(options), key)  # fmt: skip
+                if key in keys:
+                    raise SweepError(f"{self.file}: {run.label} is {keys[key].label} again (a value listed twice?): "
+                                     "repeats runs a combination more than once")  # fmt: skip
+                keys[key] = run
+                runs.append(run)
         return runs
 
     def check(self, runs: list[SweepRun]) -> None:
@@ -159,8 +172,7 @@ def set_path(doc: dict, path: str, value: Any) -> None:
     """Put ``value`` at the dotted ``path`` of a scenario document, making the mappings
     on the way that are missing.
 
-    :raises SweepError: if the path's first part is not a scenario field, or a part on
-        the way holds something other than a mapping.
+    :raises SweepError: if a part on the way holds something other than a mapping.
     """
     parts = path.split(".")
     node = doc
@@ -173,10 +185,12 @@ def set_path(doc: dict, path: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def run_key(doc: Mapping[str, Any], options: Mapping[str, Any], repeat: int, code_version: str) -> str:
+def run_key(doc: Mapping[str, Any], options: Mapping[str, Any], repeat: int, code_version: str,
+            draw: int | None = None) -> str:  # fmt: skip
     """The digest that names a run's result: the same scenario, options, repeat and code
-    give the same key, so a resumed sweep knows what it has."""
-    text = json.dumps({"scenario": doc, "options": options, "repeat": repeat, "code": code_version},
+    (and for a random sample, the same draw) give the same key, so a resumed sweep
+    knows what it has."""
+    text = json.dumps({"scenario": doc, "options": options, "repeat": repeat, "code": code_version, "draw": draw},
                       sort_keys=True, default=str)  # fmt: skip
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -301,8 +315,6 @@ def _range(where: str, args: Any) -> range:
 
 
 def _check_options(options: Mapping[str, Any], where: str = "options") -> None:
-    from dataclasses import fields
-
     from choirbot.runner.plan import OptionError, RunOptions
 
     known = {f.name for f in fields(RunOptions)}

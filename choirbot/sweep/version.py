@@ -9,8 +9,9 @@ from pathlib import Path
 #: The packages whose files decide what a run does (the robots' URDF and the DDS profile included).
 PACKAGES = ("choirbot", "sim_bridge", "choirbot_examples")
 SUFFIXES = (".py", ".yaml", ".urdf", ".xml")
-#: What has no say in a run's result: the sweep's own machinery and the command line.
-LEFT_OUT = ("choirbot/sweep", "choirbot/cli")
+#: What has no say in a run's result: the sweep's own machinery, the command line, and
+#: the bundled sweep and scenario files (a run's scenario is in its key already).
+LEFT_OUT = ("choirbot/sweep", "choirbot/cli", "choirbot_examples/sweeps", "choirbot_examples/scenarios")
 
 
 def code_version(law_folder: Path | None = None) -> str:

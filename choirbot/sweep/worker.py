@@ -15,13 +15,15 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.errors import ChoirbotError
 from choirbot.sweep.table import failed_row, row_of
 from choirbot.sweep.version import code_version
 
-#: What would put two runs on one DDS domain, or let them hear another host's: a sweep's
-#: runs each claim a free domain of their own and discover on their own host only.
-SHARED_DDS = ("ROS_DOMAIN_ID", "ROS_STATIC_PEERS", "ROS_AUTOMATIC_DISCOVERY_RANGE")
+#: What would put two runs on one DDS domain, let them hear another host's, or give them
+#: one team key: a sweep's runs each claim a free domain of their own, discover on their
+#: own host only, and make a key of their own.
+SET_ASIDE = ("ROS_DOMAIN_ID", "ROS_STATIC_PEERS", "ROS_AUTOMATIC_DISCOVERY_RANGE", KEY_FILE_VARIABLE)
 
 
 def task_of(run: Any, folder: Path, scenario_folder: Path, version: str) -> dict[str, Any]:
@@ -31,6 +33,11 @@ def task_of(run: Any, folder: Path, scenario_folder: Path, version: str) -> dict
             "scenario_folder": str(scenario_folder), "code_version": version}  # fmt: skip
 
 
+def identity(task: Mapping[str, Any]) -> dict[str, Any]:
+    """What names a task's run in its row."""
+    return {"run": task["index"], "repeat": task["repeat"], "key": task["key"], "values": task["values"]}
+
+
 def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
     """Run one task here; its row, a failure recorded in it (a run that fails is a result)."""
     from choirbot.runner.api import run
@@ -38,8 +45,7 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
 
     scenario_folder = Path(task["scenario_folder"])
     mine = code_version(scenario_folder)
-    row = {"run": task["index"], "repeat": task["repeat"], "key": task["key"], "values": task["values"],
-           "folder": task["folder"], "host": socket.gethostname(), "worker": _worker(),
+    row = {**identity(task), "folder": task["folder"], "host": socket.gethostname(), "worker": _worker(),
            "code_version": mine}  # fmt: skip
     if mine != task["code_version"]:
         reason = (f"{row['host']} runs another version of the code ({mine}, the sweep's is {task['code_version']}): "
@@ -66,8 +72,8 @@ def _worker() -> str:
 
 @contextmanager
 def own_dds() -> Iterator[None]:
-    """The block without :data:`SHARED_DDS` in the environment, which then is as it was."""
-    saved = {k: os.environ.pop(k) for k in SHARED_DDS if k in os.environ}
+    """The block without :data:`SET_ASIDE` in the environment, which then is as it was."""
+    saved = {k: os.environ.pop(k) for k in SET_ASIDE if k in os.environ}
     try:
         yield
     finally:
