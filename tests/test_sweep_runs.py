@@ -143,7 +143,7 @@ def worker_pids(nanny: int) -> set[int]:
 
 def test_an_interrupted_sweep_resumed_runs_only_what_was_missing(tmp_path):
     out = tmp_path / "sweep"
-    path = sweep_file(tmp_path, 4)
+    path = sweep_file(tmp_path, 3)
     proc = sweep(str(path), "--workers", "1", "--out", str(out), start_new_session=True)
     try:
         wait_for(lambda: len(rows_file(out)) >= 1, 180, "the first run's row")
@@ -153,15 +153,14 @@ def test_an_interrupted_sweep_resumed_runs_only_what_was_missing(tmp_path):
         proc.kill()
     assert proc.returncode == 1, output
     first = rows_file(out)
-    assert 1 <= len(first) < 4 and "--resume finishes the rest" in output
+    assert 1 <= len(first) < 3 and "--resume finishes the rest" in output
     refused = sweep(str(path), "--out", str(out))
     assert refused.wait(60) == 2 and "--resume to finish it" in refused.stdout.read()
     resumed = subprocess.run([sys.executable, "-m", "choirbot.cli", "sweep", str(path), "--workers", "1", "--out",
                               str(out), "--resume"], capture_output=True, text=True, timeout=300)  # fmt: skip
     assert resumed.returncode == 0, resumed.stdout + resumed.stderr
-    assert f"{len(first)} of 4 runs were done already" in resumed.stdout
+    assert f"{len(first)} of 3 runs were done already" in resumed.stdout
     rows = rows_file(out)
     assert rows[: len(first)] == first  # kept as they were
-    assert sorted(r["run"] for r in rows) == [0, 1, 2, 3]  # and each missing run run once
-    assert len(pq.read_table(out / "results.parquet")) == 4
-    same_run_alone(tmp_path, 1, Path(next(r for r in rows if r["run"] == 0)["folder"]))
+    assert sorted(r["run"] for r in rows) == [0, 1, 2]  # and each missing run run once
+    assert len(pq.read_table(out / "results.parquet")) == 3

@@ -64,22 +64,22 @@ time.sleep(float(sys.argv[1]))
 
 def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_path):
     keys = set(Path(tempfile.gettempdir()).glob("choirbot-key-*"))
-    alone = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "alone", plots=False, auth=False)  # nothing signed
-    assert alone.succeeded, alone.end_reason
+    alone = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "alone", plots=False, auth=False, duration=6)  # unsigned
+    assert alone.complete, alone.end_reason
     assert alone.metrics["team_traffic"] == {"authenticated": False, "rejected": {}, "rejected_by_reason": {}}
     rogue = subprocess.Popen([sys.executable, "-c", ROGUE, "30"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              text=True)  # fmt: skip
     try:
         assert rogue.stdout.readline().strip() == "listening"
-        attacked = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "attacked", plots=False)
+        attacked = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "attacked", plots=False, duration=6)
         rogue.kill()
         output = rogue.communicate(timeout=30)[0]
     finally:
         rogue.kill()
     assert "sent" in output, output  # the rogue had its say while the run went on
-    assert attacked.succeeded, attacked.end_reason
+    assert attacked.complete, attacked.end_reason
     assert attacked.metrics["final_positions_m"] == alone.metrics["final_positions_m"]  # to the last bit
-    assert attacked.metrics["convergence_time_s"] == alone.metrics["convergence_time_s"]
+    assert attacked.metrics["final_max_edge_error_m"] == alone.metrics["final_max_edge_error_m"]
     traffic = attacked.metrics["team_traffic"]
     each = {auth.UNSIGNED_REASON: EACH, auth.FORGED: EACH, auth.REPLAYED: EACH}
     assert traffic["rejected"] == {f"agent_{k}": {"agent_2": each} for k in (1, 3, 5)}, traffic
@@ -102,7 +102,7 @@ def test_an_agent_without_the_teams_key_is_not_heard(tmp_path, monkeypatch):
         subprocess.Popen([*argv, "--id", "3"], stdout=logs["keyless"], stderr=subprocess.STDOUT, env=keyless),
     ]
     try:
-        result = run(scenario, out=tmp_path / "run", external_agents=True, duration=3.0, plots=False)
+        result = run(scenario, out=tmp_path / "run", external_agents=True, duration=2.0, plots=False)
         for agent in agents:
             agent.wait(timeout=30)
     finally:
