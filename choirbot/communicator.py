@@ -139,8 +139,7 @@ class Communicator:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
         self.wire = wire
-        #: Messages dropped, in all, and by in-neighbour (the topic's) and reason.
-        self.rejected = 0
+        #: Messages dropped, by in-neighbour (the topic's) and reason.
         self.rejections: Counter[tuple[int, str]] = Counter()
         #: The team's key (None: a run without one, nothing signed or checked; docs/faults.md).
         key = team_key()
@@ -384,8 +383,12 @@ class Communicator:
         if self.on_receive is not None and not self._draining:
             self.on_receive()
 
+    @property
+    def rejected(self) -> int:
+        """Messages dropped, in all."""
+        return self.rejections.total()
+
     def _reject(self, j: int, reason: str, problem: str) -> None:
-        self.rejected += 1
         self.rejections[j, reason] += 1
         self._owner.get_logger().warning(
             f"dropped data on {self.wire.topic_pattern.format(j)}: {problem} ({self.rejected} dropped so far)",

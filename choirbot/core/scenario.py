@@ -26,7 +26,7 @@ from choirbot.core.parameters import number
 from choirbot.core.robots import ROBOTS, WATCHDOG_TIMEOUT_S, RobotModel
 from choirbot.core.shapes import grid, hexagon_corners, polygon
 from choirbot.core.tasks import TaskSpec, task_spec
-from choirbot.errors import ScenarioError
+from choirbot.errors import ChoirbotError, ScenarioError
 
 #: A guidance's rate when its scenario gives none (the seed's).
 DEFAULT_RATE_HZ = 100.0
@@ -440,23 +440,38 @@ def plain_yaml(doc: Any) -> str:
 _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+def read_yaml(path: Path, what: str, error: type[ChoirbotError] = ScenarioError) -> Any:
+    """A YAML file's document; a file that cannot be read or parsed raises ``error``,
+    naming it as a ``what`` (a scenario, a sweep)."""
+    try:
+        with open(path) as stream:  # YAML's errors name the file
+            return yaml.load(stream, Loader=_LOADER)
+    except OSError as exc:
+        raise error(f"cannot read {what} {path}: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise error(f"{path}: not valid YAML: {exc}") from None
+
+
+def scenario_document(path: Path) -> Any:
+    """A scenario file as parsed, named after itself if it names nothing (``swap.yaml``: ``swap``).
+
+    :raises ScenarioError: for a file that cannot be read or parsed.
+    """
+    doc = read_yaml(path, "scenario")
+    if isinstance(doc, dict) and "name" not in doc:
+        doc = {"name": re.sub(r"[^\w.-]", "_", path.stem), **doc}
+    return doc
+
+
 def load_scenario(path: str | Path, *, side: float | None = None, seed: int | None = None) -> Scenario:
     """Read a scenario file; ``side`` and ``seed`` override a hexagon target's side and
     the start perturbation's seed (the seed launch file's ``L`` and ``seed``). A file
-    without a ``name`` is named after itself (``swap.yaml``: ``swap``).
+    without a ``name`` is named after itself (:func:`scenario_document`).
 
     :raises ScenarioError: naming the file and the field.
     """
     path = Path(path)
-    try:
-        with open(path) as stream:  # YAML's errors name the file
-            doc = yaml.load(stream, Loader=_LOADER)
-    except OSError as exc:
-        raise ScenarioError(f"cannot read scenario {path}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML: {exc}") from None
-    if isinstance(doc, dict) and "name" not in doc:
-        doc = {"name": re.sub(r"[^\w.-]", "_", path.stem), **doc}
+    doc = scenario_document(path)
     try:
         return scenario_from_dict(doc, side=side, seed=seed, folder=path.resolve().parent)
     except ScenarioError as exc:

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from choirbot.sweep.spec import Sweep, SweepError, SweepRun
-from choirbot.sweep.table import ROWS_FILE, append_row, failed_row, read_rows, write_table
+from choirbot.sweep.table import append_row, failed_row, read_rows, write_table
 from choirbot.sweep.version import code_version
 from choirbot.sweep.worker import identity, run_task, task_of
 
@@ -159,4 +159,4 @@ def _run_on_dask(todo: list[SweepRun], folder: Path, scenario_folder: Path, vers
             cluster.close()
 
 
-__all__ = ["ROWS_FILE", "Progress", "SweepResult", "run_sweep", "sweep_folder"]
+__all__ = ["Progress", "SweepResult", "run_sweep", "sweep_folder"]

@@ -25,10 +25,9 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-import yaml
 
-from choirbot.core.scenario import FIELDS, scenario_from_dict
-from choirbot.errors import ChoirbotError
+from choirbot.core.scenario import FIELDS, read_yaml, scenario_document, scenario_from_dict
+from choirbot.errors import ChoirbotError, ScenarioError
 
 SWEEP_FIELDS = {"name", "scenario", "vary", "combine", "samples", "seed", "repeats", "options", "out"}
 COMBINATIONS = ("product", "random")
@@ -201,12 +200,7 @@ def load_sweep(path: str | Path) -> Sweep:
     :raises SweepError: naming the file and the field.
     """
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise SweepError(f"cannot read sweep {path}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise SweepError(f"{path}: not valid YAML: {exc}") from None
+    doc = read_yaml(path, "sweep", SweepError)
     try:
         return _sweep(doc, path)
     except SweepError as exc:
@@ -223,14 +217,11 @@ def _sweep(doc: Any, path: Path) -> Sweep:
         raise SweepError("'scenario' must name the scenario file to run (relative to the sweep file)")
     scenario_file = (path.parent / doc["scenario"]).resolve()
     try:
-        scenario = yaml.safe_load(scenario_file.read_text())
-    except OSError as exc:
-        raise SweepError(f"scenario: cannot read {scenario_file}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise SweepError(f"scenario {scenario_file}: not valid YAML: {exc}") from None
+        scenario = scenario_document(scenario_file)
+    except ScenarioError as exc:
+        raise SweepError(f"scenario: {exc}") from None
     if not isinstance(scenario, dict):
         raise SweepError(f"scenario {scenario_file}: a scenario must be a mapping of fields")
-    scenario.setdefault("name", re.sub(r"[^\w.-]", "_", scenario_file.stem))
     vary = doc.get("vary", {})
     if not isinstance(vary, dict):
         raise SweepError(f"'vary' maps dotted paths to values, got {vary!r}")

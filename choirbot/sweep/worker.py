@@ -13,12 +13,15 @@ import socket
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.errors import ChoirbotError
 from choirbot.sweep.table import failed_row, row_of
 from choirbot.sweep.version import code_version
+
+if TYPE_CHECKING:
+    from choirbot.sweep.spec import SweepRun
 
 #: What would put two runs on one DDS domain, let them hear another host's, or give them
 #: one team key: a sweep's runs each claim a free domain of their own, discover on their
@@ -26,8 +29,8 @@ from choirbot.sweep.version import code_version
 SET_ASIDE = ("ROS_DOMAIN_ID", "ROS_STATIC_PEERS", "ROS_AUTOMATIC_DISCOVERY_RANGE", KEY_FILE_VARIABLE)
 
 
-def task_of(run: Any, folder: Path, scenario_folder: Path, version: str) -> dict[str, Any]:
-    """A :class:`~choirbot.sweep.spec.SweepRun` as a task for :func:`run_task`."""
+def task_of(run: SweepRun, folder: Path, scenario_folder: Path, version: str) -> dict[str, Any]:
+    """A run as a task for :func:`run_task`."""
     return {"index": run.index, "repeat": run.repeat, "key": run.key, "values": dict(run.values),
             "scenario": dict(run.scenario), "options": dict(run.options), "folder": str(folder),
             "scenario_folder": str(scenario_folder), "code_version": version}  # fmt: skip
