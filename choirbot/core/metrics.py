@@ -143,6 +143,12 @@ def align_target(positions: np.ndarray, target: np.ndarray) -> np.ndarray:
     return q @ (u @ vt) + mean
 
 
+def _span(start: float, end: float) -> float:
+    """Seconds from ``start`` to ``end``, two stamps of nanosecond resolution: rounded to
+    the nanosecond, so 12.45 s of steps reads 12.45 and not 12.450000000000001."""
+    return round(float(end - start), 9)
+
+
 def summarize(
     times: np.ndarray,
     positions: np.ndarray,
@@ -172,9 +178,9 @@ def summarize(
         out.update(convergence.final_report(positions[-1], scenario, times[-1]))
         if convergence.record_report is not None:
             out.update(convergence.record_report(times, positions, scenario))
-        out["convergence_time_s"] = float(watch.since - times[0]) if converged else None
+        out["convergence_time_s"] = _span(times[0], watch.since) if converged else None
     out["min_pairwise_distance_m"] = float(min(min_pairwise_distance(p) for p in positions))
-    out.update(final_positions_m=positions[-1].tolist(), sim_time_s=float(times[-1] - times[0]), samples=len(times))
+    out.update(final_positions_m=positions[-1].tolist(), sim_time_s=_span(times[0], times[-1]), samples=len(times))
     return out
 
 
