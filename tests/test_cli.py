@@ -76,7 +76,7 @@ def test_topic_list_shows_every_agent_topic_with_its_type(live_run):
     for i in range(6):
         assert f"/agent_{i}/odom [nav_msgs/msg/Odometry]" in listed
         assert f"/agent_{i}/cmd_vel [geometry_msgs/msg/Twist]" in listed
-        assert f"/agent_{i}/velocity [geometry_msgs/msg/Vector3]" in listed
+        assert f"/agent_{i}/velocity [choirbot_interfaces/msg/SignedVector3]" in listed
         assert f"/agent_{i}/communicator [choirbot_interfaces/msg/NeighborData]" in listed
     assert "/clock [rosgraph_msgs/msg/Clock]" in listed
     nodes = cli(live_run, "node", "list", spin_time=4.0).splitlines()

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 from builtin_interfaces.msg import Duration
+from choirbot_interfaces.msg import SignedFullState
 from conftest import spin_until
 from crazyflie_interfaces.msg import FullState, Hover
 from crazyflie_interfaces.srv import GoTo, Land, Takeoff
@@ -137,9 +138,9 @@ def test_a_flyers_watchdog_lands_it_through_crazyswarm2s_services_and_then_passe
     executor.add_node(watchdog)
     call(executor, client, Takeoff, "/cf0/takeoff", Takeoff.Request(height=0.5))
     spin_until(executor, lambda: sim.world.phase("cf0") == "flying", 20.0, "cf0 to be flying")
-    setpoint = FullState()
+    setpoint = SignedFullState()  # as the agent's controller sends it (unsigned: no team key here)
     setpoint.pose.position.x, setpoint.pose.position.z = 0.3, 0.5
-    agent = client.create_publisher(FullState, "/agent_0/cmd_full_state_agent", 10)
+    agent = client.create_publisher(SignedFullState, "/agent_0/cmd_full_state_agent", 10)
     timer = client.create_timer(0.02, lambda: agent.publish(setpoint))
     spin_until(executor, lambda: abs(sim.world.state("cf0").x - 0.3) < 0.01, 20.0, "cf0 at the agent's setpoint")
     client.destroy_timer(timer)  # the agent dies

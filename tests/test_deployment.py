@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 import pytest
-from choirbot_interfaces.msg import NeighborData
+from choirbot_interfaces.msg import NeighborData, SignedTwist, SignedVector3
 from conftest import Spinner, spin_until
-from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -35,7 +35,7 @@ class Robot:
     def __init__(self, context) -> None:
         self.node = Node("robot_stand_in", context=context)
         self.odom = self.node.create_publisher(Odometry, "/agent_0/odom", 10)
-        self.velocity = self.node.create_publisher(Vector3, "/agent_0/velocity", 10)
+        self.velocity = self.node.create_publisher(SignedVector3, "/agent_0/velocity", 10)
         self.neighbor = self.node.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS)
         self.node.create_subscription(NeighborData, TOPIC_PATTERN.format(0), self._mirror, QOS)
         self.node.create_subscription(Twist, "/agent_0/cmd_vel", self._on_cmd, 10)
@@ -58,7 +58,7 @@ class Robot:
         if self.velocities:
             x = 0.05 + 1e-4 * len(self.sent)  # a value to know its answer by
             self.sent[round(0.5 * x, 9)] = time.monotonic()  # the controller's v = 0.5 u_x at yaw 0
-            self.velocity.publish(Vector3(x=x))
+            self.velocity.publish(SignedVector3(x=x))
 
     def _mirror(self, msg: NeighborData) -> None:
         if not self.silent:  # 2 m away, 1 m wanted: agent 0 is driven
@@ -163,7 +163,7 @@ def test_the_watchdog_passes_commands_on_and_stops_the_robot_when_they_stop(cont
         parameter_overrides=[Parameter("enable_stamped_cmd_vel", value=True), Parameter("timeout_sec", value=0.3)],
     )
     node = Node("agent", context=context)
-    agent = node.create_publisher(TwistStamped, "/tb3/cmd_vel_agent", 10)
+    agent = node.create_publisher(SignedTwist, "/tb3/cmd_vel_agent", 10)
     received: list[tuple[float, float, float]] = []
     node.create_subscription(
         TwistStamped, "/tb3/cmd_vel", lambda m: received.append((time.monotonic(), m.twist.linear.x, 0.0)), 10
@@ -172,9 +172,9 @@ def test_the_watchdog_passes_commands_on_and_stops_the_robot_when_they_stop(cont
         executor.add_node(n)
     spin_until(executor, lambda: agent.get_subscription_count() and watchdog.publisher_.get_subscription_count(),
                10.0, "discovery")  # fmt: skip
-    command = TwistStamped()
+    command = SignedTwist()  # as the agent's last node sends it (unsigned: no team key here)
     command.twist.linear.x = 0.1
-    nan = TwistStamped()
+    nan = SignedTwist()
     nan.twist.linear.x = math.nan
     for msg in (command, nan, command):
         agent.publish(msg)

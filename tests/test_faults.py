@@ -13,10 +13,10 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from choirbot_interfaces.msg import NeighborData
+from choirbot_interfaces.msg import NeighborData, SignedVector3
 from choirbot_interfaces.srv import SpawnRobot
 from conftest import Spinner, spin_until
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -99,7 +99,7 @@ def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, e
     bad_cmd.linear.x = nan
     floods = [
         (client.create_publisher(Odometry, "/agent_0/odom", 10), bad_odom),
-        (client.create_publisher(Vector3, "/agent_0/velocity", 10), Vector3(x=nan, y=0.0, z=0.0)),
+        (client.create_publisher(SignedVector3, "/agent_0/velocity", 10), SignedVector3(x=nan, y=0.0, z=0.0)),
         (client.create_publisher(Twist, "/agent_1/cmd_vel", 10), bad_cmd),
         (client.create_publisher(NeighborData, TOPIC_PATTERN.format(0), QOS),
          NeighborData(sender=0, round=10**9, payload=[nan, 0.0, 0.0])),

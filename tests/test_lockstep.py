@@ -10,9 +10,10 @@ from contextlib import nullcontext
 
 import numpy as np
 import pytest
+from choirbot_interfaces.msg import SignedVector3
 from choirbot_interfaces.srv import SpawnRobot
 from conftest import cpu_hogs, spin_until
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -155,7 +156,7 @@ def test_lockstep_controller_pairs_each_velocity_with_its_steps_odometry(context
     commands: list[Twist] = []
     node.create_subscription(Twist, "cmd_vel", commands.append, 10)
     odom_pub = node.create_publisher(Odometry, "odom", 10)
-    vel_pub = node.create_publisher(Vector3, "velocity", 10)
+    vel_pub = node.create_publisher(SignedVector3, "velocity", 10)
     for pub in (odom_pub, vel_pub):
         spin_until(executor, lambda p=pub: p.get_subscription_count() > 0, 10.0, "controller subscribed")
 
@@ -167,10 +168,10 @@ def test_lockstep_controller_pairs_each_velocity_with_its_steps_odometry(context
 
     odom(0, 0.0)
     spin_until(executor, lambda: controller.current_pose.stamp_ns == 0, 5.0, "odometry of step 0")
-    vel_pub.publish(Vector3(x=0.1))
+    vel_pub.publish(SignedVector3(x=0.1))
     spin_until(executor, lambda: len(commands) == 1, 5.0, "step 0's command")
     assert commands[0].linear.x > 0 and abs(commands[0].angular.z) < 1e-9  # heading along u
-    vel_pub.publish(Vector3(x=0.1))  # step 1's velocity, before step 1's odometry
+    vel_pub.publish(SignedVector3(x=0.1))  # step 1's velocity, before step 1's odometry
     deadline = time.monotonic() + 0.3
     while time.monotonic() < deadline:
         executor.spin_once(timeout_sec=0.02)

@@ -3,8 +3,9 @@
 import math
 
 import pytest
+from choirbot_interfaces.msg import SignedVector3
 from conftest import spin_until
-from geometry_msgs.msg import Twist, Vector3
+from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -68,7 +69,7 @@ def test_controller_maps_world_velocity_to_unicycle_commands(context, executor):
     for node in (controller, peer):
         executor.add_node(node)
     odom_pub = peer.create_publisher(Odometry, "/agent_0/odom", 10)
-    vel_pub = peer.create_publisher(Vector3, "/agent_0/velocity", 10)
+    vel_pub = peer.create_publisher(SignedVector3, "/agent_0/velocity", 10)
     got = []
     peer.create_subscription(Twist, "/agent_0/cmd_vel", got.append, 10)
     spin_until(executor, lambda: odom_pub.get_subscription_count() and vel_pub.get_subscription_count(), 10.0, "match")
@@ -76,8 +77,8 @@ def test_controller_maps_world_velocity_to_unicycle_commands(context, executor):
     odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = math.sin(math.pi / 4), math.cos(math.pi / 4)
     odom_pub.publish(odom)  # facing +y
     spin_until(executor, lambda: controller.current_pose.orientation is not None, 5.0, "odometry")
-    vel_pub.publish(Vector3(x=0.0, y=0.2, z=0.0))  # straight ahead
-    vel_pub.publish(Vector3(x=1.0, y=0.0, z=0.0))  # to the robot's right, fast
+    vel_pub.publish(SignedVector3(x=0.0, y=0.2, z=0.0))  # straight ahead
+    vel_pub.publish(SignedVector3(x=1.0, y=0.0, z=0.0))  # to the robot's right, fast
     spin_until(executor, lambda: len(got) >= 2, 5.0, "two cmd_vel messages")
     assert got[0].linear.x == pytest.approx(0.5 * 0.2)
     assert got[0].angular.z == pytest.approx(0.0, abs=1e-9)
@@ -100,7 +101,7 @@ def test_a_stamped_controller_sends_twiststamped_with_its_odometry_stamp(context
     for node in (controller, peer):
         executor.add_node(node)
     odom_pub = peer.create_publisher(Odometry, "/agent_0/odom", 10)
-    vel_pub = peer.create_publisher(Vector3, "/agent_0/velocity", 10)
+    vel_pub = peer.create_publisher(SignedVector3, "/agent_0/velocity", 10)
     got: list[TwistStamped] = []
     peer.create_subscription(TwistStamped, "/agent_0/cmd_vel", got.append, 10)
     spin_until(executor, lambda: odom_pub.get_subscription_count() and vel_pub.get_subscription_count(), 10.0, "match")
@@ -109,7 +110,7 @@ def test_a_stamped_controller_sends_twiststamped_with_its_odometry_stamp(context
     odom.pose.pose.orientation.w = 1.0  # facing +x
     odom_pub.publish(odom)
     spin_until(executor, lambda: controller.current_pose.orientation is not None, 5.0, "odometry")
-    vel_pub.publish(Vector3(x=0.2))
+    vel_pub.publish(SignedVector3(x=0.2))
     spin_until(executor, lambda: bool(got), 5.0, "a cmd_vel message")
     assert got[0].twist.linear.x == pytest.approx(0.5 * 0.2)
     assert (got[0].header.stamp.sec, got[0].header.stamp.nanosec) == (3, 250_000_000)

@@ -59,7 +59,7 @@ def flagship_end(metrics: dict) -> str:
 EXPECTED_TYPES = {
     "odom": "nav_msgs/msg/Odometry",
     "cmd_vel": "geometry_msgs/msg/Twist",
-    "velocity": "geometry_msgs/msg/Vector3",
+    "velocity": "choirbot_interfaces/msg/SignedVector3",  # to the controller, signed
 }
 
 

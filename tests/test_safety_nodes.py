@@ -102,8 +102,8 @@ def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_d
     at each other's start stop short of each other, deadlocked, sidestep by the
     keep-right rule and pass; no two odometry samples closer than the safety distance
     (less 1 cm)."""
+    from choirbot_interfaces.msg import SignedVector3
     from choirbot_interfaces.srv import SpawnRobot
-    from geometry_msgs.msg import Vector3
     from nav_msgs.msg import Odometry
     from rclpy.node import Node
 
@@ -126,7 +126,7 @@ def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_d
         positions[i] = msg.pose.pose.position.x, msg.pose.pose.position.y
         closest[0] = min(closest[0], float(np.linalg.norm(positions[0] - positions[1])))
 
-    nominal = [driver.create_publisher(Vector3, f"/agent_{i}/velocity_des", 10) for i in range(2)]
+    nominal = [driver.create_publisher(SignedVector3, f"/agent_{i}/velocity_des", 10) for i in range(2)]
     for i in range(2):
         driver.create_subscription(Odometry, f"/agent_{i}/odom", lambda m, i=i: on_odom(i, m), 10)
 
@@ -134,7 +134,7 @@ def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_d
         for i, publisher in enumerate(nominal):
             if not np.isnan(positions[i, 0]):
                 u = waypoint_velocity(positions[i], goals[i], 1.0, 0.5)
-                publisher.publish(Vector3(x=float(u[0]), y=float(u[1])))
+                publisher.publish(SignedVector3(x=float(u[0]), y=float(u[1])))
 
     driver.create_timer(0.02, drive)
     arrived = lambda: bool(np.all(np.linalg.norm(positions - goals, axis=1) < 0.05))  # noqa: E731
@@ -149,7 +149,7 @@ def test_a_filter_that_senses_nothing_stops_its_robot(context, executor):
     """No simulator: no odometry, no sensed robots. A nominal command is not passed on
     blind: the filter commands zero and counts it as stale. A malformed sensed_robots
     message is dropped, not used."""
-    from choirbot_interfaces.msg import SensedRobots
+    from choirbot_interfaces.msg import SensedRobots, SignedVector3
     from geometry_msgs.msg import Vector3
     from rclpy.node import Node
 
@@ -159,10 +159,10 @@ def test_a_filter_that_senses_nothing_stops_its_robot(context, executor):
         executor.add_node(n)
     commands: list[Vector3] = []
     driver.create_subscription(Vector3, "/agent_0/velocity", commands.append, 10)
-    publisher = driver.create_publisher(Vector3, "/agent_0/velocity_des", 10)
-    matched = lambda: publisher.get_subscription_count() > 0 and node.publisher_.get_subscription_count() > 0  # noqa: E731
+    publisher = driver.create_publisher(SignedVector3, "/agent_0/velocity_des", 10)
+    matched = lambda: publisher.get_subscription_count() > 0 and node.output.publisher.get_subscription_count() > 0  # noqa: E731
     spin_until(executor, matched, 10.0, "discovery")
-    publisher.publish(Vector3(x=0.5))
+    publisher.publish(SignedVector3(x=0.5))
     spin_until(executor, lambda: bool(commands), 10.0, "the filter's command")
     assert (commands[0].x, commands[0].y) == (0.0, 0.0) and node.counts["stale"] == 1
     sensed = driver.create_publisher(SensedRobots, "/agent_0/sensed_robots", 10)

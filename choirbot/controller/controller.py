@@ -17,7 +17,7 @@ from choirbot.ros.commands import declare_stamped, twist_message, twist_type
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC, Pose, subscribe_pose
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.signed import CommandPublisher, CommandSubscription, declare_signed_output
 from choirbot.ros.spin import log_published
 
 #: Below this speed (m/s) a velocity stops a unicycle: the TurtleBot3's own resolution
@@ -49,7 +49,7 @@ class Controller(LeanNode):
 
 class PairedVelocityController(Controller):
     """What a controller that takes the guidance's ``velocity`` (geometry_msgs/Vector3,
-    world frame) shares: each velocity paired with the odometry it is for, and the
+    world frame, signed: :mod:`choirbot.ros.signed`) shares: each velocity paired with the odometry it is for, and the
     robot stopped when the pose goes stale. A subclass turns a velocity into its robot's
     command (:meth:`command`) and says how that robot stops (:meth:`stop`).
 
@@ -81,7 +81,10 @@ class PairedVelocityController(Controller):
         self._used_stamp: int | None = None  # stamp of the odometry the last command used
         self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)
         self.published: Counter[str] = Counter()
-        self.create_subscription(Vector3, self.input_topic, self.control_callback, 10, raw=True)
+        #: The guidance's velocity, signed (:mod:`choirbot.ros.signed`).
+        self.input = CommandSubscription(self, Vector3, self.input_topic, self.control_callback)
+        #: Where the commands go: the robot, or (``signed_output``) the agent's safety filter or watchdog.
+        self.signed_output = declare_signed_output(self)
 
     def command(self, u: np.ndarray) -> None:
         """Command the robot with the guidance's world-frame input ``u`` (3,), from
@@ -93,7 +96,7 @@ class PairedVelocityController(Controller):
         raise NotImplementedError
 
     def control_callback(self, data: bytes) -> None:
-        """A velocity, serialized (:mod:`choirbot.ros.cdr`: one per step)."""
+        """A velocity, serialized and checked (:mod:`choirbot.ros.signed`: one per step)."""
         u = np.array(read_vector3(data))
         if not np.isfinite(u).all():
             self.rejected_velocities += 1
@@ -126,12 +129,14 @@ class PairedVelocityController(Controller):
     def report(self) -> None:
         if hasattr(self, "published"):
             log_published(self, self.published)
+            self.input.report()
 
 
 class UnicycleVelocityController(PairedVelocityController):
-    """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame), publishes ``cmd_vel``
+    """Subscribes ``velocity`` (geometry_msgs/Vector3, world frame, signed), publishes ``cmd_vel``
     (geometry_msgs/Twist, or with ROS parameter ``enable_stamped_cmd_vel`` TwistStamped,
-    stamped with the odometry it was computed from: :mod:`choirbot.ros.commands`), each
+    stamped with the odometry it was computed from: :mod:`choirbot.ros.commands`; with
+    ``signed_output``, to the agent's safety filter or watchdog, a TwistStamped's signed twin), each
     velocity paired with its odometry (:class:`PairedVelocityController`).
 
     The map is :func:`choirbot.core.unicycle.create_si_to_uni_map` with the ROS parameters
@@ -155,10 +160,8 @@ class UnicycleVelocityController(PairedVelocityController):
         self._si_to_uni = create_si_to_uni_map(
             linear_gain=self.linear_gain, angular_gain=self.angular_gain, limits=limits, deadband=self.deadband
         )
-        self.stamped = declare_stamped(self)
-        self.publisher_ = self.create_publisher(
-            twist_type(self.stamped), "cmd_vel", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
-        )
+        self.stamped = declare_stamped(self) or self.signed_output  # a signed twist is a TwistStamped's twin
+        self.output = CommandPublisher(self, twist_type(self.stamped), "cmd_vel", self.signed_output)
 
     def command(self, u: np.ndarray) -> None:
         self.send_input(*self._si_to_uni.one(float(u[0]), float(u[1]), self.current_pose.yaw))
@@ -169,7 +172,7 @@ class UnicycleVelocityController(PairedVelocityController):
     def send_input(self, v: float, w: float) -> None:
         msg = twist_message(v, w, self.stamped, self._used_stamp)
         # In lockstep the simulator waits for this robot's first command: it must arrive.
-        publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+        self.output.publish(msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
 
     def stop_robot(self) -> None:
         """On timers, the process is going down: command zero once (a real TurtleBot3

@@ -10,7 +10,7 @@ from crazyflie_interfaces.msg import FullState
 
 from choirbot.controller.controller import PairedVelocityController
 from choirbot.core.parameters import LawParameter
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.signed import CommandPublisher
 
 #: How far (m) the robot may be from the double integrator an acceleration drives before
 #: it starts again where the robot is; and, for a double integrator at rest told to stay
@@ -20,9 +20,10 @@ RESYNC_M, STILL_RESYNC_M = 0.05, 0.01
 
 
 class FullStateController(PairedVelocityController):
-    """Subscribes the guidance's input (geometry_msgs/Vector3, world frame, 3-D) on its
+    """Subscribes the guidance's input (signed geometry_msgs/Vector3, world frame, 3-D) on its
     ROS parameter ``input_topic``, ``velocity`` (the default) or ``acceleration``, and
-    publishes ``cmd_full_state`` (crazyflie_interfaces/FullState), stamped with the pose
+    publishes ``cmd_full_state`` (crazyflie_interfaces/FullState, or its signed twin
+    to the flyer's watchdog with ``signed_output``: :mod:`choirbot.ros.signed`), stamped with the pose
     it was made from. For a velocity: the position the robot's pose had, and the
     velocity to fly at from there (no acceleration). For an acceleration: the state of a
     double integrator driven by the accelerations (so that the robot flies as ChoiRbot's
@@ -45,8 +46,7 @@ class FullStateController(PairedVelocityController):
         #: The double integrator's state (position, velocity) and its pose's stamp (acceleration input).
         self._reference: tuple[np.ndarray, np.ndarray, int] | None = None
         self._last_u = np.zeros(3)  # the acceleration it moves with
-        self.publisher_ = self.create_publisher(FullState, "cmd_full_state", PUBLISHER_DEPTH,
-                                                qos_overriding_options=OVERRIDABLE)  # fmt: skip
+        self.output = CommandPublisher(self, FullState, "cmd_full_state", self.signed_output)
 
     def command(self, u: np.ndarray) -> None:
         pose = self.current_pose
@@ -83,4 +83,4 @@ class FullStateController(PairedVelocityController):
         a.x, a.y, a.z = (float(c) for c in acceleration)
         msg.pose.orientation.w = 1.0  # heading 0, as the controller keeps it
         # In lockstep the simulator waits for this robot's first command: it must arrive.
-        publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+        self.output.publish(msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)

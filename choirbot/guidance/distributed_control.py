@@ -30,7 +30,7 @@ from choirbot.ros.cdr import vector3_bytes
 from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS, REJECTED, hand_over
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.signed import CommandPublisher, declare_signed_output
 from choirbot.ros.spin import log_counts, log_published
 
 #: Braking gain (1/s) of an acceleration-commanded robot that holds.
@@ -142,9 +142,8 @@ class DistributedControlGuidance(Guidance):
         self._period_ns = round(1e9 / self.update_frequency)
         self._last_round: int | None = None
         self.round_number = 0  # the round being computed (the shared clock's tick)
-        self.publisher_ = self.create_publisher(
-            Vector3, input_topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
-        )
+        #: The input, to the agent's controller (signed, by default) or to the robot itself.
+        self.output = CommandPublisher(self, Vector3, input_topic, declare_signed_output(self, default=True))
         self.published: Counter[str] = Counter()
         #: Rounds the law gave a usable input for, and rounds held, by reason (HELD_*).
         self.usable = 0
@@ -326,8 +325,7 @@ class DistributedControlGuidance(Guidance):
 
     def send_input(self, u: np.ndarray) -> None:
         """Publish ``u`` (3,), a usable input or the hold's."""
-        publish_counted(  # in lockstep the first command must reach the controller
-            self.publisher_,
+        self.output.publish(  # in lockstep the first command must reach the controller
             vector3_bytes(*u.tolist()),  # serialized (choirbot.ros.cdr): one per step
             self.published,
             first_readers=int(self.lockstep),

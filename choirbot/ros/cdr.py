@@ -164,8 +164,15 @@ def _with_array(head: bytes, shape: tuple[int, ...], payload: list[float], seque
     at = len(head) + len(body) + 4
     count = struct.pack("<I", len(payload))
     pad = bytes(-at % 8)  # before the payload's doubles, or else before the sequence
-    trailer = struct.pack("<Q", sequence) + UNSIGNED  # the tag, zero until signed
-    return b"".join((_LE, head, body, count, pad, struct.pack(f"<{len(payload)}d", *payload), trailer))
+    return with_trailer(b"".join((_LE, head, body, count, pad, struct.pack(f"<{len(payload)}d", *payload))), sequence)
+
+
+def with_trailer(message: bytes, sequence: int) -> bytes:
+    """``message`` (serialized) followed by ``uint64 sequence, uint8[32] tag``, the tag
+    zero until signed: the bytes of a message whose fields are ``message``'s and then
+    those two (``choirbot_interfaces/SignedTwist`` is a TwistStamped's so)."""
+    pad = bytes(-(len(message) - 4) % 8)
+    return message + pad + struct.pack("<Q", sequence) + UNSIGNED
 
 
 def _read_array(data: bytes, order: str, at: int, rank: int) -> tuple[tuple[int, ...], tuple[float, ...]]:

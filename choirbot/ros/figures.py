@@ -40,6 +40,9 @@ HELD_STEPS = "held steps"
 #: the neighbours' messages each agent dropped, by agent, then by the neighbour's
 #: topic, then by reason (forged, replayed, unsigned, invalid, ...: docs/faults.md);
 REJECTED = "rejected messages"
+#: the commands an agent's node dropped (a controller's, a safety filter's, a
+#: watchdog's), by the topic they came on, then by reason (:mod:`choirbot.ros.signed`);
+REJECTED_COMMANDS = "rejected commands"
 #: as it happens, the first time an agent's law gives no usable input (by agent: what
 #: it gave, or what it raised), so that the run says so at once.
 LAW_HOLDS = "law holds"

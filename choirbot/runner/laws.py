@@ -31,8 +31,8 @@ from choirbot.errors import ScenarioError, where_it_failed
 RESERVED = {
     "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
                  "input_topic", "dims", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time",
-                 "graph_diameter"},
-    "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel", "input_topic"},
+                 "graph_diameter", "signed_output"},
+    "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel", "input_topic", "signed_output"},
 }  # fmt: skip
 
 

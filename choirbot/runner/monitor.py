@@ -25,6 +25,7 @@ from choirbot.ros.pose import TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
 from choirbot.ros.qos import PUBLISHER_DEPTH
 from choirbot.ros.run_end import QOS as RUN_END_QOS
 from choirbot.ros.run_end import RUN_END_TOPIC, run_end_message
+from choirbot.ros.signed import TWINS
 
 #: Wall seconds after which the runner calls a service again that has not answered.
 CALL_RETRY_SEC = 2.0
@@ -40,10 +41,12 @@ class TeamMonitor(LeanNode):
     the team at ``sample_rate_hz`` of sim time (see :class:`Recording`).
 
     With ``record_inputs`` (a topic: ``velocity`` or ``acceleration``) it also logs
-    every guidance's input. A lockstep guidance publishes one per step, the n-th for
-    step n, so each is timed by its count times ``step_period_s``: timed by arrival, a
-    monitor running behind would time them late. Guidance on timers (``step_period_s``
-    None) are timed by the latest pose stamp when their input arrives.
+    every guidance's input (``inputs_signed``: on its way to another of the agent's
+    nodes, as the signed twin :mod:`choirbot.ros.signed` names). A lockstep guidance
+    publishes one per step, the n-th for step n, so each is timed by its count times
+    ``step_period_s``: timed by arrival, a monitor running behind would time them late.
+    Guidance on timers (``step_period_s`` None) are timed by the latest pose stamp when
+    their input arrives.
     """
 
     def __init__(
@@ -53,6 +56,7 @@ class TeamMonitor(LeanNode):
         sample_rate_hz: float = SAMPLE_RATE_HZ,
         *,
         record_inputs: str | None = None,
+        inputs_signed: bool = False,
         step_period_s: float | None = 0.01,
         holonomic: bool = False,
         mocap: bool = False,
@@ -83,7 +87,10 @@ class TeamMonitor(LeanNode):
                 )
             if record_inputs:
                 self.create_subscription(
-                    Vector3, f"/{ns}/{record_inputs}", lambda msg, i=i: self._on_input(i, msg), PUBLISHER_DEPTH
+                    TWINS[Vector3] if inputs_signed else Vector3,
+                    f"/{ns}/{record_inputs}",
+                    lambda msg, i=i: self._on_input(i, msg),
+                    PUBLISHER_DEPTH,
                 )
 
         if not mocap:
@@ -120,7 +127,7 @@ class TeamMonitor(LeanNode):
         if self.recording.add(i, stamp_ns, state):
             self.new_samples += 1
 
-    def _on_input(self, i: int, msg: Vector3) -> None:
+    def _on_input(self, i: int, msg: Any) -> None:
         if self.step_period_s is None:
             t = max(self.latest_stamp_ns) * 1e-9
         else:

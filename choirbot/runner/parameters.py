@@ -103,6 +103,7 @@ def node_parameters(
     guidance_values = _law_values(law.guidance, scenario.guidance.parameters, scenario.n)
     if law.controller is not None:
         controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)
+    chain = command_chain(scenario, law)  # each sends the next its commands signed; the last, the robot
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
         pose = {"pose_source": scenario.pose_source}
@@ -154,6 +155,10 @@ def node_parameters(
                 params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{scenario.filtered_topic}"])
         if scenario.watchdog_s is not None:
             params[f"/{ns}/watchdog"] = {"robot": scenario.robot, **stamped, "timeout_sec": scenario.watchdog_s}
+        for role in chain[:-1]:
+            params[f"/{ns}/{role}"]["signed_output"] = True
+        if chain[-1] != "watchdog":
+            params[f"/{ns}/{chain[-1]}"]["signed_output"] = False
     if safety is not None and latched:  # the law's node publishes the nominal command, the simulator sensing
         upstream = _upstream_of_safety(scenario, law)
         simulator["qos_overrides"].update(_latched(f"/{robot}/sensed_robots" for robot in scenario.robots))
@@ -172,15 +177,13 @@ def remappings(scenario: Scenario, law: Law, agent: int) -> dict[str, list[str]]
     namespace (a Crazyflie's ``cf0``) gets the command on its own
     (``/cf0/cmd_full_state``)."""
     topic, rules = scenario.model.command_topic, {}
-    last = _commanding_role(law)
+    chain = command_chain(scenario, law)
+    last = chain[-1]
     if scenario.safety is not None:
         filtered = scenario.filtered_topic
         rules[_upstream_of_safety(scenario, law)] = [f"{filtered}:={filtered}{NOMINAL_SUFFIX}"]
-        if filtered == topic:  # the filter commands the robot
-            last = "safety"
-    if scenario.watchdog_s is not None:
-        rules.setdefault(last, []).append(f"{topic}:={topic}{WATCHED_SUFFIX}")
-        last = "watchdog"
+    if last == "watchdog":
+        rules.setdefault(chain[-2], []).append(f"{topic}:={topic}{WATCHED_SUFFIX}")
     robot = scenario.robots[agent]
     if robot != scenario.namespaces[agent]:
         services = scenario.model.stop_services if last == "watchdog" else ()
@@ -231,6 +234,18 @@ def _flying(scenario: Scenario, clock_hz: float) -> dict:
     at Crazyswarm2's 10 Hz or just below (a whole number of clock ticks apart)."""
     return {"takeoff_heights_m": scenario.takeoff_heights.tolist(),
             "pose_rate_hz": clock_hz / max(1, math.ceil(clock_hz / CRAZYSWARM_POSE_RATE_HZ - 1e-9))}  # fmt: skip
+
+
+def command_chain(scenario: Scenario, law: Law) -> list[str]:
+    """The roles of an agent's nodes that its commands pass through, in order: the
+    last one's output is the robot's command; each before it sends the next its
+    commands signed (:mod:`choirbot.ros.signed`)."""
+    chain = ["guidance"] + (["controller"] if law.controller is not None else [])
+    if scenario.safety is not None:
+        chain.insert(chain.index(_upstream_of_safety(scenario, law)) + 1, "safety")
+    if scenario.watchdog_s is not None:
+        chain.append("watchdog")
+    return chain
 
 
 def _upstream_of_safety(scenario: Scenario, law: Law) -> str:

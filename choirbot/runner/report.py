@@ -18,7 +18,16 @@ from choirbot.core.run_data import RunData
 from choirbot.core.task_metrics import TaskMark
 from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED
-from choirbot.ros.figures import CONTACTS, HELD_STEPS, LATE_STEPS, PUBLISHED, REJECTED, SAFETY_FILTER, WATCHDOG
+from choirbot.ros.figures import (
+    CONTACTS,
+    HELD_STEPS,
+    LATE_STEPS,
+    PUBLISHED,
+    REJECTED,
+    REJECTED_COMMANDS,
+    SAFETY_FILTER,
+    WATCHDOG,
+)
 from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
 from choirbot.runner.results import read_run, write_trajectories
@@ -137,16 +146,20 @@ def held_report(figures: dict, events: Events) -> dict:
 
 def traffic_report(authenticated: bool, figures: dict) -> dict:
     """The team's traffic: whether the run gave its agents a key (its own, or the
-    user's), and every neighbour message an agent dropped, by agent, by the neighbour
-    whose topic it came on, and by reason; totals by reason."""
-    rejected = figures.get(REJECTED, {})
+    user's); every neighbour message an agent dropped, by agent, by the neighbour
+    whose topic it came on, and by reason; every command an agent's node dropped, by
+    the topic it came on and by reason; totals by reason."""
+    rejected, commands = figures.get(REJECTED, {}), figures.get(REJECTED_COMMANDS, {})
     totals: Counter[str] = Counter()
     for topics in rejected.values():
         for reasons in topics.values():
             totals.update(reasons)
+    for reasons in commands.values():
+        totals.update(reasons)
     return {
         "authenticated": authenticated,
         "rejected": dict(sorted(rejected.items())),
+        "rejected_commands": dict(sorted(commands.items())),
         "rejected_by_reason": dict(totals),
     }
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 from choirbot_interfaces.msg import SensedRobots
-from geometry_msgs.msg import Vector3
+from geometry_msgs.msg import TwistStamped, Vector3
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 
@@ -28,12 +28,13 @@ from choirbot.core.safety import (
 )
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
-from choirbot.ros.commands import declare_stamped, twist_message, twist_type, twist_values
+from choirbot.ros.cdr import read_twist, read_vector3
+from choirbot.ros.commands import declare_stamped, twist_message, twist_type
 from choirbot.ros.figures import SAFETY_FILTER
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.pose import Pose, subscribe_pose
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.signed import CommandPublisher, CommandSubscription, declare_signed_output
 from choirbot.ros.spin import log_counts, log_published
 
 #: Braking gain (1/s) of a double integrator the filter stops.
@@ -41,7 +42,8 @@ STOP_BRAKE_GAIN = 2.0
 
 
 class SafetyFilter(LeanNode):
-    """Subscribes ``<command>_des`` (the law's command for this robot), ``odom`` and
+    """Subscribes ``<command>_des`` (the law's command for this robot, signed:
+    :mod:`choirbot.ros.signed`), ``odom`` and
     ``sensed_robots`` (choirbot_interfaces/SensedRobots); publishes ``<command>``, the
     nearest command that keeps the robot ``safety_distance_m`` from every sensed robot
     (:mod:`choirbot.core.safety`, by the robot model: ``cmd_vel`` for a TurtleBot3,
@@ -50,7 +52,8 @@ class SafetyFilter(LeanNode):
     takes). A robot deadlocked by others follows the keep-right rule
     (:class:`~choirbot.core.safety.DeadlockRule`).
 
-    ROS parameters: ``agent_id``, ``robot`` (the model), ``input_topic`` (a flyer's), ``enable_stamped_cmd_vel`` (a
+    ROS parameters: ``agent_id``, ``robot`` (the model), ``input_topic`` (a flyer's),
+    ``signed_output`` (the command goes to the agent's controller or watchdog), ``enable_stamped_cmd_vel`` (a
     TurtleBot3's commands are TwistStamped: :mod:`choirbot.ros.commands`), ``safety_distance_m``,
     ``gain`` (the barrier's; the model's default when 0), ``limit`` (an integrator's
     largest velocity or acceleration; 0: the model's), ``projection_distance_m`` (a
@@ -104,10 +107,13 @@ class SafetyFilter(LeanNode):
         self.counts: Counter[str] = Counter()
         self.active_s = self.max_change = self.total_change = 0.0
         self.published: Counter[str] = Counter()
-        self.stamped = declare_stamped(self) if self.model.unicycle else False
+        signed = declare_signed_output(self)
+        self.stamped = (declare_stamped(self) or signed) if self.model.unicycle else False
         kind = twist_type(self.stamped) if self.model.unicycle else Vector3
-        self.publisher_ = self.create_publisher(kind, topic, PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
-        self.create_subscription(kind, topic + NOMINAL_SUFFIX, self._on_command, 10)
+        self.output = CommandPublisher(self, kind, topic, signed)
+        #: The law's command, signed (a twist's: a TwistStamped's twin).
+        self.input = CommandSubscription(self, TwistStamped if self.model.unicycle else Vector3,
+                                         topic + NOMINAL_SUFFIX, self._on_command)  # fmt: skip
         self.create_subscription(SensedRobots, "sensed_robots", self._on_sensed, 10)
         self.subscription = subscribe_pose(
             self, self.current_pose, pos_handler or "odom", pos_topic, callback=self._on_pose
@@ -123,8 +129,8 @@ class SafetyFilter(LeanNode):
         if not self.lockstep:
             self._send(self._stop())
 
-    def _on_command(self, msg: Any) -> None:
-        nominal = twist_values(msg) if self.model.unicycle else (msg.x, msg.y, msg.z)[: self.dims]
+    def _on_command(self, data: bytes) -> None:
+        nominal = read_twist(data, stamped=True) if self.model.unicycle else read_vector3(data)[: self.dims]
         self._pending = nominal
         self._try()
 
@@ -241,7 +247,7 @@ class SafetyFilter(LeanNode):
         else:
             msg = Vector3(x=float(command[0]), y=float(command[1]), z=float(command[2]) if self.dims == 3 else 0.0)
         # In lockstep the simulator waits for this robot's first command: it must arrive.
-        publish_counted(self.publisher_, msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+        self.output.publish(msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
 
     def summary(self) -> dict:
         """What the filter did: commands filtered, changed, braked, deadlocks, stale
@@ -259,3 +265,4 @@ class SafetyFilter(LeanNode):
         if hasattr(self, "published"):
             log_counts(self, SAFETY_FILTER, {self.get_namespace().strip("/"): self.summary()})
             log_published(self, self.published)
+            self.input.report()

@@ -6,7 +6,8 @@ laptop whose Wi-Fi drops, leaves its robot driving. This node runs on the robot,
 between the agent and the robot: the agent's last node publishes ``cmd_vel_agent``
 (a remap, see :data:`~choirbot.core.robots.WATCHED_SUFFIX`), and the watchdog passes
 each command on to ``cmd_vel`` as it comes, and commands zero once none has come for
-``timeout_sec`` of wall time. A Crazyflie's (:class:`FlyerWatchdog`, on
+``timeout_sec`` of wall time. The commands come signed under the team's key, and
+only those that pass their check reach the robot (:mod:`choirbot.ros.signed`). A Crazyflie's (:class:`FlyerWatchdog`, on
 ``cmd_full_state``) lands it instead, as Crazyswarm2 lands one.
 """
 
@@ -20,8 +21,9 @@ from typing import Any
 from builtin_interfaces.msg import Duration
 from crazyflie_interfaces.msg import FullState
 from crazyflie_interfaces.srv import Land, NotifySetpointsStop
-from geometry_msgs.msg import Vector3
+from geometry_msgs.msg import TwistStamped, Vector3
 from rclpy.clock import Clock, ClockType
+from rclpy.serialization import deserialize_message
 
 from choirbot.core.robots import WATCHED_SUFFIX
 from choirbot.errors import ParameterError
@@ -30,6 +32,7 @@ from choirbot.ros.figures import WATCHDOG
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.signed import CommandSubscription
 from choirbot.ros.spin import log_counts, log_published
 
 #: How a watchdog lands a Crazyflie (Crazyswarm2's examples' values): motors off at
@@ -38,8 +41,10 @@ LAND_HEIGHT_M, LAND_DURATION_SEC, LAND_RETRY_SEC = 0.04, 2.5, 1.0
 
 
 class CommandWatchdog(LeanNode):
-    """Subscribes ``<command>_agent``, publishes ``<command>`` (``cmd_vel``: Twist, or
-    TwistStamped with ``enable_stamped_cmd_vel``; an integrator's ``velocity``).
+    """Subscribes ``<command>_agent``, the agent's commands signed
+    (:mod:`choirbot.ros.signed`: one that fails its check is dropped and counted, and
+    keeps nothing going), publishes ``<command>`` (``cmd_vel``: Twist, or TwistStamped
+    with ``enable_stamped_cmd_vel``; an integrator's ``velocity``).
 
     ROS parameters: ``robot`` (the model), ``enable_stamped_cmd_vel``, ``timeout_sec``
     (wall seconds, default the model's ``watchdog_timeout_s``). A command holding NaN or inf is
@@ -63,7 +68,8 @@ class CommandWatchdog(LeanNode):
         topic = self.model.command_topic
         self.publisher_ = self.create_publisher(self._kind(), topic, PUBLISHER_DEPTH,
                                                 qos_overriding_options=OVERRIDABLE)  # fmt: skip
-        self.create_subscription(self._kind(), topic + WATCHED_SUFFIX, self._on_command, 10)
+        #: The agent's commands, signed: only those that pass reach the robot, and keep it going.
+        self.input = CommandSubscription(self, self._incoming(), topic + WATCHED_SUFFIX, self._on_command)
         self.counts: Counter[str] = Counter()
         self.published: Counter[str] = Counter()
         self._last: float | None = None  # wall (monotonic) time of the latest command
@@ -77,12 +83,20 @@ class CommandWatchdog(LeanNode):
     _stops = "zero"  # what it does when commands stop, in its log
 
     def _kind(self) -> type:
+        """What the robot takes."""
         return twist_type(self.stamped) if self.model.unicycle else Vector3
+
+    def _incoming(self) -> type:
+        """What the agent sends, signed (a twist's twin is a TwistStamped's)."""
+        return TwistStamped if self.model.unicycle else self._kind()
 
     def _values(self, msg: Any) -> tuple[float, ...]:
         return twist_values(msg) if self.model.unicycle else (msg.x, msg.y, msg.z)
 
-    def _on_command(self, msg: Any) -> None:
+    def _on_command(self, data: bytes) -> None:
+        msg = deserialize_message(data, self._incoming())  # a twin's fields come first
+        if self.model.unicycle and not self.stamped:
+            msg = msg.twist
         if not all(math.isfinite(v) for v in self._values(msg)):
             self.counts["rejected"] += 1
             self.get_logger().warning("dropped a command with NaN/inf", throttle_duration_sec=5.0)
@@ -112,6 +126,7 @@ class CommandWatchdog(LeanNode):
         if hasattr(self, "published"):
             log_counts(self, WATCHDOG, {self.get_namespace().strip("/"): dict(self.counts)})
             log_published(self, self.published)
+            self.input.report()
 
 
 class FlyerWatchdog(CommandWatchdog):
@@ -139,12 +154,12 @@ class FlyerWatchdog(CommandWatchdog):
     def _values(self, msg: Any) -> tuple[float, ...]:
         return full_state_values(msg)
 
-    def _on_command(self, msg: Any) -> None:
+    def _on_command(self, data: bytes) -> None:
         if self._landing is not None:
             self.counts["after_landing"] += 1
             self.get_logger().warning("a setpoint after the flyer was landed: not passed on", throttle_duration_sec=5.0)
             return
-        super()._on_command(msg)
+        super()._on_command(data)
 
     def _check(self) -> None:
         if self._landing is not None:
