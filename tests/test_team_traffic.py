@@ -22,56 +22,73 @@ EACH = 20
 
 pytestmark = pytest.mark.slow
 
-#: A participant on the run's domain that is not of the team: it listens to agent 2's
-#: signed messages (and its own altered copies of them), then sends on agent 2's topic,
-#: under its id, EACH of: unsigned data (plausible, at the round it heard last), a copy
-#: of the latest signed message with its payload changed (its tag kept), and agent 2's
-#: own first message again; then waits until the readers have them.
+#: A participant on the run's domain that is not of the team. On each of agent 2's
+#: topics that can move a robot (its neighbour data, its guidance's velocity to its
+#: controller, its controller's command to its robot's watchdog) it listens to the
+#: team's signed messages, then sends under agent 2's name EACH of: an unsigned message
+#: (plausible), a copy of the latest signed one with a value changed (its tag kept), and
+#: the first signed one again; then waits until the readers have them.
 ROGUE = f"""
 import struct, sys, time
 import rclpy
-from choirbot_interfaces.msg import NeighborData
+from choirbot_interfaces.msg import NeighborData, SignedTwist, SignedVector3
 from choirbot.communicator import QOS
 from choirbot.ros.cdr import read_neighbor_data
+from choirbot.ros.signed import QOS as COMMAND_QOS
 
 rclpy.init()
 node = rclpy.create_node("rogue")
-heard = []
-signed = lambda data: data[-32:] != bytes(32) and heard.append(data)  # not its own unsigned ones
-node.create_subscription(NeighborData, "/agent_2/communicator", signed, QOS, raw=True)
-pub = node.create_publisher(NeighborData, "/agent_2/communicator", QOS)
+unsigned_twist = SignedTwist()
+unsigned_twist.twist.linear.x, unsigned_twist.twist.angular.z = 0.2, 1.0
+links = {{  # topic: type, QoS, readers besides the rogue, an unsigned message from the latest signed one
+    "/agent_2/communicator": (NeighborData, QOS, 3,  # agent 2's out-neighbours 1, 3, 5
+        lambda latest: NeighborData(sender=2, round=read_neighbor_data(latest)[2] + 1, payload=[40.0, 40.0, 0.0])),
+    "/agent_2/velocity": (SignedVector3, COMMAND_QOS, 1, lambda latest: SignedVector3(x=0.5, y=0.5)),
+    "/agent_2/cmd_vel_agent": (SignedTwist, COMMAND_QOS, 1, lambda latest: unsigned_twist),
+}}
+heard, pubs = {{}}, {{}}
+for topic, (kind, qos, _, _) in links.items():
+    heard[topic] = []
+    keep = lambda data, h=heard[topic]: data[-32:] != bytes(32) and h.append(data)  # not its own unsigned ones
+    node.create_subscription(kind, topic, keep, qos, raw=True)
+    pubs[topic] = node.create_publisher(kind, topic, qos)
 print("listening", flush=True)
 deadline = time.monotonic() + 60
-while len(heard) < 20 or pub.get_subscription_count() < 4:  # agent 2's out-neighbours 1, 3, 5, and this one
+while any(len(heard[t]) < 20 or pubs[t].get_subscription_count() < links[t][2] + 1 for t in links):
     rclpy.spin_once(node, timeout_sec=0.01)
     if time.monotonic() > deadline:
         sys.exit("never heard the run")
 for _ in range({EACH}):
     rclpy.spin_once(node, timeout_sec=0)
-    latest = heard[-1]
-    _, _, round_number, _, _ = read_neighbor_data(latest)
-    pub.publish(NeighborData(sender=2, round=round_number + 1, payload=[40.0, 40.0, 0.0]))
-    altered = bytearray(latest)
-    altered[-48:-40] = struct.pack("<d", 40.0)  # the payload's last value
-    pub.publish(bytes(altered))
-    pub.publish(heard[0])
+    for topic, (_, _, _, unsigned) in links.items():
+        latest = heard[topic][-1]
+        pubs[topic].publish(unsigned(latest))
+        altered = bytearray(latest)
+        altered[-48:-40] = struct.pack("<d", 40.0)  # the last value before the trailer
+        pubs[topic].publish(bytes(altered))
+        pubs[topic].publish(heard[topic][0])
     time.sleep(0.005)
 print("sent", flush=True)
-pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+for pub in pubs.values():
+    pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
 time.sleep(float(sys.argv[1]))
 """
 
 
 def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_path):
     keys = set(Path(tempfile.gettempdir()).glob("choirbot-key-*"))
-    alone = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "alone", plots=False, auth=False, duration=6)  # unsigned
+    scenario = tmp_path / "hexagon.yaml"  # the flagship, with a watchdog on each robot
+    scenario.write_text((SCENARIOS / "hexagon.yaml").read_text() + "\nwatchdog: {timeout_s: 5.0}\n")
+    alone = run(scenario, out=tmp_path / "alone", plots=False, auth=False, duration=6)  # unsigned
     assert alone.complete, alone.end_reason
-    assert alone.metrics["team_traffic"] == {"authenticated": False, "rejected": {}, "rejected_by_reason": {}}
+    assert alone.metrics["team_traffic"] == {
+        "authenticated": False, "rejected": {}, "rejected_commands": {}, "rejected_by_reason": {}
+    }  # fmt: skip
     rogue = subprocess.Popen([sys.executable, "-c", ROGUE, "30"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                              text=True)  # fmt: skip
     try:
         assert rogue.stdout.readline().strip() == "listening"
-        attacked = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "attacked", plots=False, duration=6)
+        attacked = run(scenario, out=tmp_path / "attacked", plots=False, duration=6)
         rogue.kill()
         output = rogue.communicate(timeout=30)[0]
     finally:
@@ -83,7 +100,8 @@ def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_
     traffic = attacked.metrics["team_traffic"]
     each = {auth.UNSIGNED_REASON: EACH, auth.FORGED: EACH, auth.REPLAYED: EACH}
     assert traffic["rejected"] == {f"agent_{k}": {"agent_2": each} for k in (1, 3, 5)}, traffic
-    assert traffic["rejected_by_reason"] == {reason: 3 * n for reason, n in each.items()}
+    assert traffic["rejected_commands"] == {"/agent_2/cmd_vel_agent": each, "/agent_2/velocity": each}, traffic
+    assert traffic["rejected_by_reason"] == {reason: 5 * n for reason, n in each.items()}
     assert traffic["authenticated"] and set(Path(tempfile.gettempdir()).glob("choirbot-key-*")) == keys  # removed
 
 
