@@ -51,8 +51,8 @@ def test_the_hexagon_converges_in_a_rehearsal_with_real_robots_interfaces(tmp_pa
     assert proc.returncode == 0, output
     assert frames == {(f"{ns}/odom", f"{ns}/base_footprint") for ns in NAMESPACES}
     for ns in NAMESPACES:
-        for topic in ("cmd_vel", "cmd_vel_agent"):  # the watchdog's, and the agent's
-            assert seen[f"/{ns}/{topic}"] == ["geometry_msgs/msg/TwistStamped"], (ns, topic)
+        assert seen[f"/{ns}/cmd_vel"] == ["geometry_msgs/msg/TwistStamped"], ns  # the watchdog's, as the robot takes it
+        assert seen[f"/{ns}/cmd_vel_agent"] == ["choirbot_interfaces/msg/SignedTwist"], ns  # the agent's, signed
         assert seen[f"/vrpn_mocap/{ns}/pose"] == ["geometry_msgs/msg/PoseStamped"]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
