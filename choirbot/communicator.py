@@ -25,9 +25,8 @@ from typing import NamedTuple
 import numpy as np
 from choirbot_interfaces.msg import NeighborData, OptimizationData
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 
-from choirbot.core.auth import DUPLICATE, MALFORMED, SequenceNumbers, TopicMac, Verifier, sign, team_key
+from choirbot.core.auth import MALFORMED, SequenceNumbers, TopicMac, Verifier, sign, team_key
 from choirbot.ros.cdr import (
     neighbor_data_bytes,
     optimization_data_bytes,
@@ -36,12 +35,14 @@ from choirbot.ros.cdr import (
 )
 from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.node import LeanNode
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, publish_counted
 
 #: Topic of agent j's outgoing data; ``{}`` is the agent id.
 TOPIC_PATTERN = "/agent_{}/communicator"
 
-QOS = QoSProfile(depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+#: The neighbour exchange's QoS: the team's (:data:`choirbot.ros.qos.TEAM_QOS`), so
+#: that a neighbour matched late still gets the rounds it missed.
+QOS = TEAM_QOS
 
 #: Neighbour data more than this many seconds of rounds ahead of the agent's own round
 #: is dropped: agents share a clock, so it is an impostor (or a clock far off), and
@@ -50,10 +51,11 @@ MAX_ROUND_LEAD_SEC = 5.0
 #: Why a message that passed its tag (or came without a key) was dropped: its content
 #: did not fit (see Communicator._problem).
 INVALID = "invalid"
-#: Wall seconds a lockstep round may wait for a neighbour never heard from yet: its
-#: first data come with the last of start-up (discovery, first calls, on a loaded
-#: machine many processes sharing two cores), which may outlast a round's wait.
-FIRST_DATA_TIMEOUT_SEC = 10.0
+#: Wall seconds a round may wait for a neighbour never heard from yet (its first data
+#: come with the last of start-up: discovery, first calls, on a loaded machine many
+#: processes sharing two cores), and in lockstep for one that is alive, however slow:
+#: past it, a neighbour is stuck, not slow.
+ALIVE_WAIT_SEC = 10.0
 
 
 class _Message(NamedTuple):
@@ -191,10 +193,6 @@ class Communicator:
             for j in in_neighbors
         }
         self._draining = False
-        #: While not every out-neighbour is matched: the latest message, the readers it
-        #: reached and the out-neighbours (see resend_to_late_readers).
-        self._unmatched: tuple[bytes, int, int] | None = None
-        self._all_matched = False
 
     def neighbors_exchange(
         self,
@@ -231,8 +229,8 @@ class Communicator:
         stamped ``stamp_ns`` (default: now, on the owner's clock), with the ``header``
         fields of its wire's type (an OptimizationData's solve, newest and start).
 
-        The first time, it waits (at most ``timeout_sec``) until every out-neighbour's
-        subscription is matched, so that the first round is not lost to discovery.
+        A neighbour matched later gets it still (:data:`QOS`): no round is lost to
+        discovery.
         """
         round_number = self._round + 1 if round_number is None else round_number
         if round_number < self._round:  # the clock went back (a reset): what we hold is from another run
@@ -242,33 +240,16 @@ class Communicator:
             self._latest = {j: r for j, r in self._latest.items() if self._plausible(r.round)}
         stamp = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
         if singleton:
-            self._publish(self._message(np.asarray(data, dtype=float), -1, stamp, header), out_neighbors)
+            self._publish(self._message(np.asarray(data, dtype=float), -1, stamp, header))
             return
         missing = set(out_neighbors) - set(data)
         if missing:
             raise ValueError(f"agent {self.agent_id}: no data given for out-neighbours {sorted(missing)}")
         for j in out_neighbors:
-            self._publish(self._message(np.asarray(data[j], dtype=float), j, stamp, header), out_neighbors)
+            self._publish(self._message(np.asarray(data[j], dtype=float), j, stamp, header))
 
-    def _publish(self, msg: bytes, out_neighbors: Sequence[int]) -> None:
-        publish_counted(
-            self._publisher, msg, self.published, first_readers=len(out_neighbors), timeout_sec=self.timeout_sec
-        )
-        if not self._all_matched:  # start-up: see resend_to_late_readers
-            readers = self._publisher.get_subscription_count()
-            self._all_matched = readers >= len(out_neighbors)
-            self._unmatched = None if self._all_matched else (msg, readers, len(out_neighbors))
-
-    def resend_to_late_readers(self) -> None:
-        """Publish the latest message again if more out-neighbours have been matched
-        since it went out (the owner calls this from a timer): a reader matched after a
-        message was published never gets it, and may be waiting for that round (the
-        first, at start-up). Readers that have it drop it as a duplicate."""
-        if self._unmatched is None:
-            return
-        msg, readers, expected = self._unmatched
-        if self._publisher.get_subscription_count() > readers:
-            self._publish(msg, range(expected))  # counted as any message: a recording holds it too
+    def _publish(self, msg: bytes) -> None:
+        publish_counted(self._publisher, msg, self.published)
 
     def neighbors_receive(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
         """Wait (bounded) for this round's data from ``in_neighbors``.
@@ -287,6 +268,17 @@ class Communicator:
                 break
             self._executor.spin_once(timeout_sec=remaining)
         return self._close_round(in_neighbors)
+
+    def gone(self, in_neighbors: Sequence[int]) -> set[int]:
+        """Those of ``in_neighbors`` whose topic has no writer matched: never discovered
+        yet, destroyed, or dead (DDS drops a participant that has not announced itself
+        for its lease, 2 s in the toolbox's Fast DDS profile, while one that is only
+        slow keeps announcing)."""
+        return {j for j in in_neighbors if self._subscriptions[j].get_publisher_count() == 0}
+
+    def unanswered(self, in_neighbors: Sequence[int]) -> set[int]:
+        """Those of ``in_neighbors``, not known missing, whose data for the open round are not in."""
+        return {j for j in in_neighbors if j not in self.missing and not self._fresh(j)}
 
     def round_result(self, in_neighbors: Sequence[int], final: bool) -> dict[int, np.ndarray] | None:
         """Non-blocking counterpart of :meth:`neighbors_receive`: the round's data once
@@ -360,8 +352,7 @@ class Communicator:
         if self._verifiers:  # first: a message not from the team costs its tag's check, no more
             why = self._verifiers[j].check(data)
             if why:
-                if why != DUPLICATE:
-                    self._reject(j, why, why)
+                self._reject(j, why, why)
                 return
         try:
             msg = self.wire.read(data)

@@ -26,6 +26,8 @@ from typing import Any
 from crazyflie_interfaces.msg import FullState, Hover
 from crazyflie_interfaces.srv import GoTo, Land, NotifySetpointsStop, Takeoff
 from geometry_msgs.msg import PoseStamped, TransformStamped
+from rclpy.qos import QoSProfile
+from rclpy.subscription import Subscription
 from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import euler_quaternion
@@ -57,16 +59,18 @@ class CrazyswarmServer:
         self._tf_pub = node.create_publisher(TFMessage, "/tf", PUBLISHER_DEPTH)
         self._serve(f"/{ALL}", None)
 
-    def add(self, name: str) -> None:
-        """A flyer spawned: its setpoints, its pose, its services."""
+    def add(self, name: str, qos: QoSProfile | int = 10) -> Subscription:
+        """A flyer spawned: its setpoints (taken with ``qos``; their subscription is
+        returned), its pose, its services."""
         n = self.node
-        n.create_subscription(FullState, f"/{name}/cmd_full_state",
-                              lambda msg: self.on_setpoint(name, *full_state_values(msg)), 10)  # fmt: skip
+        setpoints = n.create_subscription(FullState, f"/{name}/cmd_full_state",
+                                          lambda msg: self.on_setpoint(name, *full_state_values(msg)), qos)  # fmt: skip
         n.create_subscription(Hover, f"/{name}/cmd_hover", lambda msg: self._hover(name, msg), 10)
         self._pose_pubs[name] = n.create_publisher(PoseStamped, f"/{name}/pose", PUBLISHER_DEPTH)
         self._serve(f"/{name}", name)
         # the setpoints give way to the high-level commands: here they always do
         n.create_service(NotifySetpointsStop, f"/{name}/notify_setpoints_stop", lambda req, res: res)
+        return setpoints
 
     def _hover(self, name: str, msg: Hover) -> None:
         """A hover setpoint (a teleoperator's, Crazyswarm2's ``vel_mux``): a velocity in

@@ -51,6 +51,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+from rclpy.subscription import Subscription
 from rclpy.time import Time
 from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -69,7 +70,7 @@ from choirbot.ros.figures import CONTACTS, FLIGHT, LATE_STEPS
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, TEAM_QOS, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
 from .crazyswarm import CrazyswarmServer
@@ -80,10 +81,12 @@ from .world import RobotState
 #: Lockstep: wall seconds after which a step's odometry is sent again to robots that
 #: have not answered it.
 RESEND_SEC = 0.25
-#: Lockstep: wall seconds a robot's first command may take before it is counted late:
-#: it comes with the last of its nodes' start-up (see choirbot.communicator's
-#: FIRST_DATA_TIMEOUT_SEC, which this outlasts).
-FIRST_COMMAND_TIMEOUT_SEC = 12.0
+#: Lockstep: wall seconds a robot's command may take before it is counted late while
+#: its sender is alive (matched: see choirbot/ros/fastdds.xml's lease), or before its
+#: first (which comes with the last of its nodes' start-up): a sender that is only slow
+#: is waited for; one that died, only ``lockstep_timeout_sec``. It outlasts
+#: choirbot.communicator's ALIVE_WAIT_SEC.
+ALIVE_COMMAND_WAIT_SEC = 12.0
 
 # Late joiners get the latest time; as for every topic, PUBLISHER_DEPTH samples kept for retransmission.
 CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
@@ -111,10 +114,14 @@ class Simulator(LeanNode):
     ``pose_rate_hz`` (``/<name>/pose``, Crazyswarm2's 10 Hz), ``command_step``,
     ``firmware_max_linear``, ``firmware_max_angular`` (0: none), the motion capture's (``mocap_rate_hz``, 0: off;
     :class:`~sim_bridge.mocap.MocapStandIn`) and ``lockstep_timeout_sec`` (2.0 wall seconds: a robot
-    later than this is counted late and no longer waited for, until its commands come
-    back; its last command is kept until the watchdog stops it; a robot's first command
-    may take ``FIRST_COMMAND_TIMEOUT_SEC``). Each rate must be a
-    whole multiple of the next.
+    whose commands' sender has gone, later than this, is counted late and no longer
+    waited for, until its commands come back; its last command is kept until the
+    watchdog stops it; a robot whose sender is alive, or before its first command, is
+    waited for up to ``ALIVE_COMMAND_WAIT_SEC``). Each rate must be a
+    whole multiple of the next. In lockstep the command readers are the team's
+    (:data:`choirbot.ros.qos.TEAM_QOS`, transient local: a first command is never lost
+    to discovery), so only writers that offer as much are heard (the toolbox's nodes);
+    free-running, any ROS 2 writer is (a teleoperator).
     """
 
     def __init__(self, **node_kwargs: Any) -> None:
@@ -200,6 +207,7 @@ class Simulator(LeanNode):
         self._arrived: set[str] = set()
         self._late: set[str] = set()
         self._commanded: set[str] = set()  # robots whose commands have come at least once
+        self._command_subs: dict[str, Subscription] = {}  # each robot's command subscription
         self._step_published_at: float | None = None
         self._next_due = 0.0
         self._resent = 0
@@ -360,18 +368,20 @@ class Simulator(LeanNode):
                 SensedRobots, f"/{name}/sensed_robots", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE
             )
         topic = f"/{name}/{self.model.command_topic}"
+        qos = TEAM_QOS if self.lockstep else 10  # see the class's docstring
         # serialized (choirbot.ros.cdr): a command per robot and step
         if self.model.unicycle:
             on_twist = lambda data, name=name: self._on_command(name, *read_twist(data, self.stamped))  # noqa: E731
-            self.create_subscription(twist_type(self.stamped), topic, on_twist, 10, raw=True)
+            self._command_subs[name] = self.create_subscription(twist_type(self.stamped), topic, on_twist, qos,
+                                                                raw=True)  # fmt: skip
         elif self.crazyswarm is not None:
-            self.crazyswarm.add(name)
+            self._command_subs[name] = self.crazyswarm.add(name, qos)
             height = self.takeoff_heights.get(name, self.takeoff_heights[""])
             if height > 0:
                 self.world.takeoff(name, height)
         else:
             on_vector = lambda data, name=name: self._on_command(name, *read_vector3(data)[:2])  # noqa: E731
-            self.create_subscription(Vector3, topic, on_vector, 10, raw=True)
+            self._command_subs[name] = self.create_subscription(Vector3, topic, on_vector, qos, raw=True)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
         self.get_logger().info(response.message)
         return response
@@ -463,8 +473,9 @@ class Simulator(LeanNode):
         overdue = sorted(self._waiting_for - self._arrived)
         waited = time.monotonic() - self._step_published_at
         late_after = self._late_after_sec
-        if not set(overdue) <= self._commanded:  # a first command comes with the end of start-up
-            late_after = max(late_after, FIRST_COMMAND_TIMEOUT_SEC)
+        alive = any(self._command_subs[name].get_publisher_count() for name in overdue)
+        if alive or not set(overdue) <= self._commanded:  # slow, not dead; or start-up's end
+            late_after = max(late_after, ALIVE_COMMAND_WAIT_SEC)
         if overdue and waited > self._resent * RESEND_SEC + RESEND_SEC:
             # A robot whose nodes missed this step's odometry (discovery still settling
             # at start-up) gets it again; nodes ignore a step they have done.

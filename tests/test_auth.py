@@ -59,7 +59,7 @@ def test_forged_altered_replayed_reordered_and_unsigned_messages_are_rejected_by
     first, second = auth.sign(mac, message(10)), auth.sign(mac, message(11))
     assert first[-32:] == hmac.digest(key, TOPIC.encode() + b"\0" + first[4:-32], "sha256")  # RFC 2104's, as hmac's
     assert verifier.check(first) == "" and verifier.check(second) == ""
-    assert verifier.check(second) == auth.DUPLICATE  # a resend to a late reader: dropped, not counted
+    assert verifier.check(second) == auth.REPLAYED  # the last one again
     assert verifier.check(first) == auth.REPLAYED
     altered = bytearray(auth.sign(mac, message(12)))
     altered[-50] ^= 1  # one bit of the payload

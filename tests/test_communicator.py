@@ -31,6 +31,9 @@ def agents(context, executor):
     yield owners, comms
     for c in comms:
         c.destroy()
+    for node in owners:  # with them their publishers, whose history a later test's agents would get
+        executor.remove_node(node)
+        node.destroy_node()
 
 
 def exchange_all(comms, payloads, round_number, ids=tuple(NEIGHBORS)):

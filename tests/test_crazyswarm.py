@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter
 from tf2_msgs.msg import TFMessage
 
 from choirbot.core.quadrotor import CRAZYFLIE
+from choirbot.ros.qos import TEAM_QOS
 from sim_bridge.simulator import Simulator
 
 REST_Z = CRAZYFLIE.height / 2  # a landed flyer's centre
@@ -140,7 +141,7 @@ def test_a_flyers_watchdog_lands_it_through_crazyswarm2s_services_and_then_passe
     spin_until(executor, lambda: sim.world.phase("cf0") == "flying", 20.0, "cf0 to be flying")
     setpoint = SignedFullState()  # as the agent's controller sends it (unsigned: no team key here)
     setpoint.pose.position.x, setpoint.pose.position.z = 0.3, 0.5
-    agent = client.create_publisher(SignedFullState, "/agent_0/cmd_full_state_agent", 10)
+    agent = client.create_publisher(SignedFullState, "/agent_0/cmd_full_state_agent", TEAM_QOS)
     timer = client.create_timer(0.02, lambda: agent.publish(setpoint))
     spin_until(executor, lambda: abs(sim.world.state("cf0").x - 0.3) < 0.01, 20.0, "cf0 at the agent's setpoint")
     client.destroy_timer(timer)  # the agent dies

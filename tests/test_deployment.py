@@ -17,6 +17,7 @@ from rclpy.qos import qos_profile_sensor_data
 from choirbot.communicator import QOS, TOPIC_PATTERN
 from choirbot.errors import ParameterError
 from choirbot.ros.pose import Pose, subscribe_pose
+from choirbot.ros.qos import TEAM_QOS
 from choirbot.safety import CommandWatchdog
 from choirbot_examples.formationcontrol import make_controller, make_guidance
 
@@ -35,7 +36,7 @@ class Robot:
     def __init__(self, context) -> None:
         self.node = Node("robot_stand_in", context=context)
         self.odom = self.node.create_publisher(Odometry, "/agent_0/odom", 10)
-        self.velocity = self.node.create_publisher(SignedVector3, "/agent_0/velocity", 10)
+        self.velocity = self.node.create_publisher(SignedVector3, "/agent_0/velocity", TEAM_QOS)
         self.neighbor = self.node.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS)
         self.node.create_subscription(NeighborData, TOPIC_PATTERN.format(0), self._mirror, QOS)
         self.node.create_subscription(Twist, "/agent_0/cmd_vel", self._on_cmd, 10)
@@ -163,7 +164,7 @@ def test_the_watchdog_passes_commands_on_and_stops_the_robot_when_they_stop(cont
         parameter_overrides=[Parameter("enable_stamped_cmd_vel", value=True), Parameter("timeout_sec", value=0.3)],
     )
     node = Node("agent", context=context)
-    agent = node.create_publisher(SignedTwist, "/tb3/cmd_vel_agent", 10)
+    agent = node.create_publisher(SignedTwist, "/tb3/cmd_vel_agent", TEAM_QOS)
     received: list[tuple[float, float, float]] = []
     node.create_subscription(
         TwistStamped, "/tb3/cmd_vel", lambda m: received.append((time.monotonic(), m.twist.linear.x, 0.0)), 10

@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Empty
 
 from choirbot.communicator import QOS, TOPIC_PATTERN
+from choirbot.ros.qos import TEAM_QOS
 from choirbot.runner.parameters import EXCHANGE_TIMEOUT_SEC
 from choirbot_examples.formationcontrol import make_controller, make_guidance
 from sim_bridge.simulator import CLOCK_QOS, Simulator
@@ -99,8 +100,8 @@ def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, e
     bad_cmd.linear.x = nan
     floods = [
         (client.create_publisher(Odometry, "/agent_0/odom", 10), bad_odom),
-        (client.create_publisher(SignedVector3, "/agent_0/velocity", 10), SignedVector3(x=nan, y=0.0, z=0.0)),
-        (client.create_publisher(Twist, "/agent_1/cmd_vel", 10), bad_cmd),
+        (client.create_publisher(SignedVector3, "/agent_0/velocity", TEAM_QOS), SignedVector3(x=nan, y=0.0, z=0.0)),
+        (client.create_publisher(Twist, "/agent_1/cmd_vel", TEAM_QOS), bad_cmd),
         (client.create_publisher(NeighborData, TOPIC_PATTERN.format(0), QOS),
          NeighborData(sender=0, round=10**9, payload=[nan, 0.0, 0.0])),
         (client.create_publisher(NeighborData, TOPIC_PATTERN.format(0), QOS),

@@ -24,6 +24,7 @@ from choirbot.controller import UnicycleVelocityController
 from choirbot.core.formation import rigidity
 from choirbot.core.scenario import team_scenario
 from choirbot.ros.cdr import read_odometry
+from choirbot.ros.qos import TEAM_QOS
 from choirbot.runner import run
 from choirbot.runner.laws import resolve_law
 from choirbot.runner.plan import FLAGSHIP
@@ -62,14 +63,14 @@ def lockstep_world(request, context, executor):
     pubs = {}
     for name in odoms:
         node.create_subscription(Odometry, f"/{name}/odom", odoms[name].append, 100)
-        pubs[name] = node.create_publisher(Twist, f"/{name}/cmd_vel", 100)
+        pubs[name] = node.create_publisher(Twist, f"/{name}/cmd_vel", TEAM_QOS)
         spin_until(executor, lambda p=pubs[name]: p.get_subscription_count() > 0, 10.0, "cmd_vel matched")
     spin_until(executor, lambda: sim.count_subscribers("/a/odom") > 0 and sim.count_subscribers("/b/odom") > 0,
                10.0, "odom matched")  # fmt: skip
     unpause = node.create_client(Empty, "/unpause_physics")
     future = unpause.call_async(Empty.Request())
     spin_until(executor, future.done, 10.0, "unpause")
-    yield sim, odoms, pubs
+    yield sim, odoms, pubs, node
     sim.destroy_node()
     node.destroy_node()
 
@@ -80,8 +81,11 @@ def command(pub, v: float) -> None:
     pub.publish(msg)
 
 
-def test_the_clock_waits_for_every_robot_then_counts_the_late_one(lockstep_world, executor):
-    sim, odoms, pubs = lockstep_world
+def test_the_clock_waits_for_every_robot_a_slow_one_too_and_counts_a_gone_one_late(lockstep_world, executor):
+    """A robot whose commands' sender is alive is slow, and waited for; one whose sender
+    has gone (its process died: DDS drops it after its lease) is counted late after
+    ``lockstep_timeout_sec`` (1 s here)."""
+    sim, odoms, pubs, node = lockstep_world
     spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
     assert stamp_ns(odoms["a"][0]) == 0
     for step in range(1, 4):  # both robots answer: one step each time, never more
@@ -89,21 +93,30 @@ def test_the_clock_waits_for_every_robot_then_counts_the_late_one(lockstep_world
         command(pubs["b"], 0.1)
         spin_until(executor, lambda s=step: stamp_ns(odoms["a"][-1]) == s * 10**7, 5.0, f"step {step}")
         assert sim.sim_time_ns == step * 10**7
-    command(pubs["a"], 0.1)  # b stays silent: no step, until b is counted late after 1 s of wall time
+    command(pubs["a"], 0.1)  # b is slow: silent for twice the timeout, its sender alive
     started = time.monotonic()
-    spin_until(executor, lambda: sim.sim_time_ns == 4 * 10**7, 5.0, "the step after b's timeout")
+    spin_until(executor, lambda: time.monotonic() - started > 2.0, 5.0, "twice the timeout")
+    assert sim.sim_time_ns == 3 * 10**7 and not sim.late_steps  # still waiting for b
+    command(pubs["b"], 0.1)
+    spin_until(executor, lambda: sim.sim_time_ns == 4 * 10**7, 5.0, "step 4, once b is in")
+    command(pubs["a"], 0.1)
+    node.destroy_publisher(pubs["b"])  # b's sender is gone: no step, until b is counted late
+    started = time.monotonic()
+    spin_until(executor, lambda: sim.sim_time_ns == 5 * 10**7, 5.0, "the step after b's timeout")
     assert time.monotonic() - started > 0.9
     assert sim.late_steps == {"b": 1}
     command(pubs["a"], 0.1)  # b is no longer waited for: a alone drives the clock now ...
-    spin_until(executor, lambda: sim.sim_time_ns == 5 * 10**7, 2.0, "a step without b")
-    command(pubs["b"], 0.1)  # ... until b's commands come back
+    spin_until(executor, lambda: sim.sim_time_ns == 6 * 10**7, 2.0, "a step without b")
+    back = node.create_publisher(Twist, "/b/cmd_vel", TEAM_QOS)
+    spin_until(executor, lambda: back.get_subscription_count() > 0, 10.0, "b's new sender matched")
+    command(back, 0.1)  # ... until b's commands come back
     spin_until(executor, lambda: "b" not in sim._late, 2.0, "b waited for again")
 
 
 def test_a_robot_not_yet_heard_from_is_not_late_after_one_timeout(lockstep_world, executor):
     """Its first command comes with the end of its nodes' start-up, which on a loaded
-    machine outlasts a step's wait: it gets FIRST_COMMAND_TIMEOUT_SEC (12 s) instead."""
-    sim, odoms, pubs = lockstep_world
+    machine outlasts a step's wait: it gets ALIVE_COMMAND_WAIT_SEC (12 s) instead."""
+    sim, odoms, pubs, _ = lockstep_world
     spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
     command(pubs["a"], 0.1)  # b says nothing yet
     started = time.monotonic()
@@ -118,7 +131,7 @@ def test_a_robot_not_yet_heard_from_is_not_late_after_one_timeout(lockstep_world
 def test_the_simulator_pauses_at_the_step_asked_for(lockstep_world, executor):
     """Fault injection relies on it: the step at ``pause_at_sec`` is published, then
     sim time stands still, whatever the robots send, until it is unpaused."""
-    sim, odoms, pubs = lockstep_world
+    sim, odoms, pubs, _ = lockstep_world
     for step in range(1, 3):
         spin_until(executor, lambda s=step: len(odoms["a"]) == s and len(odoms["b"]) == s, 5.0, f"step {step - 1}")
         command(pubs["a"], 0.1)
@@ -136,7 +149,7 @@ def test_the_simulator_pauses_at_the_step_asked_for(lockstep_world, executor):
 
 
 def test_a_step_is_sent_again_to_a_robot_that_did_not_answer_it(lockstep_world, executor):
-    _, odoms, pubs = lockstep_world
+    _, odoms, pubs, _ = lockstep_world
     spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
     command(pubs["a"], 0.0)  # b does not answer: its step-0 odometry comes again, same stamp
     spin_until(executor, lambda: len(odoms["b"]) >= 2, 2.0, "the resent odometry")
@@ -156,7 +169,7 @@ def test_lockstep_controller_pairs_each_velocity_with_its_steps_odometry(context
     commands: list[Twist] = []
     node.create_subscription(Twist, "cmd_vel", commands.append, 10)
     odom_pub = node.create_publisher(Odometry, "odom", 10)
-    vel_pub = node.create_publisher(SignedVector3, "velocity", 10)
+    vel_pub = node.create_publisher(SignedVector3, "velocity", TEAM_QOS)
     for pub in (odom_pub, vel_pub):
         spin_until(executor, lambda p=pub: p.get_subscription_count() > 0, 10.0, "controller subscribed")
 

@@ -13,6 +13,7 @@ from rclpy.parameter import Parameter
 from choirbot.controller import UnicycleVelocityController
 from choirbot.errors import ParameterError
 from choirbot.guidance import FormationControlGuidance
+from choirbot.ros.qos import TEAM_QOS
 
 GOOD = {"agent_id": 0, "N": 3, "in_neigh": [1, 2], "out_neigh": [1, 2], "weights": [0.0, 3.0, 3.0]}
 
@@ -69,7 +70,7 @@ def test_controller_maps_world_velocity_to_unicycle_commands(context, executor):
     for node in (controller, peer):
         executor.add_node(node)
     odom_pub = peer.create_publisher(Odometry, "/agent_0/odom", 10)
-    vel_pub = peer.create_publisher(SignedVector3, "/agent_0/velocity", 10)
+    vel_pub = peer.create_publisher(SignedVector3, "/agent_0/velocity", TEAM_QOS)
     got = []
     peer.create_subscription(Twist, "/agent_0/cmd_vel", got.append, 10)
     spin_until(executor, lambda: odom_pub.get_subscription_count() and vel_pub.get_subscription_count(), 10.0, "match")
@@ -101,7 +102,7 @@ def test_a_stamped_controller_sends_twiststamped_with_its_odometry_stamp(context
     for node in (controller, peer):
         executor.add_node(node)
     odom_pub = peer.create_publisher(Odometry, "/agent_0/odom", 10)
-    vel_pub = peer.create_publisher(SignedVector3, "/agent_0/velocity", 10)
+    vel_pub = peer.create_publisher(SignedVector3, "/agent_0/velocity", TEAM_QOS)
     got: list[TwistStamped] = []
     peer.create_subscription(TwistStamped, "/agent_0/cmd_vel", got.append, 10)
     spin_until(executor, lambda: odom_pub.get_subscription_count() and vel_pub.get_subscription_count(), 10.0, "match")

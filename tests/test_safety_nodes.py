@@ -13,6 +13,7 @@ import pytest
 from conftest import spin_until
 from test_run_formation import flagship_end
 
+from choirbot.ros.qos import TEAM_QOS
 from choirbot.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -126,7 +127,7 @@ def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_d
         positions[i] = msg.pose.pose.position.x, msg.pose.pose.position.y
         closest[0] = min(closest[0], float(np.linalg.norm(positions[0] - positions[1])))
 
-    nominal = [driver.create_publisher(SignedVector3, f"/agent_{i}/velocity_des", 10) for i in range(2)]
+    nominal = [driver.create_publisher(SignedVector3, f"/agent_{i}/velocity_des", TEAM_QOS) for i in range(2)]
     for i in range(2):
         driver.create_subscription(Odometry, f"/agent_{i}/odom", lambda m, i=i: on_odom(i, m), 10)
 
@@ -159,7 +160,7 @@ def test_a_filter_that_senses_nothing_stops_its_robot(context, executor):
         executor.add_node(n)
     commands: list[Vector3] = []
     driver.create_subscription(Vector3, "/agent_0/velocity", commands.append, 10)
-    publisher = driver.create_publisher(SignedVector3, "/agent_0/velocity_des", 10)
+    publisher = driver.create_publisher(SignedVector3, "/agent_0/velocity_des", TEAM_QOS)
     matched = lambda: publisher.get_subscription_count() > 0 and node.output.publisher.get_subscription_count() > 0  # noqa: E731
     spin_until(executor, matched, 10.0, "discovery")
     publisher.publish(SignedVector3(x=0.5))

@@ -171,8 +171,7 @@ class UnicycleVelocityController(PairedVelocityController):
 
     def send_input(self, v: float, w: float) -> None:
         msg = twist_message(v, w, self.stamped, self._used_stamp)
-        # In lockstep the simulator waits for this robot's first command: it must arrive.
-        self.output.publish(msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+        self.output.publish(msg, self.published)
 
     def stop_robot(self) -> None:
         """On timers, the process is going down: command zero once (a real TurtleBot3

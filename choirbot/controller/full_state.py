@@ -82,5 +82,4 @@ class FullStateController(PairedVelocityController):
         v.x, v.y, v.z = (float(c) for c in velocity)
         a.x, a.y, a.z = (float(c) for c in acceleration)
         msg.pose.orientation.w = 1.0  # heading 0, as the controller keeps it
-        # In lockstep the simulator waits for this robot's first command: it must arrive.
-        self.output.publish(msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+        self.output.publish(msg, self.published)

@@ -47,8 +47,6 @@ FORGED = "forged or altered"
 REPLAYED = "replayed or reordered"
 OVERSIZED = "oversized"
 MALFORMED = "malformed"
-#: Not a rejection: the last message accepted, again (a resend to late readers), dropped uncounted.
-DUPLICATE = "duplicate"
 
 
 class KeyFileError(ChoirbotError, ValueError):
@@ -156,9 +154,7 @@ class Verifier:
         if not hmac.compare_digest(claimed, self._mac.tag(message[4:-TAG_BYTES])):
             return FORGED
         sequence = int.from_bytes(message[-TRAILER_BYTES:-TAG_BYTES], "little")
-        if sequence == self._last:
-            return DUPLICATE
-        if sequence < self._last:
+        if sequence <= self._last:
             return REPLAYED
         self._last = sequence
         return ""

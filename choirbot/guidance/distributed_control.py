@@ -20,7 +20,7 @@ import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
-from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, MAX_ROUND_LEAD_SEC
+from choirbot.communicator import ALIVE_WAIT_SEC, MAX_ROUND_LEAD_SEC
 from choirbot.core.graphs import active_in_neighbors, draw_number
 from choirbot.core.metrics import Convergence
 from choirbot.core.scenario import DEFAULT_EDGE_PERIOD_S
@@ -48,7 +48,8 @@ class DistributedControlGuidance(Guidance):
     :attr:`shares_velocity`), ``evaluate_velocity``, ``send_input``.
 
     Subclasses implement :meth:`evaluate_velocity`. A round waits at most
-    ``exchange_timeout_sec`` (ROS parameter, wall seconds; default 10 control periods).
+    ``exchange_timeout_sec`` (ROS parameter, wall seconds; default 10 control periods;
+    in lockstep, as long as the neighbour is alive: :meth:`_check_timeout`).
     While any in-neighbour's data for the current round is missing the agent holds
     (:meth:`hold_input`: zero velocity, or braking for an acceleration input) rather
     than act on stale positions, says so once, and resumes by itself when the data
@@ -213,14 +214,25 @@ class DistributedControlGuidance(Guidance):
             self._act(data)
 
     def _check_timeout(self) -> None:
-        """Close the open round once its wait has run out (longer while a neighbour has
-        never been heard: see ``FIRST_DATA_TIMEOUT_SEC``); give a neighbour matched late
-        the message it missed."""
-        self.communicator.resend_to_late_readers()
+        """Close the open round once its wait has run out.
+
+        On timers the wait is ``exchange_timeout_sec`` (longer while a neighbour has
+        never been heard: see ``ALIVE_WAIT_SEC``). In lockstep a neighbour is
+        waited for as long as it is alive, up to ``ALIVE_WAIT_SEC``: the round
+        closes without it after ``exchange_timeout_sec`` only once it is gone (its
+        process dead, or its nodes destroyed: :meth:`Communicator.gone`), so that a
+        neighbour slowed by the machine's load never makes a run other than it would be.
+        """
         if self._open_since is None:
             return
-        unheard = not set(self.in_neighbors) <= self.communicator.heard
-        limit = max(self.communicator.timeout_sec, FIRST_DATA_TIMEOUT_SEC) if unheard else self.communicator.timeout_sec
+        communicator, timeout = self.communicator, self.communicator.timeout_sec
+        if self.lockstep:
+            waited_for = communicator.unanswered(self.in_neighbors)
+            dead = communicator.gone(waited_for) & communicator.heard
+            limit = timeout if dead else max(timeout, ALIVE_WAIT_SEC)
+        else:
+            unheard = not set(self.in_neighbors) <= communicator.heard
+            limit = max(timeout, ALIVE_WAIT_SEC) if unheard else timeout
         if time.monotonic() - self._open_since > limit:
             self._collect(final=True)
 
@@ -325,12 +337,7 @@ class DistributedControlGuidance(Guidance):
 
     def send_input(self, u: np.ndarray) -> None:
         """Publish ``u`` (3,), a usable input or the hold's."""
-        self.output.publish(  # in lockstep the first command must reach the controller
-            vector3_bytes(*u.tolist()),  # serialized (choirbot.ros.cdr): one per step
-            self.published,
-            first_readers=int(self.lockstep),
-            timeout_sec=self.communicator.timeout_sec,
-        )
+        self.output.publish(vector3_bytes(*u.tolist()), self.published)  # serialized (choirbot.ros.cdr)
 
     def _report_holding(self, missing: set[int]) -> None:
         lost, back = missing - self.holding, self.holding - missing

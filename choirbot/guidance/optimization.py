@@ -18,7 +18,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from choirbot.communicator import FIRST_DATA_TIMEOUT_SEC, OPTIMIZATION_WIRE
+from choirbot.communicator import ALIVE_WAIT_SEC, OPTIMIZATION_WIRE
 from choirbot.core.graphs import unreached
 from choirbot.core.parameters import LawParameter
 from choirbot.core.planner import PointToPointPlanner
@@ -156,7 +156,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         """Call a service (once it is there); the next round waits for the answer, so that
         every agent's rounds see the same answers. The wait is at most half the
         exchange's (``exchange_timeout_sec``, before the first round half of
-        :data:`~choirbot.communicator.FIRST_DATA_TIMEOUT_SEC`): the neighbours wait for
+        :data:`~choirbot.communicator.ALIVE_WAIT_SEC`): the neighbours wait for
         that round too. An answer that comes later is still taken. What ``on_reply``
         raises is named in the log and the report, and the robot holds. A
         ``repeatable`` call (a question the server may answer twice) is made again while
@@ -340,6 +340,6 @@ class OptimizationGuidance(DistributedControlGuidance):
         self._report_error(what, f"no answer within {waited:.2f} s; the rounds go on without it")
 
     def _check_timeout(self) -> None:
-        wait = self.communicator.timeout_sec if self._last_round is not None else FIRST_DATA_TIMEOUT_SEC
+        wait = self.communicator.timeout_sec if self._last_round is not None else ALIVE_WAIT_SEC
         self._calls.poll(wait / 2)
         super()._check_timeout()

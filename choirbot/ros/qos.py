@@ -1,16 +1,16 @@
-"""Delivery of the toolbox's topics: history depth, and matching before the first message.
+"""Delivery of the toolbox's topics: history depth, and what a reader matched late gets.
 
-QoS is otherwise the ROS default: reliable, volatile. A reliable writer only
-retransmits what is still in its history. With the last 1000 samples kept, a
-subscriber that falls up to 1000 messages behind (a recorder, or the runner's
-monitor, on a loaded machine: about 3 s of a lockstep run at 100 Hz and a real-time
-factor of 3) still receives every message; depth does not affect QoS compatibility, so
-any ROS 2 subscriber matches as before.
+A reliable writer only retransmits what is still in its history. With the last 1000
+samples kept, a subscriber that falls up to 1000 messages behind (a recorder, or the
+runner's monitor, on a loaded machine: about 3 s of a lockstep run at 100 Hz and a
+real-time factor of 3) still receives every message; depth does not affect QoS
+compatibility, so any ROS 2 subscriber matches as before.
 
 A volatile writer owes a sample only to the readers it has matched when it writes it,
 and DDS discovery is pairwise: one process seeing an endpoint says nothing of another.
-A lockstep run's first messages must not be lost, so its publishers wait (bounded) for
-their readers before their first message.
+So the team's own links are transient local (:data:`TEAM_QOS`): a reader that asks
+for it (the team's nodes, a lockstep simulator) gets what was written before it was
+matched, and no message of a lockstep run is lost to discovery.
 
 A reader that missed a sample gets it again at the writer's next heartbeat: the
 toolbox's Fast DDS profile (``fastdds.xml``) makes that 0.25 s instead of 3 s.
@@ -18,7 +18,6 @@ toolbox's Fast DDS profile (``fastdds.xml``) makes that 0.25 s instead of 3 s.
 
 from __future__ import annotations
 
-import time
 from collections import Counter
 from collections.abc import MutableMapping
 from pathlib import Path
@@ -26,9 +25,19 @@ from typing import Any
 from weakref import WeakKeyDictionary
 
 from rclpy.publisher import Publisher
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 PUBLISHER_DEPTH = 1000
+
+#: The team's own links (neighbour data; the commands between an agent's nodes, and
+#: from its last node to the robot): reliable, the last 1000 kept, and transient local,
+#: so that a reader matched late still gets what it missed: no message, the first of a
+#: run included, is lost to discovery. Any ROS 2 reader matches these writers (a
+#: volatile one gets what comes after it matched, as from any writer).
+TEAM_QOS = QoSProfile(
+    depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 
 #: The toolbox's data publishers take ROS 2's standard QoS-override parameters
 #: (``qos_overrides.<topic>.publisher.durability`` ...). The runner uses them to
@@ -54,30 +63,14 @@ def use_toolbox_dds_profile(env: MutableMapping[str, str]) -> None:
     env.setdefault(PROFILES_VARIABLE, str(FASTDDS_PROFILE))
 
 
-def wait_for_subscribers(publisher: Publisher, count: int, timeout_sec: float) -> bool:
-    """Wait until ``publisher`` has matched ``count`` subscriptions (discovery runs in
-    DDS's own threads: nothing needs spinning); return whether it did in time."""
-    deadline = time.monotonic() + timeout_sec
-    while publisher.get_subscription_count() < count:
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.005)
-    return True
-
-
 _TOPICS: WeakKeyDictionary[Publisher, str] = WeakKeyDictionary()
 
 
-def publish_counted(
-    publisher: Publisher, msg: Any, counts: Counter[str], *, first_readers: int = 0, timeout_sec: float = 0.0
-) -> None:
+def publish_counted(publisher: Publisher, msg: Any, counts: Counter[str]) -> None:
     """Publish ``msg`` and count it in ``counts`` (what a node logs at shutdown, see
-    :func:`choirbot.ros.spin.log_published`). Before the topic's first message, wait (at most
-    ``timeout_sec``) until ``first_readers`` subscriptions are matched."""
+    :func:`choirbot.ros.spin.log_published`)."""
     topic = _TOPICS.get(publisher)
     if topic is None:  # rclpy asks the middleware each time: a publisher's topic never changes
         topic = _TOPICS[publisher] = publisher.topic_name
-    if not counts[topic]:
-        wait_for_subscribers(publisher, first_readers, timeout_sec)
     publisher.publish(msg)
     counts[topic] += 1

@@ -27,21 +27,20 @@ from choirbot_interfaces.msg import SignedFullState, SignedTwist, SignedVector3
 from crazyflie_interfaces.msg import FullState
 from geometry_msgs.msg import TwistStamped, Vector3
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 
-from choirbot.core.auth import DUPLICATE, SequenceNumbers, TopicMac, Verifier, sign, team_key
+from choirbot.core.auth import SequenceNumbers, TopicMac, Verifier, sign, team_key
 from choirbot.ros.cdr import with_trailer
 from choirbot.ros.figures import REJECTED_COMMANDS
 from choirbot.ros.params import declare
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, publish_counted
 from choirbot.ros.spin import log_counts
 
 #: Each standard command's signed twin.
 TWINS: dict[type, type] = {Vector3: SignedVector3, TwistStamped: SignedTwist, FullState: SignedFullState}
-#: A reader keeps this many commands (as many as a writer): a burst of forged ones
-#: cannot push a true one out of its history before it is taken.
-QOS = QoSProfile(depth=PUBLISHER_DEPTH)
+#: A reader keeps as many commands as a writer (a burst of forged ones cannot push a
+#: true one out of its history before it is taken), and gets those it missed.
+QOS = TEAM_QOS
 
 
 def declare_signed_output(node: Node, default: bool = False) -> bool:
@@ -57,19 +56,18 @@ class CommandPublisher:
 
     def __init__(self, node: Node, kind: type, topic: str, signed: bool) -> None:
         self.signed = signed
-        self.publisher = node.create_publisher(TWINS[kind] if signed else kind, topic, PUBLISHER_DEPTH,
+        self.publisher = node.create_publisher(TWINS[kind] if signed else kind, topic, TEAM_QOS,
                                                qos_overriding_options=OVERRIDABLE)  # fmt: skip
         key = team_key() if signed else None
         self._mac = None if key is None else TopicMac(key, self.publisher.topic_name)
         self._sequence = SequenceNumbers()
 
-    def publish(self, msg: Any, counts: Counter[str], **first: Any) -> None:
-        """Publish ``msg`` (a message of the standard type, or its bytes), counted in
-        ``counts``; ``first``: :func:`~choirbot.ros.qos.publish_counted`'s wait."""
+    def publish(self, msg: Any, counts: Counter[str]) -> None:
+        """Publish ``msg`` (a message of the standard type, or its bytes), counted in ``counts``."""
         if self.signed:
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
             msg = sign(self._mac, with_trailer(data, self._sequence.take()))
-        publish_counted(self.publisher, msg, counts, **first)
+        publish_counted(self.publisher, msg, counts)
 
 
 class CommandSubscription:
@@ -88,8 +86,6 @@ class CommandSubscription:
 
     def _on_message(self, data: bytes) -> None:
         reason = "" if self._verifier is None else self._verifier.check(data)
-        if reason == DUPLICATE:
-            return
         if reason:
             self.rejections[reason] += 1
             self._node.get_logger().warning(

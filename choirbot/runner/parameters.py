@@ -57,7 +57,8 @@ def node_parameters(
 ) -> dict[str, dict]:
     """``law``: the scenario's resolved classes (:func:`choirbot.runner.laws.resolve_law`);
     ``real_time_factor``: the simulator's pace cap (0: as fast as the nodes go);
-    ``latched``: every data topic transient-local (for a recording, see
+    ``latched``: the simulator's data topics transient-local too, as the team's links
+    are (:data:`choirbot.ros.qos.TEAM_QOS`; for a recording, see
     :data:`choirbot.ros.qos.OVERRIDABLE`); ``pause_at_sec``: the simulator pauses once sim
     time reaches it (for fault injection); ``deployment``: the agents as on real robots
     (no lockstep: timers on wall time, each agent knowing where its robot's odometry
@@ -131,15 +132,11 @@ def node_parameters(
             guidance["is_leader"] = i in scenario.leaders
         guidance.update(solving)
         params[f"/{ns}/guidance"] = guidance
-        if latched:
-            guidance["qos_overrides"] = _latched([f"/{ns}/{scenario.input}", law.guidance.wire.topic_pattern.format(i)])
         if law.controller is not None:
             controller = {**timing, "agent_id": i, **stamped}
             if model.other_inputs:  # which of them it takes from the guidance
                 controller["input_topic"] = scenario.input
             controller.update((name, values[i]) for name, values in controller_values.items())
-            if latched:
-                controller["qos_overrides"] = _latched([f"/{scenario.robots[i]}/{model.command_topic}"])
             params[f"/{ns}/controller"] = controller
         if safety is not None:
             params[f"/{ns}/safety"] = {
@@ -151,20 +148,14 @@ def node_parameters(
                 "gain": float(safety.gain or 0.0),  # 0: the node's default for what it filters
                 **({"input_topic": scenario.input} if model.flies else {}),
             }
-            if latched:
-                params[f"/{ns}/safety"]["qos_overrides"] = _latched([f"/{ns}/{scenario.filtered_topic}"])
         if scenario.watchdog_s is not None:
             params[f"/{ns}/watchdog"] = {"robot": scenario.robot, **stamped, "timeout_sec": scenario.watchdog_s}
         for role in chain[:-1]:
             params[f"/{ns}/{role}"]["signed_output"] = True
         if chain[-1] != "watchdog":
             params[f"/{ns}/{chain[-1]}"]["signed_output"] = False
-    if safety is not None and latched:  # the law's node publishes the nominal command, the simulator sensing
-        upstream = _upstream_of_safety(scenario, law)
+    if safety is not None and latched:  # what the robots sense
         simulator["qos_overrides"].update(_latched(f"/{robot}/sensed_robots" for robot in scenario.robots))
-        for ns in scenario.namespaces:
-            topic = f"/{ns}/{scenario.filtered_topic}{NOMINAL_SUFFIX}"
-            params[f"/{ns}/{upstream}"]["qos_overrides"].update(_latched([topic]))
     return params
 
 

@@ -246,8 +246,7 @@ class SafetyFilter(LeanNode):
             msg = twist_message(command[0], command[1], self.stamped, self.current_pose.stamp_ns)
         else:
             msg = Vector3(x=float(command[0]), y=float(command[1]), z=float(command[2]) if self.dims == 3 else 0.0)
-        # In lockstep the simulator waits for this robot's first command: it must arrive.
-        self.output.publish(msg, self.published, first_readers=int(self.lockstep), timeout_sec=1.0)
+        self.output.publish(msg, self.published)
 
     def summary(self) -> dict:
         """What the filter did: commands filtered, changed, braked, deadlocks, stale

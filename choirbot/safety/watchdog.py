@@ -31,7 +31,7 @@ from choirbot.ros.commands import declare_stamped, full_state_values, twist_mess
 from choirbot.ros.figures import WATCHDOG
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, publish_counted
 from choirbot.ros.signed import CommandSubscription
 from choirbot.ros.spin import log_counts, log_published
 
@@ -66,8 +66,8 @@ class CommandWatchdog(LeanNode):
         )
         self.stamped = declare_stamped(self) if self.model.unicycle else False
         topic = self.model.command_topic
-        self.publisher_ = self.create_publisher(self._kind(), topic, PUBLISHER_DEPTH,
-                                                qos_overriding_options=OVERRIDABLE)  # fmt: skip
+        # transient local: the first command reaches the robot however late it is matched
+        self.publisher_ = self.create_publisher(self._kind(), topic, TEAM_QOS, qos_overriding_options=OVERRIDABLE)
         #: The agent's commands, signed: only those that pass reach the robot, and keep it going.
         self.input = CommandSubscription(self, self._incoming(), topic + WATCHED_SUFFIX, self._on_command)
         self.counts: Counter[str] = Counter()
@@ -103,8 +103,7 @@ class CommandWatchdog(LeanNode):
             return
         self._last, self._stopped = time.monotonic(), False
         self.counts["forwarded"] += 1
-        # the first command must reach the robot (in lockstep a simulator waits for it)
-        publish_counted(self.publisher_, msg, self.published, first_readers=1, timeout_sec=1.0)
+        publish_counted(self.publisher_, msg, self.published)
 
     def _check(self) -> None:
         if self._stopped or time.monotonic() - self._last <= self.timeout_sec:
