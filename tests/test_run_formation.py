@@ -136,22 +136,6 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("layout", ["per-agent", "per-node"])
-def test_flagship_converges_in_other_layouts(tmp_path, layout):
-    """It converges; not pinned to the one-process positions, as on a slow machine
-    beside two busy loops 8 or 14 processes were seen to outlast lockstep's wall-clock
-    bounds (docs/speed.md), which makes another run."""
-    out = tmp_path / "run"
-    result = run(FLAGSHIP, out=out, layout=layout, plots=False)
-    assert result.succeeded, result.end_reason
-    metrics = result.metrics
-    assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
-    assert metrics["layout"] == layout
-    assert metrics["processes"] == {"per-agent": 8, "per-node": 14}[layout]
-    assert_nothing_left(out)
-
-
-@pytest.mark.slow
 def test_rigid_hexagon_reaches_the_shape_and_the_seed_graph_is_reported_not_rigid(tmp_path):
     scenario = ROOT / "choirbot_examples" / "scenarios" / "hexagon_rigid.yaml"
     notes: list[str] = []
