@@ -35,7 +35,7 @@ from choirbot.ros.cdr import (
 )
 from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.node import LeanNode
-from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, publish_counted
+from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, Liveliness, publish_counted
 
 #: Topic of agent j's outgoing data; ``{}`` is the agent id.
 TOPIC_PATTERN = "/agent_{}/communicator"
@@ -186,12 +186,20 @@ class Communicator:
         # published before going down (choirbot.ros.spin.deliver_published).
         self._publisher = node.create_publisher(wire.msg_type, self._topic, QOS, qos_overriding_options=OVERRIDABLE)
         # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
+        self._liveliness = Liveliness(self._node)
         self._subscriptions = {
             j: self._node.create_subscription(
-                wire.msg_type, wire.topic_pattern.format(j), lambda data, j=j: self._on_data(j, data), QOS, raw=True
+                wire.msg_type,
+                wire.topic_pattern.format(j),
+                lambda data, j=j: self._on_data(j, data),
+                QOS,
+                raw=True,
+                event_callbacks=self._liveliness.callbacks(j),
             )
             for j in in_neighbors
         }
+        for j, reader in self._subscriptions.items():
+            self._liveliness.watch(j, reader)
         self._draining = False
 
     def neighbors_exchange(
@@ -270,11 +278,10 @@ class Communicator:
         return self._close_round(in_neighbors)
 
     def gone(self, in_neighbors: Sequence[int]) -> set[int]:
-        """Those of ``in_neighbors`` whose topic has no writer matched: never discovered
-        yet, destroyed, or dead (DDS drops a participant that has not announced itself
-        for its lease, 2 s in the toolbox's Fast DDS profile, while one that is only
-        slow keeps announcing)."""
-        return {j for j in in_neighbors if self._subscriptions[j].get_publisher_count() == 0}
+        """Those of ``in_neighbors`` whose writer is not alive: not matched yet,
+        destroyed, or dead (:class:`~choirbot.ros.qos.Liveliness`: one that is only
+        slow is still alive)."""
+        return {j for j in in_neighbors if not self._liveliness.alive(j)}
 
     def unanswered(self, in_neighbors: Sequence[int]) -> set[int]:
         """Those of ``in_neighbors``, not known missing, whose data for the open round are not in."""

@@ -59,12 +59,12 @@ class CrazyswarmServer:
         self._tf_pub = node.create_publisher(TFMessage, "/tf", PUBLISHER_DEPTH)
         self._serve(f"/{ALL}", None)
 
-    def add(self, name: str, qos: QoSProfile | int = 10) -> Subscription:
-        """A flyer spawned: its setpoints (taken with ``qos``; their subscription is
-        returned), its pose, its services."""
+    def add(self, name: str, qos: QoSProfile | int = 10, options: dict | None = None) -> Subscription:
+        """A flyer spawned: its setpoints (taken with ``qos`` and the subscription's
+        ``options``: their subscription is returned), its pose, its services."""
         n = self.node
-        setpoints = n.create_subscription(FullState, f"/{name}/cmd_full_state",
-                                          lambda msg: self.on_setpoint(name, *full_state_values(msg)), qos)  # fmt: skip
+        setpoint = lambda msg: self.on_setpoint(name, *full_state_values(msg))  # noqa: E731
+        setpoints = n.create_subscription(FullState, f"/{name}/cmd_full_state", setpoint, qos, **(options or {}))
         n.create_subscription(Hover, f"/{name}/cmd_hover", lambda msg: self._hover(name, msg), 10)
         self._pose_pubs[name] = n.create_publisher(PoseStamped, f"/{name}/pose", PUBLISHER_DEPTH)
         self._serve(f"/{name}", name)

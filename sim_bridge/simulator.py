@@ -51,7 +51,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
-from rclpy.subscription import Subscription
 from rclpy.time import Time
 from rclpy.validate_namespace import validate_namespace
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -70,7 +69,7 @@ from choirbot.ros.figures import CONTACTS, FLIGHT, LATE_STEPS
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
-from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, TEAM_QOS, publish_counted
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, TEAM_QOS, Liveliness, publish_counted
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
 from .crazyswarm import CrazyswarmServer
@@ -207,7 +206,7 @@ class Simulator(LeanNode):
         self._arrived: set[str] = set()
         self._late: set[str] = set()
         self._commanded: set[str] = set()  # robots whose commands have come at least once
-        self._command_subs: dict[str, Subscription] = {}  # each robot's command subscription
+        self._liveliness = Liveliness(self)  # lockstep: whether each robot's commands' sender is alive
         self._step_published_at: float | None = None
         self._next_due = 0.0
         self._resent = 0
@@ -369,19 +368,20 @@ class Simulator(LeanNode):
             )
         topic = f"/{name}/{self.model.command_topic}"
         qos = TEAM_QOS if self.lockstep else 10  # see the class's docstring
+        alive = {"event_callbacks": self._liveliness.callbacks(name)} if self.lockstep else {}
         # serialized (choirbot.ros.cdr): a command per robot and step
         if self.model.unicycle:
             on_twist = lambda data, name=name: self._on_command(name, *read_twist(data, self.stamped))  # noqa: E731
-            self._command_subs[name] = self.create_subscription(twist_type(self.stamped), topic, on_twist, qos,
-                                                                raw=True)  # fmt: skip
+            reader = self.create_subscription(twist_type(self.stamped), topic, on_twist, qos, raw=True, **alive)
         elif self.crazyswarm is not None:
-            self._command_subs[name] = self.crazyswarm.add(name, qos)
+            reader = self.crazyswarm.add(name, qos, alive)
             height = self.takeoff_heights.get(name, self.takeoff_heights[""])
             if height > 0:
                 self.world.takeoff(name, height)
         else:
             on_vector = lambda data, name=name: self._on_command(name, *read_vector3(data)[:2])  # noqa: E731
-            self._command_subs[name] = self.create_subscription(Vector3, topic, on_vector, qos, raw=True)
+            reader = self.create_subscription(Vector3, topic, on_vector, qos, raw=True, **alive)
+        self._liveliness.watch(name, reader)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
         self.get_logger().info(response.message)
         return response
@@ -473,8 +473,9 @@ class Simulator(LeanNode):
         overdue = sorted(self._waiting_for - self._arrived)
         waited = time.monotonic() - self._step_published_at
         late_after = self._late_after_sec
-        alive = any(self._command_subs[name].get_publisher_count() for name in overdue)
-        if alive or not set(overdue) <= self._commanded:  # slow, not dead; or start-up's end
+        if not set(overdue) <= self._commanded or (  # start-up's end; or slow, not dead
+            waited > late_after and any(self._liveliness.alive(name) for name in overdue)
+        ):
             late_after = max(late_after, ALIVE_COMMAND_WAIT_SEC)
         if overdue and waited > self._resent * RESEND_SEC + RESEND_SEC:
             # A robot whose nodes missed this step's odometry (discovery still settling

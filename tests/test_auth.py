@@ -84,7 +84,8 @@ def test_an_authenticated_exchange_ignores_a_rogue_under_a_neighbours_id(context
     captured: list[bytes] = []
     spy = Node("spy", context=context)
     spy.create_subscription(NeighborData, TOPIC, captured.append, QOS, raw=True)
-    rogue = Node("rogue", context=context).create_publisher(NeighborData, TOPIC, QOS)
+    rogue_node = Node("rogue", context=context)
+    rogue = rogue_node.create_publisher(NeighborData, TOPIC, QOS)
     for node in [*owners, spy]:
         executor.add_node(node)
     try:
@@ -92,6 +93,10 @@ def test_an_authenticated_exchange_ignores_a_rogue_under_a_neighbours_id(context
     finally:
         for c in comms.values():
             c.destroy()
+        for node in [*owners, spy]:  # and their writers, whose history a later test's readers would get
+            executor.remove_node(node)
+            node.destroy_node()
+        rogue_node.destroy_node()
 
 
 def exchange_with_a_rogue(executor, comms: dict, captured: list[bytes], rogue) -> None:

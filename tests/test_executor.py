@@ -75,10 +75,33 @@ def test_a_subscription_created_while_spinning_is_served(context, lean):
     node.destroy_node()
 
 
-def test_nodes_with_waitables_are_refused(context):
+def test_qos_event_handlers_are_served_and_other_waitables_refused(context):
+    """A team reader's liveliness events come through the lean executor: its writer
+    alive once matched, not alive once destroyed."""
     from rclpy.node import Node
+    from rclpy.waitable import Waitable
 
-    node = Node("with_event_handlers", context=context)
-    node.create_publisher(Vector3, "x", 10)  # rclpy's default QoS-event handlers are waitables
+    from choirbot.ros.qos import TEAM_QOS, Liveliness
+
+    reader_node, writer_node = LeanNode("reader", context=context), LeanNode("writer", context=context)
+    liveliness = Liveliness(reader_node)
+    reader = reader_node.create_subscription(Vector3, "lively", lambda _: None, TEAM_QOS,
+                                             event_callbacks=liveliness.callbacks("w"))  # fmt: skip
+    liveliness.watch("w", reader)
+    assert LeanExecutor.supports(reader_node) and not liveliness.alive("w")
+    executor = LeanExecutor(context=context)
+    for node in (reader_node, writer_node):
+        executor.add_node(node)
+    writer = writer_node.create_publisher(Vector3, "lively", TEAM_QOS)
+    writer.publish(Vector3())
+    spin_until(executor, lambda: liveliness._asserted.get("w"), 10.0, "the liveliness event")  # not the graph's
+    assert liveliness.alive("w")
+    writer_node.destroy_publisher(writer)
+    spin_until(executor, lambda: not liveliness.alive("w"), 10.0, "the writer gone")
+
+    class Other(Waitable):  # an action's, say
+        pass
+
+    node = Node("with_another_waitable", context=context)
+    node.add_waitable(Other(node.default_callback_group))
     assert not LeanExecutor.supports(node)
-    assert LeanExecutor.supports(LeanNode("without", context=context))

@@ -23,7 +23,7 @@ DURATION_S = 4.0
 #: The flagship's law, but agent 2 takes 2.5 s over one round, as a solver might: more
 #: than a neighbour's wait (``exchange_timeout_sec``, 1 s) and the simulator's
 #: (``lockstep_timeout_sec``, 2 s) on wall-clock timeouts alone.
-SLOW_LAW = '''
+SLOW_LAW = """
 import time
 from choirbot.guidance import FormationControlGuidance
 
@@ -32,7 +32,7 @@ class SlowOnce(FormationControlGuidance):
         if self.agent_id == 2 and self.round_number == 150:
             time.sleep(2.5)
         return super().evaluate_velocity(neigh_data)
-'''
+"""
 
 
 def single_end(out: Path) -> list:

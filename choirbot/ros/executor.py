@@ -7,8 +7,9 @@ callback in a Task. This executor rebuilds the wait set only when the executor's
 condition says the set of entities changed (rclpy triggers it on every create and
 destroy), calls callbacks directly, and waits for services only every
 :data:`SERVICE_POLL_SEC`. It serves subscriptions, timers, services (so, within that
-time), clients and guard conditions with their default semantics; nodes with waitables (QoS
-event handlers, actions) need rclpy's executors. ``scripts/bench_formation.py``
+time), clients, guard conditions and QoS event handlers (a reader's liveliness: see
+:data:`choirbot.ros.qos.TEAM_QOS`) with their default semantics; nodes with other
+waitables (actions) need rclpy's executors. ``scripts/bench_formation.py``
 measures what it buys.
 """
 
@@ -17,6 +18,7 @@ from __future__ import annotations
 import time
 from contextlib import ExitStack
 
+from rclpy.event_handler import EventHandler
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -40,10 +42,11 @@ class LeanExecutor(SingleThreadedExecutor):
         self._handles_but_services: tuple = ()
         self._services_due = 0.0  # when (monotonic) the services are next waited for
         self._wait_set = None
+        self._events: list[EventHandler] = []  # QoS event handlers, waited for as subscriptions are
 
     @staticmethod
     def supports(node: Node) -> bool:
-        return not list(node.waitables)
+        return all(isinstance(w, EventHandler) for w in node.waitables)
 
     def spin(self) -> None:
         while self._context.ok() and not self._is_shutdown:
@@ -59,6 +62,8 @@ class LeanExecutor(SingleThreadedExecutor):
         for add, handles in self._handles if with_services else self._handles_but_services:
             for handle in handles:
                 add(handle)
+        for event in self._events:
+            event.add_to_wait_set(wait_set)
         if with_services:
             self._services_due = now + SERVICE_POLL_SEC
         elif timeout_sec is None or timeout_sec < 0 or timeout_sec > SERVICE_POLL_SEC:
@@ -104,6 +109,11 @@ class LeanExecutor(SingleThreadedExecutor):
                 except KeyError:  # the request was cancelled
                     continue
                 future.set_result(response)  # its done callbacks run now: this executor runs no tasks
+        for event in self._events:
+            if event.is_ready(wait_set):
+                taken = event.take_data()
+                if taken:
+                    event.callback(taken)
 
     def _collect(self) -> None:
         nodes = self.get_nodes()
@@ -115,14 +125,17 @@ class LeanExecutor(SingleThreadedExecutor):
         services = [s for n in nodes for s in n.services]
         clients = [c for n in nodes for c in n.clients]
         guards = [g for n in nodes for g in n.guards] + [self._guard, self._sigint_gc]
+        self._events = [w for n in nodes for w in n.waitables]
         self._stack = ExitStack()
         for entity in (*subs, *timers, *services, *clients, *guards):
             self._stack.enter_context(entity.handle)
+        for event in self._events:
+            self._stack.enter_context(event)
         self._stack.enter_context(self._context.handle)
         kinds = (subs, timers, services, clients, guards)
         self._entities = tuple({e.handle.pointer: e for e in kind} for kind in kinds)
         ws = self._wait_set = _rclpy.WaitSet(
-            len(subs), len(guards), len(timers), len(clients), len(services), 0, self._context.handle
+            len(subs), len(guards), len(timers), len(clients), len(services), len(self._events), self._context.handle
         )
         adds = (ws.add_subscription, ws.add_timer, ws.add_service, ws.add_client, ws.add_guard_condition)
         self._handles = tuple((add, [e.handle for e in kind]) for add, kind in zip(adds, kinds, strict=True))

@@ -15,13 +15,11 @@
   third to a half of the flagship's start-ups took 3.6-3.9 s instead of 0.7-0.9 s
   (docs/speed.md). Every 0.5 s here.
 
-  A participant that has not announced itself for its lease is dead to the others:
-  its endpoints are unmatched, so a process that died is told from one that is only
-  slow (its announcements come from Fast DDS's own threads, which go on while its
-  Python is busy). The lease is 2 s here instead of 20: measured, a killed process's
-  writer was unmatched 1.99-2.0 s after, idle or beside two busy loops, while a live
-  one stayed matched. Lockstep waits for a neighbour or a robot as long as it is
-  alive (choirbot/guidance/distributed_control.py, sim_bridge/simulator.py).
+  The participant's lease stays Fast DDS's 20 s: with 2 s, which would tell a dead
+  process from a slow one by discovery alone, the runner's process was seen to hang
+  in Fast DDS 2.14 (a lease check deadlocked against a timer being recreated:
+  eProsima/Fast-DDS#6502). The team's links carry their own liveliness instead
+  (choirbot/ros/qos.py, TEAM_QOS).
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -29,10 +27,6 @@
       <rtps>
         <builtin>
           <discovery_config>
-            <leaseDuration>
-              <sec>2</sec>
-              <nanosec>0</nanosec>
-            </leaseDuration>
             <leaseAnnouncement>
               <sec>0</sec>
               <nanosec>500000000</nanosec>

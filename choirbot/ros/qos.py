@@ -24,20 +24,78 @@ from pathlib import Path
 from typing import Any
 from weakref import WeakKeyDictionary
 
+from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.subscription import Subscription
 
 PUBLISHER_DEPTH = 1000
 
+#: How soon (wall seconds) a reader of the team's links learns that a writer's process
+#: has died: DDS liveliness, AUTOMATIC, so asserted by Fast DDS's own threads, which go
+#: on while the process's Python is busy. A slow writer stays alive; a dead one is not
+#: after its lease (measured: 0.99 s after a SIGKILL), one destroyed at once.
+LIVELINESS_LEASE_SEC = 1.0
+
 #: The team's own links (neighbour data; the commands between an agent's nodes, and
-#: from its last node to the robot): reliable, the last 1000 kept, and transient local,
-#: so that a reader matched late still gets what it missed: no message, the first of a
-#: run included, is lost to discovery. Any ROS 2 reader matches these writers (a
-#: volatile one gets what comes after it matched, as from any writer).
+#: from its last node to the robot): reliable, the last 1000 kept, transient local, so
+#: that a reader matched late still gets what it missed (no message, the first of a run
+#: included, is lost to discovery), and a liveliness lease (above). Any ROS 2 reader
+#: matches these writers: by default it asks for less (volatile, no lease).
 TEAM_QOS = QoSProfile(
-    depth=PUBLISHER_DEPTH, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    depth=PUBLISHER_DEPTH,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    liveliness=LivelinessPolicy.AUTOMATIC,
+    liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_SEC),
 )
+
+
+class Liveliness:
+    """Whether the writers that a node's team readers hear are alive, each reader by a
+    key (a neighbour's id, a robot's name).
+
+    A writer in another process is alive while DDS liveliness says so (its lease runs
+    out once its process has died). Fast DDS asserts no liveliness to readers in the
+    writer's own process (measured: a silent local writer looked dead after its lease),
+    so a writer in this process is alive while it is matched: it goes only with its
+    node. A reader that hears nobody hears nobody alive.
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._asserted: dict[Any, bool] = {}  # by key: the reader's last liveliness event
+        self._readers: dict[Any, Subscription] = {}
+
+    def callbacks(self, key: Any) -> SubscriptionEventCallbacks:
+        """The event callbacks for the reader of ``key`` (give it to :meth:`watch` too)."""
+        return SubscriptionEventCallbacks(
+            liveliness=lambda info: self._asserted.__setitem__(key, info.alive_count > 0), use_default_callbacks=False
+        )
+
+    def watch(self, key: Any, reader: Subscription) -> None:
+        self._readers[key] = reader
+
+    def alive(self, key: Any) -> bool:
+        """Whether a writer of ``key``'s reader is alive (queries the graph when
+        liveliness says not: call it when a wait has gone on, not at every message)."""
+        if self._asserted.get(key):
+            return True
+        reader = self._readers[key]
+        if reader.get_publisher_count() == 0:
+            return False
+        ours = {  # this participant's GUID prefix, from its reader's endpoint
+            bytes(info.endpoint_gid[:12])
+            for info in self._node.get_subscriptions_info_by_topic(reader.topic_name)
+            if (info.node_name, info.node_namespace) == (self._node.get_name(), self._node.get_namespace())
+        }
+        return any(
+            bytes(info.endpoint_gid[:12]) in ours for info in self._node.get_publishers_info_by_topic(reader.topic_name)
+        )
+
 
 #: The toolbox's data publishers take ROS 2's standard QoS-override parameters
 #: (``qos_overrides.<topic>.publisher.durability`` ...). The runner uses them to
