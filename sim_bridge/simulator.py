@@ -81,7 +81,7 @@ from .world import RobotState
 #: have not answered it.
 RESEND_SEC = 0.25
 #: Lockstep: wall seconds a robot's command may take before it is counted late while
-#: its sender is alive (matched: see choirbot/ros/fastdds.xml's lease), or before its
+#: its sender is alive (choirbot.ros.qos.Liveliness), or before its
 #: first (which comes with the last of its nodes' start-up): a sender that is only slow
 #: is waited for; one that died, only ``lockstep_timeout_sec``. It outlasts
 #: choirbot.communicator's ALIVE_WAIT_SEC.

@@ -63,6 +63,10 @@ TASKS = "tasks"
 DESTROYED = "destroyed nodes"
 #: The kind of figures that say a process is ready (``{"recorder": true}``, ...).
 READY = "ready"
+#: ... and when each process had created its nodes (by pid: monotonic seconds, the
+#: same clock in every process of a machine), so the runner can tell what start-up
+#: spent in discovery.
+NODES_UP = "nodes up"
 #: ... and those that say it failed (``{"viewer": "TypeError: ..."}``).
 FAILED = "failed"
 

@@ -26,7 +26,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from choirbot.errors import ChoirbotError
 from choirbot.ros.executor import LeanExecutor
-from choirbot.ros.figures import DESTROYED, PUBLISHED, hand_over
+from choirbot.ros.figures import DESTROYED, NODES_UP, PUBLISHED, hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import use_toolbox_dds_profile
 from choirbot.ros.run_end import RunEndListener
@@ -145,6 +145,7 @@ def run_nodes(
     run_end: RunEndListener | None = None
     try:
         nodes.extend(factory() for factory in factories)
+        hand_over(NODES_UP, {str(os.getpid()): time.monotonic()})
         victims = [nodes[k] for k in doomed]
         if until_run_ends:
             nodes.append(LeanNode(f"run_end_listener_{os.getpid()}", start_parameter_services=False,

@@ -165,7 +165,8 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
     try:
         session = Session(plan, folder, domain_id, env, events, stop, cpu)
         startup = session.start()
-        extra.update(startup_wall_time_s=round(startup, 3), processes=session.supervisor.process_count)
+        extra.update(startup_wall_time_s=round(startup, 3), discovery_wall_time_s=round(session.discovery_s, 3),
+                     processes=session.supervisor.process_count)  # fmt: skip
         events.note(f"all {sc.n} agents up after {startup:.1f} s; running")
         achieved, why = session.step()
         session.land()

@@ -22,6 +22,7 @@ from choirbot.ros.figures import (
     LAW_ERRORS,
     LAW_FIGURES,
     LAW_HOLDS,
+    NODES_UP,
     PUBLISHED,
     SOLVES,
     TASKS,
@@ -93,6 +94,7 @@ class Session:
         )
         self.stepped = Stepped()
         self.unpaused_at = 0.0  # wall (monotonic) time sim time started
+        self.discovery_s = 0.0  # wall seconds from the last process's nodes to the complete graph
         self._next_poll = 0.0
         self._handed_over = FiguresTail(self.figures_dir)
 
@@ -150,6 +152,7 @@ class Session:
         recorded = self.recorder.topics if self.recorder is not None else ()
         complete = lambda: graph_complete(plan, link.monitor, viewer=self.window is not None, recorded=recorded)  # noqa: E731
         link.spin_until(complete, deadline, "every agent's nodes and topics", bound)
+        self.discovery_s = time.monotonic() - max(self.figures().get(NODES_UP, {}).values(), default=t0)
         if self.recorder is not None:
             # A volatile writer owes nothing to a reader it has not matched: the recorder
             # says when it has matched every publisher; their side follows, given time.
