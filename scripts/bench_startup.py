@@ -2,7 +2,7 @@
 a tool started before a run hears it.
 
     python3 run.py python scripts/bench_startup.py --starts 20 [--layout per-agent] [--busy 2]
-    python3 run.py python scripts/bench_startup.py --starts 4 --observer   # a tool started 3 s before
+    python3 run.py python scripts/bench_startup.py --starts 8 --observer   # a tool started before each run
 
 Each start is a run of 0.1 s of sim time. Printed per start: ``startup_wall_time_s``
 (processes started, their imports, discovery) and ``discovery_wall_time_s`` (from the
@@ -11,16 +11,17 @@ complete graph at once when discovery takes less than one announcement period of
 toolbox's Fast DDS profile (0.5 s): none of its announcements was missed.
 
 With ``--observer``, before each run a plain rclpy node (a stand-in for ``ros2 topic
-echo`` or a recorder) subscribes to ``/clock`` on the run's domain, started 3 s
-before the run, once with the toolbox's Fast DDS profile and once without; printed: the
-sim time of the first ``/clock`` it heard (the run steps for 0.1 s only, so with
-``--observer`` each run is 4 s of sim time, ``--rtf 1``).
+echo`` or a recorder) subscribes to ``/clock`` on the run's domain, started 0.5-3.5 s
+(drawn) before the run, once with the toolbox's Fast DDS profile and once without;
+printed: the sim time of the first ``/clock`` it heard (each such run is 4 s of sim
+time at ``--rtf 1``).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import random
 import statistics
 import subprocess
 import sys
@@ -42,26 +43,25 @@ from rosgraph_msgs.msg import Clock
 rclpy.init()
 node = rclpy.create_node("observer")
 first = []
-node.create_subscription(Clock, "/clock", lambda m: first or first.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
+node.create_subscription(Clock, "/clock", lambda m: first.append(m.clock.sec + m.clock.nanosec * 1e-9), 10)
 print("up", flush=True)
-deadline = time.monotonic() + float(sys.argv[1])
-while time.monotonic() < deadline:
+while not first:
     rclpy.spin_once(node, timeout_sec=0.05)
-print(first[0] if first else "none", flush=True)
+print(f"{first[0]:.2f}", flush=True)
 """
 
 
-def observed_start(folder: Path, profile: bool) -> str:
-    """The run's domain, a tool on it 3 s before the run; what the tool first heard."""
+def observed_start(folder: Path, profile: bool, ahead_s: float) -> str:
+    """The run's domain, a tool on it ``ahead_s`` before the run; what the tool first heard."""
     claim = claim_domain({})  # a free domain, as the runner would take
     env = {k: v for k, v in os.environ.items() if k != PROFILES_VARIABLE}
     env.update(ROS_DOMAIN_ID=str(claim.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     if profile:
         env[PROFILES_VARIABLE] = str(FASTDDS_PROFILE)
-    observer = subprocess.Popen([sys.executable, "-c", OBSERVER, "30"], env=env, stdout=subprocess.PIPE, text=True)
+    observer = subprocess.Popen([sys.executable, "-c", OBSERVER], env=env, stdout=subprocess.PIPE, text=True)
     try:
         observer.stdout.readline()
-        time.sleep(3.0)
+        time.sleep(ahead_s)
         saved = os.environ.get("ROS_DOMAIN_ID")
         os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
         try:
@@ -72,7 +72,8 @@ def observed_start(folder: Path, profile: bool) -> str:
             else:
                 os.environ["ROS_DOMAIN_ID"] = saved
         observer.kill()
-        return observer.communicate()[0].strip().splitlines()[-1]
+        heard = observer.communicate()[0].split()
+        return heard[0] if heard else "none"
     finally:
         observer.kill()
         claim.release()
@@ -89,10 +90,12 @@ def main() -> None:
     folder = Path(tempfile.mkdtemp(prefix="bench-startup-"))
     try:
         if args.observer:
+            draws = random.Random(0)
             for k in range(args.starts):
-                heard = {p: observed_start(folder / f"{k}-{p}", p) for p in (True, False)}
-                print(f"start {k}: first /clock heard at sim t = {heard[True]} s with the toolbox's profile, "
-                      f"{heard[False]} s without", flush=True)  # fmt: skip
+                ahead = draws.uniform(0.5, 3.5)
+                heard = {p: observed_start(folder / f"{k}-{p}", p, ahead) for p in (True, False)}
+                print(f"start {k}: the tool {ahead:.2f} s ahead heard /clock first at sim t = {heard[True]} s with "
+                      f"the toolbox's profile, {heard[False]} s without", flush=True)  # fmt: skip
             return
         startups, discoveries = [], []
         for k in range(args.starts):
