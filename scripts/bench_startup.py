@@ -84,7 +84,7 @@ def main() -> None:
     parser.add_argument("--starts", type=int, default=20)
     parser.add_argument("--layout", default="single")
     parser.add_argument("--busy", type=int, default=0, help="busy loops beside the runs")
-    parser.add_argument("--observer", action="store_true", help="a tool started 3 s before each run")
+    parser.add_argument("--observer", action="store_true", help="a tool started before each run")
     args = parser.parse_args()
     busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.busy)]
     folder = Path(tempfile.mkdtemp(prefix="bench-startup-"))

@@ -45,7 +45,8 @@ import numpy as np
 from builtin_interfaces.msg import Time as TimeMsg
 from choirbot_interfaces.msg import SensedRobots, TeamState
 from choirbot_interfaces.srv import SpawnRobot
-from geometry_msgs.msg import Pose, TransformStamped, Vector3
+from crazyflie_interfaces.msg import FullState
+from geometry_msgs.msg import Pose, TransformStamped, TwistStamped, Vector3
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidNamespaceException
@@ -70,6 +71,7 @@ from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, TEAM_QOS, Liveliness, publish_counted
+from choirbot.ros.signed import TWINS
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
 from .crazyswarm import CrazyswarmServer
@@ -116,7 +118,10 @@ class Simulator(LeanNode):
     whose commands' sender has gone, later than this, is counted late and no longer
     waited for, until its commands come back; its last command is kept until the
     watchdog stops it; a robot whose sender is alive, or before its first command, is
-    waited for up to ``ALIVE_COMMAND_WAIT_SEC``). Each rate must be a
+    waited for up to ``ALIVE_COMMAND_WAIT_SEC``; ``lockstep_senders``, per robot of
+    ``spawn_namespaces``, the topic of the agent's node whose liveliness counts when a
+    watchdog of the robot's, in the simulator's process, stands between them: the
+    agent's ``cmd_vel_agent``). Each rate must be a
     whole multiple of the next. In lockstep the command readers are the team's
     (:data:`choirbot.ros.qos.TEAM_QOS`, transient local: a first command is never lost
     to discovery), so only writers that offer as much are heard (the toolbox's nodes);
@@ -207,6 +212,7 @@ class Simulator(LeanNode):
         self._late: set[str] = set()
         self._commanded: set[str] = set()  # robots whose commands have come at least once
         self._liveliness = Liveliness(self)  # lockstep: whether each robot's commands' sender is alive
+        self._senders: dict[str, str] = {}  # robots whose sender is behind a watchdog: its topic
         self._step_published_at: float | None = None
         self._next_due = 0.0
         self._resent = 0
@@ -368,7 +374,8 @@ class Simulator(LeanNode):
             )
         topic = f"/{name}/{self.model.command_topic}"
         qos = TEAM_QOS if self.lockstep else 10  # see the class's docstring
-        alive = {"event_callbacks": self._liveliness.callbacks(name)} if self.lockstep else {}
+        sender = self._senders.get(name)  # the agent's last node, behind the robot's watchdog
+        alive = {"event_callbacks": self._liveliness.callbacks(name)} if self.lockstep and not sender else {}
         # serialized (choirbot.ros.cdr): a command per robot and step
         if self.model.unicycle:
             on_twist = lambda data, name=name: self._on_command(name, *read_twist(data, self.stamped))  # noqa: E731
@@ -381,6 +388,10 @@ class Simulator(LeanNode):
         else:
             on_vector = lambda data, name=name: self._on_command(name, *read_vector3(data)[:2])  # noqa: E731
             reader = self.create_subscription(Vector3, topic, on_vector, qos, raw=True, **alive)
+        if self.lockstep and sender:  # the watchdog lives here, with its robot: its agent's liveliness is what counts
+            kind = TwistStamped if self.model.unicycle else FullState if self.model.flies else Vector3
+            reader = self.create_subscription(TWINS[kind], sender, lambda _: None, TEAM_QOS, raw=True,
+                                              event_callbacks=self._liveliness.callbacks(name))  # fmt: skip
         self._liveliness.watch(name, reader)
         response.success, response.message = True, f"spawned {name} at ({request.x:.3f}, {request.y:.3f})"
         self.get_logger().info(response.message)
@@ -398,6 +409,10 @@ class Simulator(LeanNode):
             return
         fqn = self.get_fully_qualified_name()
         names = declare(self, "spawn_namespaces", Parameter.Type.STRING_ARRAY, "robots to spawn at start")
+        senders = declare(
+            self, "lockstep_senders", [""], "per robot: the topic of its agent's last node, if not its own"
+        )
+        self._senders = {name: topic for name, topic in zip(names, senders, strict=False) if topic}
         poses = declare(self, "spawn_poses", Parameter.Type.DOUBLE_ARRAY, "x, y, yaw of each robot to spawn")
         if len(poses) != 3 * len(names):
             raise ParameterError(

@@ -83,8 +83,9 @@ def command(pub, v: float) -> None:
 
 def test_the_clock_waits_for_every_robot_a_slow_one_too_and_counts_a_gone_one_late(lockstep_world, executor):
     """A robot whose commands' sender is alive is slow, and waited for; one whose sender
-    has gone (its process died: DDS drops it after its lease) is counted late after
-    ``lockstep_timeout_sec`` (1 s here)."""
+    has gone (here its publisher destroyed; a sender in another process that dies loses
+    its DDS liveliness within its lease, as the killed agents of tests/test_run_formation.py
+    do) is counted late after ``lockstep_timeout_sec`` (1 s here)."""
     sim, odoms, pubs, node = lockstep_world
     spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
     assert stamp_ns(odoms["a"][0]) == 0

@@ -185,7 +185,7 @@ def summary_line(metrics: dict, c: Convergence | None) -> str:
         parts.append(f"held rounds: {', '.join(held[:4])}{', ...' if len(held) > 4 else ''}")
     dropped = metrics.get("team_traffic", {}).get("rejected_by_reason", {})
     if dropped:
-        parts.append(f"neighbour messages dropped: {sum(dropped.values())} "
+        parts.append(f"team messages dropped: {sum(dropped.values())} "
                      f"({', '.join(f'{why} {n}' for why, n in sorted(dropped.items()))})")  # fmt: skip
     if "final_shape_error_procrustes_m" in metrics:
         parts.append(f"shape error (Procrustes) {metrics['final_shape_error_procrustes_m']:.4f} m")

@@ -142,8 +142,7 @@ class Verifier:
         self._last = -1
 
     def check(self, message: bytes) -> str:
-        """Why ``message`` must be dropped ("" if it may be read); a duplicate of the
-        last one accepted (a resend) is dropped too, and not counted."""
+        """Why ``message`` must be dropped ("" if it may be read)."""
         if len(message) > MAX_MESSAGE_BYTES:
             return OVERSIZED
         if len(message) < 4 + TRAILER_BYTES or message[:2] != LITTLE_ENDIAN_CDR:

@@ -78,7 +78,8 @@ class DistributedControlGuidance(Guidance):
     :param update_frequency: control rate (Hz), on the node's clock (sim time when
         ``use_sim_time`` is set); the default of the ROS parameter ``update_frequency``.
     :param input_topic: the default of the ROS parameter ``input_topic``: where the
-        input is published (geometry_msgs/Vector3), ``velocity`` or ``acceleration``.
+        input is published (geometry_msgs/Vector3, or its signed twin with ROS parameter
+        ``signed_output``: :mod:`choirbot.ros.signed`), ``velocity`` or ``acceleration``.
     :param law_defaults: defaults of the law's parameters that replace the class's.
     """
 
@@ -217,24 +218,26 @@ class DistributedControlGuidance(Guidance):
         """Close the open round once its wait has run out.
 
         On timers the wait is ``exchange_timeout_sec`` (longer while a neighbour has
-        never been heard: see ``ALIVE_WAIT_SEC``). In lockstep a neighbour is
-        waited for as long as it is alive, up to ``ALIVE_WAIT_SEC``: the round
-        closes without it after ``exchange_timeout_sec`` only once it is gone (its
+        never been heard: see ``ALIVE_WAIT_SEC``). In lockstep the neighbours are
+        waited for as long as any of them is alive (or not heard from yet), up to
+        ``ALIVE_WAIT_SEC``: the round closes without them after
+        ``exchange_timeout_sec`` only once every one still waited for is gone (its
         process dead, or its nodes destroyed: :meth:`Communicator.gone`), so that a
         neighbour slowed by the machine's load never makes a run other than it would be.
         """
         if self._open_since is None:
             return
-        communicator, timeout = self.communicator, self.communicator.timeout_sec
-        if self.lockstep:
-            waited_for = communicator.unanswered(self.in_neighbors)
-            dead = communicator.gone(waited_for) & communicator.heard
-            limit = timeout if dead else max(timeout, ALIVE_WAIT_SEC)
-        else:
-            unheard = not set(self.in_neighbors) <= communicator.heard
-            limit = max(timeout, ALIVE_WAIT_SEC) if unheard else timeout
-        if time.monotonic() - self._open_since > limit:
-            self._collect(final=True)
+        communicator, waited = self.communicator, time.monotonic() - self._open_since
+        if waited <= communicator.timeout_sec:
+            return
+        if waited <= ALIVE_WAIT_SEC:
+            if self.lockstep:  # wait on, unless every neighbour still waited for has gone
+                waiting = communicator.unanswered(self.in_neighbors)
+                if not waiting <= communicator.gone(waiting) & communicator.heard:
+                    return
+            elif not set(self.in_neighbors) <= communicator.heard:
+                return  # on timers: a neighbour never heard from yet is given its start-up
+        self._collect(final=True)
 
     def stop_robot(self) -> None:
         """On timers, the process is going down: command the hold input (zero velocity)

@@ -98,9 +98,10 @@ class Liveliness:
 
 
 #: The toolbox's data publishers take ROS 2's standard QoS-override parameters
-#: (``qos_overrides.<topic>.publisher.durability`` ...). The runner uses them to
-#: make what it records transient-local: a recorder whose matching lags (discovery is
-#: pairwise, and under load was seen to lag by seconds) still gets every message.
+#: (``qos_overrides.<topic>.publisher.durability`` ...). The runner uses them to make
+#: the simulator's topics it records transient-local, as the team's links always are:
+#: a recorder whose matching lags (discovery is pairwise, and under load was seen to
+#: lag by seconds) still gets every message.
 OVERRIDABLE = QoSOverridingOptions.with_default_policies()
 
 

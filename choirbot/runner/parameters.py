@@ -32,13 +32,11 @@ from choirbot.runner.laws import Law
 #: Physics steps per sim second, at least, for wheeled robots (a whole number of them
 #: per clock step); integrators are integrated exactly once per step.
 PHYSICS_RATE_HZ = 200.0
-#: Wall seconds an agent waits for a neighbour's round before it holds, and (longer)
-#: the simulator for a robot's command before it counts the robot late. Generous:
-#: under lockstep sim time stands still meanwhile, and on a loaded machine a round can
-#: take a while; a lost neighbour costs it once, not every round. (Seen too short for
-#: 8 processes beside two busy loops on a slow 2-core machine; longer ones there made
-#: a killed agent cost the simulator's wait and then its neighbours', over the
-#: runner's 15 s stall bound: see docs/speed.md.)
+#: Wall seconds an agent waits for a neighbour's round once the neighbour has gone
+#: (its process dead, its nodes destroyed) before it holds, and (longer) the simulator
+#: for a gone robot's command before it counts the robot late; a neighbour or robot
+#: that is alive, only slow, is waited for longer (docs/speed.md#lockstep). A lost
+#: neighbour costs it once, not every round.
 EXCHANGE_TIMEOUT_SEC = 1.0
 LOCKSTEP_TIMEOUT_SEC = 2.0
 #: On real robots (timers), how old a neighbour's data may be before an agent holds:
@@ -77,6 +75,9 @@ def node_parameters(
         "spawn_namespaces": scenario.robots,
         "spawn_poses": np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws]).ravel().tolist(),
     }
+    if scenario.watchdog_s is not None and not deployment:  # lockstep: who is alive is the agents' last nodes
+        topic = f"{model.command_topic}{WATCHED_SUFFIX}"
+        simulator["lockstep_senders"] = [f"/{ns}/{topic}" for ns in scenario.namespaces]
     if deployment:
         simulator.update(rehearsal_simulator(scenario))
     else:  # the run's monitor samples the team state (a rehearsal is judged by motion capture)
@@ -241,13 +242,9 @@ def command_chain(scenario: Scenario, law: Law) -> list[str]:
 
 def _upstream_of_safety(scenario: Scenario, law: Law) -> str:
     """The node whose output the safety filter filters: a flyer's guidance (the filter
-    sits before its controller), or the node that commands the robot."""
-    return "guidance" if scenario.model.flies else _commanding_role(law)
-
-
-def _commanding_role(law: Law) -> str:
-    """The node that commands the robot: its controller, or a guidance that drives it itself."""
-    return "controller" if law.controller is not None else "guidance"
+    sits before its controller), or the node that commands the robot (its controller,
+    or a guidance that drives the robot itself)."""
+    return "controller" if law.controller is not None and not scenario.model.flies else "guidance"
 
 
 def _law_values(cls: type, parameters: dict, n: int) -> dict[str, list]:

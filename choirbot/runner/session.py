@@ -32,7 +32,6 @@ from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
 from choirbot.runner.monitor import Interrupted, MonitorLink
-from choirbot.runner.parameters import command_chain
 from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import graph_complete
 from choirbot.runner.report import (
@@ -80,7 +79,7 @@ class Session:
             "namespaces": sc.namespaces,
             "robots": sc.robots,
             "record_inputs": sc.input if plan.fault is not None else None,
-            "inputs_signed": len(command_chain(sc, plan.law)) > 1,  # the guidance's go to another node
+            "inputs_signed": plan.law.controller is not None,  # the input topic then goes to a controller, signed
             "holonomic": not sc.model.unicycle,
             "step_period_s": None if plan.rehearsal else 1.0 / sc.rate_hz,
             "mocap": plan.rehearsal,
