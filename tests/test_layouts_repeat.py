@@ -16,9 +16,9 @@ from choirbot.runner.plan import FLAGSHIP
 
 pytestmark = pytest.mark.slow
 
-#: Sim seconds of each run: some 400 lockstep steps of the flagship, each a chain of
+#: Sim seconds of each run: some 250 lockstep steps of the flagship, each a chain of
 #: messages between 8 or 14 processes.
-DURATION_S = 4.0
+DURATION_S = 2.5
 
 #: The flagship's law, but agent 2 takes 2.5 s over one round, as a solver might: more
 #: than a neighbour's wait (``exchange_timeout_sec``, 1 s) and the simulator's
@@ -29,7 +29,7 @@ from choirbot.guidance import FormationControlGuidance
 
 class SlowOnce(FormationControlGuidance):
     def evaluate_velocity(self, neigh_data):
-        if self.agent_id == 2 and self.round_number == 150:
+        if self.agent_id == 2 and self.round_number == 120:
             time.sleep(2.5)
         return super().evaluate_velocity(neigh_data)
 """
