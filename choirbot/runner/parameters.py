@@ -151,10 +151,9 @@ def node_parameters(
             }
         if scenario.watchdog_s is not None:
             params[f"/{ns}/watchdog"] = {"robot": scenario.robot, **stamped, "timeout_sec": scenario.watchdog_s}
-        for role in chain[:-1]:
-            params[f"/{ns}/{role}"]["signed_output"] = True
-        if chain[-1] != "watchdog":
-            params[f"/{ns}/{chain[-1]}"]["signed_output"] = False
+        for role in chain:  # the watchdog (always last) passes the robot standard commands only
+            if role != "watchdog":
+                params[f"/{ns}/{role}"]["signed_output"] = role != chain[-1]
     if safety is not None and latched:  # what the robots sense
         simulator["qos_overrides"].update(_latched(f"/{robot}/sensed_robots" for robot in scenario.robots))
     return params
