@@ -60,13 +60,14 @@ from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import odometry_from_start
 from choirbot.core.metrics import contacts_until
+from choirbot.core.pace import PaceLog
 from choirbot.core.robots import CRAZYSWARM_POSE_RATE_HZ, EXACT_MODES
 from choirbot.core.safety import sensed_within
 from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import OdometryWriter, clock_bytes, read_twist, read_vector3
 from choirbot.ros.commands import declare_stamped, twist_type
-from choirbot.ros.figures import CONTACTS, FLIGHT, LATE_STEPS
+from choirbot.ros.figures import CONTACTS, FLIGHT, LATE_STEPS, PACE
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
@@ -217,6 +218,8 @@ class Simulator(LeanNode):
         self._next_due = 0.0
         self._resent = 0
         self._wall_per_tick = self._tick_ns * 1e-9 / rtf if rtf > 0 else 0.0
+        self._rtf = rtf
+        self.pace = PaceLog() if rtf > 0 else None  # a paced run: whether it kept its pace
         self.late_steps: Counter[str] = Counter()
         self._odom_pubs: dict[str, Any] = {}
         self._truth_pubs: dict[str, Any] = {}
@@ -331,6 +334,8 @@ class Simulator(LeanNode):
         )
         if self.lockstep:
             log_counts(self, LATE_STEPS, self.late_steps)
+        if self.pace is not None:
+            log_counts(self, PACE, {"target": self._rtf, **self.pace.figures()})
         so_far = contacts_until(self.contact_runs, self._tick_ns, self.sim_time_ns)
         log_counts(self, CONTACTS, {**so_far, "tick_ns": self._tick_ns, "runs": self.contact_runs})
         log_published(self, self.published)
@@ -341,6 +346,8 @@ class Simulator(LeanNode):
 
     def _set_paused(self, paused: bool, response: Empty.Response) -> Empty.Response:
         self.paused = paused
+        if paused and self.pace is not None:
+            self.pace.pause()
         if not paused and self._step_published_at is not None:
             self._step_published_at = time.monotonic()  # time paused is nobody's lateness
         self.get_logger().info(f"physics {'paused' if paused else 'running'} at t = {self.sim_time_ns * 1e-9:.3f} s")
@@ -546,6 +553,8 @@ class Simulator(LeanNode):
         self._count_contacts()
         self.sim_time_ns += self._tick_ns
         self._ticks += 1
+        if self.pace is not None:
+            self.pace.tick(self.sim_time_ns, time.monotonic())
         if self.mocap is not None:
             self.mocap.tick(self._ticks)
         if self.crazyswarm is not None and self._ticks % self._pose_every == 0:

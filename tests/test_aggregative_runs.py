@@ -15,7 +15,8 @@ from choirbot.core.aggregative import Surveillance
 from choirbot.core.scenario import scenario_from_dict
 from choirbot.errors import ChoirbotError
 from choirbot.runner import run
-from choirbot.runner.plan import RunOptions, make_plan
+from choirbot.runner.options import RunOptions
+from choirbot.runner.plan import make_plan
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
 DOC = yaml.safe_load((SCENARIOS / "aggregative.yaml").read_text())

@@ -97,7 +97,8 @@ def test_bad_input_raises_named_errors_before_anything_starts(tmp_path):
 
 
 def test_a_scenario_object_is_run_as_given_and_never_changed(tmp_path):
-    from choirbot.runner.plan import RunOptions, make_plan
+    from choirbot.runner.options import RunOptions
+    from choirbot.runner.plan import make_plan
 
     scenario = load_scenario(BEARING)
     rate, safety = scenario.rate_hz, scenario.safety
@@ -179,7 +180,8 @@ def test_the_command_line_prints_what_the_run_tells(capsys):
 
 
 def test_a_graph_that_leaves_agents_out_is_warned_about_before_the_run(tmp_path):
-    from choirbot.runner.plan import RunOptions, make_plan
+    from choirbot.runner.options import RunOptions
+    from choirbot.runner.plan import make_plan
 
     (tmp_path / "still.py").write_text(
         "import numpy as np\nfrom choirbot.guidance import DistributedControlGuidance\n\n\n"

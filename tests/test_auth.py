@@ -132,7 +132,7 @@ def exchange_with_a_rogue(executor, comms: dict, captured: list[bytes], rogue) -
 
 def test_a_rehearsal_and_a_deployment_are_never_without_the_key(monkeypatch, capsys):
     from choirbot.runner.agents import main as agent
-    from choirbot.runner.plan import OptionError, RunOptions
+    from choirbot.runner.options import OptionError, RunOptions
 
     with pytest.raises(OptionError, match="a deployment's team traffic is always authenticated"):
         RunOptions(rehearsal=True, auth=False)

@@ -13,12 +13,16 @@ import pytest
 import yaml
 
 from choirbot.core.formation import edge_errors
+from choirbot.core.pace import wall_at
 from choirbot.core.scenario import scenario_from_dict
 from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import usable_input
+from choirbot.ros.figures import PACE, read_figures
 from choirbot.runner import run
+from choirbot.runner.options import RunOptions
 from choirbot.runner.parameters import remappings
-from choirbot.runner.plan import RunOptions, make_plan
+from choirbot.runner.plan import make_plan
+from choirbot.runner.results import FIGURES
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
 DOC = yaml.safe_load((SCENARIOS / "octahedron.yaml").read_text())
@@ -93,9 +97,13 @@ def test_a_rehearsal_flies_as_on_crazyswarm2_and_a_killed_agents_flyer_is_landed
     assert all(w["forwarded"] > 150 and "after_landing" not in w for w in watchdogs.values())  # 20 Hz, 12 s
     phases = m["flight"]["phases"]
     (landing_at, _), (landed_at, phase) = phases["cf2"][-2:]
-    # its watchdog's 1 s after the last setpoint (the kill is at a step at most 50 ms before 8 s), and delays
-    assert phase == "landed" and 8.8 < landing_at < 9.8
-    assert 1.8 < landed_at - landing_at < 3.0  # the watchdog's landing: 2.5 s to 4 cm, motors off
+    # Its watchdog lands it 1 s of wall time after its last setpoint (the kill is at the
+    # first step the runner sees from 8 s on), checked every 0.2 s: judged in wall time,
+    # the watchdog's frame, through the simulator's pace (on a machine that cannot keep
+    # real time, a wall second is less than a sim second: m["real_time"] says so).
+    pace = read_figures(result.folder / FIGURES)[PACE]["segments"]
+    assert phase == "landed" and 0.8 < wall_at(pace, landing_at) - wall_at(pace, m["fault"]["at_s"]) < 1.8
+    assert 1.8 < landed_at - landing_at < 3.0  # the landing, in sim time: 2.5 s to 4 cm, motors off
     others = [phases[f"cf{i}"] for i in (0, 1, 3, 4, 5)]
     assert all(p[-3][1] == "flying" and p[-2][0] >= 12.5 for p in others)  # they flew on until the run's end
     assert m["flight"]["crashed"] == [] and m["fault"]["killed_robot_at_rest_after_s"] < 5.0

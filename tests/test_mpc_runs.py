@@ -18,7 +18,8 @@ import yaml
 from choirbot.core.scenario import scenario_from_dict
 from choirbot.errors import ChoirbotError
 from choirbot.runner import run
-from choirbot.runner.plan import RunOptions, make_plan
+from choirbot.runner.options import RunOptions
+from choirbot.runner.plan import make_plan
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
 DOC = yaml.safe_load((SCENARIOS / "mpc.yaml").read_text())

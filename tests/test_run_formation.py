@@ -16,7 +16,6 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
 import pytest
 from rclpy.node import Node
 
@@ -26,34 +25,23 @@ from choirbot.runner.plan import FLAGSHIP
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: The flagship's end: sim time, convergence time and final positions, as the seed's
-#: own orchestrator produced them in lockstep before the runner became one for every
-#: law (commit 75a9efc). A run ends there whatever the load, so a change of code must
-#: not move it. The last bits depend on the CPU, though: numpy's transcendental
-#: functions come from its AVX-512 kernels on machines that have them, from the C
-#: library's (its FMA variants) on others, and the difference grows to a millimetre and
-#: one sample over the run. So one end per kind of machine seen; each is exact.
-FLAGSHIP_ENDS = {
-    "AVX-512 (the seed's machines)": (12.45, 10.45, [
-        [-2.112943680290493, 1.470359513408783], [0.3829661631313274, 3.118074420824172],
-        [2.8521277403950562, 1.3887563507150478], [3.022434300190994, -1.6244751743462824],
-        [0.25470160146191784, -2.894917157987539], [-2.3759545035163936, -1.5473743288304944]]),
-    "AVX2 and FMA, no AVX-512 (AMD EPYC)": (12.5, 10.5, [
-        [-2.111907582963287, 1.470578289107614], [0.3841017488697979, 3.118098000627308],
-        [2.853708785330483, 1.388618517863898], [3.023559018877433, -1.6246464001857646],
-        [0.25801491974986346, -2.8953924820700583], [-2.374543354483747, -1.5462629369684038]]),
-}  # fmt: skip
+#: The flagship's end: sim time, convergence time and final positions. A run ends there
+#: whatever the load and on every x86-64 machine with AVX2 (its processes run numpy's
+#: and OpenBLAS's AVX2 kernels: choirbot.runner.kernels), so a change of code must not
+#: move it. (The seed's own orchestrator ended at 12.45 s, 1 mm away, on machines whose
+#: kernels were AVX-512's: ``OPENBLAS_CORETYPE=SkylakeX`` and ``NPY_DISABLE_CPU_FEATURES=""``
+#: bring that end back.)
+FLAGSHIP_END = (12.5, 10.5, [
+    [-2.111907582963287, 1.470578289107614], [0.3841017488697979, 3.118098000627308],
+    [2.853708785330483, 1.388618517863898], [3.023559018877433, -1.6246464001857646],
+    [0.25801491974986346, -2.8953924820700583], [-2.374543354483747, -1.5462629369684038]])  # fmt: skip
 
 
-def flagship_end(metrics: dict) -> str:
-    """Which of :data:`FLAGSHIP_ENDS` the run ended at (to 1e-6 m: as good as the same
-    positions); fails the test if none."""
-    times = (metrics["sim_time_s"], metrics["convergence_time_s"])
-    for machine, (sim_s, converged_s, positions) in FLAGSHIP_ENDS.items():
-        near = np.allclose(metrics["final_positions_m"], positions, rtol=0, atol=1e-6)
-        if near and times == pytest.approx((sim_s, converged_s)):
-            return machine
-    pytest.fail(f"the flagship ended elsewhere: t = {metrics['sim_time_s']} s at {metrics['final_positions_m']}")
+def flagship_end(metrics: dict) -> None:
+    """Fails the test unless the run ended at :data:`FLAGSHIP_END`, exactly."""
+    sim_s, converged_s, positions = FLAGSHIP_END
+    where = (metrics["sim_time_s"], metrics["convergence_time_s"], metrics["final_positions_m"])
+    assert where == (sim_s, converged_s, positions), f"the flagship ended elsewhere: {where}"
 
 
 EXPECTED_TYPES = {

@@ -14,7 +14,8 @@ import yaml
 
 from choirbot.core.scenario import scenario_from_dict
 from choirbot.errors import ChoirbotError
-from choirbot.runner.plan import RunOptions, make_plan
+from choirbot.runner.options import RunOptions
+from choirbot.runner.plan import make_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = yaml.safe_load((ROOT / "choirbot_examples" / "scenarios" / "task_assignment.yaml").read_text())

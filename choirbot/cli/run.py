@@ -7,6 +7,7 @@ metric, ran its whole duration), 1 otherwise, 2 for bad input.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import fields
 from pathlib import Path
@@ -16,7 +17,8 @@ from choirbot.core.scenario import SIMULATOR_MODES, Scenario, team_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.api import RunResult, run
 from choirbot.runner.events import RunEvent
-from choirbot.runner.plan import FLAGSHIP, LAYOUTS, OptionError, RunOptions
+from choirbot.runner.options import LAYOUTS, OptionError, RunOptions
+from choirbot.runner.plan import FLAGSHIP
 
 DESCRIPTION = "Run a scenario end to end, in place of ``ros2 launch``: ``choirbot run SCENARIO``."
 FOXGLOVE_PORT = 8765  # Foxglove's own default
@@ -92,6 +94,15 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
         metavar="ID",
         help="kill this agent during the run: SIGKILL its processes, or (layout single) destroy its nodes",
     )
+    faults.add_argument(
+        "--stop-agent",
+        type=int,
+        metavar="ID",
+        help="stop this agent's processes (SIGSTOP; in layout single the team's) and resume them after --stop-for",
+    )
+    faults.add_argument("--stop-for", type=float, default=RunOptions.stop_for, metavar="S",
+                        help=f"... for S s of wall time (default {RunOptions.stop_for:g})")  # fmt: skip
+    faults.add_argument("--kill-simulator", action="store_true", help="kill the simulator's process (SIGKILL)")
     faults.add_argument("--at", type=float, default=RunOptions.at, metavar="T",
                         help=f"... at T s of sim time (default {RunOptions.at:g})")  # fmt: skip
     return p
@@ -118,7 +129,12 @@ def main(argv: list[str] | None = None, *, flagship: bool = False) -> int:
         print("interrupted", file=sys.stderr)
         return 1
     printer.summary(result)
-    return 0 if result.succeeded else 1
+    code = 0 if result.succeeded else 1
+    if result.metrics.get("runner_teardown_stuck"):  # a thread stuck in Fast DDS would hold the exit up too
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    return code
 
 
 def robots_scenario(n: int, options: dict) -> Scenario:
@@ -168,7 +184,9 @@ class Printer:
             print(summary_line(metrics, result.plan.convergence))
         if metrics.get("fault"):
             print(fault_line(metrics["fault"]))
-        print(f"results: {result.folder}")
+        print(
+            f"results: {result.folder}" + (" (incomplete: see the error above)" if "results_error" in metrics else "")
+        )
 
 
 def summary_line(metrics: dict, c: Convergence | None) -> str:
@@ -194,17 +212,30 @@ def summary_line(metrics: dict, c: Convergence | None) -> str:
 
 
 def fault_line(fault: dict) -> str:
+    """The fault report (``metrics.json``'s ``fault``) in one line."""
+    if fault.get("killed") == "simulator":
+        return f"fault report: the simulator's process ({fault['process']}) killed at t = {fault['at_s']:.2f} s"
+
     def neighbour(ns: str, r: dict) -> str:
         if "final_speed_mps" in r:
             return f"{ns} braked to {r['final_speed_mps']:.3f} m/s"
         return f"{ns} after {r['held_after_s']} s" if r["held"] else f"{ns} DID NOT"
 
-    held = ", ".join(neighbour(ns, r) for ns, r in fault["neighbors"].items())
-    going = ", ".join(ns for ns, r in fault["others"].items() if r["kept_going"])
-    rest = fault.get("killed_robot_at_rest_after_s")
-    rest_text = "never at rest" if rest is None else f"at rest after {rest} s"
+    key = "killed" if "killed" in fault else "stopped"
+    if key == "stopped":
+        what = (f"{fault['stopped']} stopped ({', '.join(fault['processes'])}) for {fault['for_s']:g} s of wall "
+                f"time at t = {fault['at_s']:.2f} s, while {fault['sim_s_while_stopped']:g} s of sim time "
+                "passed")  # fmt: skip
+    else:
+        held = ", ".join(neighbour(ns, r) for ns, r in fault["neighbors"].items())
+        going = ", ".join(ns for ns, r in fault["others"].items() if r["kept_going"])
+        what = (f"{fault['killed']} killed at t = {fault['at_s']:.2f} s; its neighbours held: {held}; "
+                f"kept going: {going or 'nobody'}")  # fmt: skip
+    rest = fault.get(f"{key}_robot_at_rest_after_s")
+    rest_text = f"{'never' if rest is None else f'after {rest} s'} at rest" + (
+        " while stopped" if key == "stopped" else ""
+    )
     return (
-        f"fault report: {fault['killed']} killed at t = {fault['at_s']:.2f} s; its neighbours held: {held}; "
-        f"kept going: {going or 'nobody'}; {fault['killed']}'s robot final speed "
-        f"{fault['killed_robot_final_speed_mps']:.3f} m/s, {rest_text}"
+        f"fault report: {what}; {fault[key]}'s robot final speed {fault[f'{key}_robot_final_speed_mps']:.3f} m/s, "
+        f"{rest_text}"
     )

@@ -16,10 +16,12 @@ in :data:`KEY_FILE_VARIABLE`; agents on other machines are given a copy. No rclp
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import hmac
 import os
 import secrets
+import shutil
 import stat
 import tempfile
 import time
@@ -53,10 +55,25 @@ class KeyFileError(ChoirbotError, ValueError):
     """Raised for a key file that cannot be used (named for the user, never with the key)."""
 
 
+KEY_FOLDER_PREFIX = "choirbot-key-"
+#: A key folder without a lock is only being made, unless older than this (seconds).
+STALE_UNLOCKED_S = 3600.0
+#: Each key folder's lock, held by the process that made it while the key is in use.
+_LOCKS: dict[Path, int] = {}
+
+
 def new_key_file() -> Path:
     """A fresh team key in a file of a new private folder (mode 0700, the file 0600),
-    outside any results folder: it is never written into a run's results or bags."""
-    folder = Path(tempfile.mkdtemp(prefix="choirbot-key-"))
+    outside any results folder: it is never written into a run's results or bags.
+
+    The folder is locked while the key is in use, so that the keys of a run killed
+    before it could remove them (SIGKILL) are removed by the next: nothing is left.
+    """
+    remove_stale_key_files()
+    folder = Path(tempfile.mkdtemp(prefix=KEY_FOLDER_PREFIX))
+    lock = os.open(folder / "lock", os.O_WRONLY | os.O_CREAT, 0o600)  # not inherited by children (PEP 446)
+    fcntl.flock(lock, fcntl.LOCK_EX)
+    _LOCKS[folder] = lock
     path = folder / "team.key"
     fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     with os.fdopen(fd, "w") as stream:
@@ -67,10 +84,36 @@ def new_key_file() -> Path:
 def remove_key_file(path: Path) -> None:
     """Remove a key file of :func:`new_key_file` and its folder."""
     path.unlink(missing_ok=True)
+    (path.parent / "lock").unlink(missing_ok=True)
+    lock = _LOCKS.pop(path.parent, None)
+    if lock is not None:
+        os.close(lock)
     try:
         path.parent.rmdir()
     except OSError:
         pass
+
+
+def remove_stale_key_files() -> list[Path]:
+    """Remove the key folders of :func:`new_key_file` whose maker has gone without
+    removing them (nobody holds their lock); return them."""
+    stale = []
+    for folder in Path(tempfile.gettempdir()).glob(f"{KEY_FOLDER_PREFIX}*"):
+        try:
+            lock = os.open(folder / "lock", os.O_WRONLY)
+        except OSError:  # made before locks, or half made: by its age only
+            if time.time() - folder.stat().st_mtime < STALE_UNLOCKED_S:
+                continue
+        else:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                continue  # in use
+            finally:
+                os.close(lock)
+        shutil.rmtree(folder, ignore_errors=True)
+        stale.append(folder)
+    return stale
 
 
 def read_key_file(path: str | Path) -> bytes:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,9 @@ FIGURES_VARIABLE = "CHOIRBOT_FIGURES_DIR"
 PUBLISHED = "published message counts"
 #: the lockstep steps each robot was late for, by robot (the simulator's);
 LATE_STEPS = "lockstep late steps"
+#: a paced run's pace (the simulator's): its target (sim s per wall s) and where its
+#: clock was on the wall clock (:class:`choirbot.core.pace.PaceLog`);
+PACE = "pace"
 #: the robots' contacts (the simulator's): clock steps with any contact, pairs in
 #: contact summed over steps, and distinct pairs that ever touched;
 CONTACTS = "contacts"
@@ -74,16 +78,21 @@ FAILED = "failed"
 def hand_over(kind: str, figures: Mapping[str, Any]) -> None:
     """Add ``figures`` (JSON-able, keyed by topic, agent or process) to this process's
     ``kind``, if a run asked for them. One write of one line: a process killed
-    meanwhile leaves at most its last line unfinished."""
+    meanwhile leaves at most its last line unfinished. A folder that cannot take it (its
+    disk full) costs the run these figures, said on stderr, never the node: a robot's
+    node goes on, and the runner names the disk."""
     folder = os.environ.get(FIGURES_VARIABLE)
     if not folder:
         return
     line = json.dumps({"kind": kind, "figures": dict(figures)}, sort_keys=True) + "\n"
-    fd = os.open(Path(folder) / f"{os.getpid()}.jsonl", os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
-        os.write(fd, line.encode())
-    finally:
-        os.close(fd)
+        fd = os.open(Path(folder) / f"{os.getpid()}.jsonl", os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, line.encode())
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        print(f"warning: the run's {kind} figures were not handed over to {folder}: {exc.strerror}", file=sys.stderr)
 
 
 class FiguresTail:

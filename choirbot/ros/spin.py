@@ -8,6 +8,7 @@ published (:func:`deliver_published`), then shuts ROS down.
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import os
 import signal
@@ -53,6 +54,13 @@ DELIVER_TIMEOUT_SEC = 3.0
 
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+#: Wall seconds a process may take to go down once it stops spinning (its robots
+#: stopped, what it published delivered, ROS shut down). Past them it writes every
+#: thread's stack to stderr (its log) and ends with exit code 1: a teardown that
+#: deadlocks inside Fast DDS (eProsima/Fast-DDS#6502) must not outlive its run, least of
+#: all where nobody stops it (an agent started by hand, or one whose runner was killed).
+STOP_DEADLINE_SEC = 10.0
 
 
 def init_with_stop_signals(args: list[str] | None = None) -> list[int]:
@@ -160,6 +168,7 @@ def run_nodes(
                 if kill and victims:
                     _destroy(executor, victims, nodes)
                     victims = []
+        faulthandler.dump_traceback_later(STOP_DEADLINE_SEC, exit=True)
         ended = None if stop or run_end is None else run_end.ended  # the run's end, before any signal
         for node in nodes:  # a node that commands a robot stops it (real robots keep their last command)
             if hasattr(node, "stop_robot"):
@@ -174,6 +183,8 @@ def run_nodes(
         if ended is not None:
             return ended[0]  # after the clean-up below
     finally:
+        if not stop and not (run_end and run_end.ended):  # going down on an error: the same deadline
+            faulthandler.dump_traceback_later(STOP_DEADLINE_SEC, exit=True)
         for node in nodes:  # every count in the log before the slow part (a big team's take seconds)
             if isinstance(node, LeanNode):
                 node.report_once()

@@ -35,15 +35,25 @@ from choirbot.errors import ChoirbotError
 from choirbot.runner.events import Events, RunEvent
 from choirbot.runner.isolation import ROS_ENV_FILE, claim_domain, isolated_env, patched_environ
 from choirbot.runner.monitor import Interrupted, RunError
-from choirbot.runner.plan import OptionError, Plan, RunOptions, make_plan
+from choirbot.runner.options import OptionError, RunOptions
+from choirbot.runner.plan import Plan, make_plan
 from choirbot.runner.report import CpuClock
-from choirbot.runner.results import FIGURES, METRICS_FILE, TRAJECTORIES_FILE, write_metrics
+from choirbot.runner.results import (
+    FIGURES,
+    METRICS_FILE,
+    PART_FILES,
+    TRAJECTORIES_FILE,
+    ResultsError,
+    write_atomically,
+    write_metrics,
+    writing,
+)
 
 #: Signals that end a run the orderly way, with ``handle_signals`` (the terminal going
 #: away included).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: A run's previous results in a reused folder, replaced by the new run's.
-OLD_RESULTS = (METRICS_FILE, TRAJECTORIES_FILE, "*.png", "animation.*")
+OLD_RESULTS = (METRICS_FILE, TRAJECTORIES_FILE, "*.png", "animation.*", PART_FILES)
 #: One run at a time in a process: a run sets the process's DDS environment.
 _RUNNING = threading.Lock()
 
@@ -144,7 +154,7 @@ def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = No
 def _announce(plan: Plan, name: str, folder: Path, env: dict[str, str], events: Events) -> None:
     """The run's header and where its DDS traffic is (written for ``choirbot --run FOLDER ...``)."""
     dds = {k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS") if k in env}
-    (folder / ROS_ENV_FILE).write_text(json.dumps(dds) + "\n")
+    write_atomically(folder / ROS_ENV_FILE, json.dumps(dds) + "\n")
     sc = plan.scenario
     law = sc.guidance.cls.rsplit("/", 1)[-1]
     events.emit("started", f"{name} run: {sc.name} ({law}), N = {sc.n} {sc.robot}, layout {plan.layout}; "
@@ -182,13 +192,25 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
         if session is not None:
             session.close(achieved, extra.get("end_reason", ""))  # signals meanwhile only add to ``stop``
         extra["wall_time_s"] = round(time.monotonic() - wall_start, 3)
-        if session is not None:
-            metrics = session.report(extra)
-        else:
-            metrics = {"samples": 0, **extra}
-            write_metrics(folder, metrics)
+        metrics = extra
+        try:  # the results first, then the runner's own DDS participant (its teardown is Fast DDS's)
+            metrics = session.report(extra) if session is not None else _report_nothing(folder, extra, events)
+        finally:
+            if session is not None and not session.release():
+                metrics["runner_teardown_stuck"] = True  # for the command line, which then exits at once
     judged = (plan.convergence is None or bool(metrics.get("converged"))) and not metrics.get("law_never_usable")
-    return RunResult(metrics, folder, achieved and judged, plan)
+    return RunResult(metrics, folder, achieved and judged and "results_error" not in metrics, plan)
+
+
+def _report_nothing(folder: Path, extra: dict, events: Events) -> dict:
+    """The metrics of a run that never got going (its session not even made)."""
+    metrics = {"samples": 0, **extra}
+    try:
+        write_metrics(folder, metrics)
+    except ResultsError as exc:
+        metrics["results_error"] = str(exc)
+        events.warning(f"error: {exc}")
+    return metrics
 
 
 def users_key_file() -> Path | None:
@@ -235,23 +257,28 @@ def prepare_folder(out: str | Path | None, name: str) -> Path:
     if out is None:
         return fresh_results_folder(name)
     folder = Path(out)
-    folder.mkdir(parents=True, exist_ok=True)
-    for pattern in OLD_RESULTS:  # a reused folder must not mix this run's results with an older one's
-        for old in folder.glob(pattern):
-            old.unlink()
-    shutil.rmtree(folder / FIGURES, ignore_errors=True)  # what the older run's processes handed over
+    with writing(folder):
+        folder.mkdir(parents=True, exist_ok=True)
+        for pattern in OLD_RESULTS:  # a reused folder must not mix this run's results with an older one's
+            for old in folder.glob(pattern):
+                old.unlink()
+        shutil.rmtree(folder / FIGURES, ignore_errors=True)  # what the older run's processes handed over
+        probe = folder / f".{os.getpid()}.probe"  # a read-only disk says so now, not at the run's end
+        probe.write_bytes(b"")
+        probe.unlink()
     return folder
 
 
 def fresh_results_folder(prefix: str, parent: Path = Path("results")) -> Path:
     """A folder made for this run only, ``parent/<prefix>-<date>-<time>[-k]``."""
     stem = datetime.now().strftime(f"{prefix}-%Y%m%d-%H%M%S")
-    parent.mkdir(parents=True, exist_ok=True)
-    for k in range(1, 1000):
-        folder = parent / (stem if k == 1 else f"{stem}-{k}")
-        try:
-            folder.mkdir()
-        except FileExistsError:
-            continue
-        return folder
+    with writing(parent):
+        parent.mkdir(parents=True, exist_ok=True)
+        for k in range(1, 1000):
+            folder = parent / (stem if k == 1 else f"{stem}-{k}")
+            try:
+                folder.mkdir()
+            except FileExistsError:
+                continue
+            return folder
     raise RunError(f"{parent}: a thousand runs named {stem} already")

@@ -1,5 +1,11 @@
-"""Fault injection (``kill_agent`` at ``at``) and its report: who held, who kept going,
-whether the orphan robot stopped (docs/faults.md)."""
+"""Fault injection at a sim time (``at``), and its report (docs/faults.md):
+
+- ``kill_agent``: the agent's processes killed (or, sharing the team's process in
+  ``single``, its nodes destroyed); who held, who kept going, whether its robot stopped;
+- ``stop_agent`` for ``stop_for`` wall seconds: the processes hosting the agent's nodes
+  stopped (SIGSTOP) and resumed (SIGCONT), as a machine that stalls; the same report;
+- ``kill_simulator``: the robots' process killed; the run cannot go on, and says so.
+"""
 
 from __future__ import annotations
 
@@ -13,21 +19,19 @@ from choirbot.core.recording import positions_of
 from choirbot.ros.figures import DESTROYED
 from choirbot.ros.spin import KILL_NODES_SIGNAL
 from choirbot.runner.events import Events
-from choirbot.runner.monitor import MonitorLink
-from choirbot.runner.plan import Fault, Plan
+from choirbot.runner.monitor import MonitorLink, RunError
+from choirbot.runner.plan import KILL_AGENT, KILL_SIMULATOR, STOP_AGENT, Fault, Plan
+from choirbot.runner.processes import Child
 from choirbot.runner.supervisor import Supervisor
 
 FAULT_TIMEOUT_SEC = 10.0  # wall seconds for an injected fault to take effect
 
 
 class FaultInjector:
-    """Kills the plan's agent once sim time reaches the fault's time: SIGKILL to its
-    processes, or, sharing the team's process (``single``), a signal to that process to
-    destroy its nodes. Either way its topics go silent.
-
-    Outside a rehearsal the simulator pauses at that time (``pause_at_sec``) and this
-    waits until the team state of that step is in: the fault lands on that step however
-    far behind the runner runs. Then physics goes on.
+    """Injects the plan's fault once sim time reaches its time. Outside a rehearsal the
+    simulator pauses at that time (``pause_at_sec``) and this waits until the team
+    state of that step is in: the fault lands on that step however far behind the
+    runner runs. Then physics goes on.
     """
 
     def __init__(self, plan: Plan, link: MonitorLink, supervisor: Supervisor, events: Events,
@@ -39,15 +43,28 @@ class FaultInjector:
         self.figures = figures
         self.fault: Fault = plan.fault
         self.killed_at: float | None = None  # sim time of the injection
+        self._stopped: list[Child] = []  # stop_agent: the processes stopped, until resumed
+        self._resume_at = 0.0  # ... and when (monotonic)
+        self.resumed_at: float | None = None  # ... and the sim time it was when they were
 
     @property
     def pending(self) -> bool:
         return self.killed_at is None
 
     def inject_when_due(self) -> None:
+        """Inject the fault once due; resume what it stopped once its time is up."""
+        if self._stopped and time.monotonic() >= self._resume_at:
+            self.resume()
         t = min(self.link.monitor.latest_stamp_ns) * 1e-9
         if self.killed_at is not None or t < self.fault.at_s - 1e-9:
             return
+        deadline = time.monotonic() + FAULT_TIMEOUT_SEC
+        bound = f"the fault took longer than {FAULT_TIMEOUT_SEC:g} s"
+        {KILL_AGENT: self._kill_agent, STOP_AGENT: self._stop_agent, KILL_SIMULATOR: self._kill_simulator}[
+            self.fault.kind
+        ](t, deadline, bound)
+
+    def _kill_agent(self, t: float, deadline: float, bound: str) -> None:
         ns = self.plan.scenario.namespaces[self.fault.agent]
         victims = self.supervisor.agents.get(self.fault.agent)
         gone: Callable[[], bool]
@@ -63,26 +80,69 @@ class FaultInjector:
                     os.killpg(victim.process.pid, signal.SIGKILL)
             how = f"killed {', '.join(v.name for v in victims)} (SIGKILL)"
             gone = lambda: all(v.returncode is not None for v in victims)  # noqa: E731
-        deadline = time.monotonic() + FAULT_TIMEOUT_SEC
-        bound = f"the fault took longer than {FAULT_TIMEOUT_SEC:g} s"
         self.link.spin_until(gone, deadline, f"{ns} to be gone", bound)
         self.killed_at = t
         self.link.call("/unpause_physics", deadline, bound)
         self.events.note(f"fault injected: {how} at t = {t:.2f} s")
 
+    def _stop_agent(self, t: float, deadline: float, bound: str) -> None:
+        """Physics goes on first, then the agent's processes stop (in ``single`` the
+        team's, the simulator's too): a stalled machine, not a paused run."""
+        hosts = self.supervisor.agents.get(self.fault.agent) or [self.supervisor.sim]
+        self.link.call("/unpause_physics", deadline, bound)
+        for host in hosts:
+            if host.returncode is None:
+                os.killpg(host.process.pid, signal.SIGSTOP)
+        self._stopped, self._resume_at = hosts, time.monotonic() + self.fault.for_s
+        self.killed_at = t
+        names = ", ".join(h.name for h in hosts)
+        self.events.note(f"fault injected: stopped {names} (SIGSTOP) at t = {t:.2f} s for {self.fault.for_s:g} s")
+
+    def resume(self) -> None:
+        """SIGCONT to what :meth:`_stop_agent` stopped (at once, if the run ends first)."""
+        for host in self._stopped:
+            if host.returncode is None:
+                os.killpg(host.process.pid, signal.SIGCONT)
+        if self._stopped:
+            self.resumed_at = min(self.link.monitor.latest_stamp_ns) * 1e-9
+            self.events.note(f"fault: resumed {', '.join(h.name for h in self._stopped)} (SIGCONT) at "
+                             f"t = {self.resumed_at:.2f} s")  # fmt: skip
+        self._stopped = []
+
+    def _kill_simulator(self, t: float, deadline: float, bound: str) -> None:
+        sim = self.supervisor.sim
+        self.supervisor.victims.append(sim)
+        os.killpg(sim.process.pid, signal.SIGKILL)
+        self.link.spin_until(lambda: sim.returncode is not None, deadline, f"{sim.name} to be gone", bound)
+        self.killed_at = t
+        raise RunError(f"fault injection: killed the simulator's process ({sim.name}, SIGKILL) at t = {t:.2f} s: "
+                       "the run cannot go on without its robots")  # fmt: skip
+
     def report(self) -> dict:
-        """Who held after the injected fault, who kept going, and whether the orphan
-        robot stopped. A robot driven by accelerations brakes when it holds: its
-        neighbours' final speeds are reported instead of when their inputs went to zero."""
+        """The fault, and whether the agent's robot stopped. For a killed agent, who held
+        after it and who kept going (a robot driven by accelerations brakes when it holds:
+        its neighbours' final speeds are reported instead of when their inputs went to
+        zero); for a stopped one, the sim time that passed while it was (in lockstep the
+        team waits for it: slow is not dead)."""
         scenario, monitor, victim = self.plan.scenario, self.link.monitor, self.fault.agent
         recording = monitor.recording
-        report: dict = {"killed": scenario.namespaces[victim], "at_s": round(self.killed_at - recording.times[0], 3)}
-        report["neighbors"], report["others"] = {}, {}
+        at = round(self.killed_at - recording.times[0], 3) if recording.times else self.killed_at
+        if self.fault.kind == KILL_SIMULATOR:
+            return {"killed": "simulator", "process": self.supervisor.sim.name, "at_s": at}
+        key = "killed" if self.fault.kind == KILL_AGENT else "stopped"
+        report: dict = {key: scenario.namespaces[victim], "at_s": at}
+        if self.fault.kind == STOP_AGENT:
+            report["for_s"] = self.fault.for_s
+            report["processes"] = [h.name for h in self.supervisor.agents.get(victim) or [self.supervisor.sim]]
+            resumed = self.resumed_at if self.resumed_at is not None else self.killed_at
+            report["sim_s_while_stopped"] = round(resumed - self.killed_at, 3)
+        else:
+            report["neighbors"], report["others"] = {}, {}
         final = recording.states[-1]
         for i, ns in enumerate(scenario.namespaces):
-            if i == victim:
-                continue
             log = monitor.inputs[i]
+            if i == victim or self.fault.kind == STOP_AGENT:
+                continue
             if victim in scenario.neighbors(i)[0] and scenario.input == "acceleration":
                 report["neighbors"][ns] = {"final_speed_mps": float(abs(final[i, 3]))}
             elif victim in scenario.neighbors(i)[0]:  # i hears the victim: it must hold
@@ -93,8 +153,10 @@ class FaultInjector:
                 }
             else:
                 report["others"][ns] = {"kept_going": any(u > 0 for t, u in log if t > self.killed_at)}
-        report["killed_robot_final_speed_mps"] = float(abs(final[victim, 3]))
+        report[f"{key}_robot_final_speed_mps"] = float(abs(final[victim, 3]))
         times, states = recording.arrays()
+        if self.fault.kind == STOP_AGENT:  # at rest while its agent was stopped (after, it moves again)
+            times, states = times[times <= resumed + 1e-9], states[times <= resumed + 1e-9]
         rest = at_rest_since(times, positions_of(states, scenario.model.dims)[:, victim], self.killed_at)
-        report["killed_robot_at_rest_after_s"] = None if rest is None else round(rest - self.killed_at, 3)
+        report[f"{key}_robot_at_rest_after_s"] = None if rest is None else round(rest - self.killed_at, 3)
         return report

@@ -2,7 +2,8 @@
 
 The user's ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` win, as with every
 ROS 2 tool. Otherwise a free domain is claimed with a lock file held for the run, and
-discovery is kept on this machine (``LOCALHOST``).
+discovery is kept on this machine (``LOCALHOST``). The run's processes also get the
+same numeric kernels on every machine (:mod:`choirbot.runner.kernels`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import IO
 
 from choirbot.errors import ChoirbotError
 from choirbot.ros.qos import use_toolbox_dds_profile
+from choirbot.runner.kernels import pin_kernels
 
 #: A results folder's DDS settings, for ``choirbot --run FOLDER ...`` to join its domain.
 ROS_ENV_FILE = "ros_env.json"
@@ -58,11 +60,12 @@ def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
 
 def isolated_env(domain_id: int, env: dict[str, str] | None = None) -> dict[str, str]:
     """The environment for a run's processes: its domain, and by default localhost
-    discovery and the toolbox's Fast DDS profile."""
+    discovery, the toolbox's Fast DDS profile and the pinned numeric kernels."""
     out = dict(os.environ if env is None else env)
     out["ROS_DOMAIN_ID"] = str(domain_id)
     out.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     use_toolbox_dds_profile(out)
+    pin_kernels(out)
     return out
 
 

@@ -4,8 +4,11 @@ ROS context of the runner's own (:class:`MonitorLink`)."""
 
 from __future__ import annotations
 
+import faulthandler
+import threading
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,6 +34,8 @@ from choirbot.ros.signed import TWINS
 CALL_RETRY_SEC = 2.0
 #: Wall seconds the runner waits for every agent to have heard that its run ended.
 RUN_END_DELIVERY_SEC = 2.0
+#: Wall seconds the runner's own DDS participant may take to close (see MonitorLink.close).
+CLOSE_DEADLINE_SEC = 10.0
 
 
 class TeamMonitor(LeanNode):
@@ -217,7 +222,25 @@ class MonitorLink:
         self._run_end.publish(run_end_message(succeeded, reason))
         self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
 
-    def close(self) -> None:
-        self.executor.shutdown(timeout_sec=0)
-        self.monitor.destroy_node()
-        self.context.try_shutdown()
+    def close(self, stacks: Path) -> bool:
+        """Destroy the node and shut the context down, within :data:`CLOSE_DEADLINE_SEC`;
+        False if that did not end by then: Fast DDS deadlocked in its teardown
+        (eProsima/Fast-DDS#6502). The teardown's thread is then left where it is stuck,
+        and every thread's stack is written to ``stacks``: the run's results are written
+        already, and the caller goes on."""
+        done = threading.Event()
+
+        def teardown() -> None:
+            try:
+                self.executor.shutdown(timeout_sec=0)
+                self.monitor.destroy_node()
+                self.context.try_shutdown()
+            finally:
+                done.set()
+
+        threading.Thread(target=teardown, name="runner DDS teardown", daemon=True).start()
+        if done.wait(CLOSE_DEADLINE_SEC):
+            return True
+        with open(stacks, "w") as out:
+            faulthandler.dump_traceback(out)
+        return False

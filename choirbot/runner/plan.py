@@ -1,10 +1,9 @@
 """A run's plan: the scenario and the runner's options, checked once into one immutable object.
 
-:class:`RunOptions` holds the options as the user gave them, by the command line's
-names (``tol`` is ``--tol``), and checks each on its own as it is made.
-:func:`make_plan` loads the scenario (or copies the one given: the caller's object is
-never changed), applies the options that override it, resolves its law and checks
-what depends on both; the :class:`Plan` it returns holds each fact once: the run's
+:func:`make_plan` takes the options, each checked on its own
+(:class:`~choirbot.runner.options.RunOptions`), loads the scenario (or copies the one
+given: the caller's object is never changed), applies the options that override it,
+resolves its law and checks what depends on both; the :class:`Plan` it returns holds each fact once: the run's
 tolerance, hold and duration are its scenario's, nowhere else. Nothing here starts a
 process or touches ROS.
 """
@@ -12,147 +11,40 @@ process or touches ROS.
 from __future__ import annotations
 
 import copy
-import math
-import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from choirbot.core.scenario import SIMULATOR_MODES, Scenario, default_safety, load_scenario
+from choirbot.core.scenario import Scenario, default_safety, load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.laws import Law, resolve_law
+from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.parameters import node_parameters
 
 #: The seed's flagship: what ``run_formation.py`` runs unless told otherwise.
 FLAGSHIP = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
-LAYOUTS = ("single", "per-agent", "per-node")
 #: A rehearsal's guidance rate unless ``rate`` says otherwise: a real TurtleBot3's
 #: odometry comes at about 20 Hz, and its commands go out over Wi-Fi.
 REHEARSAL_RATE_HZ = 20.0
-STARTUP_TIMEOUT_SEC = 60.0
 
 
-class OptionError(ChoirbotError, ValueError):
-    """Raised when a runner option, or a combination of them, cannot be run."""
-
-
-def real_time_factor(value: str | float) -> float:
-    """``rtf``: 'max' is 0 (no cap), as the simulator's ``real_time_factor`` takes it,
-    else a positive number of sim seconds per wall second.
-
-    :raises OptionError: for anything else.
-    """
-    if value == "max":
-        return 0.0
-    try:
-        rtf = float(value)
-    except (TypeError, ValueError):
-        rtf = math.nan
-    if isinstance(value, bool) or not 0 < rtf < math.inf:
-        raise OptionError(f"must be 'max' or a positive number, got {value!r}")
-    return rtf
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """The runner's options, named as the command line's (``docs/running.md``); None
-    leaves a choice to the scenario or the law. Each is checked as the object is made.
-
-    :raises OptionError: naming the option as the command line spells it.
-    """
-
-    layout: str | None = None  # "single" unless rehearsing (then "per-agent")
-    L: float | None = None
-    seed: int | None = None
-    tol: float | None = None
-    hold: float | None = None
-    duration: float | None = None
-    rate: float | None = None
-    mode: str | None = None
-    safety: str | None = None  # "on" or "off"
-    rtf: str | float | None = None  # "max", or X sim s per wall s (kept as the simulator's float: max is 0)
-    startup_timeout: float = STARTUP_TIMEOUT_SEC
-    external_agents: bool = False
-    record: Path | None = None
-    keep_going: bool = False
-    rehearsal: bool = False
-    gui: bool = False
-    foxglove: int | None = None
-    foxglove_wait: bool = False
-    kill_agent: int | None = None
-    at: float = 5.0
-    plots: bool = True
-    auth: bool = True  # the team's messages signed and checked (docs/faults.md#authenticated-team-messages)
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.default is not None and not isinstance(f.default, bool) and getattr(self, f.name) is None:
-                raise OptionError(f"--{f.name.replace('_', '-')} must be given a value, got None")
-        for name in ("external_agents", "keep_going", "rehearsal", "gui", "plots", "foxglove_wait", "auth"):
-            if not isinstance(getattr(self, name), bool):
-                raise OptionError(f"{name} must be True or False, got {getattr(self, name)!r}")
-        _choice("layout", self.layout, LAYOUTS)
-        _choice("mode", self.mode, SIMULATOR_MODES)
-        _choice("safety", self.safety, ("on", "off"))
-        for name in ("tol", "hold", "duration", "rate", "startup_timeout"):
-            value = getattr(self, name)
-            if value is not None and not (_is_number(value) and value > 0):
-                raise OptionError(f"--{name.replace('_', '-')} must be positive, got {value}")
-        for name in ("L", "at"):
-            if getattr(self, name) is not None and not _is_number(getattr(self, name)):
-                raise OptionError(f"--{name} must be a number, got {getattr(self, name)!r}")
-        for name in ("seed", "kill_agent", "foxglove"):
-            value = getattr(self, name)
-            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
-                raise OptionError(f"--{name.replace('_', '-')} must be a whole number, got {value!r}")
-        if self.rtf is not None:
-            try:
-                object.__setattr__(self, "rtf", real_time_factor(self.rtf))
-            except OptionError as exc:
-                raise OptionError(f"argument --rtf: {exc}") from None
-        if self.gui and not os.environ.get("DISPLAY"):
-            raise OptionError("--gui opens a window, but DISPLAY is not set: run it on a desktop, or under a virtual "
-                              "X server (xvfb-run -a ...; docs/watching.md)")  # fmt: skip
-        if self.foxglove is not None and not 0 <= self.foxglove < 65536:
-            raise OptionError(f"--foxglove PORT must be a port number (0: any free one), got {self.foxglove}")
-        if self.foxglove_wait and self.foxglove is None:
-            raise OptionError("--foxglove-wait waits for a client of --foxglove: give --foxglove too")
-        if self.rehearsal and not self.auth:
-            raise OptionError("--no-auth: a rehearsal is a deployment's, and a deployment's team traffic is always "
-                              "authenticated")  # fmt: skip
-        if self.kill_agent is not None and self.external_agents:
-            raise OptionError("--kill-agent needs agents this run starts, not --external-agents")
-        if self.record is not None:
-            object.__setattr__(self, "record", Path(self.record))
-
-    @classmethod
-    def of(cls, options: Mapping[str, Any]) -> RunOptions:
-        """From keyword arguments, an unknown name refused by name."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise OptionError(f"unknown runner option(s) {unknown}; the options are {sorted(known)}")
-        return cls(**options)
-
-
-def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:
-    if value is not None and value not in allowed:
-        raise OptionError(f"--{name} must be one of {list(allowed)}, got {value!r}")
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+#: The faults a run can inject (:mod:`choirbot.runner.faults`).
+KILL_AGENT, STOP_AGENT, KILL_SIMULATOR = "kill agent", "stop agent", "kill simulator"
 
 
 @dataclass(frozen=True)
 class Fault:
-    """``kill_agent`` at ``at``: the agent's processes (or nodes) killed at that sim time."""
+    """What a run injects at sim time ``at_s`` (``kind``, one of :data:`KILL_AGENT`,
+    :data:`STOP_AGENT` and :data:`KILL_SIMULATOR`): to ``agent`` (None for the
+    simulator), for ``for_s`` wall seconds (a stop)."""
 
-    agent: int
+    kind: str
+    agent: int | None
     at_s: float
+    for_s: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -248,13 +140,7 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         setattr(sc, key, None if convergence is None else (given if given is not None else getattr(convergence, key)))
     if o.duration is not None:
         sc.duration_s = o.duration
-    fault = None
-    if o.kill_agent is not None:
-        if not 0 <= o.kill_agent < sc.n:
-            raise OptionError(f"--kill-agent must be an agent id in 0..{sc.n - 1}, got {o.kill_agent}")
-        if not 0 <= o.at < sc.duration_s:
-            raise OptionError(f"--at {o.at:g} must be within the run's duration (0 to {sc.duration_s:g} s)")
-        fault = Fault(o.kill_agent, float(o.at))
+    fault = _fault(o, sc)
     notes, facts = law.guidance.scenario_notes(sc)
     alone = [ns for i, ns in enumerate(sc.namespaces) if not any(sc.neighbors(i))]
     warnings = [f"warning: {', '.join(alone)} hear{'s' if len(alone) == 1 else ''} and tell nobody: "
@@ -282,6 +168,24 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         source=source,
         duration_from="--duration" if o.duration is not None else "duration_s",
     )
+
+
+def _fault(o: RunOptions, sc: Scenario) -> Fault | None:
+    """The options' fault, checked against the scenario."""
+    for option, agent in (("--kill-agent", o.kill_agent), ("--stop-agent", o.stop_agent)):
+        if agent is not None and not 0 <= agent < sc.n:
+            raise OptionError(f"{option} must be an agent id in 0..{sc.n - 1}, got {agent}")
+    if o.kill_agent is not None:
+        fault = Fault(KILL_AGENT, o.kill_agent, float(o.at))
+    elif o.stop_agent is not None:
+        fault = Fault(STOP_AGENT, o.stop_agent, float(o.at), float(o.stop_for))
+    elif o.kill_simulator:
+        fault = Fault(KILL_SIMULATOR, None, float(o.at))
+    else:
+        return None
+    if not 0 <= o.at < sc.duration_s:
+        raise OptionError(f"--at {o.at:g} must be within the run's duration (0 to {sc.duration_s:g} s)")
+    return fault
 
 
 def _rehearse(scenario: Scenario, *, rate_given: bool) -> None:

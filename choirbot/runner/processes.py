@@ -13,6 +13,7 @@ import signal
 import subprocess
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import IO
 
@@ -20,9 +21,13 @@ _PR_SET_PDEATHSIG = 1
 _prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up before any fork
 
 
-def _die_with_parent() -> None:
-    """In the child, before exec: get SIGTERM if the runner dies, even by SIGKILL."""
+def _die_with_parent(parent: int) -> None:
+    """In the child, before exec: get SIGTERM if the runner (``parent``) dies, even by
+    SIGKILL; and end at once if it died before this was asked for (between the fork and
+    now the kernel had nobody to tell)."""
     _prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 @dataclass
@@ -62,7 +67,7 @@ class ProcessGroup:
                 stdin=subprocess.DEVNULL,
                 env=self.env,
                 start_new_session=True,
-                preexec_fn=_die_with_parent,
+                preexec_fn=partial(_die_with_parent, os.getpid()),
             )
         except OSError:
             log.close()

@@ -30,7 +30,7 @@ from choirbot.ros.figures import (
 )
 from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
-from choirbot.runner.results import read_run, write_trajectories
+from choirbot.runner.results import read_run
 from choirbot.runner.stepping import Stepped
 
 #: Why an agent holds when its law is at fault.
@@ -53,14 +53,12 @@ class CpuClock:
         return self._now() - self._start
 
 
-def sample_metrics(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, figures: dict) -> dict:
+def sample_metrics(plan: Plan, times: np.ndarray, states: np.ndarray, figures: dict) -> dict:
     """What the samples (``times`` (T,), ``states`` (T, N, 7), up to the run's end) say:
-    the law's metric, distances, final positions and the run's safety; writes
-    ``trajectories.csv``."""
+    the law's metric, distances, final positions and the run's safety."""
     sc = plan.scenario
     metrics = summarize(times, positions_of(states, sc.model.dims), sc, plan.convergence, sc.tolerance_m, sc.hold_s)
     metrics["safety"] = safety_report(plan, metrics["min_pairwise_distance_m"], round(times[-1] * 1e9), figures)
-    write_trajectories(folder, times, states, sc.namespaces)
     return metrics
 
 

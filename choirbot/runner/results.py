@@ -1,9 +1,18 @@
 """A run's results folder, its files written and read back: ``metrics.json``,
-``trajectories.csv``, the scenario as run, and a recording (MCAP) of one."""
+``trajectories.csv``, the scenario as run, and a recording (MCAP) of one.
+
+Results are written whole or not at all (:func:`write_atomically`): a run killed while
+it writes, or a disk that fills, leaves no half-written file. A folder that cannot be
+written (a full or read-only disk) is a :class:`ResultsError` that names it.
+"""
 
 from __future__ import annotations
 
+import io
 import json
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -22,22 +31,57 @@ PARAMS_FILE = "params.yaml"
 LOGS = "logs"
 #: Where the run's processes hand over their figures (:mod:`choirbot.ros.figures`).
 FIGURES = Path(LOGS) / "figures"
+#: What an unfinished :func:`write_atomically` leaves (a run killed while it wrote).
+PART_FILES = ".*.part"
+
+
+class ResultsError(ChoirbotError):
+    """Raised when a run's results cannot be written: the folder, and why (its disk full
+    or read-only, ...)."""
+
+
+@contextmanager
+def writing(folder: Path) -> Iterator[None]:
+    """The block's failures to write under ``folder`` as :class:`ResultsError`."""
+    try:
+        yield
+    except OSError as exc:
+        where = exc.filename or folder
+        raise ResultsError(f"cannot write the results in {where}: {exc.strerror or exc}") from None
+
+
+def write_atomically(path: Path, data: str | bytes) -> Path:
+    """``path`` holds ``data`` whole, or what it held before: written beside it, then
+    renamed over it.
+
+    :raises ResultsError: when it cannot be written.
+    """
+    part = path.with_name(f".{path.name}.{os.getpid()}.part")
+    with writing(path):
+        try:
+            with open(part, "wb") as f:
+                f.write(data.encode() if isinstance(data, str) else data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(part, path)
+        except BaseException:
+            part.unlink(missing_ok=True)
+            raise
+    return path
 
 
 def write_metrics(folder: Path, metrics: dict) -> Path:
-    path = folder / METRICS_FILE
-    path.write_text(json.dumps(metrics, indent=2) + "\n")
-    return path
+    return write_atomically(folder / METRICS_FILE, json.dumps(metrics, indent=2) + "\n")
 
 
 def write_trajectories(folder: Path, times: np.ndarray, states: np.ndarray, namespaces: list[str]) -> Path:
     """One row per sample: t, then each robot's state (:data:`STATE_COLUMNS`)."""
-    path = folder / TRAJECTORIES_FILE
     header = ["t"] + [f"{ns}_{q}" for ns in namespaces for q in STATE_COLUMNS]
     rows = np.column_stack([times, states.reshape(len(times), -1)])
+    text = io.StringIO()
     # every digit: the file holds the samples exactly (lockstep runs repeat to the bit)
-    np.savetxt(path, rows, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
-    return path
+    np.savetxt(text, rows, delimiter=",", header=",".join(header), comments="", fmt="%.17g")
+    return write_atomically(folder / TRAJECTORIES_FILE, text.getvalue())
 
 
 def read_bag(path: Path, scenario_file: Path | None = None) -> RunData:

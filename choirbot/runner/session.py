@@ -8,12 +8,8 @@ import math
 import time
 from pathlib import Path
 
-import numpy as np
-
 from choirbot.core.auth import KEY_FILE_VARIABLE
-from choirbot.core.landing import stacked
-from choirbot.core.quadrotor import CRAZYFLIE
-from choirbot.core.recording import POSITION_COLUMNS, SAMPLE_RATE_HZ, STATE_COLUMNS
+from choirbot.core.pace import pace_line, pace_report
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
 from choirbot.ros.figures import (
@@ -23,6 +19,7 @@ from choirbot.ros.figures import (
     LAW_FIGURES,
     LAW_HOLDS,
     NODES_UP,
+    PACE,
     PUBLISHED,
     SOLVES,
     TASKS,
@@ -31,7 +28,8 @@ from choirbot.ros.figures import (
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
-from choirbot.runner.monitor import Interrupted, MonitorLink
+from choirbot.runner.flight import land_team
+from choirbot.runner.monitor import CLOSE_DEADLINE_SEC, Interrupted, MonitorLink
 from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import graph_complete
 from choirbot.runner.report import (
@@ -45,17 +43,24 @@ from choirbot.runner.report import (
     sample_metrics,
     traffic_report,
 )
-from choirbot.runner.results import FIGURES, LOGS, PARAMS_FILE, SCENARIO_FILE, write_metrics
+from choirbot.runner.results import (
+    FIGURES,
+    LOGS,
+    PARAMS_FILE,
+    SCENARIO_FILE,
+    ResultsError,
+    write_metrics,
+    write_trajectories,
+    writing,
+)
 from choirbot.runner.rosparams import write_params_file
 from choirbot.runner.stepping import Stepped, step
 from choirbot.runner.supervisor import Supervisor
 from choirbot.runner.watchers import RECORDER_SETTLE_SEC, Recorder, Views, Window
 
+#: Where the runner writes every thread's stack when its teardown is stuck.
+STACKS_FILE = "runner-stacks.txt"
 POLL_SEC = 0.2  # polling the children costs: a fast run spins often
-#: After a flying team's run: the longest wall wait for every flyer to land, and the
-#: height (m) under which a flyer that stays within LANDED_STILL_M (m) for LANDED_FOR_S
-#: (sim s) is down (a Crazyflie rests at 0.0125 m; one that crashed onto its side, at 0.06).
-LANDING_WALL_S, LANDED_Z_M, LANDED_FOR_S, LANDED_STILL_M = 60.0, 0.07, 1.0, 0.005
 
 
 class Session:
@@ -68,10 +73,11 @@ class Session:
         self.plan, self.folder, self.events, self.stop, self.cpu = plan, folder, events, stop, cpu
         params = plan.node_parameters()
         self.clock_hz: float = params["/simulator"]["clock_rate_hz"]
-        self.params_file = write_params_file(folder / PARAMS_FILE, params)
-        scenario_file = save_scenario(plan.scenario, folder / SCENARIO_FILE)
         self.figures_dir = folder / FIGURES
-        self.figures_dir.mkdir(parents=True, exist_ok=True)
+        with writing(folder):
+            self.params_file = write_params_file(folder / PARAMS_FILE, params)
+            scenario_file = save_scenario(plan.scenario, folder / SCENARIO_FILE)
+            self.figures_dir.mkdir(parents=True, exist_ok=True)
         self.supervisor = Supervisor(plan, folder / LOGS, self._child_env(env), events, self.params_file,
                                      scenario_file)  # fmt: skip
         sc = plan.scenario
@@ -175,39 +181,19 @@ class Session:
         return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at, served)
 
     def land(self) -> None:
-        """A flying team lands after its run, every flyer where it is (``/all/land``, as
-        Crazyswarm2's), and the run waits, boundedly, until every one is down."""
-        if not self.plan.scenario.model.flies or not self.supervisor.simulator_alive:
-            return
-        from crazyflie_interfaces.srv import Land
-
-        link, deadline = self.link, time.monotonic() + LANDING_WALL_S
-        sc, states = self.plan.scenario, link.monitor.recording.states
-        body = (2 * sc.model.footprint_radius, CRAZYFLIE.height)
-        above = stacked(np.asarray(states[-1])[:, POSITION_COLUMNS[3]], *body) if states else []
-        for upper, lower, gap in above:
-            self.events.warning(f"warning: {sc.robots[upper]} is above {sc.robots[lower]} ({gap:.3f} m aside): "
-                                "landing where they are, it comes down on it")  # fmt: skip
-        bound = f"landing took longer than {LANDING_WALL_S:g} s of wall time"
-        link.call("/all/land", deadline, bound, Land)
-
-        def down() -> bool:  # every flyer low and still for a second: on the floor, upright or not
-            recent = link.monitor.recording.states[-round(SAMPLE_RATE_HZ * LANDED_FOR_S) :]
-            if len(recent) < SAMPLE_RATE_HZ * LANDED_FOR_S:
-                return False
-            states = np.array(recent)
-            z = states[:, :, STATE_COLUMNS.index("z")]  # heights only: a climb rate from motion capture's is too noisy
-            return bool(np.all(z < LANDED_Z_M) and np.all(np.ptp(z, axis=0) < LANDED_STILL_M))
-
-        link.spin_until(down, deadline, "every flyer to land", bound)
+        """A flying team lands after its run (:func:`choirbot.runner.flight.land_team`)."""
+        if self.plan.scenario.model.flies and self.supervisor.simulator_alive:
+            land_team(self.plan, self.link, self.events)
 
     def close(self, achieved: bool, reason: str) -> None:
-        """Stop everything: physics first (robots stand still, and nothing publishes,
+        """Stop every process: physics first (robots stand still, and nothing publishes,
         while the nodes go down), the team, then tell the agents started elsewhere that
         the run has ended (whether it ``achieved`` what it had to, and no law of the team
         never gave a usable input; ``reason``): they end by it; then the recorder, which
-        closes its file."""
+        closes its file. The runner's own views and node go in :meth:`release`."""
         try:
+            if self.fault is not None:
+                self.fault.resume()  # a process stopped by the fault, if the run ended meanwhile
             if self.supervisor.simulator_alive:
                 self.link.pause_physics()
             self.supervisor.stop_team()
@@ -221,10 +207,20 @@ class Session:
         except BaseException:  # a clean-up cut short (a second Ctrl-C): no process is left
             self.supervisor.kill_all()
             raise
-        finally:
+
+    def release(self) -> bool:
+        """The runner's views and its own DDS participant, after the results are
+        written; False if the participant did not close (:meth:`MonitorLink.close`)."""
+        try:
             if self.views is not None:
                 self.views.close()
-            self.link.close()
+        finally:
+            closed = self.link.close(self.folder / LOGS / STACKS_FILE)
+        if not closed:
+            self.events.warning(f"warning: the runner's DDS participant did not close within {CLOSE_DEADLINE_SEC:g} "
+                                f"s (Fast DDS, eProsima/Fast-DDS#6502): left behind, every thread's stack in "
+                                f"{self.folder / LOGS / STACKS_FILE}; the results are written")  # fmt: skip
+        return closed
 
     def report(self, extra: dict) -> dict:
         """Write ``metrics.json`` and the trajectories once closed, then the plots and
@@ -236,7 +232,7 @@ class Session:
         end = self.stepped.end_sample
         if end is not None:  # what the simulator did after the run's end is not the run's
             times, states = times[: end + 1], states[: end + 1]
-        metrics = sample_metrics(plan, self.folder, times, states, figures) if len(times) else {"samples": 0}
+        metrics = sample_metrics(plan, times, states, figures) if len(times) else {"samples": 0}
         metrics.update(extra)
         metrics["performance"] = performance(plan, self.stepped, self.clock_hz, figures, self.cpu.elapsed())
         if self.supervisor.crashes:
@@ -255,6 +251,10 @@ class Session:
             metrics["flight"] = flight_report(figures[FLIGHT], self.events)
         if figures.get(LAW_FIGURES):
             metrics["law_figures"] = dict(sorted(figures[LAW_FIGURES].items()))
+        if figures.get(PACE, {}).get("segments"):  # a paced run: did it keep its pace?
+            metrics["real_time"] = pace_report(figures[PACE]["segments"], figures[PACE]["target"])
+            if not metrics["real_time"]["kept"]:
+                self.events.warning(f"warning: {pace_line(metrics['real_time'])}")
         if plan.rehearsal:
             metrics["rehearsal"] = rehearsal_report(plan, self.link.monitor.pose_topic("<ns>"), figures)
         if self.fault is not None and self.fault.killed_at is not None:
@@ -262,11 +262,18 @@ class Session:
         if self.recorder is not None and self.recorder.path.exists():
             published = {**figures.get(PUBLISHED, {}), **self.views.markers.published}
             metrics["recording"] = self.recorder.report(published)
-        write_metrics(self.folder, metrics)
-        if plan.plots and len(times):
-            tasks = tuple(task_marks(metrics["tasks"])) if "tasks" in metrics else ()
-            error = plot_samples(plan, self.folder, times, states, self.events, tasks)
-            metrics["performance"]["cpu_s"] = round(self.cpu.elapsed(), 2)  # the video's process included
-            metrics.update({"plot_error": error} if error else {})
+        try:
+            if len(times):
+                write_trajectories(self.folder, times, states, plan.scenario.namespaces)
             write_metrics(self.folder, metrics)
+            if plan.plots and len(times):
+                tasks = tuple(task_marks(metrics["tasks"])) if "tasks" in metrics else ()
+                with writing(self.folder):
+                    error = plot_samples(plan, self.folder, times, states, self.events, tasks)
+                metrics["performance"]["cpu_s"] = round(self.cpu.elapsed(), 2)  # the video's process included
+                metrics.update({"plot_error": error} if error else {})
+                write_metrics(self.folder, metrics)
+        except ResultsError as exc:  # the metrics are still the caller's (a sweep's row)
+            metrics["results_error"] = str(exc)
+            self.events.warning(f"error: {exc}")
         return metrics

@@ -1,6 +1,6 @@
 """A run's processes: which process hosts which nodes, by layout; started, watched, stopped.
 
-Layouts (:data:`~choirbot.runner.plan.LAYOUTS`): ``single`` (the simulator and every
+Layouts (:data:`~choirbot.runner.options.LAYOUTS`): ``single`` (the simulator and every
 agent's nodes in one process, one executor), ``per-agent`` (the simulator, and one
 process per agent holding its guidance and controller), ``per-node`` (every node its
 own process, as ChoiRbot's launch file does). With watchdogs, outside ``single`` they
@@ -15,7 +15,7 @@ from pathlib import Path
 
 from choirbot.runner.events import Events
 from choirbot.runner.monitor import RunError
-from choirbot.runner.plan import Plan
+from choirbot.runner.plan import KILL_AGENT, Plan
 from choirbot.runner.processes import Child, ProcessGroup
 
 AGENT = "choirbot.runner.agents"
@@ -59,7 +59,7 @@ class Supervisor:
             self.sim = self.procs.start("simulator", module_argv("sim_bridge.simulator", "--params-file",
                                                                  str(self.params_file)))  # fmt: skip
         else:
-            if plan.fault is not None:
+            if plan.fault is not None and plan.fault.kind == KILL_AGENT:
                 ids += ["--doomed-agent", str(plan.fault.agent)]
             self.sim = self.procs.start("team", self.agent_argv(*ids, "--with-simulator"))
 

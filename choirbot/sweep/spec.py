@@ -146,7 +146,8 @@ class Sweep:
 
         :raises SweepError: naming the run's values and what is wrong.
         """
-        from choirbot.runner.plan import RunOptions, make_plan
+        from choirbot.runner.options import RunOptions
+        from choirbot.runner.plan import make_plan
 
         seen: set[str] = set()
         for r in runs:
@@ -306,7 +307,7 @@ def _range(where: str, args: Any) -> range:
 
 
 def _check_options(options: Mapping[str, Any], where: str = "options") -> None:
-    from choirbot.runner.plan import OptionError, RunOptions
+    from choirbot.runner.options import OptionError, RunOptions
 
     known = {f.name for f in fields(RunOptions)}
     for name in options:
