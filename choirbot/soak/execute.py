@@ -1,0 +1,210 @@
+"""One run of a soak, as a user's command in a process of its own: its results folder
+(on a full or read-only disk, if that is its fault), its bound (a run that outlives it
+has every thread's stack dumped, then is killed), the runner killed with SIGKILL (if
+that is its fault), and what it left behind."""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from choirbot.core.auth import KEY_FOLDER_PREFIX
+from choirbot.ros.figures import FIGURES_VARIABLE
+from choirbot.soak.draw import FULL_DISK, KILL_RUNNER, READ_ONLY_DISK, SoakRun
+
+#: Wall seconds a killed runner's processes have to end (they get SIGTERM from the
+#: kernel and have choirbot.ros.spin.STOP_DEADLINE_SEC to go down), and any other run's
+#: once its runner has returned (none should be left: it waits for its children).
+KILLED_RUNNER_GRACE_S, GRACE_S = 20.0, 2.0
+#: Wall seconds the processes of a run that outlived its bound have to dump their stacks.
+STACKS_S = 3.0
+CONSOLE = "console.log"
+
+
+@dataclass
+class Outcome:
+    """What a run did: its exit code (None: it outlived its bound, and was killed),
+    wall time, what it printed, its ``metrics.json`` (``metrics_state``: absent,
+    complete or half-written), its trajectories' bytes, and what it left behind."""
+
+    run: SoakRun
+    folder: Path
+    exit_code: int | None
+    wall_s: float
+    console: str
+    metrics: dict | None
+    metrics_state: str
+    trajectories: bytes | None
+    left: list[str] = field(default_factory=list)
+    new_keys: set[Path] = field(default_factory=set)
+
+
+def key_folders() -> set[Path]:
+    """Every team key folder on this machine (:func:`choirbot.core.auth.new_key_file`)."""
+    return set(Path(tempfile.gettempdir()).glob(f"{KEY_FOLDER_PREFIX}*"))
+
+
+def execute(run: SoakRun, root: Path, idle_wall_s: float, bound_s: float) -> Outcome:
+    """Run ``run`` under ``root``; ``idle_wall_s``: its scenario's idle run's wall time
+    (when a runner to kill is killed); ``bound_s``: the wall time it may take."""
+    home = root / run.name
+    home.mkdir(parents=True, exist_ok=True)
+    with disk(run, home) as folder:
+        before = key_folders()
+        with open(home / CONSOLE, "w+b") as console:
+            env = {**os.environ, "PYTHONFAULTHANDLER": "1"}  # every process dumps its stacks on SIGABRT
+            start = time.monotonic()
+            runner = subprocess.Popen(run.argv(folder), stdout=console, stderr=subprocess.STDOUT,
+                                      stdin=subprocess.DEVNULL, env=env, start_new_session=True)  # fmt: skip
+            kill_at = start + run.kill_after * idle_wall_s if run.fault == KILL_RUNNER else None
+            code = _wait(runner, folder, start + bound_s, kill_at)
+            wall = time.monotonic() - start
+            grace = KILLED_RUNNER_GRACE_S if run.fault == KILL_RUNNER else GRACE_S
+            left = leftovers(folder, grace)
+            console.seek(0)
+            text = console.read().decode(errors="replace")
+        metrics, state = read_metrics(folder / "metrics.json")
+        trajectories = (folder / "trajectories.csv").read_bytes() if (folder / "trajectories.csv").exists() else None
+        outcome = Outcome(run, home, code, wall, text, metrics, state, trajectories, left, key_folders() - before)
+        if folder != home / "run" and folder.exists():  # the disk goes: keep what it held for the report's reader
+            shutil.copytree(folder, home / "run", dirs_exist_ok=True, ignore_dangling_symlinks=True)
+    return outcome
+
+
+def _wait(runner: subprocess.Popen, folder: Path, deadline: float, kill_at: float | None) -> int | None:
+    """The runner's exit code; SIGKILL at ``kill_at``; past ``deadline``, every
+    process of the run dumps its stacks (faulthandler, on SIGABRT) and is killed: None."""
+    while runner.poll() is None:
+        now = time.monotonic()
+        if kill_at is not None and now >= kill_at:
+            runner.kill()
+            kill_at = None
+        if now > deadline:
+            processes = [runner.pid, *run_processes(folder)]
+            for pid in processes:
+                _signal(pid, signal.SIGABRT)
+            time.sleep(STACKS_S)
+            for pid in processes:
+                _signal(pid, signal.SIGKILL)
+            runner.wait()
+            return None
+        time.sleep(0.05)
+    return runner.returncode
+
+
+def _signal(pid: int, sig: signal.Signals) -> None:
+    try:
+        os.kill(pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+def run_processes(folder: Path) -> list[int]:
+    """The processes a run started (the runner hands each its figures' folder, under
+    the run's results folder: :data:`~choirbot.ros.figures.FIGURES_VARIABLE`)."""
+    mark = f"{FIGURES_VARIABLE}={folder}/".encode()
+    found = []
+    for proc in Path("/proc").iterdir():
+        if not proc.name.isdigit():
+            continue
+        try:
+            environ = (proc / "environ").read_bytes()
+        except OSError:  # gone, or not ours to read
+            continue
+        if mark in environ:
+            found.append(int(proc.name))
+    return found
+
+
+def leftovers(folder: Path, grace_s: float) -> list[str]:
+    """What the run left behind once ``grace_s`` has passed: its processes, its DDS domain's lock."""
+    deadline = time.monotonic() + grace_s
+    while run_processes(folder) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    left = []
+    for pid in run_processes(folder):
+        try:
+            cmdline = (Path("/proc") / str(pid) / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        left.append(f"process {pid}: {cmdline[:160]}")
+    domain = _domain(folder)
+    if domain is not None and not _lock_free(domain):
+        left.append(f"DDS domain {domain}'s lock still held")
+    return left
+
+
+def _domain(folder: Path) -> int | None:
+    try:
+        return int(json.loads((folder / "ros_env.json").read_text())["ROS_DOMAIN_ID"])
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def _lock_free(domain: int) -> bool:
+    path = Path(tempfile.gettempdir()) / "choirbot-domains" / f"{domain}.lock"
+    try:
+        fd = os.open(path, os.O_WRONLY)
+    except OSError:
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return True
+    except BlockingIOError:
+        return False
+    finally:
+        os.close(fd)
+
+
+def read_metrics(path: Path) -> tuple[dict | None, str]:
+    """``metrics.json``, and whether it is absent, complete, or half-written."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        return None, "absent"
+    try:
+        return json.loads(text), "complete"
+    except ValueError:
+        return None, "half-written"
+
+
+@contextmanager
+def disk(run: SoakRun, home: Path) -> Iterator[Path]:
+    """The run's results folder: ``home/run``, or for a disk fault, a folder on a disk of
+    its own (tmpfs: ``disk_bytes`` big, or read-only), unmounted afterwards."""
+    if run.fault not in (FULL_DISK, READ_ONLY_DISK):
+        yield home / "run"
+        return
+    mount = home / "disk"
+    mount.mkdir(exist_ok=True)
+    options = "ro,size=64k" if run.fault == READ_ONLY_DISK else f"size={run.disk_bytes}"
+    subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(mount)], check=True, capture_output=True)
+    try:
+        yield mount / "run"
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], capture_output=True)
+
+
+def can_mount() -> str:
+    """Why this machine cannot give a run a disk of its own ('' if it can): it takes root."""
+    probe = Path(tempfile.mkdtemp(prefix="choirbot-soak-probe-"))
+    try:
+        done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4k", "tmpfs", str(probe)], capture_output=True)
+        if done.returncode != 0:
+            return f"cannot mount a tmpfs here ({done.stderr.decode().strip() or 'mount failed'})"
+        subprocess.run(["umount", str(probe)], capture_output=True)
+        return ""
+    except OSError as exc:
+        return f"cannot mount a tmpfs here ({exc})"
+    finally:
+        probe.rmdir()
