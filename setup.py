@@ -61,6 +61,7 @@ setup(
     extras_require={
         "test": [
             "pytest",
+            "pytest-xdist",  # the suite's tests on every core (pytest.ini: -n auto)
             "ruff",
             "mcap-ros2-support",
             "quadprog",

@@ -1,7 +1,9 @@
-"""Shared test set-up: a DDS domain of this test session's own, and rclpy contexts.
+"""Shared test set-up: a DDS domain of this test process's own, and rclpy contexts.
 
 The domain is claimed before any test creates a node, so in-process nodes and the
-processes tests start share it, and no other run on the machine hears them.
+processes tests start share it, and no other run on the machine hears them. Each of
+pytest-xdist's workers claims its own (they run tests side by side: pytest.ini's
+``-n auto``), whatever domain it inherits from the process that started it.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from choirbot.runner.isolation import claim_domain, isolated_env
 if TYPE_CHECKING:
     from rclpy.node import Node
 
-_DOMAIN = claim_domain()
+_DOMAIN = claim_domain({})  # a free one, never an inherited ROS_DOMAIN_ID (xdist's controller's)
 os.environ.update(isolated_env(_DOMAIN.domain_id))
 
 

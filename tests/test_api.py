@@ -36,9 +36,15 @@ def cli_run(scenario: Path, out: Path, *options: str) -> tuple[int, dict]:
     return result.returncode, json.loads((out / "metrics.json").read_text())
 
 
-def ctrl_c_at_first_sample(event: RunEvent) -> None:
+#: A run surely not over when its Ctrl-C comes, however far the runner lags behind the
+#: team (a lagging runner takes many samples at once, to the run's end): its team's
+#: process stopped at t = 0.5 s for 5 s (``single``).
+STOPPED_TEAM = {"stop_agent": 0, "stop_for": 5.0, "at": 0.5}
+
+
+def ctrl_c_once_stopped(event: RunEvent) -> None:
     """A user's Ctrl-C, as the run goes."""
-    if event.kind == "progress":
+    if event.kind == "note" and event.message.startswith("fault injected: stopped"):
         signal.raise_signal(signal.SIGINT)
 
 
@@ -59,8 +65,8 @@ def test_runs_one_after_another_in_one_process_each_as_the_command_line_runs_it(
     bearing = run(BEARING, out=tmp_path / "bearing", **short)
     containment = run(load_scenario(CONTAINMENT), out=tmp_path / "containment", **short)
     # Ctrl-C with the runner's own handlers (the command line's), and without (KeyboardInterrupt)
-    stopped = [run(BEARING, out=tmp_path / f"stopped-{handle}", on_event=ctrl_c_at_first_sample,
-                   handle_signals=handle, plots=False) for handle in (True, False)]  # fmt: skip
+    stopped = [run(BEARING, out=tmp_path / f"stopped-{handle}", on_event=ctrl_c_once_stopped,
+                   handle_signals=handle, plots=False, **STOPPED_TEAM) for handle in (True, False)]  # fmt: skip
     again = run(BEARING, out=tmp_path / "again", **short)
     assert dict(os.environ) == environ
     assert {s: signal.getsignal(s) for s in STOP_SIGNALS} == handlers

@@ -152,3 +152,34 @@ def test_a_combination_given_twice_is_refused_and_a_random_draw_is_a_run_of_its_
     path = sweep_file(tmp_path, combine="random", samples=30, vary={"initial.perturbation.seed": [1, 2]})
     runs = load_sweep(path).runs("v")
     assert len({r.key for r in runs}) == 30 and {r.values["initial.perturbation.seed"] for r in runs} == {1, 2}
+
+
+def test_sets_of_options_are_varied_whole_and_each_checked(tmp_path):
+    """``vary: options``: options that go together (a fault and its time), or that
+    exclude each other (two faults), as the soak's sweep varies them."""
+    faults = [{}, {"kill_agent": 2, "at": 1.5}, {"kill_simulator": True, "at": 2.0}]
+    path = sweep_file(tmp_path, vary={"options": faults, "options.layout": ["single", "per-agent"]},
+                      options={"duration": 4})  # fmt: skip
+    runs = load_sweep(path).runs("v1")
+    assert [r.options for r in runs[2:4]] == [
+        {"plots": False, "duration": 4, "kill_agent": 2, "at": 1.5, "layout": "single"},
+        {"plots": False, "duration": 4, "kill_agent": 2, "at": 1.5, "layout": "per-agent"},
+    ]
+    load_sweep(path).check(runs)
+    rows = [{"run": r.index, "repeat": 0, "values": dict(r.values), **row_of({"complete": True}, None)} for r in runs]
+    parquet, _ = write_table(tmp_path, rows, ["options", "options.layout"])
+    assert pq.read_table(parquet).column("options").to_pylist()[2] == '{"at": 1.5, "kill_agent": 2}'
+    with pytest.raises(SweepError, match="vary: options: give a list of mappings of runner options"):
+        load_sweep(sweep_file(tmp_path, vary={"options": [{"kill_agent": 2}, 3]}))
+    with pytest.raises(SweepError, match="unknown runner option 'kill_agnet'"):
+        load_sweep(sweep_file(tmp_path, vary={"options": [{"kill_agnet": 2}]}))
+    both = sweep_file(tmp_path, vary={"options": [{"kill_agent": 2, "kill_simulator": True}]})
+    with pytest.raises(SweepError, match="one fault a run: --kill-agent and --kill-simulator were given"):
+        load_sweep(both).check(load_sweep(both).runs("v1"))
+
+
+def test_the_soak_sweep_plans_every_run():
+    sweep = load_sweep(ROOT / "choirbot_examples" / "sweeps" / "soak.yaml")
+    runs = sweep.runs("v1")
+    sweep.check(runs)
+    assert len(runs) == 100 and {r.options.get("layout") for r in runs} == {"single", "per-agent", "per-node"}

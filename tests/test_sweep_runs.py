@@ -26,10 +26,10 @@ OPTIONS = {"duration": 2}
 pytestmark = pytest.mark.slow
 
 
-def sweep_file(tmp_path: Path, seeds: int) -> Path:
+def sweep_file(tmp_path: Path, seeds: int, **vary) -> Path:
     path = tmp_path / "seeds.yaml"
-    path.write_text(yaml.safe_dump({"scenario": str(HEXAGON), "vary": {"initial.perturbation.seed":
-                                    {"range": [1, seeds + 1]}}, "options": OPTIONS}))  # fmt: skip
+    vary = {"initial.perturbation.seed": {"range": [1, seeds + 1]}, **vary}
+    path.write_text(yaml.safe_dump({"scenario": str(HEXAGON), "vary": vary, "options": OPTIONS}))
     return path
 
 
@@ -142,8 +142,11 @@ def worker_pids(nanny: int) -> set[int]:
 
 
 def test_an_interrupted_sweep_resumed_runs_only_what_was_missing(tmp_path):
+    """Ctrl-C once the first run's row is in. Each run's team stops for 4 s at t = 1 s
+    (``stop_agent``, in ``single``), so the sweep is surely not over by then however
+    much the test lags."""
     out = tmp_path / "sweep"
-    path = sweep_file(tmp_path, 3)
+    path = sweep_file(tmp_path, 3, options=[{"stop_agent": 0, "stop_for": 4.0, "at": 1.0}])
     proc = sweep(str(path), "--workers", "1", "--out", str(out), start_new_session=True)
     try:
         wait_for(lambda: len(rows_file(out)) >= 1, 180, "the first run's row")

@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -76,7 +75,6 @@ time.sleep(float(sys.argv[1]))
 
 
 def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_path):
-    keys = set(Path(tempfile.gettempdir()).glob("choirbot-key-*"))
     scenario = tmp_path / "hexagon.yaml"  # the flagship, with a watchdog on each robot
     scenario.write_text((SCENARIOS / "hexagon.yaml").read_text() + "\nwatchdog: {timeout_s: 5.0}\n")
     alone = run(scenario, out=tmp_path / "alone", plots=False, auth=False, duration=6)  # unsigned
@@ -102,7 +100,7 @@ def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_
     assert traffic["rejected"] == {f"agent_{k}": {"agent_2": each} for k in (1, 3, 5)}, traffic
     assert traffic["rejected_commands"] == {"/agent_2/cmd_vel_agent": each, "/agent_2/velocity": each}, traffic
     assert traffic["rejected_by_reason"] == {reason: 5 * n for reason, n in each.items()}
-    assert traffic["authenticated"] and set(Path(tempfile.gettempdir()).glob("choirbot-key-*")) == keys  # removed
+    assert traffic["authenticated"] and auth.key_folders_of(os.getpid()) == []  # the run's key removed
 
 
 def test_an_agent_without_the_teams_key_is_not_heard(tmp_path, monkeypatch):

@@ -67,10 +67,11 @@ def new_key_file() -> Path:
     outside any results folder: it is never written into a run's results or bags.
 
     The folder is locked while the key is in use, so that the keys of a run killed
-    before it could remove them (SIGKILL) are removed by the next: nothing is left.
+    before it could remove them (SIGKILL) are removed by the next: nothing is left. Its
+    name holds the maker's pid (:func:`key_folders_of`).
     """
     remove_stale_key_files()
-    folder = Path(tempfile.mkdtemp(prefix=KEY_FOLDER_PREFIX))
+    folder = Path(tempfile.mkdtemp(prefix=f"{KEY_FOLDER_PREFIX}{os.getpid()}-"))
     lock = os.open(folder / "lock", os.O_WRONLY | os.O_CREAT, 0o600)  # not inherited by children (PEP 446)
     fcntl.flock(lock, fcntl.LOCK_EX)
     _LOCKS[folder] = lock
@@ -92,6 +93,11 @@ def remove_key_file(path: Path) -> None:
         path.parent.rmdir()
     except OSError:
         pass
+
+
+def key_folders_of(pid: int) -> list[Path]:
+    """The key folders process ``pid`` made (:func:`new_key_file`) that are still there."""
+    return sorted(Path(tempfile.gettempdir()).glob(f"{KEY_FOLDER_PREFIX}{pid}-*"))
 
 
 def remove_stale_key_files() -> list[Path]:

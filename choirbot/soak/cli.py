@@ -25,7 +25,7 @@ from pathlib import Path
 
 from choirbot.errors import ChoirbotError
 from choirbot.soak.draw import FULL_DISK, KILL_RUNNER, READ_ONLY_DISK, ScenarioFacts, SoakRun, draw_run
-from choirbot.soak.execute import Outcome, can_mount, execute, key_folders
+from choirbot.soak.execute import Outcome, can_mount, execute
 from choirbot.soak.judge import Verdict, judge
 
 SCENARIOS = Path(str(resources.files("choirbot_examples") / "scenarios"))
@@ -75,7 +75,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenarios", type=Path, nargs="+", help="scenario files (default: every shipped one)")
     p.add_argument("--only", type=int, nargs="+", metavar="K", help="run only these of the seed's runs")
     p.add_argument("--out", type=Path, default=Path("results/soak"), help="the soak's folder (default results/soak)")
+    p.add_argument(
+        "--judge-sweep",
+        type=Path,
+        metavar="FOLDER",
+        help="judge a soak run on Dask instead (choirbot sweep choirbot_examples/sweeps/soak.yaml)",
+    )
     args = p.parse_args(argv)
+    if args.judge_sweep is not None:
+        return judged_sweep(args.judge_sweep)
     if args.runs < 1 or args.busy < 0 or not args.duration > 0:
         p.error("--runs must be at least 1, --busy at least 0, --duration positive")
     paths = args.scenarios or sorted(SCENARIOS.glob("*.yaml"))
@@ -89,6 +97,22 @@ def main(argv: list[str] | None = None) -> int:
     report = soak(runs, args, [f.path for f in facts])
     print(f"{report['passed']} of {report['runs']} runs passed; report: {args.out / 'report.md'}")
     return 0 if report["passed"] == report["runs"] else 1
+
+
+def judged_sweep(folder: Path) -> int:
+    """``--judge-sweep``: a line a run, then the count; exit code 0 when every run passed."""
+    from choirbot.soak.sweep import judge_sweep
+
+    try:
+        verdicts = judge_sweep(folder)
+    except FileNotFoundError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for name, problems in verdicts:
+        print(f"{name}: {'passed' if not problems else 'FAILED: ' + '; '.join(problems)}")
+    passed = sum(not problems for _, problems in verdicts)
+    print(f"{passed} of {len(verdicts)} runs passed")
+    return 0 if passed == len(verdicts) else 1
 
 
 def soak(runs: list[SoakRun], args: argparse.Namespace, scenarios: list[Path]) -> dict:
@@ -114,9 +138,9 @@ def soak(runs: list[SoakRun], args: argparse.Namespace, scenarios: list[Path]) -
             outcome = execute(run, out / "runs", idle_wall_s=ref.wall_s, bound_s=bound)
             verdict = judge(outcome, ref, bound)
             if run.fault == KILL_RUNNER:
-                stale.update(dict.fromkeys(outcome.new_keys, len(results)))
+                stale.update(dict.fromkeys(outcome.keys, len(results)))
             elif outcome.exit_code in (0, 1):  # a run that got going swept the stale keys: none may be left
-                for folder in [f for f in stale if f in key_folders()]:
+                for folder in [f for f in stale if f.exists()]:
                     results[stale[folder]][2].problems.append(f"its team key {folder} outlived the next run")
                 stale.clear()
             results.append((run, outcome, verdict))

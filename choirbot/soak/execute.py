@@ -18,9 +18,10 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from choirbot.core.auth import KEY_FOLDER_PREFIX
+from choirbot.core.auth import key_folders_of
 from choirbot.ros.figures import FIGURES_VARIABLE
 from choirbot.soak.draw import FULL_DISK, KILL_RUNNER, READ_ONLY_DISK, SoakRun
+from choirbot.sweep.worker import SET_ASIDE
 
 #: Wall seconds a killed runner's processes have to end (they get SIGTERM from the
 #: kernel and have choirbot.ros.spin.STOP_DEADLINE_SEC to go down), and any other run's
@@ -35,7 +36,8 @@ CONSOLE = "console.log"
 class Outcome:
     """What a run did: its exit code (None: it outlived its bound, and was killed),
     wall time, what it printed, its ``metrics.json`` (``metrics_state``: absent,
-    complete or half-written), its trajectories' bytes, and what it left behind."""
+    complete or half-written), its trajectories' bytes, what it left behind, and its
+    runner's team key folders still there."""
 
     run: SoakRun
     folder: Path
@@ -46,12 +48,7 @@ class Outcome:
     metrics_state: str
     trajectories: bytes | None
     left: list[str] = field(default_factory=list)
-    new_keys: set[Path] = field(default_factory=set)
-
-
-def key_folders() -> set[Path]:
-    """Every team key folder on this machine (:func:`choirbot.core.auth.new_key_file`)."""
-    return set(Path(tempfile.gettempdir()).glob(f"{KEY_FOLDER_PREFIX}*"))
+    keys: list[Path] = field(default_factory=list)
 
 
 def execute(run: SoakRun, root: Path, idle_wall_s: float, bound_s: float) -> Outcome:
@@ -60,9 +57,10 @@ def execute(run: SoakRun, root: Path, idle_wall_s: float, bound_s: float) -> Out
     home = root / run.name
     home.mkdir(parents=True, exist_ok=True)
     with disk(run, home) as folder:
-        before = key_folders()
         with open(home / CONSOLE, "w+b") as console:
-            env = {**os.environ, "PYTHONFAULTHANDLER": "1"}  # every process dumps its stacks on SIGABRT
+            # its own DDS domain and key, as any run (not the caller's); every process
+            # dumps its stacks on SIGABRT
+            env = {k: v for k, v in os.environ.items() if k not in SET_ASIDE} | {"PYTHONFAULTHANDLER": "1"}
             start = time.monotonic()
             runner = subprocess.Popen(run.argv(folder), stdout=console, stderr=subprocess.STDOUT,
                                       stdin=subprocess.DEVNULL, env=env, start_new_session=True)  # fmt: skip
@@ -75,7 +73,7 @@ def execute(run: SoakRun, root: Path, idle_wall_s: float, bound_s: float) -> Out
             text = console.read().decode(errors="replace")
         metrics, state = read_metrics(folder / "metrics.json")
         trajectories = (folder / "trajectories.csv").read_bytes() if (folder / "trajectories.csv").exists() else None
-        outcome = Outcome(run, home, code, wall, text, metrics, state, trajectories, left, key_folders() - before)
+        outcome = Outcome(run, home, code, wall, text, metrics, state, trajectories, left, key_folders_of(runner.pid))
         if folder != home / "run" and folder.exists():  # the disk goes: keep what it held for the report's reader
             shutil.copytree(folder, home / "run", dirs_exist_ok=True, ignore_dangling_symlinks=True)
     return outcome

@@ -50,8 +50,8 @@ def judge(o: Outcome, reference: Outcome, bound_s: float) -> Verdict:
         v.problems.append("a half-written metrics.json")
     if TRACEBACK in o.console:
         v.problems.append("a traceback on the console")
-    if o.new_keys and o.run.fault != KILL_RUNNER:
-        v.problems.append(f"left its team key behind: {sorted(map(str, o.new_keys))}")
+    if o.keys and o.run.fault != KILL_RUNNER:
+        v.problems.append(f"left its team key behind: {[str(k) for k in o.keys]}")
     {
         NO_FAULT: _no_fault,
         KILL_AGENT: _killed_agent,

@@ -2,7 +2,7 @@
 
 A sweep file names a scenario file, the fields to vary by their dotted paths in it
 (``guidance.parameters.gain``, ``initial.perturbation.seed``, ``N``; a path under
-``options.`` varies a runner option), how to combine them (every combination, or a
+``options.`` varies a runner option, and ``options`` itself sets of them), how to combine them (every combination, or a
 random sample), repeats, and the runner's options for every run. :func:`load_sweep`
 reads it into an immutable :class:`Sweep`; :meth:`Sweep.runs` expands it into the
 runs, each a scenario document of its own and a key that names its result. Nothing
@@ -37,6 +37,9 @@ NOT_IN_SWEEPS = ("gui", "foxglove", "foxglove_wait", "external_agents", "record"
 #: A sweep's runs draw no plots or video unless its options say so: a study wants the table.
 SWEEP_DEFAULTS = MappingProxyType({"plots": False})
 OPTIONS_PREFIX = "options."
+#: A varied path whose values are mappings of runner options, each applied whole: options
+#: that go together (a fault and its time) or exclude each other (two faults).
+OPTION_SETS = "options"
 
 
 class SweepError(ChoirbotError, ValueError):
@@ -54,7 +57,7 @@ class Axis:
 
     @property
     def is_option(self) -> bool:
-        return self.path.startswith(OPTIONS_PREFIX)
+        return self.path.startswith(OPTIONS_PREFIX) or self.path == OPTION_SETS
 
     def draw(self, rng: np.random.Generator) -> Any:
         if self.uniform is not None:
@@ -122,7 +125,9 @@ class Sweep:
             doc = copy.deepcopy(dict(self.scenario))
             options = {**SWEEP_DEFAULTS, **self.options}
             for path, value in point.items():
-                if path.startswith(OPTIONS_PREFIX):
+                if path == OPTION_SETS:
+                    options.update(value)
+                elif path.startswith(OPTIONS_PREFIX):
                     options[path[len(OPTIONS_PREFIX) :]] = value
                 else:
                     try:
@@ -261,6 +266,12 @@ def _sweep(doc: Any, path: Path) -> Sweep:
 
 def _axis(path: str, spec: Any, combine: str) -> Axis:
     where = f"vary: {path}"
+    if path == OPTION_SETS:
+        if not (isinstance(spec, list) and spec and all(isinstance(v, dict) for v in spec)):
+            raise SweepError(f"{where}: give a list of mappings of runner options, each applied whole, got {spec!r}")
+        for value in spec:
+            _check_options(value, where)
+        return Axis(path, tuple(spec))
     if path.startswith(OPTIONS_PREFIX):
         _check_options({path[len(OPTIONS_PREFIX) :]: None}, where)
     elif path.split(".")[0] not in FIELDS:

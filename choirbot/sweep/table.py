@@ -91,6 +91,8 @@ def write_table(folder: Path, rows: Iterable[Mapping[str, Any]], varied: list[st
     columns = {}
     for name in names:
         values = [row.get(name) if name not in varied else row["values"].get(name) for row in rows]
+        if any(isinstance(v, dict) for v in values):  # a set of options (vary: options): as JSON, a text column
+            values = [None if v is None else json.dumps(v, sort_keys=True) for v in values]
         try:
             columns[name] = pa.array(values)
         except (pa.ArrowInvalid, pa.ArrowTypeError):  # values of mixed kinds (a list of 1 and "a"): as text

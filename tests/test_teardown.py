@@ -1,0 +1,116 @@
+"""Nothing hangs and nothing is left: a process that cannot go down ends by its
+deadline with its stacks in its log; a child whose runner died before it could be told
+ends at once; a killed runner's team key goes with the next run; results are written
+whole or not at all."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+
+from choirbot.core.auth import new_key_file, remove_key_file, remove_stale_key_files
+from choirbot.ros.spin import STOP_DEADLINE_SEC
+from choirbot.runner.options import OptionError, RunOptions
+from choirbot.runner.results import ResultsError, write_atomically, write_metrics
+
+#: A node whose robot never stops: its process would never go down.
+STUCK_NODE = textwrap.dedent("""
+    import sys, time
+    from rclpy.node import Node
+    from choirbot.ros.spin import run_nodes
+
+    class Stuck(Node):
+        def __init__(self):
+            super().__init__("stuck")
+            print("up", flush=True)
+
+        def stop_robot(self):
+            time.sleep(1000)
+
+    sys.exit(run_nodes([Stuck]))
+""")
+
+
+@pytest.mark.slow
+def test_a_process_that_cannot_go_down_ends_by_its_deadline_with_every_threads_stack(tmp_path):
+    script = tmp_path / "stuck.py"
+    script.write_text(STUCK_NODE)
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline() == "up\n"
+    proc.send_signal(signal.SIGINT)
+    start = time.monotonic()
+    _, err = proc.communicate(timeout=STOP_DEADLINE_SEC + 20)
+    assert proc.returncode == 1 and STOP_DEADLINE_SEC - 1 < time.monotonic() - start < STOP_DEADLINE_SEC + 10
+    assert "Timeout" in err and "in stop_robot" in err, err  # faulthandler's dump, the stuck frame in it
+
+
+def test_a_child_whose_runner_died_before_it_was_told_ends_at_once(tmp_path):
+    """The parent-death signal is asked for in the child, after the fork: a runner
+    killed in between has no one to tell the kernel to signal, so the child checks."""
+    code = textwrap.dedent(f"""
+        import os, subprocess, sys, time
+        from choirbot.runner.processes import _die_with_parent
+        pid = os.fork()
+        if pid == 0:
+            time.sleep(0.5)  # the parent is gone by now: as if it died between fork and prctl
+            _die_with_parent(parent={os.getpid()})
+            open({str(tmp_path / "survived")!r}, "w").close()
+            os._exit(0)
+        os._exit(0)
+    """)
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=30)
+    time.sleep(1.5)
+    assert not (tmp_path / "survived").exists()
+
+
+def test_a_killed_makers_key_is_removed_by_the_next_and_a_live_ones_kept():
+    holder = subprocess.Popen([sys.executable, "-c", "from choirbot.core.auth import new_key_file; import time; "
+                               "print(new_key_file(), flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)  # fmt: skip
+    killed = Path(holder.stdout.readline().strip())
+    mine = new_key_file()
+    try:
+        assert remove_stale_key_files() == [] and killed.exists()  # both in use
+        holder.kill()
+        holder.wait()
+        assert remove_stale_key_files() == [killed.parent] and not killed.parent.exists()
+        assert mine.exists()
+    finally:
+        remove_key_file(mine)
+    assert not mine.parent.exists()
+
+
+def test_results_are_written_whole_or_not_at_all(tmp_path):
+    path = write_metrics(tmp_path, {"complete": True})
+    assert json.loads(path.read_text()) == {"complete": True}
+    blocked = tmp_path / "blocked"
+    blocked.mkdir()
+    (blocked / f".metrics.json.{os.getpid()}.part").mkdir()  # the write's temporary file cannot be made
+    (blocked / "metrics.json").write_text('{"old": 1}\n')
+    with pytest.raises(ResultsError, match=r"cannot write the results in .*blocked.*metrics\.json.*: Is a directory"):
+        write_atomically(blocked / "metrics.json", "{}")
+    assert (blocked / "metrics.json").read_text() == '{"old": 1}\n'  # untouched
+
+
+@pytest.mark.parametrize(
+    ("options", "named"),
+    [
+        ({"kill_agent": 1, "stop_agent": 2}, "one fault a run: --kill-agent and --stop-agent were given"),
+        ({"stop_agent": 1, "kill_simulator": True}, "one fault a run: --stop-agent and --kill-simulator"),
+        ({"stop_agent": 1, "stop_for": 11.0}, "--stop-for must be at most 10 s"),
+        ({"stop_agent": 1, "stop_for": 0}, "--stop-for must be positive"),
+        ({"kill_simulator": "yes"}, "kill_simulator must be True or False"),
+        ({"kill_simulator": True, "external_agents": True}, "--kill-simulator needs agents this run starts"),
+    ],
+)
+def test_faults_that_cannot_be_run_are_named(options, named):
+    with pytest.raises(OptionError, match=named):
+        RunOptions(**options)
