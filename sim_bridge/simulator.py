@@ -70,7 +70,7 @@ from choirbot.ros.commands import declare_stamped, twist_type
 from choirbot.ros.figures import CONTACTS, FLIGHT, LATE_STEPS, PACE
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
-from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_TOPIC
+from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_QOS, TEAM_STATE_TOPIC
 from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, TEAM_QOS, Liveliness, publish_counted
 from choirbot.ros.signed import TWINS
 from choirbot.ros.spin import log_counts, log_published, run_nodes
@@ -235,7 +235,7 @@ class Simulator(LeanNode):
         self.rejected_commands = 0
         self._clock_pub = self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
         self._tf_pub = self.create_publisher(TFMessage, "/tf", PUBLISHER_DEPTH) if self.publish_tf else None
-        self._team_pub = self.create_publisher(TeamState, TEAM_STATE_TOPIC, PUBLISHER_DEPTH) if team_rate else None
+        self._team_pub = self.create_publisher(TeamState, TEAM_STATE_TOPIC, TEAM_STATE_QOS) if team_rate else None
         # A whole team's requests may arrive at once, before this node spins: keep them all.
         self.create_service(SpawnRobot, "/spawn_robot", self._spawn, qos_profile=QoSProfile(depth=1000))
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))

@@ -11,6 +11,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -42,10 +43,19 @@ def cli_run(scenario: Path, out: Path, *options: str) -> tuple[int, dict]:
 STOPPED_TEAM = {"stop_agent": 0, "stop_for": 5.0, "at": 0.5}
 
 
-def ctrl_c_once_stopped(event: RunEvent) -> None:
-    """A user's Ctrl-C, as the run goes."""
-    if event.kind == "note" and event.message.startswith("fault injected: stopped"):
-        signal.raise_signal(signal.SIGINT)
+def ctrl_c_once_stopped(handled: bool) -> Callable[[RunEvent], None]:
+    """A user's Ctrl-C, as the run goes: SIGINT to the runner's handlers (``handled``),
+    or the KeyboardInterrupt Python's own would raise (raised here: what SIGINT does to
+    a test process depends on what else ran in it)."""
+
+    def on_event(event: RunEvent) -> None:
+        if event.kind == "note" and event.message.startswith("fault injected: stopped"):
+            if handled:
+                signal.raise_signal(signal.SIGINT)
+            else:
+                raise KeyboardInterrupt
+
+    return on_event
 
 
 def domain_is_free(domain_id: int) -> bool:
@@ -65,7 +75,7 @@ def test_runs_one_after_another_in_one_process_each_as_the_command_line_runs_it(
     bearing = run(BEARING, out=tmp_path / "bearing", **short)
     containment = run(load_scenario(CONTAINMENT), out=tmp_path / "containment", **short)
     # Ctrl-C with the runner's own handlers (the command line's), and without (KeyboardInterrupt)
-    stopped = [run(BEARING, out=tmp_path / f"stopped-{handle}", on_event=ctrl_c_once_stopped,
+    stopped = [run(BEARING, out=tmp_path / f"stopped-{handle}", on_event=ctrl_c_once_stopped(handle),
                    handle_signals=handle, plots=False, **STOPPED_TEAM) for handle in (True, False)]  # fmt: skip
     again = run(BEARING, out=tmp_path / "again", **short)
     assert dict(os.environ) == environ

@@ -76,7 +76,9 @@ def test_example_converges_repeats_to_the_bit_and_records(tmp_path, name):
     again = result.metrics
     assert again["end_reason"] == f"not converged within --duration {REPEAT_SEC:g} s of sim time"
     assert again["performance"]["late_steps"] == {}, again["performance"]  # else another run
-    k = int(np.flatnonzero(times == again["sim_time_s"])[0])  # the same step of the first run
+    assert times[0] == 0 and again["samples"] > 1  # both recorded from the first step (no sample lost)
+    # the same step of the first run (sim_time_s is rounded to the stamps' nanoseconds)
+    k = int(np.flatnonzero(np.round(times, 9) == again["sim_time_s"])[0])
     assert k > 0
     np.testing.assert_array_equal(again["final_positions_m"], states[k, :, :2])  # bit for bit
 

@@ -10,6 +10,7 @@ input.
 from __future__ import annotations
 
 import argparse
+import signal
 import statistics
 import sys
 from pathlib import Path
@@ -42,6 +43,10 @@ def main(argv: list[str] | None = None) -> int:
     from choirbot.sweep.engine import run_sweep
     from choirbot.sweep.spec import load_sweep
 
+    # Ctrl-C (SIGINT) interrupts the sweep, as the runner's command line takes it, even
+    # where it was started ignoring SIGINT (a shell's background job, which is then only
+    # interrupted on purpose: kill -INT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     bar = ProgressLine()
     try:
         sweep = load_sweep(args.sweep)

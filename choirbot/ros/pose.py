@@ -11,7 +11,7 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rclpy.time import Time
 
@@ -68,6 +68,12 @@ _ALIASES = {"pubsub": "odom"}  # ChoiRbot's name for the odometry handler
 GROUND_TRUTH_TOPIC = "ground_truth"
 #: Where a simulator publishes every robot's state at once (choirbot_interfaces/TeamState).
 TEAM_STATE_TOPIC = "/team/state"
+#: ... reliable, the last 1000 kept, transient local: the runner records the run from it
+#: and judges its end by it, so no sample may be lost to discovery (a reader seeing the
+#: writer does not mean the writer sees the reader: a run's first samples were lost) or
+#: to a reader that falls behind (1000 samples: 50 s of sim time at 20 Hz).
+TEAM_STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
 _RELIABILITY = {"best_effort": ReliabilityPolicy.BEST_EFFORT, "reliable": ReliabilityPolicy.RELIABLE}
 
 

@@ -24,7 +24,7 @@ from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.recording import SAMPLE_RATE_HZ, Recording
 from choirbot.errors import ChoirbotError
 from choirbot.ros.node import LeanNode
-from choirbot.ros.pose import TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
+from choirbot.ros.pose import TEAM_STATE_QOS, TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
 from choirbot.ros.qos import PUBLISHER_DEPTH
 from choirbot.ros.run_end import QOS as RUN_END_QOS
 from choirbot.ros.run_end import RUN_END_TOPIC, run_end_message
@@ -99,7 +99,7 @@ class TeamMonitor(LeanNode):
                 )
 
         if not mocap:
-            self.create_subscription(TeamState, TEAM_STATE_TOPIC, self._on_team, PUBLISHER_DEPTH)
+            self.create_subscription(TeamState, TEAM_STATE_TOPIC, self._on_team, TEAM_STATE_QOS)
         self._order: tuple[list[str], list[int]] = ([], [])  # the latest names, and where each robot is in them
 
     def pose_topic(self, robot: str) -> str:
