@@ -4,13 +4,11 @@ as it was (its environment, its signal handlers, the DDS domain given back)."""
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import signal
 import subprocess
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -21,6 +19,7 @@ from choirbot.core.scenario import load_scenario
 from choirbot.errors import ScenarioError
 from choirbot.runner import OptionError, RunEvent, run
 from choirbot.runner.api import STOP_SIGNALS, fresh_results_folder
+from choirbot.runner.isolation import domain_holders
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "choirbot_examples" / "scenarios"
@@ -59,12 +58,8 @@ def ctrl_c_once_stopped(handled: bool) -> Callable[[RunEvent], None]:
 
 
 def domain_is_free(domain_id: int) -> bool:
-    with open(Path(tempfile.gettempdir()) / "choirbot-domains" / f"{domain_id}.lock", "w") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            return False
-        return True
+    """This process no longer holds the domain's lock (another may, by now: tests run side by side)."""
+    return os.getpid() not in domain_holders(domain_id)
 
 
 @pytest.mark.slow

@@ -41,34 +41,40 @@ def single_end(out: Path) -> list:
     return result.metrics["final_positions_m"]
 
 
-def test_the_flagship_ends_where_single_ends_in_every_layout_three_times_beside_busy_loops(tmp_path):
-    alone = single_end(tmp_path / "single")
+@pytest.fixture(scope="module")
+def alone(tmp_path_factory) -> list:
+    """Where the flagship's first DURATION_S of sim time end in ``single``, idle."""
+    return single_end(tmp_path_factory.mktemp("single"))
+
+
+@pytest.mark.parametrize(("layout", "processes"), [("per-agent", 8), ("per-node", 14)])
+def test_the_flagship_ends_where_single_ends_in_every_layout_three_times_beside_busy_loops(
+    tmp_path, alone, layout, processes
+):
     with cpu_hogs():
         for k in range(3):
-            for layout, processes in (("per-agent", 8), ("per-node", 14)):
-                out = tmp_path / f"{layout}-{k}"
-                result = run(FLAGSHIP, out=out, plots=False, duration=DURATION_S, layout=layout)
-                assert result.complete, result.end_reason
-                m = result.metrics
-                assert m["layout"] == layout and m["processes"] == processes
-                assert m["final_positions_m"] == alone, (layout, k)  # to the last bit
-                assert m["performance"]["late_steps"] == {}, (layout, k)
-                assert_nothing_left(out)
+            out = tmp_path / f"{layout}-{k}"
+            result = run(FLAGSHIP, out=out, plots=False, duration=DURATION_S, layout=layout)
+            assert result.complete, result.end_reason
+            m = result.metrics
+            assert m["layout"] == layout and m["processes"] == processes
+            assert m["final_positions_m"] == alone, (layout, k)  # to the last bit
+            assert m["performance"]["late_steps"] == {}, (layout, k)
+            assert_nothing_left(out)
 
 
-def test_an_agent_slow_for_seconds_is_waited_for_and_the_run_is_the_same(tmp_path):
+@pytest.mark.parametrize("layout", ["single", "per-agent"])
+def test_an_agent_slow_for_seconds_is_waited_for_and_the_run_is_the_same(tmp_path, alone, layout):
     scenario = tmp_path / "slow.yaml"
     law = "class: choirbot.guidance:FormationControlGuidance"
     text = FLAGSHIP.read_text()
     assert law in text
     scenario.write_text(text.replace(law, "class: slow_law:SlowOnce"))
     (tmp_path / "slow_law.py").write_text(SLOW_LAW)
-    alone = single_end(tmp_path / "single")
-    for layout in ("single", "per-agent"):
-        result = run(scenario, out=tmp_path / layout, plots=False, duration=DURATION_S, layout=layout)
-        assert result.complete, result.end_reason
-        m = result.metrics
-        assert m["performance"]["stepping_wall_time_s"] > 2.5, layout  # the stall happened
-        assert m["final_positions_m"] == alone, layout  # to the last bit
-        assert m["performance"]["late_steps"] == {}, layout
-        assert all(not rounds["held"] for rounds in m["held_steps"].values()), m["held_steps"]  # nobody held
+    result = run(scenario, out=tmp_path / layout, plots=False, duration=DURATION_S, layout=layout)
+    assert result.complete, result.end_reason
+    m = result.metrics
+    assert m["performance"]["stepping_wall_time_s"] > 2.5  # the stall happened
+    assert m["final_positions_m"] == alone  # to the last bit
+    assert m["performance"]["late_steps"] == {}
+    assert all(not rounds["held"] for rounds in m["held_steps"].values()), m["held_steps"]  # nobody held

@@ -6,7 +6,6 @@ the real runner twice, once beside processes that keep both cores busy.
 
 import math
 import time
-from contextlib import nullcontext
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import serialize_message
 from std_srvs.srv import Empty
+from test_run_formation import flagship_end
 
 from choirbot.controller import UnicycleVelocityController
 from choirbot.core.formation import rigidity
@@ -228,18 +228,13 @@ def test_team_of_n_robots_is_one_option_away(n, name, mode, rate):
 
 
 @pytest.mark.slow
-def test_two_flagship_runs_one_beside_cpu_hogs_end_in_the_same_place(tmp_path):
-    finals = {}
-    for name in ("idle", "loaded"):
-        with cpu_hogs() if name == "loaded" else nullcontext():
-            result = run(FLAGSHIP, out=tmp_path / name, plots=False)
-        assert result.succeeded, result.end_reason
-        metrics = result.metrics
-        assert metrics["performance"]["late_steps"] == {}, metrics["performance"]
-        finals[name] = (metrics["sim_time_s"], np.array(metrics["final_positions_m"]))
-    (t_idle, idle), (t_loaded, loaded) = finals["idle"], finals["loaded"]
-    assert t_idle == t_loaded
-    assert np.abs(idle - loaded).max() <= 1e-9, (idle, loaded)
+def test_the_flagship_beside_cpu_hogs_ends_where_it_ends_idle(tmp_path):
+    """Where it ends idle, on any machine: :data:`test_run_formation.FLAGSHIP_END`."""
+    with cpu_hogs():
+        result = run(FLAGSHIP, out=tmp_path / "loaded", plots=False)
+    assert result.succeeded, result.end_reason
+    assert result.metrics["performance"]["late_steps"] == {}, result.metrics["performance"]
+    flagship_end(result.metrics)  # to the last bit
 
 
 def test_a_recording_samples_by_stamp_whatever_the_arrival_order():

@@ -91,16 +91,16 @@ def test_a_fault_that_did_not_come_about_is_judged_as_none():
 
 
 @pytest.mark.slow
-def test_twenty_runs_under_every_fault_pass_and_leave_nothing_behind(tmp_path):
-    """Beside the suite's own load (the suite runs on every core)."""
-    argv = [sys.executable, str(ROOT / "scripts" / "soak.py"), "--runs", "20", "--seed", str(SEED), "--busy", "0",
-            "--duration", "3", "--out", str(tmp_path), "--scenarios", *map(str, SCENARIOS)]  # fmt: skip
+@pytest.mark.parametrize("runs", [range(0, 10), range(10, 20)], ids=["runs 0-9", "runs 10-19"])
+def test_twenty_runs_under_every_fault_pass_and_leave_nothing_behind(tmp_path, runs):
+    """The seed's first 20 runs (every fault, every layout: the draws' test above), in
+    two halves that the suite's workers run side by side, beside the suite's own load."""
+    argv = [sys.executable, str(ROOT / "scripts" / "soak.py"), "--seed", str(SEED), "--busy", "0", "--duration", "3",
+            "--out", str(tmp_path), "--only", *map(str, runs), "--scenarios", *map(str, SCENARIOS)]  # fmt: skip
     done = subprocess.run(argv, capture_output=True, text=True, timeout=1500)
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["failures"] == [], done.stdout[-4000:]
     assert done.returncode == 0 and report["passed"] == report["runs"]
     why_not = can_mount()
-    assert report["runs"] == (20 if not why_not else 20 - len(report["not_run"]))
-    kinds = set(report["faults_drawn"]) | ({FULL_DISK, READ_ONLY_DISK} if why_not else set())
-    assert kinds == set(FAULTS)
-    assert report["layouts"].keys() == {"single", "per-agent", "per-node", "rehearsal"}
+    assert report["runs"] == len(runs) - (len(report["not_run"]) if why_not else 0)
+    assert not report["not_run"] or why_not, report["not_run"]

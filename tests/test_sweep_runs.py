@@ -157,6 +157,9 @@ def test_an_interrupted_sweep_resumed_runs_only_what_was_missing(tmp_path):
     assert proc.returncode == 1, output
     first = rows_file(out)
     assert 1 <= len(first) < 3 and "--resume finishes the rest" in output
+    # nothing of the interrupted run is left, its team stopped at the Ctrl-C or not (a stop's resumer goes on)
+    wait_for(lambda: not subprocess.run(["pgrep", "-f", str(out)], capture_output=True).stdout, 30,
+             "the interrupted run's processes to end")  # fmt: skip
     refused = sweep(str(path), "--out", str(out))
     assert refused.wait(60) == 2 and "--resume to finish it" in refused.stdout.read()
     resumed = subprocess.run([sys.executable, "-m", "choirbot.cli", "sweep", str(path), "--workers", "1", "--out",

@@ -19,7 +19,9 @@ import pytest
 from choirbot.core.auth import new_key_file, remove_key_file, remove_stale_key_files
 from choirbot.ros.spin import STOP_DEADLINE_SEC
 from choirbot.runner.options import OptionError, RunOptions
+from choirbot.runner.plan import FLAGSHIP
 from choirbot.runner.results import ResultsError, write_atomically, write_metrics
+from choirbot.soak.execute import run_processes
 
 #: A node whose robot never stops: its process would never go down.
 STUCK_NODE = textwrap.dedent("""
@@ -114,3 +116,23 @@ def test_results_are_written_whole_or_not_at_all(tmp_path):
 def test_faults_that_cannot_be_run_are_named(options, named):
     with pytest.raises(OptionError, match=named):
         RunOptions(**options)
+
+
+@pytest.mark.slow
+def test_a_runner_killed_while_its_team_is_stopped_leaves_nothing_behind(tmp_path):
+    """SIGKILL to the runner while the team's process is stopped (``--stop-agent`` in
+    ``single``): its death's SIGTERM waits in the stopped process, so the stop's resumer,
+    a process of its own, resumes it in its time; it then goes down."""
+    out = tmp_path / "run"
+    argv = [sys.executable, "-u", "-m", "choirbot.cli", "run", str(FLAGSHIP), "--out", str(out), "--no-plots",
+            "--stop-agent", "0", "--stop-for", "3", "--at", "0.5"]  # fmt: skip
+    runner = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for line in runner.stdout:
+        if line.startswith("fault injected: stopped team"):
+            break
+    runner.kill()
+    runner.wait()
+    deadline = time.monotonic() + 3 + STOP_DEADLINE_SEC + 10
+    while run_processes(out) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert run_processes(out) == [], "the stopped team outlived its killed runner"

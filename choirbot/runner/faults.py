@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 import time
 from collections.abc import Callable
 
@@ -25,6 +27,19 @@ from choirbot.runner.processes import Child
 from choirbot.runner.supervisor import Supervisor
 
 FAULT_TIMEOUT_SEC = 10.0  # wall seconds for an injected fault to take effect
+#: What resumes a stop's processes in its time, from a process of its own: a runner
+#: killed meanwhile (SIGKILL, a Dask worker interrupted) resumes nothing, and a stopped
+#: process acts on no signal but SIGKILL and SIGCONT (not the SIGTERM its runner's death
+#: sends it): it would stay stopped for good.
+RESUMER = """
+import os, signal, sys, time
+time.sleep(float(sys.argv[1]))
+for group in sys.argv[2:]:
+    try:
+        os.killpg(int(group), signal.SIGCONT)
+    except ProcessLookupError:
+        pass
+"""
 
 
 class FaultInjector:
@@ -45,6 +60,7 @@ class FaultInjector:
         self.killed_at: float | None = None  # sim time of the injection
         self._stopped: list[Child] = []  # stop_agent: the processes stopped, until resumed
         self._resume_at = 0.0  # ... and when (monotonic)
+        self._resumer: subprocess.Popen | None = None  # ... and what resumes them if this cannot
         self.resumed_at: float | None = None  # ... and the sim time it was when they were
 
     @property
@@ -90,6 +106,10 @@ class FaultInjector:
         team's, the simulator's too): a stalled machine, not a paused run."""
         hosts = self.supervisor.agents.get(self.fault.agent) or [self.supervisor.sim]
         self.link.call("/unpause_physics", deadline, bound)
+        groups = [str(h.process.pid) for h in hosts]
+        self._resumer = subprocess.Popen([sys.executable, "-c", RESUMER, f"{self.fault.for_s:g}", *groups],
+                                         env=self.supervisor.procs.env, start_new_session=True,
+                                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL)  # fmt: skip
         for host in hosts:
             if host.returncode is None:
                 os.killpg(host.process.pid, signal.SIGSTOP)
@@ -107,6 +127,10 @@ class FaultInjector:
             self.resumed_at = min(self.link.monitor.latest_stamp_ns) * 1e-9
             self.events.note(f"fault: resumed {', '.join(h.name for h in self._stopped)} (SIGCONT) at "
                              f"t = {self.resumed_at:.2f} s")  # fmt: skip
+        if self._resumer is not None:
+            self._resumer.kill()
+            self._resumer.wait()
+            self._resumer = None
         self._stopped = []
 
     def _kill_simulator(self, t: float, deadline: float, bound: str) -> None:

@@ -45,10 +45,9 @@ def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
     env = os.environ if env is None else env
     if env.get("ROS_DOMAIN_ID"):
         return DomainClaim(int(env["ROS_DOMAIN_ID"]), None)
-    lock_dir = Path(tempfile.gettempdir()) / "choirbot-domains"
-    lock_dir.mkdir(exist_ok=True)
+    domain_lock(0).parent.mkdir(exist_ok=True)
     for domain in random.sample(DOMAINS, len(DOMAINS)):
-        handle = open(lock_dir / f"{domain}.lock", "w")
+        handle = open(domain_lock(domain), "w")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -56,6 +55,26 @@ def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
             continue
         return DomainClaim(domain, handle)
     raise ChoirbotError(f"every DDS domain in {DOMAINS.start}..{DOMAINS.stop - 1} is in use on this machine")
+
+
+def domain_lock(domain_id: int) -> Path:
+    """The lock file that claims ``domain_id`` on this machine (:func:`claim_domain`)."""
+    return Path(tempfile.gettempdir()) / "choirbot-domains" / f"{domain_id}.lock"
+
+
+def domain_holders(domain_id: int) -> set[int]:
+    """The processes that hold ``domain_id``'s lock (Linux: ``/proc/locks``)."""
+    try:
+        inode = domain_lock(domain_id).stat().st_ino
+        lines = Path("/proc/locks").read_text().splitlines()
+    except OSError:
+        return set()
+    holders = set()
+    for line in lines:  # "1: FLOCK  ADVISORY  WRITE 4242 00:1f:131 0 EOF"
+        fields = line.split()
+        if len(fields) > 5 and fields[1] == "FLOCK" and fields[5].rsplit(":", 1)[-1] == str(inode):
+            holders.add(int(fields[4]))
+    return holders
 
 
 def isolated_env(domain_id: int, env: dict[str, str] | None = None) -> dict[str, str]:

@@ -24,7 +24,7 @@ from importlib import resources
 from pathlib import Path
 
 from choirbot.errors import ChoirbotError
-from choirbot.soak.draw import FULL_DISK, KILL_RUNNER, READ_ONLY_DISK, ScenarioFacts, SoakRun, draw_run
+from choirbot.soak.draw import FULL_DISK, READ_ONLY_DISK, ScenarioFacts, SoakRun, draw_run
 from choirbot.soak.execute import Outcome, can_mount, execute
 from choirbot.soak.judge import Verdict, judge
 
@@ -137,7 +137,7 @@ def soak(runs: list[SoakRun], args: argparse.Namespace, scenarios: list[Path]) -
             bound = BOUND_S + BOUND_TIMES * ref.wall_s
             outcome = execute(run, out / "runs", idle_wall_s=ref.wall_s, bound_s=bound)
             verdict = judge(outcome, ref, bound)
-            if run.fault == KILL_RUNNER:
+            if run.kills_runner:
                 stale.update(dict.fromkeys(outcome.keys, len(results)))
             elif outcome.exit_code in (0, 1):  # a run that got going swept the stale keys: none may be left
                 for folder in [f for f in stale if f.exists()]:

@@ -12,9 +12,13 @@ import numpy as np
 NO_FAULT = "none"
 KILL_AGENT, STOP_AGENT, KILL_SIMULATOR = "kill agent", "stop agent", "kill simulator"
 KILL_RUNNER, FULL_DISK, READ_ONLY_DISK = "kill runner", "full disk", "read-only disk"
+#: An agent's process stopped, and the runner killed while it is (nobody left to resume it).
+KILL_RUNNER_IN_STOP = "kill runner in a stop"
 #: Each fault, and how often it is drawn (out of the weights' sum).
-FAULTS = {NO_FAULT: 4, KILL_AGENT: 2, STOP_AGENT: 2, KILL_SIMULATOR: 1, KILL_RUNNER: 1, FULL_DISK: 1,
-          READ_ONLY_DISK: 1}  # fmt: skip
+FAULTS = {NO_FAULT: 4, KILL_AGENT: 2, STOP_AGENT: 2, KILL_SIMULATOR: 1, KILL_RUNNER: 1, KILL_RUNNER_IN_STOP: 1,
+          FULL_DISK: 1, READ_ONLY_DISK: 1}  # fmt: skip
+#: What the runner prints once it has stopped an agent's processes.
+STOPPED_LINE = "fault injected: stopped"
 #: The runner's faults, as its command line names them.
 RUNNER_FAULTS = (KILL_AGENT, STOP_AGENT, KILL_SIMULATOR)
 LOCKSTEP_LAYOUTS = ("single", "per-agent", "per-node")
@@ -40,7 +44,8 @@ class SoakRun:
     long (sim s), in which layout (or a rehearsal), and its fault: an agent (killed, or
     stopped for ``stop_s`` wall s; ``robot``: its robot's name) at sim time ``at_s``, the simulator killed then, the
     runner killed ``kill_after`` of its idle run's wall time in, or its results folder
-    on a disk of ``disk_bytes`` (full) or a read-only one."""
+    on a disk of ``disk_bytes`` (full) or a read-only one; or killed ``kill_after`` of
+    its agent's stop into it."""
 
     index: int
     seed: int
@@ -63,6 +68,15 @@ class SoakRun:
     def lockstep(self) -> bool:
         return self.layout != REHEARSAL
 
+    @property
+    def stops(self) -> bool:
+        """Whether an agent's processes are stopped (and resumed)."""
+        return self.fault in (STOP_AGENT, KILL_RUNNER_IN_STOP)
+
+    @property
+    def kills_runner(self) -> bool:
+        return self.fault in (KILL_RUNNER, KILL_RUNNER_IN_STOP)
+
     def argv(self, folder: Path) -> list[str]:
         """The run's command line (``choirbot run``), its results in ``folder``."""
         argv = [sys.executable, "-m", "choirbot.cli", "run", str(self.scenario), "--out", str(folder), "--no-plots",
@@ -70,7 +84,7 @@ class SoakRun:
         argv += ["--rehearsal"] if self.layout == REHEARSAL else ["--layout", self.layout]
         if self.fault == KILL_AGENT:
             argv += ["--kill-agent", str(self.agent), "--at", f"{self.at_s:g}"]
-        elif self.fault == STOP_AGENT:
+        elif self.stops:
             argv += ["--stop-agent", str(self.agent), "--stop-for", f"{self.stop_s:g}", "--at", f"{self.at_s:g}"]
         elif self.fault == KILL_SIMULATOR:
             argv += ["--kill-simulator", "--at", f"{self.at_s:g}"]
@@ -95,11 +109,13 @@ def draw_run(seed: int, index: int, scenarios: list[ScenarioFacts], duration_s: 
     run = {"index": index, "seed": seed, "scenario": facts.path, "layout": layout, "fault": fault,
            "duration_s": duration_s}  # fmt: skip
     at = round(float(rng.uniform(0.2, 0.6)) * duration_s, 2)  # early enough that the fault's effect is seen
-    if fault in (KILL_AGENT, STOP_AGENT):
+    if fault in (KILL_AGENT, STOP_AGENT, KILL_RUNNER_IN_STOP):
         agent = int(rng.integers(len(facts.robots)))
         run.update(agent=agent, robot=facts.robots[agent], at_s=at)
-    if fault == STOP_AGENT:
+    if fault in (STOP_AGENT, KILL_RUNNER_IN_STOP):
         run["stop_s"] = round(float(rng.uniform(0.5, 4.0)), 1)
+    if fault == KILL_RUNNER_IN_STOP:
+        run["kill_after"] = round(float(rng.uniform(0.0, 0.9)), 2)  # of the stop
     if fault == KILL_SIMULATOR:
         run["at_s"] = at
     if fault == KILL_RUNNER:

@@ -5,7 +5,6 @@ that is its fault), and what it left behind."""
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 import shutil
@@ -13,14 +12,15 @@ import signal
 import subprocess
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from choirbot.core.auth import key_folders_of
 from choirbot.ros.figures import FIGURES_VARIABLE
-from choirbot.soak.draw import FULL_DISK, KILL_RUNNER, READ_ONLY_DISK, SoakRun
+from choirbot.runner.isolation import domain_holders
+from choirbot.soak.draw import FULL_DISK, KILL_RUNNER, READ_ONLY_DISK, STOPPED_LINE, SoakRun
 from choirbot.sweep.worker import SET_ASIDE
 
 #: Wall seconds a killed runner's processes have to end (they get SIGTERM from the
@@ -64,11 +64,10 @@ def execute(run: SoakRun, root: Path, idle_wall_s: float, bound_s: float) -> Out
             start = time.monotonic()
             runner = subprocess.Popen(run.argv(folder), stdout=console, stderr=subprocess.STDOUT,
                                       stdin=subprocess.DEVNULL, env=env, start_new_session=True)  # fmt: skip
-            kill_at = start + run.kill_after * idle_wall_s if run.fault == KILL_RUNNER else None
-            code = _wait(runner, folder, start + bound_s, kill_at)
+            code = _wait(runner, folder, start + bound_s, _killer(run, start, idle_wall_s, Path(console.name)))
             wall = time.monotonic() - start
-            grace = KILLED_RUNNER_GRACE_S if run.fault == KILL_RUNNER else GRACE_S
-            left = leftovers(folder, grace)
+            grace = KILLED_RUNNER_GRACE_S + (run.stop_s or 0.0) if run.kills_runner else GRACE_S
+            left = leftovers(folder, grace, runner.pid)
             console.seek(0)
             text = console.read().decode(errors="replace")
         metrics, state = read_metrics(folder / "metrics.json")
@@ -79,14 +78,31 @@ def execute(run: SoakRun, root: Path, idle_wall_s: float, bound_s: float) -> Out
     return outcome
 
 
-def _wait(runner: subprocess.Popen, folder: Path, deadline: float, kill_at: float | None) -> int | None:
-    """The runner's exit code; SIGKILL at ``kill_at``; past ``deadline``, every
+def _killer(run: SoakRun, start: float, idle_wall_s: float, console: Path) -> Callable[[], bool] | None:
+    """When the runner is to be killed (None: never): ``kill_after`` of its idle run's
+    wall time in, or of its agent's stop once the runner has said it stopped it."""
+    if run.fault == KILL_RUNNER:
+        return lambda: time.monotonic() >= start + run.kill_after * idle_wall_s
+    if not run.kills_runner:
+        return None
+    stopped_at: list[float] = []
+
+    def due() -> bool:
+        if not stopped_at and STOPPED_LINE in console.read_text(errors="replace"):
+            stopped_at.append(time.monotonic())
+        return bool(stopped_at) and time.monotonic() >= stopped_at[0] + run.kill_after * run.stop_s
+
+    return due
+
+
+def _wait(runner: subprocess.Popen, folder: Path, deadline: float, kill: Callable[[], bool] | None) -> int | None:
+    """The runner's exit code; SIGKILL once ``kill()`` says so; past ``deadline``, every
     process of the run dumps its stacks (faulthandler, on SIGABRT) and is killed: None."""
     while runner.poll() is None:
         now = time.monotonic()
-        if kill_at is not None and now >= kill_at:
+        if kill is not None and kill():
             runner.kill()
-            kill_at = None
+            kill = None
         if now > deadline:
             processes = [runner.pid, *run_processes(folder)]
             for pid in processes:
@@ -124,8 +140,10 @@ def run_processes(folder: Path) -> list[int]:
     return found
 
 
-def leftovers(folder: Path, grace_s: float) -> list[str]:
-    """What the run left behind once ``grace_s`` has passed: its processes, its DDS domain's lock."""
+def leftovers(folder: Path, grace_s: float, runner: int) -> list[str]:
+    """What the run left behind once ``grace_s`` has passed: its processes, its DDS
+    domain's lock held by one of them or by its ``runner`` (another run may hold it
+    by now, rightly)."""
     deadline = time.monotonic() + grace_s
     while run_processes(folder) and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -137,8 +155,8 @@ def leftovers(folder: Path, grace_s: float) -> list[str]:
             continue
         left.append(f"process {pid}: {cmdline[:160]}")
     domain = _domain(folder)
-    if domain is not None and not _lock_free(domain):
-        left.append(f"DDS domain {domain}'s lock still held")
+    if domain is not None and domain_holders(domain) & {runner, *run_processes(folder)}:
+        left.append(f"DDS domain {domain}'s lock still held by the run")
     return left
 
 
@@ -147,21 +165,6 @@ def _domain(folder: Path) -> int | None:
         return int(json.loads((folder / "ros_env.json").read_text())["ROS_DOMAIN_ID"])
     except (OSError, ValueError, KeyError):
         return None
-
-
-def _lock_free(domain: int) -> bool:
-    path = Path(tempfile.gettempdir()) / "choirbot-domains" / f"{domain}.lock"
-    try:
-        fd = os.open(path, os.O_WRONLY)
-    except OSError:
-        return True
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return True
-    except BlockingIOError:
-        return False
-    finally:
-        os.close(fd)
 
 
 def read_metrics(path: Path) -> tuple[dict | None, str]:

@@ -9,6 +9,7 @@ from choirbot.soak.draw import (
     FULL_DISK,
     KILL_AGENT,
     KILL_RUNNER,
+    KILL_RUNNER_IN_STOP,
     KILL_SIMULATOR,
     NO_FAULT,
     READ_ONLY_DISK,
@@ -50,7 +51,7 @@ def judge(o: Outcome, reference: Outcome, bound_s: float) -> Verdict:
         v.problems.append("a half-written metrics.json")
     if TRACEBACK in o.console:
         v.problems.append("a traceback on the console")
-    if o.keys and o.run.fault != KILL_RUNNER:
+    if o.keys and not o.run.kills_runner:
         v.problems.append(f"left its team key behind: {[str(k) for k in o.keys]}")
     {
         NO_FAULT: _no_fault,
@@ -58,6 +59,7 @@ def judge(o: Outcome, reference: Outcome, bound_s: float) -> Verdict:
         STOP_AGENT: _stopped_agent,
         KILL_SIMULATOR: _killed_simulator,
         KILL_RUNNER: _killed_runner,
+        KILL_RUNNER_IN_STOP: _killed_runner,
         FULL_DISK: _full_disk,
         READ_ONLY_DISK: _read_only,
     }[v.effective_fault](o, reference, v)
@@ -68,6 +70,8 @@ def _effective(o: Outcome) -> str:
     fault = o.run.fault
     if fault == KILL_RUNNER and o.exit_code != -9:  # it ended before its killer came
         return NO_FAULT
+    if fault == KILL_RUNNER_IN_STOP and o.exit_code != -9:  # ... or before its stop
+        return STOP_AGENT
     if fault == FULL_DISK and o.exit_code in (0, 1) and NO_SPACE not in o.console:  # the disk was big enough
         return NO_FAULT
     return fault
