@@ -61,7 +61,7 @@ setup(
     extras_require={
         "test": [
             "pytest",
-            "pytest-xdist",  # the suite's tests on every core (pytest.ini: -n auto)
+            "pytest-xdist",  # the suite's tests side by side (pytest.ini: -n 4)
             "ruff",
             "mcap-ros2-support",
             "quadprog",

@@ -3,7 +3,7 @@
 The domain is claimed before any test creates a node, so in-process nodes and the
 processes tests start share it, and no other run on the machine hears them. Each of
 pytest-xdist's workers claims its own (they run tests side by side: pytest.ini's
-``-n auto``), whatever domain it inherits from the process that started it.
+``-n 4``), whatever domain it inherits from the process that started it.
 """
 
 from __future__ import annotations
