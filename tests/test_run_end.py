@@ -67,3 +67,32 @@ def test_agents_started_elsewhere_end_with_their_run(tmp_path):
         "the run ended (not converged within --duration 1 s of sim time): stopping"
         in (tmp_path / "agents0.log").read_text()
     )
+
+
+@pytest.mark.slow
+def test_agents_started_elsewhere_end_soon_after_their_runner_is_killed(tmp_path):
+    """A runner killed with SIGKILL says nothing, and its participant's end reaches
+    nobody (discovery would keep it for its 20 s lease): its publisher's DDS liveliness
+    lapses after 1 s, and the agents end ``GONE_SEC`` later."""
+    argv = [sys.executable, "-m", "choirbot.runner.agents", "--scenario", str(SCENARIO)]
+    log = open(tmp_path / "agents.log", "w")
+    agents = subprocess.Popen([*argv, *(a for i in range(4) for a in ("--id", str(i)))], stdout=log,
+                              stderr=subprocess.STDOUT)  # fmt: skip
+    cli = [sys.executable, "-u", "-m", "choirbot.cli", "run", str(SCENARIO), "--external-agents", "--no-plots"]
+    runner = subprocess.Popen([*cli, "--out", str(tmp_path / "run")], stdout=subprocess.PIPE, text=True)
+    try:
+        for line in runner.stdout:
+            if "agents up after" in line:
+                break
+        time.sleep(0.5)
+        runner.kill()
+        runner.wait()
+        killed = time.monotonic()
+        code = agents.wait(timeout=60)
+        assert time.monotonic() - killed < run_end.GONE_SEC + 6.0
+    finally:
+        for proc in (agents, runner):
+            if proc.poll() is None:
+                proc.kill()
+        log.close()
+    assert code == 1 and "left without a word" in (tmp_path / "agents.log").read_text()

@@ -4,7 +4,11 @@ The runner publishes ``/team/run_end`` (std_msgs/String, reliable, transient-loc
 late joiner gets it too) as it stops, its data a JSON object ``{"succeeded": bool,
 "reason": str}``. Every agent host (``choirbot_agent``) listens and ends with exit
 code 0 when the run succeeded, 1 otherwise; and if the runner's publisher goes away
-without a word (the runner killed) for :data:`GONE_SEC`, with exit code 1 too.
+without a word (the runner killed) for :data:`GONE_SEC`, with exit code 1 too. Gone is
+its DDS liveliness lapsing (1 s after its process died, as the team's links:
+:data:`choirbot.ros.qos.TEAM_QOS`), not discovery's participant lease: when the word of
+a participant's end is lost, discovery keeps it for 20 s, and an agent started by hand
+outlived its run by more than 30 s.
 """
 
 from __future__ import annotations
@@ -12,12 +16,17 @@ from __future__ import annotations
 import json
 import time
 
+from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from choirbot.ros.qos import LIVELINESS_LEASE_SEC, Liveliness
+
 RUN_END_TOPIC = "/team/run_end"
-QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                 liveliness=LivelinessPolicy.AUTOMATIC,
+                 liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_SEC))  # fmt: skip
 #: Wall seconds without the runner's publisher, once seen, after which its run is over.
 GONE_SEC = 5.0
 
@@ -33,8 +42,11 @@ class RunEndListener:
     def __init__(self, node: Node) -> None:
         self.node = node
         self.ended: tuple[int, str] | None = None
-        self._seen_at: float | None = None  # when the runner's publisher was last seen
-        node.create_subscription(String, RUN_END_TOPIC, self._on_end, QOS)
+        self._seen_at: float | None = None  # when the runner's publisher was last seen alive
+        self._liveliness = Liveliness(node)
+        reader = node.create_subscription(String, RUN_END_TOPIC, self._on_end, QOS,
+                                          event_callbacks=self._liveliness.callbacks(RUN_END_TOPIC))  # fmt: skip
+        self._liveliness.watch(RUN_END_TOPIC, reader)
         node.create_timer(1.0, self._check_runner)
 
     def _on_end(self, msg: String) -> None:
@@ -48,7 +60,7 @@ class RunEndListener:
         self.node.get_logger().info(f"the run ended ({reason}): stopping")
 
     def _check_runner(self) -> None:
-        if self.node.count_publishers(RUN_END_TOPIC) > 0:
+        if self._liveliness.alive(RUN_END_TOPIC):
             self._seen_at = time.monotonic()
         elif self._seen_at is not None and time.monotonic() - self._seen_at > GONE_SEC and self.ended is None:
             self.ended = (1, f"the run's runner left without a word {GONE_SEC:g} s ago")

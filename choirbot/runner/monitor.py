@@ -32,8 +32,9 @@ from choirbot.ros.signed import TWINS
 
 #: Wall seconds after which the runner calls a service again that has not answered.
 CALL_RETRY_SEC = 2.0
-#: Wall seconds the runner waits for every agent to have heard that its run ended.
-RUN_END_DELIVERY_SEC = 2.0
+#: Wall seconds the runner waits, at most, for every agent to have heard that its run
+#: ended (it goes on as soon as they have).
+RUN_END_DELIVERY_SEC = 5.0
 #: Wall seconds the runner's own DDS participant may take to close (see MonitorLink.close).
 CLOSE_DEADLINE_SEC = 10.0
 
