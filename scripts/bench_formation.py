@@ -20,7 +20,9 @@ the others: ``--layouts`` runs the flagship in each process layout (what the def
 layout was chosen on); ``--heartbeats 0.1 3`` each writer heartbeat period in the
 toolbox's Fast DDS profile (what 0.25 s was chosen on); ``--parameter-services``
 with and without the nodes' parameter services; ``--observer`` with and without a
-foreign process subscribed to every robot's odometry. ``--profile`` profiles every
+foreign process subscribed to every robot's odometry; ``--kernels`` with numpy's kernels
+pinned to AVX2's (as every run's are: choirbot.runner.kernels) and with the CPU's own
+(AVX-512's, where it has them). ``--profile`` profiles every
 process (cProfile) and prints where the team process's time goes: physics, publish,
 take, wait, executor, law, the rest.
 """
@@ -28,6 +30,7 @@ take, wait, executor, law, the rest.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import re
@@ -46,6 +49,7 @@ from choirbot.core.unicycle import create_si_to_uni_map
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.ros.qos import FASTDDS_PROFILE, PROFILES_VARIABLE
 from choirbot.ros.spin import PROFILE_VARIABLE
+from choirbot.runner.kernels import NUMPY_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 LAYOUTS = ("single", "per-agent", "per-node")
@@ -167,11 +171,15 @@ def measure(
     observer: bool = False,
     profile: bool = False,
     auth: bool = True,
+    pinned: bool = True,
 ) -> dict:
     """One configuration's row; ``services`` None: parameter services as the runner
-    decides them (on, but for teams of more than 24 robots)."""
+    decides them (on, but for teams of more than 24 robots); ``pinned``: numpy's AVX2
+    kernels (the runner's default), else every kernel numpy finds for the CPU."""
     folder.mkdir(parents=True, exist_ok=True)
     env = {} if services is None else {PARAMETER_SERVICES_VARIABLE: "1" if services else "0"}
+    if not pinned:
+        env[NUMPY_VARIABLE] = ""  # set (the user's, so the runner keeps it): nothing left out
     if profile:
         (folder / "profiles").mkdir(exist_ok=True)
         env[PROFILE_VARIABLE] = str(folder / "profiles" / "process")
@@ -189,6 +197,7 @@ def measure(
         "parameter_services": services,
         "observer": observer,
         "auth": auth,
+        "kernels": "AVX2" if pinned else "the CPU's",
         "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
@@ -255,6 +264,7 @@ COLUMNS = (
     ("params", "parameter_services", "{}"),
     ("observer", "observer", "{}"),
     ("auth", "auth", "{}"),
+    ("kernels", "kernels", "{}"),
     ("mode", "simulator_mode", "{}"),
     ("conv", "converged", "{}"),
     ("sim s", "sim_time_s", "{:.1f}"),
@@ -324,6 +334,8 @@ def main(argv: list[str] | None = None) -> int:
         "--observer", action="store_true", help="every configuration also with a foreign odometry subscriber"
     )
     parser.add_argument("--auth", action="store_true", help="every configuration with and without --no-auth")
+    parser.add_argument("--kernels", action="store_true", help="every configuration with numpy's AVX2 kernels "
+                        "(the runner's) and with the CPU's own")  # fmt: skip
     parser.add_argument("--profile", action="store_true", help="profile every run: where a step's time goes")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
@@ -336,20 +348,22 @@ def main(argv: list[str] | None = None) -> int:
     speed = machine_speed()
     print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s", flush=True)
     rows = []
+    variants = itertools.product(
+        args.heartbeats or [None],
+        (True, False) if args.parameter_services else (None,),
+        (False, True) if args.observer else (False,),
+        (True, False) if args.auth else (True,),
+        (True, False) if args.kernels else (True,),
+    )
+    variants = list(variants)
     for k in range(args.repeat):
-        for n, layout in configs:
-            for heartbeat in args.heartbeats or [None]:
-                for services in (True, False) if args.parameter_services else (None,):
-                    for observer in (False, True) if args.observer else (False,):
-                        for auth in (True, False) if args.auth else (True,):
-                            tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
-                            tag += ("-no-parameter-services" if services is False else "") + (
-                                "-observed" if observer else ""
-                            )
-                            tag += "" if auth else "-no-auth"
-                            print(f"N = {n}, {tag} ...", flush=True)
-                            folder = out / f"N{n}-{tag}-{k}"
-                            rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile, auth))
+        for (n, layout), (heartbeat, services, observer, auth, pinned) in itertools.product(configs, variants):
+            tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
+            tag += ("-no-parameter-services" if services is False else "") + ("-observed" if observer else "")
+            tag += ("" if auth else "-no-auth") + ("" if pinned else "-own-kernels")
+            print(f"N = {n}, {tag} ...", flush=True)
+            folder = out / f"N{n}-{tag}-{k}"
+            rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile, auth, pinned))
     print(table(rows))
     print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s (before), "
           f"{machine_speed():.2f} s (after)")  # fmt: skip
@@ -359,7 +373,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"N = {row['N']:4}: " + ", ".join(f"{k} {v:.0%}" for k, v in row["profile"].items()))
     (out / "bench.json").write_text(json.dumps({"machine_speed_s": speed, "runs": rows}, indent=2) + "\n")
     scaling = not (
-        args.layouts or args.heartbeats or args.parameter_services or args.observer or args.auth
+        args.layouts or args.heartbeats or args.parameter_services or args.observer or args.auth or args.kernels
     )  # the plot is of team sizes alone
     if scaling:
         plot(rows, out / "scaling.png")

@@ -106,15 +106,21 @@ def _no_fault(o: Outcome, reference: Outcome, v: Verdict) -> None:
             v.problems.append(f"did not keep real time ({pace['achieved']}x) and did not say so")
 
 
-def _killed_agent(o: Outcome, reference: Outcome, v: Verdict) -> None:
+def _named(o: Outcome, v: Verdict, key: str) -> bool:
+    """The run went to its end, and its fault report names its agent ``key`` (killed, stopped)."""
     if not _complete(o, v):
-        return
-    fault = o.metrics.get("fault", {})
+        return False
     ns = f"agent_{o.run.agent}"
-    if fault.get("killed") != ns:
-        v.problems.append(f"its fault report does not name {ns} killed: {fault}")
+    if o.metrics.get("fault", {}).get(key) != ns:
+        v.problems.append(f"its fault report does not name {ns} {key}: {o.metrics.get('fault')}")
+        return False
+    return True
+
+
+def _killed_agent(o: Outcome, reference: Outcome, v: Verdict) -> None:
+    if not _named(o, v, "killed"):
         return
-    flight = o.metrics.get("flight")
+    flight, fault = o.metrics.get("flight"), o.metrics["fault"]
     if flight is not None:  # a flyer lands
         phases = flight["phases"].get(o.run.robot, [])
         if not phases or phases[-1][1] != "landed":
@@ -124,12 +130,7 @@ def _killed_agent(o: Outcome, reference: Outcome, v: Verdict) -> None:
 
 
 def _stopped_agent(o: Outcome, reference: Outcome, v: Verdict) -> None:
-    if not _complete(o, v):
-        return
-    fault = o.metrics.get("fault", {})
-    ns = f"agent_{o.run.agent}"
-    if fault.get("stopped") != ns:
-        v.problems.append(f"its fault report does not name {ns} stopped: {fault}")
+    if not _named(o, v, "stopped"):
         return
     if o.run.layout == "single" and o.trajectories != reference.trajectories:  # the whole team stood still
         v.problems.append("the team's process stopped and resumed, yet it ended elsewhere than the idle single run")
