@@ -148,12 +148,16 @@ def test_an_agent_whose_pose_goes_quiet_holds_and_its_robot_stops(agent0, execut
 
 
 def test_an_agent_told_to_stop_commands_zero(agent0, executor):
+    """As its process going down does it (choirbot.ros.spin.run_nodes): ``stop_robot``,
+    then no more spinning. The robot's last command is the zero."""
     _, controller, robot = agent0
     spin_until(executor, lambda: any(v != 0.0 for v, _ in robot.commands), 30.0, "a command that drives")
-    robot.silent = True  # no more rounds: what comes next is the stop
     count = len(robot.commands)
     controller.stop_robot()
-    spin_until(executor, lambda: len(robot.commands) > count, 10.0, "the stop")
+    deadline = time.monotonic() + 10.0  # the robot's own thread takes it
+    while (0.0, 0.0) not in robot.commands[count:] and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.2)  # whatever else was on its way
     assert robot.commands[-1] == (0.0, 0.0)
 
 

@@ -62,7 +62,10 @@ class Liveliness:
     out once its process has died). Fast DDS asserts no liveliness to readers in the
     writer's own process (measured: a silent local writer looked dead after its lease),
     so a writer in this process is alive while it is matched: it goes only with its
-    node. A reader that hears nobody hears nobody alive.
+    node. A reader that hears nobody hears nobody alive, whatever liveliness last said:
+    a local writer destroyed (a fault in ``single``) may have been reported alive once
+    and never reported lost, and its neighbours then waited for it 10 s, and the
+    simulator 12 s (seen in the soak).
     """
 
     def __init__(self, node: Node) -> None:
@@ -80,13 +83,13 @@ class Liveliness:
         self._readers[key] = reader
 
     def alive(self, key: Any) -> bool:
-        """Whether a writer of ``key``'s reader is alive (queries the graph when
-        liveliness says not: call it when a wait has gone on, not at every message)."""
-        if self._asserted.get(key):
-            return True
+        """Whether a writer of ``key``'s reader is alive (queries the graph: call it when
+        a wait has gone on, not at every message)."""
         reader = self._readers[key]
         if reader.get_publisher_count() == 0:
             return False
+        if self._asserted.get(key):
+            return True
         ours = {  # this participant's GUID prefix, from its reader's endpoint
             bytes(info.endpoint_gid[:12])
             for info in self._node.get_subscriptions_info_by_topic(reader.topic_name)
