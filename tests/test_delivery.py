@@ -1,9 +1,11 @@
-"""Delivery on a loaded machine: the toolbox's Fast DDS profile is the one loaded, and a
-process going down waits for its subscribers' acknowledgements."""
+"""Delivery on a loaded machine: the toolbox's Fast DDS profile is the one loaded, more
+than 32 processes on one machine all find each other, and a process going down waits
+for its subscribers' acknowledgements."""
 
 import os
 import subprocess
 import sys
+import textwrap
 import time
 
 import pytest
@@ -42,6 +44,39 @@ def test_fast_dds_loads_the_toolbox_profile_unless_the_user_names_one(tmp_path):
     theirs = start_writer(str(broken))
     assert theirs.stdout.splitlines()[-1] == str(broken)
     assert "XMLPARSER" in theirs.stdout + theirs.stderr
+
+
+#: A toolbox process among ``n``: prints how many of their nodes it found (all, or at its
+#: deadline), then stays on the graph (for the others still looking) until told to go.
+PROBE = textwrap.dedent("""
+    import sys, time, rclpy
+    from choirbot.ros.spin import init_with_stop_signals
+
+    init_with_stop_signals()
+    n, node = int(sys.argv[1]), rclpy.create_node(f"probe_{sys.argv[2]}")
+    found, end = 0, time.monotonic() + 90
+    while found < n and time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.2)
+        found = sum(name.startswith("probe_") for name in node.get_node_names())
+    print(found, flush=True)
+    sys.stdin.read()
+""")
+
+
+@pytest.mark.slow
+def test_more_than_32_processes_on_one_machine_all_find_each_other():
+    """Discovery on localhost reaches participant ids 0-31 alone unless the profile
+    widens it (choirbot/ros/fastdds.xml): of 36 processes, at least four have ids of 32
+    or more, which would never have found each other."""
+    n = 36
+    probes = [subprocess.Popen([sys.executable, "-c", PROBE, str(n), str(k)], stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True) for k in range(n)]  # fmt: skip
+    try:
+        found = [int(p.stdout.readline()) for p in probes]
+    finally:
+        for p in probes:
+            p.communicate(timeout=60)
+    assert found == [n] * n
 
 
 def test_deliver_published_waits_for_a_live_reader_and_names_the_topic_of_a_dead_one(context):

@@ -18,8 +18,10 @@ import pytest
 
 from choirbot.core.auth import new_key_file, remove_key_file, remove_stale_key_files
 from choirbot.ros.spin import STOP_DEADLINE_SEC
+from choirbot.runner.monitor import CLOSE_DEADLINE_SEC, STUCK_GRACE_SEC
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.plan import FLAGSHIP
+from choirbot.runner.processes import ProcessGroup
 from choirbot.runner.results import ResultsError, write_atomically, write_metrics
 from choirbot.soak.execute import run_processes
 
@@ -52,6 +54,50 @@ def test_a_process_that_cannot_go_down_ends_by_its_deadline_with_every_threads_s
     _, err = proc.communicate(timeout=STOP_DEADLINE_SEC + 20)
     assert proc.returncode == 1 and STOP_DEADLINE_SEC - 1 < time.monotonic() - start < STOP_DEADLINE_SEC + 10
     assert "Timeout" in err and "in stop_robot" in err, err  # faulthandler's dump, the stuck frame in it
+
+
+#: The runner's command line, its announcement of the run's end stuck in a call that
+#: holds the GIL, as rclpy's publish into Fast DDS does (seen in the soak: 100 s).
+STUCK_RUNNER = textwrap.dedent("""
+    import ctypes, sys
+    import choirbot.runner.monitor as monitor
+    from choirbot.cli import main
+
+    monitor.run_end_message = lambda *args: ctypes.PyDLL(None).sleep(600)
+    sys.exit(main(sys.argv[1:]))
+""")
+
+
+@pytest.mark.slow
+def test_a_runner_whose_dds_teardown_is_stuck_holding_the_gil_ends_by_its_deadline_its_results_written(tmp_path):
+    script, out = tmp_path / "stuck_runner.py", tmp_path / "run"
+    script.write_text(STUCK_RUNNER)
+    argv = [sys.executable, "-u", str(script), "run", str(FLAGSHIP), "--out", str(out), "--no-plots",
+            "--duration", "1"]  # fmt: skip
+    runner = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for line in runner.stdout:
+        if line.startswith("ran the whole") or "not converged" in line or line.startswith("results"):
+            break
+    start = time.monotonic()
+    runner.communicate(timeout=CLOSE_DEADLINE_SEC + STUCK_GRACE_SEC + 30)
+    assert runner.returncode == 1 and time.monotonic() - start < CLOSE_DEADLINE_SEC + STUCK_GRACE_SEC + 10
+    assert json.loads((out / "metrics.json").read_text())["complete"]  # the results, before the teardown
+    stacks = (out / "logs" / "runner-stacks.txt").read_text()
+    assert "Timeout" in stacks and "in <lambda>" in stacks and "in close" in stacks, stacks
+    assert run_processes(out) == []
+
+
+def test_only_a_process_the_runner_did_not_start_watches_for_the_runner_gone(tmp_path):
+    """The runner's children die with it (the kernel's parent-death signal): they do not
+    guess its death from its liveliness, which under load lapsed while it was alive."""
+    check = [sys.executable, "-c", "from choirbot.ros.run_end import dies_with_its_parent as d; print(d())"]
+    # started by hand (a fork clears the parent-death signal: never inherited)
+    assert subprocess.run(check, capture_output=True, text=True, check=True).stdout == "False\n"
+    group = ProcessGroup(tmp_path, dict(os.environ))
+    child = group.start("child", check)
+    child.process.wait(timeout=30)
+    group.stop([child])
+    assert child.log_path.read_text() == "True\n"
 
 
 def test_a_child_whose_runner_died_before_it_was_told_ends_at_once(tmp_path):

@@ -121,7 +121,8 @@ def main(argv: list[str] | None = None, *, flagship: bool = False) -> int:
     try:
         scenario = args.scenario if not flagship or args.robots is None else robots_scenario(args.robots, options)
         result = run(scenario, out=args.out, name="formation" if flagship else None, on_event=printer,
-                     handle_signals=True, progress_period_s=0.2 if printer.live else 1.0, **options)  # fmt: skip
+                     handle_signals=True, progress_period_s=0.2 if printer.live else 1.0, exit_when_stuck=True,
+                     **options)  # fmt: skip
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -15,6 +15,17 @@
   third to a half of the flagship's start-ups took 3.6-3.9 s instead of 0.7-0.9 s
   (docs/speed.md). Every 0.5 s here.
 
+  On one machine (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, every run here), a
+  participant announces itself only to the discovery ports of participant ids 0 to 31
+  on 127.0.0.1 (rmw_fastrtps's UDP transport, maxInitialPeersRange 32), and the ids
+  are given out machine-wide, across domains: two participants whose ids are both 32
+  or more never found each other. A team of more than 32 processes (grid24_tight per
+  node: 74) then ran with agents that never heard their neighbours, and runs side by
+  side (the suite's four workers, the soak) pushed a small team's ids past 31. This
+  UDP transport announces to ids 0 to 119 (Fast DDS's port layout has room for 120 a
+  domain); its announcements cost each participant 120 datagrams every 0.5 s, on
+  loopback. rmw adds its own transports as before.
+
   The participant's lease stays Fast DDS's 20 s: with 2 s, which would tell a dead
   process from a slow one by discovery alone, the runner's process was seen to hang
   in Fast DDS 2.14 (a lease check deadlocked against a timer being recreated:
@@ -23,8 +34,18 @@
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>choirbot_udp</transport_id>
+        <type>UDPv4</type>
+        <maxInitialPeersRange>120</maxInitialPeersRange>
+      </transport_descriptor>
+    </transport_descriptors>
     <participant profile_name="choirbot_participant" is_default_profile="true">
       <rtps>
+        <userTransports>
+          <transport_id>choirbot_udp</transport_id>
+        </userTransports>
         <builtin>
           <discovery_config>
             <leaseAnnouncement>

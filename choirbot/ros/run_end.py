@@ -9,11 +9,19 @@ its DDS liveliness lapsing (1 s after its process died, as the team's links:
 :data:`choirbot.ros.qos.TEAM_QOS`), not discovery's participant lease: when the word of
 a participant's end is lost, discovery keeps it for 20 s, and an agent started by hand
 outlived its run by more than 30 s.
+
+Only an agent started elsewhere has to tell a runner gone so: one the runner started
+dies with it (the kernel's parent-death signal, :mod:`choirbot.runner.processes`) and
+does not guess. A guess can be wrong: with 73 processes starting on two busy cores
+(`grid24_tight` per node, in the soak), the runner's liveliness lapsed for over 5 s
+while it was alive, and seven of its processes ended in the middle of its start-up.
 """
 
 from __future__ import annotations
 
+import ctypes
 import json
+import sys
 import time
 
 from rclpy.duration import Duration
@@ -31,15 +39,29 @@ QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=Dur
 GONE_SEC = 5.0
 
 
+_PR_GET_PDEATHSIG = 2
+
+
+def dies_with_its_parent() -> bool:
+    """Whether the kernel ends this process when its parent dies (Linux's
+    ``PR_SET_PDEATHSIG``, which the runner gives its children and exec keeps)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    signum = ctypes.c_int(0)
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_GET_PDEATHSIG, ctypes.byref(signum), 0, 0, 0)
+    return signum.value != 0
+
+
 def run_end_message(succeeded: bool, reason: str) -> String:
     return String(data=json.dumps({"succeeded": bool(succeeded), "reason": reason}))
 
 
 class RunEndListener:
     """Hears the end of the run on ``node``'s graph: :attr:`ended` becomes (exit code,
-    reason)."""
+    reason); with ``watch_runner``, also when the runner's publisher has been gone for
+    :data:`GONE_SEC`."""
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, watch_runner: bool = True) -> None:
         self.node = node
         self.ended: tuple[int, str] | None = None
         self._seen_at: float | None = None  # when the runner's publisher was last seen alive
@@ -47,7 +69,8 @@ class RunEndListener:
         reader = node.create_subscription(String, RUN_END_TOPIC, self._on_end, QOS,
                                           event_callbacks=self._liveliness.callbacks(RUN_END_TOPIC))  # fmt: skip
         self._liveliness.watch(RUN_END_TOPIC, reader)
-        node.create_timer(1.0, self._check_runner)
+        if watch_runner:
+            node.create_timer(1.0, self._check_runner)
 
     def _on_end(self, msg: String) -> None:
         try:

@@ -30,7 +30,7 @@ from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.figures import DESTROYED, NODES_UP, PUBLISHED, hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import use_toolbox_dds_profile
-from choirbot.ros.run_end import RunEndListener
+from choirbot.ros.run_end import RunEndListener, dies_with_its_parent
 
 NodeFactory = Callable[[], Node]
 
@@ -158,7 +158,7 @@ def run_nodes(
         if until_run_ends:
             nodes.append(LeanNode(f"run_end_listener_{os.getpid()}", start_parameter_services=False,
                                   enable_rosout=False))  # fmt: skip
-            run_end = RunEndListener(nodes[-1])
+            run_end = RunEndListener(nodes[-1], watch_runner=not dies_with_its_parent())
         executor = LeanExecutor() if all(LeanExecutor.supports(n) for n in nodes) else SingleThreadedExecutor()
         for node in nodes:
             executor.add_node(node)

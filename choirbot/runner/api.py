@@ -93,6 +93,7 @@ def run(
     on_event: Callable[[RunEvent], None] | None = None,
     handle_signals: bool = False,
     progress_period_s: float = 1.0,
+    exit_when_stuck: bool = False,
     **options: Any,
 ) -> RunResult:
     """Run ``scenario`` (a scenario file, or a :class:`~choirbot.core.scenario.Scenario`,
@@ -106,17 +107,21 @@ def run(
         handlers found are put back afterwards; the main thread only). Without it, a
         KeyboardInterrupt during the run ends it the same way.
     :param progress_period_s: wall seconds between progress events.
+    :param exit_when_stuck: end the process (exit code 1) if, the results written, the
+        runner's own DDS teardown is stuck in a call that holds the GIL, as rclpy's calls
+        into Fast DDS do (:meth:`~choirbot.runner.monitor.MonitorLink.close`); without it
+        such a stall is only dumped to ``logs/runner-stacks.txt``. The command line does.
     :raises ChoirbotError: for a scenario, law or option that does not fit, before
         anything starts (:class:`~choirbot.errors.ScenarioError`, :class:`OptionError`).
     """
     plan = make_plan(scenario, RunOptions.of(options))
     return run_plan(plan, out=out, name=name, on_event=on_event, handle_signals=handle_signals,
-                    progress_period_s=progress_period_s)  # fmt: skip
+                    progress_period_s=progress_period_s, exit_when_stuck=exit_when_stuck)  # fmt: skip
 
 
 def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = None,
              on_event: Callable[[RunEvent], None] | None = None, handle_signals: bool = False,
-             progress_period_s: float = 1.0) -> RunResult:  # fmt: skip
+             progress_period_s: float = 1.0, exit_when_stuck: bool = False) -> RunResult:  # fmt: skip
     """:func:`run` of a plan already made (:func:`~choirbot.runner.plan.make_plan`)."""
     name = plan.scenario.name if name is None else name
     if handle_signals and threading.current_thread() is not threading.main_thread():
@@ -142,7 +147,7 @@ def run_plan(plan: Plan, *, out: str | Path | None = None, name: str | None = No
                 env[KEY_FILE_VARIABLE] = str(given or made)
             with patched_environ(env), stop_requests(handle_signals) as stop:
                 _announce(plan, name, folder, env, events)
-                return _run(plan, folder, domain.domain_id, env, events, stop, cpu)
+                return _run(plan, folder, domain.domain_id, env, events, stop, cpu, exit_when_stuck)
         finally:
             domain.release()
             if made is not None:
@@ -165,7 +170,7 @@ def _announce(plan: Plan, name: str, folder: Path, env: dict[str, str], events: 
 
 
 def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: Events, stop: list[str],
-         cpu: CpuClock) -> RunResult:  # fmt: skip
+         cpu: CpuClock, exit_when_stuck: bool) -> RunResult:  # fmt: skip
     from choirbot.runner.session import Session
 
     sc = plan.scenario
@@ -190,13 +195,13 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
         events.emit("ended", str(exc), outcome="failed")
     finally:
         if session is not None:
-            session.close(achieved, extra.get("end_reason", ""))  # signals meanwhile only add to ``stop``
+            session.close()  # signals meanwhile only add to ``stop``
         extra["wall_time_s"] = round(time.monotonic() - wall_start, 3)
         metrics = extra
         try:  # the results first, then the runner's own DDS participant (its teardown is Fast DDS's)
             metrics = session.report(extra) if session is not None else _report_nothing(folder, extra, events)
         finally:
-            if session is not None and not session.release():
+            if session is not None and not session.release(achieved, extra.get("end_reason", ""), exit_when_stuck):
                 metrics["runner_teardown_stuck"] = True  # for the command line, which then exits at once
     judged = (plan.convergence is None or bool(metrics.get("converged"))) and not metrics.get("law_never_usable")
     return RunResult(metrics, folder, achieved and judged and "results_error" not in metrics, plan)

@@ -35,8 +35,9 @@ CALL_RETRY_SEC = 2.0
 #: Wall seconds the runner waits, at most, for every agent to have heard that its run
 #: ended (it goes on as soon as they have).
 RUN_END_DELIVERY_SEC = 5.0
-#: Wall seconds the runner's own DDS participant may take to close (see MonitorLink.close).
-CLOSE_DEADLINE_SEC = 10.0
+#: Wall seconds the runner may take to announce the run's end and close its own DDS
+#: participant (see MonitorLink.close); then a stall that holds the GIL has so many more.
+CLOSE_DEADLINE_SEC, STUCK_GRACE_SEC = 10.0, 5.0
 
 
 class TeamMonitor(LeanNode):
@@ -217,31 +218,42 @@ class MonitorLink:
             self.executor.spin_once(timeout_sec=0.05)
         self.monitor.destroy_client(client)
 
-    def announce_end(self, succeeded: bool, reason: str) -> None:
-        """Tell every agent, here or on other machines, that the run has ended
-        (:mod:`choirbot.ros.run_end`); wait a little for them to have heard."""
-        self._run_end.publish(run_end_message(succeeded, reason))
-        self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
+    def close(self, succeeded: bool, reason: str, stacks: Path, exit_when_stuck: bool) -> bool:
+        """Tell every agent, here or on other machines, that the run has ended, whether it
+        ``succeeded`` and why (:mod:`choirbot.ros.run_end`; waiting up to
+        :data:`RUN_END_DELIVERY_SEC` for them to have heard), destroy the node and shut the
+        context down: all within :data:`CLOSE_DEADLINE_SEC`. False if that did not end by
+        then: Fast DDS stuck in its teardown (eProsima/Fast-DDS#6502; the soak saw a
+        publish hang here). The results are written already; every thread's stack goes to
+        ``stacks``.
 
-    def close(self, stacks: Path) -> bool:
-        """Destroy the node and shut the context down, within :data:`CLOSE_DEADLINE_SEC`;
-        False if that did not end by then: Fast DDS deadlocked in its teardown
-        (eProsima/Fast-DDS#6502). The teardown's thread is then left where it is stuck,
-        and every thread's stack is written to ``stacks``: the run's results are written
-        already, and the caller goes on."""
+        rclpy holds the GIL inside such calls (its ``Publisher::publish``), and then no
+        Python thread runs again: only faulthandler's own thread keeps the deadline. It
+        dumps the stacks :data:`STUCK_GRACE_SEC` after the deadline and, with
+        ``exit_when_stuck`` (the command line), ends the process with exit code 1. A stall
+        that lets Python run is seen at the deadline: the teardown's thread is left where
+        it is stuck, and the caller goes on."""
         done = threading.Event()
 
         def teardown() -> None:
             try:
+                self._run_end.publish(run_end_message(succeeded, reason))
+                self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
                 self.executor.shutdown(timeout_sec=0)
                 self.monitor.destroy_node()
                 self.context.try_shutdown()
             finally:
                 done.set()
 
-        threading.Thread(target=teardown, name="runner DDS teardown", daemon=True).start()
-        if done.wait(CLOSE_DEADLINE_SEC):
-            return True
         with open(stacks, "w") as out:
-            faulthandler.dump_traceback(out)
-        return False
+            faulthandler.dump_traceback_later(CLOSE_DEADLINE_SEC + STUCK_GRACE_SEC, exit=exit_when_stuck, file=out)
+            try:
+                threading.Thread(target=teardown, name="runner DDS teardown", daemon=True).start()
+                closed = done.wait(CLOSE_DEADLINE_SEC)
+            finally:
+                faulthandler.cancel_dump_traceback_later()
+            if not closed:
+                faulthandler.dump_traceback(out)
+        if closed:
+            stacks.unlink()
+        return closed

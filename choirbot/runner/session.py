@@ -185,19 +185,17 @@ class Session:
         if self.plan.scenario.model.flies and self.supervisor.simulator_alive:
             land_team(self.plan, self.link, self.events)
 
-    def close(self, achieved: bool, reason: str) -> None:
+    def close(self) -> None:
         """Stop every process: physics first (robots stand still, and nothing publishes,
-        while the nodes go down), the team, then tell the agents started elsewhere that
-        the run has ended (whether it ``achieved`` what it had to, and no law of the team
-        never gave a usable input; ``reason``): they end by it; then the recorder, which
-        closes its file. The runner's own views and node go in :meth:`release`."""
+        while the nodes go down), the team, then the recorder, which closes its file. The
+        agents started elsewhere hear of the end in :meth:`release`, once the results are
+        written."""
         try:
             if self.fault is not None:
                 self.fault.resume()  # a process stopped by the fault, if the run ended meanwhile
             if self.supervisor.simulator_alive:
                 self.link.pause_physics()
             self.supervisor.stop_team()
-            self.link.announce_end(achieved and not never_usable(self.figures()), reason)
             if self.recorder is not None:  # the team's markers and metric, in the bag too
                 from choirbot.ros.spin import deliver_published
 
@@ -208,14 +206,18 @@ class Session:
             self.supervisor.kill_all()
             raise
 
-    def release(self) -> bool:
-        """The runner's views and its own DDS participant, after the results are
-        written; False if the participant did not close (:meth:`MonitorLink.close`)."""
+    def release(self, achieved: bool, reason: str, exit_when_stuck: bool) -> bool:
+        """After the results are written: the runner's views; the end of the run told
+        to the agents started elsewhere (whether it ``achieved`` what it had to, and no
+        law of the team never gave a usable input; ``reason``), which end by it; and the
+        runner's own DDS participant closed. False if that did not end in time
+        (:meth:`MonitorLink.close`)."""
         try:
             if self.views is not None:
                 self.views.close()
         finally:
-            closed = self.link.close(self.folder / LOGS / STACKS_FILE)
+            closed = self.link.close(achieved and not never_usable(self.figures()), reason,
+                                     self.folder / LOGS / STACKS_FILE, exit_when_stuck)  # fmt: skip
         if not closed:
             self.events.warning(f"warning: the runner's DDS participant did not close within {CLOSE_DEADLINE_SEC:g} "
                                 f"s (Fast DDS, eProsima/Fast-DDS#6502): left behind, every thread's stack in "

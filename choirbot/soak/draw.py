@@ -23,6 +23,11 @@ STOPPED_LINE = "fault injected: stopped"
 RUNNER_FAULTS = (KILL_AGENT, STOP_AGENT, KILL_SIMULATOR)
 LOCKSTEP_LAYOUTS = ("single", "per-agent", "per-node")
 REHEARSAL = "rehearsal"
+#: The largest team run ``per-node`` (three processes a robot). Every participant
+#: discovers every other, so start-up grows with the square of the processes: 24
+#: robots per node (74 processes) took more than the runner's 60 s start-up timeout on
+#: an idle 2-core machine here. Hosting many agents a process is what makes big teams start.
+PER_NODE_MAX_ROBOTS = 12
 #: A full disk's size is drawn between these (bytes): from too small for the run's first
 #: file to nearly enough for all of them.
 DISK_BYTES = (2 * 1024, 64 * 1024)
@@ -102,7 +107,8 @@ def draw_run(seed: int, index: int, scenarios: list[ScenarioFacts], duration_s: 
     however many a soak has (``--only`` reruns it)."""
     rng = np.random.default_rng([seed, index])
     facts = scenarios[int(rng.integers(len(scenarios)))]
-    layouts = LOCKSTEP_LAYOUTS + ((REHEARSAL,) if facts.rehearsal else ())
+    lockstep = LOCKSTEP_LAYOUTS if len(facts.robots) <= PER_NODE_MAX_ROBOTS else LOCKSTEP_LAYOUTS[:2]
+    layouts = lockstep + ((REHEARSAL,) if facts.rehearsal else ())
     layout = layouts[int(rng.integers(len(layouts)))]
     kinds, weights = list(FAULTS), np.array(list(FAULTS.values()), dtype=float)
     fault = kinds[int(rng.choice(len(kinds), p=weights / weights.sum()))]
