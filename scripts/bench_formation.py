@@ -348,14 +348,13 @@ def main(argv: list[str] | None = None) -> int:
     speed = machine_speed()
     print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s", flush=True)
     rows = []
-    variants = itertools.product(
+    variants = list(itertools.product(
         args.heartbeats or [None],
         (True, False) if args.parameter_services else (None,),
         (False, True) if args.observer else (False,),
         (True, False) if args.auth else (True,),
         (True, False) if args.kernels else (True,),
-    )
-    variants = list(variants)
+    ))  # fmt: skip
     for k in range(args.repeat):
         for (n, layout), (heartbeat, services, observer, auth, pinned) in itertools.product(configs, variants):
             tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"

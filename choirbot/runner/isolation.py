@@ -45,7 +45,7 @@ def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
     env = os.environ if env is None else env
     if env.get("ROS_DOMAIN_ID"):
         return DomainClaim(int(env["ROS_DOMAIN_ID"]), None)
-    domain_lock(0).parent.mkdir(exist_ok=True)
+    _lock_dir().mkdir(exist_ok=True)
     for domain in random.sample(DOMAINS, len(DOMAINS)):
         handle = open(domain_lock(domain), "w")
         try:
@@ -57,9 +57,13 @@ def claim_domain(env: dict[str, str] | None = None) -> DomainClaim:
     raise ChoirbotError(f"every DDS domain in {DOMAINS.start}..{DOMAINS.stop - 1} is in use on this machine")
 
 
+def _lock_dir() -> Path:
+    return Path(tempfile.gettempdir()) / "choirbot-domains"
+
+
 def domain_lock(domain_id: int) -> Path:
     """The lock file that claims ``domain_id`` on this machine (:func:`claim_domain`)."""
-    return Path(tempfile.gettempdir()) / "choirbot-domains" / f"{domain_id}.lock"
+    return _lock_dir() / f"{domain_id}.lock"
 
 
 def domain_holders(domain_id: int) -> set[int]:
