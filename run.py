@@ -2,14 +2,21 @@
 """Everything from a fresh clone with only Python installed.
 
     python3 run.py formation [options]   run the flagship (scripts/run_formation.py)
-    python3 run.py run SCENARIO.yaml [options]   run any scenario (choirbot run)
-    python3 run.py sweep SWEEP.yaml [options]    many runs of one on Dask (choirbot sweep)
     python3 run.py test [pytest options] run the test suite
     python3 run.py python [args]         the project's Python, e.g. to run another script
+    python3 run.py run SCENARIO.yaml [options]   run any scenario
+    python3 run.py sweep SWEEP.yaml [options]    many runs of one on Dask
+    python3 run.py --run FOLDER topic list       ... and every other verb and option of
+                                         the choirbot command (topic, node, param, bag,
+                                         plot, view; python3 run.py run --help, ...)
+
+Anything but formation, test and python goes to the ``choirbot`` command as it is, so
+the commands a run prints work as printed from here (``--help`` lists its verbs too,
+once the project is installed).
 
 On first use (and whenever the packaging files change) it creates ``.venv`` and
 installs the project into it with pip, the ROS 2 Jazzy wheels and the rosidl
-interface packages (choirbot_interfaces, vendor/tf2_msgs) included. ``test`` also
+interface packages (choirbot_interfaces, vendor/tf2_msgs, vendor/crazyflie_interfaces) included. ``test`` also
 needs a virtual X server for the pybullet window's test: Debian's ``xvfb``, which it
 installs with apt-get when it is missing and this runs as root (it says what to do
 otherwise).
@@ -19,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import shutil
 import subprocess
 import sys
@@ -33,11 +41,15 @@ PACKAGING = ["setup.py", "setup.cfg", "pyproject.toml", "package.xml", "choirbot
 
 COMMANDS = {
     "formation": [str(ROOT / "scripts" / "run_formation.py")],
-    "run": ["-m", "choirbot.cli", "run"],
-    "sweep": ["-m", "choirbot.cli", "sweep"],
     "test": ["-m", "pytest", str(ROOT / "tests")],
     "python": [],
 }
+#: The ``choirbot`` command, which takes everything else.
+CHOIRBOT = ["-m", "choirbot.cli"]
+HELP = ("-h", "--help", "help")
+#: How a run started from here names the choirbot command in the commands it prints
+#: (``choirbot.runner.api.cli_command``): as the user typed this script.
+CLI_VARIABLE = "CHOIRBOT_CLI"
 
 
 def packaging_digest() -> str:
@@ -83,11 +95,12 @@ def ensure_xvfb() -> None:
 
 
 def main(argv: list[str]) -> int:
-    if not argv or argv[0] not in COMMANDS:
-        if argv:
-            print(f"run.py: unknown command {argv[0]!r}; the commands are {', '.join(COMMANDS)}", file=sys.stderr)
-        print(__doc__, file=sys.stderr)
-        return 2
+    if not argv or argv[0] in HELP:
+        print(__doc__, file=sys.stdout if argv else sys.stderr)
+        if argv and STAMP.exists() and STAMP.read_text() == packaging_digest():
+            print("The choirbot command's verbs and options (python3 run.py VERB --help for each):\n", flush=True)
+            subprocess.run([str(PYTHON), *CHOIRBOT, "--help"])
+        return 0 if argv else 2
     try:
         ensure_environment()
         if argv[0] == "test":
@@ -95,7 +108,11 @@ def main(argv: list[str]) -> int:
     except subprocess.CalledProcessError as exc:
         print(f"error: installing the project failed (exit code {exc.returncode})", file=sys.stderr)
         return 1
-    command = [str(PYTHON), *COMMANDS[argv[0]], *argv[1:]]
+    if argv[0] in COMMANDS:
+        command = [str(PYTHON), *COMMANDS[argv[0]], *argv[1:]]
+    else:  # choirbot's: its verbs, its options, its own errors
+        command = [str(PYTHON), *CHOIRBOT, *argv]
+    os.environ.setdefault(CLI_VARIABLE, f"python3 {shlex.quote(sys.argv[0])}")
     os.execv(command[0], command)
 
 

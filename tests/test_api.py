@@ -175,18 +175,18 @@ def test_the_command_line_prints_what_the_run_tells(capsys):
     for kind, message, data in [
         ("note", "fault injected: killed agent_2 (SIGKILL) at t = 3.00 s", {}),
         ("progress", "t =    1.0 s   min distance  1.00 m   real-time factor 1.00", {"t": 1.0, "duration": 5.0}),
-        ("warning", "warning (--keep-going): agent_5 exited with code -9:", {}),
+        ("warning", "warning (--keep-going): agent_5's process was killed (SIGKILL), not by the runner", {}),
         ("ended", "interrupted (SIGTERM)", {"outcome": "interrupted"}),
-        ("ended", "agent_2 exited with code -9:", {"outcome": "failed"}),
+        ("ended", "agent_2's process exited with code 1:", {"outcome": "failed"}),
     ]:
         printer(RunEvent(kind, message, data))
     out, err = capsys.readouterr()
     assert out.splitlines() == ["fault injected: killed agent_2 (SIGKILL) at t = 3.00 s",
                                 "  t =    1.0 s   min distance  1.00 m   real-time factor 1.00"]  # fmt: skip
     assert err.splitlines() == [
-        "warning (--keep-going): agent_5 exited with code -9:",
+        "warning (--keep-going): agent_5's process was killed (SIGKILL), not by the runner",
         "interrupted (SIGTERM): stopping every process",
-        "error: agent_2 exited with code -9:",
+        "error: agent_2's process exited with code 1:",
     ]
 
 

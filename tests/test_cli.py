@@ -2,6 +2,7 @@
 
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -14,6 +15,7 @@ from geometry_msgs.msg import Twist
 
 from choirbot.ros.introspection import IntrospectionError, bandwidth_stats, message_class, message_to_data, rate_stats
 from choirbot.runner import run
+from choirbot.runner.isolation import CLI_VARIABLE
 from choirbot.runner.plan import FLAGSHIP
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -211,7 +213,41 @@ def test_help_and_unknown_commands_say_what_there_is():
     run_help = subprocess.run([sys.executable, "-m", "choirbot.cli", "run", "--help"], capture_output=True, text=True)
     assert run_help.returncode == 0 and run_help.stdout.startswith("usage: choirbot run [-h]"), run_help.stderr
     assert "--kill-agent ID" in run_help.stdout
-    unknown = subprocess.run([sys.executable, str(ROOT / "run.py"), "frobnicate"], capture_output=True, text=True)
-    assert unknown.returncode == 2
-    commands = "the commands are formation, run, sweep, test"
-    assert unknown.stderr.startswith(f"run.py: unknown command 'frobnicate'; {commands}")
+    unknown = subprocess.run([sys.executable, "run.py", "frobnicate"], capture_output=True, text=True, cwd=ROOT)
+    assert unknown.returncode == 2  # the choirbot command's verbs, in the user's terms
+    assert unknown.stderr.startswith("usage: python3 run.py [-h] [--run RUN]"), unknown.stderr
+    assert "invalid choice: 'frobnicate' (choose from 'run', 'sweep', 'topic'," in unknown.stderr, unknown.stderr
+    helped = subprocess.run([sys.executable, "run.py", "--help"], capture_output=True, text=True, cwd=ROOT)
+    assert helped.returncode == 0 and "python3 run.py formation [options]" in helped.stdout, helped.stderr
+    assert "{run,sweep,topic,plot,bag,view,node,param}" in helped.stdout, helped.stdout
+
+
+def test_run_py_and_the_runner_name_the_command_line_alike():
+    run_py = (ROOT / "run.py").read_text()
+    assert f'CLI_VARIABLE = "{CLI_VARIABLE}"' in run_py  # run.py runs before the project is installed
+
+
+@pytest.mark.slow
+def test_the_hint_a_run_prints_works_as_printed_in_the_readme_s_shell(tmp_path):
+    """The README's shell: the clone's folder, plain python3, no environment activated."""
+    venv_bin = str(Path(sys.executable).parent)
+    path = os.pathsep.join(d for d in os.environ["PATH"].split(os.pathsep) if d != venv_bin)
+    env = {**{k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", "VIRTUAL_ENV")}, "PATH": path}
+    python3 = shutil.which("python3", path=path) or sys.executable
+    out = tmp_path / "run"
+    proc = subprocess.Popen([python3, "run.py", "formation", "--out", str(out), "--tol", "1e-6", "--duration", "300",
+                             "--rtf", "1", "--no-plots"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)  # fmt: skip
+    try:
+        hint = None
+        for line in proc.stdout:
+            if "look inside with: " in line:
+                hint = line.split("look inside with: ")[1].strip()
+            if "running" in line:
+                break
+        assert hint == f"python3 run.py --run {out} topic list", hint
+        listed = subprocess.run(hint, shell=True, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+        assert listed.returncode == 0 and "/agent_0/odom" in listed.stdout.split(), listed.stdout + listed.stderr
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.communicate(timeout=120)

@@ -1,14 +1,20 @@
-"""A law that gives no usable input (NaN, a wrong length) or raises: its robot holds,
-the run says so at once and names the agent, counts every held round by reason, and a
-run in which a law never gave a usable input is no success."""
+"""A law that gives no usable input (NaN, a wrong length) or raises, a control law or an
+optimisation law: its robot holds, the run says so at once and names the agent, counts
+every held round by reason, and a run in which a law raised or never gave a usable
+input is no success; one in which no law ever gives one ends at once."""
 
 from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED, usable_input
+from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED, HELD_SOLVE, LAW_FAILING_S, usable_input
 from choirbot.runner import RunEvent, run
 
 LAW = """
@@ -65,3 +71,76 @@ def test_an_agent_whose_law_gives_nothing_usable_holds_is_named_at_once_and_the_
     assert result.metrics["law_never_usable"] == ["agent_1", "agent_2", "agent_3"]
     final = np.array(result.metrics["final_positions_m"])
     np.testing.assert_array_equal(final[1:], [[2, 0], [2, 2], [0, 2]])  # they held where they stood
+
+
+OPTIMISATION = """
+import numpy as np
+
+from choirbot.guidance import OptimizationGuidance
+
+
+class Broken(OptimizationGuidance):
+    def message_shape(self):
+        return (2,)
+
+    def begin_solve(self):
+        self.estimate = self.current_pose.position[:2].copy()
+
+    def message(self):
+        return self.estimate
+
+    def update(self, received):
+        if self.agent_id in BROKEN and self.solve_round >= FROM_ROUND:
+            raise RuntimeError("my update is broken")
+        return False
+
+    def finish(self):
+        self.goal = self.estimate
+"""
+CONTROL = """
+from choirbot.guidance import DistributedControlGuidance
+
+
+class Broken(DistributedControlGuidance):
+    def evaluate_velocity(self, neigh_data):
+        raise RuntimeError("my law is broken")
+"""
+
+
+def broken_scenario(folder, source: str, duration_s: float) -> Path:
+    (folder / "broken.py").write_text(source)
+    scenario = {"robot": "single_integrator", "graph": "ring", "name": "broken",
+                "initial": {"positions": [[0, 0], [2, 0], [2, 2], [0, 2]]},
+                "guidance": {"class": "broken:Broken", "rate_hz": 20.0}, "duration_s": duration_s}  # fmt: skip
+    (folder / "broken.yaml").write_text(yaml.safe_dump(scenario))
+    return folder / "broken.yaml"
+
+
+@pytest.mark.slow
+def test_an_optimisation_law_that_raises_is_named_at_once_and_the_run_fails(tmp_path):
+    source = "BROKEN, FROM_ROUND = (2,), 5\n" + OPTIMISATION
+    scenario = broken_scenario(tmp_path, source, 2.0)
+    done = subprocess.run([sys.executable, "-m", "choirbot.cli", "run", str(scenario), "--out", str(tmp_path / "run"),
+                           "--no-plots"], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 1, done.stdout + done.stderr
+    named = (f"warning: agent_2's law update() raised RuntimeError: my update is broken ({tmp_path / 'broken.py'}, "
+             "line 20): holding")  # fmt: skip
+    assert named in done.stderr.splitlines(), done.stderr
+    assert "warning: the law of agent_2 raised: the run is no success" in done.stderr.splitlines(), done.stderr
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["law_raised"] == ["agent_2"] and metrics["end_reason"] == "ran the whole duration_s 2 s of sim time"
+    held = metrics["held_steps"]
+    assert held["agent_2"]["usable"] == 5 and held["agent_2"]["held"][HELD_RAISED] >= 35  # rounds 5 to the end
+    assert all(list(held[f"agent_{i}"]["held"]) == [HELD_SOLVE] for i in (0, 1, 3)), held  # the solve failed for all
+    assert metrics["solves"][0]["failed"]["agent_2"].startswith("update() raised RuntimeError: my update is broken")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("source", [CONTROL, "BROKEN, FROM_ROUND = range(4), 0\n" + OPTIMISATION],
+                         ids=["control", "optimisation"])  # fmt: skip
+def test_a_team_whose_every_law_raises_from_the_start_ends_at_once(tmp_path, source):
+    result = run(broken_scenario(tmp_path, source, 30.0), out=tmp_path / "run", plots=False)
+    assert not result.succeeded and result.complete
+    assert result.end_reason.startswith("no agent's law gave a usable input in its first 1 s of sim time")
+    assert result.metrics["sim_time_s"] == LAW_FAILING_S - 1 / 20  # at its 20th round held: round 19
+    assert result.metrics["law_raised"] == result.metrics["law_never_usable"] == [f"agent_{i}" for i in range(4)]

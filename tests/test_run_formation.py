@@ -206,20 +206,21 @@ def test_killed_agent_neighbours_hold_and_the_others_keep_going(tmp_path, layout
 
 
 class CrashAgent:
-    """An ``on_event`` that kills agent ``agent``'s process with SIGKILL once the run
-    is going (after its first commands: one lost before them is waited for longer), and
-    keeps every event."""
+    """An ``on_event`` that kills agent ``agent``'s process (None: the team's, layout
+    ``single``) with ``sig`` once the run is going (after its first commands: one lost
+    before them is waited for longer), and keeps every event."""
 
-    def __init__(self, out: Path, agent: int) -> None:
-        self.out, self.agent, self.events, self.done = out, agent, [], False
+    def __init__(self, out: Path, agent: int | None, sig: str = "KILL") -> None:
+        self.out, self.agent, self.sig, self.events, self.done = out, agent, sig, [], False
 
     def __call__(self, event: RunEvent) -> None:
         self.events.append(event)
         if event.kind == "progress" and event.data["t"] >= 0.5 and not self.done:
-            pattern = f"--id {self.agent} --ros-args --params-file {self.out}"
+            which = "--with-simulator" if self.agent is None else f"--id {self.agent}"
+            pattern = f"{which} --ros-args --params-file {self.out}"
             pid = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True).stdout.split()
             assert len(pid) == 1, pid
-            subprocess.run(["kill", "-9", pid[0]], check=True)
+            subprocess.run(["kill", f"-{self.sig}", pid[0]], check=True)
             self.done = True
 
 
@@ -230,10 +231,22 @@ def test_a_crashed_agent_stops_the_run_with_its_name(tmp_path):
     result = run(FLAGSHIP, out=out, layout="per-agent", on_event=crash, plots=False)
     assert not result.succeeded
     (ended,) = [e for e in crash.events if e.kind == "ended"]
-    assert ended.data["outcome"] == "failed" and ended.message.startswith("agent_2 exited with code -9"), ended
+    assert ended.data["outcome"] == "failed" and ended.message == KILLED, ended
     metrics = result.metrics
     assert metrics["complete"] is False
-    assert metrics["end_reason"].startswith("agent_2 exited with code -9")
+    assert metrics["end_reason"] == KILLED
+    assert_nothing_left(out)
+
+
+KILLED = "agent_2's process was killed (SIGKILL), not by the runner"
+
+
+@pytest.mark.slow
+def test_a_team_process_interrupted_from_outside_is_named(tmp_path):
+    out = tmp_path / "run"
+    result = run(FLAGSHIP, out=out, on_event=CrashAgent(out, None, "INT"), plots=False)
+    assert not result.succeeded and not result.complete
+    assert result.end_reason == "the team's process was interrupted (SIGINT), not by the runner"
     assert_nothing_left(out)
 
 
@@ -243,7 +256,7 @@ def test_keep_going_reports_a_crash_and_runs_on(tmp_path):
     crash = CrashAgent(out, 5)
     result = run(FLAGSHIP, out=out, layout="per-agent", keep_going=True, duration=4.0, on_event=crash, plots=False)
     warnings = [e.message for e in crash.events if e.kind == "warning"]
-    assert any(w.startswith("warning (--keep-going): agent_5 exited with code -9") for w in warnings), warnings
+    assert "warning (--keep-going): agent_5's process was killed (SIGKILL), not by the runner" in warnings, warnings
     metrics = result.metrics
     assert metrics["complete"] is True
     assert metrics["crashed"] == ["agent_5"]

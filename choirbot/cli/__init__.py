@@ -33,7 +33,10 @@ from choirbot.errors import ChoirbotError
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="choirbot", description=__doc__.split("\n\n")[0])
+    from choirbot.runner.isolation import CLI_VARIABLE
+
+    # as the user calls it: python3 run.py, from the clone
+    p = argparse.ArgumentParser(prog=os.environ.get(CLI_VARIABLE, "choirbot"), description=__doc__.split("\n\n")[0])
     p.add_argument("--run", type=Path, help="join the DDS domain of this results folder's run")
     p.add_argument("--domain-id", type=int, help="join this ROS_DOMAIN_ID")
     p.add_argument("--spin-time", type=float, default=1.0,

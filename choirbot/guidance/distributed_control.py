@@ -27,7 +27,7 @@ from choirbot.core.scenario import DEFAULT_EDGE_PERIOD_S
 from choirbot.errors import ParameterError, where_it_failed
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.cdr import vector3_bytes
-from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS, REJECTED, hand_over
+from choirbot.ros.figures import HELD_STEPS, LAW_FAILING, LAW_HOLDS, REJECTED, hand_over
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.signed import CommandPublisher, declare_signed_output
@@ -41,6 +41,15 @@ TIMER_ROUND_LAG = 2
 #: Why an agent held in a round (counted in :attr:`DistributedControlGuidance.held`).
 HELD_NEIGHBOURS, HELD_POSE = "neighbours' data missing", "pose lost"
 HELD_OUTPUT, HELD_RAISED = "law gave no usable input", "law raised"
+#: ... an optimisation law's solve failed (a neighbour's round missing, too many rounds):
+#: its robot holds till the next solve.
+HELD_SOLVE = "solve failed"
+#: The reasons that are the law's own doing.
+LAW_REASONS = frozenset({HELD_OUTPUT, HELD_RAISED})
+#: Sim seconds of rounds an agent's law may give nothing usable from the start before
+#: it says so to the run: a run in which every agent's does ends then (nothing moves,
+#: so nothing would change).
+LAW_FAILING_S = 1.0
 
 
 class DistributedControlGuidance(Guidance):
@@ -296,10 +305,15 @@ class DistributedControlGuidance(Guidance):
         self.send_input(u)
 
     def _hold_for_the_law(self, reason: str, what: str) -> None:
-        """Hold for the law's sake; say so (the first time of each reason, to the run too)."""
+        """Hold for the law's sake; say so (the first time of each reason, to the run too,
+        and once its law has given nothing usable for :data:`LAW_FAILING_S` from the start)."""
+        name = self.get_namespace().strip("/")
         if not self.held[reason]:
-            hand_over(LAW_HOLDS, {self.get_namespace().strip("/"): f"{what}: holding"})
+            hand_over(LAW_HOLDS, {name: f"{what}: holding"})
         self.held[reason] += 1
+        failing = sum(self.held[r] for r in LAW_REASONS)
+        if not self.usable and failing == math.ceil(LAW_FAILING_S * self.update_frequency - 1e-9):
+            hand_over(LAW_FAILING, {name: {"what": what, "t": self.round_number / self.update_frequency}})
         self.get_logger().error(f"law {what}; holding", throttle_duration_sec=5.0)
         self.send_input(self.hold_input())
 

@@ -28,6 +28,7 @@ from choirbot.guidance.distributed_control import (
     HELD_NEIGHBOURS,
     HELD_OUTPUT,
     HELD_RAISED,
+    HELD_SOLVE,
     DistributedControlGuidance,
     usable_input,
 )
@@ -52,10 +53,11 @@ class OptimizationGuidance(DistributedControlGuidance):
     need it); :meth:`finish` then sets :attr:`goal`. An agent that hears of a newer
     solve leaves the one it is in (its problem has changed: the newer one will say),
     and keeps its goal meanwhile. A solve
-    fails, the robot holds and the run's report says why, when a neighbour's round of
-    it is missing (its data did not come within ``exchange_timeout_sec``, or it is not
-    in the solve: its own failed), when it takes more than ``max_rounds``, or when the
-    law's code raises.
+    fails, the robot holds until another begins, and the run's report says why, when a
+    neighbour's round of it is missing (its data did not come within
+    ``exchange_timeout_sec``, or it is not in the solve: its own failed), when it takes
+    more than ``max_rounds``, or when the law's code raises (said on the run's console
+    at once, and the run is no success, as for a control law that raises).
 
     A round waits (boundedly) for the answers of the service calls the law makes with
     :meth:`call`. ROS parameter ``graph_diameter`` (default N - 1, the most it can be):
@@ -98,6 +100,8 @@ class OptimizationGuidance(DistributedControlGuidance):
         self._calls = PendingCalls(self._answer, self._settled, self._given_up)
         self._deferred: tuple[int, int | None] | None = None  # the round waiting for the calls
         self._errors = 0  # law errors so far
+        #: Why the robot holds till the next solve (a HELD_* reason, and what happened), or None.
+        self._failed: tuple[str, str] | None = None
 
     # -- what a law writes -------------------------------------------------------------
 
@@ -193,7 +197,7 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     def _begin(self) -> None:
         self.begun, self.begun_at, self.solving, self.solve_round = self.solve, self.solve_start, True, 0
-        self._message_of = 0  # until this solve's first message is made
+        self._message_of, self._failed = 0, None  # until this solve's first message is made
         self._begun_wall = time.monotonic()
         if self._solve_code("begin_solve", self.begin_solve)[0]:
             self._solve_code("message", lambda: self._set_message(self.message()))
@@ -227,6 +231,14 @@ class OptimizationGuidance(DistributedControlGuidance):
                 self._fail(f"agent(s) {outside} sent no round of solve {self.begun} (theirs failed or never began)")
             else:
                 self._round([data[j] for j in self.in_neighbors])
+        if self._failed is not None:  # till the next solve
+            reason, why = self._failed
+            if reason == HELD_SOLVE:
+                self.held[HELD_SOLVE] += 1
+                self.send_input(self.hold_input())
+            else:
+                self._hold_for_the_law(reason, why)
+            return
         try:
             u = usable_input(self.command(), self.dims)
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: hold, and name it
@@ -266,20 +278,20 @@ class OptimizationGuidance(DistributedControlGuidance):
         try:
             return True, function()
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
-            self._fail(f"{what} raised {self._where(exc)}")
+            self._fail(f"{what}() raised {self._where(exc)}", HELD_RAISED)
             return False, None
 
-    def _fail(self, why: str) -> None:
-        """End the running solve: the robot holds until another one succeeds, and its
-        neighbours' rounds of the solve fail too (its messages are of none)."""
+    def _fail(self, why: str, reason: str = HELD_SOLVE) -> None:
+        """End the running solve: the robot holds until another one begins (counted as
+        ``reason``), and its neighbours' rounds of the solve fail too (its messages are of none)."""
         self.solving, self.goal, self._message_of = False, None, 0
+        self._failed = (reason, why)
         self.get_logger().error(f"solve {self.begun} failed at its round {self.solve_round}: {why}; holding")
         hand_over(SOLVES, {f"{self._name} solve {self.begun}": {**self._record(), "failed": why}})
 
-    def _law_error(self, what: str, why: str) -> None:
-        """The law's code outside a solve's rounds went wrong: the robot holds; say so."""
-        self.goal = None
-        self._report_error(what, f"{why}; holding")
+    def _law_raised(self, what: str, exc: Exception) -> None:
+        """The law's code outside a solve's rounds raised: the robot holds till the next solve."""
+        self.goal, self._failed = None, (HELD_RAISED, f"{what} raised {self._where(exc)}")
 
     def _report_error(self, what: str, why: str) -> None:
         self._errors += 1
@@ -308,7 +320,7 @@ class OptimizationGuidance(DistributedControlGuidance):
                 try:
                     self.arrive()
                 except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
-                    self._law_error("arrive", f"raised {self._where(exc)}")
+                    self._law_raised("arrive()", exc)
             return np.zeros(3)
         return np.append(self.planner.velocity(position, self.goal), 0.0)
 
@@ -328,7 +340,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         try:
             on_reply(future.result())
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: name it
-            self._law_error(f"the answer to {what}", f"raised {self._where(exc)}")
+            self._law_raised(f"the answer to {what}", exc)
 
     def _settled(self) -> None:
         if self._deferred is not None:

@@ -50,6 +50,10 @@ REJECTED_COMMANDS = "rejected commands"
 #: as it happens, the first time an agent's law gives no usable input (by agent: what
 #: it gave, or what it raised), so that the run says so at once.
 LAW_HOLDS = "law holds"
+#: ... and when an agent's law has given no usable input in any round of its first
+#: ``LAW_FAILING_S`` (by agent: what it gave, or raised, and the sim time of that round):
+#: the run ends once every agent's has;
+LAW_FAILING = "law failing"
 #: each agent's part in each solve of an optimisation law, by "agent_i solve s"
 #: (:mod:`choirbot.guidance.optimization`): its rounds, and what the law adds;
 SOLVES = "solves"

@@ -126,10 +126,11 @@ def run_nodes(
     factories: Sequence[NodeFactory], args: list[str] | None = None, *, doomed: Sequence[int] = (),
     until_run_ends: bool = False,
 ) -> int:  # fmt: skip
-    """Create the nodes in one executor and spin until SIGINT or SIGTERM (or, with
-    ``until_run_ends``, the end of the run, :mod:`choirbot.ros.run_end`: the exit code
-    then says whether it succeeded); deliver what they published, then shut down;
-    return the exit code.
+    """Create the nodes in one executor and spin until SIGINT or SIGTERM (the exit code
+    then 128 plus the signal's number, as a shell reports a process a signal ended: 130
+    for Ctrl-C, so that whoever started it can tell) or, with ``until_run_ends``, the
+    end of the run (:mod:`choirbot.ros.run_end`: the exit code then says whether it
+    succeeded); deliver what they published, then shut down; return the exit code.
 
     One executor carries any number of agents: no callback of the toolbox's nodes
     blocks (a guidance completes its rounds from callbacks, see
@@ -193,7 +194,7 @@ def run_nodes(
             executor.shutdown(timeout_sec=0)
         for node in nodes:
             node.destroy_node()
-    return 0
+    return 128 + stop[0] if stop else 0
 
 
 #: Names a file prefix: each process of the toolbox profiles its spinning (cProfile)

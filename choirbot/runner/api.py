@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import shutil
 import signal
 import threading
@@ -33,7 +34,7 @@ from choirbot.core.auth import KEY_FILE_VARIABLE, KeyFileError, new_key_file, re
 from choirbot.core.scenario import Scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.events import Events, RunEvent
-from choirbot.runner.isolation import ROS_ENV_FILE, claim_domain, isolated_env, patched_environ
+from choirbot.runner.isolation import ROS_ENV_FILE, claim_domain, cli_command, isolated_env, patched_environ
 from choirbot.runner.monitor import Interrupted, RunError
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.plan import Plan, make_plan
@@ -166,7 +167,7 @@ def _announce(plan: Plan, name: str, folder: Path, env: dict[str, str], events: 
                 f"results in {folder}", scenario=sc.name, law=law, n=sc.n, robot=sc.robot, layout=plan.layout,
                 folder=folder)  # fmt: skip
     events.note(f"DDS: ROS_DOMAIN_ID={dds['ROS_DOMAIN_ID']}, discovery {dds['ROS_AUTOMATIC_DISCOVERY_RANGE']}; "
-                f"look inside with: choirbot --run {folder} topic list")  # fmt: skip
+                f"look inside with: {cli_command()} --run {shlex.quote(str(folder))} topic list")  # fmt: skip
 
 
 def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: Events, stop: list[str],
@@ -203,7 +204,8 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
         finally:
             if session is not None and not session.release(achieved, extra.get("end_reason", ""), exit_when_stuck):
                 metrics["runner_teardown_stuck"] = True  # for the command line, which then exits at once
-    judged = (plan.convergence is None or bool(metrics.get("converged"))) and not metrics.get("law_never_usable")
+    judged = plan.convergence is None or bool(metrics.get("converged"))
+    judged = judged and not metrics.get("law_never_usable") and not metrics.get("law_raised")
     return RunResult(metrics, folder, achieved and judged and "results_error" not in metrics, plan)
 
 

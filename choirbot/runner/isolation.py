@@ -11,6 +11,9 @@ from __future__ import annotations
 import fcntl
 import os
 import random
+import shlex
+import shutil
+import sys
 import tempfile
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -23,6 +26,27 @@ from choirbot.runner.kernels import pin_kernels
 
 #: A results folder's DDS settings, for ``choirbot --run FOLDER ...`` to join its domain.
 ROS_ENV_FILE = "ros_env.json"
+#: How the user calls the choirbot command, when whatever started this knows better
+#: (run.py sets it: ``python3 run.py``).
+CLI_VARIABLE = "CHOIRBOT_CLI"
+
+
+def cli_command() -> str:
+    """The ``choirbot`` command as the user can type it where they stand: as
+    :data:`CLI_VARIABLE` says; ``choirbot`` when that on their PATH is this
+    installation's; else this installation's script by its path (``.venv/bin/choirbot``)."""
+    given = os.environ.get(CLI_VARIABLE)
+    if given:
+        return given
+    script = Path(sys.executable).parent / "choirbot"
+    found = shutil.which("choirbot")
+    if found is not None and Path(found).resolve() == script.resolve():
+        return "choirbot"
+    if script.exists():
+        return min(os.path.relpath(script), str(script.absolute()), key=len)
+    return f"{shlex.quote(sys.executable)} -m choirbot.cli"
+
+
 #: Domains that cannot collide with ephemeral ports on Linux (ROS 2 docs: 0-101).
 DOMAINS = range(1, 102)
 

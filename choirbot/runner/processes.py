@@ -42,6 +42,17 @@ class Child:
     def returncode(self) -> int | None:
         return self.process.poll()
 
+    def ended_how(self) -> str:
+        """How it ended, in words: an exit code, or the signal that stopped or killed it
+        (a process of the toolbox stopped by SIGINT or SIGTERM exits with 128 plus its
+        number: :func:`choirbot.ros.spin.run_nodes`)."""
+        code = self.returncode
+        if code is not None and code < 0:
+            return f"was killed ({signal.Signals(-code).name})"
+        if code is not None and code - 128 in (signal.SIGINT, signal.SIGTERM):
+            return f"was interrupted ({signal.Signals(code - 128).name})"
+        return f"exited with code {code}"
+
     def log_tail(self, lines: int = 5) -> str:
         text = self.log_path.read_text(errors="replace").strip().splitlines()
         return "\n".join(text[-lines:])

@@ -17,7 +17,7 @@ from choirbot.core.recording import positions_of
 from choirbot.core.run_data import RunData
 from choirbot.core.task_metrics import TaskMark
 from choirbot.errors import ChoirbotError
-from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED
+from choirbot.guidance.distributed_control import HELD_RAISED, LAW_REASONS
 from choirbot.ros.figures import (
     CONTACTS,
     HELD_STEPS,
@@ -32,9 +32,6 @@ from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
 from choirbot.runner.results import read_run
 from choirbot.runner.stepping import Stepped
-
-#: Why an agent holds when its law is at fault.
-LAW_REASONS = {HELD_OUTPUT, HELD_RAISED}
 
 
 class CpuClock:
@@ -115,10 +112,16 @@ def performance(plan: Plan, stepped: Stepped, clock_hz: float, figures: dict, cp
     }
 
 
-def never_usable(figures: dict) -> list[str]:
-    """The agents whose law never gave a usable input (as they handed over)."""
+def failed_laws(figures: dict) -> dict[str, list[str]]:
+    """The agents whose law raised (``law_raised``), and those whose law never gave a
+    usable input (``law_never_usable``), as they handed over; only those there are. A
+    run with any is no success."""
     rounds = figures.get(HELD_STEPS, {})
-    return sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS)
+    failed = {
+        "law_raised": sorted(ns for ns, r in rounds.items() if r["held"].get(HELD_RAISED)),
+        "law_never_usable": sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS),
+    }
+    return {key: agents for key, agents in failed.items() if agents}
 
 
 def flight_report(flight: dict, events: Events) -> dict:
@@ -135,11 +138,16 @@ def flight_report(flight: dict, events: Events) -> dict:
 
 def held_report(figures: dict, events: Events) -> dict:
     """Each agent's held rounds by reason (``held_steps``), and the agents whose law
-    never gave a usable input (``law_never_usable``: such a run is no success)."""
-    rounds, never = figures.get(HELD_STEPS, {}), never_usable(figures)
-    if never:
-        events.warning(f"warning: the law of {', '.join(never)} never gave a usable input: the run is no success")
-    return {"held_steps": rounds, **({"law_never_usable": never} if never else {})}
+    raised or never gave a usable input (:func:`failed_laws`: said, and the run is no success)."""
+    failed = failed_laws(figures)
+    raised = failed.get("law_raised", [])
+    never = [ns for ns in failed.get("law_never_usable", []) if ns not in raised]
+    said = ([f"the law of {', '.join(raised)} raised"] if raised else []) + (
+        [f"the law of {', '.join(never)} never gave a usable input"] if never else []
+    )
+    if said:
+        events.warning(f"warning: {'; '.join(said)}: the run is no success")
+    return {"held_steps": figures.get(HELD_STEPS, {}), **failed}
 
 
 def traffic_report(authenticated: bool, figures: dict) -> dict:

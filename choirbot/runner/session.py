@@ -11,7 +11,7 @@ from pathlib import Path
 from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.pace import pace_line, pace_report
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.core.task_metrics import distance_driven, served_tasks, solve_report, task_marks, task_report
+from choirbot.core.task_metrics import distance_driven, solve_report, task_marks, task_report
 from choirbot.ros.figures import (
     FIGURES_VARIABLE,
     FLIGHT,
@@ -34,9 +34,9 @@ from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import graph_complete
 from choirbot.runner.report import (
     CpuClock,
+    failed_laws,
     flight_report,
     held_report,
-    never_usable,
     performance,
     plot_samples,
     rehearsal_report,
@@ -173,12 +173,10 @@ class Session:
         return self.unpaused_at - t0
 
     def step(self) -> tuple[bool, str]:
-        """Run until decided (:func:`choirbot.runner.stepping.step`)."""
-
-        def served() -> list[float]:  # as check() last read them: no file read per turn of the loop
-            return [t for t, _, _ in served_tasks(self._handed_over.merged.get(TASKS, {}))]
-
-        return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at, served)
+        """Run until decided (:func:`choirbot.runner.stepping.step`), on the figures as
+        :meth:`check` last read them: no file read per turn of the loop."""
+        return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at,
+                    lambda: self._handed_over.merged)  # fmt: skip
 
     def land(self) -> None:
         """A flying team lands after its run (:func:`choirbot.runner.flight.land_team`)."""
@@ -216,7 +214,7 @@ class Session:
             if self.views is not None:
                 self.views.close()
         finally:
-            closed = self.link.close(achieved and not never_usable(self.figures()), reason,
+            closed = self.link.close(achieved and not failed_laws(self.figures()), reason,
                                      self.folder / LOGS / STACKS_FILE, exit_when_stuck)  # fmt: skip
         if not closed:
             self.events.warning(f"warning: the runner's DDS participant did not close within {CLOSE_DEADLINE_SEC:g} "

@@ -25,6 +25,11 @@ def module_argv(module: str, *ros_args: str) -> list[str]:
     return [sys.executable, "-m", module, "--ros-args", *ros_args]
 
 
+def _process(name: str) -> str:
+    """A process of the run, by its name: "the team's process", "agent_3's process"."""
+    return f"{name}'s process" if name.startswith("agent") else f"the {name}'s process"
+
+
 class Supervisor:
     """Starts the run's processes, tells a failure from what the run did on purpose,
     and stops them all, the team first."""
@@ -93,7 +98,10 @@ class Supervisor:
         for child in self.procs.failed(must_run=must_run):
             if child.name in self.crashes or child in self.victims:
                 continue
-            report = f"{child.name} exited with code {child.returncode}:\n{child.log_tail()}"
+            how = child.ended_how()
+            report = f"{_process(child.name)} {how}" + (  # a signal is not in its log: the runner did not send it
+                ", not by the runner" if how.startswith("was") else f":\n{child.log_tail()}"
+            )
             if child is self.sim or child in self.required or not self.plan.keep_going:
                 raise RunError(report)
             self.crashes.append(child.name)

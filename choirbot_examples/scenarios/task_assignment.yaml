@@ -27,7 +27,7 @@ controller:
     linear_gain: 1.0
     angular_gain: 3.0
 
-# Each robot's safety filter keeps it clear of the others on the way (issue 13's).
+# Each robot's safety filter keeps it clear of the others on the way (docs/safety.md).
 safety: on
 
 tasks:
