@@ -391,3 +391,26 @@ def test_what_a_user_writes_is_what_errors_name(tmp_path):
     assert load_scenario(named).name == "my_team"  # no name: the file's
     with pytest.raises(ScenarioError, match=r"initial.positions of agent_0 and agent_1 are 0.000 m apart"):
         scenario_from_dict({**doc, "graph": "ring", "initial": {"positions": [[0, 0], [0, 0], [2, 2]]}})
+
+
+OPTIMISATION_LAW = """
+from choirbot.guidance import OptimizationGuidance
+
+
+class Opt(OptimizationGuidance):
+    pass
+"""
+
+
+@pytest.mark.parametrize(("robot", "top_speed"), [("single_integrator", 1.0), ("turtlebot3_burger", 0.22)])
+def test_the_planner_drives_at_the_robot_model_s_top_speed_unless_told(tmp_path, robot, top_speed):
+    (tmp_path / "opt.py").write_text(OPTIMISATION_LAW)
+    path = scenario_naming(tmp_path, "opt:Opt")
+    path.write_text(path.read_text().replace("robot: single_integrator", f"robot: {robot}"))
+    sc = load_scenario(path)
+    resolve_law(sc)
+    assert sc.guidance.parameters["max_speed"] == top_speed == sc.model.max_speed
+    path.write_text(path.read_text().replace("class: 'opt:Opt'", "class: 'opt:Opt', parameters: {max_speed: 0.1}"))
+    told = load_scenario(path)
+    resolve_law(told)
+    assert told.guidance.parameters["max_speed"] == 0.1

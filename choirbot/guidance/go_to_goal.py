@@ -38,7 +38,8 @@ class GoToGoalGuidance(DistributedControlGuidance):
 
     computes = "velocity"
     gain = LawParameter(1.0, "position gain (1/s)", positive=True)
-    max_speed = LawParameter(0.22, "top speed (m/s)", positive=True)
+    max_speed = LawParameter(kind="float", positive=True, derive=lambda sc: sc.model.max_speed,
+                             description="top speed (m/s; by default, the robot model's)")  # fmt: skip
     goals = LawParameter(kind="floats", per_agent=True, description="this agent's goal, m: (x, y), a flyer's (x, y, z)",
                          derive=_goals)  # fmt: skip
     convergence = Convergence(

@@ -71,7 +71,8 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     max_rounds = LawParameter(200, "most rounds a solve may take", positive=True)
     gain = LawParameter(1.0, "planner: position gain (1/s)", positive=True)
-    max_speed = LawParameter(0.22, "planner: top speed (m/s)", positive=True)
+    max_speed = LawParameter(kind="float", positive=True, derive=lambda sc: sc.model.max_speed,
+                             description="planner: top speed (m/s; by default, the robot model's)")  # fmt: skip
     arrival_m = LawParameter(0.1, "planner: a robot this close to its goal has arrived (m)", positive=True)
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
