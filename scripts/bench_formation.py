@@ -22,7 +22,8 @@ toolbox's Fast DDS profile (what 0.25 s was chosen on); ``--parameter-services``
 with and without the nodes' parameter services; ``--observer`` with and without a
 foreign process subscribed to every robot's odometry; ``--kernels`` with numpy's kernels
 pinned to AVX2's (as every run's are: choirbot.runner.kernels) and with the CPU's own
-(AVX-512's, where it has them). ``--profile`` profiles every
+(AVX-512's, where it has them); ``--plots`` with the run's plots and video and without
+(``--no-plots``), and prints the ratio of the two's command to prompt. ``--profile`` profiles every
 process (cProfile) and prints where the team process's time goes: physics, publish,
 take, wait, executor, law, the rest.
 """
@@ -87,14 +88,14 @@ def heartbeat_profile(period_s: float, folder: Path) -> Path:
 
 
 def run_team(n: int, folder: Path, layout: str, env: dict[str, str], observer: bool = False,
-             auth: bool = True) -> dict:  # fmt: skip
+             auth: bool = True, plots: bool = True) -> dict:  # fmt: skip
     """One orchestrated run as a user starts it (``python3 run.py formation``; ``env``
     added to its environment), with ``observer``: a foreign process on its domain
     subscribed to every robot's odometry and /clock meanwhile; its metrics
     (``metrics.json``), its exit code and its wall time from the command to the prompt."""
     team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
     argv = [sys.executable, str(ROOT / "run.py"), "formation", "--out", str(folder), "--layout", layout, *team]
-    argv += [] if auth else ["--no-auth"]
+    argv += ([] if auth else ["--no-auth"]) + ([] if plots else ["--no-plots"])
     started = time.monotonic()
     run = subprocess.Popen(
         [*argv, "--startup-timeout", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -172,6 +173,7 @@ def measure(
     profile: bool = False,
     auth: bool = True,
     pinned: bool = True,
+    plots: bool = True,
 ) -> dict:
     """One configuration's row; ``services`` None: parameter services as the runner
     decides them (on, but for teams of more than 24 robots); ``pinned``: numpy's AVX2
@@ -185,7 +187,7 @@ def measure(
         env[PROFILE_VARIABLE] = str(folder / "profiles" / "process")
     if heartbeat_s is not None:
         env[PROFILES_VARIABLE] = str(heartbeat_profile(heartbeat_s, folder))
-    m = run_team(n, folder, layout, env, observer, auth)
+    m = run_team(n, folder, layout, env, observer, auth, plots)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
     limit_s, limit_final = numpy_limit(scenario, perf["sim_time_s"])
@@ -198,6 +200,7 @@ def measure(
         "observer": observer,
         "auth": auth,
         "kernels": "AVX2" if pinned else "the CPU's",
+        "plots": plots,
         "processes": m.get("processes"),
         "scenario": m["scenario"],
         "simulator_mode": scenario.simulator_mode,
@@ -265,6 +268,7 @@ COLUMNS = (
     ("observer", "observer", "{}"),
     ("auth", "auth", "{}"),
     ("kernels", "kernels", "{}"),
+    ("plots", "plots", "{}"),
     ("mode", "simulator_mode", "{}"),
     ("conv", "converged", "{}"),
     ("sim s", "sim_time_s", "{:.1f}"),
@@ -286,6 +290,24 @@ def table(rows: list[dict]) -> str:
     cells += [[fmt.format(row[key]) if row[key] is not None else "-" for _, key, fmt in COLUMNS] for row in rows]
     widths = [max(len(r[k]) for r in cells) for k in range(len(COLUMNS))]
     return "\n".join("  ".join(c.rjust(w) for c, w in zip(r, widths, strict=True)) for r in cells)
+
+
+def plots_ratios(rows: list[dict]) -> str:
+    """Each configuration's median command to prompt with its plots and video over the
+    median without, measured in turns in this one invocation."""
+    lines = ["command to prompt with plots and video / without (medians):"]
+    for key in sorted({tuple((k, v) for k, v in r.items() if k in VARIED) for r in rows}, key=str):
+        same = [r for r in rows if all(r[k] == v for k, v in key)]
+        with_plots = [r["command_to_prompt_s"] for r in same if r["plots"]]
+        without = [r["command_to_prompt_s"] for r in same if not r["plots"]]
+        if with_plots and without:
+            a, b = float(np.median(with_plots)), float(np.median(without))
+            lines.append(f"  {dict(key)}: {a:.2f} s / {b:.2f} s = {a / b:.2f}")
+    return "\n".join(lines)
+
+
+#: What tells one configuration from another, plots aside.
+VARIED = ("N", "layout", "heartbeat_s", "parameter_services", "observer", "auth", "kernels")
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -336,6 +358,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--auth", action="store_true", help="every configuration with and without --no-auth")
     parser.add_argument("--kernels", action="store_true", help="every configuration with numpy's AVX2 kernels "
                         "(the runner's) and with the CPU's own")  # fmt: skip
+    parser.add_argument("--plots", action="store_true", help="every configuration with its plots and video (as "
+                        "runs are by default) and without (--no-plots): what they add to the command's time")  # fmt: skip
     parser.add_argument("--profile", action="store_true", help="profile every run: where a step's time goes")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
@@ -354,16 +378,19 @@ def main(argv: list[str] | None = None) -> int:
         (False, True) if args.observer else (False,),
         (True, False) if args.auth else (True,),
         (True, False) if args.kernels else (True,),
+        (True, False) if args.plots else (True,),
     ))  # fmt: skip
     for k in range(args.repeat):
-        for (n, layout), (heartbeat, services, observer, auth, pinned) in itertools.product(configs, variants):
+        for (n, layout), (heartbeat, services, observer, auth, pinned, plots) in itertools.product(configs, variants):
             tag = layout if heartbeat is None else f"{layout}-heartbeat-{heartbeat:g}s"
             tag += ("-no-parameter-services" if services is False else "") + ("-observed" if observer else "")
-            tag += ("" if auth else "-no-auth") + ("" if pinned else "-own-kernels")
+            tag += ("" if auth else "-no-auth") + ("" if pinned else "-own-kernels") + ("" if plots else "-no-plots")
             print(f"N = {n}, {tag} ...", flush=True)
             folder = out / f"N{n}-{tag}-{k}"
-            rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile, auth, pinned))
+            rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile, auth, pinned, plots))
     print(table(rows))
+    if args.plots:
+        print(plots_ratios(rows))
     print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s (before), "
           f"{machine_speed():.2f} s (after)")  # fmt: skip
     if args.profile:
@@ -373,6 +400,7 @@ def main(argv: list[str] | None = None) -> int:
     (out / "bench.json").write_text(json.dumps({"machine_speed_s": speed, "runs": rows}, indent=2) + "\n")
     scaling = not (
         args.layouts or args.heartbeats or args.parameter_services or args.observer or args.auth or args.kernels
+        or args.plots
     )  # the plot is of team sizes alone
     if scaling:
         plot(rows, out / "scaling.png")

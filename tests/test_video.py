@@ -185,3 +185,28 @@ def test_a_flying_team_is_seen_from_the_side_under_the_top_view_at_its_heights()
     assert np.abs(pixels[row, col] - colour).max() < 40, pixels[row, col]  # flyer 0's square, at its height
     px, py = side.transData.transform((x, z + 0.3))
     assert np.abs(pixels[frames.size[1] - round(py), round(px)] - colour).max() > 60  # not above it
+
+
+SCRIPT = """
+from choirbot.runner import run
+
+result = run({scenario!r}, out={out!r}, duration=1.0)
+print("ran", result.complete)
+"""
+
+
+@pytest.mark.slow
+def test_a_script_without_a_main_guard_runs_once_and_gets_every_picture(tmp_path):
+    """The pictures are drawn by processes of their own: multiprocessing's spawn had
+    re-imported the user's script, which ran its run a second time."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "run"
+    (tmp_path / "script.py").write_text(SCRIPT.format(scenario=str(FLAGSHIP), out=str(out)))
+    done = subprocess.run([sys.executable, "script.py"], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.splitlines() == ["ran True"], done.stdout + done.stderr
+    pictures = {"plot.png", "trajectories.png", "edge_errors.png", "min_distance.png", "commands.png", "animation.mp4"}
+    assert pictures <= {p.name for p in out.iterdir()}
+    summary = Image.open(out / "plot.png")
+    assert summary.height == 550 and summary.width > 3 * 550  # three views side by side, each 5 in high

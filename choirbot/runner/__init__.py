@@ -10,7 +10,7 @@ DDS domain, signals, the environment), ``session`` (one run's parts put together
 ``supervisor`` (its processes), ``monitor`` (the runner's node on the team's graph),
 ``readiness`` (when the graph is complete), ``stepping`` (the loop to the run's end),
 ``faults`` (fault injection), ``flight`` (a flying team's landing), ``watchers`` (markers, Foxglove, the window, the
-recorder), ``report`` and ``results`` (the results folder); and what the processes
+recorder), ``report`` and ``results`` (the results folder), ``drawing`` (its pictures); and what the processes
 run: ``agents`` (the agent host), ``laws``, ``parameters``, ``rosparams``,
 ``processes``, ``isolation``, ``kernels``. Loaded when first used: ``import choirbot.runner`` costs
 nothing.

@@ -1,22 +1,16 @@
 """A run's report: ``metrics.json`` from the samples and what every process handed over
-(:mod:`choirbot.ros.figures`), the trajectories, and the plots and video."""
+(:mod:`choirbot.ros.figures`); its pictures are :mod:`choirbot.runner.drawing`'s."""
 
 from __future__ import annotations
 
 import resource
-import signal
 import time
 from collections import Counter
-from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 
 from choirbot.core.metrics import contacts_until, summarize
 from choirbot.core.recording import positions_of
-from choirbot.core.run_data import RunData
-from choirbot.core.task_metrics import TaskMark
-from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import HELD_RAISED, LAW_REASONS
 from choirbot.ros.figures import (
     CONTACTS,
@@ -30,7 +24,6 @@ from choirbot.ros.figures import (
 )
 from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
-from choirbot.runner.results import read_run
 from choirbot.runner.stepping import Stepped
 
 
@@ -57,20 +50,6 @@ def sample_metrics(plan: Plan, times: np.ndarray, states: np.ndarray, figures: d
     metrics = summarize(times, positions_of(states, sc.model.dims), sc, plan.convergence, sc.tolerance_m, sc.hold_s)
     metrics["safety"] = safety_report(plan, metrics["min_pairwise_distance_m"], round(times[-1] * 1e9), figures)
     return metrics
-
-
-def plot_samples(plan: Plan, folder: Path, times: np.ndarray, states: np.ndarray, events: Events,
-                 tasks: tuple[TaskMark, ...] = ()) -> str | None:  # fmt: skip
-    """The PNGs and the video of the samples (and of a task assignment's ``tasks``);
-    what went wrong, if anything: a video encoder that fails must not cost the run its
-    metrics."""
-    sc = plan.scenario
-    try:
-        plot_results(folder, RunData(times, states, sc, plan.convergence, sc.tolerance_m, tasks))
-    except ChoirbotError as exc:
-        events.warning(f"warning: {exc}")
-        return str(exc)
-    return None
 
 
 def safety_report(plan: Plan, closest: float, end_ns: int, figures: dict) -> dict:
@@ -177,39 +156,3 @@ def rehearsal_report(plan: Plan, judged_from: str, figures: dict) -> dict:
         "guidance_rate_hz": plan.scenario.rate_hz,
         "watchdogs": figures.get(WATCHDOG, {}),
     }
-
-
-def plot_results(folder: Path, run: RunData) -> list[Path]:
-    """The run's PNGs (:func:`choirbot.viz.plots.plot_pngs`), drawn here while a second
-    process draws its video from the results folder's ``trajectories.csv`` and
-    ``scenario.yaml``: each takes a core, and the results are out about two seconds
-    sooner (the flagship's PNGs take 5 s here, its video 1.7 s, and the second process
-    1.5 s to start). A video that fails costs the run no metrics (:class:`ChoirbotError`).
-    """
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_context
-
-    from choirbot.viz.plots import plot_pngs
-
-    # Ctrl-C is the runner's to handle, not the drawing process's
-    pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=signal.signal,
-                               initargs=(signal.SIGINT, signal.SIG_IGN))  # fmt: skip
-    try:
-        video = pool.submit(video_of, folder, run.tol)
-        paths = plot_pngs(folder, run)
-        try:
-            paths.append(video.result())
-        except ChoirbotError:
-            raise
-        except Exception as exc:  # the process died, say
-            raise ChoirbotError(f"the video's process failed: {type(exc).__name__}: {exc}") from exc
-    finally:
-        pool.shutdown(cancel_futures=True)
-    return paths
-
-
-def video_of(folder: Path, tol: float | None) -> Path:
-    """The video of a results folder (:func:`read_run`), at the run's tolerance ``tol``."""
-    from choirbot.viz.video import write_video
-
-    return write_video(folder, replace(read_run(folder), tol=tol))

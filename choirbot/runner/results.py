@@ -96,18 +96,24 @@ def read_bag(path: Path, scenario_file: Path | None = None) -> RunData:
     return RunData(times, states, scenario, law.convergence, scenario.tolerance_m)
 
 
-def read_run(folder: Path) -> RunData:
-    """A results folder's samples and scenario, for plotting it again."""
+def read_run(folder: Path, run_of: tuple[Scenario, Law] | None = None) -> RunData:
+    """A results folder's samples and scenario (or ``run_of``, its scenario and law as
+    :func:`run_scenario` read them before), for plotting it again."""
     for name in (TRAJECTORIES_FILE, SCENARIO_FILE):
         if not (folder / name).exists():
             raise ChoirbotError(f"{folder / name} not found: is {folder} the results folder of a run?")
     rows = np.atleast_2d(np.loadtxt(folder / TRAJECTORIES_FILE, delimiter=",", skiprows=1))
-    scenario, law = _scenario(folder / SCENARIO_FILE)
+    scenario, law = run_of or run_scenario(folder)
     states = rows[:, 1:].reshape(len(rows), -1, len(STATE_COLUMNS))
     metrics = folder / METRICS_FILE
     tasks = json.loads(metrics.read_text()).get("tasks") if metrics.exists() else None
     marks = tuple(task_marks(tasks)) if tasks else ()  # a task assignment's, drawn too
     return RunData(rows[:, 0], states, scenario, law.convergence, scenario.tolerance_m, marks)
+
+
+def run_scenario(folder: Path) -> tuple[Scenario, Law]:
+    """A results folder's scenario, and its law (loaded: its convergence)."""
+    return _scenario(folder / SCENARIO_FILE)
 
 
 def _scenario(path: Path) -> tuple[Scenario, Law]:

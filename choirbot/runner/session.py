@@ -11,7 +11,7 @@ from pathlib import Path
 from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.pace import pace_line, pace_report
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
-from choirbot.core.task_metrics import distance_driven, solve_report, task_marks, task_report
+from choirbot.core.task_metrics import distance_driven, solve_report, task_report
 from choirbot.ros.figures import (
     FIGURES_VARIABLE,
     FLIGHT,
@@ -26,6 +26,7 @@ from choirbot.ros.figures import (
     FiguresTail,
 )
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
+from choirbot.runner.drawing import Drawing, draw_samples
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
 from choirbot.runner.flight import land_team
@@ -38,7 +39,6 @@ from choirbot.runner.report import (
     flight_report,
     held_report,
     performance,
-    plot_samples,
     rehearsal_report,
     sample_metrics,
     traffic_report,
@@ -102,6 +102,7 @@ class Session:
         self.discovery_s = 0.0  # wall seconds from the last process's nodes to the complete graph
         self._next_poll = 0.0
         self._handed_over = FiguresTail(self.figures_dir)
+        self.drawing: Drawing | None = None
 
     def _child_env(self, env: dict[str, str]) -> dict[str, str]:
         """The processes' environment: the run's, where to hand over their figures, and
@@ -154,6 +155,8 @@ class Session:
             self.recorder = Recorder(plan, self.supervisor)
         self.check()
         self.supervisor.start_agents()
+        if plan.plots:  # they load while the team starts up (one core is free while it runs)
+            self.drawing = Drawing(self.folder)
         recorded = self.recorder.topics if self.recorder is not None else ()
         complete = lambda: graph_complete(plan, link.monitor, viewer=self.window is not None, recorded=recorded)  # noqa: E731
         link.spin_until(complete, deadline, "every agent's nodes and topics", bound)
@@ -211,6 +214,8 @@ class Session:
         runner's own DDS participant closed. False if that did not end in time
         (:meth:`MonitorLink.close`)."""
         try:
+            if self.drawing is not None:
+                self.drawing.cancel()
             if self.views is not None:
                 self.views.close()
         finally:
@@ -266,11 +271,9 @@ class Session:
             if len(times):
                 write_trajectories(self.folder, times, states, plan.scenario.namespaces)
             write_metrics(self.folder, metrics)
-            if plan.plots and len(times):
-                tasks = tuple(task_marks(metrics["tasks"])) if "tasks" in metrics else ()
-                with writing(self.folder):
-                    error = plot_samples(plan, self.folder, times, states, self.events, tasks)
-                metrics["performance"]["cpu_s"] = round(self.cpu.elapsed(), 2)  # the video's process included
+            if self.drawing is not None and len(times):
+                error = draw_samples(self.drawing, self.folder, self.events)
+                metrics["performance"]["cpu_s"] = round(self.cpu.elapsed(), 2)  # the drawing processes included
                 metrics.update({"plot_error": error} if error else {})
                 write_metrics(self.folder, metrics)
         except ResultsError as exc:  # the metrics are still the caller's (a sweep's row)

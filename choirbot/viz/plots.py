@@ -7,10 +7,14 @@ figure registry as it was.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Collection
+from functools import partial
 from pathlib import Path
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from PIL import Image
 
 from choirbot.core.graphs import edges
 from choirbot.core.metrics import Series, align_target, min_pairwise_distance
@@ -137,42 +141,90 @@ def plot_run(folder: Path, run: RunData) -> list[Path]:
     return [*plot_pngs(folder, run), write_video(folder, run)]
 
 
-def plot_pngs(folder: Path, run: RunData) -> list[Path]:
-    """The PNGs of :func:`plot_run`, without the video."""
+#: The summary of a run's views, side by side (:func:`summary_views`).
+SUMMARY = "plot.png"
+#: Every PNG's resolution; the summary's panels are this many inches high.
+DPI, SUMMARY_IN = 110, 5.0
+
+
+def plot_pngs(folder: Path, run: RunData, names: Collection[str] | None = None) -> list[Path]:
+    """The PNGs of :func:`plot_run`, without the video (of those, only ``names``, if
+    given); the summary is put together from its views' pictures, not drawn again."""
+    names = [*png_figures(run), SUMMARY] if names is None else names
+    views = summary_views(run) if SUMMARY in names else []
+    pictures = {}
+    for name, draw in png_figures(run).items():
+        if name in names or name in views:
+            pictures[name] = _picture(draw())
+            pictures[name].save(folder / name)
+    paths = [folder / name for name in pictures]
+    if views:
+        _side_by_side([pictures[name] for name in views]).save(folder / SUMMARY)
+        paths.insert(0, folder / SUMMARY)
+    return paths
+
+
+def summary_views(run: RunData) -> list[str]:
+    """The views the summary shows: the trajectories, the law's metric, the minimum distance."""
+    return [name for name in png_figures(run) if name not in ("commands.png", "altitude.png")]
+
+
+def _picture(fig: Figure) -> Image.Image:
+    """A figure drawn, laid out to fit its labels."""
+    fig.set_dpi(DPI)
+    fig.tight_layout()
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    return Image.fromarray(np.asarray(canvas.buffer_rgba())).convert("RGB")
+
+
+def _side_by_side(pictures: list[Image.Image]) -> Image.Image:
+    """Pictures in a row, each scaled to the summary's height."""
+    height = round(SUMMARY_IN * DPI)
+    scaled = [p.resize((round(p.width * height / p.height), height), Image.Resampling.LANCZOS) for p in pictures]
+    row = Image.new("RGB", (sum(p.width for p in scaled), height), "white")
+    x = 0
+    for p in scaled:
+        row.paste(p, (x, 0))
+        x += p.width
+    return row
+
+
+def png_figures(run: RunData) -> dict[str, Callable[[], Figure]]:
+    """Each PNG but the summary, by file name, and what draws its figure: the
+    trajectories, the law's metric (its ``plot_file``, the law's own series under it),
+    the minimum distance, the commands, a flying team's altitude."""
     views = [("trajectories.png", draw_trajectories, (7, 7))]
     if run.convergence is not None:
         views.append((run.convergence.plot_file, draw_convergence, (8, 5)))
-    views.append(("min_distance.png", draw_min_distance, (8, 4)))
-    c = run.convergence
-    series = c.series(run.times, run.positions, run.scenario) if c is not None and c.series else []
-    summary = Figure(figsize=(16 if len(views) == 3 else 11, 5))
-    axes = summary.subplots(1, len(views))
-    for ax, (_, draw, _) in zip(axes, views, strict=True):
-        draw(ax, run)
-    figures = {"plot.png": summary}
-    for name, draw, (width, height) in views:
-        panels = series if series and draw is draw_convergence else []
+    views.append(("min_distance.png", draw_min_distance, (8, 5)))
+
+    def view(draw: Callable, width: float, height: float) -> Figure:
+        c = run.convergence
+        panels = c.series(run.times, run.positions, run.scenario) if draw is draw_convergence and c.series else []
         fig = Figure(figsize=(width, height * (1 + 0.7 * len(panels))))
         axes = fig.subplots(1 + len(panels), 1, squeeze=False, sharex=bool(panels))[:, 0]
         draw(axes[0], run)
         for ax, panel in zip(axes[1:], panels, strict=True):
             draw_series(ax, run, panel)
-        figures[name] = fig
-    rows = 2 if run.scenario.model.unicycle else 1
-    fig = Figure(figsize=(8, 3.5 * rows))
-    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)
-    draw_commands(axes[:, 0], run)
-    figures["commands.png"] = fig
-    if run.scenario.model.flies:
+        return fig
+
+    def commands() -> Figure:
+        rows = 2 if run.scenario.model.unicycle else 1
+        fig = Figure(figsize=(8, 3.5 * rows))
+        draw_commands(fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0], run)
+        return fig
+
+    def altitude() -> Figure:
         fig = Figure(figsize=(8, 4))
         draw_altitude(fig.subplots(), run)
-        figures["altitude.png"] = fig
-    paths = []
-    for name, fig in figures.items():
-        fig.tight_layout()
-        fig.savefig(folder / name, dpi=110)
-        paths.append(folder / name)
-    return paths
+        return fig
+
+    figures: dict[str, Callable[[], Figure]] = {name: partial(view, draw, *size) for name, draw, size in views}
+    figures["commands.png"] = commands
+    if run.scenario.model.flies:
+        figures["altitude.png"] = altitude
+    return figures
 
 
 def plot_comparison(runs: dict[str, RunData], path: Path) -> Path:
