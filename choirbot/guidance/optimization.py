@@ -198,7 +198,8 @@ class OptimizationGuidance(DistributedControlGuidance):
 
     def _begin(self) -> None:
         self.begun, self.begun_at, self.solving, self.solve_round = self.solve, self.solve_start, True, 0
-        self._message_of, self._failed = 0, None  # until this solve's first message is made
+        self._message_of = 0  # until this solve's first message is made
+        self._failed = None
         self._begun_wall = time.monotonic()
         if self._solve_code("begin_solve", self.begin_solve)[0]:
             self._solve_code("message", lambda: self._set_message(self.message()))
