@@ -144,3 +144,41 @@ def test_a_team_whose_every_law_raises_from_the_start_ends_at_once(tmp_path, sou
     assert result.end_reason.startswith("no agent's law gave a usable input in its first 1 s of sim time")
     assert result.metrics["sim_time_s"] == LAW_FAILING_S - 1 / 20  # at its 20th round held: round 19
     assert result.metrics["law_raised"] == result.metrics["law_never_usable"] == [f"agent_{i}" for i in range(4)]
+
+
+def test_a_law_that_raised_only_after_the_run_s_end_does_not_fail_the_run():
+    from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS
+    from choirbot.runner.report import failed_laws, rounds_until
+
+    holds = {f"agent_{i} {HELD_RAISED}": {"agent": f"agent_{i}", "reason": HELD_RAISED, "what": "raised", "t": t}
+             for i, t in ((0, 1.0), (1, 4.1))}  # fmt: skip
+    rounds = {"agent_0": {"runs": [["usable", 0.0, 10], [HELD_RAISED, 1.0, 40]]},
+              "agent_1": {"runs": [["usable", 0.0, 41], [HELD_RAISED, 4.1, 9]]},
+              "agent_2": {"runs": [[HELD_OUTPUT, 0.0, 41], ["usable", 4.1, 9]]}}  # fmt: skip
+    figures = {LAW_HOLDS: holds, HELD_STEPS: rounds}
+    assert failed_laws(figures, 4.0, 0.1) == {"law_raised": ["agent_0"], "law_never_usable": ["agent_2"]}
+    assert failed_laws(figures, 4.1, 0.1) == {"law_raised": ["agent_0", "agent_1"]}  # agent_2's law worked at 4.1 s
+    assert rounds_until(figures, 2.05, 0.1) == {"agent_0": {"usable": 10, "held": {HELD_RAISED: 11}},
+                                               "agent_1": {"usable": 21, "held": {}},
+                                               "agent_2": {"usable": 0, "held": {HELD_OUTPUT: 21}}}  # fmt: skip
+    assert failed_laws({}, 4.0, 0.1) == {}
+
+
+def test_rounds_are_logged_in_runs_of_one_outcome_and_counted_up_to_a_time():
+    from choirbot.core.rounds import USABLE, RoundLog, counts_until
+
+    log = RoundLog()
+    for t, outcome in [
+        (0.0, USABLE),
+        (0.1, USABLE),
+        (0.2, USABLE),
+        (0.3, HELD_RAISED),
+        (0.4, HELD_RAISED),
+        (0.5, USABLE),
+    ]:
+        log.add(outcome, t)
+    report = log.report()
+    assert report == {"usable": 4, "held": {HELD_RAISED: 2},
+                      "runs": [[USABLE, 0.0, 3], [HELD_RAISED, 0.3, 2], [USABLE, 0.5, 1]]}  # fmt: skip
+    assert counts_until(report, 0.35, 0.1) == {"usable": 3, "held": {HELD_RAISED: 1}}
+    assert counts_until(report, 9.0, 0.1) == {"usable": 4, "held": {HELD_RAISED: 2}}

@@ -23,6 +23,7 @@ from rclpy.clock import Clock, ClockType
 from choirbot.communicator import ALIVE_WAIT_SEC, MAX_ROUND_LEAD_SEC
 from choirbot.core.graphs import active_in_neighbors, draw_number
 from choirbot.core.metrics import Convergence
+from choirbot.core.rounds import USABLE, RoundLog
 from choirbot.core.scenario import DEFAULT_EDGE_PERIOD_S
 from choirbot.errors import ParameterError, where_it_failed
 from choirbot.guidance.guidance import Guidance
@@ -38,7 +39,7 @@ HOLD_BRAKE_GAIN = 2.0
 #: On timers, the fewest rounds old a neighbour's data may be and still count (see
 #: ``Communicator.round_lag``): agents' ticks fall at different phases of a period.
 TIMER_ROUND_LAG = 2
-#: Why an agent held in a round (counted in :attr:`DistributedControlGuidance.held`).
+#: Why an agent held in a round (counted in ``DistributedControlGuidance._rounds``).
 HELD_NEIGHBOURS, HELD_POSE = "neighbours' data missing", "pose lost"
 HELD_OUTPUT, HELD_RAISED = "law gave no usable input", "law raised"
 #: ... an optimisation law's solve failed (a neighbour's round missing, too many rounds):
@@ -156,9 +157,8 @@ class DistributedControlGuidance(Guidance):
         #: The input, to the agent's controller (signed, by default) or to the robot itself.
         self.output = CommandPublisher(self, Vector3, input_topic, declare_signed_output(self, default=True))
         self.published: Counter[str] = Counter()
-        #: Rounds the law gave a usable input for, and rounds held, by reason (HELD_*).
-        self.usable = 0
-        self.held: Counter[str] = Counter()
+        #: Rounds the law gave a usable input for, and rounds held, by reason (HELD_*), and when.
+        self._rounds = RoundLog()
         self.holding: set[int] = set()
         self.pose_timeout_sec: float = require_positive(
             self,
@@ -189,7 +189,7 @@ class DistributedControlGuidance(Guidance):
             else:
                 self.get_logger().info("pose is back: resuming")
         if lost:
-            self.held[HELD_POSE] += 1
+            self._rounds.add(HELD_POSE, self._round_t())
             self.send_input(self.hold_input())
             return
         self._open_round(self.get_clock().now().nanoseconds)
@@ -283,7 +283,7 @@ class DistributedControlGuidance(Guidance):
         if missing != self.holding:
             self._report_holding(missing)
         if missing:
-            self.held[HELD_NEIGHBOURS] += 1
+            self._rounds.add(HELD_NEIGHBOURS, self._round_t())
             self.send_input(self.hold_input())
             return
         if self.edge_probability < 1:
@@ -301,19 +301,24 @@ class DistributedControlGuidance(Guidance):
         if isinstance(u, str):
             self._hold_for_the_law(HELD_OUTPUT, u)
             return
-        self.usable += 1
+        self._rounds.add(USABLE, self._round_t())
         self.send_input(u)
+
+    def _round_t(self) -> float:
+        """The sim time of the round's data, as the run's samples count it (its stamp)."""
+        stamp = self.current_pose.stamp_ns
+        return stamp / 1e9 if stamp is not None else self.round_number / self.update_frequency
 
     def _hold_for_the_law(self, reason: str, what: str) -> None:
         """Hold for the law's sake; say so (the first time of each reason, to the run too,
         and once its law has given nothing usable for :data:`LAW_FAILING_S` from the start)."""
-        name = self.get_namespace().strip("/")
-        if not self.held[reason]:
-            hand_over(LAW_HOLDS, {name: f"{what}: holding"})
-        self.held[reason] += 1
-        failing = sum(self.held[r] for r in LAW_REASONS)
-        if not self.usable and failing == math.ceil(LAW_FAILING_S * self.update_frequency - 1e-9):
-            hand_over(LAW_FAILING, {name: {"what": what, "t": self.round_number / self.update_frequency}})
+        name, t, rounds = self.get_namespace().strip("/"), self._round_t(), self._rounds
+        if not rounds.held[reason]:
+            hand_over(LAW_HOLDS, {f"{name} {reason}": {"agent": name, "reason": reason, "what": what, "t": t}})
+        rounds.add(reason, t)
+        failing = sum(rounds.held[r] for r in LAW_REASONS)
+        if not rounds.usable and failing == math.ceil(LAW_FAILING_S * self.update_frequency - 1e-9):
+            hand_over(LAW_FAILING, {name: {"what": what, "t": t}})
         self.get_logger().error(f"law {what}; holding", throttle_duration_sec=5.0)
         self.send_input(self.hold_input())
 
@@ -346,8 +351,7 @@ class DistributedControlGuidance(Guidance):
     def report(self) -> None:
         if hasattr(self, "published"):
             log_published(self, self.published + self.communicator.published)
-            rounds = {"usable": self.usable, "held": dict(sorted(self.held.items()))}
-            log_counts(self, HELD_STEPS, {self.get_namespace().strip("/"): rounds})
+            log_counts(self, HELD_STEPS, {self.get_namespace().strip("/"): self._rounds.report()})
             rejected = self.communicator.rejection_counts()
             if rejected:
                 log_counts(self, REJECTED, {self.get_namespace().strip("/"): rejected})

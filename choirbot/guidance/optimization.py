@@ -22,6 +22,7 @@ from choirbot.communicator import ALIVE_WAIT_SEC, OPTIMIZATION_WIRE
 from choirbot.core.graphs import unreached
 from choirbot.core.parameters import LawParameter
 from choirbot.core.planner import PointToPointPlanner
+from choirbot.core.rounds import USABLE
 from choirbot.errors import ParameterError, ScenarioError, where_it_failed
 from choirbot.guidance.calls import PendingCalls
 from choirbot.guidance.distributed_control import (
@@ -224,7 +225,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         if missing:
             if self.solving:
                 self._fail(f"no data from agent(s) {sorted(missing)} within {self.communicator.timeout_sec:g} s")
-            self.held[HELD_NEIGHBOURS] += 1
+            self._rounds.add(HELD_NEIGHBOURS, self._round_t())
             self.send_input(self.hold_input())
             return
         if self.solving:
@@ -236,7 +237,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         if self._failed is not None:  # till the next solve
             reason, why = self._failed
             if reason == HELD_SOLVE:
-                self.held[HELD_SOLVE] += 1
+                self._rounds.add(HELD_SOLVE, self._round_t())
                 self.send_input(self.hold_input())
             else:
                 self._hold_for_the_law(reason, why)
@@ -249,7 +250,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         if isinstance(u, str):
             self._hold_for_the_law(HELD_OUTPUT, f"command() {u}")
             return
-        self.usable += 1
+        self._rounds.add(USABLE, self._round_t())
         self.send_input(u)
 
     def _round(self, received: list[np.ndarray]) -> None:

@@ -47,8 +47,9 @@ REJECTED = "rejected messages"
 #: the commands an agent's node dropped (a controller's, a safety filter's, a
 #: watchdog's), by the topic they came on, then by reason (:mod:`choirbot.ros.signed`);
 REJECTED_COMMANDS = "rejected commands"
-#: as it happens, the first time an agent's law gives no usable input (by agent: what
-#: it gave, or what it raised), so that the run says so at once.
+#: as it happens, the first time an agent's law gives no usable input, or raises (by
+#: "agent_i reason": the agent, the reason, what it gave or raised, the sim time), so
+#: that the run says so at once;
 LAW_HOLDS = "law holds"
 #: ... and when an agent's law has given no usable input in any round of its first
 #: ``LAW_FAILING_S`` (by agent: what it gave, or raised, and the sim time of that round):

@@ -11,11 +11,13 @@ import numpy as np
 
 from choirbot.core.metrics import contacts_until, summarize
 from choirbot.core.recording import positions_of
+from choirbot.core.rounds import counts_until
 from choirbot.guidance.distributed_control import HELD_RAISED, LAW_REASONS
 from choirbot.ros.figures import (
     CONTACTS,
     HELD_STEPS,
     LATE_STEPS,
+    LAW_HOLDS,
     PUBLISHED,
     REJECTED,
     REJECTED_COMMANDS,
@@ -91,13 +93,21 @@ def performance(plan: Plan, stepped: Stepped, clock_hz: float, figures: dict, cp
     }
 
 
-def failed_laws(figures: dict) -> dict[str, list[str]]:
-    """The agents whose law raised (``law_raised``), and those whose law never gave a
-    usable input (``law_never_usable``), as they handed over; only those there are. A
-    run with any is no success."""
-    rounds = figures.get(HELD_STEPS, {})
+def rounds_until(figures: dict, until_s: float, period_s: float) -> dict[str, dict]:
+    """Each agent's rounds up to sim time ``until_s``, the run's end (rounds ``period_s``
+    apart), as its node handed them over: usable, and held by reason. What happened
+    after the end is not the run's (:func:`choirbot.core.rounds.counts_until`)."""
+    return {ns: counts_until(r, until_s, period_s) for ns, r in figures.get(HELD_STEPS, {}).items()}
+
+
+def failed_laws(figures: dict, until_s: float, period_s: float) -> dict[str, list[str]]:
+    """The agents whose law raised by sim time ``until_s``, the run's end
+    (``law_raised``), and those whose law never gave a usable input by then
+    (``law_never_usable``), as they handed over; only those there are. A run with any is
+    no success."""
+    rounds, holds = rounds_until(figures, until_s, period_s), figures.get(LAW_HOLDS, {}).values()
     failed = {
-        "law_raised": sorted(ns for ns, r in rounds.items() if r["held"].get(HELD_RAISED)),
+        "law_raised": sorted({r["agent"] for r in holds if r["reason"] == HELD_RAISED and r["t"] <= until_s + 1e-9}),
         "law_never_usable": sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS),
     }
     return {key: agents for key, agents in failed.items() if agents}
@@ -115,10 +125,11 @@ def flight_report(flight: dict, events: Events) -> dict:
             "clamped_motor_steps": flight.get("clamped_motor_steps", 0)}  # fmt: skip
 
 
-def held_report(figures: dict, events: Events) -> dict:
-    """Each agent's held rounds by reason (``held_steps``), and the agents whose law
-    raised or never gave a usable input (:func:`failed_laws`: said, and the run is no success)."""
-    failed = failed_laws(figures)
+def held_report(figures: dict, until_s: float, period_s: float, events: Events) -> dict:
+    """Each agent's rounds up to the run's end, sim time ``until_s`` (``held_steps``:
+    :func:`rounds_until`), and the agents whose law raised or never gave a usable input
+    (:func:`failed_laws`: said, and the run is no success)."""
+    failed = failed_laws(figures, until_s, period_s)
     raised = failed.get("law_raised", [])
     never = [ns for ns in failed.get("law_never_usable", []) if ns not in raised]
     said = ([f"the law of {', '.join(raised)} raised"] if raised else []) + (
@@ -126,7 +137,7 @@ def held_report(figures: dict, events: Events) -> dict:
     )
     if said:
         events.warning(f"warning: {'; '.join(said)}: the run is no success")
-    return {"held_steps": figures.get(HELD_STEPS, {}), **failed}
+    return {"held_steps": rounds_until(figures, until_s, period_s), **failed}
 
 
 def traffic_report(authenticated: bool, figures: dict) -> dict:

@@ -103,6 +103,7 @@ class Session:
         self._next_poll = 0.0
         self._handed_over = FiguresTail(self.figures_dir)
         self.drawing: Drawing | None = None
+        self.closing = False  # the run is over: the processes are going down
 
     def _child_env(self, env: dict[str, str]) -> dict[str, str]:
         """The processes' environment: the run's, where to hand over their figures, and
@@ -133,9 +134,10 @@ class Session:
         """What the run's processes have handed over so far (read as it comes in); says
         at once which agent's law first gave nothing usable, and what."""
         for kind, figures in self._handed_over.new():
-            if kind == LAW_HOLDS:
-                for ns, what in figures.items():
-                    self.events.warning(f"warning: {ns}'s law {what}")
+            if kind == LAW_HOLDS:  # not those from after the run's end
+                for hold in figures.values():
+                    if not self.closing or hold["t"] <= self.stepped.sim_s + 1e-9:
+                        self.events.warning(f"warning: {hold['agent']}'s law {hold['what']}: holding")
             if kind == LAW_ERRORS:
                 for where, what in figures.items():
                     self.events.warning(f"warning: {where}: {what}")
@@ -191,6 +193,7 @@ class Session:
         while the nodes go down), the team, then the recorder, which closes its file. The
         agents started elsewhere hear of the end in :meth:`release`, once the results are
         written."""
+        self.closing = True
         try:
             if self.fault is not None:
                 self.fault.resume()  # a process stopped by the fault, if the run ended meanwhile
@@ -219,7 +222,8 @@ class Session:
             if self.views is not None:
                 self.views.close()
         finally:
-            closed = self.link.close(achieved and not failed_laws(self.figures()), reason,
+            failed = failed_laws(self.figures(), self.stepped.sim_s, 1.0 / self.plan.scenario.rate_hz)
+            closed = self.link.close(achieved and not failed, reason,
                                      self.folder / LOGS / STACKS_FILE, exit_when_stuck)  # fmt: skip
         if not closed:
             self.events.warning(f"warning: the runner's DDS participant did not close within {CLOSE_DEADLINE_SEC:g} "
@@ -242,7 +246,7 @@ class Session:
         metrics["performance"] = performance(plan, self.stepped, self.clock_hz, figures, self.cpu.elapsed())
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
-        metrics.update(held_report(figures, self.events))
+        metrics.update(held_report(figures, self.stepped.sim_s, 1.0 / plan.scenario.rate_hz, self.events))
         metrics["team_traffic"] = traffic_report(KEY_FILE_VARIABLE in self.supervisor.procs.env, figures)
         if plan.scenario.tasks is not None:
             metrics["tasks"] = task_report(figures.get(SOLVES, {}), figures.get(TASKS, {}), plan.scenario.n,
