@@ -105,11 +105,11 @@ def test_a_child_whose_runner_died_before_it_was_told_ends_at_once(tmp_path):
     killed in between has no one to tell the kernel to signal, so the child checks."""
     code = textwrap.dedent(f"""
         import os, subprocess, sys, time
-        from choirbot.runner.processes import _die_with_parent
+        from choirbot.runner.processes import die_with_parent
         pid = os.fork()
         if pid == 0:
             time.sleep(0.5)  # the parent is gone by now: as if it died between fork and prctl
-            _die_with_parent(parent={os.getpid()})
+            die_with_parent(parent={os.getpid()})
             open({str(tmp_path / "survived")!r}, "w").close()
             os._exit(0)
         os._exit(0)

@@ -1,13 +1,12 @@
 """A run's pictures, drawn from its results folder by two processes at once, started
-before the team goes down.
+with the team.
 
 Each is ``python -m choirbot.runner.drawing FOLDER --part K``: it loads what it needs
-(matplotlib, the scenario and its law) while the runner stops the team, then waits;
+(matplotlib, the scenario and its law: 0.5 s) while the team starts up, then waits;
 once the runner has written ``trajectories.csv`` and ``metrics.json`` it draws its part
-(:func:`part_of`: the summary and its views; the rest and the video), the two about
-as long, each on a core. Processes of their own, not multiprocessing's: its
-spawn re-imports the main script, and a user's script that calls ``run`` without a main
-guard ran its run again.
+(:func:`part_of`: every PNG; the video), the two about as long, each on a core.
+Processes of their own, not multiprocessing's: its spawn re-imports the main script,
+and a user's script that calls ``run`` without a main guard ran its run again.
 """
 
 from __future__ import annotations
@@ -20,24 +19,23 @@ import sys
 from functools import partial
 from pathlib import Path
 
-from choirbot.core.run_data import RunData
 from choirbot.errors import ChoirbotError
 from choirbot.runner.events import Events
-from choirbot.runner.processes import _die_with_parent
+from choirbot.runner.processes import die_with_parent
 from choirbot.runner.results import ResultsError, read_run, run_scenario, writing
 
 PARTS = 2
+VIDEO = "video"
 #: What the runner writes to a drawing process once the results are there to draw.
 GO = "draw\n"
 #: A drawing process's exit code when the results folder cannot take its pictures.
 CANNOT_WRITE = 3
 
 
-def part_of(name: str, run: RunData) -> int:
-    """Which process draws a picture (a PNG by its file name, or ``video``)."""
-    from choirbot.viz.plots import SUMMARY, summary_views
-
-    return 0 if name == SUMMARY or name in summary_views(run) else 1
+def part_of(name: str) -> int:
+    """Which process draws a picture (a PNG by its file name, or ``video``): the video
+    takes as long as every PNG."""
+    return 1 if name == VIDEO else 0
 
 
 class Drawing:
@@ -104,23 +102,7 @@ def draw_samples(drawing: Drawing, folder: Path, events: Events) -> str | None:
 def _drawing_child(parent: int) -> None:
     """Before exec: Ctrl-C is the runner's to handle, not its; it goes if the runner dies."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent(parent)
-
-
-def _warm_up() -> None:
-    """What matplotlib does once per process, done while waiting: its fonts loaded, its
-    maths text parser built (a log axis's ticks), a PNG written (0.1 s of the flagship's)."""
-    from io import BytesIO
-
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(2, 2))
-    ax = fig.subplots()
-    ax.semilogy([0.0, 1.0], [0.1, 1.0], label="warm")
-    ax.set(title="warm", xlabel="t")
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(BytesIO(), format="png")
+    die_with_parent(parent)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -135,14 +117,13 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         run_of = run_scenario(args.folder)
-        _warm_up()
         if sys.stdin.readline() != GO:
             return 0  # no drawing after all
         run = read_run(args.folder, run_of)
-        pngs = [name for name in [*png_figures(run), SUMMARY] if part_of(name, run) == args.part]
+        pngs = [name for name in [*png_figures(run), SUMMARY] if part_of(name) == args.part]
         with writing(args.folder):
             paths = plot_pngs(args.folder, run, pngs)
-            if part_of("video", run) == args.part:
+            if part_of(VIDEO) == args.part:
                 paths.append(write_video(args.folder, run))
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)

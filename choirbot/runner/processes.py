@@ -21,7 +21,7 @@ _PR_SET_PDEATHSIG = 1
 _prctl = ctypes.CDLL(None, use_errno=True).prctl  # looked up before any fork
 
 
-def _die_with_parent(parent: int) -> None:
+def die_with_parent(parent: int) -> None:
     """In the child, before exec: get SIGTERM if the runner (``parent``) dies, even by
     SIGKILL; and end at once if it died before this was asked for (between the fork and
     now the kernel had nobody to tell)."""
@@ -78,7 +78,7 @@ class ProcessGroup:
                 stdin=subprocess.DEVNULL,
                 env=self.env,
                 start_new_session=True,
-                preexec_fn=partial(_die_with_parent, os.getpid()),
+                preexec_fn=partial(die_with_parent, os.getpid()),
             )
         except OSError:
             log.close()
