@@ -112,7 +112,8 @@ def main(argv: list[str]) -> int:
         command = [str(PYTHON), *COMMANDS[argv[0]], *argv[1:]]
     else:  # choirbot's: its verbs, its options, its own errors
         command = [str(PYTHON), *CHOIRBOT, *argv]
-    os.environ.setdefault(CLI_VARIABLE, f"python3 {shlex.quote(sys.argv[0])}")
+    if argv[0] != "test":  # the tests see the environment as a user's shell gives it
+        os.environ.setdefault(CLI_VARIABLE, f"python3 {shlex.quote(sys.argv[0])}")
     os.execv(command[0], command)
 
 

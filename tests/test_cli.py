@@ -232,7 +232,8 @@ def test_the_hint_a_run_prints_works_as_printed_in_the_readme_s_shell(tmp_path):
     """The README's shell: the clone's folder, plain python3, no environment activated."""
     venv_bin = str(Path(sys.executable).parent)
     path = os.pathsep.join(d for d in os.environ["PATH"].split(os.pathsep) if d != venv_bin)
-    env = {**{k: v for k, v in os.environ.items() if k not in ("ROS_DOMAIN_ID", "VIRTUAL_ENV")}, "PATH": path}
+    unset = ("ROS_DOMAIN_ID", "VIRTUAL_ENV", CLI_VARIABLE)
+    env = {**{k: v for k, v in os.environ.items() if k not in unset}, "PATH": path}
     python3 = shutil.which("python3", path=path) or sys.executable
     out = tmp_path / "run"
     proc = subprocess.Popen([python3, "run.py", "formation", "--out", str(out), "--tol", "1e-6", "--duration", "300",
