@@ -3,7 +3,9 @@
 The user's ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` win, as with every
 ROS 2 tool. Otherwise a free domain is claimed with a lock file held for the run, and
 discovery is kept on this machine (``LOCALHOST``). The run's processes also get the
-same numeric kernels on every machine (:mod:`choirbot.runner.kernels`).
+same numeric kernels on every machine (:mod:`choirbot.runner.kernels`). A run's
+folder keeps its DDS settings (:data:`ROS_ENV_FILE`), and :func:`cli_command` says how
+the user joins it from their shell.
 """
 
 from __future__ import annotations

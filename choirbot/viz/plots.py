@@ -141,8 +141,8 @@ def plot_run(folder: Path, run: RunData) -> list[Path]:
     return [*plot_pngs(folder, run), write_video(folder, run)]
 
 
-#: The summary of a run's views, side by side (:func:`summary_views`).
-SUMMARY = "plot.png"
+#: The summary of a run's views, side by side (:func:`summary_views`), and the PNGs it leaves out.
+SUMMARY, COMMANDS, ALTITUDE = "plot.png", "commands.png", "altitude.png"
 #: Every PNG's resolution; the summary's panels are this many inches high.
 DPI, SUMMARY_IN = 110, 5.0
 
@@ -166,7 +166,7 @@ def plot_pngs(folder: Path, run: RunData, names: Collection[str] | None = None) 
 
 def summary_views(run: RunData) -> list[str]:
     """The views the summary shows: the trajectories, the law's metric, the minimum distance."""
-    return [name for name in png_figures(run) if name not in ("commands.png", "altitude.png")]
+    return [name for name in png_figures(run) if name not in (COMMANDS, ALTITUDE)]
 
 
 def _picture(fig: Figure) -> Image.Image:
@@ -221,9 +221,9 @@ def png_figures(run: RunData) -> dict[str, Callable[[], Figure]]:
         return fig
 
     figures: dict[str, Callable[[], Figure]] = {name: partial(view, draw, *size) for name, draw, size in views}
-    figures["commands.png"] = commands
+    figures[COMMANDS] = commands
     if run.scenario.model.flies:
-        figures["altitude.png"] = altitude
+        figures[ALTITUDE] = altitude
     return figures
 
 
