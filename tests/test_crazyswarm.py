@@ -120,7 +120,7 @@ def test_full_state_setpoints_fly_a_crazyflie_the_client_took_off(server, execut
 
 
 def test_a_flyers_watchdog_lands_it_through_crazyswarm2s_services_and_then_passes_nothing_on(
-    real_server, executor, context
+    real_server, executor, context, capfd
 ):
     """The watchdog between an agent and its Crazyflie, remapped to the flyer's names as
     the runner remaps it: setpoints pass while they come; once they stop it lands the
@@ -136,6 +136,7 @@ def test_a_flyers_watchdog_lands_it_through_crazyswarm2s_services_and_then_passe
     rules = [arg for rule in remappings(scenario, resolve_law(scenario), 0)["watchdog"] for arg in ("-r", rule)]
     watchdog = FlyerWatchdog(context=context, namespace="agent_0", cli_args=["--ros-args", *rules],
                              parameter_overrides=[Parameter("robot", value="crazyflie")])  # fmt: skip
+    assert "cmd_full_state_agent -> cmd_full_state, land after " in capfd.readouterr().err  # what it does, said
     executor.add_node(watchdog)
     call(executor, client, Takeoff, "/cf0/takeoff", Takeoff.Request(height=0.5))
     spin_until(executor, lambda: sim.world.phase("cf0") == "flying", 20.0, "cf0 to be flying")

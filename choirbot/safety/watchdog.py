@@ -76,11 +76,7 @@ class CommandWatchdog(LeanNode):
         self._stopped = True  # the robot stands until the first command
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(self.timeout_sec / 5, self._check, clock=steady)
-        self.get_logger().info(
-            f"{topic}{WATCHED_SUFFIX} -> {topic}, {self._stops} after {self.timeout_sec:g} s of none"
-        )
-
-    _stops = "zero"  # what it does when commands stop, in its log
+        self.get_logger().info(f"{topic}{WATCHED_SUFFIX} -> {topic}, {self.STOPS} after {self.timeout_sec:g} s of none")
 
     def _kind(self) -> type:
         """What the robot takes."""
