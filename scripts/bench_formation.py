@@ -359,7 +359,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--kernels", action="store_true", help="every configuration with numpy's AVX2 kernels "
                         "(the runner's) and with the CPU's own")  # fmt: skip
     parser.add_argument("--plots", action="store_true", help="every configuration with its plots and video (as "
-                        "runs are by default) and without (--no-plots): what they add to the command's time")  # fmt: skip
+                        "runs are by default) and without (--no-plots): what they cost")  # fmt: skip
     parser.add_argument("--profile", action="store_true", help="profile every run: where a step's time goes")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each configuration, interleaved")
     parser.add_argument("--out", type=Path, help="folder (default results/bench-<time>)")
@@ -398,10 +398,9 @@ def main(argv: list[str] | None = None) -> int:
         for row in rows:
             print(f"N = {row['N']:4}: " + ", ".join(f"{k} {v:.0%}" for k, v in row["profile"].items()))
     (out / "bench.json").write_text(json.dumps({"machine_speed_s": speed, "runs": rows}, indent=2) + "\n")
-    scaling = not (
-        args.layouts or args.heartbeats or args.parameter_services or args.observer or args.auth or args.kernels
-        or args.plots
-    )  # the plot is of team sizes alone
+    options = ("layouts", "heartbeats", "parameter_services", "observer", "auth", "kernels", "plots")
+    varied = [getattr(args, option) for option in options]
+    scaling = not any(varied)  # the plot is of team sizes alone
     if scaling:
         plot(rows, out / "scaling.png")
     print(f"results: {out}/bench.json" + (f", {out}/scaling.png" if scaling else ""))
