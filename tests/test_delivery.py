@@ -3,6 +3,7 @@ than 32 processes on one machine all find each other, and a process going down w
 for its subscribers' acknowledgements."""
 
 import os
+import select
 import subprocess
 import sys
 import textwrap
@@ -63,19 +64,37 @@ PROBE = textwrap.dedent("""
 """)
 
 
+#: Wall seconds the probes have to report, their own 90 s deadline included.
+PROBES_DEADLINE_SEC = 150.0
+
+
 @pytest.mark.slow
 def test_more_than_32_processes_on_one_machine_all_find_each_other():
     """Discovery on localhost reaches participant ids 0-31 alone unless the profile
     widens it (choirbot/ros/fastdds.xml): of 36 processes, at least four have ids of 32
-    or more, which would never have found each other."""
+    or more, which would never have found each other.
+
+    The probes use UDP alone, the transport under test: a shared-memory port that a
+    process killed earlier in the suite left locked hung a probe in Fast DDS 2.14
+    (``SharedMemManager::Port::regenerate_port``, for good), and the test with it."""
     n = 36
+    env = {**os.environ, "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
     probes = [subprocess.Popen([sys.executable, "-c", PROBE, str(n), str(k)], stdin=subprocess.PIPE,
-                               stdout=subprocess.PIPE, text=True) for k in range(n)]  # fmt: skip
+                               stdout=subprocess.PIPE, text=True, env=env) for k in range(n)]  # fmt: skip
+    deadline = time.monotonic() + PROBES_DEADLINE_SEC
     try:
-        found = [int(p.stdout.readline()) for p in probes]
+        found = []
+        for k, p in enumerate(probes):
+            ready, _, _ = select.select([p.stdout], [], [], max(0.0, deadline - time.monotonic()))
+            assert ready, f"probe {k} did not report within {PROBES_DEADLINE_SEC:g} s"
+            found.append(int(p.stdout.readline()))
     finally:
         for p in probes:
-            p.communicate(timeout=60)
+            try:
+                p.communicate(timeout=30)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.communicate()
     assert found == [n] * n
 
 
