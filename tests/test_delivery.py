@@ -48,18 +48,19 @@ def test_fast_dds_loads_the_toolbox_profile_unless_the_user_names_one(tmp_path):
 
 
 #: A toolbox process among ``n``: prints how many of their nodes it found (all, or at its
-#: deadline), then stays on the graph (for the others still looking) until told to go.
+#: deadline) and which it did not, then stays on the graph (for the others still
+#: looking) until told to go.
 PROBE = textwrap.dedent("""
     import sys, time, rclpy
     from choirbot.ros.spin import init_with_stop_signals
 
     init_with_stop_signals()
     n, node = int(sys.argv[1]), rclpy.create_node(f"probe_{sys.argv[2]}")
-    found, end = 0, time.monotonic() + 90
-    while found < n and time.monotonic() < end:
+    found, end = set(), time.monotonic() + 90
+    while len(found) < n and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.2)
-        found = sum(name.startswith("probe_") for name in node.get_node_names())
-    print(found, flush=True)
+        found = {name for name in node.get_node_names() if name.startswith("probe_")}
+    print(len(found), *sorted(set(f"probe_{k}" for k in range(n)) - found), flush=True)  # how many, who is missing
     sys.stdin.read()
 """)
 
@@ -83,11 +84,13 @@ def test_more_than_32_processes_on_one_machine_all_find_each_other():
                                stdout=subprocess.PIPE, text=True, env=env) for k in range(n)]  # fmt: skip
     deadline = time.monotonic() + PROBES_DEADLINE_SEC
     try:
-        found = []
+        found, missing = [], {}
         for k, p in enumerate(probes):
             ready, _, _ = select.select([p.stdout], [], [], max(0.0, deadline - time.monotonic()))
             assert ready, f"probe {k} did not report within {PROBES_DEADLINE_SEC:g} s"
-            found.append(int(p.stdout.readline()))
+            count, *unheard = p.stdout.readline().split()
+            found.append(int(count))
+            missing.update({f"probe_{k}": unheard} if unheard else {})
     finally:
         for p in probes:
             try:
@@ -95,7 +98,7 @@ def test_more_than_32_processes_on_one_machine_all_find_each_other():
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.communicate()
-    assert found == [n] * n
+    assert found == [n] * n, f"who did not find whom: {missing}"
 
 
 def test_deliver_published_waits_for_a_live_reader_and_names_the_topic_of_a_dead_one(context):
