@@ -156,12 +156,17 @@ def test_a_law_that_raised_only_after_the_run_s_end_does_not_fail_the_run():
               "agent_1": {"runs": [["usable", 0.0, 41], [HELD_RAISED, 4.1, 9]]},
               "agent_2": {"runs": [[HELD_OUTPUT, 0.0, 41], ["usable", 4.1, 9]]}}  # fmt: skip
     figures = {LAW_HOLDS: holds, HELD_STEPS: rounds}
-    assert failed_laws(figures, 4.0, 0.1) == {"law_raised": ["agent_0"], "law_never_usable": ["agent_2"]}
-    assert failed_laws(figures, 4.1, 0.1) == {"law_raised": ["agent_0", "agent_1"]}  # agent_2's law worked at 4.1 s
+    assert failed_laws(figures, rounds_until(figures, 4.0, 0.1), 4.0) == {
+        "law_raised": ["agent_0"],
+        "law_never_usable": ["agent_2"],
+    }
+    assert failed_laws(figures, rounds_until(figures, 4.1, 0.1), 4.1) == {
+        "law_raised": ["agent_0", "agent_1"]
+    }  # agent_2's law worked at 4.1 s
     assert rounds_until(figures, 2.05, 0.1) == {"agent_0": {"usable": 10, "held": {HELD_RAISED: 11}},
                                                "agent_1": {"usable": 21, "held": {}},
                                                "agent_2": {"usable": 0, "held": {HELD_OUTPUT: 21}}}  # fmt: skip
-    assert failed_laws({}, 4.0, 0.1) == {}
+    assert failed_laws({}, {}, 4.0) == {}
 
 
 def test_rounds_are_logged_in_runs_of_one_outcome_and_counted_up_to_a_time():

@@ -305,9 +305,9 @@ class DistributedControlGuidance(Guidance):
         self.send_input(u)
 
     def _round_t(self) -> float:
-        """The sim time of the round's data, as the run's samples count it (its stamp)."""
-        stamp = self.current_pose.stamp_ns
-        return stamp / 1e9 if stamp is not None else self.round_number / self.update_frequency
+        """The sim time of the round's data, as the run's samples count it (its stamp:
+        a round needs a pose)."""
+        return self.current_pose.stamp_ns / 1e9
 
     def _hold_for_the_law(self, reason: str, what: str) -> None:
         """Hold for the law's sake; say so (the first time of each reason, to the run too,

@@ -202,10 +202,12 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
         try:  # the results first, then the runner's own DDS participant (its teardown is Fast DDS's)
             metrics = session.report(extra) if session is not None else _report_nothing(folder, extra, events)
         finally:
-            if session is not None and not session.release(achieved, extra.get("end_reason", ""), exit_when_stuck):
+            laws_failed = bool(metrics.get("law_never_usable") or metrics.get("law_raised"))
+            released = session is None or session.release(achieved and not laws_failed,
+                                                          extra.get("end_reason", ""), exit_when_stuck)  # fmt: skip
+            if not released:
                 metrics["runner_teardown_stuck"] = True  # for the command line, which then exits at once
-    judged = plan.convergence is None or bool(metrics.get("converged"))
-    judged = judged and not metrics.get("law_never_usable") and not metrics.get("law_raised")
+    judged = (plan.convergence is None or bool(metrics.get("converged"))) and not laws_failed
     return RunResult(metrics, folder, achieved and judged and "results_error" not in metrics, plan)
 
 

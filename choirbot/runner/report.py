@@ -100,12 +100,12 @@ def rounds_until(figures: dict, until_s: float, period_s: float) -> dict[str, di
     return {ns: counts_until(r, until_s, period_s) for ns, r in figures.get(HELD_STEPS, {}).items()}
 
 
-def failed_laws(figures: dict, until_s: float, period_s: float) -> dict[str, list[str]]:
+def failed_laws(figures: dict, rounds: dict[str, dict], until_s: float) -> dict[str, list[str]]:
     """The agents whose law raised by sim time ``until_s``, the run's end
-    (``law_raised``), and those whose law never gave a usable input by then
-    (``law_never_usable``), as they handed over; only those there are. A run with any is
-    no success."""
-    rounds, holds = rounds_until(figures, until_s, period_s), figures.get(LAW_HOLDS, {}).values()
+    (``law_raised``), and those whose law never gave a usable input in their ``rounds``
+    up to then (``law_never_usable``: :func:`rounds_until`), as they handed over; only
+    those there are. A run with any is no success."""
+    holds = figures.get(LAW_HOLDS, {}).values()
     failed = {
         "law_raised": sorted({r["agent"] for r in holds if r["reason"] == HELD_RAISED and r["t"] <= until_s + 1e-9}),
         "law_never_usable": sorted(ns for ns, r in rounds.items() if r["usable"] == 0 and set(r["held"]) & LAW_REASONS),
@@ -129,7 +129,8 @@ def held_report(figures: dict, until_s: float, period_s: float, events: Events) 
     """Each agent's rounds up to the run's end, sim time ``until_s`` (``held_steps``:
     :func:`rounds_until`), and the agents whose law raised or never gave a usable input
     (:func:`failed_laws`: said, and the run is no success)."""
-    failed = failed_laws(figures, until_s, period_s)
+    rounds = rounds_until(figures, until_s, period_s)
+    failed = failed_laws(figures, rounds, until_s)
     raised = failed.get("law_raised", [])
     never = [ns for ns in failed.get("law_never_usable", []) if ns not in raised]
     said = ([f"the law of {', '.join(raised)} raised"] if raised else []) + (
@@ -137,7 +138,7 @@ def held_report(figures: dict, until_s: float, period_s: float, events: Events) 
     )
     if said:
         events.warning(f"warning: {'; '.join(said)}: the run is no success")
-    return {"held_steps": rounds_until(figures, until_s, period_s), **failed}
+    return {"held_steps": rounds, **failed}
 
 
 def traffic_report(authenticated: bool, figures: dict) -> dict:

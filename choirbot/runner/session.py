@@ -35,7 +35,6 @@ from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import graph_complete
 from choirbot.runner.report import (
     CpuClock,
-    failed_laws,
     flight_report,
     held_report,
     performance,
@@ -210,10 +209,10 @@ class Session:
             self.supervisor.kill_all()
             raise
 
-    def release(self, achieved: bool, reason: str, exit_when_stuck: bool) -> bool:
+    def release(self, succeeded: bool, reason: str, exit_when_stuck: bool) -> bool:
         """After the results are written: the runner's views; the end of the run told
-        to the agents started elsewhere (whether it ``achieved`` what it had to, and no
-        law of the team never gave a usable input; ``reason``), which end by it; and the
+        to the agents started elsewhere (whether it ``succeeded``: achieved what it had
+        to, and no law of the team failed; ``reason``), which end by it; and the
         runner's own DDS participant closed. False if that did not end in time
         (:meth:`MonitorLink.close`)."""
         try:
@@ -222,8 +221,7 @@ class Session:
             if self.views is not None:
                 self.views.close()
         finally:
-            failed = failed_laws(self.figures(), self.stepped.sim_s, 1.0 / self.plan.scenario.rate_hz)
-            closed = self.link.close(achieved and not failed, reason,
+            closed = self.link.close(succeeded, reason,
                                      self.folder / LOGS / STACKS_FILE, exit_when_stuck)  # fmt: skip
         if not closed:
             self.events.warning(f"warning: the runner's DDS participant did not close within {CLOSE_DEADLINE_SEC:g} "
