@@ -50,8 +50,8 @@ class Drawing:
                         preexec_fn=lambda: _drawing_child(parent))  # fmt: skip
         self.processes = [start([*argv, str(k)]) for k in range(PARTS)]
 
-    def draw(self) -> list[Path]:
-        """Draw, the results folder written; return the paths written.
+    def draw(self) -> None:
+        """Draw, the results folder written.
 
         :raises ResultsError: when the folder cannot take them (a full disk).
         :raises ChoirbotError: naming what else failed (a video encoder, say)."""
@@ -73,7 +73,6 @@ class Drawing:
                 if what.startswith("error: "):
                     raise ChoirbotError(what.removeprefix("error: "))
                 raise ChoirbotError(f"a drawing process failed: {what}")
-        return [Path(line) for out, _ in said for line in out.splitlines()]
 
     def cancel(self) -> None:
         """No drawing (or no more): every process gone (killed: it has written nothing)."""
@@ -107,7 +106,7 @@ def _drawing_child(parent: int) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """A drawing process: load, wait for the runner's word, draw part ``--part`` of the
-    results folder's pictures, and print their paths, one a line."""
+    results folder's pictures."""
     p = argparse.ArgumentParser(prog=f"python -m {__name__}", description=main.__doc__)
     p.add_argument("folder", type=Path, help="a run's results folder")
     p.add_argument("--part", type=int, choices=range(PARTS), required=True, help="which part of the pictures")
@@ -122,13 +121,12 @@ def main(argv: list[str] | None = None) -> int:
         run = read_run(args.folder, run_of)
         pngs = [name for name in [*png_figures(run), SUMMARY] if part_of(name) == args.part]
         with writing(args.folder):
-            paths = plot_pngs(args.folder, run, pngs)
+            plot_pngs(args.folder, run, pngs)
             if part_of(VIDEO) == args.part:
-                paths.append(write_video(args.folder, run))
+                write_video(args.folder, run)
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return CANNOT_WRITE if isinstance(exc, ResultsError) else 1
-    print("\n".join(str(path) for path in paths))
     return 0
 
 
