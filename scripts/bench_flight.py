@@ -27,6 +27,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from choirbot.core.naming import agent_namespace
 from choirbot.core.scenario import load_scenario
 from choirbot.runner.laws import resolve_law
 from choirbot.runner.parameters import node_parameters
@@ -55,8 +56,8 @@ def the_limit(scenario_file: Path, steps: int, rate_hz: float) -> float:
     scenario = load_scenario(scenario_file)
     world = QuadrotorWorld(1 / rate_hz, scenario.model)
     for i, (x, y) in enumerate(scenario.initial_positions[:, :2]):
-        world.add_robot(f"agent_{i}", float(x), float(y), 0.0)
-        world.takeoff(f"agent_{i}", float(scenario.takeoff_heights[i]))
+        world.add_robot(agent_namespace(i), float(x), float(y), 0.0)
+        world.takeoff(agent_namespace(i), float(scenario.takeoff_heights[i]))
     start = time.perf_counter()
     world.step(steps)
     elapsed = time.perf_counter() - start

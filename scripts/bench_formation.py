@@ -45,6 +45,7 @@ import numpy as np
 
 from choirbot.controller.controller import DEADBAND_M_S
 from choirbot.core.integrators import simulate_formation
+from choirbot.core.naming import agent_namespace
 from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.core.unicycle import create_si_to_uni_map
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
@@ -115,7 +116,7 @@ def run_team(n: int, folder: Path, layout: str, env: dict[str, str], observer: b
 
 
 #: A foreign observer, as ``ros2 topic echo`` on each topic would be: rclpy's stock
-#: executor, every message deserialized.
+#: executor, every message deserialized; the odometry topics are its arguments.
 OBSERVER = """
 import sys, rclpy
 from nav_msgs.msg import Odometry
@@ -123,8 +124,8 @@ from rosgraph_msgs.msg import Clock
 from rclpy.executors import ExternalShutdownException
 rclpy.init()
 node = rclpy.create_node("foreign_observer")
-for i in range(int(sys.argv[1])):
-    node.create_subscription(Odometry, f"/agent_{i}/odom", lambda msg: None, 10)
+for topic in sys.argv[1:]:
+    node.create_subscription(Odometry, topic, lambda msg: None, 10)
 node.create_subscription(Clock, "/clock", lambda msg: None, 10)
 try:
     rclpy.spin(node)
@@ -141,7 +142,8 @@ def start_observer(folder: Path, n: int, run: subprocess.Popen) -> subprocess.Po
     while not env_file.exists() and run.poll() is None:
         time.sleep(0.05)
     env = {**os.environ, **json.loads(env_file.read_text())} if env_file.exists() else dict(os.environ)
-    return subprocess.Popen([sys.executable, "-c", OBSERVER, str(n)], env=env)
+    topics = [f"/{agent_namespace(i)}/odom" for i in range(n)]
+    return subprocess.Popen([sys.executable, "-c", OBSERVER, *topics], env=env)
 
 
 def numpy_limit(scenario: Scenario, sim_time_s: float, repeats: int = 3) -> tuple[float, np.ndarray]:

@@ -35,14 +35,16 @@ def main() -> None:
     import rclpy
     from geometry_msgs.msg import Vector3
 
+    from choirbot.communicator import TOPIC_PATTERN
+    from choirbot.core.naming import agent_namespace
     from choirbot.ros.node import LeanNode
 
     rclpy.init()
     nodes, started = [], time.perf_counter()
     for k in range(args.nodes):
-        node = LeanNode("guidance", namespace=f"/agent_{k}", enable_rosout=not args.no_rosout)
+        node = LeanNode("guidance", namespace=f"/{agent_namespace(k)}", enable_rosout=not args.no_rosout)
         for j in range(1, 4):
-            node.create_subscription(Vector3, f"/agent_{k + j}/communicator", lambda msg: None, 10)
+            node.create_subscription(Vector3, TOPIC_PATTERN.format(k + j), lambda msg: None, 10)
         node.create_publisher(Vector3, "communicator", 10)
         node.create_publisher(Vector3, "velocity", 10)
         node.create_subscription(Vector3, "odom", lambda msg: None, 10)

@@ -15,6 +15,7 @@ from rclpy.node import Node
 
 from choirbot.communicator import QOS, Communicator
 from choirbot.core import auth
+from choirbot.core.naming import agent_namespace
 from choirbot.ros import cdr
 
 TOPIC = "/agent_2/communicator"
@@ -79,7 +80,7 @@ def test_an_authenticated_exchange_ignores_a_rogue_under_a_neighbours_id(context
     """Agents 0 and 2 exchange; a rogue on agent 2's topic sends forged data under its
     id, a replay of agent 2's first message, and an altered copy of it: agent 0 takes
     agent 2's true data only, and counts the rest by reason."""
-    owners = [Node("owner", namespace=f"agent_{i}", context=context) for i in (0, 2)]
+    owners = [Node("owner", namespace=agent_namespace(i), context=context) for i in (0, 2)]
     comms = {0: Communicator(owners[0], 0, [2], timeout_sec=10.0), 2: Communicator(owners[1], 2, [0], timeout_sec=10.0)}
     captured: list[bytes] = []
     spy = Node("spy", context=context)

@@ -13,6 +13,7 @@ import pytest
 from conftest import cpu_hogs
 from geometry_msgs.msg import Twist
 
+from choirbot.core.naming import agent_namespace
 from choirbot.ros.introspection import IntrospectionError, bandwidth_stats, message_class, message_to_data, rate_stats
 from choirbot.runner import run
 from choirbot.runner.isolation import CLI_VARIABLE
@@ -76,10 +77,10 @@ def cli(run: Path, *args: str, spin_time: float = 1.0, timeout: float = 60) -> s
 def test_topic_list_shows_every_agent_topic_with_its_type(live_run):
     listed = set(cli(live_run, "topic", "list", "-t", spin_time=4.0).splitlines())  # a late joiner: 0-3 s
     for i in range(6):
-        assert f"/agent_{i}/odom [nav_msgs/msg/Odometry]" in listed
-        assert f"/agent_{i}/cmd_vel [geometry_msgs/msg/Twist]" in listed
-        assert f"/agent_{i}/velocity [choirbot_interfaces/msg/SignedVector3]" in listed
-        assert f"/agent_{i}/communicator [choirbot_interfaces/msg/NeighborData]" in listed
+        assert f"/{agent_namespace(i)}/odom [nav_msgs/msg/Odometry]" in listed
+        assert f"/{agent_namespace(i)}/cmd_vel [geometry_msgs/msg/Twist]" in listed
+        assert f"/{agent_namespace(i)}/velocity [choirbot_interfaces/msg/SignedVector3]" in listed
+        assert f"/{agent_namespace(i)}/communicator [choirbot_interfaces/msg/NeighborData]" in listed
     assert "/clock [rosgraph_msgs/msg/Clock]" in listed
     nodes = cli(live_run, "node", "list", spin_time=4.0).splitlines()
     assert {"/simulator", "/agent_3/guidance", "/agent_3/controller", "/run_monitor"} <= set(nodes)
@@ -92,7 +93,7 @@ def test_the_default_discovery_shows_the_whole_graph_every_time(live_run):
     for _ in range(3):
         listed = set(cli(live_run, "topic", "list").splitlines())
         assert {"/team/state", "/team/markers", "/team/metric", "/team/run_end"} <= listed, listed
-        assert {f"/agent_{i}/{name}" for i in range(6) for name in ("odom", "cmd_vel", "velocity")} <= listed
+        assert {f"/{agent_namespace(i)}/{name}" for i in range(6) for name in ("odom", "cmd_vel", "velocity")} <= listed
     info = cli(live_run, "topic", "info", "/agent_0/cmd_vel", "-v")
     assert "_NODE_NAME_UNKNOWN_" not in info and "Node name: controller" in info, info
 

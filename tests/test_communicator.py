@@ -11,6 +11,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from choirbot.communicator import QOS, TOPIC_PATTERN, Communicator
+from choirbot.core.naming import agent_namespace
 
 # A triangle: every agent hears the two others.
 NEIGHBORS = {0: [1, 2], 1: [0, 2], 2: [0, 1]}
@@ -19,7 +20,7 @@ NEIGHBORS = {0: [1, 2], 1: [0, 2], 2: [0, 1]}
 @pytest.fixture
 def agents(context, executor):
     """Three agents' owner nodes and communicators, connected to one another."""
-    owners = [Node("owner", namespace=f"agent_{i}", context=context) for i in NEIGHBORS]
+    owners = [Node("owner", namespace=agent_namespace(i), context=context) for i in NEIGHBORS]
     # a generous bound: rounds that must complete do, however loaded the machine (tests
     # of the timeout itself set theirs)
     comms = [Communicator(owners[i], i, NEIGHBORS[i], timeout_sec=10.0) for i in NEIGHBORS]

@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Empty
 
 from choirbot.communicator import QOS, TOPIC_PATTERN
+from choirbot.core.naming import agent_namespace
 from choirbot.ros.qos import TEAM_QOS
 from choirbot.runner.parameters import EXCHANGE_TIMEOUT_SEC
 from choirbot_examples.formationcontrol import make_controller, make_guidance
@@ -42,7 +43,7 @@ def agent_nodes(context, i: int, lockstep: bool) -> list[Node]:
         Parameter("lockstep", value=lockstep),
     ]
     guidance = make_guidance(
-        namespace=f"agent_{i}",
+        namespace=agent_namespace(i),
         context=context,
         parameter_overrides=[
             *common,
@@ -55,7 +56,7 @@ def agent_nodes(context, i: int, lockstep: bool) -> list[Node]:
             *([] if lockstep else [Parameter("update_frequency", value=TIMER_RATE_HZ)]),
         ],
     )
-    return [guidance, make_controller(namespace=f"agent_{i}", context=context, parameter_overrides=common)]
+    return [guidance, make_controller(namespace=agent_namespace(i), context=context, parameter_overrides=common)]
 
 
 @pytest.fixture(params=["lockstep", "timers"])
@@ -77,7 +78,7 @@ def system(request, context, executor) -> Iterator:
     spawn = client.create_client(SpawnRobot, "/spawn_robot")
     spin_until(executor, spawn.service_is_ready, 10.0, "/spawn_robot")
     for i, (x, yaw) in enumerate([(0.0, 0.0), (1.6, math.pi)]):  # facing each other, 1.6 m apart
-        future = spawn.call_async(SpawnRobot.Request(robot_namespace=f"agent_{i}", x=x, y=0.0, yaw=yaw))
+        future = spawn.call_async(SpawnRobot.Request(robot_namespace=agent_namespace(i), x=x, y=0.0, yaw=yaw))
         spin_until(executor, future.done, 10.0, "spawn")
         assert future.result().success
     agents = [agent_nodes(context, i, lockstep) for i in (0, 1)]

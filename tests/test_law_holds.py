@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
+from choirbot.core.naming import agent_namespace
 from choirbot.guidance.distributed_control import HELD_OUTPUT, HELD_RAISED, HELD_SOLVE, LAW_FAILING_S, usable_input
 from choirbot.runner import RunEvent, run
 
@@ -131,7 +132,8 @@ def test_an_optimisation_law_that_raises_is_named_at_once_and_the_run_fails(tmp_
     assert metrics["law_raised"] == ["agent_2"] and metrics["end_reason"] == "ran the whole duration_s 2 s of sim time"
     held = metrics["held_steps"]
     assert held["agent_2"]["usable"] == 5 and held["agent_2"]["held"][HELD_RAISED] >= 35  # rounds 5 to the end
-    assert all(list(held[f"agent_{i}"]["held"]) == [HELD_SOLVE] for i in (0, 1, 3)), held  # the solve failed for all
+    others = [agent_namespace(i) for i in (0, 1, 3)]
+    assert all(list(held[ns]["held"]) == [HELD_SOLVE] for ns in others), held  # the solve failed for all
     assert metrics["solves"][0]["failed"]["agent_2"].startswith("update() raised RuntimeError: my update is broken")
 
 
@@ -143,15 +145,15 @@ def test_a_team_whose_every_law_raises_from_the_start_ends_at_once(tmp_path, sou
     assert not result.succeeded and result.complete
     assert result.end_reason.startswith("no agent's law gave a usable input in its first 1 s of sim time")
     assert result.metrics["sim_time_s"] == LAW_FAILING_S - 1 / 20  # at its 20th round held: round 19
-    assert result.metrics["law_raised"] == result.metrics["law_never_usable"] == [f"agent_{i}" for i in range(4)]
+    assert result.metrics["law_raised"] == result.metrics["law_never_usable"] == [agent_namespace(i) for i in range(4)]
 
 
 def test_a_law_that_raised_only_after_the_run_s_end_does_not_fail_the_run():
     from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS
     from choirbot.runner.report import failed_laws, rounds_until
 
-    holds = {f"agent_{i} {HELD_RAISED}": {"agent": f"agent_{i}", "reason": HELD_RAISED, "what": "raised", "t": t}
-             for i, t in ((0, 1.0), (1, 4.1))}  # fmt: skip
+    holds = {f"{ns} {HELD_RAISED}": {"agent": ns, "reason": HELD_RAISED, "what": "raised", "t": t}
+             for ns, t in ((agent_namespace(0), 1.0), (agent_namespace(1), 4.1))}  # fmt: skip
     rounds = {"agent_0": {"runs": [["usable", 0.0, 10], [HELD_RAISED, 1.0, 40]]},
               "agent_1": {"runs": [["usable", 0.0, 41], [HELD_RAISED, 4.1, 9]]},
               "agent_2": {"runs": [[HELD_OUTPUT, 0.0, 41], ["usable", 4.1, 9]]}}  # fmt: skip

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
+from choirbot.core.naming import agent_namespace
 from choirbot.core.scenario import scenario_from_dict
 from choirbot.errors import ChoirbotError
 from choirbot.runner import run
@@ -34,7 +35,7 @@ def judged(metrics: dict) -> dict:
     assert abs(mpc["cost_gap"]) < 0.05
     assert mpc["distance_from_the_cores_loop_m"] < 1e-6  # integrators: the model is exact
     figures = metrics["law_figures"]
-    assert sorted(figures) == [f"agent_{i}" for i in range(4)]
+    assert sorted(figures) == [agent_namespace(i) for i in range(4)]
     assert all(f["qps"] >= mpc["samples"] - 1 and f["qp_ms_mean"] > 0 for f in figures.values())
     return mpc
 
@@ -101,7 +102,7 @@ def test_a_qp_with_no_solution_at_run_time_is_named_and_every_robot_holds(tmp_pa
     named = "agent 1's QP at t = 5.1 s: no plan from [5.5104] with |u| <= 0.5 keeps within 2 of agent 0's plan"
     assert named in failed["agent_1"]
     assert "agent(s) [1] sent no round of solve 1" in failed["agent_2"]
-    assert sorted(failed) == [f"agent_{i}" for i in range(4)]
+    assert sorted(failed) == [agent_namespace(i) for i in range(4)]
     at_5 = np.array(result.metrics["final_positions_m"])[:, 0]
     assert np.all(np.abs(at_5 - at_5.mean()) < 0.5) and np.all(at_5 > 2.0)  # they stopped where they were
 

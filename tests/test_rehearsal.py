@@ -13,11 +13,12 @@ from rclpy.node import Node
 from test_run_formation import assert_nothing_left, orchestrator
 from tf2_msgs.msg import TFMessage
 
+from choirbot.core.naming import agent_namespace
 from choirbot.core.recording import STATE_COLUMNS
 from choirbot.runner import run
 from choirbot.runner.plan import FLAGSHIP
 
-NAMESPACES = [f"agent_{i}" for i in range(6)]
+NAMESPACES = [agent_namespace(i) for i in range(6)]
 
 
 @pytest.mark.slow

@@ -20,6 +20,7 @@ import pytest
 from rclpy.node import Node
 
 from choirbot.cli.run import fault_line
+from choirbot.core.naming import agent_namespace
 from choirbot.runner import RunEvent, run
 from choirbot.runner.plan import FLAGSHIP
 
@@ -74,7 +75,7 @@ def assert_nothing_left(out: Path) -> None:
 
 
 def agent_topics():
-    return {f"/agent_{i}/{name}": t for i in range(6) for name, t in EXPECTED_TYPES.items()}
+    return {f"/{agent_namespace(i)}/{name}": t for i in range(6) for name, t in EXPECTED_TYPES.items()}
 
 
 @pytest.mark.slow

@@ -13,6 +13,7 @@ import pytest
 from conftest import spin_until
 from test_run_formation import flagship_end
 
+from choirbot.core.naming import agent_index, agent_namespace
 from choirbot.ros.qos import TEAM_QOS
 from choirbot.runner import run
 
@@ -71,7 +72,7 @@ def test_double_integrators_filtered_in_their_own_processes(tmp_path):
     metrics = result.metrics
     assert metrics["processes"] == 2 + 4 * 2  # this one, the simulator, each agent's guidance and filter
     filters = metrics["safety"]["filter"]["agents"]
-    assert sorted(filters) == [f"agent_{i}" for i in range(4)]
+    assert sorted(filters) == [agent_namespace(i) for i in range(4)]
     steps = round(metrics["sim_time_s"] * 100)
     assert all(f["commands"] >= steps for f in filters.values())
     assert metrics["safety"]["contacts"]["steps"] == 0 and metrics["final_max_bearing_error_m"] <= 0.05
@@ -92,7 +93,7 @@ def safety_node(context, ns: str):
 
     from choirbot.safety import SafetyFilter
 
-    params = {"agent_id": int(ns[-1]), "robot": "single_integrator", "safety_distance_m": 0.3}
+    params = {"agent_id": agent_index(ns), "robot": "single_integrator", "safety_distance_m": 0.3}
     return SafetyFilter(context=context, namespace=ns, parameter_overrides=[Parameter(k, value=v)
                                                                             for k, v in params.items()])  # fmt: skip
 
@@ -111,7 +112,7 @@ def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_d
     from choirbot.core.leader_follower import waypoint_velocity
 
     sim = integrator_world(context, sensing=1.0)
-    filters = [safety_node(context, f"agent_{i}") for i in range(2)]
+    filters = [safety_node(context, agent_namespace(i)) for i in range(2)]
     driver = Node("driver", context=context)
     for node in (sim, *filters, driver):
         executor.add_node(node)
@@ -127,9 +128,10 @@ def test_timer_mode_filters_let_two_robots_swap_without_coming_closer_than_the_d
         positions[i] = msg.pose.pose.position.x, msg.pose.pose.position.y
         closest[0] = min(closest[0], float(np.linalg.norm(positions[0] - positions[1])))
 
-    nominal = [driver.create_publisher(SignedVector3, f"/agent_{i}/velocity_des", TEAM_QOS) for i in range(2)]
-    for i in range(2):
-        driver.create_subscription(Odometry, f"/agent_{i}/odom", lambda m, i=i: on_odom(i, m), 10)
+    namespaces = [agent_namespace(i) for i in range(2)]
+    nominal = [driver.create_publisher(SignedVector3, f"/{ns}/velocity_des", TEAM_QOS) for ns in namespaces]
+    for i, ns in enumerate(namespaces):
+        driver.create_subscription(Odometry, f"/{ns}/odom", lambda m, i=i: on_odom(i, m), 10)
 
     def drive() -> None:
         for i, publisher in enumerate(nominal):

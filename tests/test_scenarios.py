@@ -9,6 +9,7 @@ import yaml
 
 from choirbot.core import graphs
 from choirbot.core.formation import rigidity
+from choirbot.core.naming import agent_index, agent_namespace
 from choirbot.core.parameters import LawParameter, resolve_parameters
 from choirbot.core.scenario import FORMATION_LAW, load_scenario, save_scenario, scenario_from_dict, seed_hexagon
 from choirbot.core.shapes import hexagon_corners
@@ -414,3 +415,9 @@ def test_the_planner_drives_at_the_robot_model_s_top_speed_unless_told(tmp_path,
     told = load_scenario(path)
     resolve_law(told)
     assert told.guidance.parameters["max_speed"] == 0.1
+
+
+def test_an_agent_s_name_is_read_back_as_it_is_written():
+    assert agent_namespace(3) == "agent_3"  # the nodes' namespaces, and the keys of the results files
+    assert [agent_index(agent_namespace(i)) for i in (0, 3, 12)] == [0, 3, 12]
+    assert [agent_index(name) for name in ("cf0", "all", "agent_", "agent_3_guidance", "/agent_3")] == [None] * 5

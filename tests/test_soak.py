@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from choirbot.core.naming import agent_namespace
 from choirbot.soak.draw import (
     FAULTS,
     FULL_DISK,
@@ -28,7 +29,7 @@ from choirbot.soak.judge import judge
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [ROOT / "choirbot_examples" / "scenarios" / f"{name}.yaml"
              for name in ("hexagon", "bearing_formation", "quadrotor_bearing", "mpc")]  # fmt: skip
-FACTS = [ScenarioFacts(path, tuple(f"agent_{i}" for i in range(4)), path.stem != "mpc") for path in SCENARIOS]
+FACTS = [ScenarioFacts(path, tuple(agent_namespace(i) for i in range(4)), path.stem != "mpc") for path in SCENARIOS]
 #: This seed's first 20 runs hold every fault, every layout and every one of SCENARIOS.
 SEED = 2
 

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from choirbot.core import auth
+from choirbot.core.naming import agent_namespace
 from choirbot.runner import run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -97,7 +98,7 @@ def test_a_rogue_under_agent_2s_id_changes_nothing_and_is_counted_by_reason(tmp_
     assert attacked.metrics["final_max_edge_error_m"] == alone.metrics["final_max_edge_error_m"]
     traffic = attacked.metrics["team_traffic"]
     each = {auth.UNSIGNED_REASON: EACH, auth.FORGED: EACH, auth.REPLAYED: EACH}
-    assert traffic["rejected"] == {f"agent_{k}": {"agent_2": each} for k in (1, 3, 5)}, traffic
+    assert traffic["rejected"] == {agent_namespace(k): {"agent_2": each} for k in (1, 3, 5)}, traffic
     assert traffic["rejected_commands"] == {"/agent_2/cmd_vel_agent": each, "/agent_2/velocity": each}, traffic
     assert traffic["rejected_by_reason"] == {reason: 5 * n for reason, n in each.items()}
     assert traffic["authenticated"] and auth.key_folders_of(os.getpid()) == []  # the run's key removed

@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from choirbot.core.naming import agent_index, agent_namespace
+
 #: Relative difference within which the team's cost is the optimum.
 OPTIMUM_RTOL = 1e-9
 #: The cost of a pairing that is not allowed, for the centralised solver.
@@ -58,8 +60,8 @@ def task_report(solves: dict[str, dict], tasks: dict[str, Any], n: int, rate_hz:
         entry: dict[str, Any] = {"solve": solve}
         failed = {r: p["failed"] for r, p in parts.items() if "failed" in p}
         if failed:
-            entry["failed"] = {f"agent_{r}": why for r, why in sorted(failed.items())}
-            entry["acted_on_by"] = [f"agent_{r}" for r in sorted(parts) if r not in failed]  # on what they had
+            entry["failed"] = {agent_namespace(r): why for r, why in sorted(failed.items())}
+            entry["acted_on_by"] = [agent_namespace(r) for r in sorted(parts) if r not in failed]  # on what they had
         elif not parts and solve > max(by_solve, default=0):
             entry["unfinished"] = "the run ended first"
         elif len(parts) < n:
@@ -106,9 +108,9 @@ def solve_report(solves: dict[str, dict], until_s: float | None = None) -> list[
     robot took, and why it failed at any that failed."""
     report = []
     for solve, parts in sorted(_by_solve(solves, until_s).items()):
-        rounds = {f"agent_{r}": p["rounds"] for r, p in sorted(parts.items())}
+        rounds = {agent_namespace(r): p["rounds"] for r, p in sorted(parts.items())}
         entry: dict[str, Any] = {"solve": solve, "rounds": rounds}
-        failed = {f"agent_{r}": p["failed"] for r, p in sorted(parts.items()) if "failed" in p}
+        failed = {agent_namespace(r): p["failed"] for r, p in sorted(parts.items()) if "failed" in p}
         report.append({**entry, "failed": failed} if failed else entry)
     return report
 
@@ -119,7 +121,7 @@ def _by_solve(solves: dict[str, dict], until_s: float | None) -> dict[int, dict[
     by_solve: dict[int, dict[int, dict]] = {}
     for key, record in solves.items():
         if until_s is None or record["t"] <= until_s + 1e-9:
-            robot = int(key.split()[0].rsplit("_", 1)[1])
+            robot = agent_index(key.split()[0])
             by_solve.setdefault(record["solve"], {})[robot] = record
     return by_solve
 

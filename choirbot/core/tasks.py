@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from choirbot.core.naming import agent_namespace
 from choirbot.errors import ChoirbotError, ScenarioError
 
 
@@ -96,9 +97,9 @@ class TaskTable:
         """
         task = next((t for t in self.open if t is not None and t.seq_num == seq_num), None)
         if task is None:
-            raise TaskError(f"agent_{robot} reports task {seq_num} served, but it is not open")
+            raise TaskError(f"{agent_namespace(robot)} reports task {seq_num} served, but it is not open")
         if robot not in task.allowed:
-            raise TaskError(f"agent_{robot} reports task {seq_num} served, but may not serve it")
+            raise TaskError(f"{agent_namespace(robot)} reports task {seq_num} served, but may not serve it")
         self.served.append((robot, task))
         more = self.total is None or self.issued < self.total
         self.open[task.slot] = self._draw(task.slot) if more else None

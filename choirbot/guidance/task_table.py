@@ -21,6 +21,7 @@ from choirbot_interfaces.srv import PositionTaskService, TaskCompletionService
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSDurabilityPolicy, QoSProfile
 
+from choirbot.core.naming import agent_namespace
 from choirbot.core.tasks import Task, TaskError, TaskTable
 from choirbot.errors import ParameterError
 from choirbot.ros.figures import TASKS, hand_over
@@ -74,7 +75,8 @@ class TaskTableNode(LeanNode):
         label = request.label or self.table.label
         tasks = self.lists.get(label)
         if tasks is None:  # label 0 in the answer: no such list
-            self.get_logger().error(f"agent_{request.agent_id} asked for list {label}, which was never issued")
+            who = agent_namespace(request.agent_id)
+            self.get_logger().error(f"{who} asked for list {label}, which was never issued")
             response.tasks = task_array([], 0, 0)
             return response
         mine = [t for t in tasks if request.agent_id in t.allowed]
@@ -89,7 +91,7 @@ class TaskTableNode(LeanNode):
             response.success, response.message, response.label = False, str(exc), self.table.label
             response.start = self.start
             return response
-        self.get_logger().info(f"agent_{request.agent_id} served task {task.seq_num}")
+        self.get_logger().info(f"{agent_namespace(request.agent_id)} served task {task.seq_num}")
         self.start = max(self.start, request.start)  # a later list's solve never begins before an earlier one's
         self._issued()
         response.success, response.label, response.start = True, self.table.label, self.start

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from choirbot.core.naming import agent_namespace
 from choirbot.soak.draw import (
     FULL_DISK,
     KILL_AGENT,
@@ -110,7 +111,7 @@ def _named(o: Outcome, v: Verdict, key: str) -> bool:
     """The run went to its end, and its fault report names its agent ``key`` (killed, stopped)."""
     if not _complete(o, v):
         return False
-    ns = f"agent_{o.run.agent}"
+    ns = agent_namespace(o.run.agent)
     if o.metrics.get("fault", {}).get(key) != ns:
         v.problems.append(f"its fault report does not name {ns} {key}: {o.metrics.get('fault')}")
         return False

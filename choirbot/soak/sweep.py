@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from choirbot.core.naming import agent_namespace
 from choirbot.soak.judge import STOPPED_MPS
 from choirbot.sweep.table import read_rows
 
@@ -69,13 +70,15 @@ def _problems(row: dict, options: dict, fault: str | None, metrics: dict | None,
         return [f"did not run to its end: {metrics.get('end_reason')}"]
     if fault == "kill_agent":
         report = metrics.get("fault") or {}
-        if report.get("killed") != f"agent_{options['kill_agent']}":
-            return [f"its fault report does not name agent_{options['kill_agent']} killed"]
+        killed = agent_namespace(options["kill_agent"])
+        if report.get("killed") != killed:
+            return [f"its fault report does not name {killed} killed"]
         speed = report.get("killed_robot_final_speed_mps") or 0.0
         return [] if speed <= STOPPED_MPS else [f"the killed agent's robot not stopped: {speed} m/s"]
     if fault == "stop_agent":
-        stopped = (metrics.get("fault") or {}).get("stopped") == f"agent_{options['stop_agent']}"
-        return [] if stopped else [f"its fault report does not name agent_{options['stop_agent']} stopped"]
+        stopped = agent_namespace(options["stop_agent"])
+        named = (metrics.get("fault") or {}).get("stopped") == stopped
+        return [] if named else [f"its fault report does not name {stopped} stopped"]
     if options.get("rehearsal"):
         return [] if "real_time" in metrics else ["a rehearsal without its real-time report"]
     if trajectories != reference:
