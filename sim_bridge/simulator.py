@@ -67,7 +67,6 @@ from choirbot.core.unicycle import quantize_command, yaw_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import OdometryWriter, clock_bytes, read_twist, read_vector3
 from choirbot.ros.commands import declare_stamped, twist_type
-from choirbot.ros.figures import CONTACTS, FLIGHT, LATE_STEPS, PACE
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_QOS, TEAM_STATE_TOPIC
@@ -76,6 +75,7 @@ from choirbot.ros.signed import TWINS
 from choirbot.ros.spin import log_counts, log_published, run_nodes
 
 from .crazyswarm import CrazyswarmServer
+from .figures import CONTACTS, FLIGHT, LATE_STEPS, PACE
 from .mocap import WORLD_FRAME, MocapStandIn
 from .modes import WORLDS
 from .world import RobotState

@@ -17,12 +17,13 @@ from choirbot.core.pace import wall_at
 from choirbot.core.scenario import scenario_from_dict
 from choirbot.errors import ChoirbotError
 from choirbot.guidance.distributed_control import usable_input
-from choirbot.ros.figures import PACE, read_figures
+from choirbot.ros.figures import read_figures
 from choirbot.runner import run
 from choirbot.runner.options import RunOptions
 from choirbot.runner.parameters import remappings
 from choirbot.runner.plan import make_plan
 from choirbot.runner.results import FIGURES
+from sim_bridge.figures import PACE
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
 DOC = yaml.safe_load((SCENARIOS / "octahedron.yaml").read_text())

@@ -149,7 +149,7 @@ def test_a_team_whose_every_law_raises_from_the_start_ends_at_once(tmp_path, sou
 
 
 def test_a_law_that_raised_only_after_the_run_s_end_does_not_fail_the_run():
-    from choirbot.ros.figures import HELD_STEPS, LAW_HOLDS
+    from choirbot.guidance.figures import HELD_STEPS, LAW_HOLDS
     from choirbot.runner.report import failed_laws, rounds_until
 
     holds = {f"{ns} {HELD_RAISED}": {"agent": ns, "reason": HELD_RAISED, "what": "raised", "t": t}

@@ -26,9 +26,10 @@ from choirbot.core.metrics import Convergence
 from choirbot.core.rounds import USABLE, RoundLog
 from choirbot.core.scenario import DEFAULT_EDGE_PERIOD_S
 from choirbot.errors import ParameterError, where_it_failed
+from choirbot.guidance.figures import HELD_STEPS, LAW_FAILING, LAW_HOLDS, REJECTED
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.cdr import vector3_bytes
-from choirbot.ros.figures import HELD_STEPS, LAW_FAILING, LAW_HOLDS, REJECTED, hand_over
+from choirbot.ros.figures import hand_over
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.signed import CommandPublisher, declare_signed_output

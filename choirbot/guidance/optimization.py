@@ -33,7 +33,8 @@ from choirbot.guidance.distributed_control import (
     DistributedControlGuidance,
     usable_input,
 )
-from choirbot.ros.figures import LAW_ERRORS, LAW_FIGURES, SOLVES, hand_over
+from choirbot.guidance.figures import LAW_ERRORS, LAW_FIGURES, SOLVES
+from choirbot.ros.figures import hand_over
 from choirbot.ros.params import declare
 
 

@@ -13,8 +13,9 @@ from choirbot_interfaces.srv import PositionTaskService, TaskCompletionService
 
 from choirbot.core.simplex import SimplexAgent, basis_problem
 from choirbot.errors import ScenarioError
+from choirbot.guidance.figures import TASKS
 from choirbot.guidance.optimization import OptimizationGuidance
-from choirbot.ros.figures import TASKS, hand_over
+from choirbot.ros.figures import hand_over
 
 
 class TaskAssignmentGuidance(OptimizationGuidance):

@@ -24,7 +24,8 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile
 from choirbot.core.naming import agent_namespace
 from choirbot.core.tasks import Task, TaskError, TaskTable
 from choirbot.errors import ParameterError
-from choirbot.ros.figures import TASKS, hand_over
+from choirbot.guidance.figures import TASKS
+from choirbot.ros.figures import hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare
 

@@ -3,6 +3,11 @@ what its nodes counted as they stopped (messages published, late steps, contacts
 what each safety filter and watchdog did), and when it is ready (the recorder has
 matched every publisher, the window is open).
 
+Here is the mechanism, and the kinds of figures of the nodes' common machinery; each
+layer above keeps the kinds it hands over (:mod:`choirbot.guidance.figures`,
+:mod:`choirbot.safety.figures`, :mod:`sim_bridge.figures`), and the runner, above
+them all, takes them from there.
+
 The runner names a folder in :data:`FIGURES_VARIABLE`; each process appends its
 figures there to a file of its own, one JSON object a line. A process started without
 it (by hand, or an agent on another machine) hands over nothing; its logs say the
@@ -24,49 +29,9 @@ FIGURES_VARIABLE = "CHOIRBOT_FIGURES_DIR"
 # The kinds of figures, each a dict merged over the run's processes:
 #: messages each node published, by topic (the runner reconciles them with a recording's);
 PUBLISHED = "published message counts"
-#: the lockstep steps each robot was late for, by robot (the simulator's);
-LATE_STEPS = "lockstep late steps"
-#: a paced run's pace (the simulator's): its target (sim s per wall s) and where its
-#: clock was on the wall clock (:class:`choirbot.core.pace.PaceLog`);
-PACE = "pace"
-#: the robots' contacts (the simulator's): clock steps with any contact, pairs in
-#: contact summed over steps, and distinct pairs that ever touched;
-CONTACTS = "contacts"
-#: each flyer's flight (the simulator's): the phases it went through, (sim time, phase),
-#: by robot, and the physics steps in which a motor's thrust was clamped;
-FLIGHT = "flight"
-#: what each safety filter did, by agent;
-SAFETY_FILTER = "safety filter"
-#: what each robot's watchdog did, by robot;
-WATCHDOG = "watchdog counts"
-#: each agent's rounds: how many its law gave a usable input for, how many it held and why;
-HELD_STEPS = "held steps"
-#: the neighbours' messages each agent dropped, by agent, then by the neighbour's
-#: topic, then by reason (forged, replayed, unsigned, invalid, ...: docs/faults.md);
-REJECTED = "rejected messages"
 #: the commands an agent's node dropped (a controller's, a safety filter's, a
 #: watchdog's), by the topic they came on, then by reason (:mod:`choirbot.ros.signed`);
 REJECTED_COMMANDS = "rejected commands"
-#: as it happens, the first time an agent's law gives no usable input, or raises (by
-#: "agent_i reason": the agent, the reason, what it gave or raised, the sim time), so
-#: that the run says so at once;
-LAW_HOLDS = "law holds"
-#: ... and when an agent's law has given no usable input in any round of its first
-#: ``LAW_FAILING_S`` (by agent: what it gave, or raised, and the sim time of that round):
-#: the run ends once every agent's has;
-LAW_FAILING = "law failing"
-#: each agent's part in each solve of an optimisation law, by "agent_i solve s"
-#: (:mod:`choirbot.guidance.optimization`): its rounds, and what the law adds;
-SOLVES = "solves"
-#: what an optimisation law's code outside its solves got wrong (an answer it could
-#: not take, a service that did not answer), by "agent_i at t = T s";
-LAW_ERRORS = "law errors"
-#: what an optimisation law reports of its own work as its node stops, by agent (an
-#: MPC's QP times: :meth:`choirbot.guidance.OptimizationGuidance.law_figures`);
-LAW_FIGURES = "law figures"
-#: a task table's lists, by "label L", and the tasks served, by "task q" (the robot,
-#: and the sim time its report was for);
-TASKS = "tasks"
 #: the nodes a fault destroyed in a process that goes on (``single``), by namespace:
 #: the runner's sign that they are gone, which the graph gives only as discovery allows;
 DESTROYED = "destroyed nodes"

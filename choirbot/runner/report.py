@@ -13,20 +13,13 @@ from choirbot.core.metrics import contacts_until, summarize
 from choirbot.core.recording import positions_of
 from choirbot.core.rounds import counts_until
 from choirbot.guidance.distributed_control import HELD_RAISED, LAW_REASONS
-from choirbot.ros.figures import (
-    CONTACTS,
-    HELD_STEPS,
-    LATE_STEPS,
-    LAW_HOLDS,
-    PUBLISHED,
-    REJECTED,
-    REJECTED_COMMANDS,
-    SAFETY_FILTER,
-    WATCHDOG,
-)
+from choirbot.guidance.figures import HELD_STEPS, LAW_HOLDS, REJECTED
+from choirbot.ros.figures import PUBLISHED, REJECTED_COMMANDS
 from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
 from choirbot.runner.stepping import Stepped
+from choirbot.safety.figures import SAFETY_FILTER, WATCHDOG
+from sim_bridge.figures import CONTACTS, LATE_STEPS
 
 
 class CpuClock:

@@ -17,7 +17,7 @@ from choirbot.core.recording import positions_of
 from choirbot.core.scenario import Scenario
 from choirbot.core.task_metrics import served_tasks
 from choirbot.guidance.distributed_control import LAW_FAILING_S
-from choirbot.ros.figures import LAW_FAILING, TASKS
+from choirbot.guidance.figures import LAW_FAILING, TASKS
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
 from choirbot.runner.monitor import MonitorLink, RunError
