@@ -14,19 +14,19 @@ any kind) can carry many agents without nesting.
 
 from __future__ import annotations
 
-import math
 import struct
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Generic, TypeVar, overload
 
 import numpy as np
 from choirbot_interfaces.msg import NeighborData, OptimizationData
 from rclpy.node import Node
 
 from choirbot.core.auth import MALFORMED, SequenceNumbers, TopicMac, Verifier, sign, team_key
+from choirbot.core.exchange_rounds import ExchangeMessage, ExchangeRounds
 from choirbot.ros.cdr import (
     neighbor_data_bytes,
     optimization_data_bytes,
@@ -45,11 +45,11 @@ TOPIC_PATTERN = "/agent_{}/communicator"
 QOS = TEAM_QOS
 
 #: Neighbour data more than this many seconds of rounds ahead of the agent's own round
-#: is dropped: agents share a clock, so it is an impostor (or a clock far off), and
-#: taken as the newest it would make every true message after it look out of date.
+#: is dropped (owners set :attr:`Communicator.max_round_lead` from it; see
+#: :attr:`ExchangeRounds.max_round_lead`).
 MAX_ROUND_LEAD_SEC = 5.0
 #: Why a message that passed its tag (or came without a key) was dropped: its content
-#: did not fit (see Communicator._problem).
+#: did not fit (see :meth:`ExchangeRounds.problem`).
 INVALID = "invalid"
 #: Wall seconds a round may wait for a neighbour never heard from yet (its first data
 #: come with the last of start-up: discovery, first calls, on a loaded machine many
@@ -58,28 +58,16 @@ INVALID = "invalid"
 ALIVE_WAIT_SEC = 10.0
 
 
-class _Message(NamedTuple):
-    """A received message's fields (the stamp is not used); ``header``: those of its
-    kind's own (an OptimizationData's solve, newest and start)."""
-
-    sender: int
-    recipient: int
-    round: int
-    shape: tuple[int, ...]
-    payload: tuple[float, ...]
-    header: tuple[int, ...] = ()
-
-
 @dataclass(frozen=True)
 class Wire:
     """What an exchange sends: the message type, its topic (``{}``: the sender's id),
     and its serialized form both ways, ``pack(sender, recipient, round, stamp_ns,
-    shape, payload, header, sequence)`` (its tag zero) and ``read(bytes) -> _Message``."""
+    shape, payload, header, sequence)`` (its tag zero) and ``read(bytes) -> ExchangeMessage``."""
 
     msg_type: type
     topic_pattern: str
     pack: Callable[..., bytes]
-    read: Callable[[bytes], _Message]
+    read: Callable[[bytes], ExchangeMessage]
 
 
 def _pack_neighbor(sender, recipient, round_number, stamp_ns, shape, payload, header, sequence) -> bytes:
@@ -93,24 +81,40 @@ def _pack_optimization(sender, recipient, round_number, stamp_ns, shape, payload
     return optimization_data_bytes(sender, solve, start, round_number, newest, stamp_ns, shape, payload, sequence)
 
 
-def _read_optimization(data: bytes) -> _Message:
+def _read_optimization(data: bytes) -> ExchangeMessage:
     sender, solve, start, round_number, newest, shape, payload = read_optimization_data(data)
-    return _Message(sender, -1, round_number, shape, payload, (solve, newest, start))
+    return ExchangeMessage(sender, -1, round_number, shape, payload, (solve, newest, start))
 
 
 #: NeighborData on ``/agent_j/communicator``: a distributed-control law's states.
-NEIGHBOR_WIRE = Wire(NeighborData, TOPIC_PATTERN, _pack_neighbor, lambda data: _Message(*read_neighbor_data(data)))
+NEIGHBOR_WIRE = Wire(
+    NeighborData, TOPIC_PATTERN, _pack_neighbor, lambda data: ExchangeMessage(*read_neighbor_data(data))
+)
 #: OptimizationData on ``/agent_j/optimization``: the rounds of a distributed solve; its
 #: header is (the solve the payload is a round of, the newest solve the sender knows, the
 #: round that one begins at) (see :mod:`choirbot.guidance.optimization`).
 OPTIMIZATION_WIRE = Wire(OptimizationData, "/agent_{}/optimization", _pack_optimization, _read_optimization)
 
 
-@dataclass
-class _Received:
-    round: int
-    data: np.ndarray
-    header: tuple[int, ...]
+T = TypeVar("T")
+
+
+class _OfRounds(Generic[T]):
+    """An attribute of a communicator's :class:`ExchangeRounds`, read and set on the
+    communicator: its owner configures the exchange and reads its state there."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    @overload
+    def __get__(self, communicator: None, owner: type) -> _OfRounds[T]: ...
+    @overload
+    def __get__(self, communicator: Communicator, owner: type) -> T: ...
+    def __get__(self, communicator: Communicator | None, owner: type) -> T | _OfRounds[T]:
+        return self if communicator is None else getattr(communicator._rounds, self.name)
+
+    def __set__(self, communicator: Communicator, value: T) -> None:
+        setattr(communicator._rounds, self.name, value)
 
 
 class Communicator:
@@ -128,6 +132,15 @@ class Communicator:
     :param blocking: whether :meth:`neighbors_exchange` waits (see the module docstring).
     """
 
+    # The exchange's settings and state, kept by its ExchangeRounds (what each means: there).
+    rejections: _OfRounds[Counter[tuple[int, str]]] = _OfRounds()
+    expected_shape: _OfRounds[tuple[int, ...] | None] = _OfRounds()
+    payload_problem: _OfRounds[Callable[[np.ndarray], str] | None] = _OfRounds()
+    max_round_lead: _OfRounds[int | None] = _OfRounds()
+    round_lag: _OfRounds[int] = _OfRounds()
+    missing: _OfRounds[set[int]] = _OfRounds()
+    heard: _OfRounds[set[int]] = _OfRounds()
+
     def __init__(
         self,
         node: Node,
@@ -141,8 +154,7 @@ class Communicator:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
         self.wire = wire
-        #: Messages dropped, by in-neighbour (the topic's) and reason.
-        self.rejections: Counter[tuple[int, str]] = Counter()
+        self._rounds = ExchangeRounds()
         #: The team's key (None: a run without one, nothing signed or checked; docs/faults.md).
         key = team_key()
         self._topic = wire.topic_pattern.format(agent_id)
@@ -150,25 +162,7 @@ class Communicator:
         self._sequence = SequenceNumbers()
         self._verifiers = {} if key is None else {j: Verifier(key, wire.topic_pattern.format(j)) for j in in_neighbors}
         self.published: Counter[str] = Counter()
-        #: Shape every neighbour's data must have (None: any); other data are dropped.
-        self.expected_shape: tuple[int, ...] | None = None
-        #: What else is wrong with a neighbour's data, in words ("" or None: nothing); such data are dropped.
-        self.payload_problem: Callable[[np.ndarray], str] | None = None
-        #: Most rounds a neighbour's data may be ahead of this agent's (None: any); data
-        #: further ahead are dropped (see MAX_ROUND_LEAD_SEC).
-        self.max_round_lead: int | None = None
-        #: How many rounds old a neighbour's data may be and still count for a round (0:
-        #: its own round's only, as lockstep needs). Agents on timers tick at different
-        #: phases of a period, and skip a tick while a round waits: their round numbers
-        #: for the same moment differ by one or two.
-        self.round_lag = 0
-        #: In-neighbours silent for more than a round: not waited for (see neighbors_receive).
-        self.missing: set[int] = set()
-        #: In-neighbours whose data have arrived at least once.
-        self.heard: set[int] = set()
         self._owner = node
-        self._round = -1
-        self._latest: dict[int, _Received] = {}
         #: Called after each accepted message (non-blocking use: see whether the round is complete).
         self.on_receive: Callable[[], None] | None = None
         self._node, self._executor = node, None
@@ -240,12 +234,7 @@ class Communicator:
         A neighbour matched later gets it still (:data:`QOS`): no round is lost to
         discovery.
         """
-        round_number = self._round + 1 if round_number is None else round_number
-        if round_number < self._round:  # the clock went back (a reset): what we hold is from another run
-            self._latest.clear()
-        first, self._round = self._round < 0, round_number
-        if first:  # what came before this agent had a round could not be checked against it
-            self._latest = {j: r for j, r in self._latest.items() if self._plausible(r.round)}
+        self._rounds.open(round_number)
         stamp = self._owner.get_clock().now().nanoseconds if stamp_ns is None else stamp_ns
         if singleton:
             self._publish(self._message(np.asarray(data, dtype=float), -1, stamp, header))
@@ -268,9 +257,8 @@ class Communicator:
         """
         if self._executor is None:
             raise RuntimeError(f"agent {self.agent_id}: a non-blocking communicator has no neighbors_receive")
-        expected = [j for j in in_neighbors if j not in self.missing]
         deadline = time.monotonic() + self.timeout_sec
-        while not self._complete(expected):
+        while not self._rounds.complete(in_neighbors):
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 break
@@ -285,27 +273,19 @@ class Communicator:
 
     def unanswered(self, in_neighbors: Sequence[int]) -> set[int]:
         """Those of ``in_neighbors``, not known missing, whose data for the open round are not in."""
-        return {j for j in in_neighbors if j not in self.missing and not self._fresh(j)}
+        return self._rounds.unanswered(in_neighbors)
 
     def round_result(self, in_neighbors: Sequence[int], final: bool) -> dict[int, np.ndarray] | None:
         """Non-blocking counterpart of :meth:`neighbors_receive`: the round's data once
         every neighbour not known missing has sent it, else None; with ``final`` (the
         owner's wait ran out) whatever arrived."""
-        if not final and not self._complete([j for j in in_neighbors if j not in self.missing]):
+        if not final and not self._rounds.complete(in_neighbors):
             return None
         return self._close_round(in_neighbors)
 
     def _close_round(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
-        self._drain([j for j in in_neighbors if not self._fresh(j)])
-        received = {j: self._latest[j].data for j in in_neighbors if self._fresh(j)}
-        # Missing: silent for more than a round. A neighbour heard late (last round's data
-        # just arrived) is waited for again, so a returning neighbour is always re-admitted.
-        self.missing = {
-            j
-            for j in in_neighbors
-            if j not in received and (j not in self._latest or self._latest[j].round < self._round - self.round_lag - 1)
-        }
-        return received
+        self._drain([j for j in in_neighbors if not self._rounds.fresh(j)])
+        return self._rounds.close(in_neighbors)
 
     def _drain(self, neighbors: Sequence[int]) -> None:
         """Take every message already queued from ``neighbors``, before the round closes
@@ -335,25 +315,18 @@ class Communicator:
             self._executor.shutdown(timeout_sec=0)
             self._node.destroy_node()
 
-    def _plausible(self, round_number: int) -> bool:
-        return self.max_round_lead is None or self._round < 0 or round_number <= self._round + self.max_round_lead
-
-    def _fresh(self, j: int) -> bool:
-        return j in self._latest and self._latest[j].round >= self._round - self.round_lag
-
-    def _complete(self, in_neighbors: Sequence[int]) -> bool:
-        return all(self._fresh(j) for j in in_neighbors)
-
     def _message(self, array: np.ndarray, recipient: int, stamp_ns: int, header: tuple[int, ...]) -> bytes:
         """A message of the wire's type, serialized, and signed with the team's key."""
         shape, payload = array.shape, array.ravel().tolist()
         sequence = 0 if self._mac is None else self._sequence.take()
-        data = self.wire.pack(self.agent_id, recipient, max(self._round, 0), stamp_ns, shape, payload, header, sequence)
+        data = self.wire.pack(
+            self.agent_id, recipient, max(self._rounds.round, 0), stamp_ns, shape, payload, header, sequence
+        )
         return sign(self._mac, data)
 
     def header(self, j: int) -> tuple[int, ...]:
         """The header fields of neighbour ``j``'s latest accepted message (see :class:`Wire`)."""
-        return self._latest[j].header
+        return self._rounds.header(j)
 
     def _on_data(self, j: int, data: bytes) -> None:
         if self._verifiers:  # first: a message not from the team costs its tag's check, no more
@@ -368,26 +341,20 @@ class Communicator:
             return
         if msg.recipient not in (-1, self.agent_id):
             return  # meant for another out-neighbour of j
-        problem = self._problem(j, msg)
+        problem = self._rounds.problem(j, msg)
         if problem:
             self._reject(j, INVALID, problem)
             return
-        last = self._latest.get(j)
-        if last is not None and msg.round <= last.round:
-            return  # duplicate or out of order
-        shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
-        self._latest[j] = _Received(msg.round, np.asarray(msg.payload, dtype=float).reshape(shape), msg.header)
-        self.heard.add(j)
-        if self.on_receive is not None and not self._draining:
+        if self._rounds.take(j, msg) and self.on_receive is not None and not self._draining:
             self.on_receive()
 
     @property
     def rejected(self) -> int:
         """Messages dropped, in all."""
-        return self.rejections.total()
+        return self._rounds.rejected
 
     def _reject(self, j: int, reason: str, problem: str) -> None:
-        self.rejections[j, reason] += 1
+        self._rounds.reject(j, reason)
         self._owner.get_logger().warning(
             f"dropped data on {self.wire.topic_pattern.format(j)}: {problem} ({self.rejected} dropped so far)",
             throttle_duration_sec=5.0,
@@ -395,24 +362,4 @@ class Communicator:
 
     def rejection_counts(self) -> dict[str, dict[str, int]]:
         """What was dropped, by in-neighbour and reason: ``{"agent_2": {"forged or altered": 40}}``."""
-        counts: dict[str, dict[str, int]] = {}
-        for (j, reason), n in sorted(self.rejections.items()):
-            counts.setdefault(f"agent_{j}", {})[reason] = n
-        return counts
-
-    def _problem(self, j: int, msg: _Message) -> str:
-        if msg.sender != j:
-            return f"sender {msg.sender} on agent {j}'s topic"
-        expected = math.prod(msg.shape) if len(msg.shape) else len(msg.payload)
-        if expected != len(msg.payload):
-            return f"payload of {len(msg.payload)} values for shape {list(msg.shape)}"
-        shape = tuple(msg.shape) if len(msg.shape) else (len(msg.payload),)
-        if self.expected_shape is not None and shape != self.expected_shape:
-            return f"payload of shape {shape}, expected {self.expected_shape}"
-        if not all(map(math.isfinite, msg.payload)):
-            return "payload holds NaN or inf"
-        if not self._plausible(msg.round):
-            return f"round {msg.round} is more than {self.max_round_lead} rounds ahead of this agent's {self._round}"
-        if self.payload_problem is not None:
-            return self.payload_problem(np.asarray(msg.payload, dtype=float).reshape(shape))
-        return ""
+        return self._rounds.rejection_counts()
