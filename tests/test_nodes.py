@@ -10,10 +10,13 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from choirbot.controller import UnicycleVelocityController
-from choirbot.errors import ParameterError
-from choirbot.guidance import FormationControlGuidance
+from choirbot.controller import Controller, FullStateController, UnicycleVelocityController
+from choirbot.core.parameters import law_parameters
+from choirbot.core.scenario import load_scenario
+from choirbot.errors import ParameterError, ScenarioError
+from choirbot.guidance import FormationControlGuidance, OptimizationGuidance
 from choirbot.ros.qos import TEAM_QOS
+from choirbot.runner.laws import resolve_law
 
 GOOD = {"agent_id": 0, "N": 3, "in_neigh": [1, 2], "out_neigh": [1, 2], "weights": [0.0, 3.0, 3.0]}
 
@@ -117,3 +120,73 @@ def test_a_stamped_controller_sends_twiststamped_with_its_odometry_stamp(context
     assert (got[0].header.stamp.sec, got[0].header.stamp.nanosec) == (3, 250_000_000)
     controller.destroy_node()
     peer.destroy_node()
+
+
+class _Solver(OptimizationGuidance):
+    """The least optimisation law: what its base declares, nothing more."""
+
+    def message_shape(self) -> tuple[int, ...]:
+        return (2,)
+
+
+IDS = {"agent_id": 0, "N": 3, "in_neigh": [1, 2], "out_neigh": [1, 2]}
+
+
+@pytest.mark.parametrize(
+    ("cls", "args", "params"),
+    [
+        (FormationControlGuidance, (100.0, 0.1), GOOD),
+        (_Solver, (20.0,), {**IDS, "lockstep": True, "max_speed": 1.0}),
+        (Controller, (), {"agent_id": 0}),
+        (UnicycleVelocityController, (), {"agent_id": 0}),
+        (FullStateController, (), {"agent_id": 0}),
+    ],
+    ids=["formation", "optimisation", "controller", "unicycle", "full_state"],
+)
+def test_a_node_declares_the_ros_parameters_its_classes_list(context, cls, args, params):
+    """What the runner refuses a law's parameters (choirbot.runner.laws.reserved) is
+    what a real node declares, its law's parameters and rclpy's per-topic QoS aside."""
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    node = cls(*args, "pubsub", "odom", namespace="agent_0", context=context, parameter_overrides=overrides)
+    try:
+        declared = {name for name in node.list_parameters([], 0).names if not name.startswith("qos_overrides.")}
+    finally:
+        node.destroy_node()
+    assert declared - set(law_parameters(cls)) == cls.declared_parameters()
+
+
+NAMED_AS_ITS_NODE = """
+from choirbot.controller import UnicycleVelocityController
+from choirbot.guidance import DistributedControlGuidance, LawParameter
+
+
+class Still(DistributedControlGuidance):
+    {guidance} = LawParameter(0.0, "a law's parameter")
+
+    def evaluate_velocity(self, neigh_data):
+        return [0.0, 0.0, 0.0]
+
+
+class Slow(UnicycleVelocityController):
+    {controller} = LawParameter(0.0, "a law's parameter")
+"""
+
+
+@pytest.mark.parametrize(
+    ("guidance", "controller", "refused"),
+    [
+        ("pose_source", "speed", "guidance.class '{law}:Still' declares parameter(s) ['pose_source']"),
+        ("speed", "pose_timeout_sec", "controller.class '{law}:Slow' declares parameter(s) ['pose_timeout_sec']"),
+        ("mocap_topic", "speed", "guidance.class '{law}:Still' declares parameter(s) ['mocap_topic']"),
+    ],
+)
+def test_a_law_parameter_named_as_its_node_s_own_is_refused(tmp_path, guidance, controller, refused):
+    law = tmp_path / "law.py"
+    law.write_text(NAMED_AS_ITS_NODE.format(guidance=guidance, controller=controller))
+    path = tmp_path / "s.yaml"
+    path.write_text("N: 2\ngraph: ring\ninitial: {positions: [[0, 0], [1, 0]]}\n"
+                    "guidance: {class: 'law.py:Still'}\ncontroller: {class: 'law.py:Slow'}\n")  # fmt: skip
+    with pytest.raises(ScenarioError) as err:
+        resolve_law(load_scenario(path))
+    assert refused.format(law=law) in str(err.value)
+    assert "the toolbox's nodes use those names (for ROS parameters of their own, or attributes)" in str(err.value)

@@ -13,11 +13,11 @@ from choirbot.core.parameters import LawParameter
 from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import read_vector3
-from choirbot.ros.commands import declare_stamped, twist_message, twist_type
+from choirbot.ros.commands import STAMPED_PARAMETER, declare_stamped, twist_message, twist_type
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
-from choirbot.ros.pose import POSE_TIMEOUT_SEC, Pose, subscribe_pose
-from choirbot.ros.signed import CommandPublisher, CommandSubscription, declare_signed_output
+from choirbot.ros.pose import POSE_PARAMETERS, POSE_TIMEOUT_SEC, Pose, subscribe_pose
+from choirbot.ros.signed import SIGNED_PARAMETER, CommandPublisher, CommandSubscription, declare_signed_output
 from choirbot.ros.spin import log_published
 
 #: Below this speed (m/s) a velocity stops a unicycle: the TurtleBot3's own resolution
@@ -34,6 +34,8 @@ class Controller(LeanNode):
     date from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`;
     :meth:`on_pose` is called after each update.
     """
+
+    ros_parameters = ("agent_id", *POSE_PARAMETERS)
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__("controller", **node_kwargs)
@@ -64,6 +66,7 @@ class PairedVelocityController(Controller):
 
     #: What it may take from the guidance (ROS parameter ``input_topic``: the first by default).
     inputs: ClassVar[tuple[str, ...]] = ("velocity",)
+    ros_parameters = ("input_topic", "lockstep", "pose_timeout_sec", SIGNED_PARAMETER)
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)
@@ -151,6 +154,7 @@ class UnicycleVelocityController(PairedVelocityController):
     max_linear_speed = LawParameter(BURGER.max_linear, "linear speed limit (m/s)", positive=True)
     max_angular_speed = LawParameter(BURGER.max_angular, "angular speed limit (rad/s)", positive=True)
     deadband = LawParameter(DEADBAND_M_S, "velocities up to this stop the robot (m/s)")
+    ros_parameters = (STAMPED_PARAMETER,)
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__(pos_handler, pos_topic, **node_kwargs)

@@ -32,7 +32,7 @@ from choirbot.ros.cdr import vector3_bytes
 from choirbot.ros.figures import hand_over
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
-from choirbot.ros.signed import CommandPublisher, declare_signed_output
+from choirbot.ros.signed import SIGNED_PARAMETER, CommandPublisher, declare_signed_output
 from choirbot.ros.spin import log_counts, log_published
 
 #: Braking gain (1/s) of an acceleration-commanded robot that holds.
@@ -104,6 +104,8 @@ class DistributedControlGuidance(Guidance):
     #: of them (None: it follows ``input_topic``); the runner refuses a robot that
     #: takes the other.
     computes: ClassVar[str | None] = None
+    ros_parameters = ("input_topic", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "dims",
+                      "update_frequency", "exchange_timeout_sec", "pose_timeout_sec", SIGNED_PARAMETER)  # fmt: skip
 
     def __init__(
         self,

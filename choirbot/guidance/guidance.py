@@ -10,7 +10,7 @@ from choirbot.communicator import NEIGHBOR_WIRE, Communicator, Wire
 from choirbot.errors import ParameterError
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare
-from choirbot.ros.pose import Pose, subscribe_pose
+from choirbot.ros.pose import POSE_PARAMETERS, Pose, subscribe_pose
 
 
 class Guidance(LeanNode):
@@ -33,6 +33,7 @@ class Guidance(LeanNode):
 
     #: What the agents exchange (see :class:`~choirbot.communicator.Wire`).
     wire: ClassVar[Wire] = NEIGHBOR_WIRE
+    ros_parameters = ("agent_id", "N", "in_neigh", "out_neigh", "lockstep", *POSE_PARAMETERS)
 
     def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
         super().__init__("guidance", **node_kwargs)

@@ -70,6 +70,7 @@ class OptimizationGuidance(DistributedControlGuidance):
     computes = "velocity"
     #: Whether solve 1 begins at round 0 (else solves begin only on :meth:`request_solve`).
     solves_at_start: ClassVar[bool] = True
+    ros_parameters = ("graph_diameter",)
 
     max_rounds = LawParameter(200, "most rounds a solve may take", positive=True)
     gain = LawParameter(1.0, "planner: position gain (1/s)", positive=True)

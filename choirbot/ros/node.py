@@ -18,7 +18,7 @@ type-description service (Jazzy's, for tools that fetch message definitions) is 
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import Any, ClassVar
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
@@ -31,6 +31,19 @@ PARAMETER_SERVICES_VARIABLE = "CHOIRBOT_PARAMETER_SERVICES"
 class LeanNode(Node):
     """:class:`rclpy.node.Node` whose publishers and subscriptions (rclpy's own
     /parameter_events and /clock included) have no default event handlers unless asked."""
+
+    #: The ROS parameters this class's own ``__init__`` declares (LeanNode: rclpy's). A
+    #: guidance or controller class (what a law subclasses) that declares more lists them
+    #: in its own, so that a law's parameters are checked against its node's before any
+    #: node exists (:meth:`declared_parameters`); tests/test_nodes.py holds each list to
+    #: what a real node declares.
+    ros_parameters: ClassVar[tuple[str, ...]] = ("use_sim_time", "start_type_description_service")
+
+    @classmethod
+    def declared_parameters(cls) -> frozenset[str]:
+        """Every ROS parameter a node of this class declares but its law's (and rclpy's
+        ``qos_overrides.*``, which no law's name can be): its own class's and its bases'."""
+        return frozenset(name for klass in cls.__mro__ for name in vars(klass).get("ros_parameters", ()))
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("start_parameter_services", os.environ.get(PARAMETER_SERVICES_VARIABLE, "1") != "0")

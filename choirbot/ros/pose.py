@@ -75,6 +75,9 @@ TEAM_STATE_TOPIC = "/team/state"
 TEAM_STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
 _RELIABILITY = {"best_effort": ReliabilityPolicy.BEST_EFFORT, "reliable": ReliabilityPolicy.RELIABLE}
+#: The ROS parameters :func:`subscribe_pose` declares (a node that calls it lists them in
+#: its ``ros_parameters``: :class:`~choirbot.ros.node.LeanNode`).
+POSE_PARAMETERS = ("pose_source", "start_pose", "mocap_topic", "mocap_reliability")
 
 
 def subscribe_pose(

@@ -41,13 +41,15 @@ TWINS: dict[type, type] = {Vector3: SignedVector3, TwistStamped: SignedTwist, Fu
 #: A reader keeps as many commands as a writer (a burst of forged ones cannot push a
 #: true one out of its history before it is taken), and gets those it missed.
 QOS = TEAM_QOS
+#: The ROS parameter :func:`declare_signed_output` declares.
+SIGNED_PARAMETER = "signed_output"
 
 
 def declare_signed_output(node: Node, default: bool = False) -> bool:
     """The node's ``signed_output``: its commands go to another node of its agent
     (signed twins), not to the robot (the standard message). By default, where they go
     in the common case: a guidance's to its controller, a controller's to the robot."""
-    return declare(node, "signed_output", default, "commands go to another node of this agent, signed")
+    return declare(node, SIGNED_PARAMETER, default, "commands go to another node of this agent, signed")
 
 
 class CommandPublisher:
