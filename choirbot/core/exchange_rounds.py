@@ -16,6 +16,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from choirbot.core.naming import agent_namespace
+
 
 class ExchangeMessage(NamedTuple):
     """A received message's fields (the stamp is not used); ``header``: those of its
@@ -159,7 +161,7 @@ class ExchangeRounds:
         """What was dropped, by in-neighbour and reason: ``{"agent_2": {"forged or altered": 40}}``."""
         counts: dict[str, dict[str, int]] = {}
         for (j, reason), n in sorted(self.rejections.items()):
-            counts.setdefault(f"agent_{j}", {})[reason] = n
+            counts.setdefault(agent_namespace(j), {})[reason] = n
         return counts
 
 
