@@ -27,6 +27,7 @@ from rclpy.node import Node
 
 from choirbot.core.auth import MALFORMED, SequenceNumbers, TopicMac, Verifier, sign, team_key
 from choirbot.core.exchange_rounds import ExchangeMessage, ExchangeRounds
+from choirbot.core.naming import agent_namespace
 from choirbot.ros.cdr import (
     neighbor_data_bytes,
     optimization_data_bytes,
@@ -36,9 +37,6 @@ from choirbot.ros.cdr import (
 from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, Liveliness, publish_counted
-
-#: Topic of agent j's outgoing data; ``{}`` is the agent id.
-TOPIC_PATTERN = "/agent_{}/communicator"
 
 #: The neighbour exchange's QoS: the team's (:data:`choirbot.ros.qos.TEAM_QOS`), so
 #: that a neighbour matched late still gets the rounds it missed.
@@ -51,23 +49,23 @@ MAX_ROUND_LEAD_SEC = 5.0
 #: Why a message that passed its tag (or came without a key) was dropped: its content
 #: did not fit (see :meth:`ExchangeRounds.problem`).
 INVALID = "invalid"
-#: Wall seconds a round may wait for a neighbour never heard from yet (its first data
-#: come with the last of start-up: discovery, first calls, on a loaded machine many
-#: processes sharing two cores), and in lockstep for one that is alive, however slow:
-#: past it, a neighbour is stuck, not slow.
-ALIVE_WAIT_SEC = 10.0
 
 
 @dataclass(frozen=True)
 class Wire:
-    """What an exchange sends: the message type, its topic (``{}``: the sender's id),
-    and its serialized form both ways, ``pack(sender, recipient, round, stamp_ns,
-    shape, payload, header, sequence)`` (its tag zero) and ``read(bytes) -> ExchangeMessage``."""
+    """What an exchange sends: the message type, its topic's name in the sender's
+    namespace, and its serialized form both ways, ``pack(sender, recipient, round,
+    stamp_ns, shape, payload, header, sequence)`` (its tag zero) and ``read(bytes) ->
+    ExchangeMessage``."""
 
     msg_type: type
-    topic_pattern: str
+    name: str
     pack: Callable[..., bytes]
     read: Callable[[bytes], ExchangeMessage]
+
+    def topic(self, sender: int) -> str:
+        """Where agent ``sender`` publishes it: ``/agent_j/<name>``."""
+        return f"/{agent_namespace(sender)}/{self.name}"
 
 
 def _pack_neighbor(sender, recipient, round_number, stamp_ns, shape, payload, header, sequence) -> bytes:
@@ -88,12 +86,12 @@ def _read_optimization(data: bytes) -> ExchangeMessage:
 
 #: NeighborData on ``/agent_j/communicator``: a distributed-control law's states.
 NEIGHBOR_WIRE = Wire(
-    NeighborData, TOPIC_PATTERN, _pack_neighbor, lambda data: ExchangeMessage(*read_neighbor_data(data))
+    NeighborData, "communicator", _pack_neighbor, lambda data: ExchangeMessage(*read_neighbor_data(data))
 )
 #: OptimizationData on ``/agent_j/optimization``: the rounds of a distributed solve; its
 #: header is (the solve the payload is a round of, the newest solve the sender knows, the
 #: round that one begins at) (see :mod:`choirbot.guidance.optimization`).
-OPTIMIZATION_WIRE = Wire(OptimizationData, "/agent_{}/optimization", _pack_optimization, _read_optimization)
+OPTIMIZATION_WIRE = Wire(OptimizationData, "optimization", _pack_optimization, _read_optimization)
 
 
 T = TypeVar("T")
@@ -157,10 +155,10 @@ class Communicator:
         self._rounds = ExchangeRounds()
         #: The team's key (None: a run without one, nothing signed or checked; docs/faults.md).
         key = team_key()
-        self._topic = wire.topic_pattern.format(agent_id)
+        self._topic = wire.topic(agent_id)
         self._mac = None if key is None else TopicMac(key, self._topic)
         self._sequence = SequenceNumbers()
-        self._verifiers = {} if key is None else {j: Verifier(key, wire.topic_pattern.format(j)) for j in in_neighbors}
+        self._verifiers = {} if key is None else {j: Verifier(key, wire.topic(j)) for j in in_neighbors}
         self.published: Counter[str] = Counter()
         self._owner = node
         #: Called after each accepted message (non-blocking use: see whether the round is complete).
@@ -182,18 +180,11 @@ class Communicator:
         # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
         self._liveliness = Liveliness(self._node)
         self._subscriptions = {
-            j: self._node.create_subscription(
-                wire.msg_type,
-                wire.topic_pattern.format(j),
-                lambda data, j=j: self._on_data(j, data),
-                QOS,
-                raw=True,
-                event_callbacks=self._liveliness.callbacks(j),
-            )
+            j: self._liveliness.subscribe(j, lambda events, j=j: self._node.create_subscription(
+                wire.msg_type, wire.topic(j), lambda data, j=j: self._on_data(j, data), QOS, raw=True,
+                event_callbacks=events))
             for j in in_neighbors
-        }
-        for j, reader in self._subscriptions.items():
-            self._liveliness.watch(j, reader)
+        }  # fmt: skip
         self._draining = False
 
     def neighbors_exchange(
@@ -356,7 +347,7 @@ class Communicator:
     def _reject(self, j: int, reason: str, problem: str) -> None:
         self._rounds.reject(j, reason)
         self._owner.get_logger().warning(
-            f"dropped data on {self.wire.topic_pattern.format(j)}: {problem} ({self.rejected} dropped so far)",
+            f"dropped data on {self.wire.topic(j)}: {problem} ({self.rejected} dropped so far)",
             throttle_duration_sec=5.0,
         )
 

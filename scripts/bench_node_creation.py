@@ -35,7 +35,7 @@ def main() -> None:
     import rclpy
     from geometry_msgs.msg import Vector3
 
-    from choirbot.communicator import TOPIC_PATTERN
+    from choirbot.communicator import NEIGHBOR_WIRE
     from choirbot.core.naming import agent_namespace
     from choirbot.ros.node import LeanNode
 
@@ -44,7 +44,7 @@ def main() -> None:
     for k in range(args.nodes):
         node = LeanNode("guidance", namespace=f"/{agent_namespace(k)}", enable_rosout=not args.no_rosout)
         for j in range(1, 4):
-            node.create_subscription(Vector3, TOPIC_PATTERN.format(k + j), lambda msg: None, 10)
+            node.create_subscription(Vector3, NEIGHBOR_WIRE.topic(k + j), lambda msg: None, 10)
         node.create_publisher(Vector3, "communicator", 10)
         node.create_publisher(Vector3, "velocity", 10)
         node.create_subscription(Vector3, "odom", lambda msg: None, 10)

@@ -15,6 +15,9 @@ high-level command here always takes over from setpoints). A request for a group
 nobody: these flyers belong to no group. A request that makes no sense (a takeoff
 height that is not positive, a negative duration, a goal lower than
 :data:`MIN_GOAL_Z_M`) is refused in the log, and nobody moves.
+
+:class:`CrazyswarmPort` is the simulator's port for flyers (:mod:`sim_bridge.ports`):
+the server, a takeoff as each is spawned, and their flights' figures.
 """
 
 from __future__ import annotations
@@ -31,11 +34,18 @@ from rclpy.subscription import Subscription
 from tf2_msgs.msg import TFMessage
 
 from choirbot.core.frames import euler_quaternion
+from choirbot.core.robots import CRAZYSWARM_POSE_RATE_HZ
+from choirbot.errors import ParameterError
 from choirbot.ros.commands import full_state_values
 from choirbot.ros.node import LeanNode
+from choirbot.ros.params import declare, require_non_negative, require_positive
 from choirbot.ros.qos import PUBLISHER_DEPTH, publish_counted
+from choirbot.ros.spin import log_counts
 
+from .figures import FLIGHT
 from .mocap import WORLD_FRAME
+from .options import whole_ratio
+from .ports import CommandPort, PortHost
 from .world import FlyingWorld
 
 #: Crazyswarm2's name for the whole team's services.
@@ -153,3 +163,56 @@ class CrazyswarmServer:
 
 def _seconds(duration: Any) -> float:
     return duration.sec + duration.nanosec * 1e-9
+
+
+class CrazyswarmPort(CommandPort):
+    """The simulator's flyers, served by a :class:`CrazyswarmServer`: their poses at
+    ``pose_rate_hz`` of sim time (Crazyswarm2's 10 Hz by default), and as each is
+    spawned a takeoff to its height of ``takeoff_heights_m`` (one for every flyer, or
+    one for each of ``spawn_namespaces``; 0: it waits on the floor for a takeoff call)."""
+
+    def __init__(self, host: PortHost) -> None:
+        super().__init__(host)
+        node = host.node
+        self.takeoff_heights = _declare_takeoff_heights(node)
+        rates = {
+            "clock_rate_hz": host.options.clock_rate_hz,
+            "pose_rate_hz": require_positive(node, "pose_rate_hz", declare(
+                node, "pose_rate_hz", CRAZYSWARM_POSE_RATE_HZ, "each flyer's /<name>/pose per sim second")),
+        }  # fmt: skip
+        self._pose_every = whole_ratio(node, rates, "clock_rate_hz", "pose_rate_hz")
+        self.server = CrazyswarmServer(node, host.world, host.on_command, host.published, host.stamp)
+
+    def add(self, name: str, qos: QoSProfile | int, options: dict[str, Any]) -> Subscription:
+        setpoints = self.server.add(name, qos, options)
+        height = self.takeoff_heights.get(name, self.takeoff_heights[""])
+        if height > 0:
+            self.host.world.takeoff(name, height)
+        return setpoints
+
+    def tick(self, ticks: int) -> None:
+        if ticks % self._pose_every == 0:
+            self.server.publish_poses()
+
+    def report(self) -> None:
+        """Each flyer's flight phases, and the physics steps with a motor's thrust clamped."""
+        world = self.host.world
+        phases = {name: world.phases(name) for name in world.names}
+        log_counts(self.host.node, FLIGHT, {**phases, "clamped_motor_steps": world.clamped_motors})
+
+
+def _declare_takeoff_heights(node: LeanNode) -> dict[str, float]:
+    """Where each flyer takes off to as it is spawned (m), by name (the empty name: any other's)."""
+    heights = declare(node, "takeoff_heights_m", [0.0], "flyers take off to these heights (m) as spawned; "
+                      "0: wait on the floor for a takeoff call")  # fmt: skip
+    for h in heights:
+        require_non_negative(node, "takeoff_heights_m", h, "wait for a takeoff call")
+    if len(heights) == 1:
+        return {"": heights[0]}
+    names = node._parameter_overrides.get("spawn_namespaces")
+    names = list(names.value) if names is not None else []
+    if len(heights) != len(names):
+        raise ParameterError(f"{node.get_fully_qualified_name()}: parameter 'takeoff_heights_m' must hold one "
+                             f"height, or one per robot of 'spawn_namespaces' ({len(names)}), "
+                             f"got {len(heights)}")  # fmt: skip
+    return {"": heights[0], **dict(zip(names, heights, strict=True))}

@@ -34,7 +34,7 @@ class MocapStandIn:
         self.sim = sim
         where = f"{sim.get_fully_qualified_name()}: parameter"
         rate = sim.get_parameter("mocap_rate_hz").value
-        every = 1e9 / rate / sim._tick_ns
+        every = 1e9 / rate / sim.options.tick_ns
         if not (math.isfinite(every) and every >= 1 - 1e-9 and abs(every - round(every)) < 1e-9):
             raise ParameterError(f"{where} 'mocap_rate_hz' ({rate:g}) must divide the clock rate")
         self.every = round(every)
@@ -79,7 +79,7 @@ class MocapStandIn:
         dx, dy, dz = (*self.rng.normal(0.0, self.noise_m, dims), 0.0)[:3] if self.noise_m else (0.0, 0.0, 0.0)
         yaw = s.yaw + (self.rng.normal(0.0, self.noise_rad) if self.noise_rad else 0.0)
         msg = PoseStamped()
-        msg.header.stamp = self.sim._stamp()
+        msg.header.stamp = self.sim.stamp()
         msg.header.frame_id = WORLD_FRAME
         p = msg.pose.position
         p.x, p.y, p.z = s.x + dx, s.y + dy, s.z + dz

@@ -24,8 +24,9 @@ from choirbot.core.quadrotor import (
 )
 from choirbot.core.robots import RobotModel
 
+from .contacts import contact_pairs
 from .flyers import CRASHED, FLYING, OPEN_LOOP, Flyer, FlyerPhases
-from .world import RobotState, contact_pairs
+from .world import RobotState
 
 #: A flyer tilted further than this has crashed (rad).
 CRASH_TILT_RAD = np.radians(75.0)

@@ -2,7 +2,8 @@
 commands, and integrators (points driven by a velocity or an acceleration) in numpy.
 
 Every world implements :class:`World` and is built from the robot model it simulates
-(:data:`sim_bridge.modes.WORLDS`: by the simulator's ``mode``), so a model's limits, footprint and body
+(the model names its worlds by the simulator's ``mode``: :attr:`RobotModel.worlds
+<choirbot.core.robots.RobotModel.worlds>`), so a model's limits, footprint and body
 are the model's own, never another's. No rclpy here: :mod:`sim_bridge.simulator`
 wraps a world in a ROS node. Every pybullet call passes its world's client id, so
 several worlds can live in one process.
@@ -20,6 +21,8 @@ import pybullet as pb
 from choirbot.core.integrators import unicycle_step
 from choirbot.core.robots import RobotModel
 from choirbot.core.unicycle import UnicycleLimits, clamp_command, wheel_speeds, yaw_from_quaternion
+
+from .contacts import close_pairs, contact_pairs
 
 WHEEL_TORQUE_NM = 0.1  # below what the tyres' friction carries, so wheels do not slip
 
@@ -90,7 +93,8 @@ class World(Protocol):
 
 
 class FlyingWorld(World, Protocol):
-    """What the simulator also asks of a world of flyers (:attr:`RobotModel.flies`)."""
+    """What the simulator also asks of a world of flyers (its port,
+    :class:`sim_bridge.crazyswarm.CrazyswarmPort`, serves their takeoffs and landings)."""
 
     clamped_motors: int  # physics steps with a motor's thrust clamped
     time: float  # sim time (s)
@@ -105,16 +109,6 @@ class FlyingWorld(World, Protocol):
     def phases(self, name: str) -> list[tuple[float, str]]:
         """The flight phases the robot went through: (sim time entered, phase)."""
         ...
-
-
-def contact_pairs(client: int, names_by_body: dict[int, str]) -> list[tuple[str, str]]:
-    """Pairs of named bodies with contact points after a pybullet world's last step."""
-    pairs = set()
-    for contact in pb.getContactPoints(physicsClientId=client):
-        a, b = names_by_body.get(contact[1]), names_by_body.get(contact[2])
-        if a is not None and b is not None and a != b:
-            pairs.add((min(a, b), max(a, b)))
-    return sorted(pairs)
 
 
 def _wheels(model: RobotModel, world: str) -> UnicycleLimits:
@@ -296,19 +290,9 @@ class KinematicWorld(UnicycleWorld):
         xy = np.array([self._poses[n][:2] for n in names])
         return [
             (a, b)
-            for a, b in _close_pairs(names, xy, 2 * self.model.footprint_radius + 1e-3)
+            for a, b in close_pairs(names, xy, 2 * self.model.footprint_radius + 1e-3)
             if pb.getClosestPoints(self._bodies[a], self._bodies[b], 0.0, physicsClientId=self._client)
         ]
-
-
-def _close_pairs(names: list[str], xy: np.ndarray, distance: float) -> list[tuple[str, str]]:
-    """Pairs of names whose points are closer than ``distance``."""
-    if len(names) < 2:
-        return []
-    dx = np.subtract.outer(xy[:, 0], xy[:, 0])
-    dy = np.subtract.outer(xy[:, 1], xy[:, 1])
-    i, j = np.nonzero(dx * dx + dy * dy < distance * distance)
-    return [(names[a], names[b]) for a, b in zip(i, j, strict=True) if a < b]
 
 
 class IntegratorWorld:
@@ -399,7 +383,7 @@ class IntegratorWorld:
 
     def touching(self) -> list[tuple[str, str]]:
         """Pairs of robots whose footprints (discs) overlap."""
-        return _close_pairs(self.names, self._position, 2 * self.model.footprint_radius)
+        return close_pairs(self.names, self._position, 2 * self.model.footprint_radius)
 
     def close(self) -> None:
         """Nothing to release (the other worlds hold a pybullet client)."""

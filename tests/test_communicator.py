@@ -10,7 +10,7 @@ from conftest import spin_until
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-from choirbot.communicator import QOS, TOPIC_PATTERN, Communicator
+from choirbot.communicator import NEIGHBOR_WIRE, QOS, Communicator
 from choirbot.core.naming import agent_namespace
 
 # A triangle: every agent hears the two others.
@@ -110,7 +110,7 @@ def test_wrong_shape_is_dropped_when_a_shape_is_expected(agents):
 def test_old_rounds_and_malformed_data_never_reach_the_caller(agents, context):
     _, comms = agents
     rogue = Node("rogue", context=context)
-    pub = rogue.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS)
+    pub = rogue.create_publisher(NeighborData, NEIGHBOR_WIRE.topic(1), QOS)
     spin_until(comms[0]._executor, lambda: pub.get_subscription_count() >= 2, 10.0, "rogue publisher to match")
     bad = [
         NeighborData(sender=2, round=9, payload=[1.0, 2.0, 3.0]),  # wrong sender for agent 1's topic
@@ -132,7 +132,7 @@ def rogue_on_agent_1s_topic(agents, context):
     """A publisher on agent 1's topic, matched by both agents that hear agent 1."""
     _, comms = agents
     rogue = Node("rogue", context=context)
-    pub = rogue.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS)
+    pub = rogue.create_publisher(NeighborData, NEIGHBOR_WIRE.topic(1), QOS)
     spin_until(comms[0]._executor, lambda: pub.get_subscription_count() >= 2, 10.0, "rogue publisher to match")
     yield pub
     rogue.destroy_node()
@@ -151,9 +151,7 @@ def test_junk_queued_ahead_of_a_neighbours_data_does_not_hold_it_back(context, b
     owner = Node("owner", namespace="agent_0", context=context)
     comm = Communicator(owner, 0, [1], timeout_sec=0.3, blocking=blocking)  # nobody spins owner
     comm.expected_shape = (3,)
-    pub = Node("peer", namespace="agent_1", context=context).create_publisher(
-        NeighborData, TOPIC_PATTERN.format(1), QOS
-    )
+    pub = Node("peer", namespace="agent_1", context=context).create_publisher(NeighborData, NEIGHBOR_WIRE.topic(1), QOS)
     deadline = time.monotonic() + 10.0
     while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -202,7 +200,7 @@ def test_an_optimisation_round_with_a_malformed_basis_is_dropped_and_counted(con
     comm = Communicator(owner, 0, [1], timeout_sec=0.5, wire=OPTIMIZATION_WIRE, blocking=False)
     comm.expected_shape, comm.payload_problem = (3, 2), lambda basis: basis_problem(2, basis)
     rogue = Node("rogue", context=context)
-    pub = rogue.create_publisher(OptimizationData, OPTIMIZATION_WIRE.topic_pattern.format(1), QOS)
+    pub = rogue.create_publisher(OptimizationData, OPTIMIZATION_WIRE.topic(1), QOS)
     executor.add_node(owner)
     spin_until(executor, lambda: pub.get_subscription_count() >= 1, 10.0, "the publisher to match")
     good = [0.0, 0.0, 1.0, 0.0, 3.0, 2.5]  # columns 0, 1, 3 of a 2-robot assignment, and their costs

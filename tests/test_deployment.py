@@ -14,7 +14,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 
-from choirbot.communicator import QOS, TOPIC_PATTERN
+from choirbot.communicator import NEIGHBOR_WIRE, QOS
 from choirbot.errors import ParameterError
 from choirbot.ros.pose import Pose, subscribe_pose
 from choirbot.ros.qos import TEAM_QOS
@@ -37,8 +37,8 @@ class Robot:
         self.node = Node("robot_stand_in", context=context)
         self.odom = self.node.create_publisher(Odometry, "/agent_0/odom", 10)
         self.velocity = self.node.create_publisher(SignedVector3, "/agent_0/velocity", TEAM_QOS)
-        self.neighbor = self.node.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS)
-        self.node.create_subscription(NeighborData, TOPIC_PATTERN.format(0), self._mirror, QOS)
+        self.neighbor = self.node.create_publisher(NeighborData, NEIGHBOR_WIRE.topic(1), QOS)
+        self.node.create_subscription(NeighborData, NEIGHBOR_WIRE.topic(0), self._mirror, QOS)
         self.node.create_subscription(Twist, "/agent_0/cmd_vel", self._on_cmd, 10)
         self.sent: dict[float, float] = {}  # velocity x -> wall time sent
         self.latencies: list[tuple[float, float]] = []  # (wall time sent, latency)

@@ -92,7 +92,7 @@ def test_example_converges_repeats_to_the_bit_and_records(tmp_path, name):
     assert recorded_run["processes"] == n + 2  # this one, the simulator, one per agent
     assert recorded_run["recording"]["lost"] == 0, recorded_run["recording"]
     bag_times, bag_states = odometry_samples(bag, scenario.namespaces, scenario.rate_hz,
-                                             holonomic=not scenario.model.unicycle)  # fmt: skip
+                                             holonomic=scenario.model.holonomic)  # fmt: skip
     recorded = bag_states[int(np.flatnonzero(np.isclose(bag_times, recorded_run["sim_time_s"]))[0]), :, :2]
     np.testing.assert_array_equal(recorded, recorded_run["final_positions_m"])  # what the robots said, recorded
     assert convergence.metric(recorded, scenario) == recorded_run[f"final_{convergence.key}"]

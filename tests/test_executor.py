@@ -85,9 +85,8 @@ def test_qos_event_handlers_are_served_and_other_waitables_refused(context):
 
     reader_node, writer_node = LeanNode("reader", context=context), LeanNode("writer", context=context)
     liveliness = Liveliness(reader_node)
-    reader = reader_node.create_subscription(Vector3, "lively", lambda _: None, TEAM_QOS,
-                                             event_callbacks=liveliness.callbacks("w"))  # fmt: skip
-    liveliness.watch("w", reader)
+    liveliness.subscribe("w", lambda callbacks: reader_node.create_subscription(
+        Vector3, "lively", lambda _: None, TEAM_QOS, event_callbacks=callbacks))  # fmt: skip
     assert LeanExecutor.supports(reader_node) and not liveliness.alive("w")
     executor = LeanExecutor(context=context)
     for node in (reader_node, writer_node):

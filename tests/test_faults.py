@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Empty
 
-from choirbot.communicator import QOS, TOPIC_PATTERN
+from choirbot.communicator import NEIGHBOR_WIRE, QOS
 from choirbot.core.naming import agent_namespace
 from choirbot.ros.qos import TEAM_QOS
 from choirbot.runner.parameters import EXCHANGE_TIMEOUT_SEC
@@ -103,13 +103,13 @@ def test_poisoned_messages_are_dropped_and_robots_reach_their_distance(system, e
         (client.create_publisher(Odometry, "/agent_0/odom", 10), bad_odom),
         (client.create_publisher(SignedVector3, "/agent_0/velocity", TEAM_QOS), SignedVector3(x=nan, y=0.0, z=0.0)),
         (client.create_publisher(Twist, "/agent_1/cmd_vel", TEAM_QOS), bad_cmd),
-        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(0), QOS),
+        (client.create_publisher(NeighborData, NEIGHBOR_WIRE.topic(0), QOS),
          NeighborData(sender=0, round=10**9, payload=[nan, 0.0, 0.0])),
-        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(0), QOS),
+        (client.create_publisher(NeighborData, NEIGHBOR_WIRE.topic(0), QOS),
          NeighborData(sender=1, round=10**9, payload=[0.0, 0.0, 0.0])),  # impostor
-        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS),
+        (client.create_publisher(NeighborData, NEIGHBOR_WIRE.topic(1), QOS),
          NeighborData(sender=1, round=10**9, payload=[1.0, 2.0])),  # wrong size
-        (client.create_publisher(NeighborData, TOPIC_PATTERN.format(1), QOS),
+        (client.create_publisher(NeighborData, NEIGHBOR_WIRE.topic(1), QOS),
          NeighborData(sender=1, round=10**9, payload=[5.0, 5.0, 0.0])),  # from the far future
     ]  # fmt: skip
     spin_until(executor, lambda: all(pub.get_subscription_count() for pub, _ in floods), 10.0, "rogue publishers")

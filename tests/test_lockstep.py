@@ -97,7 +97,7 @@ def test_the_clock_waits_for_every_robot_a_slow_one_too_and_counts_a_gone_one_la
     command(pubs["a"], 0.1)  # b is slow: silent for twice the timeout, its sender alive
     started = time.monotonic()
     spin_until(executor, lambda: time.monotonic() - started > 2.0, 5.0, "twice the timeout")
-    assert sim.sim_time_ns == 3 * 10**7 and not sim.late_steps  # still waiting for b
+    assert sim.sim_time_ns == 3 * 10**7 and not sim.gate.late_steps  # still waiting for b
     command(pubs["b"], 0.1)
     spin_until(executor, lambda: sim.sim_time_ns == 4 * 10**7, 5.0, "step 4, once b is in")
     command(pubs["a"], 0.1)
@@ -105,27 +105,27 @@ def test_the_clock_waits_for_every_robot_a_slow_one_too_and_counts_a_gone_one_la
     started = time.monotonic()
     spin_until(executor, lambda: sim.sim_time_ns == 5 * 10**7, 5.0, "the step after b's timeout")
     assert time.monotonic() - started > 0.9
-    assert sim.late_steps == {"b": 1}
+    assert sim.gate.late_steps == {"b": 1}
     command(pubs["a"], 0.1)  # b is no longer waited for: a alone drives the clock now ...
     spin_until(executor, lambda: sim.sim_time_ns == 6 * 10**7, 2.0, "a step without b")
     back = node.create_publisher(Twist, "/b/cmd_vel", TEAM_QOS)
     spin_until(executor, lambda: back.get_subscription_count() > 0, 10.0, "b's new sender matched")
     command(back, 0.1)  # ... until b's commands come back
-    spin_until(executor, lambda: "b" not in sim._late, 2.0, "b waited for again")
+    spin_until(executor, lambda: "b" not in sim.gate.late, 2.0, "b waited for again")
 
 
 def test_a_robot_not_yet_heard_from_is_not_late_after_one_timeout(lockstep_world, executor):
     """Its first command comes with the end of its nodes' start-up, which on a loaded
-    machine outlasts a step's wait: it gets ALIVE_COMMAND_WAIT_SEC (12 s) instead."""
+    machine outlasts a step's wait: it gets sim_bridge.lockstep.ALIVE_COMMAND_WAIT_SEC (12 s) instead."""
     sim, odoms, pubs, _ = lockstep_world
     spin_until(executor, lambda: odoms["a"] and odoms["b"], 10.0, "step 0's odometry")
     command(pubs["a"], 0.1)  # b says nothing yet
     started = time.monotonic()
     spin_until(executor, lambda: time.monotonic() - started > 2.0, 5.0, "two lockstep timeouts")
-    assert sim.sim_time_ns == 0 and not sim.late_steps  # still waiting for b
+    assert sim.sim_time_ns == 0 and not sim.gate.late_steps  # still waiting for b
     command(pubs["b"], 0.1)
     spin_until(executor, lambda: sim.sim_time_ns == 10**7, 5.0, "step 1, once b is in")
-    assert not sim.late_steps
+    assert not sim.gate.late_steps
 
 
 @pytest.mark.parametrize("lockstep_world", [{"pause_at_sec": 0.02}], indirect=True)

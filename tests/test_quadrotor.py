@@ -17,7 +17,7 @@ from sim_bridge.quadrotor_world import QuadrotorWorld
 
 DT = 1 / 240
 MODEL = RobotModel("crazyflie", input="velocity", command_topic="velocity", max_speed=1.0, footprint_radius=0.06,
-                   modes=("rigid",))  # fmt: skip
+                   worlds={"rigid": QuadrotorWorld})  # fmt: skip
 
 
 @pytest.fixture

@@ -345,3 +345,22 @@ def test_contacts_count_only_up_to_the_run_s_end():
     assert contacts_until(runs, tick_ns, 40_000_000) == {"steps": 2, "pair_steps": 3, "pairs": 2}
     assert contacts_until(runs, tick_ns, 20_000_000) == {"steps": 0, "pair_steps": 0, "pairs": 0}
     assert contacts_until(runs, tick_ns, 10**12) == {"steps": 18, "pair_steps": 19, "pairs": 2}
+
+
+def test_a_law_that_asks_more_than_the_speed_limit_is_slowed_not_deadlocked():
+    """Alone, a single integrator asked for 10 m/s gets its 1 m/s: the filter changed the
+    command (the limit), but let through all the robot could do, so the deadlock rule
+    stays off; judged against the raw 10 m/s, it would turn the robot right."""
+    from choirbot.core.robots import SINGLE_INTEGRATOR
+    from choirbot.core.safety import DeadlockRule
+    from choirbot.core.safety_maps import IntegratorSafety
+
+    safety = IntegratorSafety(SINGLE_INTEGRATOR, 1, distance=0.3, gain=0.0, limit=0.0, projection=0.05)
+    nominal, nobody = np.array([10.0, 0.0]), (np.zeros((0, 4)), np.zeros((0, 2)))
+    result = safety.solve(nominal, np.zeros(3), 0.0, None, *nobody)
+    assert result.changed and np.allclose(result.u, [1.0, 0.0])
+    reachable, raw = DeadlockRule(), DeadlockRule()
+    for _ in range(100):  # 1 s at 100 Hz, twice the rule's detect_s
+        reachable.update(0.01, safety.reachable_speed(nominal), safety.speed(result.u), result.changed)
+        raw.update(0.01, safety.speed(nominal), safety.speed(result.u), result.changed)
+    assert (reachable.episodes, raw.episodes) == (0, 1)

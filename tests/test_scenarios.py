@@ -115,7 +115,7 @@ def test_the_rigid_variant_is_rigid():
         (
             f"{PAIR}{FORMATION}\nrobot: rover",
             "robot must be one of ['crazyflie', 'double_integrator', 'single_integrator', 'turtlebot3_burger'], "
-            "got 'rover'",
+            "or a module:Name reference to a RobotModel (docs/writing-a-robot.md), got 'rover'",
         ),
         (
             f"{PAIR}{FORMATION}\nrobot: single_integrator\nsimulator_mode: dynamic",

@@ -181,11 +181,11 @@ def test_kinematic_world_reports_overlapping_robots():
 def test_every_world_reports_robots_in_contact(mode, steps):
     """Two robots driven into each other: the wheeled world's pybullet contacts (and
     the integrators' overlapping discs) name the pair."""
+    from choirbot.core.references import resolved
     from choirbot.core.robots import ROBOTS
-    from sim_bridge.modes import WORLDS
 
     model = ROBOTS["turtlebot3_burger" if mode == "dynamic" else "single_integrator"]
-    world = WORLDS[mode](1 / 200, model)
+    world = resolved(model.worlds[mode])(1 / 200, model)
     world.add_robot("a", 0.0, 0.0, 0.0)
     world.add_robot("b", 0.6, 0.0, np.pi)
     world.step()
@@ -200,27 +200,29 @@ def test_every_world_reports_robots_in_contact(mode, steps):
 @pytest.mark.parametrize("mode", ["dynamic", "kinematic"])
 def test_a_world_simulates_its_own_model_not_a_burger(mode):
     """A wider, slower differential-drive robot: its footprint and its limits are the
-    world's, and a model without wheels is refused, named."""
+    world's (the world its model names for the mode), and a model without wheels is
+    refused, named."""
     from dataclasses import replace
 
+    from choirbot.core.references import resolved
     from choirbot.core.robots import ROBOTS
     from choirbot.core.unicycle import BURGER
-    from sim_bridge.modes import WORLDS
 
     burger = ROBOTS["turtlebot3_burger"]
     slow = replace(burger, name="wide", footprint_radius=0.4, wheels=replace(BURGER, max_linear=0.1))
-    world = WORLDS[mode](1 / 200, slow)
+    make = resolved(slow.worlds[mode])
+    world = make(1 / 200, slow)
     world.add_robot("a", 0.0, 0.0, 0.0)
     assert world.set_command("a", 0.2, 0.0) == (0.1, 0.0) and world.clamped_commands == 1
     world.close()
     if mode == "kinematic":  # footprints 0.4 m: touching at 0.79 m apart, where Burgers are not
-        world = WORLDS[mode](1 / 200, slow)
+        world = make(1 / 200, slow)
         world.add_robot("a", 0.0, 0.0, 0.0)
         world.add_robot("b", 0.79, 0.0, 0.0)
         assert world.touching() == [("a", "b")]
         world.close()
     with pytest.raises(ValueError, match="drives differential-drive robots; a single_integrator has no wheels"):
-        WORLDS[mode](1 / 200, ROBOTS["single_integrator"])
+        make(1 / 200, ROBOTS["single_integrator"])
 
 
 def test_unknown_mode_is_named(context):
@@ -382,3 +384,19 @@ def test_the_team_state_reaches_the_monitor_in_its_order(context, executor):
     assert monitor.latest_stamp_ns == [round(times[-1] * 1e9)] * 2
     for node in (sim, monitor, driver):
         node.destroy_node()
+
+
+def test_the_contact_log_keeps_each_pairs_runs_of_consecutive_ticks():
+    """A pair's contacts as runs of ticks, new pairs named once, and the figures cut at
+    the run's end: what the simulator touched after it is not the run's."""
+    from sim_bridge.contacts import ContactLog
+
+    log = ContactLog()
+    assert log.add([("a", "b")], 1) == ["a-b"]
+    assert log.add([("a", "b"), ("b", "c")], 2) == ["b-c"]
+    assert log.add([], 3) == []
+    assert log.add([("a", "b")], 4) == []  # touched before: not new
+    assert log.runs == {"a-b": [[1, 2], [4, 4]], "b-c": [[2, 2]]}
+    figures = log.figures(10**7, 2 * 10**7)  # the run ended at tick 2
+    assert (figures["steps"], figures["pair_steps"], figures["pairs"]) == (2, 3, 2)
+    assert figures["tick_ns"] == 10**7 and figures["runs"] is log.runs

@@ -13,7 +13,7 @@ from dataclasses import fields
 from pathlib import Path
 
 from choirbot.core.metrics import Convergence
-from choirbot.core.scenario import SIMULATOR_MODES, Scenario, team_scenario
+from choirbot.core.scenario import Scenario, team_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.api import RunResult, run
 from choirbot.runner.events import RunEvent
@@ -44,7 +44,10 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
     p.add_argument("--hold", type=float, help="sim seconds the metric must stay under --tol (scenario's or law's)")
     p.add_argument("--duration", type=float, help="give up after this many sim seconds (scenario's)")
     p.add_argument("--rate", type=float, metavar="HZ", help="guidance rate (scenario's)")
-    p.add_argument("--mode", choices=SIMULATOR_MODES, help="simulator world (scenario's); see the robot models")
+    p.add_argument(
+        "--mode",
+        help="simulator world: one of the robot model's (dynamic, kinematic, integrator, rigid...; scenario's)",
+    )
     p.add_argument(
         "--safety",
         choices=("on", "off"),

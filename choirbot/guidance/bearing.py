@@ -32,7 +32,7 @@ def _check_bearings(value: Any, scenario: Any) -> None:
         i, j = stray[0]
         raise ScenarioError(f"bearings[{i}][{j}] must be zero: {i} does not hear {j}")
     for i, j in np.argwhere(edge):
-        planar = not scenario.model.flies
+        planar = scenario.model.dims == 2
         if (planar and g[i, j, 2] != 0) or abs(np.linalg.norm(g[i, j]) - 1) > 1e-6:
             kind = "a planar unit vector" if planar else "a unit vector"
             raise ScenarioError(f"bearings[{i}][{j}] (from {i} to its neighbour {j}) must be {kind}")

@@ -20,7 +20,8 @@ import numpy as np
 from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
-from choirbot.communicator import ALIVE_WAIT_SEC, MAX_ROUND_LEAD_SEC
+from choirbot.communicator import MAX_ROUND_LEAD_SEC
+from choirbot.core.alive_wait import AliveWait
 from choirbot.core.graphs import active_in_neighbors, draw_number
 from choirbot.core.metrics import Convergence
 from choirbot.core.rounds import USABLE, RoundLog
@@ -240,16 +241,14 @@ class DistributedControlGuidance(Guidance):
         if self._open_since is None:
             return
         communicator, waited = self.communicator, time.monotonic() - self._open_since
-        if waited <= communicator.timeout_sec:
-            return
-        if waited <= ALIVE_WAIT_SEC:
-            if self.lockstep:  # wait on, unless every neighbour still waited for has gone
-                waiting = communicator.unanswered(self.in_neighbors)
-                if not waiting <= communicator.gone(waiting) & communicator.heard:
-                    return
-            elif not set(self.in_neighbors) <= communicator.heard:
-                return  # on timers: a neighbour never heard from yet is given its start-up
-        self._collect(final=True)
+        wait = AliveWait(communicator.timeout_sec)
+        if self.lockstep:  # wait on while a neighbour still waited for is alive, or not heard from yet
+            waiting = communicator.unanswered(self.in_neighbors)
+            over = wait.over(waited, waiting <= communicator.heard, lambda: bool(waiting - communicator.gone(waiting)))
+        else:  # on timers only a neighbour never heard from is given its start-up
+            over = wait.over(waited, set(self.in_neighbors) <= communicator.heard)
+        if over:
+            self._collect(final=True)
 
     def stop_robot(self) -> None:
         """On timers, the process is going down: command the hold input (zero velocity)

@@ -18,7 +18,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from choirbot.communicator import ALIVE_WAIT_SEC, OPTIMIZATION_WIRE
+from choirbot.communicator import OPTIMIZATION_WIRE
+from choirbot.core.alive_wait import ALIVE_WAIT_SEC
 from choirbot.core.graphs import unreached
 from choirbot.core.parameters import LawParameter
 from choirbot.core.planner import PointToPointPlanner
@@ -164,7 +165,7 @@ class OptimizationGuidance(DistributedControlGuidance):
         """Call a service (once it is there); the next round waits for the answer, so that
         every agent's rounds see the same answers. The wait is at most half the
         exchange's (``exchange_timeout_sec``, before the first round half of
-        :data:`~choirbot.communicator.ALIVE_WAIT_SEC`): the neighbours wait for
+        :data:`~choirbot.core.alive_wait.ALIVE_WAIT_SEC`): the neighbours wait for
         that round too. An answer that comes later is still taken. What ``on_reply``
         raises is named in the log and the report, and the robot holds. A
         ``repeatable`` call (a question the server may answer twice) is made again while

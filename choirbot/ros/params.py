@@ -13,8 +13,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from choirbot.core.parameters import LawParameter, law_parameters
-from choirbot.core.robots import ROBOTS, RobotModel
-from choirbot.errors import ParameterError
+from choirbot.core.robots import TURTLEBOT3_BURGER, RobotModel, registered, robot_model
+from choirbot.errors import ParameterError, ScenarioError
 
 _TYPE_NAMES = {
     Parameter.Type.BOOL: "a bool",
@@ -65,16 +65,17 @@ def declare(
 
 
 def declare_robot(node: Node) -> RobotModel:
-    """The node's ROS parameter ``robot``: the robot model (``turtlebot3_burger`` by default).
+    """The node's ROS parameter ``robot``: the robot model (``turtlebot3_burger`` by
+    default; a registered name or a ``module:Name`` reference,
+    :func:`choirbot.core.robots.robot_model`).
 
-    :raises ParameterError: for a model the toolbox does not know.
+    :raises ParameterError: for a model that cannot be found or used.
     """
-    robot = declare(node, "robot", "turtlebot3_burger", f"robot model: one of {sorted(ROBOTS)}")
-    if robot not in ROBOTS:
-        raise ParameterError(
-            f"{node.get_fully_qualified_name()}: parameter 'robot' must be one of {sorted(ROBOTS)}, got {robot!r}"
-        )
-    return ROBOTS[robot]
+    robot = declare(node, "robot", TURTLEBOT3_BURGER.name, f"robot model: one of {registered()}, or module:Name")
+    try:
+        return robot_model(robot)[0]
+    except ScenarioError as exc:
+        raise ParameterError(f"{node.get_fully_qualified_name()}: parameter 'robot': {exc}") from None
 
 
 def require_positive(node: Node, name: str, value: float) -> float:

@@ -19,7 +19,7 @@ toolbox's Fast DDS profile (``fastdds.xml``) makes that 0.25 s instead of 3 s.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import MutableMapping
+from collections.abc import Callable, MutableMapping
 from pathlib import Path
 from typing import Any
 from weakref import WeakKeyDictionary
@@ -73,14 +73,14 @@ class Liveliness:
         self._asserted: dict[Any, bool] = {}  # by key: the reader's last liveliness event
         self._readers: dict[Any, Subscription] = {}
 
-    def callbacks(self, key: Any) -> SubscriptionEventCallbacks:
-        """The event callbacks for the reader of ``key`` (give it to :meth:`watch` too)."""
-        return SubscriptionEventCallbacks(
+    def subscribe(self, key: Any, create: Callable[[SubscriptionEventCallbacks], Subscription]) -> Subscription:
+        """The reader of ``key``, made by ``create`` from the event callbacks it must be
+        created with (a subscription's are given as it is made), and watched."""
+        events = SubscriptionEventCallbacks(
             liveliness=lambda info: self._asserted.__setitem__(key, info.alive_count > 0), use_default_callbacks=False
         )
-
-    def watch(self, key: Any, reader: Subscription) -> None:
-        self._readers[key] = reader
+        self._readers[key] = reader = create(events)
+        return reader
 
     def alive(self, key: Any) -> bool:
         """Whether a writer of ``key``'s reader is alive (queries the graph: call it when

@@ -66,9 +66,8 @@ class RunEndListener:
         self.ended: tuple[int, str] | None = None
         self._seen_at: float | None = None  # when the runner's publisher was last seen alive
         self._liveliness = Liveliness(node)
-        reader = node.create_subscription(String, RUN_END_TOPIC, self._on_end, QOS,
-                                          event_callbacks=self._liveliness.callbacks(RUN_END_TOPIC))  # fmt: skip
-        self._liveliness.watch(RUN_END_TOPIC, reader)
+        self._liveliness.subscribe(RUN_END_TOPIC, lambda callbacks: node.create_subscription(
+            String, RUN_END_TOPIC, self._on_end, QOS, event_callbacks=callbacks))  # fmt: skip
         if watch_runner:
             node.create_timer(1.0, self._check_runner)
 

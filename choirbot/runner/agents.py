@@ -30,6 +30,7 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from choirbot.core.auth import KEY_FILE_VARIABLE
+from choirbot.core.references import resolved
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.ros.spin import NodeFactory, run_nodes
@@ -65,10 +66,8 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
         from choirbot.safety import SafetyFilter
 
         classes["safety"] = SafetyFilter
-    if scenario.watchdog_s is not None:
-        from choirbot.safety import CommandWatchdog, FlyerWatchdog
-
-        classes["watchdog"] = FlyerWatchdog if scenario.model.flies else CommandWatchdog
+    if scenario.watchdog_s is not None:  # the model's (the scenario refuses a model without one)
+        classes["watchdog"] = resolved(scenario.model.watchdog)
     roles = ROLES[:-1] + (("watchdog",) if args.with_simulator else ())
     for i in args.id:
         if not 0 <= i < scenario.n:

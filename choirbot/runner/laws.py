@@ -11,29 +11,16 @@ path).
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import sys
-import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
 from choirbot.core.metrics import Convergence
 from choirbot.core.parameters import law_parameters, resolve_parameters
+from choirbot.core.references import load_reference
 from choirbot.core.scenario import NodeSpec, Scenario
 from choirbot.errors import ScenarioError, where_it_failed
-
-#: ROS parameters the toolbox's own guidance and controller nodes declare: a law's
-#: parameters must be named otherwise.
-RESERVED = {
-    "guidance": {"agent_id", "N", "in_neigh", "out_neigh", "lockstep", "update_frequency", "exchange_timeout_sec",
-                 "input_topic", "dims", "edge_probability", "edge_seed", "edge_period_sec", "is_leader", "use_sim_time",
-                 "graph_diameter", "signed_output"},
-    "controller": {"agent_id", "lockstep", "use_sim_time", "enable_stamped_cmd_vel", "input_topic", "signed_output"},
-}  # fmt: skip
 
 
 @dataclass
@@ -119,59 +106,32 @@ def _resolve(spec: NodeSpec, scenario: Scenario, section: str, base: type) -> ty
             f"{base.__module__.rsplit('.', 1)[0]}.{base.__name__})"
         )
     specs = law_parameters(cls)
-    clash = sorted(n for n in specs if n in RESERVED[section] or hasattr(base, n))  # its parameters, methods
+    clash = sorted(n for n in specs if n in reserved(cls, section) or hasattr(base, n))  # or a method's, attribute's
     if clash:
         raise ScenarioError(
-            f"{section}.class {spec.cls!r} declares parameter(s) {clash}: the toolbox's nodes use those names"
+            f"{section}.class {spec.cls!r} declares parameter(s) {clash}: the toolbox's nodes use those names "
+            "(for ROS parameters of their own, or attributes): rename them"
         )
     spec.parameters = resolve_parameters(specs, spec.parameters, scenario, f"{section}.parameters")
     return cls
 
 
+def reserved(cls: type, section: str) -> frozenset[str]:
+    """The ROS parameter names a law's parameters may not take: those its node declares
+    besides the law's, and those any of the toolbox's nodes of its ``section`` does (the
+    runner gives every such node some of them: ``lockstep``, ``signed_output``...), as
+    their classes list them (:meth:`~choirbot.ros.node.LeanNode.declared_parameters`)."""
+    from choirbot.controller import FullStateController, UnicycleVelocityController
+    from choirbot.guidance.optimization import OptimizationGuidance  # a DistributedControlGuidance
+
+    toolbox = {"guidance": (OptimizationGuidance,), "controller": (UnicycleVelocityController, FullStateController)}
+    return cls.declared_parameters().union(*(node.declared_parameters() for node in toolbox[section]))
+
+
 def load_class(reference: str, folder: Path | None, section: str = "guidance") -> tuple[type, str]:
     """The class a ``module:Class`` or ``file.py:Class`` reference names, and the
-    reference to save for it (absolute, for a file).
+    reference to save for it (:func:`choirbot.core.references.load_reference`).
 
     :raises ScenarioError: when the module or class cannot be found or imported.
     """
-    module_name, _, class_name = reference.partition(":")
-    where = f"{section}.class {reference!r}"
-    path = None
-    if module_name.endswith(".py"):
-        path = Path(module_name) if folder is None else folder / module_name
-        if not path.is_file():
-            raise ScenarioError(f"{where}: no file {path}")
-    elif folder is not None and (folder / f"{module_name.replace('.', '/')}.py").is_file():
-        path = folder / f"{module_name.replace('.', '/')}.py"
-    try:
-        module = _module_from_file(path.resolve()) if path is not None else importlib.import_module(module_name)
-    except ModuleNotFoundError as exc:
-        if path is None and exc.name is not None and module_name.startswith(exc.name):
-            next_to = f"no {module_name}.py next to the scenario ({folder}), and " if folder is not None else ""
-            raise ScenarioError(f"{where}: {next_to}no installed module {module_name}") from None
-        raise ScenarioError(f"{where}: importing {module_name} failed: {where_it_failed(exc, __file__)}") from None
-    except Exception as exc:  # noqa: BLE001 - the user's module may raise anything: name it
-        raise ScenarioError(f"{where}: importing {module_name} failed: {where_it_failed(exc, __file__)}") from None
-    cls = getattr(module, class_name, None)
-    if cls is None:
-        raise ScenarioError(f"{where}: module {module_name} ({module.__file__ or 'a folder'}) has no {class_name}")
-    return cls, reference if path is None else f"{path.resolve()}:{class_name}"
-
-
-def _module_from_file(path: Path) -> ModuleType:
-    """Import a law's file (once), with its folder on the path so that it imports its
-    neighbours as it would when run from there."""
-    name = f"choirbot_law_{path.stem}_{zlib.crc32(str(path).encode()):08x}"
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    if str(path.parent) not in sys.path:
-        sys.path.append(str(path.parent))  # after everything else: it shadows nothing
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[name]
-        raise
-    return module
+    return load_reference(reference, folder, f"{section}.class")

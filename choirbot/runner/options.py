@@ -11,7 +11,6 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from choirbot.core.scenario import SIMULATOR_MODES
 from choirbot.errors import ChoirbotError
 
 LAYOUTS = ("single", "per-agent", "per-node")
@@ -85,7 +84,8 @@ class RunOptions:
             if not isinstance(getattr(self, name), bool):
                 raise OptionError(f"{name} must be True or False, got {getattr(self, name)!r}")
         _choice("layout", self.layout, LAYOUTS)
-        _choice("mode", self.mode, SIMULATOR_MODES)
+        if self.mode is not None and not isinstance(self.mode, str):  # the model's modes: checked with the scenario
+            raise OptionError(f"--mode must be the name of a simulator world, got {self.mode!r}")
         _choice("safety", self.safety, ("on", "off"))
         for name in ("tol", "hold", "duration", "rate", "startup_timeout", "stop_for"):
             value = getattr(self, name)

@@ -19,19 +19,10 @@ from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.graphs import diameter
 from choirbot.core.parameters import law_parameters
 from choirbot.core.recording import SAMPLE_RATE_HZ
-from choirbot.core.robots import (
-    CRAZYSWARM_POSE_RATE_HZ,
-    EXACT_MODES,
-    NOMINAL_SUFFIX,
-    REAL_TURTLEBOT3,
-    WATCHED_SUFFIX,
-)
+from choirbot.core.robots import NOMINAL_SUFFIX, WATCHED_SUFFIX
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
 
-#: Physics steps per sim second, at least, for wheeled robots (a whole number of them
-#: per clock step); integrators are integrated exactly once per step.
-PHYSICS_RATE_HZ = 200.0
 #: Wall seconds an agent waits for a neighbour's round once the neighbour has gone
 #: (its process dead, its nodes destroyed) before it holds, and (longer) the simulator
 #: for a gone robot's command before it counts the robot late; a neighbour or robot
@@ -82,14 +73,13 @@ def node_parameters(
         simulator.update(rehearsal_simulator(scenario))
     else:  # the run's monitor samples the team state (a rehearsal is judged by motion capture)
         simulator["team_state_rate_hz"] = SAMPLE_RATE_HZ if rate % SAMPLE_RATE_HZ == 0 else rate
-    if model.flies:
-        simulator.update(_flying(scenario, simulator["clock_rate_hz"]))
+    simulator.update(model.simulator_parameters(scenario, simulator["clock_rate_hz"]))
     if pause_at_sec is not None:
         simulator["pause_at_sec"] = float(pause_at_sec)
     safety = scenario.safety
     if safety is not None:
         simulator["sensing_range_m"] = float(safety.sensing_radius_m)
-    as_real = deployment and model.unicycle  # a real TurtleBot3 takes TwistStamped
+    as_real = deployment and model.stampable  # a real TurtleBot3 takes TwistStamped
     stamped = {"enable_stamped_cmd_vel": True} if scenario.enable_stamped_cmd_vel or as_real else {}
     simulator.update(stamped)
     if latched:
@@ -123,7 +113,7 @@ def node_parameters(
             "update_frequency": rate,
             "exchange_timeout_sec": DEPLOYMENT_EXCHANGE_TIMEOUT_SEC if deployment else EXCHANGE_TIMEOUT_SEC,
             "input_topic": scenario.input,
-            **({"dims": model.dims} if model.flies else {}),
+            "dims": model.dims,
             **{name: values[i] for name, values in guidance_values.items()},
         }
         if scenario.edge_probability < 1:
@@ -147,7 +137,7 @@ def node_parameters(
                 **stamped,
                 "safety_distance_m": float(safety.distance_m),
                 "gain": float(safety.gain or 0.0),  # 0: the node's default for what it filters
-                **({"input_topic": scenario.input} if model.flies else {}),
+                "input_topic": scenario.input,
             }
         if scenario.watchdog_s is not None:
             params[f"/{ns}/watchdog"] = {"robot": scenario.robot, **stamped, "timeout_sec": scenario.watchdog_s}
@@ -199,32 +189,21 @@ MOCAP_STAND_IN = {
 
 
 def rehearsal_simulator(scenario: Scenario) -> dict:
-    """The simulator of a rehearsal: free-running in real time, its robots as real
-    TurtleBot3s (:data:`~choirbot.core.robots.REAL_TURTLEBOT3`), motion capture on; a
-    flyer's own watchdog off (the robot's watchdog node lands it)."""
-    model = scenario.model
-    profile = REAL_TURTLEBOT3 if model.unicycle else {"cmd_vel_timeout_sec": 0.0} if model.flies else {}
+    """The simulator of a rehearsal: free-running in real time, its robots as the real
+    ones (the model's :attr:`~choirbot.core.robots.RobotModel.rehearsal`: real
+    TurtleBot3s, :data:`~choirbot.core.robots.REAL_TURTLEBOT3`; a flyer's own watchdog
+    off, the robot's watchdog node lands it), motion capture on."""
     return {"real_time_factor": 1.0, "clock_rate_hz": REHEARSAL_CLOCK_HZ,
-            "physics_rate_hz": _physics_rate(scenario, REHEARSAL_CLOCK_HZ), **profile, **MOCAP_STAND_IN}  # fmt: skip
+            "physics_rate_hz": _physics_rate(scenario, REHEARSAL_CLOCK_HZ), **scenario.model.rehearsal,
+            **MOCAP_STAND_IN}  # fmt: skip
 
 
 def _physics_rate(scenario: Scenario, clock_hz: float) -> float:
-    """The least physics rate the scenario's world needs, a whole number of steps per
-    clock tick: :data:`PHYSICS_RATE_HZ` for wheels, the model's own for a physical world
-    (a Crazyflie's rigid bodies), a step per tick for worlds that move exactly."""
-    model = scenario.model
-    if model.unicycle:
-        needs = PHYSICS_RATE_HZ
-    else:
-        needs = clock_hz if scenario.simulator_mode in EXACT_MODES else model.physics_hz or clock_hz
+    """The least physics rate the scenario's world needs
+    (:meth:`~choirbot.core.robots.RobotModel.physics_rate`), a whole number of steps
+    per clock tick."""
+    needs = scenario.model.physics_rate(scenario.simulator_mode, clock_hz)
     return clock_hz * max(1, math.ceil(needs / clock_hz - 1e-9))
-
-
-def _flying(scenario: Scenario, clock_hz: float) -> dict:
-    """A flying team's simulator: it takes off as spawned, and serves each flyer's pose
-    at Crazyswarm2's 10 Hz or just below (a whole number of clock ticks apart)."""
-    return {"takeoff_heights_m": scenario.takeoff_heights.tolist(),
-            "pose_rate_hz": clock_hz / max(1, math.ceil(clock_hz / CRAZYSWARM_POSE_RATE_HZ - 1e-9))}  # fmt: skip
 
 
 def command_chain(scenario: Scenario, law: Law) -> list[str]:
@@ -240,10 +219,10 @@ def command_chain(scenario: Scenario, law: Law) -> list[str]:
 
 
 def _upstream_of_safety(scenario: Scenario, law: Law) -> str:
-    """The node whose output the safety filter filters: a flyer's guidance (the filter
-    sits before its controller), or the node that commands the robot (its controller,
-    or a guidance that drives the robot itself)."""
-    return "controller" if law.controller is not None and not scenario.model.flies else "guidance"
+    """The node whose output the safety filter filters: the guidance of a model whose
+    filter sits before its controller (a flyer's), or the node that commands the robot
+    (its controller, or a guidance that drives the robot itself)."""
+    return "controller" if law.controller is not None and not scenario.model.filters_input else "guidance"
 
 
 def _law_values(cls: type, parameters: dict, n: int) -> dict[str, list]:

@@ -194,9 +194,9 @@ def _rehearse(scenario: Scenario, *, rate_given: bool) -> None:
     its watchdog lands) has a watchdog, and the guidance of a ground robot runs at
     :data:`REHEARSAL_RATE_HZ` (docs/real-robots.md, docs/quadrotors.md)."""
     model = scenario.model
-    scenario.enable_stamped_cmd_vel = scenario.enable_stamped_cmd_vel or model.unicycle
+    scenario.enable_stamped_cmd_vel = scenario.enable_stamped_cmd_vel or model.stampable
     scenario.pose_source = "mocap"
-    if scenario.watchdog_s is None and model.input != "acceleration":
+    if scenario.watchdog_s is None and model.watchdog is not None:
         scenario.watchdog_s = model.watchdog_timeout_s
-    if not rate_given and not model.flies:  # a flyer's setpoints come at its scenario's rate
+    if not rate_given and not model.rehearsal_keeps_rate:  # a flyer's setpoints come at its scenario's rate
         scenario.guidance.rate_hz = REHEARSAL_RATE_HZ

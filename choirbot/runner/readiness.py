@@ -47,7 +47,7 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
         # the controller or the robot itself (and this monitor)
         or m.count_subscribers(f"/{ns}/{scenario.input}") < 1 + bool(m.records_inputs)
         or (controller and not linked(m, command))
-        or m.count_subscribers(plan.law.guidance.wire.topic_pattern.format(i)) < len(out_neigh)
+        or m.count_subscribers(plan.law.guidance.wire.topic(i)) < len(out_neigh)
         or (scenario.safety is not None and not linked(m, nominal, f"/{robot}/sensed_robots"))
         or (scenario.watchdog_s is not None and not linked(m, agents + WATCHED_SUFFIX))
     )

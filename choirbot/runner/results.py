@@ -92,7 +92,7 @@ def read_bag(path: Path, scenario_file: Path | None = None) -> RunData:
     if not scenario_file.exists():
         raise ChoirbotError(f"{scenario_file} not found: give the run's scenario with --scenario")
     scenario, law = _scenario(scenario_file)
-    times, states = odometry_samples(path, scenario.robots, holonomic=not scenario.model.unicycle)
+    times, states = odometry_samples(path, scenario.robots, holonomic=scenario.model.holonomic)
     return RunData(times, states, scenario, law.convergence, scenario.tolerance_m)
 
 

@@ -12,19 +12,8 @@ from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.pace import pace_line, pace_report
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, solve_report, task_report
-from choirbot.ros.figures import (
-    FIGURES_VARIABLE,
-    FLIGHT,
-    LAW_ERRORS,
-    LAW_FIGURES,
-    LAW_HOLDS,
-    NODES_UP,
-    PACE,
-    PUBLISHED,
-    SOLVES,
-    TASKS,
-    FiguresTail,
-)
+from choirbot.guidance.figures import LAW_ERRORS, LAW_FIGURES, LAW_HOLDS, SOLVES, TASKS
+from choirbot.ros.figures import FIGURES_VARIABLE, NODES_UP, PUBLISHED, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
 from choirbot.runner.drawing import Drawing, draw_samples
 from choirbot.runner.events import Events
@@ -56,6 +45,7 @@ from choirbot.runner.rosparams import write_params_file
 from choirbot.runner.stepping import Stepped, step
 from choirbot.runner.supervisor import Supervisor
 from choirbot.runner.watchers import RECORDER_SETTLE_SEC, Recorder, Views, Window
+from sim_bridge.figures import FLIGHT, PACE
 
 #: Where the runner writes every thread's stack when its teardown is stuck.
 STACKS_FILE = "runner-stacks.txt"
@@ -85,7 +75,7 @@ class Session:
             "robots": sc.robots,
             "record_inputs": sc.input if plan.fault is not None else None,
             "inputs_signed": plan.law.controller is not None,  # the input topic then goes to a controller, signed
-            "holonomic": not sc.model.unicycle,
+            "holonomic": sc.model.holonomic,
             "step_period_s": None if plan.rehearsal else 1.0 / sc.rate_hz,
             "mocap": plan.rehearsal,
         }
@@ -184,7 +174,7 @@ class Session:
 
     def land(self) -> None:
         """A flying team lands after its run (:func:`choirbot.runner.flight.land_team`)."""
-        if self.plan.scenario.model.flies and self.supervisor.simulator_alive:
+        if self.plan.scenario.model.lands and self.supervisor.simulator_alive:
             land_team(self.plan, self.link, self.events)
 
     def close(self) -> None:

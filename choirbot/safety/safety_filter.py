@@ -8,37 +8,21 @@ from typing import Any
 
 import numpy as np
 from choirbot_interfaces.msg import SensedRobots
-from geometry_msgs.msg import TwistStamped, Vector3
 from rclpy.parameter import Parameter
 from rclpy.time import Time
 
+from choirbot.core.references import resolved
 from choirbot.core.robots import NOMINAL_SUFFIX
-from choirbot.core.safety import (
-    BRAKE,
-    DEFAULT_DI_GAIN,
-    DEFAULT_GAIN,
-    PROJECTION_DISTANCE_M,
-    DeadlockRule,
-    Filtered,
-    double_integrator_filter,
-    keep_right,
-    single_integrator_filter,
-    unicycle_filter,
-    unicycle_keep_right,
-)
+from choirbot.core.safety import BRAKE, PROJECTION_DISTANCE_M, DeadlockRule, Filtered
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
-from choirbot.ros.cdr import read_twist, read_vector3
-from choirbot.ros.commands import declare_stamped, twist_message, twist_type
-from choirbot.ros.figures import SAFETY_FILTER
+from choirbot.ros.commands import codec_for, declare_stamped
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.pose import Pose, subscribe_pose
 from choirbot.ros.signed import CommandPublisher, CommandSubscription, declare_signed_output
 from choirbot.ros.spin import log_counts, log_published
-
-#: Braking gain (1/s) of a double integrator the filter stops.
-STOP_BRAKE_GAIN = 2.0
+from choirbot.safety.figures import SAFETY_FILTER
 
 
 class SafetyFilter(LeanNode):
@@ -71,24 +55,21 @@ class SafetyFilter(LeanNode):
             self, "safety_distance_m", declare(self, "safety_distance_m", 0.3, "centre-to-centre distance kept (m)")
         )
         self.dims = self.model.dims
-        topic = self.model.command_topic
-        if self.model.flies:  # between the law and the controller
-            topic = declare(self, "input_topic", self.model.input, f"the law's input: one of {list(self.model.inputs)}")
-            if topic not in self.model.inputs:
-                raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'input_topic' must be one of "
-                                     f"{list(self.model.inputs)}, got {topic!r}")  # fmt: skip
-        order2 = topic == "acceleration"
-        self.order2 = order2
+        law_input = declare(self, "input_topic", self.model.input, f"the law's input: one of {list(self.model.inputs)}")
+        if law_input not in self.model.inputs:
+            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'input_topic' must be one of "
+                                 f"{list(self.model.inputs)}, got {law_input!r}")  # fmt: skip
+        topic = self.model.filtered_topic(law_input)  # the robot's command, or a flyer's law's input
         gain = declare(self, "gain", 0.0, "barrier gain (0: the model's default)")
-        self.gain = gain if gain > 0 else (DEFAULT_DI_GAIN if order2 else DEFAULT_GAIN)
         limit = declare(self, "limit", 0.0, "largest velocity or acceleration of an integrator (0: the model's)")
-        self.limit = limit if limit > 0 else (self.model.max_acceleration if order2 else self.model.max_speed)
-        self.projection = require_positive(
+        projection = require_positive(
             self,
             "projection_distance_m",
             declare(self, "projection_distance_m", PROJECTION_DISTANCE_M, "a unicycle's point ahead of the axle (m)"),
         )
-        self._limits = self.model.wheels  # a unicycle's (integrators have none)
+        #: What is kept safe, as the model says (:mod:`choirbot.core.safety_maps`).
+        self.map = resolved(self.model.safety)(self.model, 2 if topic == "acceleration" else 1, self.distance, gain,
+                                               limit, projection)  # fmt: skip
         self.rule = DeadlockRule(
             detect_s=require_positive(
                 self, "deadlock_detect_s", declare(self, "deadlock_detect_s", 0.5, "blocked this long: deadlock (s)")
@@ -108,12 +89,11 @@ class SafetyFilter(LeanNode):
         self.active_s = self.max_change = self.total_change = 0.0
         self.published: Counter[str] = Counter()
         signed = declare_signed_output(self)
-        self.stamped = (declare_stamped(self) or signed) if self.model.unicycle else False
-        kind = twist_type(self.stamped) if self.model.unicycle else Vector3
-        self.output = CommandPublisher(self, kind, topic, signed)
-        #: The law's command, signed (a twist's: a TwistStamped's twin).
-        self.input = CommandSubscription(self, TwistStamped if self.model.unicycle else Vector3,
-                                         topic + NOMINAL_SUFFIX, self._on_command)  # fmt: skip
+        self.codec = codec_for(self.model, topic)
+        self.stamped = (declare_stamped(self) or signed) if self.model.stampable else False  # a twin is stamped
+        self.output = CommandPublisher(self, self.codec.kind(self.stamped), topic, signed)
+        #: The law's command, signed.
+        self.input = CommandSubscription(self, self.codec.twin_of, topic + NOMINAL_SUFFIX, self._on_command)
         self.create_subscription(SensedRobots, "sensed_robots", self._on_sensed, 10)
         self.subscription = subscribe_pose(
             self, self.current_pose, pos_handler or "odom", pos_topic, callback=self._on_pose
@@ -130,8 +110,7 @@ class SafetyFilter(LeanNode):
             self._send(self._stop())
 
     def _on_command(self, data: bytes) -> None:
-        nominal = read_twist(data, stamped=True) if self.model.unicycle else read_vector3(data)[: self.dims]
-        self._pending = nominal
+        self._pending = self.codec.read(data, True)  # a twin reads as its standard message, stamped
         self._try()
 
     def _on_pose(self) -> None:
@@ -191,7 +170,7 @@ class SafetyFilter(LeanNode):
         dt = 0.0 if self._previous_stamp is None else (stamp - self._previous_stamp) * 1e-9
         self._previous_stamp = stamp
         result = self._solve(nominal)
-        before, after = self._speed(nominal), self._speed(result.u)
+        before, after = self.map.reachable_speed(nominal), self._speed(result.u)
         if self.rule.update(dt, before, after, result.changed):
             if self.rule.episodes > self.counts["deadlocks"]:
                 self.counts["deadlocks"] = self.rule.episodes
@@ -208,45 +187,27 @@ class SafetyFilter(LeanNode):
             self.max_change, self.total_change = max(self.max_change, change), self.total_change + change
         return result.u
 
-    def _solve(self, nominal: np.ndarray) -> Filtered:
-        poses, velocities = self._others()
+    def _velocity(self) -> np.ndarray | None:
         pose = self.current_pose
-        if self.model.unicycle:
-            state = np.array([pose.position[0], pose.position[1], pose.yaw])
-            return unicycle_filter(*nominal, state, poses[:, :3], safety_distance=self.distance, limits=self._limits,
-                                   gain=self.gain, projection_distance=self.projection)  # fmt: skip
-        where = poses[:, [0, 1, 3]] if self.dims == 3 else poses[:, :2]
-        if self.order2:
-            return double_integrator_filter(
-                nominal, pose.position, pose.world_velocity, where, velocities,
-                safety_distance=self.distance, gain=self.gain, limit=self.limit, dims=self.dims,
-            )  # fmt: skip
-        return single_integrator_filter(nominal, pose.position, where, safety_distance=self.distance, gain=self.gain,
-                                        limit=self.limit, dims=self.dims)  # fmt: skip
+        return None if pose.velocity is None else pose.world_velocity
+
+    def _solve(self, nominal: np.ndarray) -> Filtered:
+        pose = self.current_pose
+        return self.map.solve(nominal, pose.position, pose.yaw, self._velocity(), *self._others())
 
     def _keep_right(self, nominal: np.ndarray) -> np.ndarray:
-        if self.model.unicycle:
-            return np.array(unicycle_keep_right(*nominal, self.current_pose.yaw, self.projection))
-        return keep_right(nominal)
+        return self.map.keep_right(nominal, self.current_pose.yaw)
 
     def _speed(self, command: np.ndarray) -> float:
         """How fast a command moves the robot's filtered point (a unicycle's projection point)."""
-        if self.model.unicycle:
-            return float(np.hypot(command[0], self.projection * command[1]))
-        return float(np.linalg.norm(command))
+        return self.map.speed(command)
 
     def _stop(self) -> np.ndarray:
         """What stops the robot: zero, or a double integrator's brake."""
-        if self.order2 and self.current_pose.velocity is not None:
-            return -STOP_BRAKE_GAIN * self.current_pose.world_velocity[: self.dims]
-        return np.zeros(2 if self.model.unicycle else self.dims)
+        return self.map.stop(self._velocity())
 
     def _send(self, command: np.ndarray) -> None:
-        if self.model.unicycle:
-            msg = twist_message(command[0], command[1], self.stamped, self.current_pose.stamp_ns)
-        else:
-            msg = Vector3(x=float(command[0]), y=float(command[1]), z=float(command[2]) if self.dims == 3 else 0.0)
-        self.output.publish(msg, self.published)
+        self.output.publish(self.codec.pack(command, self.stamped, self.current_pose.stamp_ns), self.published)
 
     def summary(self) -> dict:
         """What the filter did: commands filtered, changed, braked, deadlocks, stale

@@ -19,21 +19,18 @@ from collections import Counter
 from typing import Any
 
 from builtin_interfaces.msg import Duration
-from crazyflie_interfaces.msg import FullState
 from crazyflie_interfaces.srv import Land, NotifySetpointsStop
-from geometry_msgs.msg import TwistStamped, Vector3
 from rclpy.clock import Clock, ClockType
-from rclpy.serialization import deserialize_message
 
 from choirbot.core.robots import WATCHED_SUFFIX
 from choirbot.errors import ParameterError
-from choirbot.ros.commands import declare_stamped, full_state_values, twist_message, twist_type, twist_values
-from choirbot.ros.figures import WATCHDOG
+from choirbot.ros.commands import codec_for, declare_stamped
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_robot, require_positive
 from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, publish_counted
 from choirbot.ros.signed import CommandSubscription
 from choirbot.ros.spin import log_counts, log_published
+from choirbot.safety.figures import WATCHDOG
 
 #: How a watchdog lands a Crazyflie (Crazyswarm2's examples' values): motors off at
 #: 4 cm, reached in 2.5 s; and how long it waits for the answer before it asks again.
@@ -48,7 +45,8 @@ class CommandWatchdog(LeanNode):
 
     ROS parameters: ``robot`` (the model), ``enable_stamped_cmd_vel``, ``timeout_sec``
     (wall seconds, default the model's ``watchdog_timeout_s``). A command holding NaN or inf is
-    dropped. A double integrator is refused: a zero acceleration does not stop it.
+    dropped. A model without a watchdog (a double integrator: a zero acceleration does
+    not stop it) is refused.
     """
 
     STOPS = "zero"  # what it does when commands stop, in its log
@@ -57,19 +55,21 @@ class CommandWatchdog(LeanNode):
         super().__init__("watchdog", **node_kwargs)
         name = self.get_fully_qualified_name()
         self.model = declare_robot(self)
-        if self.model.input == "acceleration":
+        if self.model.watchdog is None:
             raise ParameterError(f"{name}: a {self.model.name} cannot be stopped by a zero command: no watchdog for it")
         self.timeout_sec: float = require_positive(
             self,
             "timeout_sec",
             declare(self, "timeout_sec", self.model.watchdog_timeout_s, "no command this long: stop (wall s)"),
         )
-        self.stamped = declare_stamped(self) if self.model.unicycle else False
+        self.stamped = declare_stamped(self) if self.model.stampable else False
         topic = self.model.command_topic
+        self.codec = codec_for(self.model, topic)
         # transient local: the first command reaches the robot however late it is matched
-        self.publisher_ = self.create_publisher(self._kind(), topic, TEAM_QOS, qos_overriding_options=OVERRIDABLE)
+        kind = self.codec.kind(self.stamped)
+        self.publisher_ = self.create_publisher(kind, topic, TEAM_QOS, qos_overriding_options=OVERRIDABLE)
         #: The agent's commands, signed: only those that pass reach the robot, and keep it going.
-        self.input = CommandSubscription(self, self._incoming(), topic + WATCHED_SUFFIX, self._on_command)
+        self.input = CommandSubscription(self, self.codec.twin_of, topic + WATCHED_SUFFIX, self._on_command)
         self.counts: Counter[str] = Counter()
         self.published: Counter[str] = Counter()
         self._last: float | None = None  # wall (monotonic) time of the latest command
@@ -78,22 +78,9 @@ class CommandWatchdog(LeanNode):
         self.create_timer(self.timeout_sec / 5, self._check, clock=steady)
         self.get_logger().info(f"{topic}{WATCHED_SUFFIX} -> {topic}, {self.STOPS} after {self.timeout_sec:g} s of none")
 
-    def _kind(self) -> type:
-        """What the robot takes."""
-        return twist_type(self.stamped) if self.model.unicycle else Vector3
-
-    def _incoming(self) -> type:
-        """What the agent sends, signed (a twist's twin is a TwistStamped's)."""
-        return TwistStamped if self.model.unicycle else self._kind()
-
-    def _values(self, msg: Any) -> tuple[float, ...]:
-        return twist_values(msg) if self.model.unicycle else (msg.x, msg.y, msg.z)
-
     def _on_command(self, data: bytes) -> None:
-        msg = deserialize_message(data, self._incoming())  # a twin's fields come first
-        if self.model.unicycle and not self.stamped:
-            msg = msg.twist
-        if not all(math.isfinite(v) for v in self._values(msg)):
+        msg = self.codec.standard(data, self.stamped)
+        if not all(math.isfinite(v) for v in self.codec.values(msg)):
             self.counts["rejected"] += 1
             self.get_logger().warning("dropped a command with NaN/inf", throttle_duration_sec=5.0)
             return
@@ -111,11 +98,8 @@ class CommandWatchdog(LeanNode):
     def stop_robot(self) -> None:
         """Command zero (also when this node's process is told to stop)."""
         self._stopped = True
-        if self.model.unicycle:
-            msg = twist_message(0.0, 0.0, self.stamped, self.get_clock().now().nanoseconds)
-        else:
-            msg = Vector3()
-        publish_counted(self.publisher_, msg, self.published)
+        publish_counted(self.publisher_, self.codec.zero(self.stamped, self.get_clock().now().nanoseconds),
+                        self.published)  # fmt: skip
 
     def report(self) -> None:
         if hasattr(self, "published"):
@@ -142,12 +126,6 @@ class FlyerWatchdog(CommandWatchdog):
         self._notify = self.create_client(NotifySetpointsStop, "notify_setpoints_stop")
         self._land = self.create_client(Land, "land")
         self._landing: tuple[float, Any] | None = None  # when the landing was asked for, and its answer
-
-    def _kind(self) -> type:
-        return FullState
-
-    def _values(self, msg: Any) -> tuple[float, ...]:
-        return full_state_values(msg)
 
     def _on_command(self, data: bytes) -> None:
         if self._landing is not None:

@@ -100,7 +100,7 @@ class TeamWindow:
         for k, (x, y, z, yaw) in enumerate(scene.robots):
             if k == len(self.robots):
                 self.robots.append(self._robot_bodies())
-            z = z if self.model.flies else 0.0  # a ground robot's markers float clear of the floor; it does not
+            z = z if self.model.dims == 3 else 0.0  # a ground robot's markers float clear of the floor; it does not
             for body in self.robots[k]:
                 pb.resetBasePositionAndOrientation(
                     body, (x, y, z), pb.getQuaternionFromEuler((0, 0, yaw)), physicsClientId=c
@@ -126,10 +126,10 @@ class TeamWindow:
         points = [(x, y, z) for x, y, z, _ in scene.robots] + scene.targets
         xs, ys = [p[0] for p in points], [p[1] for p in points]
         # a flying team is framed on the floor, before its takeoff: frame the air above it too
-        height = max(FLYING_VIEW_M, *(p[2] for p in points)) if self.model.flies else 0.0
+        height = max(FLYING_VIEW_M, *(p[2] for p in points)) if self.model.dims == 3 else 0.0
         centre = ((min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2, height / 2)
         extent = max(max(xs) - min(xs), max(ys) - min(ys), height, 1.0) + 1.0
-        pitch = -30 if self.model.flies else -65  # a flying team seen from the side enough to show its heights
+        pitch = -30 if self.model.dims == 3 else -65  # a team in space seen from the side enough to show its heights
         pb.resetDebugVisualizerCamera(0.75 * extent, 0, pitch, centre, physicsClientId=self.client)
         self.caption_at = (min(xs) - 0.5, max(ys) + 0.8, height + Z)
         self.framed = True

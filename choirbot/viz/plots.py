@@ -118,16 +118,18 @@ def draw_altitude(ax, run: RunData) -> None:
 
 
 def draw_commands(axes, run: RunData) -> None:
-    """Each robot's measured speed (and turn rate, for unicycles), against its limits."""
+    """Each robot's measured speed (and turn rate, for one that moves along its heading:
+    a unicycle's forward speed and turn rate, either way), against its limits."""
     model = run.scenario.model
-    rows = [("v", "m/s", model.max_speed)] + ([("w", "rad/s", model.max_angular)] if model.unicycle else [])
+    heading = not model.holonomic
+    rows = [("v", "m/s", model.max_speed)] + ([("w", "rad/s", model.max_angular)] if heading else [])
     for k, (name, unit, limit) in enumerate(rows):
         ax = axes[k]
         for i in range(run.states.shape[1]):
             ax.plot(run.t, run.states[:, i, 3 + k], lw=0.8, label=_label(f"agent {i}", run.states.shape[1]))
-        for sign in (1, -1) if model.unicycle else (1,):
+        for sign in (1, -1) if heading else (1,):
             ax.axhline(sign * limit, color="r", ls=":", label=f"limit {limit:g} {unit}" if sign > 0 else None)
-        title = f"{name} of each robot" if model.unicycle else "speed of each robot"
+        title = f"{name} of each robot" if heading else "speed of each robot"
         ax.set(title=title, xlabel="sim time (s)", ylabel=unit)
         ax.legend(fontsize=7, ncol=2)
 
@@ -210,7 +212,7 @@ def png_figures(run: RunData) -> dict[str, Callable[[], Figure]]:
         return fig
 
     def commands() -> Figure:
-        rows = 2 if run.scenario.model.unicycle else 1
+        rows = 1 if run.scenario.model.holonomic else 2
         fig = Figure(figsize=(8, 3.5 * rows))
         draw_commands(fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0], run)
         return fig
@@ -222,7 +224,7 @@ def png_figures(run: RunData) -> dict[str, Callable[[], Figure]]:
 
     figures: dict[str, Callable[[], Figure]] = {name: partial(view, draw, *size) for name, draw, size in views}
     figures[COMMANDS] = commands
-    if run.scenario.model.flies:
+    if run.scenario.model.lands:  # against its takeoff heights
         figures[ALTITUDE] = altitude
     return figures
 

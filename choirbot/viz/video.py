@@ -117,7 +117,7 @@ class Frames:
 
     def _artists(self) -> None:
         run, scenario = self.run, self.run.scenario
-        flies = scenario.model.flies  # the top view over a side view, on the same x axis
+        flies = scenario.model.dims == 3  # the top view over a side view, on the same x axis
         ax = self.figure.add_axes((0.22, 0.33, 0.6, 0.6) if flies else (0.1, 0.05, 0.86, 0.86))
         ax.tick_params(labelsize=7, length=2, pad=2)
         ax.grid(True, lw=0.4, color="0.9")

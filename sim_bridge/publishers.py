@@ -1,0 +1,155 @@
+"""What the simulator publishes of its world: ``/clock``, each robot's odometry (and
+the same on ``/tf``, and its ground truth), what each robot's range sensor sees, and
+the whole team's state. Apart from the node, so that what goes out, in which frame,
+is in one place; what comes in is the ports' (:mod:`sim_bridge.ports`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+from builtin_interfaces.msg import Time as TimeMsg
+from choirbot_interfaces.msg import SensedRobots, TeamState
+from geometry_msgs.msg import Pose, TransformStamped, Vector3
+from nav_msgs.msg import Odometry
+from rclpy.publisher import Publisher
+from rclpy.qos import QoSDurabilityPolicy, QoSProfile
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+from tf2_msgs.msg import TFMessage
+
+from choirbot.core.frames import odometry_from_start
+from choirbot.core.safety import sensed_within
+from choirbot.core.unicycle import yaw_quaternion
+from choirbot.ros.cdr import OdometryWriter, clock_bytes
+from choirbot.ros.node import LeanNode
+from choirbot.ros.pose import GROUND_TRUTH_TOPIC, TEAM_STATE_QOS, TEAM_STATE_TOPIC
+from choirbot.ros.qos import OVERRIDABLE, PUBLISHER_DEPTH, publish_counted
+
+from .mocap import WORLD_FRAME
+from .options import SimulatorOptions
+from .world import RobotState, World
+
+# Late joiners get the latest time; as for every topic, PUBLISHER_DEPTH samples kept for retransmission.
+CLOCK_QOS = QoSProfile(depth=PUBLISHER_DEPTH, durability=QoSDurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def stamp(sim_time_ns: int) -> TimeMsg:
+    return Time(nanoseconds=sim_time_ns).to_msg()
+
+
+class Publishers:
+    """The simulator's publishers on ``node``, as its ``options`` ask, each message
+    counted in ``published``. Odometry is in the robot's ``odom`` frame (the world's,
+    or with ``odom_from_start`` the spawn pose's, as a real robot's starts at zero),
+    twist in the body frame; frames prefixed by the namespace with ``frame_prefix``."""
+
+    def __init__(self, node: LeanNode, world: World, options: SimulatorOptions, published: Counter[str]) -> None:
+        self.node, self.world, self.options, self.published = node, world, options, published
+        self._clock = node.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        self._tf = node.create_publisher(TFMessage, "/tf", PUBLISHER_DEPTH) if options.publish_tf else None
+        self._team = node.create_publisher(TeamState, TEAM_STATE_TOPIC, TEAM_STATE_QOS) if options.team_every else None
+        self._team_tick = -1  # the step of the latest team state
+        self._odom: dict[str, Publisher] = {}
+        self._truth: dict[str, Publisher] = {}
+        self._sensed: dict[str, Publisher] = {}
+        self._writers: dict[str, tuple[OdometryWriter, OdometryWriter]] = {}  # odom, ground truth
+        self._start: dict[str, tuple[float, float, float]] = {}  # spawn poses (odom_from_start)
+
+    @property
+    def names(self) -> list[str]:
+        """The robots published, in the order they were spawned."""
+        return list(self._odom)
+
+    def add(self, name: str, x: float, y: float, yaw: float) -> None:
+        """A robot spawned at (``x``, ``y``, ``yaw``): its publishers."""
+        node, options = self.node, self.options
+
+        def publisher(kind: type, topic: str) -> Publisher:
+            return node.create_publisher(kind, f"/{name}/{topic}", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
+
+        self._odom[name] = publisher(Odometry, "odom")
+        self._start[name] = (x, y, yaw)
+        child = self.frame(name, "base_footprint")
+        self._writers[name] = (OdometryWriter(self.frame(name, "odom"), child), OdometryWriter(WORLD_FRAME, child))
+        if options.ground_truth:
+            self._truth[name] = publisher(Odometry, GROUND_TRUTH_TOPIC)
+        if options.sensing_range > 0:
+            self._sensed[name] = publisher(SensedRobots, "sensed_robots")
+
+    def frame(self, name: str, frame: str) -> str:
+        """A robot's frame, prefixed by its namespace with ``frame_prefix`` as a namespaced TurtleBot3's."""
+        return f"{name}/{frame}" if self.options.frame_prefix else frame
+
+    def clock(self, sim_time_ns: int) -> None:
+        publish_counted(self._clock, clock_bytes(sim_time_ns), self.published)
+
+    def robots(self, names: list[str], sim_time_ns: int) -> None:
+        """Odometry (and, with sensing, sensed robots) of ``names`` at the current step."""
+        states = {name: self.world.state(name) for name in self._odom}
+        for name in names:
+            self._publish_odom(name, states[name], sim_time_ns)
+        if self._sensed and names:
+            everyone = list(states)
+            index = {name: k for k, name in enumerate(everyone)}
+            # where each is: in the plane, or a flyer in 3-D
+            dims = self.options.model.dims
+            where = np.array([(states[n].x, states[n].y, states[n].z)[:dims] for n in everyone])
+            for name in names:
+                in_range = sensed_within(where, index[name], self.options.sensing_range)
+                self._publish_sensed(name, states, [everyone[k] for k in in_range], sim_time_ns)
+
+    def team(self, ticks: int, sim_time_ns: int, now: bool = False) -> None:
+        """The whole team's state (``team_state_rate_hz``; with ``now``, whatever the rate),
+        in the world frame, once per step at most."""
+        every = self.options.team_every
+        due = every and (now or ticks % every == 0)
+        if not due or self._team_tick == ticks:
+            return
+        self._team_tick = ticks
+        names = self.names
+        states = [self.world.state(name) for name in names]
+        msg = TeamState(names=names)
+        msg.header.stamp, msg.header.frame_id = stamp(sim_time_ns), WORLD_FRAME
+        for field in ("x", "y", "yaw", "v", "vy", "w", "z", "vz"):
+            setattr(msg, field, [getattr(s, field) for s in states])
+        publish_counted(self._team, msg, self.published)
+
+    def _publish_odom(self, name: str, s: RobotState, sim_time_ns: int) -> None:
+        """Odometry, the same transform on /tf, and the ground truth in the world frame.
+        Serialized (:mod:`choirbot.ros.cdr`): every robot's, every step."""
+        x, y, yaw = s.x, s.y, s.yaw
+        if self.options.odom_from_start:
+            x, y, yaw = odometry_from_start(self._start[name], (x, y, yaw))
+        odom, truth = self._writers[name]
+        _, _, qz, qw = yaw_quaternion(yaw)  # base_footprint: the heading, its twist's frame (a flyer's tilt left out)
+        data = odom.pack(sim_time_ns, x, y, qz, qw, s.v, s.vy, s.w, s.z, s.vz)
+        publish_counted(self._odom[name], data, self.published)
+        if self._tf is not None:
+            tf = TransformStamped(child_frame_id=self.frame(name, "base_footprint"))
+            tf.header.stamp, tf.header.frame_id = stamp(sim_time_ns), self.frame(name, "odom")
+            tf.transform.translation.x, tf.transform.translation.y, tf.transform.translation.z = x, y, s.z
+            tf.transform.rotation.z, tf.transform.rotation.w = qz, qw
+            publish_counted(self._tf, TFMessage(transforms=[tf]), self.published)
+        if name in self._truth:
+            _, _, qz, qw = yaw_quaternion(s.yaw)
+            data = truth.pack(sim_time_ns, s.x, s.y, qz, qw, s.v, s.vy, s.w, s.z, s.vz)
+            publish_counted(self._truth[name], data, self.published)
+
+    def _publish_sensed(self, name: str, states: dict[str, RobotState], sensed: list[str], sim_time_ns: int) -> None:
+        """What ``name``'s range sensor sees: each robot in range, pose and world velocity."""
+        msg = SensedRobots(range=self.options.sensing_range, names=sensed)
+        msg.header.stamp = stamp(sim_time_ns)
+        msg.header.frame_id = "odom"
+        for other in sensed:
+            s = states[other]
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = s.x, s.y, s.z
+            q = pose.orientation
+            q.x, q.y, q.z, q.w = yaw_quaternion(s.yaw)
+            c, sn = math.cos(s.yaw), math.sin(s.yaw)
+            msg.poses.append(pose)
+            msg.velocities.append(Vector3(x=c * s.v - sn * s.vy, y=sn * s.v + c * s.vy, z=s.vz))
+        publish_counted(self._sensed[name], msg, self.published)
