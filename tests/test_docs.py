@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 
 
@@ -48,3 +49,45 @@ def test_the_docs_count_the_interface_packages_the_install_builds():
         assert not set(re.findall(r"(\w+) rosidl interface packages", text)) - {NUMBERS[len(packages)]}, page.name
     run_py = (ROOT / "run.py").read_text()
     assert all(p.relative_to(ROOT).as_posix() in " ".join(run_py.split()) for p in packages), "run.py's docstring"
+
+
+def layout_rows() -> dict[str, str]:
+    """README's layout table: each folder (or top-level module) its row names, as a path
+    from the repository's root, and the row's text."""
+    section = README.read_text().split("## Layout", 1)[1].split("\n## ", 1)[0]
+    rows = {}
+    for line in section.splitlines():
+        cells = line.split("|")
+        if len(cells) < 4 or not cells[1].strip().startswith("`"):
+            continue
+        names = re.findall(r"`([^`]+)`", cells[1])
+        base = names[0].rstrip("/").rpartition("/")[0]
+        for name in names:
+            name = name.rstrip("/")
+            rows[name if "/" in name or not base else f"{base}/{name}"] = cells[2]
+    return rows
+
+
+def test_the_readme_s_layout_names_every_module():
+    """Each module of the toolbox is named (its file's stem, in backquotes) in the row of
+    the folder that holds it; a subpackage by its name, its modules in the same row."""
+    rows, missing = layout_rows(), []
+    for package in ("choirbot", "sim_bridge"):
+        for path in sorted((ROOT / package).rglob("*.py")):
+            relative = path.relative_to(ROOT)
+            if relative == Path(package, "__init__.py"):
+                continue  # the package itself
+            holders = [f for f in map(Path, rows) if f in relative.parents or f == relative]
+            if not holders:
+                missing.append(f"{relative}: no row of README's layout holds it")
+                continue
+            folder = max(holders, key=lambda f: len(f.parts))
+            if folder == relative:
+                continue  # a top-level module with a row of its own
+            inner = relative.relative_to(folder)
+            names = [*inner.parent.parts, *([] if path.stem == "__init__" else [path.stem])]
+            if path.stem == "__main__" or inner == Path("__init__.py"):
+                continue  # the row's own package
+            text = rows[str(folder)]
+            missing += [f"{relative}: `{n}` not named in the {folder}/ row" for n in names if f"`{n}`" not in text]
+    assert not missing, "\n".join(missing)

@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from choirbot.core.parameters import LawParameter, law_parameters
-from choirbot.core.robots import TURTLEBOT3_BURGER, RobotModel, registered, robot_model
+from choirbot.core.robots import TURTLEBOT3_BURGER, RobotModel, robot_model
 from choirbot.errors import ParameterError, ScenarioError
 
 _TYPE_NAMES = {
@@ -71,7 +71,7 @@ def declare_robot(node: Node) -> RobotModel:
 
     :raises ParameterError: for a model that cannot be found or used.
     """
-    robot = declare(node, "robot", TURTLEBOT3_BURGER.name, f"robot model: one of {registered()}, or module:Name")
+    robot = declare(node, "robot", TURTLEBOT3_BURGER.name, "robot model: a registered name, or module:Name")
     try:
         return robot_model(robot)[0]
     except ScenarioError as exc:
