@@ -4,8 +4,9 @@ A model carries its facts (what a law computes for it, what it takes and on whic
 topic, its limits and size) and names the parts of the toolbox's other layers that
 serve it, each as a ``module:Name`` reference (or the object itself, in a user's
 file): the codec of its command on the wire (:mod:`choirbot.ros.commands`), the
-worlds that simulate it by the simulator's ``mode`` (:mod:`sim_bridge`), its
-controller, its safety filter's map (:mod:`choirbot.core.safety`) and its watchdog.
+worlds that simulate it by the simulator's ``mode`` and what the simulator offers each
+of its robots (:mod:`sim_bridge`), its controller, its safety filter's map
+(:mod:`choirbot.core.safety_maps`) and its watchdog.
 Everything model-specific is asked of the model; nothing branches on which one it is.
 Every model has the same contract on the wire: ``nav_msgs/Odometry`` on ``odom`` out,
 one command topic in.
