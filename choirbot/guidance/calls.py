@@ -37,20 +37,30 @@ class PendingCalls:
 
     :param on_reply: ``(what, call's on_reply, future)``: runs an answer's handler on
         the future's result (the owner names what it raises).
-    :param on_settled: called when the rounds no longer wait for any answer.
+    :param on_settled: called with a deferred round's arguments (:meth:`defer`) when the
+        rounds no longer wait for any answer.
     :param on_given_up: ``(what, seconds)``: a call has outlasted the round's wait.
     """
 
-    def __init__(self, on_reply: Callable[[str, Callable[[Any], None], Any], None], on_settled: Callable[[], None],
+    def __init__(self, on_reply: Callable[[str, Callable[[Any], None], Any], None], on_settled: Callable[..., None],
                  on_given_up: Callable[[str, float], None]) -> None:  # fmt: skip
         self._calls: dict[str, _Call] = {}
         self._since = 0.0  # when (monotonic) the rounds began to wait
+        self._deferred: tuple[Any, ...] | None = None  # the round waiting for the answers
         self._on_reply, self._on_settled, self._on_given_up = on_reply, on_settled, on_given_up
 
     @property
     def waiting(self) -> bool:
         """Whether the next round waits for an answer."""
         return any(call.waited_for for call in self._calls.values())
+
+    def defer(self, *round_args: Any) -> bool:
+        """Whether the next round waits for an answer; if so it is kept (in place of one
+        kept before), to be opened by ``on_settled(*round_args)`` once none is waited for."""
+        if not self.waiting:
+            return False
+        self._deferred = round_args
+        return True
 
     def call(self, what: str, client: Any, request: Any, on_reply: Callable[[Any], None],
              repeatable: bool = False) -> None:  # fmt: skip
@@ -78,7 +88,7 @@ class PendingCalls:
                 if call.waited_for:
                     call.waited_for = False
                     self._on_given_up(what, waited)
-            self._on_settled()
+            self._settle()
 
     def _answered(self, what: str, future: Any) -> None:
         call = self._calls.pop(what, None)
@@ -86,4 +96,10 @@ class PendingCalls:
             return
         self._on_reply(what, call.on_reply, future)
         if call.waited_for and not self.waiting:
-            self._on_settled()
+            self._settle()
+
+    def _settle(self) -> None:
+        """No answer is waited for now: open the round kept, if one is."""
+        if self._deferred is not None:
+            deferred, self._deferred = self._deferred, None
+            self._on_settled(*deferred)

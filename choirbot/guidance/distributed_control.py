@@ -10,8 +10,6 @@ and how its runs are judged (``convergence``, a
 from __future__ import annotations
 
 import inspect
-import math
-import time
 from collections import Counter
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -21,16 +19,26 @@ from geometry_msgs.msg import Vector3
 from rclpy.clock import Clock, ClockType
 
 from choirbot.communicator import MAX_ROUND_LEAD_SEC
-from choirbot.core.alive_wait import AliveWait
-from choirbot.core.graphs import active_in_neighbors, draw_number
 from choirbot.core.metrics import Convergence
-from choirbot.core.rounds import USABLE, RoundLog
+from choirbot.core.rounds import USABLE
 from choirbot.core.scenario import DEFAULT_EDGE_PERIOD_S
 from choirbot.errors import ParameterError, where_it_failed
-from choirbot.guidance.figures import HELD_STEPS, LAW_FAILING, LAW_HOLDS, REJECTED
+from choirbot.guidance.control_rounds import (
+    HELD_NEIGHBOURS,
+    HELD_OUTPUT,
+    HELD_POSE,
+    HELD_RAISED,
+    LAW_REASONS,
+    EdgeDraws,
+    HoldNotices,
+    RoundClock,
+    RoundOutcomes,
+)
+from choirbot.guidance.control_rounds import HELD_SOLVE as HELD_SOLVE  # the reasons are named from here too
+from choirbot.guidance.control_rounds import LAW_FAILING_S as LAW_FAILING_S
+from choirbot.guidance.figures import HELD_STEPS, REJECTED
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.cdr import vector3_bytes
-from choirbot.ros.figures import hand_over
 from choirbot.ros.params import declare, declare_law_parameters, require_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.signed import SIGNED_PARAMETER, CommandPublisher, declare_signed_output
@@ -38,21 +46,6 @@ from choirbot.ros.spin import log_counts, log_published
 
 #: Braking gain (1/s) of an acceleration-commanded robot that holds.
 HOLD_BRAKE_GAIN = 2.0
-#: On timers, the fewest rounds old a neighbour's data may be and still count (see
-#: ``Communicator.round_lag``): agents' ticks fall at different phases of a period.
-TIMER_ROUND_LAG = 2
-#: Why an agent held in a round (counted in ``DistributedControlGuidance._rounds``).
-HELD_NEIGHBOURS, HELD_POSE = "neighbours' data missing", "pose lost"
-HELD_OUTPUT, HELD_RAISED = "law gave no usable input", "law raised"
-#: ... an optimisation law's solve failed (a neighbour's round missing, too many rounds):
-#: its robot holds till the next solve.
-HELD_SOLVE = "solve failed"
-#: The reasons that are the law's own doing.
-LAW_REASONS = frozenset({HELD_OUTPUT, HELD_RAISED})
-#: Sim seconds of rounds an agent's law may give nothing usable from the start before
-#: it says so to the run: a run in which every agent's does ends then (nothing moves,
-#: so nothing would change).
-LAW_FAILING_S = 1.0
 
 
 class DistributedControlGuidance(Guidance):
@@ -61,31 +54,25 @@ class DistributedControlGuidance(Guidance):
 
     Subclasses implement :meth:`evaluate_velocity`. A round waits at most
     ``exchange_timeout_sec`` (ROS parameter, wall seconds; default 10 control periods;
-    in lockstep, as long as the neighbour is alive: :meth:`_check_timeout`).
-    While any in-neighbour's data for the current round is missing the agent holds
-    (:meth:`hold_input`: zero velocity, or braking for an acceleration input) rather
-    than act on stale positions, says so once, and resumes by itself when the data
-    return. On a time-varying graph (ROS parameter ``edge_probability`` below 1, with
-    ``edge_seed``, drawn again every ``edge_period_sec`` of sim time)
-    :meth:`evaluate_velocity` sees only the neighbours whose edge is up this round
-    (:func:`choirbot.core.graphs.active_in_neighbors`). ROS parameter
-    ``is_leader`` (false): whether the scenario lists this agent among its ``leaders``;
-    what a leader does is the law's to say.
+    in lockstep, as long as the neighbour is alive). While any in-neighbour's data for
+    the current round is missing the agent holds (:meth:`hold_input`: zero velocity, or
+    braking for an acceleration input) rather than act on stale positions, says so
+    once, and resumes by itself when the data return. On a time-varying graph (ROS
+    parameter ``edge_probability`` below 1, with ``edge_seed``, drawn again every
+    ``edge_period_sec`` of sim time) :meth:`evaluate_velocity` sees only the neighbours
+    whose edge is up this round. ROS parameter ``is_leader`` (false): whether the
+    scenario lists this agent among its ``leaders``; what a leader does is the law's to
+    say. How rounds open, wait and close, without blocking the executor:
+    :mod:`choirbot.guidance.control_rounds`.
 
-    A round never blocks the executor: it is sent, then closed from callbacks when the
-    last neighbour's data arrive or its wait runs out, so the controller's and the
-    odometry's callbacks in the same process go on meanwhile. On a timer (the default,
-    as on real robots) each tick closes the last round if it is still open and opens
-    the round of the node's clock; a round counts each neighbour's latest data if they
-    are at most ``exchange_timeout_sec`` old (and at least :data:`TIMER_ROUND_LAG`
-    rounds: agents' ticks fall at different phases of a period), so an agent holds once
-    a neighbour has been silent that long; an agent whose pose source is quiet for ``pose_timeout_sec`` (wall
-    seconds, ROS parameter) holds instead, and one whose process is told to stop
-    commands the hold input once (:meth:`stop_robot`). With ``lockstep`` (see
-    :class:`~choirbot.guidance.Guidance`) there is no timer: each odometry message
-    starts the round its stamp falls on, so every agent computes round k from the
-    positions of the simulator's step k (see :mod:`sim_bridge.simulator`; its clock
-    rate must be ``update_frequency``).
+    On a timer (the default, as on real robots) each tick opens the round of the node's
+    clock (:meth:`control`); an agent whose pose source is quiet for
+    ``pose_timeout_sec`` (wall seconds, ROS parameter) holds instead, and one whose
+    process is told to stop commands the hold input once (:meth:`stop_robot`). With
+    ``lockstep`` (see :class:`~choirbot.guidance.Guidance`) there is no timer: each
+    odometry message starts the round its stamp falls on, so every agent computes round
+    k from the positions of the simulator's step k (see :mod:`sim_bridge.simulator`; its
+    clock rate must be ``update_frequency``).
 
     :param update_frequency: control rate (Hz), on the node's clock (sim time when
         ``use_sim_time`` is set); the default of the ROS parameter ``update_frequency``.
@@ -121,56 +108,32 @@ class DistributedControlGuidance(Guidance):
         super().__init__(pos_handler, pos_topic, **node_kwargs)
         input_topic = declare(self, "input_topic", input_topic, "what the law computes: velocity or acceleration")
         if input_topic not in ("velocity", "acceleration"):
-            raise ParameterError(
-                f"{self.get_fully_qualified_name()}: parameter 'input_topic' must be 'velocity' or "
-                f"'acceleration', got {input_topic!r}"
-            )
+            raise _refused(self, "input_topic", "'velocity' or 'acceleration'", repr(input_topic))
         #: What the law computes: ``velocity`` or (a double integrator) ``acceleration``.
         self.input_topic: str = input_topic
-        self.edge_probability: float = declare(self, "edge_probability", 1.0, "chance an edge is up in a round")
-        if not 0 < self.edge_probability <= 1:
-            raise ParameterError(
-                f"{self.get_fully_qualified_name()}: parameter 'edge_probability' must be in (0, 1], "
-                f"got {self.edge_probability}"
-            )
-        self.edge_seed: int = declare(self, "edge_seed", 0, "seed of the edges' draws (time-varying graph)")
-        self.edge_period_sec: float = require_positive(
-            self, "edge_period_sec", declare(self, "edge_period_sec", DEFAULT_EDGE_PERIOD_S, "sim s between draws")
-        )
+        edges = self._edges = _declare_edges(self)
+        self.edge_probability, self.edge_seed, self.edge_period_sec = edges.probability, edges.seed, edges.period_sec
         self.is_leader: bool = declare(self, "is_leader", False, "whether the scenario lists this agent as a leader")
         #: The dimensions the robot moves in: 2 (the plane) or 3 (it flies: its law's input is 3 numbers).
         self.dims: int = declare(self, "dims", 2, "the robot moves in the plane (2) or flies (3)")
         if self.dims not in (2, 3):
-            raise ParameterError(f"{self.get_fully_qualified_name()}: parameter 'dims' must be 2 or 3, got {self.dims}")
-        self.update_frequency: float = require_positive(
-            self, "update_frequency", declare(self, "update_frequency", float(update_frequency), "control rate (Hz)")
-        )
-        self.communicator.timeout_sec = require_positive(
-            self,
-            "exchange_timeout_sec",
-            declare(self, "exchange_timeout_sec", 10.0 / self.update_frequency, "longest wait for neighbours (wall s)"),
-        )
+            raise _refused(self, "dims", "2 or 3", self.dims)
+        self.update_frequency: float = _declare_positive(self, "update_frequency", float(update_frequency),
+                                                         "control rate (Hz)")  # fmt: skip
+        self.communicator.timeout_sec = _declare_positive(self, "exchange_timeout_sec", 10.0 / self.update_frequency,
+                                                          "longest wait for neighbours (wall s)")  # fmt: skip
         self.communicator.expected_shape = (6,) if self.shares_velocity else (3,)
-        self.communicator.max_round_lead = math.ceil(MAX_ROUND_LEAD_SEC * self.update_frequency)
-        if not self.lockstep:  # data as old as the exchange's timeout count (see control)
-            timeout_rounds = math.ceil(self.communicator.timeout_sec * self.update_frequency - 1e-9)
-            self.communicator.round_lag = max(TIMER_ROUND_LAG, timeout_rounds)
-        self._period_ns = round(1e9 / self.update_frequency)
-        self._last_round: int | None = None
-        self.round_number = 0  # the round being computed (the shared clock's tick)
+        self._round_clock = RoundClock(self.update_frequency)
+        self.round_number = 0  # the round being computed (the shared clock's tick, the same at every agent)
+        self._round_clock.bound(self.communicator, self.lockstep, MAX_ROUND_LEAD_SEC)
         #: The input, to the agent's controller (signed, by default) or to the robot itself.
         self.output = CommandPublisher(self, Vector3, input_topic, declare_signed_output(self, default=True))
         self.published: Counter[str] = Counter()
         #: Rounds the law gave a usable input for, and rounds held, by reason (HELD_*), and when.
-        self._rounds = RoundLog()
-        self.holding: set[int] = set()
-        self.pose_timeout_sec: float = require_positive(
-            self,
-            "pose_timeout_sec",
-            declare(self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: hold (timers; wall s)"),
-        )
-        self._pose_lost = False
-        self._open_since: float | None = None  # wall (monotonic) time the open round started
+        self._rounds = RoundOutcomes(self.get_namespace().strip("/"), self.update_frequency)
+        self._notices = HoldNotices(self.get_logger())
+        self.pose_timeout_sec: float = _declare_positive(self, "pose_timeout_sec", POSE_TIMEOUT_SEC,
+                                                         "older pose: hold (timers; wall s)")  # fmt: skip
         self.communicator.on_receive = lambda: self._collect(final=False)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(min(0.1, self.communicator.timeout_sec / 4), self._check_timeout, clock=steady)
@@ -179,22 +142,23 @@ class DistributedControlGuidance(Guidance):
         declare_law_parameters(self, law_defaults)  # last: the node's own names are taken by now
         self.get_logger().info(f"Guidance {self.agent_id} started" + (" (lockstep)" if self.lockstep else ""))
 
+    @property
+    def holding(self) -> set[int]:
+        """The in-neighbours whose data the agent holds for (empty: it does not)."""
+        return self._notices.missing
+
+    @property
+    def _pose_lost(self) -> bool:  # what tests wait for
+        return self._notices.pose_lost
+
     def control(self) -> None:
         """A timer tick: close the last round if it still waits (act on what is in, hold
         for the rest), then open the round of the node's clock, or hold when the pose
         source has gone quiet for ``pose_timeout_sec``. Every agent sends every tick, so
         no two agents wait for each other."""
         self._collect(final=True)
-        lost = self.current_pose.position is not None and self.current_pose.age() > self.pose_timeout_sec
-        if lost != self._pose_lost:
-            self._pose_lost = lost
-            if lost:
-                self.get_logger().warning(f"no pose for {self.pose_timeout_sec:g} s: holding")
-            else:
-                self.get_logger().info("pose is back: resuming")
-        if lost:
-            self._rounds.add(HELD_POSE, self._round_t())
-            self.send_input(self.hold_input())
+        if self._notices.pose(self.current_pose, self.pose_timeout_sec):
+            self._hold(HELD_POSE)
             return
         self._open_round(self.get_clock().now().nanoseconds)
 
@@ -204,50 +168,29 @@ class DistributedControlGuidance(Guidance):
             self._open_round(self.current_pose.stamp_ns, stamp_ns=self.current_pose.stamp_ns)
 
     def _open_round(self, now_ns: int, stamp_ns: int | None = None) -> None:
-        """Send this round's state to the out-neighbours; the round closes when the
-        in-neighbours' data are in (:meth:`_collect`) or its wait runs out
-        (:meth:`_check_timeout`). Nothing here waits: every callback of the process's
-        executor (the controller's, the odometry's) goes on meanwhile."""
-        round_number = self._new_round(now_ns)
+        """Send the state of the round at ``now_ns`` (none without a pose, or when it is
+        the current one already) to the out-neighbours; it closes from callbacks
+        (:meth:`_collect`, :meth:`_check_timeout`): nothing here waits."""
+        round_number = None if self.current_pose.position is None else self._round_clock.begin(now_ns)
         if round_number is None:
             return
-        state = self.shared_state()
-        self.communicator.neighbors_send(
-            state, self.out_neighbors, True, round_number=round_number, stamp_ns=stamp_ns, header=self.round_header()
-        )
-        self._open_since = time.monotonic()
+        self.round_number = round_number
+        state = self.shared_state()  # before the header, which it may change (an optimisation law's solve)
+        self.communicator.neighbors_send(state, self.out_neighbors, True, round_number=round_number,
+                                         stamp_ns=stamp_ns, header=self.round_header())  # fmt: skip
+        self._round_clock.open()
         self._collect(final=False)
 
     def _collect(self, final: bool) -> None:
-        """Close the open round once its data are in (or ``final``: the wait ran out)."""
-        if self._open_since is None:
-            return
-        data = self.communicator.round_result(self.in_neighbors, final)
+        """Act on the open round once its data are in (or ``final``: the wait ran out)."""
+        data = self._round_clock.collect(self.communicator, self.in_neighbors, final)
         if data is not None:
-            self._open_since = None
             self._act(data)
 
     def _check_timeout(self) -> None:
-        """Close the open round once its wait has run out.
-
-        On timers the wait is ``exchange_timeout_sec`` (longer while a neighbour has
-        never been heard: see ``ALIVE_WAIT_SEC``). In lockstep the neighbours are
-        waited for as long as any of them is alive (or not heard from yet), up to
-        ``ALIVE_WAIT_SEC``: the round closes without them after
-        ``exchange_timeout_sec`` only once every one still waited for is gone (its
-        process dead, or its nodes destroyed: :meth:`Communicator.gone`), so that a
-        neighbour slowed by the machine's load never makes a run other than it would be.
-        """
-        if self._open_since is None:
-            return
-        communicator, waited = self.communicator, time.monotonic() - self._open_since
-        wait = AliveWait(communicator.timeout_sec)
-        if self.lockstep:  # wait on while a neighbour still waited for is alive, or not heard from yet
-            waiting = communicator.unanswered(self.in_neighbors)
-            over = wait.over(waited, waiting <= communicator.heard, lambda: bool(waiting - communicator.gone(waiting)))
-        else:  # on timers only a neighbour never heard from is given its start-up
-            over = wait.over(waited, set(self.in_neighbors) <= communicator.heard)
-        if over:
+        """Close the open round once its wait has run out (:meth:`RoundClock.wait_over
+        <choirbot.guidance.control_rounds.RoundClock.wait_over>`)."""
+        if self._round_clock.wait_over(self.communicator, self.in_neighbors, self.lockstep):
             self._collect(final=True)
 
     def stop_robot(self) -> None:
@@ -267,41 +210,23 @@ class DistributedControlGuidance(Guidance):
         some (none for NeighborData); asked after :meth:`shared_state`."""
         return ()
 
-    def _new_round(self, now_ns: int) -> int | None:
-        """The round at sim time ``now_ns`` (the tick of the shared clock, the same number
-        at every agent), or None when there is no pose yet or the round is done."""
-        if self.current_pose.position is None:
-            return None
-        round_number = (now_ns + self._period_ns // 2) // self._period_ns
-        if round_number == self._last_round:
-            return None  # odometry faster than the control rate, or a repeated tick
-        self._last_round = self.round_number = round_number
-        return round_number
-
     def _act(self, data: dict[int, np.ndarray]) -> None:
         """Command the law's input; hold while any neighbour's data are missing, or when
         the law gives no usable input (2 or 3 finite numbers) or raises."""
         missing = set(self.in_neighbors) - set(data)
-        if missing != self.holding:
-            self._report_holding(missing)
+        self._notices.neighbours(missing)
         if missing:
-            self._rounds.add(HELD_NEIGHBOURS, self._round_t())
-            self.send_input(self.hold_input())
+            self._hold(HELD_NEIGHBOURS)
             return
-        if self.edge_probability < 1:
-            draw = draw_number(self.round_number, self.update_frequency, self.edge_period_sec)
-            up = active_in_neighbors(
-                self.agent_id, self.in_neighbors, self.n_agents, draw, self.edge_probability, self.edge_seed
-            )
-            data = {j: data[j] for j in up}
+        data = self._edges.up(self.round_number, self.update_frequency, data)
         try:
             u = usable_input(self.evaluate_velocity(data), self.dims)
         except Exception as exc:  # noqa: BLE001 - the law's code may raise anything: hold, and name it
             law_file = inspect.getsourcefile(type(self))
-            self._hold_for_the_law(HELD_RAISED, f"raised {where_it_failed(exc, __file__, law_file)}")
+            self._hold(HELD_RAISED, f"raised {where_it_failed(exc, __file__, law_file)}")
             return
         if isinstance(u, str):
-            self._hold_for_the_law(HELD_OUTPUT, u)
+            self._hold(HELD_OUTPUT, u)
             return
         self._rounds.add(USABLE, self._round_t())
         self.send_input(u)
@@ -311,17 +236,15 @@ class DistributedControlGuidance(Guidance):
         a round needs a pose)."""
         return self.current_pose.stamp_ns / 1e9
 
-    def _hold_for_the_law(self, reason: str, what: str) -> None:
-        """Hold for the law's sake; say so (the first time of each reason, to the run too,
-        and once its law has given nothing usable for :data:`LAW_FAILING_S` from the start)."""
-        name, t, rounds = self.get_namespace().strip("/"), self._round_t(), self._rounds
-        if not rounds.held[reason]:
-            hand_over(LAW_HOLDS, {f"{name} {reason}": {"agent": name, "reason": reason, "what": what, "t": t}})
-        rounds.add(reason, t)
-        failing = sum(rounds.held[r] for r in LAW_REASONS)
-        if not rounds.usable and failing == math.ceil(LAW_FAILING_S * self.update_frequency - 1e-9):
-            hand_over(LAW_FAILING, {name: {"what": what, "t": t}})
-        self.get_logger().error(f"law {what}; holding", throttle_duration_sec=5.0)
+    def _hold(self, reason: str, what: str = "") -> None:
+        """Command the hold input this round, for ``reason`` (a HELD_*); for the law's sake
+        (:data:`LAW_REASONS`: ``what`` it gave or raised) say so, to the run too
+        (:meth:`RoundOutcomes.law_held <choirbot.guidance.control_rounds.RoundOutcomes.law_held>`)."""
+        if reason in LAW_REASONS:
+            self._rounds.law_held(reason, what, self._round_t())
+            self.get_logger().error(f"law {what}; holding", throttle_duration_sec=5.0)
+        else:
+            self._rounds.add(reason, self._round_t())
         self.send_input(self.hold_input())
 
     def evaluate_velocity(self, neigh_data: dict[int, np.ndarray]) -> np.ndarray:
@@ -362,15 +285,26 @@ class DistributedControlGuidance(Guidance):
         """Publish ``u`` (3,), a usable input or the hold's."""
         self.output.publish(vector3_bytes(*u.tolist()), self.published)  # serialized (choirbot.ros.cdr)
 
-    def _report_holding(self, missing: set[int]) -> None:
-        lost, back = missing - self.holding, self.holding - missing
-        if lost:
-            self.get_logger().warning(f"no data from neighbours {sorted(lost)}: holding position")
-        if back:
-            self.get_logger().info(f"neighbours {sorted(back)} are back")
-        if not missing:
-            self.get_logger().info("all neighbours present: resuming")
-        self.holding = missing
+
+def _declare_positive(node: DistributedControlGuidance, name: str, default: float, description: str) -> float:
+    """Declare a parameter that must be a positive number, and return its value."""
+    return require_positive(node, name, declare(node, name, default, description))
+
+
+def _declare_edges(node: DistributedControlGuidance) -> EdgeDraws:
+    """The time-varying graph the node's rounds see: ROS parameters ``edge_probability``
+    (1, the default: the graph as it is), ``edge_seed`` and ``edge_period_sec``."""
+    probability = declare(node, "edge_probability", 1.0, "chance an edge is up in a round")
+    if not 0 < probability <= 1:
+        raise _refused(node, "edge_probability", "in (0, 1]", probability)
+    seed = declare(node, "edge_seed", 0, "seed of the edges' draws (time-varying graph)")
+    period = _declare_positive(node, "edge_period_sec", DEFAULT_EDGE_PERIOD_S, "sim s between draws")
+    return EdgeDraws(node.agent_id, node.in_neighbors, node.n_agents, probability, seed, period)
+
+
+def _refused(node: DistributedControlGuidance, name: str, must_be: str, got: Any) -> ParameterError:
+    """The error for a parameter's value that is not what it must be."""
+    return ParameterError(f"{node.get_fully_qualified_name()}: parameter '{name}' must be {must_be}, got {got}")
 
 
 def usable_input(u: Any, dims: int = 2) -> np.ndarray | str:
