@@ -60,9 +60,10 @@ def test_an_agent_whose_law_gives_nothing_usable_holds_is_named_at_once_and_the_
     raised = [w for w in warnings if w.startswith("warning: agent_2's law raised LinAlgError: Singular matrix")]
     assert len(raised) == 1 and f"{tmp_path / 'faulty.py'}, line 12" in raised[0], warnings
     assert any(w.startswith("warning: agent_3's law returned array([0., 0., 0., 0.])") for w in warnings), warnings
-    started = [i for i, e in enumerate(events) if e.message.startswith("all 4 agents up")]
+    # named as it happens, in the run (its first round may come before the runner says
+    # every agent is up: the paused simulator's first step is out by then), not at its end
     ended = [i for i, e in enumerate(events) if e.kind == "ended"]
-    assert started[0] < events.index(next(e for e in events if e.message.startswith("warning: agent_1"))) < ended[0]
+    assert events.index(next(e for e in events if e.message.startswith("warning: agent_1"))) < ended[0]
     held = result.metrics["held_steps"]
     rounds = held["agent_0"]["usable"]
     assert rounds >= 100 and held["agent_0"]["held"] == {}  # 1 s at 100 Hz
