@@ -112,7 +112,11 @@ class Simulator(LeanNode):
         self.create_service(Empty, "/pause_physics", lambda req, res: self._set_paused(True, res))
         self.create_service(Empty, "/unpause_physics", lambda req, res: self._set_paused(False, res))
         host = PortHost(self, self.world, options, self.on_command, self.published, self.stamp)
-        self.port: RobotPort = resolved(self.model.port)(host)
+        try:
+            self.port: RobotPort = resolved(self.model.port)(host)
+        except ParameterError:  # its own parameters: the world made for it goes with the node
+            self.world.close()
+            raise
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if options.lockstep:  # steps come from the commands; this timer paces and catches late robots
             self.create_timer(min(options.wall_per_tick or 0.05, 0.05), self._lockstep_timer, clock=steady)
