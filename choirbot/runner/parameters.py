@@ -18,8 +18,8 @@ import numpy as np
 from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.graphs import diameter
 from choirbot.core.parameters import law_parameters
+from choirbot.core.pipeline import AgentPipeline
 from choirbot.core.recording import SAMPLE_RATE_HZ
-from choirbot.core.robots import NOMINAL_SUFFIX, WATCHED_SUFFIX
 from choirbot.core.scenario import Scenario
 from choirbot.runner.laws import Law
 
@@ -67,7 +67,7 @@ def node_parameters(
         "spawn_poses": np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws]).ravel().tolist(),
     }
     if scenario.watchdog_s is not None and not deployment:  # lockstep: who is alive is the agents' last nodes
-        topic = f"{model.command_topic}{WATCHED_SUFFIX}"
+        topic = agent_pipeline(scenario, law).input_of("watchdog")
         simulator["lockstep_senders"] = [f"/{ns}/{topic}" for ns in scenario.namespaces]
     if deployment:
         simulator.update(rehearsal_simulator(scenario))
@@ -95,7 +95,7 @@ def node_parameters(
     guidance_values = _law_values(law.guidance, scenario.guidance.parameters, scenario.n)
     if law.controller is not None:
         controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)
-    chain = command_chain(scenario, law)  # each sends the next its commands signed; the last, the robot
+    pipeline = agent_pipeline(scenario, law)  # each stage sends the next its commands signed; the last, the robot
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
         pose = {"pose_source": scenario.pose_source}
@@ -141,37 +141,23 @@ def node_parameters(
             }
         if scenario.watchdog_s is not None:
             params[f"/{ns}/watchdog"] = {"robot": scenario.robot, **stamped, "timeout_sec": scenario.watchdog_s}
-        for role in chain:  # the watchdog (always last) passes the robot standard commands only
-            if role != "watchdog":
-                params[f"/{ns}/{role}"]["signed_output"] = role != chain[-1]
+        for stage in pipeline.stages:  # the watchdog (always last) passes the robot standard commands only
+            if stage.role != "watchdog":
+                params[f"/{ns}/{stage.role}"]["signed_output"] = stage.signed
     if safety is not None and latched:  # what the robots sense
         simulator["qos_overrides"].update(_latched(f"/{robot}/sensed_robots" for robot in scenario.robots))
     return params
 
 
 def remappings(scenario: Scenario, law: Law, agent: int) -> dict[str, list[str]]:
-    """Agent ``agent``'s ROS remapping rules by node role: with a safety filter, the node
-    that commands the robot (its controller, or a guidance that drives the robot itself)
-    publishes the nominal command (``cmd_vel_des``...), which the filter turns into the
-    command; with a watchdog on the robot, the agent's last node publishes
-    ``cmd_vel_agent``..., which the watchdog passes on. A robot outside its agent's
-    namespace (a Crazyflie's ``cf0``) gets the command on its own
+    """Agent ``agent``'s ROS remapping rules by node role (:meth:`AgentPipeline.remaps
+    <choirbot.core.pipeline.AgentPipeline.remaps>`): with a safety filter, the node that
+    gives what it filters publishes the nominal command (``cmd_vel_des``...); with a
+    watchdog on the robot, the agent's last node publishes ``cmd_vel_agent``...; a robot
+    outside its agent's namespace (a Crazyflie's ``cf0``) gets the command on its own
     (``/cf0/cmd_full_state``)."""
-    topic, rules = scenario.model.command_topic, {}
-    chain = command_chain(scenario, law)
-    last = chain[-1]
-    if scenario.safety is not None:
-        filtered = scenario.filtered_topic
-        rules[_upstream_of_safety(scenario, law)] = [f"{filtered}:={filtered}{NOMINAL_SUFFIX}"]
-    if last == "watchdog":
-        rules.setdefault(chain[-2], []).append(f"{topic}:={topic}{WATCHED_SUFFIX}")
-    robot = scenario.robots[agent]
-    if robot != scenario.namespaces[agent]:
-        services = scenario.model.stop_services if last == "watchdog" else ()
-        rules.setdefault(last, []).extend(f"{name}:=/{robot}/{name}" for name in (topic, *services))
-        if scenario.safety is not None:  # what the robot senses
-            rules.setdefault("safety", []).append(f"sensed_robots:=/{robot}/sensed_robots")
-    return rules
+    return agent_pipeline(scenario, law).remaps(scenario.namespaces[agent], scenario.robots[agent],
+                                                scenario.model.stop_services)  # fmt: skip
 
 
 #: The rehearsal's simulator clock (Hz): its robots' odometry (20 Hz) and motion capture
@@ -206,23 +192,10 @@ def _physics_rate(scenario: Scenario, clock_hz: float) -> float:
     return clock_hz * max(1, math.ceil(needs / clock_hz - 1e-9))
 
 
-def command_chain(scenario: Scenario, law: Law) -> list[str]:
-    """The roles of an agent's nodes that its commands pass through, in order: the
-    last one's output is the robot's command; each before it sends the next its
-    commands signed (:mod:`choirbot.ros.signed`)."""
-    chain = ["guidance"] + (["controller"] if law.controller is not None else [])
-    if scenario.safety is not None:
-        chain.insert(chain.index(_upstream_of_safety(scenario, law)) + 1, "safety")
-    if scenario.watchdog_s is not None:
-        chain.append("watchdog")
-    return chain
-
-
-def _upstream_of_safety(scenario: Scenario, law: Law) -> str:
-    """The node whose output the safety filter filters: the guidance of a model whose
-    filter sits before its controller (a flyer's), or the node that commands the robot
-    (its controller, or a guidance that drives the robot itself)."""
-    return "controller" if law.controller is not None and not scenario.model.filters_input else "guidance"
+def agent_pipeline(scenario: Scenario, law: Law) -> AgentPipeline:
+    """The stages every agent's commands pass through (:mod:`choirbot.core.pipeline`)."""
+    return AgentPipeline.of(scenario.model, scenario.input, controller=law.controller is not None,
+                            safety=scenario.safety is not None, watchdog=scenario.watchdog_s is not None)  # fmt: skip
 
 
 def _law_values(cls: type, parameters: dict, n: int) -> dict[str, list]:

@@ -13,16 +13,18 @@ from __future__ import annotations
 import copy
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from choirbot.core.pipeline import AgentPipeline
 from choirbot.core.scenario import Scenario, default_safety, load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.laws import Law, resolve_law
 from choirbot.runner.options import OptionError, RunOptions
-from choirbot.runner.parameters import node_parameters
+from choirbot.runner.parameters import agent_pipeline, node_parameters
 
 #: The seed's flagship: what ``run_formation.py`` runs unless told otherwise.
 FLAGSHIP = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
@@ -84,6 +86,11 @@ class Plan:
     def convergence(self):
         """The law's convergence metric (None: it names none)."""
         return self.law.convergence
+
+    @cached_property
+    def pipeline(self) -> AgentPipeline:
+        """The stages every agent's commands pass through (:mod:`choirbot.core.pipeline`), composed once."""
+        return agent_pipeline(self.scenario, self.law)
 
     def node_parameters(self) -> dict[str, dict]:
         """Every node's ROS parameters for this run (the ``--params-file``)."""

@@ -12,7 +12,6 @@ from collections.abc import Sequence
 
 from rclpy.node import Node
 
-from choirbot.core.robots import NOMINAL_SUFFIX, WATCHED_SUFFIX
 from choirbot.ros.pose import TEAM_STATE_TOPIC
 from choirbot.runner.monitor import TeamMonitor
 from choirbot.runner.plan import Plan
@@ -38,8 +37,9 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     _, out_neigh = scenario.neighbors(i)
     # the guidance, (the controller,) and in a rehearsal this monitor
     pose_topic = m.pose_topic(robot) if plan.rehearsal else f"/{robot}/odom"
-    command, agents = f"/{robot}/{model.command_topic}", f"/{ns}/{model.command_topic}"  # the robot's; the agent's own
-    nominal = f"/{ns}/{scenario.filtered_topic}{NOMINAL_SUFFIX}"  # with a safety filter, what it filters
+    command = f"/{robot}/{model.command_topic}"  # the robot's
+    pipeline = plan.pipeline
+    nominal = f"/{ns}/{pipeline.input_of('safety')}"  # with a safety filter, what it filters
     return not (
         m.count_publishers(f"/{robot}/odom") < 1  # the robot, spawned with the world
         or m.count_subscribers(pose_topic) < 1 + controller + plan.rehearsal
@@ -49,7 +49,7 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
         or (controller and not linked(m, command))
         or m.count_subscribers(plan.law.guidance.wire.topic(i)) < len(out_neigh)
         or (scenario.safety is not None and not linked(m, nominal, f"/{robot}/sensed_robots"))
-        or (scenario.watchdog_s is not None and not linked(m, agents + WATCHED_SUFFIX))
+        or (scenario.watchdog_s is not None and not linked(m, f"/{ns}/{pipeline.input_of('watchdog')}"))
     )
 
 

@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from choirbot.core.robots import NOMINAL_SUFFIX
 from choirbot.core.view import team_view
 from choirbot.errors import ChoirbotError
 from choirbot.ros.figures import FAILED, READY
@@ -140,7 +139,7 @@ def recorded_topics(plan: Plan) -> list[str]:
     the nominal command and the sensed robots), and the team's view."""
     sc = plan.scenario
     model = sc.model
-    names = [sc.input, *([sc.filtered_topic + NOMINAL_SUFFIX] if sc.safety is not None else [])]
+    names = [sc.input, *([plan.pipeline.input_of("safety")] if sc.safety is not None else [])]
     robots = ["odom", *([model.command_topic] if model.needs_controller else [])]
     robots += ["sensed_robots"] if sc.safety is not None else []
     agents = [f"/{ns}/{name}" for ns in sc.namespaces for name in names]
