@@ -35,6 +35,7 @@ from choirbot.ros.cdr import (
     read_optimization_data,
 )
 from choirbot.ros.executor import LeanExecutor
+from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, Liveliness, publish_counted
 
@@ -128,6 +129,8 @@ class Communicator:
     :param timeout_sec: longest wall-clock wait for one round.
     :param wire: what is sent (:data:`NEIGHBOR_WIRE`, :data:`OPTIMIZATION_WIRE`).
     :param blocking: whether :meth:`neighbors_exchange` waits (see the module docstring).
+    :param local: the agents hosted in this process whose data come in memory, not
+        over DDS (:mod:`choirbot.ros.local_exchange`: the ``groups`` layout); None: all over DDS.
     """
 
     # The exchange's settings and state, kept by its ExchangeRounds (what each means: there).
@@ -148,6 +151,7 @@ class Communicator:
         timeout_sec: float = 0.5,
         wire: Wire = NEIGHBOR_WIRE,
         blocking: bool = True,
+        local: LocalExchange | None = None,
     ) -> None:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
@@ -179,12 +183,16 @@ class Communicator:
         self._publisher = node.create_publisher(wire.msg_type, self._topic, QOS, qos_overriding_options=OVERRIDABLE)
         # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
         self._liveliness = Liveliness(self._node)
+        self._local = local
+        self._near = frozenset(j for j in in_neighbors if local is not None and j in local.hosted)
         self._subscriptions = {
             j: self._liveliness.subscribe(j, lambda events, j=j: self._node.create_subscription(
                 wire.msg_type, wire.topic(j), lambda data, j=j: self._on_data(j, data), QOS, raw=True,
                 event_callbacks=events))
-            for j in in_neighbors
+            for j in in_neighbors if j not in self._near
         }  # fmt: skip
+        if local is not None:
+            local.join(agent_id, self._near, self._node, self._on_data)
         self._draining = False
 
     def neighbors_exchange(
@@ -238,6 +246,8 @@ class Communicator:
 
     def _publish(self, msg: bytes) -> None:
         publish_counted(self._publisher, msg, self.published)
+        if self._local is not None:
+            self._local.send(self.agent_id, msg)
 
     def neighbors_receive(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
         """Wait (bounded) for this round's data from ``in_neighbors``.
@@ -260,7 +270,7 @@ class Communicator:
         """Those of ``in_neighbors`` whose writer is not alive: not matched yet,
         destroyed, or dead (:class:`~choirbot.ros.qos.Liveliness`: one that is only
         slow is still alive)."""
-        return {j for j in in_neighbors if not self._liveliness.alive(j)}
+        return {j for j in in_neighbors if not (self._local.alive(j) if j in self._near else self._liveliness.alive(j))}
 
     def unanswered(self, in_neighbors: Sequence[int]) -> set[int]:
         """Those of ``in_neighbors``, not known missing, whose data for the open round are not in."""
@@ -284,7 +294,11 @@ class Communicator:
         message per subscription and wake-up) is late, not absent."""
         self._draining = True  # the round is being closed: on_receive must not close it too
         try:
+            if self._local is not None:
+                self._local.take(self.agent_id, self._near.intersection(neighbors))
             for j in neighbors:
+                if j in self._near:
+                    continue
                 sub = self._subscriptions[j]
                 with sub.handle:
                     for _ in range(QOS.depth):  # the most a subscription holds
@@ -301,6 +315,8 @@ class Communicator:
         return self._publisher.get_subscription_count()
 
     def destroy(self) -> None:
+        if self._local is not None:
+            self._local.leave(self.agent_id)
         if self._executor is not None:
             self._executor.remove_node(self._node)
             self._executor.shutdown(timeout_sec=0)

@@ -38,6 +38,8 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
     else:
         p.add_argument("scenario", type=Path, help="scenario file (YAML)")
     p.add_argument("--layout", choices=LAYOUTS, help="how nodes map onto processes (default single)")
+    p.add_argument("--groups", type=int, metavar="G",
+                   help="layout groups: G processes, each a block of agents exchanging in memory")  # fmt: skip
     p.add_argument("--L", type=float, help="hexagon side (m) of a hexagon target; the seed's is 3.0")
     p.add_argument("--seed", type=int, help="seed of the start perturbation; the seed's is 1")
     p.add_argument("--tol", type=float, help="convergence tolerance of the law's metric (m); scenario's or law's")

@@ -8,6 +8,7 @@ from rclpy.parameter import Parameter
 
 from choirbot.communicator import NEIGHBOR_WIRE, Communicator, Wire
 from choirbot.errors import ParameterError
+from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare
 from choirbot.ros.pose import POSE_PARAMETERS, Pose, subscribe_pose
@@ -27,6 +28,8 @@ class Guidance(LeanNode):
         overrides (see :func:`~choirbot.ros.pose.subscribe_pose`); None for no pose
         subscription.
     :param pos_topic: the odometry topic, relative to the agent's namespace.
+    :param exchange: the agents of this process whose neighbour data come in memory
+        (the ``groups`` layout: :mod:`choirbot.ros.local_exchange`); None: over DDS.
     :param node_kwargs: passed to :class:`rclpy.node.Node` (namespace,
         parameter_overrides, context...), so several agents can share a process.
     """
@@ -35,7 +38,8 @@ class Guidance(LeanNode):
     wire: ClassVar[Wire] = NEIGHBOR_WIRE
     ros_parameters = ("agent_id", "N", "in_neigh", "out_neigh", "lockstep", *POSE_PARAMETERS)
 
-    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
+    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, *,
+                 exchange: LocalExchange | None = None, **node_kwargs: Any) -> None:  # fmt: skip
         super().__init__("guidance", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
         self.n_agents: int = declare(self, "N", Parameter.Type.INTEGER, "number of agents", read_only=True)
@@ -51,7 +55,8 @@ class Guidance(LeanNode):
         if pos_handler is not None:
             self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose)
         # Never blocking: one executor carries the agent's nodes, and nothing waits in a callback.
-        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, wire=self.wire, blocking=False)
+        self.communicator = Communicator(self, self.agent_id, self.in_neighbors, wire=self.wire, blocking=False,
+                                         local=exchange)  # fmt: skip
 
     def on_pose(self) -> None:
         """Called after each new pose; subclasses that compute on data rather than on a

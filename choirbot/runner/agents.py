@@ -12,7 +12,9 @@ The runner starts its agents this way in every layout: ``--node guidance`` (or
 ``--with-simulator`` also hosts the simulator in this process (the ``single``
 layout), with the watchdogs of the robots, if the scenario has them: they are the
 robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its own.
-``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
+``--in-memory`` (the ``groups`` layout) makes the agents it starts exchange their
+neighbour data in memory (:mod:`choirbot.ros.local_exchange`), each other agent's over
+DDS. ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
 (the runner's ``--kill-agent`` in that layout). It ends when its run ends
 (:mod:`choirbot.ros.run_end`), with exit code 0 when the run succeeded and 1 otherwise,
 or on SIGINT or SIGTERM. A ``--params-file`` among the
@@ -33,6 +35,7 @@ from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.references import resolved
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
+from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.spin import NodeFactory, run_nodes
 from choirbot.runner.laws import resolve_law
 from choirbot.runner.parameters import node_parameters, remappings
@@ -61,7 +64,9 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
 
             nodes.append(TaskTableNode)
     doomed: list[int] = []
-    classes = {"guidance": partial(law.guidance, scenario.rate_hz), "controller": law.controller}
+    # --in-memory (the groups layout): the agents started here hear each other in memory
+    exchange = {"exchange": LocalExchange(args.id)} if args.in_memory else {}
+    classes = {"guidance": partial(law.guidance, scenario.rate_hz, **exchange), "controller": law.controller}
     if scenario.safety is not None:
         from choirbot.safety import SafetyFilter
 
@@ -108,6 +113,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--doomed-agent", type=int, metavar="ID", help="destroy this agent's nodes on SIGUSR1 (fault injection)"
     )
+    parser.add_argument("--in-memory", action="store_true",
+                        help="the agents started here hear each other in memory (the groups layout)")  # fmt: skip
     args = parser.parse_args(remove_ros_args(argv)[1:])
     if not args.id and not args.with_simulator:
         parser.error("give at least one --id (or --with-simulator)")

@@ -84,9 +84,10 @@ class FaultInjector:
         ns = self.plan.scenario.namespaces[self.fault.agent]
         victims = self.supervisor.agents.get(self.fault.agent)
         gone: Callable[[], bool]
-        if victims is None:  # single: its nodes live in the team's process
-            os.kill(self.supervisor.sim.process.pid, KILL_NODES_SIGNAL)
-            how = f"destroyed {ns}'s nodes in the {self.supervisor.sim.name} process ({KILL_NODES_SIGNAL.name})"
+        if victims is None:  # single, groups: its nodes live in a process with others'
+            host = self.supervisor.host(self.fault.agent)
+            os.kill(host.process.pid, KILL_NODES_SIGNAL)
+            how = f"destroyed {ns}'s nodes in the {host.name} process ({KILL_NODES_SIGNAL.name})"
             # the process says so once they are destroyed: the graph would say it only as discovery allows
             gone = lambda: ns in self.figures().get(DESTROYED, {})  # noqa: E731
         else:
@@ -104,7 +105,7 @@ class FaultInjector:
     def _stop_agent(self, t: float, deadline: float, bound: str) -> None:
         """Physics goes on first, then the agent's processes stop (in ``single`` the
         team's, the simulator's too): a stalled machine, not a paused run."""
-        hosts = self.supervisor.agents.get(self.fault.agent) or [self.supervisor.sim]
+        hosts = self.supervisor.agents.get(self.fault.agent) or [self.supervisor.host(self.fault.agent)]
         self.link.call("/unpause_physics", deadline, bound)
         groups = [str(h.process.pid) for h in hosts]
         self._resumer = subprocess.Popen([sys.executable, "-c", RESUMER, f"{self.fault.for_s:g}", *groups],

@@ -13,7 +13,7 @@ from typing import Any
 
 from choirbot.errors import ChoirbotError
 
-LAYOUTS = ("single", "per-agent", "per-node")
+LAYOUTS = ("single", "per-agent", "per-node", "groups")
 STARTUP_TIMEOUT_SEC = 60.0
 #: The longest ``stop_for`` (wall s): a run whose sim time stands still for
 #: ``STALL_SEC`` (15 s) is stuck, and a stopped team's (``single``) does.
@@ -49,7 +49,8 @@ class RunOptions:
     :raises OptionError: naming the option as the command line spells it.
     """
 
-    layout: str | None = None  # "single" unless rehearsing (then "per-agent")
+    layout: str | None = None  # "single" unless rehearsing (then "per-agent"), or "groups" with groups
+    groups: int | None = None  # the groups layout's processes (docs/speed.md#groups)
     L: float | None = None
     seed: int | None = None
     tol: float | None = None
@@ -94,7 +95,7 @@ class RunOptions:
         for name in ("L", "at"):
             if getattr(self, name) is not None and not _is_number(getattr(self, name)):
                 raise OptionError(f"--{name} must be a number, got {getattr(self, name)!r}")
-        for name in ("seed", "kill_agent", "stop_agent", "foxglove"):
+        for name in ("seed", "kill_agent", "stop_agent", "foxglove", "groups"):
             value = getattr(self, name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
                 raise OptionError(f"--{name.replace('_', '-')} must be a whole number, got {value!r}")

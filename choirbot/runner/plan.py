@@ -19,6 +19,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+import numpy as np
+
 from choirbot.core.pipeline import AgentPipeline
 from choirbot.core.scenario import Scenario, default_safety, load_scenario
 from choirbot.errors import ChoirbotError
@@ -81,6 +83,12 @@ class Plan:
     facts: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     source: str = ""
     duration_from: str = "duration_s"
+    #: The ``groups`` layout's processes: each a block of agent ids (contiguous), in order.
+    groups: tuple[tuple[int, ...], ...] = ()
+
+    def group_of(self, agent: int) -> int | None:
+        """The index of the group that hosts ``agent`` (None: not the groups layout)."""
+        return next((g for g, ids in enumerate(self.groups) if agent in ids), None)
 
     @property
     def convergence(self):
@@ -148,6 +156,8 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
     if o.duration is not None:
         sc.duration_s = o.duration
     fault = _fault(o, sc)
+    layout = "per-agent" if o.rehearsal and o.layout in (None, "single") else (o.layout or "single")
+    groups = _groups(o, sc, layout)
     notes, facts = law.guidance.scenario_notes(sc)
     alone = [ns for i, ns in enumerate(sc.namespaces) if not any(sc.neighbors(i))]
     warnings = [f"warning: {', '.join(alone)} hear{'s' if len(alone) == 1 else ''} and tell nobody: "
@@ -155,7 +165,7 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
     return Plan(
         scenario=sc,
         law=law,
-        layout="per-agent" if o.rehearsal and o.layout in (None, "single") else (o.layout or "single"),
+        layout="groups" if groups else layout,
         # watched (a window, Foxglove): as it would go on robots, unless told
         rtf=o.rtf if o.rtf is not None else (1.0 if o.gui or o.foxglove is not None else 0.0),
         startup_timeout_s=float(o.startup_timeout),
@@ -174,7 +184,22 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         facts=MappingProxyType(dict(facts)),
         source=source,
         duration_from="--duration" if o.duration is not None else "duration_s",
+        groups=groups,
     )
+
+
+def _groups(o: RunOptions, sc: Scenario, layout: str) -> tuple[tuple[int, ...], ...]:
+    """``--groups G`` (the ``groups`` layout): G blocks of contiguous agent ids, as even
+    as they divide. :raises OptionError: for a G that is not 1..N, or another layout."""
+    if o.groups is None:
+        if layout == "groups":
+            raise OptionError("--layout groups needs --groups G: how many processes host the agents")
+        return ()
+    if o.layout not in (None, "groups"):
+        raise OptionError(f"--groups is the groups layout's; --layout {o.layout} hosts its agents otherwise")
+    if not 1 <= o.groups <= sc.n:
+        raise OptionError(f"--groups must be 1 to N = {sc.n} (each group hosts at least one agent), got {o.groups}")
+    return tuple(tuple(int(i) for i in block) for block in np.array_split(np.arange(sc.n), o.groups))
 
 
 def _fault(o: RunOptions, sc: Scenario) -> Fault | None:

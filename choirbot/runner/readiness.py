@@ -35,6 +35,8 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     ns, robot = scenario.namespaces[i], scenario.robots[i]
     controller = int(plan.law.controller is not None)
     _, out_neigh = scenario.neighbors(i)
+    group = plan.group_of(i)  # its group's agents hear it in memory (groups): the others over DDS
+    remote = [j for j in out_neigh if group is None or plan.group_of(j) != group]
     # the guidance, (the controller,) and in a rehearsal this monitor
     pose_topic = m.pose_topic(robot) if plan.rehearsal else f"/{robot}/odom"
     command = f"/{robot}/{model.command_topic}"  # the robot's
@@ -47,7 +49,7 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
         # the controller or the robot itself (and this monitor)
         or m.count_subscribers(f"/{ns}/{scenario.input}") < 1 + bool(m.records_inputs)
         or (controller and not linked(m, command))
-        or m.count_subscribers(plan.law.guidance.wire.topic(i)) < len(out_neigh)
+        or m.count_subscribers(plan.law.guidance.wire.topic(i)) < len(remote)
         or (scenario.safety is not None and not linked(m, nominal, f"/{robot}/sensed_robots"))
         or (scenario.watchdog_s is not None and not linked(m, f"/{ns}/{pipeline.input_of('watchdog')}"))
     )

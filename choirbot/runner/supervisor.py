@@ -3,7 +3,9 @@
 Layouts (:data:`~choirbot.runner.options.LAYOUTS`): ``single`` (the simulator and every
 agent's nodes in one process, one executor), ``per-agent`` (the simulator, and one
 process per agent holding its guidance and controller), ``per-node`` (every node its
-own process, as ChoiRbot's launch file does). With watchdogs, outside ``single`` they
+own process, as ChoiRbot's launch file does), ``groups`` (the simulator, and G processes
+each hosting a block of agents, whose neighbour data pass in memory inside a block:
+:mod:`choirbot.ros.local_exchange`). With watchdogs, outside ``single`` they
 run with the robots, in the simulator's process. Every agent process is the agent host
 (:mod:`choirbot.runner.agents`) on the run's saved scenario and parameters.
 """
@@ -27,7 +29,7 @@ def module_argv(module: str, *ros_args: str) -> list[str]:
 
 def _process(name: str) -> str:
     """A process of the run, by its name: "the team's process", "agent_3's process"."""
-    return f"{name}'s process" if name.startswith("agent") else f"the {name}'s process"
+    return f"{name}'s process" if name.startswith(("agent", "group")) else f"the {name}'s process"
 
 
 class Supervisor:
@@ -40,7 +42,8 @@ class Supervisor:
         self.params_file, self.scenario_file = params_file, scenario_file
         self.procs = ProcessGroup(logs, env)
         self.sim: Child | None = None  # the process hosting the simulator
-        self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes
+        self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes alone
+        self.groups: list[Child] = []  # the groups layout's: each hosting a block of agents
         self.required: list[Child] = []  # others that must run to the end (the recorder)
         self.victims: list[Child] = []  # killed on purpose (fault injection)
         self.crashes: list[str] = []  # what keep_going let through
@@ -83,6 +86,11 @@ class Supervisor:
             return
         nodes = ["guidance"] + (["controller"] if plan.law.controller is not None else [])
         nodes += ["safety"] if plan.scenario.safety is not None else []
+        for g, ids in enumerate(plan.groups):
+            doomed = plan.fault is not None and plan.fault.kind == KILL_AGENT and plan.fault.agent in ids
+            options = [arg for i in ids for arg in ("--id", str(i))] + ["--in-memory"]
+            options += ["--doomed-agent", str(plan.fault.agent)] if doomed else []
+            self.groups.append(self.procs.start(f"group_{g}", self.agent_argv(*options)))
         for i, ns in enumerate(plan.scenario.namespaces):
             if plan.layout == "per-agent":
                 self.agents[i] = [self.procs.start(ns, self.agent_argv("--id", str(i)))]
@@ -99,7 +107,10 @@ class Supervisor:
             if child.name in self.crashes or child in self.victims:
                 continue
             how = child.ended_how()
-            report = f"{_process(child.name)} {how}" + (  # a signal is not in its log: the runner did not send it
+            held = self.plan.groups[self.groups.index(child)] if child in self.groups else ()
+            hosting = f" (hosting {', '.join(self.plan.scenario.namespaces[i] for i in held)})" if held else ""
+            # a signal is not in its log: the runner did not send it
+            report = f"{_process(child.name)}{hosting} {how}" + (
                 ", not by the runner" if how.startswith("was") else f":\n{child.log_tail()}"
             )
             if child is self.sim or child in self.required or not self.plan.keep_going:
@@ -110,7 +121,14 @@ class Supervisor:
     @property
     def team(self) -> list[Child]:
         """The processes of the simulator and of every agent's nodes."""
-        return [c for children in self.agents.values() for c in children] + ([self.sim] if self.sim else [])
+        agents = [c for children in self.agents.values() for c in children] + self.groups
+        return agents + ([self.sim] if self.sim else [])
+
+    def host(self, agent: int) -> Child:
+        """The process that hosts ``agent``'s nodes among others': its group's, or
+        (``single``) the team's."""
+        g = self.plan.group_of(agent)
+        return self.sim if g is None else self.groups[g]
 
     @property
     def simulator_alive(self) -> bool:
@@ -131,4 +149,4 @@ class Supervisor:
     @property
     def process_count(self) -> int:
         """Long-lived processes of the run, the runner's included."""
-        return 1 + (self.sim is not None) + sum(len(children) for children in self.agents.values())
+        return 1 + (self.sim is not None) + len(self.groups) + sum(len(c) for c in self.agents.values())

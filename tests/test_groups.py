@@ -1,0 +1,118 @@
+"""The ``groups`` layout: G processes, each hosting a block of agents whose neighbour
+data pass in memory (choirbot.ros.local_exchange), each other agent's over DDS."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import spin_until
+
+from choirbot.communicator import Communicator
+from choirbot.core.naming import agent_namespace
+from choirbot.ros.local_exchange import LocalExchange
+from choirbot.ros.node import LeanNode
+from choirbot.runner import run
+from choirbot.runner.options import OptionError, RunOptions
+from choirbot.runner.plan import make_plan
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "choirbot_examples" / "scenarios"
+
+
+def test_agents_of_one_process_hear_each_other_in_memory_and_others_over_dds(context, executor):
+    """Agents 0 and 1 share a process's exchange, agent 2 is elsewhere: 0 makes no DDS
+    reader for 1, the round completes with both, and 1's destruction is its going."""
+    local = LocalExchange([0, 1])
+    owners = [LeanNode("guidance", namespace=agent_namespace(i), context=context) for i in range(3)]
+    comms = [Communicator(owners[i], i, [j for j in range(3) if j != i], timeout_sec=10.0, blocking=False,
+                          local=local if i < 2 else None) for i in range(3)]  # fmt: skip
+    for node in owners:
+        executor.add_node(node)
+    try:
+        assert set(comms[0]._subscriptions) == {2} and set(comms[2]._subscriptions) == {0, 1}
+        spin_until(executor, lambda: comms[2].subscriber_count == 2, 10.0, "agent 2 to hear 0 and 1")
+        for i, c in enumerate(comms):
+            c.neighbors_send(np.array([float(i), 0.0]), [j for j in range(3) if j != i], round_number=1)
+        spin_until(executor, lambda: comms[0].round_result([1, 2], False) is not None, 10.0, "round 1")
+        comms[1].neighbors_send(np.array([1.0, 0.0]), [0, 2], round_number=2)
+        comms[2].neighbors_send(np.array([2.0, 0.0]), [0, 1], round_number=2)
+        comms[0].neighbors_send(np.array([0.0, 0.0]), [1, 2], round_number=2)
+        spin_until(executor, lambda: comms[0].round_result([1, 2], False) is not None, 10.0, "round 2")
+        assert comms[0].gone([1]) == set()
+        comms[1].destroy()  # its nodes destroyed, as by a fault in its group
+        assert comms[0].gone([1]) == {1}
+    finally:
+        for c in (comms[0], comms[2]):
+            c.destroy()
+        for node in owners:
+            executor.remove_node(node)
+            node.destroy_node()
+
+
+def test_a_process_s_messages_come_in_the_order_sent_and_a_closing_round_takes_only_its_own():
+    taken = []
+
+    class Node:  # what LocalExchange asks of a node: guard conditions, triggered later
+        def create_guard_condition(self, callback):
+            return type("Guard", (), {"trigger": lambda self: None})()
+
+    local = LocalExchange([0, 1, 2])
+    local.join(0, {1, 2}, Node(), lambda j, data: taken.append((j, data)))
+    for j, data in ((1, b"a"), (2, b"b"), (1, b"c"), (0, b"not to itself")):
+        local.send(j, data)
+    local.take(0, senders={2})
+    assert taken == [(2, b"b")]
+    local.take(0)
+    assert taken == [(2, b"b"), (1, b"a"), (1, b"c")]
+    local.leave(0)
+    local.send(1, b"d")
+    local.take(0)
+    assert len(taken) == 3 and not local.alive(0)
+
+
+@pytest.mark.parametrize(
+    ("options", "named"),
+    [
+        ({"groups": 0}, "--groups must be 1 to N = 6 (each group hosts at least one agent), got 0"),
+        ({"groups": 7}, "--groups must be 1 to N = 6"),
+        ({"layout": "per-agent", "groups": 2}, "--groups is the groups layout's; --layout per-agent"),
+        ({"layout": "groups"}, "--layout groups needs --groups G"),
+    ],
+)
+def test_a_group_count_that_cannot_be_is_named(options, named):
+    with pytest.raises(OptionError, match=named.replace("(", r"\(").replace(")", r"\)")):
+        make_plan(SCENARIOS / "hexagon.yaml", RunOptions(**options))
+
+
+def test_groups_are_blocks_of_contiguous_agents():
+    plan = make_plan(SCENARIOS / "hexagon.yaml", RunOptions(groups=4))
+    assert plan.layout == "groups" and plan.groups == ((0, 1), (2, 3), (4,), (5,))
+    assert [plan.group_of(i) for i in range(6)] == [0, 0, 1, 1, 2, 3]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["hexagon", "containment", "bearing_formation", "task_assignment"])
+def test_groups_run_to_the_last_bit_as_a_single_process_does(tmp_path, name):
+    runs = {}
+    for layout, groups in (("single", None), ("groups", 2), ("groups", 3)):
+        out = tmp_path / f"{layout}{groups}"
+        result = run(SCENARIOS / f"{name}.yaml", out=out, plots=False, layout=layout, groups=groups)
+        assert result.succeeded, (layout, groups)
+        runs[layout, groups] = (out / "trajectories.csv").read_bytes()
+        if groups:
+            assert result.metrics["processes"] == 2 + groups  # the runner, the simulator, the groups
+    assert runs["single", None] == runs["groups", 2] == runs["groups", 3]
+
+
+@pytest.mark.slow
+def test_an_agent_killed_in_its_group_is_gone_its_neighbours_hold_and_its_group_goes_on(tmp_path):
+    """Agent 1's nodes destroyed inside group 0 (agents 0-2): its neighbours in the
+    group (0, 2: in memory) and in the other (4: over DDS) hold at once; the rest go on."""
+    result = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "run", plots=False, groups=2, kill_agent=1, at=2.0,
+                 duration=6.0)  # fmt: skip
+    fault = result.metrics["fault"]
+    assert result.complete and fault["killed"] == "agent_1"
+    assert {ns: n["held"] for ns, n in fault["neighbors"].items()} == {"agent_0": True, "agent_2": True,
+                                                                       "agent_4": True}  # fmt: skip
+    assert all(n["held_after_s"] < 0.5 for n in fault["neighbors"].values())
+    assert fault["others"] == {"agent_3": {"kept_going": True}, "agent_5": {"kept_going": True}}
