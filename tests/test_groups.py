@@ -1,6 +1,7 @@
 """The ``groups`` layout: G processes, each hosting a block of agents whose neighbour
 data pass in memory (choirbot.ros.local_exchange), each other agent's over DDS."""
 
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +13,7 @@ from choirbot.core.naming import agent_namespace
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
 from choirbot.runner import run
+from choirbot.runner.events import RunEvent
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.plan import make_plan
 
@@ -116,3 +118,21 @@ def test_an_agent_killed_in_its_group_is_gone_its_neighbours_hold_and_its_group_
                                                                        "agent_4": True}  # fmt: skip
     assert all(n["held_after_s"] < 0.5 for n in fault["neighbors"].values())
     assert fault["others"] == {"agent_3": {"kept_going": True}, "agent_5": {"kept_going": True}}
+
+
+@pytest.mark.slow
+def test_a_group_s_process_that_dies_is_named_with_the_agents_it_hosted(tmp_path):
+    out, killed = tmp_path / "run", []
+
+    def kill_group_1(event: RunEvent) -> None:
+        if event.kind == "progress" and event.data["t"] >= 0.5 and not killed:
+            pattern = f"--id 3 --id 4 --id 5 --in-memory --ros-args --params-file {out}"
+            pid = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True).stdout.split()
+            assert len(pid) == 1, pid
+            subprocess.run(["kill", "-KILL", pid[0]], check=True)
+            killed.append(pid[0])
+
+    result = run(SCENARIOS / "hexagon.yaml", out=out, plots=False, groups=2, on_event=kill_group_1)
+    assert killed and not result.succeeded and not result.complete
+    assert result.end_reason == ("group_1's process (hosting agent_3, agent_4, agent_5) was killed (SIGKILL), "
+                                 "not by the runner")  # fmt: skip
