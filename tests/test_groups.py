@@ -1,6 +1,7 @@
 """The ``groups`` layout: G processes, each hosting a block of agents whose neighbour
 data pass in memory (choirbot.ros.local_exchange), each other agent's over DDS."""
 
+import os
 import subprocess
 from pathlib import Path
 
@@ -10,6 +11,7 @@ from conftest import spin_until
 
 from choirbot.communicator import Communicator
 from choirbot.core.naming import agent_namespace
+from choirbot.core.scenario import team_scenario
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
 from choirbot.runner import run
@@ -84,6 +86,15 @@ def test_a_process_s_messages_come_in_the_order_sent_and_a_closing_round_takes_o
 def test_a_group_count_that_cannot_be_is_named(options, named):
     with pytest.raises(OptionError, match=named.replace("(", r"\(").replace(")", r"\)")):
         make_plan(SCENARIOS / "hexagon.yaml", RunOptions(**options))
+
+
+def test_a_large_team_runs_in_groups_one_a_core_unless_told_otherwise():
+    cores = os.cpu_count() or 1
+    plan = make_plan(team_scenario(30), RunOptions())
+    assert plan.layout == ("groups" if cores >= 2 else "single") and len(plan.groups) == (min(cores, 30) if cores >= 2
+                                                                                            else 0)  # fmt: skip
+    assert make_plan(team_scenario(30), RunOptions(layout="single")).groups == ()
+    assert make_plan(team_scenario(24), RunOptions()).layout == "single"  # the threshold: LARGE_TEAM
 
 
 def test_groups_are_blocks_of_contiguous_agents():

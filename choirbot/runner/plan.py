@@ -11,8 +11,9 @@ process or touches ROS.
 from __future__ import annotations
 
 import copy
+import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
@@ -22,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from choirbot.core.pipeline import AgentPipeline
-from choirbot.core.scenario import Scenario, default_safety, load_scenario
+from choirbot.core.scenario import LARGE_TEAM, Scenario, default_safety, load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.laws import Law, resolve_law
 from choirbot.runner.options import OptionError, RunOptions
@@ -159,6 +160,8 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
     layout = "per-agent" if o.rehearsal and o.layout in (None, "single") else (o.layout or "single")
     groups = _groups(o, sc, layout)
     notes, facts = law.guidance.scenario_notes(sc)
+    if groups and o.groups is None:
+        notes = [*notes, f"{sc.n} robots: layout groups, {len(groups)} processes, one a core (--layout single: one)"]
     alone = [ns for i, ns in enumerate(sc.namespaces) if not any(sc.neighbors(i))]
     warnings = [f"warning: {', '.join(alone)} hear{'s' if len(alone) == 1 else ''} and tell nobody: "
                 "the graph leaves them out"] if alone else []  # fmt: skip
@@ -190,11 +193,17 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
 
 def _groups(o: RunOptions, sc: Scenario, layout: str) -> tuple[tuple[int, ...], ...]:
     """``--groups G`` (the ``groups`` layout): G blocks of contiguous agent ids, as even
-    as they divide. :raises OptionError: for a G that is not 1..N, or another layout."""
+    as they divide; unless told otherwise, a team of more than ``LARGE_TEAM`` robots
+    runs in one group a core (measured: docs/speed.md#groups).
+
+    :raises OptionError: for a G that is not 1..N, or another layout."""
     if o.groups is None:
         if layout == "groups":
             raise OptionError("--layout groups needs --groups G: how many processes host the agents")
-        return ()
+        cores = os.cpu_count() or 1
+        if o.layout is not None or o.rehearsal or o.external_agents or sc.n <= LARGE_TEAM or cores < 2:
+            return ()
+        o = replace(o, groups=min(cores, sc.n))  # a large team, on cores it can share
     if o.layout not in (None, "groups"):
         raise OptionError(f"--groups is the groups layout's; --layout {o.layout} hosts its agents otherwise")
     if not 1 <= o.groups <= sc.n:
