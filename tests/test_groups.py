@@ -2,16 +2,19 @@
 data pass in memory (choirbot.ros.local_exchange), each other agent's over DDS."""
 
 import os
+import re
 import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from conftest import spin_until
 
 from choirbot.communicator import Communicator
 from choirbot.core.naming import agent_namespace
-from choirbot.core.scenario import team_scenario
+from choirbot.core.scenario import load_scenario, save_scenario, team_scenario
+from choirbot.errors import ScenarioError
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
 from choirbot.runner import run
@@ -147,3 +150,48 @@ def test_a_group_s_process_that_dies_is_named_with_the_agents_it_hosted(tmp_path
     assert killed and not result.succeeded and not result.complete
     assert result.end_reason == ("group_1's process (hosting agent_3, agent_4, agent_5) was killed (SIGKILL), "
                                  "not by the runner")  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("groups", "named"),
+    [
+        ([[0, 1, 2], [3, 4]], "groups: agent 5 is in no group"),
+        ([[0, 1, 2], [2, 3, 4, 5]], "groups: agent 2 is in group 0 and in group 1"),
+        ([[0, 1, 2, 3, 4, 5], []], "groups[1] is empty: a group hosts at least one agent"),
+        ([[0, 1, 2], [3, 4, 6]], "groups[1] holds 6, not an agent id (0..5)"),
+        ([[0, 1, 2]], "groups: agents 3, 4, 5 are in no group"),
+        (0, "groups must be 1 to N = 6"),
+        ("two", "groups must be a number of groups or a list of groups"),
+    ],
+)
+def test_a_scenario_s_groups_that_do_not_partition_the_team_are_named(tmp_path, groups, named):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump({**yaml.safe_load((SCENARIOS / "hexagon.yaml").read_text()), "groups": groups}))
+    with pytest.raises(ScenarioError, match=re.escape(f"{path}: {named}")):
+        load_scenario(path)
+
+
+def test_a_scenario_s_groups_are_the_run_s_and_are_saved(tmp_path):
+    path = tmp_path / "split.yaml"
+    path.write_text(yaml.safe_dump({**yaml.safe_load((SCENARIOS / "hexagon.yaml").read_text()),
+                                    "groups": [[0, 2, 4], [1, 3, 5]]}))  # fmt: skip
+    plan = make_plan(path, RunOptions())
+    assert (plan.layout, plan.groups) == ("groups", ((0, 2, 4), (1, 3, 5)))
+    assert make_plan(path, RunOptions(groups=3)).groups == ((0, 1), (2, 3), (4, 5))  # the option wins
+    assert make_plan(path, RunOptions(layout="single")).groups == ()
+    save_scenario(plan.scenario, tmp_path / "saved.yaml")
+    assert load_scenario(tmp_path / "saved.yaml").groups == [[0, 2, 4], [1, 3, 5]]
+
+
+@pytest.mark.slow
+def test_a_partition_across_the_graph_runs_as_a_single_process_does(tmp_path):
+    """Every edge of the flagship's graph but none crosses from one group to the other
+    (even ids, odd ids): the exchange goes over DDS, the same to the last bit."""
+    path = tmp_path / "split.yaml"
+    path.write_text(yaml.safe_dump({**yaml.safe_load((SCENARIOS / "hexagon.yaml").read_text()),
+                                    "groups": [[0, 2, 4], [1, 3, 5]]}))  # fmt: skip
+    split = run(path, out=tmp_path / "split", plots=False)
+    whole = run(SCENARIOS / "hexagon.yaml", out=tmp_path / "single", plots=False, layout="single")
+    assert split.succeeded and whole.succeeded and split.metrics["layout"] == "groups"
+    trajectories = [(tmp_path / name / "trajectories.csv").read_bytes() for name in ("split", "single")]
+    assert trajectories[0] == trajectories[1]

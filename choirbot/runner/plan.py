@@ -13,18 +13,17 @@ from __future__ import annotations
 import copy
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-import numpy as np
-
+from choirbot.core.groups import Groups, agent_groups
 from choirbot.core.pipeline import AgentPipeline
 from choirbot.core.scenario import LARGE_TEAM, Scenario, default_safety, load_scenario
-from choirbot.errors import ChoirbotError
+from choirbot.errors import ChoirbotError, ScenarioError
 from choirbot.runner.laws import Law, resolve_law
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.parameters import agent_pipeline, node_parameters
@@ -84,8 +83,8 @@ class Plan:
     facts: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     source: str = ""
     duration_from: str = "duration_s"
-    #: The ``groups`` layout's processes: each a block of agent ids (contiguous), in order.
-    groups: tuple[tuple[int, ...], ...] = ()
+    #: The ``groups`` layout's processes: each a group of agent ids, in order.
+    groups: Groups = ()
 
     def group_of(self, agent: int) -> int | None:
         """The index of the group that hosts ``agent`` (None: not the groups layout)."""
@@ -160,7 +159,7 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
     layout = "per-agent" if o.rehearsal and o.layout in (None, "single") else (o.layout or "single")
     groups = _groups(o, sc, layout)
     notes, facts = law.guidance.scenario_notes(sc)
-    if groups and o.groups is None:
+    if groups and o.groups is None and sc.groups is None:
         notes = [*notes, f"{sc.n} robots: layout groups, {len(groups)} processes, one a core (--layout single: one)"]
     alone = [ns for i, ns in enumerate(sc.namespaces) if not any(sc.neighbors(i))]
     warnings = [f"warning: {', '.join(alone)} hear{'s' if len(alone) == 1 else ''} and tell nobody: "
@@ -191,24 +190,29 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
     )
 
 
-def _groups(o: RunOptions, sc: Scenario, layout: str) -> tuple[tuple[int, ...], ...]:
-    """``--groups G`` (the ``groups`` layout): G blocks of contiguous agent ids, as even
-    as they divide; unless told otherwise, a team of more than ``LARGE_TEAM`` robots
-    runs in one group a core (measured: docs/speed.md#groups).
+def _groups(o: RunOptions, sc: Scenario, layout: str) -> Groups:
+    """``--groups G`` (the ``groups`` layout: :func:`~choirbot.core.groups.agent_groups`),
+    else the scenario's ``groups``; unless told otherwise, a team of more than
+    ``LARGE_TEAM`` robots runs in one group a core (measured: docs/speed.md#groups).
 
     :raises OptionError: for a G that is not 1..N, or another layout."""
-    if o.groups is None:
-        if layout == "groups":
-            raise OptionError("--layout groups needs --groups G: how many processes host the agents")
-        cores = os.cpu_count() or 1
-        if o.layout is not None or o.rehearsal or o.external_agents or sc.n <= LARGE_TEAM or cores < 2:
-            return ()
-        o = replace(o, groups=min(cores, sc.n))  # a large team, on cores it can share
-    if o.layout not in (None, "groups"):
-        raise OptionError(f"--groups is the groups layout's; --layout {o.layout} hosts its agents otherwise")
-    if not 1 <= o.groups <= sc.n:
-        raise OptionError(f"--groups must be 1 to N = {sc.n} (each group hosts at least one agent), got {o.groups}")
-    return tuple(tuple(int(i) for i in block) for block in np.array_split(np.arange(sc.n), o.groups))
+    if o.groups is not None:
+        if o.layout not in (None, "groups"):
+            raise OptionError(f"--groups is the groups layout's; --layout {o.layout} hosts its agents otherwise")
+        try:
+            return agent_groups(sc.n, o.groups, "--groups")
+        except ScenarioError as exc:
+            raise OptionError(str(exc)) from None
+    if layout == "groups" and sc.groups is None:
+        raise OptionError(
+            "--layout groups needs --groups G (or the scenario's groups): how many processes host the agents"
+        )
+    if sc.groups is not None and o.layout in (None, "groups") and not o.rehearsal and not o.external_agents:
+        return agent_groups(sc.n, sc.groups)  # checked with the scenario
+    cores = os.cpu_count() or 1
+    if o.layout is not None or o.rehearsal or o.external_agents or sc.n <= LARGE_TEAM or cores < 2:
+        return ()
+    return agent_groups(sc.n, min(cores, sc.n))  # a large team, on cores it can share
 
 
 def _fault(o: RunOptions, sc: Scenario) -> Fault | None:

@@ -61,6 +61,7 @@ FILE_FIELDS: tuple[FileField, ...] = (
     FileField("duration_s", Kind.NUMBER),
     FileField("takeoff_height_m", Kind.SECTION),
     FileField("robot_names", Kind.COPIED),
+    FileField("groups", Kind.COPIED),
 )
 
 #: The names of the top-level fields: a scenario file holds no others.

@@ -20,6 +20,7 @@ import numpy as np
 
 from choirbot.core import graphs
 from choirbot.core.frames import POSE_SOURCES
+from choirbot.core.groups import agent_groups
 from choirbot.core.naming import agent_namespace
 from choirbot.core.robots import RobotModel, robot_model
 from choirbot.core.scenario.fields import TIMES
@@ -134,6 +135,9 @@ class Scenario:
     #: A flying team's robots by name, as Crazyswarm2's ``crazyflies.yaml`` names them
     #: (``cf231``...); None: the model's (``cf0``...). See :attr:`robots`.
     robot_names: list[str] | None = None
+    #: The ``groups`` layout's processes: a number of groups, or the groups as lists of
+    #: agent ids (:func:`choirbot.core.groups.agent_groups`); None: the runner's choice.
+    groups: int | list[list[int]] | None = None
     #: What the law computes, when the model takes more than one input (the runner sets
     #: it from the law: :attr:`input`).
     law_input: str | None = None
@@ -244,6 +248,8 @@ class Scenario:
         if not (np.isfinite(self.edge_period_s) and self.edge_period_s > 0):
             raise ScenarioError(f"graph.time_varying.period_s must be positive, got {self.edge_period_s}")
         self._validate_leaders()
+        if self.groups is not None:
+            agent_groups(self.n, self.groups)
         if self.safety is not None:
             self.safety.validate(radius)
         if self.tasks is not None:
