@@ -130,7 +130,12 @@ def main(argv: list[str] | None = None) -> int:
         from rclpy.executors import ExternalShutdownException
 
         rclpy.init()
-        node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
+        try:
+            node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
+        except Exception:
+            if not rclpy.ok():  # SIGTERM while the node was being made (a loaded machine): nothing to stop yet
+                return 0
+            raise
         try:
             return VERBS[(args.group, args.verb)](node, args)
         except ExternalShutdownException:  # SIGTERM: rclpy shut the context down; the same as Ctrl-C
