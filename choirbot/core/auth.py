@@ -107,9 +107,12 @@ def remove_stale_key_files() -> list[Path]:
     for folder in Path(tempfile.gettempdir()).glob(f"{KEY_FOLDER_PREFIX}*"):
         try:
             lock = os.open(folder / "lock", os.O_WRONLY)
-        except OSError:  # made before locks, or half made: by its age only
-            if time.time() - folder.stat().st_mtime < STALE_UNLOCKED_S:
-                continue
+        except OSError:  # made before locks, or half made, or being removed by its maker: by its age only
+            try:
+                if time.time() - folder.stat().st_mtime < STALE_UNLOCKED_S:
+                    continue
+            except FileNotFoundError:
+                continue  # removed meanwhile, by its maker (another run ending as this one starts)
         else:
             try:
                 fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
