@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 from rclpy.node import Node
 
-from choirbot.core.robots import EXACT_MODES, RobotModel
+from choirbot.core.robots import RobotModel
 from choirbot.errors import ParameterError
 from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
 from choirbot.ros.pose import TEAM_STATE_TOPIC
@@ -125,7 +125,7 @@ class SimulatorOptions:
         if mode not in model.modes:
             raise ParameterError(f"{fqn}: parameter 'mode' must be one of {list(model.modes)} for a {model.name}, "
                                  f"got {mode!r}")  # fmt: skip
-        least = None if mode in EXACT_MODES else model.physics_hz
+        least = model.least_physics_hz(mode)
         if least is not None and rates["physics_rate_hz"] < least - 1e-9:
             raise ParameterError(f"{fqn}: parameter 'physics_rate_hz' must be at least {least:g} for a {model.name} "
                                  f"in the {mode} world, got {rates['physics_rate_hz']:g}")  # fmt: skip

@@ -76,8 +76,7 @@ class UnicycleSafety:
     def __init__(self, model: RobotModel, order: int, distance: float, gain: float, limit: float,
                  projection: float) -> None:  # fmt: skip
         self.distance, self.projection, self.wheels = distance, projection, model.wheels
-        self.gain = gain if gain > 0 else DEFAULT_GAIN
-        self.limit = limit if limit > 0 else model.max_speed
+        self.gain = gain if gain > 0 else DEFAULT_GAIN  # the wheels' limits bound it, not ``limit``
 
     def solve(self, nominal: np.ndarray, position: np.ndarray, yaw: float, velocity: np.ndarray | None,
               poses: np.ndarray, velocities: np.ndarray) -> Filtered:  # fmt: skip

@@ -11,11 +11,8 @@ from typing import Any
 import numpy as np
 
 from choirbot.core.naming import agent_index
-from choirbot.core.robots.model import RobotModel
+from choirbot.core.robots.model import RobotModel, Scenario
 from choirbot.errors import ScenarioError
-
-#: A :class:`choirbot.core.scenario.Scenario`, which knows its model (and so imports this).
-Scenario = Any
 
 #: Crazyswarm2's default rate of a flyer's ``pose`` (its firmware's logging), Hz.
 CRAZYSWARM_POSE_RATE_HZ = 10.0

@@ -133,9 +133,14 @@ class RobotModel:
         """What its safety filter filters, for a law that computes ``law_input``."""
         return law_input if self.filters_input else self.command_topic
 
+    def least_physics_hz(self, mode: str) -> float | None:
+        """The least physics rate (Hz) its world ``mode`` needs (None: a step per clock
+        tick will do: a world that moves it exactly, or one that asks for no more)."""
+        return None if mode in EXACT_MODES else self.physics_hz
+
     def physics_rate(self, mode: str, clock_hz: float) -> float:
-        """The least physics rate (Hz) its world ``mode`` needs at a clock of ``clock_hz``."""
-        return clock_hz if mode in EXACT_MODES else self.physics_hz or clock_hz
+        """The physics rate (Hz) to run its world ``mode`` at, at a clock of ``clock_hz``."""
+        return self.least_physics_hz(mode) or clock_hz
 
     def simulator_parameters(self, scenario: Scenario, clock_hz: float) -> dict[str, Any]:
         """The simulator's parameters it needs besides everyone's (:mod:`sim_bridge.simulator`)."""
