@@ -24,7 +24,8 @@ class LocalExchange:
 
     def __init__(self, hosted: Iterable[int]) -> None:
         self.hosted = frozenset(hosted)
-        self._receivers: dict[int, tuple[Collection[int], Callable[[int, bytes], None], deque, object]] = {}
+        self._receivers: dict[int, tuple[Callable[[int, bytes], None], deque, object]] = {}
+        self._hearers: dict[int, list[int]] = {}  # by sender: the hosted agents that hear it
 
     def join(self, agent: int, in_neighbors: Collection[int], node: Node,
              on_data: Callable[[int, bytes], None]) -> None:  # fmt: skip
@@ -32,7 +33,9 @@ class LocalExchange:
         data)``, in callbacks of ``node``'s executor."""
         inbox: deque[tuple[int, bytes]] = deque()
         guard = node.create_guard_condition(lambda: self.take(agent))
-        self._receivers[agent] = (frozenset(in_neighbors), on_data, inbox, guard)
+        self._receivers[agent] = (on_data, inbox, guard)
+        for j in in_neighbors:
+            self._hearers.setdefault(j, []).append(agent)
 
     def leave(self, agent: int) -> None:
         """Agent ``agent`` has gone: it sends and takes nothing more."""
@@ -42,9 +45,11 @@ class LocalExchange:
         return agent in self._receivers
 
     def send(self, sender: int, data: bytes) -> None:
-        """A message of ``sender``'s, to every hosted agent that hears it."""
-        for in_neighbors, _, inbox, guard in self._receivers.values():
-            if sender in in_neighbors:
+        """A message of ``sender``'s, to every hosted agent that hears it (and has not gone)."""
+        for agent in self._hearers.get(sender, ()):
+            receiver = self._receivers.get(agent)
+            if receiver is not None:
+                _, inbox, guard = receiver
                 inbox.append((sender, data))
                 guard.trigger()
 
@@ -54,7 +59,7 @@ class LocalExchange:
         receiver = self._receivers.get(agent)
         if receiver is None:
             return
-        _, on_data, inbox, _ = receiver
+        on_data, inbox, _ = receiver
         kept: deque[tuple[int, bytes]] = deque()
         while inbox:
             sender, data = inbox.popleft()

@@ -88,7 +88,12 @@ class Plan:
 
     def group_of(self, agent: int) -> int | None:
         """The index of the group that hosts ``agent`` (None: not the groups layout)."""
-        return next((g for g, ids in enumerate(self.groups) if agent in ids), None)
+        return self._group_index.get(agent)
+
+    @cached_property
+    def _group_index(self) -> dict[int, int]:
+        """Each agent's group, once: readiness asks for every agent's neighbours' at each look."""
+        return {i: g for g, ids in enumerate(self.groups) for i in ids}
 
     @property
     def convergence(self):
