@@ -134,7 +134,6 @@ class Communicator:
     """
 
     # The exchange's settings and state, kept by its ExchangeRounds (what each means: there).
-    rejections: _OfRounds[Counter[tuple[int, str]]] = _OfRounds()
     expected_shape: _OfRounds[tuple[int, ...] | None] = _OfRounds()
     payload_problem: _OfRounds[Callable[[np.ndarray], str] | None] = _OfRounds()
     max_round_lead: _OfRounds[int | None] = _OfRounds()
@@ -292,6 +291,8 @@ class Communicator:
         """Take every message already queued from ``neighbors``, before the round closes
         without their data: a neighbour whose data wait behind junk (executors take one
         message per subscription and wake-up) is late, not absent."""
+        if not neighbors:  # a round complete: nothing to take (its usual close)
+            return
         self._draining = True  # the round is being closed: on_receive must not close it too
         try:
             if self._local is not None:

@@ -121,9 +121,14 @@ class WheeledPort(CommandPort):
             or math.inf
             for kind in ("linear", "angular")
         )
+        #: Whether its board changes anything (the real TurtleBot3's profile): else a
+        #: command goes to the world as it came, with no work per command and step.
+        self.board = bool(self.step) or math.isfinite(self.v_max) or math.isfinite(self.w_max)
 
     def applied(self, command: tuple[float, ...]) -> tuple[float, ...]:
         """Clamped to the firmware's limits, then truncated to its step."""
+        if not self.board:
+            return command
         v, w = command
         v, w = min(max(v, -self.v_max), self.v_max), min(max(w, -self.w_max), self.w_max)
         return quantize_command(v, w, self.step) if self.step else (v, w)

@@ -63,6 +63,9 @@ class Publishers:
         """The robots published, in the order they were spawned."""
         return list(self._odom)
 
+    def __contains__(self, name: object) -> bool:
+        return name in self._odom
+
     def add(self, name: str, x: float, y: float, yaw: float) -> None:
         """A robot spawned at (``x``, ``y``, ``yaw``): its publishers."""
         node, options = self.node, self.options

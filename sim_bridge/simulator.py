@@ -174,7 +174,7 @@ class Simulator(LeanNode):
         self, request: SpawnRobot.Request, response: SpawnRobot.Response, check_overlap: bool = True
     ) -> SpawnRobot.Response:
         """``/spawn_robot``: a robot in the world, its publishers and its port's subscriptions."""
-        problem = spawn_problem(request, self.world, self.model.footprint_radius, check_overlap)
+        problem = spawn_problem(request, self.world, self.outputs, self.model.footprint_radius, check_overlap)
         response.success, response.message = False, problem
         if response.message:
             self.get_logger().error(f"spawn refused: {response.message}")

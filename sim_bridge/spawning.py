@@ -7,7 +7,7 @@ of a thousand costs no thousand service calls, and its overlaps are checked at o
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Container, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,8 +23,10 @@ from choirbot.ros.params import declare
 from .world import World
 
 
-def spawn_problem(request: SpawnRobot.Request, world: World, radius: float, check_overlap: bool = True) -> str:
-    """Why ``request`` cannot be spawned in ``world`` among robots of footprint ``radius``
+def spawn_problem(request: SpawnRobot.Request, world: World, spawned: Container[str], radius: float,
+                  check_overlap: bool = True) -> str:  # fmt: skip
+    """Why ``request`` cannot be spawned in ``world`` beside the robots ``spawned`` (a
+    name's membership at once: a team spawns robot by robot), of footprint ``radius``
     (with ``check_overlap``, it must overlap none of them); empty if it can."""
     name = request.robot_namespace.strip("/")
     if not all(math.isfinite(v) for v in (request.x, request.y, request.yaw)):
@@ -33,7 +35,7 @@ def spawn_problem(request: SpawnRobot.Request, world: World, radius: float, chec
         validate_namespace("/" + name)
     except InvalidNamespaceException as exc:
         return f"robot_namespace {request.robot_namespace!r} is not a valid ROS namespace: {exc}"
-    if name in world.names:
+    if name in spawned:
         return f"a robot with namespace {name!r} already exists"
     for other in world.names if check_overlap else ():
         s = world.state(other)

@@ -204,12 +204,12 @@ class OptimizationGuidance(DistributedControlGuidance):
     def _act(self, data: dict[int, np.ndarray]) -> None:
         missing = set(self.in_neighbors) - set(data)
         self._notices.neighbours(missing)
-        for j in self.in_neighbors:
-            if j in data:
-                self._hear(*self.communicator.header(j)[1:])
+        headers = {j: self.communicator.header(j) for j in self.in_neighbors if j in data}
+        for header in headers.values():
+            self._hear(*header[1:])
         self._solves.leave_if_superseded()
         if self.solving:
-            solves_of = {j: self.communicator.header(j)[0] for j in self.in_neighbors if j in data}
+            solves_of = {j: header[0] for j, header in headers.items()}
             why = self._solves.stalled(missing, solves_of, self.communicator.timeout_sec)
             if why:
                 self._fail(why)
