@@ -179,6 +179,9 @@ def test_a_scenario_s_groups_are_the_run_s_and_are_saved(tmp_path):
     assert (plan.layout, plan.groups) == ("groups", ((0, 2, 4), (1, 3, 5)))
     assert make_plan(path, RunOptions(groups=3)).groups == ((0, 1), (2, 3), (4, 5))  # the option wins
     assert make_plan(path, RunOptions(layout="single")).groups == ()
+    asked = make_plan(path, RunOptions(layout="groups", rehearsal=True))  # asked for: a rehearsal's too
+    assert (asked.layout, asked.groups) == ("groups", ((0, 2, 4), (1, 3, 5)))
+    assert make_plan(path, RunOptions(rehearsal=True)).layout == "per-agent"  # not asked for: a rehearsal's own
     save_scenario(plan.scenario, tmp_path / "saved.yaml")
     assert load_scenario(tmp_path / "saved.yaml").groups == [[0, 2, 4], [1, 3, 5]]
 

@@ -32,6 +32,7 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from choirbot.core.auth import KEY_FILE_VARIABLE
+from choirbot.core.pipeline import ROLES  # an agent's nodes, and (last) the node that runs on its robot
 from choirbot.core.references import resolved
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
@@ -39,9 +40,6 @@ from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.spin import NodeFactory, run_nodes
 from choirbot.runner.laws import resolve_law
 from choirbot.runner.parameters import node_parameters, remappings
-
-#: An agent's nodes, and (last) the node that runs on its robot.
-ROLES = ("guidance", "controller", "safety", "watchdog")
 
 
 def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]:

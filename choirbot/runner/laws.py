@@ -105,8 +105,8 @@ def _resolve(spec: NodeSpec, scenario: Scenario, section: str, base: type) -> ty
             f"{section}.class {spec.cls!r} is not a {base.__name__} (a {section} class subclasses "
             f"{base.__module__.rsplit('.', 1)[0]}.{base.__name__})"
         )
-    specs = law_parameters(cls)
-    clash = sorted(n for n in specs if n in reserved(cls, section) or hasattr(base, n))  # or a method's, attribute's
+    specs, taken = law_parameters(cls), reserved(cls, section)
+    clash = sorted(n for n in specs if n in taken or hasattr(base, n))  # or a method's, attribute's
     if clash:
         raise ScenarioError(
             f"{section}.class {spec.cls!r} declares parameter(s) {clash}: the toolbox's nodes use those names "

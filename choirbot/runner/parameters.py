@@ -53,6 +53,7 @@ def node_parameters(
     (no lockstep: timers on wall time, each agent knowing where its robot's odometry
     started), and a simulator that rehearses such robots (:func:`rehearsal_simulator`)."""
     rate, model = scenario.rate_hz, scenario.model
+    pipeline = agent_pipeline(scenario, law)  # each stage sends the next its commands signed; the last, the robot
     simulator: dict = {
         "paused": True,
         "lockstep": not deployment,
@@ -67,7 +68,7 @@ def node_parameters(
         "spawn_poses": np.column_stack([scenario.initial_positions[:, :2], scenario.initial_yaws]).ravel().tolist(),
     }
     if scenario.watchdog_s is not None and not deployment:  # lockstep: who is alive is the agents' last nodes
-        topic = agent_pipeline(scenario, law).input_of("watchdog")
+        topic = pipeline.input_of("watchdog")
         simulator["lockstep_senders"] = [f"/{ns}/{topic}" for ns in scenario.namespaces]
     if deployment:
         simulator.update(rehearsal_simulator(scenario))
@@ -95,7 +96,6 @@ def node_parameters(
     guidance_values = _law_values(law.guidance, scenario.guidance.parameters, scenario.n)
     if law.controller is not None:
         controller_values = _law_values(law.controller, scenario.controller.parameters, scenario.n)
-    pipeline = agent_pipeline(scenario, law)  # each stage sends the next its commands signed; the last, the robot
     for i, ns in enumerate(scenario.namespaces):
         in_neigh, out_neigh = scenario.neighbors(i)
         pose = {"pose_source": scenario.pose_source}

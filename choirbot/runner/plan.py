@@ -212,7 +212,8 @@ def _groups(o: RunOptions, sc: Scenario, layout: str) -> Groups:
         raise OptionError(
             "--layout groups needs --groups G (or the scenario's groups): how many processes host the agents"
         )
-    if sc.groups is not None and o.layout in (None, "groups") and not o.rehearsal and not o.external_agents:
+    if sc.groups is not None and (o.layout == "groups" or (o.layout is None and not o.rehearsal
+                                                           and not o.external_agents)):  # fmt: skip
         return agent_groups(sc.n, sc.groups)  # checked with the scenario
     cores = os.cpu_count() or 1
     if o.layout is not None or o.rehearsal or o.external_agents or sc.n <= LARGE_TEAM or cores < 2:

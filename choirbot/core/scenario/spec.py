@@ -183,12 +183,6 @@ class Scenario:
         return self.law_input or self.model.input
 
     @property
-    def filtered_topic(self) -> str:
-        """What a safety filter filters: the robot's command, or a flyer's law's input
-        (which its controller turns into setpoints)."""
-        return self.model.filtered_topic(self.input)
-
-    @property
     def rate_hz(self) -> float:
         """The guidance rate, which is also the lockstep clock's."""
         return float(self.guidance.rate_hz)
