@@ -95,25 +95,30 @@ def dask_cluster(tmp_path: Path) -> Iterator[tuple[str, list[subprocess.Popen]]]
             log.close()
 
 
-def busy_worker(address: str) -> tuple[int, str, set[int]]:
+def busy_worker(address: str, timeout_s: float = 60.0) -> tuple[int, str, set[int]]:
     """A worker running a run now, from the scheduler's own account: its pid, its
-    address, and the runs it holds."""
+    address, and the runs it holds (within ``timeout_s``: a sweep already over has none)."""
     from dask.distributed import Client
 
+    deadline = time.monotonic() + timeout_s
     with Client(address, timeout=30) as client:
         pids = client.run(os.getpid)  # {worker's address: its pid}
-        while True:
+        while time.monotonic() < deadline:
             busy = {w: tasks for w, tasks in client.processing().items() if tasks}
             if busy:
                 worker, tasks = next(iter(busy.items()))
                 return pids[worker], worker, {int(key.split("-")[2]) for key in tasks}  # choirbot-run-I-...
             time.sleep(0.2)
+    raise AssertionError(f"no worker ran a run within {timeout_s:g} s")
 
 
 def test_a_worker_killed_mid_sweep_loses_no_run_and_runs_equal_runs_alone(tmp_path, dask_cluster):
     address, workers = dask_cluster
     out = tmp_path / "sweep"
-    proc = sweep(str(sweep_file(tmp_path, 8)), "--scheduler", address, "--out", str(out))
+    # paced (2 s of wall time a run at least): after two rows the other six keep both
+    # workers busy for 6 s or more, however fast the machine (unpaced, they were all done
+    # before the scheduler was asked, and the test waited for a busy worker for ever)
+    proc = sweep(str(sweep_file(tmp_path, 8, options=[{"rtf": 1.0}])), "--scheduler", address, "--out", str(out))
     try:
         wait_for(lambda: len(rows_file(out)) >= 2, 180, "two runs' rows")
         pid, lost, held = busy_worker(address)  # the worker process, under its nanny (the dask worker command)
