@@ -168,9 +168,13 @@ class Session:
 
     def step(self) -> tuple[bool, str]:
         """Run until decided (:func:`choirbot.runner.stepping.step`), on the figures as
-        :meth:`check` last read them: no file read per turn of the loop."""
-        return step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at,
-                    lambda: self._handed_over.merged)  # fmt: skip
+        :meth:`check` last read them: no file read per turn of the loop. Then read them
+        once more: a law's hold handed over before the end is named before the run's
+        end is (a short run can be decided between two reads)."""
+        decided = step(self.plan, self.link, self.views, self.fault, self.events, self.stepped, self.unpaused_at,
+                       lambda: self._handed_over.merged)  # fmt: skip
+        self.figures()
+        return decided
 
     def land(self) -> None:
         """A flying team lands after its run (:func:`choirbot.runner.flight.land_team`)."""
