@@ -1,11 +1,12 @@
-"""The examples' laws and metrics as plain numpy: containment, bearing formation and
-leader-follower, against hand-computed values and closed loops integrated here; and
+"""The examples' laws and metrics as plain numpy: containment, displacement formation,
+bearing formation and leader-follower, against hand-computed values and closed loops integrated here; and
 the bundled scenarios against the launch files they reproduce."""
 
 from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from choirbot.core.bearing import (
     bearing_acceleration,
@@ -16,9 +17,10 @@ from choirbot.core.bearing import (
     projection,
 )
 from choirbot.core.containment import containment_velocity, convex_hull, hull_distance, max_hull_distance
+from choirbot.core.displacement import displacement_errors, max_displacement_error
 from choirbot.core.graphs import active_in_neighbors, draw_number, neighbors, unreached
 from choirbot.core.leader_follower import leader_follower_errors, next_waypoint, waypoint_velocity
-from choirbot.core.scenario import load_scenario
+from choirbot.core.scenario import load_scenario, scenario_from_dict
 from choirbot.errors import ScenarioError
 from choirbot.runner.laws import resolve_law
 
@@ -101,6 +103,47 @@ def test_containment_scenario_is_the_launch_files_draw():
     np.testing.assert_array_equal(scenario.initial_positions[:, :2], start)
     assert scenario.leaders == [0, 1, 2]  # i < N/2
     assert (scenario.edge_probability, scenario.robot, scenario.rate_hz) == (0.8, "single_integrator", 100.0)
+
+
+# --- displacement formation
+
+
+def test_the_displacement_law_takes_a_connected_team_to_its_formation_moved_by_the_mean_offset():
+    """Closed form: on an undirected connected graph the consensus keeps the mean of
+    s = p - t and drives every s to it, so the team ends at t + mean(s0) (the law per
+    agent, as each guidance computes it, integrated here: Euler steps of 0.05 s)."""
+    doc = yaml.safe_load((SCENARIOS / "large_team.yaml").read_text())
+    doc["target"]["grid"].update(rows=5, cols=6)  # large_team.yaml's, smaller
+    scenario = scenario_from_dict(doc)
+    resolve_law(scenario)
+    n, target, adjacency = scenario.n, scenario.target, scenario.adjacency
+    assert n == 30 and not unreached(adjacency, [0])
+    p = target + np.random.default_rng(3).uniform(-0.5, 0.5, target.shape) * [1, 1, 0]
+    mean_offset = (p - target).mean(axis=0)
+    assert max_displacement_error(p, target, adjacency) > 0.3
+    for _ in range(2000):  # 100 s
+        s = p - target
+        p = p + 0.05 * np.array([containment_velocity(s[i], {j: s[j] for j in neighbors(adjacency, i)[0]}, 0.5)
+                                 for i in range(n)])  # fmt: skip
+    np.testing.assert_allclose(p, target + mean_offset, atol=1e-6)
+    assert max_displacement_error(p, target, adjacency) < 1e-6
+
+
+def test_displacement_errors_are_zero_for_the_formation_anywhere_and_measure_each_edge():
+    target = SQUARE
+    adjacency = np.array([[0, 1, 0, 1], [1, 0, 1, 0], [0, 1, 0, 1], [1, 0, 1, 0]])
+    np.testing.assert_allclose(displacement_errors(target[:, :2] + [5.0, -2.0], target, adjacency), 0.0)
+    moved = target[:, :2].copy()
+    moved[2] += [0.3, 0.4]  # agent 2 half a metre off: its two edges are
+    np.testing.assert_allclose(displacement_errors(moved, target, adjacency), [0.0, 0.0, 0.5, 0.5])
+
+
+def test_the_displacement_law_without_a_formation_is_refused():
+    doc = yaml.safe_load((SCENARIOS / "large_team.yaml").read_text())
+    del doc["target"], doc["initial"]
+    doc.update(graph="ring", initial={"positions": [[0, 0], [2, 0], [2, 2], [0, 2]]})
+    with pytest.raises(ScenarioError, match="the displacement law needs the formation: give a target"):
+        resolve_law(scenario_from_dict(doc))
 
 
 # --- bearing formation

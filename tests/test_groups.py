@@ -56,6 +56,31 @@ def test_agents_of_one_process_hear_each_other_in_memory_and_others_over_dds(con
             node.destroy_node()
 
 
+def test_a_group_s_agents_check_their_waits_on_one_timer_of_the_exchange_s_node(context, executor):
+    """Hundreds of agents' own timers woke their process thousands of times a second;
+    the exchange's node has one, at the shortest period asked, and calls every agent
+    still there."""
+    local = LocalExchange([0, 1])
+    with pytest.raises(RuntimeError, match="make the exchange's node first"):
+        local.every(0, 0.1, lambda: None)
+    node = local.node(context=context)
+    ticks = {0: 0, 1: 0}
+    local.every(0, 0.1, lambda: ticks.__setitem__(0, ticks[0] + 1))
+    local.every(1, 0.02, lambda: ticks.__setitem__(1, ticks[1] + 1))
+    assert [t.timer_period_ns for t in node.timers] == [20_000_000]
+    executor.add_node(node)
+    try:
+        spin_until(executor, lambda: ticks[1] >= 3, 10.0, "three ticks")
+        assert ticks[0] == ticks[1]
+        local.leave(0)
+        gone_at = ticks[0]
+        spin_until(executor, lambda: ticks[1] >= gone_at + 3, 10.0, "three more ticks")
+        assert ticks[0] == gone_at
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+
+
 def test_a_process_s_messages_come_in_the_order_sent_and_a_closing_round_takes_only_its_own():
     taken = []
 

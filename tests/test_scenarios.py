@@ -172,6 +172,20 @@ def test_saved_scenario_reads_back_the_same(tmp_path):
     assert (again.tolerance_m, again.name, again.rate_hz) == (0.02, "hexagon_rigid", 100.0)
 
 
+def test_a_large_team_s_graph_is_saved_as_its_edges_and_reads_back_the_same(tmp_path):
+    """An adjacency matrix is N squared numbers (a million for 1,000 robots: seconds
+    to read in every process); beyond LARGEST_MATRIX agents an undirected graph is
+    saved as its edges, a small one as its matrix still."""
+    large = resolved(SCENARIOS / "large_team.yaml")
+    path = save_scenario(large, tmp_path / "large.yaml")
+    doc = yaml.safe_load(path.read_text())
+    assert list(doc["graph"]) == ["edges"] and len(doc["graph"]["edges"]) == large.adjacency.sum() // 2
+    np.testing.assert_array_equal(resolved(path).adjacency, large.adjacency)
+    assert path.stat().st_size < 200_000  # the positions and the edges, not N x N of anything
+    small = yaml.safe_load(save_scenario(resolved(SCENARIOS / "hexagon.yaml"), tmp_path / "small.yaml").read_text())
+    assert list(small["graph"]) == ["adjacency"]
+
+
 def test_pose_source_and_watchdog_read_back(tmp_path):
     pair = f"{PAIR}target: {{positions: [[0, 0], [1, 0]]}}\n{FORMATION}"
     assert (resolved(pair).pose_source, resolved(pair).watchdog_s) == ("odom", None)

@@ -27,8 +27,7 @@ def neighbors(adjacency: np.ndarray, agent_id: int) -> tuple[list[int], list[int
 
 def edges(matrix: np.ndarray) -> list[tuple[int, int]]:
     """The undirected edges (i < j) of an adjacency or desired-distance matrix (entries > 0)."""
-    n = matrix.shape[0]
-    return [(i, j) for i in range(n) for j in range(i + 1, n) if matrix[i, j] > 0]
+    return [(int(i), int(j)) for i, j in np.argwhere(np.triu(np.asarray(matrix) > 0, 1))]
 
 
 def edge_path(points: np.ndarray, adjacency: np.ndarray) -> np.ndarray:

@@ -18,6 +18,7 @@ _HOMES = {
     "BearingFormationGuidance": "choirbot.guidance.bearing",
     "ContainmentGuidance": "choirbot.guidance.containment",
     "Convergence": "choirbot.core.metrics",
+    "DisplacementFormationGuidance": "choirbot.guidance.displacement",
     "DistributedControlGuidance": "choirbot.guidance.distributed_control",
     "FormationControlGuidance": "choirbot.guidance.formation",
     "GoToGoalGuidance": "choirbot.guidance.go_to_goal",

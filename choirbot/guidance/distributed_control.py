@@ -135,8 +135,11 @@ class DistributedControlGuidance(Guidance):
         self.pose_timeout_sec: float = _declare_positive(self, "pose_timeout_sec", POSE_TIMEOUT_SEC,
                                                          "older pose: hold (timers; wall s)")  # fmt: skip
         self.communicator.on_receive = lambda: self._collect(final=False)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(min(0.1, self.communicator.timeout_sec / 4), self._check_timeout, clock=steady)
+        check_every = min(0.1, self.communicator.timeout_sec / 4)
+        if self.exchange is not None:  # a group's agents share a timer
+            self.exchange.every(self.agent_id, check_every, self._check_timeout)
+        else:
+            self.create_timer(check_every, self._check_timeout, clock=Clock(clock_type=ClockType.STEADY_TIME))
         if not self.lockstep:
             self.timer = self.create_timer(1.0 / self.update_frequency, self.control)
         declare_law_parameters(self, law_defaults)  # last: the node's own names are taken by now

@@ -51,6 +51,8 @@ class Guidance(LeanNode):
         )
         self.lockstep: bool = declare(self, "lockstep", False, "compute on each simulator step's odometry")
         self._check_ids()
+        #: The agents of this process that exchange in memory (None: none do).
+        self.exchange = exchange
         self.current_pose = Pose()
         if pos_handler is not None:
             self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose)

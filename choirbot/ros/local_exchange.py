@@ -9,14 +9,24 @@ sent, and checked as if it had come over DDS (:meth:`choirbot.communicator.Commu
 and no DDS endpoint is made for it. A neighbour in another process is heard over DDS
 as in every layout. An agent whose communicator is destroyed (its nodes, by a fault)
 has gone: its neighbours hold, as when a process dies.
+
+The agents' timers share one: each agent's wait is checked on the exchange's own
+node's timer (:meth:`LocalExchange.every`), not on a timer of its own. A process of
+hundreds of agents woke for each of theirs, ten times a second each, and every wake
+costs a look at every entity of the process (the executor's wait set).
 """
 
 from __future__ import annotations
 
+import os
 from collections import deque
 from collections.abc import Callable, Collection, Iterable
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.timer import Timer
+
+from choirbot.ros.node import LeanNode
 
 
 class LocalExchange:
@@ -26,6 +36,34 @@ class LocalExchange:
         self.hosted = frozenset(hosted)
         self._receivers: dict[int, tuple[Callable[[int, bytes], None], deque, object]] = {}
         self._hearers: dict[int, list[int]] = {}  # by sender: the hosted agents that hear it
+        self._node: Node | None = None  # the exchange's own (:meth:`node`)
+        self._ticks: dict[int, Callable[[], None]] = {}  # by agent: what it checks on the shared timer
+        self._timer: Timer | None = None
+        self._period = float("inf")
+
+    def node(self, **node_kwargs) -> Node:
+        """The exchange's own node, made once, before its agents' (a factory for
+        :func:`choirbot.ros.spin.run_nodes`): its timer is theirs (:meth:`every`)."""
+        self._node = LeanNode(f"local_exchange_{os.getpid()}", start_parameter_services=False,
+                              enable_rosout=False, **node_kwargs)  # fmt: skip
+        return self._node
+
+    def every(self, agent: int, period: float, check: Callable[[], None]) -> None:
+        """Call ``check`` at least every ``period`` wall seconds while ``agent`` is here,
+        on the exchange's shared timer (at the shortest period asked for)."""
+        if self._node is None:
+            raise RuntimeError("LocalExchange.every: make the exchange's node first (LocalExchange.node)")
+        self._ticks[agent] = check
+        if period < self._period:
+            if self._timer is not None:
+                self._node.destroy_timer(self._timer)
+            self._period = period
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self._timer = self._node.create_timer(period, self._tick, clock=steady)
+
+    def _tick(self) -> None:
+        for check in list(self._ticks.values()):  # a check may end its agent's stay
+            check()
 
     def join(self, agent: int, in_neighbors: Collection[int], node: Node,
              on_data: Callable[[int, bytes], None]) -> None:  # fmt: skip
@@ -40,6 +78,7 @@ class LocalExchange:
     def leave(self, agent: int) -> None:
         """Agent ``agent`` has gone: it sends and takes nothing more."""
         self._receivers.pop(agent, None)
+        self._ticks.pop(agent, None)
 
     def alive(self, agent: int) -> bool:
         return agent in self._receivers

@@ -64,6 +64,8 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
     doomed: list[int] = []
     # --in-memory (the groups layout): the agents started here hear each other in memory
     exchange = {"exchange": LocalExchange(args.id)} if args.in_memory else {}
+    if exchange:
+        nodes.append(exchange["exchange"].node)  # before its agents: they share its timer
     classes = {"guidance": partial(law.guidance, scenario.rate_hz, **exchange), "controller": law.controller}
     if scenario.safety is not None:
         from choirbot.safety import SafetyFilter

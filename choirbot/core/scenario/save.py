@@ -4,8 +4,8 @@ as the same scenario.
 
 The file holds the top-level fields of :data:`~choirbot.core.scenario.fields.FILE_FIELDS`
 in their order: a plain field as the scenario holds it, a section as its writer here
-spells it out (the target's positions, the graph's adjacency, the law's parameters as
-given).
+spells it out (the target's positions, the graph's adjacency, or a large undirected
+graph's edges, the law's parameters as given).
 """
 
 from __future__ import annotations
@@ -15,13 +15,24 @@ from dataclasses import MISSING, fields
 from pathlib import Path
 from typing import Any
 
+from choirbot.core.graphs import edges
 from choirbot.core.scenario.fields import FILE_FIELDS, Kind
 from choirbot.core.scenario.spec import Scenario
 from choirbot.core.yaml_files import plain_yaml
 
+#: Graphs of more agents than this are saved as their edges (when undirected): an
+#: adjacency matrix is N squared numbers, a thousand robots' a million, and reading
+#: them back took every process of such a run seconds.
+LARGEST_MATRIX = 24
+
 
 def _graph(scenario: Scenario) -> dict[str, Any]:
-    graph: dict[str, Any] = {"adjacency": scenario.adjacency.astype(int).tolist()}
+    a = scenario.adjacency.astype(int)
+    graph: dict[str, Any]
+    if len(a) > LARGEST_MATRIX and (a == a.T).all():
+        graph = {"edges": [list(e) for e in edges(a)]}
+    else:
+        graph = {"adjacency": a.tolist()}
     if scenario.edge_probability < 1:
         graph["time_varying"] = {"p": scenario.edge_probability, "seed": scenario.edge_seed,
                                  "period_s": scenario.edge_period_s}  # fmt: skip
