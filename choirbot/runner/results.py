@@ -28,6 +28,8 @@ METRICS_FILE = "metrics.json"
 TRAJECTORIES_FILE = "trajectories.csv"
 SCENARIO_FILE = "scenario.yaml"
 PARAMS_FILE = "params.yaml"
+#: What of it the agent hosts read: the world's nodes' (:func:`~choirbot.runner.rosparams.world_parameters`).
+WORLD_PARAMS_FILE = "logs/world_params.yaml"
 LOGS = "logs"
 #: Where the run's processes hand over their figures (:mod:`choirbot.ros.figures`).
 FIGURES = Path(LOGS) / "figures"

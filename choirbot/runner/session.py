@@ -36,12 +36,13 @@ from choirbot.runner.results import (
     LOGS,
     PARAMS_FILE,
     SCENARIO_FILE,
+    WORLD_PARAMS_FILE,
     ResultsError,
     write_metrics,
     write_trajectories,
     writing,
 )
-from choirbot.runner.rosparams import write_params_file
+from choirbot.runner.rosparams import world_parameters, write_params_file
 from choirbot.runner.stepping import Stepped, step
 from choirbot.runner.supervisor import Supervisor
 from choirbot.runner.watchers import RECORDER_SETTLE_SEC, Recorder, Views, Window
@@ -67,8 +68,9 @@ class Session:
             self.params_file = write_params_file(folder / PARAMS_FILE, params)
             scenario_file = save_scenario(plan.scenario, folder / SCENARIO_FILE)
             self.figures_dir.mkdir(parents=True, exist_ok=True)
+            world = write_params_file(folder / WORLD_PARAMS_FILE, world_parameters(params, plan.scenario))
         self.supervisor = Supervisor(plan, folder / LOGS, self._child_env(env), events, self.params_file,
-                                     scenario_file)  # fmt: skip
+                                     scenario_file, world)  # fmt: skip
         sc = plan.scenario
         monitor = {
             "namespaces": sc.namespaces,

@@ -37,9 +37,9 @@ class Supervisor:
     and stops them all, the team first."""
 
     def __init__(self, plan: Plan, logs: Path, env: dict[str, str], events: Events,
-                 params_file: Path, scenario_file: Path) -> None:  # fmt: skip
+                 params_file: Path, scenario_file: Path, world_params_file: Path) -> None:  # fmt: skip
         self.plan, self.events = plan, events
-        self.params_file, self.scenario_file = params_file, scenario_file
+        self.params_file, self.scenario_file, self.world_params_file = params_file, scenario_file, world_params_file
         self.procs = ProcessGroup(logs, env)
         self.sim: Child | None = None  # the process hosting the simulator
         self.agents: dict[int, list[Child]] = {}  # the processes hosting each agent's nodes alone
@@ -72,11 +72,13 @@ class Supervisor:
             self.sim = self.procs.start("team", self.agent_argv(*ids, "--with-simulator"))
 
     def agent_argv(self, *options: str) -> list[str]:
-        """The agent host on this run's scenario and parameters."""
+        """The agent host on this run's scenario (its agents' parameters come from it),
+        and, hosting the simulator, the world's parameters."""
         host = [sys.executable, "-m", AGENT, "--scenario", str(self.scenario_file), *options]
         if self.plan.rehearsal:
             host.append("--deployment")
-        return [*host, "--ros-args", "--params-file", str(self.params_file)]
+        world = "--with-simulator" in options
+        return [*host, "--ros-args", "--params-file", str(self.world_params_file)] if world else host
 
     def start_agents(self) -> None:
         """Each agent's processes, by layout (``single``: already running with the simulator)."""

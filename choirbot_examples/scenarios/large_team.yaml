@@ -7,9 +7,10 @@
 # connected graph (no rigidity, no local minima). The graph is the generated one of a
 # grid target: each robot tied to its grid neighbours and one diagonal (degree at most
 # 6). Starts: the grid perturbed by up to 0.5 m. It converges (every edge within 0.05 m
-# of the grid's, for 2 s) in about 10 s of sim time: the start's errors are local, and
+# of the grid's, for 2 s) after 3.8 s of sim time: the start's errors are local, and
 # the law's slowest modes (the grid's longest waves) carry little of them.
-# docs/large-teams.md says how it runs; docs/speed.md what it costs.
+# docs/examples.md says more of the law; docs/large-teams.md how it runs; docs/speed.md
+# what it costs.
 name: large_team
 robot: single_integrator
 target: {grid: {rows: 25, cols: 40, spacing: 2.0}}
