@@ -21,6 +21,7 @@ from choirbot.runner import run
 from choirbot.runner.events import RunEvent
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.plan import make_plan
+from choirbot.runner.rosparams import world_parameters
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "choirbot_examples" / "scenarios"
@@ -123,6 +124,17 @@ def test_a_large_team_runs_in_groups_one_a_core_unless_told_otherwise():
                                                                                             else 0)  # fmt: skip
     assert make_plan(team_scenario(30), RunOptions(layout="single")).groups == ()
     assert make_plan(team_scenario(24), RunOptions()).layout == "single"  # the threshold: LARGE_TEAM
+
+
+@pytest.mark.parametrize(("name", "world"), [("task_assignment", {"/simulator", "/task_table"}),
+                                             ("octahedron", {"/simulator"})])  # fmt: skip
+def test_an_agent_host_is_given_the_world_s_parameters_alone(name, world):
+    """rcl hands each node a process makes every parameter of its --params-file: the
+    agents' hosts compute their agents' own, and read the world's nodes' from a file."""
+    plan = make_plan(SCENARIOS / f"{name}.yaml", RunOptions())
+    params = plan.node_parameters()
+    assert set(world_parameters(params, plan.scenario)) == world
+    assert all(node.split("/")[1] in plan.scenario.namespaces for node in set(params) - world)
 
 
 def test_groups_are_blocks_of_contiguous_agents():
