@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SignedFullState.msg"
   "msg/SignedTwist.msg"
   "msg/SignedVector3.msg"
+  "msg/TeamCommand.msg"
   "msg/TeamState.msg"
   "srv/PositionTaskService.srv"
   "srv/SpawnRobot.srv"

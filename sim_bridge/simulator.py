@@ -43,6 +43,7 @@ from collections import Counter
 from typing import Any
 
 from builtin_interfaces.msg import Time as TimeMsg
+from choirbot_interfaces.msg import TeamCommand
 from choirbot_interfaces.srv import SpawnRobot
 from rclpy.clock import Clock, ClockType
 from rclpy.qos import QoSProfile
@@ -80,7 +81,10 @@ class Simulator(LeanNode):
     (the robots to spawn at start) and ``lockstep_senders`` (per robot of
     ``spawn_namespaces``, the topic of the agent's node whose liveliness counts when a
     watchdog of the robot's, in the simulator's process, stands between them: the
-    agent's ``cmd_vel_agent``). In lockstep the command readers are the team's
+    agent's ``cmd_vel_agent``) and ``command_batches`` (per robot, the topic its group's
+    commands come on in one message, choirbot_interfaces/TeamCommand, instead of its own:
+    :mod:`choirbot.ros.group_commands`; that topic's liveliness is then its sender's).
+    In lockstep the command readers are the team's
     (:data:`choirbot.ros.qos.TEAM_QOS`, transient local: a first command is never lost
     to discovery), so only writers that offer as much are heard (the toolbox's nodes);
     free-running, any ROS 2 writer is (a teleoperator). A robot's last command is kept
@@ -101,6 +105,7 @@ class Simulator(LeanNode):
         self.gate = LockstepGate(options.lockstep_timeout_sec, options.wall_per_tick)
         self._liveliness = Liveliness(self)  # lockstep: whether each robot's commands' sender is alive
         self._senders: dict[str, str] = {}  # robots whose sender is behind a watchdog: its topic
+        self._batches: dict[str, str] = {}  # robots whose commands come with their group's: its topic
         self.pace = PaceLog() if options.real_time_factor > 0 else None  # a paced run: whether it kept its pace
         self.contacts = ContactLog()
         self._last_cmd_ns: dict[str, int] = {}
@@ -197,6 +202,12 @@ class Simulator(LeanNode):
         if not self.lockstep:
             self.port.add(name, 10, {})  # see the class's docstring
             return
+        batch = self._batches.get(name)
+        if batch is not None:  # the group's, subscribed once, its liveliness the group's
+            if batch not in self._liveliness:
+                self._liveliness.subscribe(batch, lambda events: self.create_subscription(
+                    TeamCommand, batch, self._on_batch, TEAM_QOS, event_callbacks=events))  # fmt: skip
+            return
         sender = self._senders.get(name)
         if sender is None:
             self._liveliness.subscribe(name, lambda events: self.port.add(name, TEAM_QOS, {"event_callbacks": events}))
@@ -215,12 +226,27 @@ class Simulator(LeanNode):
         spawns = SpawnList.declared(self)
         if spawns is None:
             return
-        self._senders = spawns.senders
+        self._senders, self._batches = spawns.senders, spawns.batches
         fqn = self.get_fully_qualified_name()
         for request in spawns.requests(fqn, self.model.footprint_radius):
             response = self._spawn(request, SpawnRobot.Response(), check_overlap=False)
             if not response.success:
                 raise ParameterError(f"{fqn}: cannot spawn {request.robot_namespace!r}: {response.message}")
+
+    def _on_batch(self, msg: TeamCommand) -> None:
+        """A group's commands (:mod:`choirbot.ros.group_commands`), each as its robot's own."""
+        width, values = msg.width, msg.values
+        for k, name in enumerate(msg.names):
+            if name in self._batches:
+                self.on_command(name, *values[k * width : (k + 1) * width])
+            else:
+                self.rejected_commands += 1
+                self.get_logger().warning(f"dropped a command for {name!r} in a group's: no such robot of a group",
+                                          throttle_duration_sec=5.0)  # fmt: skip
+
+    def _sender_alive(self, name: str) -> bool:
+        """Whether robot ``name``'s commands' sender is alive: its agent's node's, or its group's."""
+        return self._liveliness.alive(self._batches.get(name, name))
 
     def on_command(self, name: str, *command: float) -> None:
         """A robot's command's numbers, as its port read them: (v, w) of a cmd_vel, the
@@ -246,7 +272,7 @@ class Simulator(LeanNode):
         if self.gate.opened_at is None:  # just unpaused (or spawned): show this step to the robots
             self._publish_step()
             return
-        overdue = self.gate.look(time.monotonic(), self._liveliness.alive)
+        overdue = self.gate.look(time.monotonic(), self._sender_alive)
         if overdue.resend:
             # A robot whose nodes missed this step's odometry (discovery still settling
             # at start-up) gets it again; nodes ignore a step they have done.

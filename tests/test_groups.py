@@ -3,6 +3,7 @@ data pass in memory (choirbot.ros.local_exchange), each other agent's over DDS."
 
 import os
 import re
+import struct
 import subprocess
 from pathlib import Path
 
@@ -15,8 +16,10 @@ from choirbot.communicator import Communicator
 from choirbot.core.naming import agent_namespace
 from choirbot.core.scenario import load_scenario, save_scenario, team_scenario
 from choirbot.errors import ScenarioError
+from choirbot.ros.group_commands import GroupCommands
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
+from choirbot.ros.qos import TEAM_QOS
 from choirbot.runner import run
 from choirbot.runner.events import RunEvent
 from choirbot.runner.options import OptionError, RunOptions
@@ -80,6 +83,42 @@ def test_a_group_s_agents_check_their_waits_on_one_timer_of_the_exchange_s_node(
     finally:
         executor.remove_node(node)
         node.destroy_node()
+
+
+def test_a_group_s_commands_go_once_every_robot_s_is_in_or_its_wait_is_over(context, executor):
+    """One message a step for the group's robots; a robot whose agent has gone is not
+    waited for; one that is slow does not hold the others back past FLUSH_SEC."""
+    from choirbot_interfaces.msg import TeamCommand
+
+    commands = GroupCommands(4, {0: "agent_0", 1: "agent_1", 2: "agent_2"}, width=2)
+    local = LocalExchange([0, 1, 2], commands)
+    node = local.node(context=context)
+    heard: list[tuple[list[str], list[float]]] = []
+    listener = LeanNode("listener", context=context)
+    listener.create_subscription(TeamCommand, "/group_4/commands", lambda m: heard.append((list(m.names),
+                                 list(m.values))), TEAM_QOS)  # fmt: skip
+    for n in (node, listener):
+        executor.add_node(n)
+    send = [commands.sender(i, lambda data: tuple(struct.unpack("<2d", data))) for i in range(3)]
+    try:
+        send[1](struct.pack("<2d", 1.0, -1.0))
+        send[0](struct.pack("<2d", 0.5, 0.0))
+        assert not heard and node.published[commands.topic] == 0  # agent_2's is not in yet
+        send[2](struct.pack("<2d", 2.0, 2.5))
+        spin_until(executor, lambda: len(heard) == 1, 10.0, "the group's commands")
+        assert heard[0] == (["agent_1", "agent_0", "agent_2"], [1.0, -1.0, 0.5, 0.0, 2.0, 2.5])
+        send[0](struct.pack("<2d", 0.0, 0.0))  # agent_1 is slow, agent_2 has gone
+        local.leave(2)
+        spin_until(executor, lambda: len(heard) == 2, 10.0, "what is in, past its wait")
+        assert heard[1] == (["agent_0"], [0.0, 0.0])
+        send[1](struct.pack("<2d", 3.0, 3.0))
+        send[0](struct.pack("<2d", 4.0, 4.0))
+        spin_until(executor, lambda: len(heard) == 3, 10.0, "the two left, at once")
+        assert heard[2] == (["agent_1", "agent_0"], [3.0, 3.0, 4.0, 4.0]) and node.published[commands.topic] == 3
+    finally:
+        for n in (node, listener):
+            executor.remove_node(n)
+            n.destroy_node()
 
 
 def test_a_process_s_messages_come_in_the_order_sent_and_a_closing_round_takes_only_its_own():
@@ -177,7 +216,7 @@ def test_a_group_s_process_that_dies_is_named_with_the_agents_it_hosted(tmp_path
 
     def kill_group_1(event: RunEvent) -> None:
         if event.kind == "progress" and event.data["t"] >= 0.5 and not killed:
-            pattern = f"--id 3 --id 4 --id 5 --in-memory --ros-args --params-file {out}"
+            pattern = f"--scenario {out}/scenario.yaml --id 3 --id 4 --id 5 --in-memory"
             pid = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True).stdout.split()
             assert len(pid) == 1, pid
             subprocess.run(["kill", "-KILL", pid[0]], check=True)

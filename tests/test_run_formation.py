@@ -217,8 +217,8 @@ class CrashAgent:
     def __call__(self, event: RunEvent) -> None:
         self.events.append(event)
         if event.kind == "progress" and event.data["t"] >= 0.5 and not self.done:
-            which = "--with-simulator" if self.agent is None else f"--id {self.agent}"
-            pattern = f"{which} --ros-args --params-file {self.out}"
+            which = " .*--with-simulator" if self.agent is None else f" --id {self.agent}$"
+            pattern = f"--scenario {self.out}/scenario.yaml{which}"
             pid = subprocess.run(["pgrep", "-f", "--", pattern], capture_output=True, text=True).stdout.split()
             assert len(pid) == 1, pid
             subprocess.run(["kill", f"-{self.sig}", pid[0]], check=True)

@@ -21,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 from pathlib import Path
 
@@ -129,13 +130,16 @@ def main(argv: list[str] | None = None) -> int:
             return bag_record(args)
         from rclpy.executors import ExternalShutdownException
 
-        rclpy.init()
+        # A stop signal while ROS, the node and the executor are being made (a loaded
+        # machine takes seconds) waits until they are: a half-made rclpy object raised,
+        # or printed its destructor's traceback.
+        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
         try:
+            rclpy.init()
             node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
-        except Exception:
-            if not rclpy.ok():  # SIGTERM while the node was being made (a loaded machine): nothing to stop yet
-                return 0
-            raise
+            rclpy.get_global_executor()  # what the verbs spin the node in
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
         try:
             return VERBS[(args.group, args.verb)](node, args)
         except ExternalShutdownException:  # SIGTERM: rclpy shut the context down; the same as Ctrl-C
@@ -153,6 +157,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 0
 
+
+#: The signals that stop a tool (rclpy's handlers take them once ROS is up).
+STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 
 #: The verbs that query the graph through a node of the command's own, by (group, verb).
 VERBS = {

@@ -13,47 +13,68 @@ has gone: its neighbours hold, as when a process dies.
 The agents' timers share one: each agent's wait is checked on the exchange's own
 node's timer (:meth:`LocalExchange.every`), not on a timer of its own. A process of
 hundreds of agents woke for each of theirs, ten times a second each, and every wake
-costs a look at every entity of the process (the executor's wait set).
+costs a look at every entity of the process (the executor's wait set). The same node
+sends the group's robots' commands, when they go together
+(:mod:`choirbot.ros.group_commands`).
 """
 
 from __future__ import annotations
 
 import os
-from collections import deque
-from collections.abc import Callable, Collection, Iterable
+from collections import Counter, deque
+from collections.abc import Callable, Collection, Hashable, Iterable
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.timer import Timer
 
+from choirbot.ros.group_commands import FLUSH_SEC, GroupCommands
 from choirbot.ros.node import LeanNode
+from choirbot.ros.spin import log_published
+
+
+class GroupNode(LeanNode):
+    """The exchange's node: the shared timer and, batched, the group's commands."""
+
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__(f"local_exchange_{os.getpid()}", start_parameter_services=False, enable_rosout=False,
+                         **node_kwargs)  # fmt: skip
+        self.published: Counter[str] = Counter()
+
+    def report(self) -> None:
+        log_published(self, self.published)
 
 
 class LocalExchange:
-    """The agents ``hosted`` in this process, and the messages on their way between them."""
+    """The agents ``hosted`` in this process, and the messages on their way between
+    them; with ``commands``, their robots' commands too."""
 
-    def __init__(self, hosted: Iterable[int]) -> None:
+    def __init__(self, hosted: Iterable[int], commands: GroupCommands | None = None) -> None:
         self.hosted = frozenset(hosted)
+        self.commands = commands
         self._receivers: dict[int, tuple[Callable[[int, bytes], None], deque, object]] = {}
         self._hearers: dict[int, list[int]] = {}  # by sender: the hosted agents that hear it
         self._node: Node | None = None  # the exchange's own (:meth:`node`)
-        self._ticks: dict[int, Callable[[], None]] = {}  # by agent: what it checks on the shared timer
+        self._ticks: dict[Hashable, Callable[[], None]] = {}  # by agent: what it checks on the shared timer
         self._timer: Timer | None = None
         self._period = float("inf")
 
     def node(self, **node_kwargs) -> Node:
         """The exchange's own node, made once, before its agents' (a factory for
-        :func:`choirbot.ros.spin.run_nodes`): its timer is theirs (:meth:`every`)."""
-        self._node = LeanNode(f"local_exchange_{os.getpid()}", start_parameter_services=False,
-                              enable_rosout=False, **node_kwargs)  # fmt: skip
+        :func:`choirbot.ros.spin.run_nodes`): its timer is theirs (:meth:`every`), and
+        it sends the group's commands."""
+        self._node = GroupNode(**node_kwargs)
+        if self.commands is not None:
+            self.commands.attach(self._node, self._node.published)
+            self.every("commands", FLUSH_SEC, self.commands.tick)
         return self._node
 
-    def every(self, agent: int, period: float, check: Callable[[], None]) -> None:
-        """Call ``check`` at least every ``period`` wall seconds while ``agent`` is here,
-        on the exchange's shared timer (at the shortest period asked for)."""
+    def every(self, key: Hashable, period: float, check: Callable[[], None]) -> None:
+        """Call ``check`` at least every ``period`` wall seconds while ``key`` (an agent)
+        is here, on the exchange's shared timer (at the shortest period asked for)."""
         if self._node is None:
             raise RuntimeError("LocalExchange.every: make the exchange's node first (LocalExchange.node)")
-        self._ticks[agent] = check
+        self._ticks[key] = check
         if period < self._period:
             if self._timer is not None:
                 self._node.destroy_timer(self._timer)
@@ -79,6 +100,8 @@ class LocalExchange:
         """Agent ``agent`` has gone: it sends and takes nothing more."""
         self._receivers.pop(agent, None)
         self._ticks.pop(agent, None)
+        if self.commands is not None:
+            self.commands.gone(agent)
 
     def alive(self, agent: int) -> bool:
         return agent in self._receivers

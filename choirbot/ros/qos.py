@@ -82,6 +82,10 @@ class Liveliness:
         self._readers[key] = reader = create(events)
         return reader
 
+    def __contains__(self, key: Any) -> bool:
+        """Whether ``key`` has its reader."""
+        return key in self._readers
+
     def alive(self, key: Any) -> bool:
         """Whether a writer of ``key``'s reader is alive (queries the graph: call it when
         a wait has gone on, not at every message)."""

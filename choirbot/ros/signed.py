@@ -58,6 +58,9 @@ class CommandPublisher:
 
     def __init__(self, node: Node, kind: type, topic: str, signed: bool) -> None:
         self.signed = signed
+        #: Also handed each serialized command (the groups layout's batch:
+        #: :meth:`choirbot.ros.group_commands.GroupCommands.sender`); None: only published.
+        self.batch: Callable[[bytes], None] | None = None
         self.publisher = node.create_publisher(TWINS[kind] if signed else kind, topic, TEAM_QOS,
                                                qos_overriding_options=OVERRIDABLE)  # fmt: skip
         key = team_key() if signed else None
@@ -70,6 +73,8 @@ class CommandPublisher:
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
             msg = sign(self._mac, with_trailer(data, self._sequence.take()))
         publish_counted(self.publisher, msg, counts)
+        if self.batch is not None:
+            self.batch(msg if isinstance(msg, bytes) else serialize_message(msg))
 
 
 class CommandSubscription:

@@ -14,7 +14,8 @@ layout), with the watchdogs of the robots, if the scenario has them: they are th
 robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its own.
 ``--in-memory`` (the ``groups`` layout) makes the agents it starts exchange their
 neighbour data in memory (:mod:`choirbot.ros.local_exchange`), each other agent's over
-DDS. ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
+DDS; ``--batch-commands G`` also sends their robots' commands together, as group G's
+(:mod:`choirbot.ros.group_commands`). ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
 (the runner's ``--kill-agent`` in that layout). It ends when its run ends
 (:mod:`choirbot.ros.run_end`), with exit code 0 when the run succeeded and 1 otherwise,
 or on SIGINT or SIGTERM. A ``--params-file`` among the
@@ -28,18 +29,22 @@ import os
 import sys
 from functools import partial
 
+from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
 from rclpy.utilities import remove_ros_args
 
 from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.pipeline import ROLES  # an agent's nodes, and (last) the node that runs on its robot
 from choirbot.core.references import resolved
-from choirbot.core.scenario import load_scenario
+from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.errors import ChoirbotError
+from choirbot.ros.commands import codec_for
+from choirbot.ros.group_commands import GroupCommands
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.spin import NodeFactory, run_nodes
 from choirbot.runner.laws import resolve_law
-from choirbot.runner.parameters import node_parameters, remappings
+from choirbot.runner.parameters import agent_pipeline, node_parameters, remappings
 
 
 def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]:
@@ -63,9 +68,11 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
             nodes.append(TaskTableNode)
     doomed: list[int] = []
     # --in-memory (the groups layout): the agents started here hear each other in memory
-    exchange = {"exchange": LocalExchange(args.id)} if args.in_memory else {}
+    commands = None if args.batch_commands is None else _group_commands(args.batch_commands, scenario, args.id)
+    exchange = {"exchange": LocalExchange(args.id, commands)} if args.in_memory else {}
     if exchange:
         nodes.append(exchange["exchange"].node)  # before its agents: they share its timer
+    last = agent_pipeline(scenario, law).last.role  # the stage that commands the robot
     classes = {"guidance": partial(law.guidance, scenario.rate_hz, **exchange), "controller": law.controller}
     if scenario.safety is not None:
         from choirbot.safety import SafetyFilter
@@ -86,11 +93,32 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
                 doomed.append(len(nodes))
             rules = [arg for rule in remaps.get(role, []) for arg in ("-r", rule)]
             pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": f"/{scenario.robots[i]}/odom"}
-            nodes.append(partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
-                                 cli_args=["--ros-args", *rules] if rules else None))  # fmt: skip
+            factory = partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
+                              cli_args=["--ros-args", *rules] if rules else None)  # fmt: skip
+            nodes.append(factory if commands is None or role != last else _batched(factory, commands, i, scenario))
     if not nodes:
         raise ChoirbotError(f"nothing to start: a {scenario.robot} has no {args.node}")
     return nodes, doomed
+
+
+def _group_commands(group: int, scenario: Scenario, ids: list[int]) -> GroupCommands:
+    """The commands of the robots of ``ids``, group ``group``'s, sent together."""
+    codec = codec_for(scenario.model, scenario.model.command_topic)
+    zero = codec.zero(False, None)  # how many numbers the robot's command has
+    width = len(codec.read(zero if isinstance(zero, bytes) else serialize_message(zero), False))
+    return GroupCommands(group, {i: scenario.robots[i] for i in ids}, width)
+
+
+def _batched(factory: NodeFactory, commands: GroupCommands, agent: int, scenario: Scenario) -> NodeFactory:
+    """``factory``'s node, its robot's commands also handed to its group's batch."""
+
+    def make() -> Node:
+        node = factory()
+        codec, stamped = codec_for(scenario.model, scenario.model.command_topic), getattr(node, "stamped", False)
+        node.output.batch = commands.sender(agent, lambda data: codec.read(data, stamped))
+        return node
+
+    return make
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,9 +143,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--in-memory", action="store_true",
                         help="the agents started here hear each other in memory (the groups layout)")  # fmt: skip
+    parser.add_argument("--batch-commands", type=int, metavar="G",
+                        help="with --in-memory: their robots' commands go together, as group G's")  # fmt: skip
     args = parser.parse_args(remove_ros_args(argv)[1:])
     if not args.id and not args.with_simulator:
         parser.error("give at least one --id (or --with-simulator)")
+    if args.batch_commands is not None and not args.in_memory:
+        parser.error("--batch-commands is the groups layout's: give --in-memory too")
     if args.deployment and not args.no_auth and not os.environ.get(KEY_FILE_VARIABLE):
         parser.error(f"--deployment: a deployment's team traffic is authenticated: set {KEY_FILE_VARIABLE} to the "
                      "team's key file (docs/faults.md#authenticated-team-messages), or give --no-auth")  # fmt: skip

@@ -22,8 +22,10 @@ from typing import Any
 
 from choirbot.core.groups import Groups, agent_groups
 from choirbot.core.pipeline import AgentPipeline
+from choirbot.core.references import resolved
 from choirbot.core.scenario import LARGE_TEAM, Scenario, default_safety, load_scenario
 from choirbot.errors import ChoirbotError, ScenarioError
+from choirbot.ros.group_commands import group_command_topic
 from choirbot.runner.laws import Law, resolve_law
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.parameters import agent_pipeline, node_parameters
@@ -95,6 +97,23 @@ class Plan:
         """Each agent's group, once: readiness asks for every agent's neighbours' at each look."""
         return {i: g for g, ids in enumerate(self.groups) for i in ids}
 
+    @cached_property
+    def batches_commands(self) -> bool:
+        """Whether each group's robots' commands go to the simulator in one message a
+        step (:mod:`choirbot.ros.group_commands`): in lockstep groups, for a robot whose
+        port only takes its command (a TurtleBot3, an integrator: not a flyer's
+        Crazyswarm2 server), with no watchdog of the robot's in between."""
+        from sim_bridge.ports import CommandPort
+
+        port = resolved(self.scenario.model.port)
+        takes_its_command = isinstance(port, type) and issubclass(port, CommandPort)
+        return (self.layout == "groups" and not self.rehearsal and not self.external_agents
+                and self.scenario.watchdog_s is None and takes_its_command)  # fmt: skip
+
+    def command_batch(self, agent: int) -> str:
+        """The topic agent ``agent``'s robot's commands come on with its group's ("": its own)."""
+        return group_command_topic(self.group_of(agent)) if self.batches_commands else ""
+
     @property
     def convergence(self):
         """The law's convergence metric (None: it names none)."""
@@ -113,6 +132,8 @@ class Plan:
                                  pause_at_sec=pause_at, deployment=self.rehearsal)  # fmt: skip
         if self.gui:
             params["/viewer"] = {"robot": scenario.robot}
+        if self.batches_commands:
+            params["/simulator"]["command_batches"] = [self.command_batch(i) for i in range(scenario.n)]
         return params
 
 

@@ -42,13 +42,16 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     command = f"/{robot}/{model.command_topic}"  # the robot's
     pipeline = plan.pipeline
     nominal = f"/{ns}/{pipeline.input_of('safety')}"  # with a safety filter, what it filters
+    batch = plan.command_batch(i)  # the robot's commands with its group's: the robot takes those
+    takes_input = controller or not batch  # the controller, or the robot itself
     return not (
         m.count_publishers(f"/{robot}/odom") < 1  # the robot, spawned with the world
         or m.count_subscribers(pose_topic) < 1 + controller + plan.rehearsal
         or m.count_publishers(f"/{ns}/{scenario.input}") < 1
         # the controller or the robot itself (and this monitor)
-        or m.count_subscribers(f"/{ns}/{scenario.input}") < 1 + bool(m.records_inputs)
-        or (controller and not linked(m, command))
+        or m.count_subscribers(f"/{ns}/{scenario.input}") < takes_input + bool(m.records_inputs)
+        or (controller and not batch and not linked(m, command))
+        or (batch and not linked(m, batch))
         or m.count_subscribers(plan.law.guidance.wire.topic(i)) < len(remote)
         or (scenario.safety is not None and not linked(m, nominal, f"/{robot}/sensed_robots"))
         or (scenario.watchdog_s is not None and not linked(m, f"/{ns}/{pipeline.input_of('watchdog')}"))

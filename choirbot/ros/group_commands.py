@@ -1,0 +1,87 @@
+"""A group's robots' commands, to the simulator in one message a step: the ``groups``
+layout's batched command (choirbot_interfaces/TeamCommand on ``/group_<g>/commands``).
+
+Each agent's last stage still publishes its robot's standard command on the robot's own
+topic (``topic echo`` hears it); it also hands it here, read into numbers by the
+robot's codec. Once every robot of the group whose agent is still here has given one,
+the group sends them all; so the simulator takes a message per group and step instead
+of one per robot (each a wake-up of its executor, whose wait set held every robot's
+command subscription and its liveliness handler). A robot that has not commanded
+within :data:`FLUSH_SEC` of the first of its group does not hold the others back: what
+is in goes, and its command follows in a message of its own. In lockstep the simulator
+integrates a step once every robot's command for it is in, however they came, so
+trajectories are those of any layout.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+
+from choirbot_interfaces.msg import TeamCommand
+from rclpy.node import Node
+from rclpy.publisher import Publisher
+
+from choirbot.ros.qos import TEAM_QOS, publish_counted
+
+#: Wall seconds a group's message waits for its last robots' commands.
+FLUSH_SEC = 0.05
+
+
+def group_command_topic(group: int) -> str:
+    """Where group ``group`` sends its robots' commands."""
+    return f"/group_{group}/commands"
+
+
+class GroupCommands:
+    """The commands of group ``group``'s robots (``robots``: by agent id, each agent's),
+    ``width`` numbers each, sent together from the node :meth:`attach` gives it."""
+
+    def __init__(self, group: int, robots: Mapping[int, str], width: int) -> None:
+        self.topic = group_command_topic(group)
+        self.width = width
+        self.robots = dict(robots)
+        self._waiting = set(self.robots.values())  # those whose agents are here
+        self._pending: dict[str, Sequence[float]] = {}
+        self._first_at = 0.0
+        self._publisher: Publisher | None = None
+        self._published: Counter[str] = Counter()
+
+    def attach(self, node: Node, published: Counter[str]) -> None:
+        """Send from ``node``, each message counted in ``published``."""
+        self._publisher = node.create_publisher(TeamCommand, self.topic, TEAM_QOS)
+        self._published = published
+
+    def sender(self, agent: int, read: Callable[[bytes], Sequence[float]]) -> Callable[[bytes], None]:
+        """What agent ``agent``'s last stage hands its robot's serialized command to
+        (``read`` gives its numbers)."""
+        robot = self.robots[agent]
+        return lambda data: self.put(robot, read(data))
+
+    def put(self, robot: str, command: Sequence[float]) -> None:
+        """Robot ``robot``'s newest command; the group's go once every robot's is in."""
+        if not self._pending:
+            self._first_at = time.monotonic()
+        self._pending[robot] = command
+        if self._waiting <= self._pending.keys():
+            self.flush()
+
+    def gone(self, agent: int) -> None:
+        """Agent ``agent`` has gone (a fault): its robot is not waited for any more."""
+        self._waiting.discard(self.robots.get(agent))
+        if self._pending and self._waiting <= self._pending.keys():
+            self.flush()
+
+    def tick(self) -> None:
+        """What is in goes once the first of it has waited :data:`FLUSH_SEC`."""
+        if self._pending and time.monotonic() - self._first_at >= FLUSH_SEC:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._publisher is None:
+            raise RuntimeError("GroupCommands.flush: no node yet (GroupCommands.attach)")
+        msg = TeamCommand(names=list(self._pending), width=self.width)
+        msg.values = [v for command in self._pending.values() for v in command]
+        self._pending.clear()
+        publish_counted(self._publisher, msg, self._published)
