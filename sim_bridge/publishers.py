@@ -1,7 +1,8 @@
 """What the simulator publishes of its world: ``/clock``, each robot's odometry (and
-the same on ``/tf``, and its ground truth), what each robot's range sensor sees, and
-the whole team's state. Apart from the node, so that what goes out, in which frame,
-is in one place; what comes in is the ports' (:mod:`sim_bridge.ports`).
+the same on ``/tf``, and its ground truth), what each robot's range sensor sees, the
+whole team's state, and each group's robots' states together. Apart from the node, so
+that what goes out, in which frame, is in one place; what comes in is the ports'
+(:mod:`sim_bridge.ports`).
 """
 
 from __future__ import annotations
@@ -57,6 +58,16 @@ class Publishers:
         self._sensed: dict[str, Publisher] = {}
         self._writers: dict[str, tuple[OdometryWriter, OdometryWriter]] = {}  # odom, ground truth
         self._start: dict[str, tuple[float, float, float]] = {}  # spawn poses (odom_from_start)
+        self._groups: dict[str, tuple[Publisher, list[str]]] = {}  # by topic: its robots' states go together
+        self._group_of: dict[str, str] = {}
+
+    def batch(self, name: str, topic: str) -> None:
+        """Robot ``name``'s state goes on ``topic`` with its group's too, at every step
+        (:mod:`choirbot.ros.group_states`)."""
+        if topic not in self._groups:
+            self._groups[topic] = (self.node.create_publisher(TeamState, topic, PUBLISHER_DEPTH), [])
+        self._groups[topic][1].append(name)
+        self._group_of[name] = topic
 
     @property
     def names(self) -> list[str]:
@@ -94,6 +105,10 @@ class Publishers:
         states = {name: self.world.state(name) for name in self._odom}
         for name in names:
             self._publish_odom(name, states[name], sim_time_ns)
+        for topic in {self._group_of[n] for n in names if n in self._group_of}:
+            publisher, robots = self._groups[topic]
+            msg = self._team_state(robots, [states[n] for n in robots], sim_time_ns)
+            publish_counted(publisher, msg, self.published)
         if self._sensed and names:
             everyone = list(states)
             index = {name: k for k, name in enumerate(everyone)}
@@ -113,12 +128,17 @@ class Publishers:
             return
         self._team_tick = ticks
         names = self.names
-        states = [self.world.state(name) for name in names]
+        publish_counted(self._team, self._team_state(names, [self.world.state(n) for n in names], sim_time_ns),
+                        self.published)  # fmt: skip
+
+    @staticmethod
+    def _team_state(names: list[str], states: list[RobotState], sim_time_ns: int) -> TeamState:
+        """Robots ``names`` at ``states``, in the world frame."""
         msg = TeamState(names=names)
         msg.header.stamp, msg.header.frame_id = stamp(sim_time_ns), WORLD_FRAME
         for field in ("x", "y", "yaw", "v", "vy", "w", "z", "vz"):
             setattr(msg, field, [getattr(s, field) for s in states])
-        publish_counted(self._team, msg, self.published)
+        return msg
 
     def _publish_odom(self, name: str, s: RobotState, sim_time_ns: int) -> None:
         """Odometry, the same transform on /tf, and the ground truth in the world frame.

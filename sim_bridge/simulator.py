@@ -83,7 +83,9 @@ class Simulator(LeanNode):
     watchdog of the robot's, in the simulator's process, stands between them: the
     agent's ``cmd_vel_agent``) and ``command_batches`` (per robot, the topic its group's
     commands come on in one message, choirbot_interfaces/TeamCommand, instead of its own:
-    :mod:`choirbot.ros.group_commands`; that topic's liveliness is then its sender's).
+    :mod:`choirbot.ros.group_commands`; that topic's liveliness is then its sender's) and
+    ``state_batches`` (per robot, the topic its state goes on with its group's at every
+    step, choirbot_interfaces/TeamState, besides its odometry: :mod:`choirbot.ros.group_states`).
     In lockstep the command readers are the team's
     (:data:`choirbot.ros.qos.TEAM_QOS`, transient local: a first command is never lost
     to discovery), so only writers that offer as much are heard (the toolbox's nodes);
@@ -106,6 +108,7 @@ class Simulator(LeanNode):
         self._liveliness = Liveliness(self)  # lockstep: whether each robot's commands' sender is alive
         self._senders: dict[str, str] = {}  # robots whose sender is behind a watchdog: its topic
         self._batches: dict[str, str] = {}  # robots whose commands come with their group's: its topic
+        self._state_batches: dict[str, str] = {}  # robots whose states go with their group's too: its topic
         self.pace = PaceLog() if options.real_time_factor > 0 else None  # a paced run: whether it kept its pace
         self.contacts = ContactLog()
         self._last_cmd_ns: dict[str, int] = {}
@@ -188,6 +191,8 @@ class Simulator(LeanNode):
         self.world.add_robot(name, request.x, request.y, request.yaw)
         self._last_cmd_ns[name] = self.sim_time_ns
         self.outputs.add(name, request.x, request.y, request.yaw)
+        if name in self._state_batches:
+            self.outputs.batch(name, self._state_batches[name])
         if self.mocap is not None:
             self.mocap.add(name)
         self._subscribe(name)
@@ -226,7 +231,7 @@ class Simulator(LeanNode):
         spawns = SpawnList.declared(self)
         if spawns is None:
             return
-        self._senders, self._batches = spawns.senders, spawns.batches
+        self._senders, self._batches, self._state_batches = spawns.senders, spawns.batches, spawns.state_batches
         fqn = self.get_fully_qualified_name()
         for request in spawns.requests(fqn, self.model.footprint_radius):
             response = self._spawn(request, SpawnRobot.Response(), check_overlap=False)

@@ -1,7 +1,8 @@
 """Which robots the simulator may spawn, and where: a ``/spawn_robot`` request's checks,
 and the team its parameters spawn with the world (``spawn_namespaces``,
-``spawn_poses``, ``lockstep_senders``, ``command_batches``), as a Gazebo world file's models are: a team
-of a thousand costs no thousand service calls, and its overlaps are checked at once.
+``spawn_poses``, ``lockstep_senders``, ``command_batches``, ``state_batches``), as a
+Gazebo world file's models are: a team of a thousand costs no thousand service calls,
+and its overlaps are checked at once.
 """
 
 from __future__ import annotations
@@ -56,13 +57,16 @@ class SpawnList:
     of each, in a row), and per robot the topic of its agent's last node whose
     liveliness counts in lockstep, when it is not the robot's command's own
     (``lockstep_senders``: a watchdog of the robot's, in the simulator's process, stands
-    between them), and the topic its commands come on with its group's, when they do
-    (``command_batches``: choirbot_interfaces/TeamCommand, :mod:`choirbot.ros.group_commands`)."""
+    between them), and the topics its commands come on and its state goes on with its
+    group's, when they do (``command_batches``: choirbot_interfaces/TeamCommand,
+    :mod:`choirbot.ros.group_commands`; ``state_batches``: TeamState,
+    :mod:`choirbot.ros.group_states`)."""
 
     names: list[str]
     poses: np.ndarray  # a row (x, y, yaw) per robot
     senders: dict[str, str]
     batches: dict[str, str]
+    state_batches: dict[str, str]
 
     @classmethod
     def declared(cls, node: Node) -> SpawnList | None:
@@ -83,9 +87,14 @@ class SpawnList:
                 f"robot of 'spawn_namespaces' ({len(names)} robots: {3 * len(names)} numbers), got {len(poses)}"
             )
         senders = {name: topic for name, topic in zip(names, senders, strict=False) if topic}
-        batches = declare(node, "command_batches", [""], "per robot: the topic of its group's commands, if any")
-        batches = {name: topic for name, topic in zip(names, batches, strict=False) if topic}
-        return cls(list(names), np.reshape(poses, (-1, 3)), senders, batches)
+        batches = [
+            {name: topic for name, topic in zip(names, declare(node, parameter, [""], text), strict=False) if topic}
+            for parameter, text in (
+                ("command_batches", "per robot: the topic of its group's commands, if any"),
+                ("state_batches", "per robot: the topic of its group's states, if any"),
+            )
+        ]
+        return cls(list(names), np.reshape(poses, (-1, 3)), senders, *batches)
 
     def requests(self, fqn: str, radius: float) -> Iterator[SpawnRobot.Request]:
         """Each robot's request in turn, once checked against the spawn poses of those

@@ -113,3 +113,24 @@ def test_the_task_and_optimisation_types_keep_every_field_on_the_wire():
     assert back.shape.tolist() == [2, 3] and back.payload.tolist() == [0.0, 1.0, 2.5, 1.0, 0.0, 3.25]
     assert PositionTaskService.Request(agent_id=1).agent_id == 1
     assert TaskCompletionService.Request(agent_id=1, task_seq_num=7).task_seq_num == 7
+
+
+@pytest.mark.parametrize(
+    "state",
+    [
+        (1.5, -2.25, 0.0, 0.3, 0.0, 0.0, 0.0, 0.0),
+        (-3.0, 4.0, -2.9, 0.2, 0.0, -1.1, 0.0, 0.0),
+        (0.1, 0.2, 1e-17, -0.0, 0.4, 0.0, 1.2, -0.3),
+    ],
+)
+def test_a_group_s_state_gives_the_numbers_the_robot_s_odometry_gives(state):
+    """A guidance fed from its group's TeamState (choirbot.ros.group_states) must see
+    what the odometry would have carried, to the bit: the same trajectories."""
+    from choirbot.ros.group_states import odometry_values
+
+    x, y, yaw, v, vy, w, z, vz = state
+    _, _, qz, qw = yaw_quaternion(yaw)  # as the simulator packs a robot's odometry
+    data = cdr.OdometryWriter("odom", "base_footprint").pack(123_000_000, x, y, qz, qw, v, vy, w, z, vz)
+    stamp, values = cdr.read_odometry(data)
+    assert stamp == 123_000_000
+    assert values.tobytes() == odometry_values(*state).tobytes()

@@ -14,8 +14,8 @@ The agents' timers share one: each agent's wait is checked on the exchange's own
 node's timer (:meth:`LocalExchange.every`), not on a timer of its own. A process of
 hundreds of agents woke for each of theirs, ten times a second each, and every wake
 costs a look at every entity of the process (the executor's wait set). The same node
-sends the group's robots' commands, when they go together
-(:mod:`choirbot.ros.group_commands`).
+sends the group's robots' commands and takes their states, when they go together
+(:mod:`choirbot.ros.group_commands`, :mod:`choirbot.ros.group_states`).
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from rclpy.node import Node
 from rclpy.timer import Timer
 
 from choirbot.ros.group_commands import FLUSH_SEC, GroupCommands
+from choirbot.ros.group_states import GroupStates
 from choirbot.ros.node import LeanNode
 from choirbot.ros.spin import log_published
 
@@ -47,11 +48,12 @@ class GroupNode(LeanNode):
 
 class LocalExchange:
     """The agents ``hosted`` in this process, and the messages on their way between
-    them; with ``commands``, their robots' commands too."""
+    them; with ``commands`` and ``states``, their robots' commands and states too."""
 
-    def __init__(self, hosted: Iterable[int], commands: GroupCommands | None = None) -> None:
+    def __init__(self, hosted: Iterable[int], commands: GroupCommands | None = None,
+                 states: GroupStates | None = None) -> None:  # fmt: skip
         self.hosted = frozenset(hosted)
-        self.commands = commands
+        self.commands, self.states = commands, states
         self._receivers: dict[int, tuple[Callable[[int, bytes], None], deque, object]] = {}
         self._hearers: dict[int, list[int]] = {}  # by sender: the hosted agents that hear it
         self._node: Node | None = None  # the exchange's own (:meth:`node`)
@@ -67,6 +69,8 @@ class LocalExchange:
         if self.commands is not None:
             self.commands.attach(self._node, self._node.published)
             self.every("commands", FLUSH_SEC, self.commands.tick)
+        if self.states is not None:
+            self.states.attach(self._node)
         return self._node
 
     def every(self, key: Hashable, period: float, check: Callable[[], None]) -> None:

@@ -6,6 +6,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped
@@ -19,6 +20,7 @@ from choirbot.core.frames import MOCAP_TOPIC, POSE_SOURCES, odometry_in_frame, v
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import read_odometry
+from choirbot.ros.group_states import GroupStates
 from choirbot.ros.params import declare
 
 
@@ -86,7 +88,8 @@ def subscribe_pose(
     default_source: str = "odom",
     odom_topic: str | None = None,
     callback: Callable[[], None] | None = None,
-) -> Subscription:
+    states: GroupStates | None = None,
+) -> Subscription | None:
     """Keep ``dest_pose`` up to date, in the team's shared frame, from the source the
     node's ROS parameters name:
 
@@ -98,6 +101,10 @@ def subscribe_pose(
       ``mocap_reliability``, ``best_effort`` as vrpn_mocap's; velocities from successive
       poses) or ``ground_truth`` (the simulator's, Odometry on ``ground_truth``).
       The default is ``default_source``.
+
+    With ``states`` (a group's, the ``groups`` layout: :mod:`choirbot.ros.group_states`),
+    a robot's odometry comes with its group's states instead, and there is no
+    subscription (None).
 
     Messages holding NaN or inf are dropped (counted in ``node.rejected_poses`` and
     warned about, rate-limited).
@@ -145,6 +152,8 @@ def subscribe_pose(
         return node.create_subscription(PoseStamped, topic, lambda msg: accept(*differ.update(msg), topic), qos)
     topic = GROUND_TRUTH_TOPIC if source == "ground_truth" else odom_topic or "odom"
     shift = source == "odom" and np.any(start != 0)
+    if states is not None and source == "odom" and not shift and states.receive(topic, partial(accept, topic=topic)):
+        return None  # the robot's odometry, with its group's (no subscription of its own)
 
     def on_odometry(data: bytes) -> None:
         stamp_ns, values = read_odometry(data)

@@ -14,8 +14,9 @@ layout), with the watchdogs of the robots, if the scenario has them: they are th
 robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its own.
 ``--in-memory`` (the ``groups`` layout) makes the agents it starts exchange their
 neighbour data in memory (:mod:`choirbot.ros.local_exchange`), each other agent's over
-DDS; ``--batch-commands G`` also sends their robots' commands together, as group G's
-(:mod:`choirbot.ros.group_commands`). ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
+DDS; ``--batch G`` also sends their robots' commands together, as group G's, and
+gives their guidance their robots' states from the group's (:mod:`choirbot.ros.group_commands`,
+:mod:`choirbot.ros.group_states`). ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
 (the runner's ``--kill-agent`` in that layout). It ends when its run ends
 (:mod:`choirbot.ros.run_end`), with exit code 0 when the run succeeded and 1 otherwise,
 or on SIGINT or SIGTERM. A ``--params-file`` among the
@@ -41,6 +42,7 @@ from choirbot.core.scenario import Scenario, load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.ros.commands import codec_for
 from choirbot.ros.group_commands import GroupCommands
+from choirbot.ros.group_states import GroupStates
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.spin import NodeFactory, run_nodes
 from choirbot.runner.laws import resolve_law
@@ -68,8 +70,9 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
             nodes.append(TaskTableNode)
     doomed: list[int] = []
     # --in-memory (the groups layout): the agents started here hear each other in memory
-    commands = None if args.batch_commands is None else _group_commands(args.batch_commands, scenario, args.id)
-    exchange = {"exchange": LocalExchange(args.id, commands)} if args.in_memory else {}
+    commands = None if args.batch is None else _group_commands(args.batch, scenario, args.id)
+    states = None if args.batch is None else GroupStates(args.batch)
+    exchange = {"exchange": LocalExchange(args.id, commands, states)} if args.in_memory else {}
     if exchange:
         nodes.append(exchange["exchange"].node)  # before its agents: they share its timer
     last = agent_pipeline(scenario, law).last.role  # the stage that commands the robot
@@ -143,13 +146,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--in-memory", action="store_true",
                         help="the agents started here hear each other in memory (the groups layout)")  # fmt: skip
-    parser.add_argument("--batch-commands", type=int, metavar="G",
-                        help="with --in-memory: their robots' commands go together, as group G's")  # fmt: skip
+    parser.add_argument("--batch", type=int, metavar="G",
+                        help="with --in-memory: their robots' commands and states go as group G's")  # fmt: skip
     args = parser.parse_args(remove_ros_args(argv)[1:])
     if not args.id and not args.with_simulator:
         parser.error("give at least one --id (or --with-simulator)")
-    if args.batch_commands is not None and not args.in_memory:
-        parser.error("--batch-commands is the groups layout's: give --in-memory too")
+    if args.batch is not None and not args.in_memory:
+        parser.error("--batch is the groups layout's: give --in-memory too")
     if args.deployment and not args.no_auth and not os.environ.get(KEY_FILE_VARIABLE):
         parser.error(f"--deployment: a deployment's team traffic is authenticated: set {KEY_FILE_VARIABLE} to the "
                      "team's key file (docs/faults.md#authenticated-team-messages), or give --no-auth")  # fmt: skip

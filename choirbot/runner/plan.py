@@ -26,6 +26,7 @@ from choirbot.core.references import resolved
 from choirbot.core.scenario import LARGE_TEAM, Scenario, default_safety, load_scenario
 from choirbot.errors import ChoirbotError, ScenarioError
 from choirbot.ros.group_commands import group_command_topic
+from choirbot.ros.group_states import group_state_topic
 from choirbot.runner.laws import Law, resolve_law
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.parameters import agent_pipeline, node_parameters
@@ -98,11 +99,12 @@ class Plan:
         return {i: g for g, ids in enumerate(self.groups) for i in ids}
 
     @cached_property
-    def batches_commands(self) -> bool:
+    def batches(self) -> bool:
         """Whether each group's robots' commands go to the simulator in one message a
-        step (:mod:`choirbot.ros.group_commands`): in lockstep groups, for a robot whose
-        port only takes its command (a TurtleBot3, an integrator: not a flyer's
-        Crazyswarm2 server), with no watchdog of the robot's in between."""
+        step, and their states come to the group in one (:mod:`choirbot.ros.group_commands`,
+        :mod:`choirbot.ros.group_states`): in lockstep groups, for a robot whose port
+        only takes its command (a TurtleBot3, an integrator: not a flyer's Crazyswarm2
+        server), with no watchdog of the robot's in between."""
         from sim_bridge.ports import CommandPort
 
         port = resolved(self.scenario.model.port)
@@ -110,9 +112,11 @@ class Plan:
         return (self.layout == "groups" and not self.rehearsal and not self.external_agents
                 and self.scenario.watchdog_s is None and takes_its_command)  # fmt: skip
 
-    def command_batch(self, agent: int) -> str:
-        """The topic agent ``agent``'s robot's commands come on with its group's ("": its own)."""
-        return group_command_topic(self.group_of(agent)) if self.batches_commands else ""
+    def batch_topics(self, agent: int) -> tuple[str, str]:
+        """The topics agent ``agent``'s robot's commands come on and its state goes on
+        with its group's ("", "": its own alone)."""
+        group = self.group_of(agent)
+        return (group_command_topic(group), group_state_topic(group)) if self.batches else ("", "")
 
     @property
     def convergence(self):
@@ -132,8 +136,9 @@ class Plan:
                                  pause_at_sec=pause_at, deployment=self.rehearsal)  # fmt: skip
         if self.gui:
             params["/viewer"] = {"robot": scenario.robot}
-        if self.batches_commands:
-            params["/simulator"]["command_batches"] = [self.command_batch(i) for i in range(scenario.n)]
+        if self.batches:
+            commands, states = zip(*(self.batch_topics(i) for i in range(scenario.n)), strict=True)
+            params["/simulator"].update(command_batches=list(commands), state_batches=list(states))
         return params
 
 

@@ -42,11 +42,13 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     command = f"/{robot}/{model.command_topic}"  # the robot's
     pipeline = plan.pipeline
     nominal = f"/{ns}/{pipeline.input_of('safety')}"  # with a safety filter, what it filters
-    batch = plan.command_batch(i)  # the robot's commands with its group's: the robot takes those
+    batch, states = plan.batch_topics(i)  # the robot's commands and state with its group's
     takes_input = controller or not batch  # the controller, or the robot itself
     return not (
         m.count_publishers(f"/{robot}/odom") < 1  # the robot, spawned with the world
-        or m.count_subscribers(pose_topic) < 1 + controller + plan.rehearsal
+        # the guidance (but with its group's states), the controller, this monitor (rehearsal)
+        or m.count_subscribers(pose_topic) < (not states) + controller + plan.rehearsal
+        or (states and not linked(m, states))
         or m.count_publishers(f"/{ns}/{scenario.input}") < 1
         # the controller or the robot itself (and this monitor)
         or m.count_subscribers(f"/{ns}/{scenario.input}") < takes_input + bool(m.records_inputs)

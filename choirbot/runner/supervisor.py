@@ -91,7 +91,7 @@ class Supervisor:
         for g, ids in enumerate(plan.groups):
             doomed = plan.fault is not None and plan.fault.kind == KILL_AGENT and plan.fault.agent in ids
             options = [arg for i in ids for arg in ("--id", str(i))] + ["--in-memory"]
-            options += ["--batch-commands", str(g)] if plan.batches_commands else []
+            options += ["--batch", str(g)] if plan.batches else []
             options += ["--doomed-agent", str(plan.fault.agent)] if doomed else []
             self.groups.append(self.procs.start(f"group_{g}", self.agent_argv(*options)))
         for i, ns in enumerate(plan.scenario.namespaces):
