@@ -105,7 +105,24 @@ def join_domain(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    # A stop signal before a tool can take it (importing and starting rclpy takes seconds
+    # on a loaded machine) waits until it can: SIGTERM would end the process at once,
+    # and a half-made rclpy object printed its destructor's traceback.
+    signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        return _main(argv)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+def _take_stop_signals() -> None:
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+def _main(argv: list[str] | None) -> int:
     args, rest = parser().parse_known_args(argv)
+    if args.group not in {group for group, _ in VERBS}:
+        _take_stop_signals()  # the others take them as Python does, or with their own handlers
     if args.group == "run":  # what follows is the runner's, --help included (choirbot.cli.run)
         from choirbot.cli.run import main as run
 
@@ -130,16 +147,12 @@ def main(argv: list[str] | None = None) -> int:
             return bag_record(args)
         from rclpy.executors import ExternalShutdownException
 
-        # A stop signal while ROS, the node and the executor are being made (a loaded
-        # machine takes seconds) waits until they are: a half-made rclpy object raised,
-        # or printed its destructor's traceback.
-        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-        try:
+        try:  # rclpy's handlers take a stop signal from here on (a pending one at once)
             rclpy.init()
             node = rclpy.create_node("choirbot_cli", start_parameter_services=False)
             rclpy.get_global_executor()  # what the verbs spin the node in
         finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+            _take_stop_signals()
         try:
             return VERBS[(args.group, args.verb)](node, args)
         except ExternalShutdownException:  # SIGTERM: rclpy shut the context down; the same as Ctrl-C
