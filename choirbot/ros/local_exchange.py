@@ -35,7 +35,7 @@ from choirbot.ros.spin import log_published
 
 
 class GroupNode(LeanNode):
-    """The exchange's node: the shared timer and, batched, the group's commands."""
+    """The exchange's node: the shared timer and, batched, the group's commands and states."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__(f"local_exchange_{os.getpid()}", start_parameter_services=False, enable_rosout=False,
@@ -64,7 +64,7 @@ class LocalExchange:
     def node(self, **node_kwargs) -> Node:
         """The exchange's own node, made once, before its agents' (a factory for
         :func:`choirbot.ros.spin.run_nodes`): its timer is theirs (:meth:`every`), and
-        it sends the group's commands."""
+        it sends the group's commands and takes its states."""
         self._node = GroupNode(**node_kwargs)
         if self.commands is not None:
             self.commands.attach(self._node, self._node.published)

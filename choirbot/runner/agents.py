@@ -15,9 +15,10 @@ robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its 
 ``--in-memory`` (the ``groups`` layout) makes the agents it starts exchange their
 neighbour data in memory (:mod:`choirbot.ros.local_exchange`), each other agent's over
 DDS; ``--batch G`` also sends their robots' commands together, as group G's, and
-gives their guidance their robots' states from the group's (:mod:`choirbot.ros.group_commands`,
-:mod:`choirbot.ros.group_states`). ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1
-(the runner's ``--kill-agent`` in that layout). It ends when its run ends
+gives their guidance their robots' states from the group's
+(:mod:`choirbot.ros.group_commands`, :mod:`choirbot.ros.group_states`).
+``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1 (the runner's
+``--kill-agent`` in that layout). It ends when its run ends
 (:mod:`choirbot.ros.run_end`), with exit code 0 when the run succeeded and 1 otherwise,
 or on SIGINT or SIGTERM. A ``--params-file`` among the
 ROS arguments adds to the parameters (the simulator's, QoS overrides).
