@@ -38,7 +38,7 @@ from choirbot.core.robots import CRAZYSWARM_POSE_RATE_HZ
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import full_state_values
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, require_non_negative, require_positive
+from choirbot.ros.params import declare, declare_positive, require_non_negative
 from choirbot.ros.qos import PUBLISHER_DEPTH, publish_counted
 from choirbot.ros.spin import log_counts
 
@@ -175,11 +175,10 @@ class CrazyswarmPort(CommandPort):
         super().__init__(host)
         node = host.node
         self.takeoff_heights = _declare_takeoff_heights(node)
-        rates = {
-            "clock_rate_hz": host.options.clock_rate_hz,
-            "pose_rate_hz": require_positive(node, "pose_rate_hz", declare(
-                node, "pose_rate_hz", CRAZYSWARM_POSE_RATE_HZ, "each flyer's /<name>/pose per sim second")),
-        }  # fmt: skip
+        pose_rate = declare_positive(
+            node, "pose_rate_hz", CRAZYSWARM_POSE_RATE_HZ, "each flyer's /<name>/pose per sim second"
+        )
+        rates = {"clock_rate_hz": host.options.clock_rate_hz, "pose_rate_hz": pose_rate}
         self._pose_every = whole_ratio(node, rates, "clock_rate_hz", "pose_rate_hz")
         self.server = CrazyswarmServer(node, host.world, host.on_command, host.published, host.stamp)
 

@@ -29,7 +29,7 @@ from rclpy.node import Node
 
 from choirbot.core.robots import RobotModel
 from choirbot.errors import ParameterError
-from choirbot.ros.params import declare, declare_robot, require_non_negative, require_positive
+from choirbot.ros.params import declare, declare_positive, declare_robot, require_non_negative
 from choirbot.ros.pose import TEAM_STATE_TOPIC
 
 
@@ -69,7 +69,7 @@ class SimulatorOptions:
         """
         fqn = node.get_fully_qualified_name()
         rates = {
-            name: require_positive(node, name, declare(node, name, default, text))
+            name: declare_positive(node, name, default, text)
             for name, default, text in (
                 ("physics_rate_hz", 200.0, "physics steps per sim second"),
                 ("clock_rate_hz", 100.0, "/clock messages (and command updates) per sim second"),
@@ -82,10 +82,8 @@ class SimulatorOptions:
             raise ParameterError(
                 f"{fqn}: parameter 'real_time_factor' must be positive (or 0, no cap, with lockstep), got {rtf}"
             )
-        late_after = require_positive(
-            node,
-            "lockstep_timeout_sec",
-            declare(node, "lockstep_timeout_sec", 2.0, "longest wall-time wait for a robot's command (lockstep)"),
+        late_after = declare_positive(
+            node, "lockstep_timeout_sec", 2.0, "longest wall-time wait for a robot's command (lockstep)"
         )
         if lockstep:
             rates["odom_rate_hz"] = rates["clock_rate_hz"]

@@ -15,7 +15,7 @@ from choirbot.errors import ParameterError
 from choirbot.ros.cdr import read_vector3
 from choirbot.ros.commands import STAMPED_PARAMETER, declare_stamped, twist_message, twist_type
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, declare_law_parameters, require_positive
+from choirbot.ros.params import declare, declare_law_parameters, declare_positive
 from choirbot.ros.pose import POSE_PARAMETERS, POSE_TIMEOUT_SEC, Pose, subscribe_pose
 from choirbot.ros.signed import SIGNED_PARAMETER, CommandPublisher, CommandSubscription, declare_signed_output
 from choirbot.ros.spin import log_published
@@ -76,10 +76,8 @@ class PairedVelocityController(Controller):
                                  f"{list(self.inputs)}, got {self.input_topic!r}")  # fmt: skip
         self.rejected_velocities = 0
         self.lockstep: bool = declare(self, "lockstep", False, "pair each velocity with the next odometry")
-        self.pose_timeout_sec: float = require_positive(
-            self,
-            "pose_timeout_sec",
-            declare(self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: stop (timers; wall s)"),
+        self.pose_timeout_sec: float = declare_positive(
+            self, "pose_timeout_sec", POSE_TIMEOUT_SEC, "older pose: stop (timers; wall s)"
         )
         self._used_stamp: int | None = None  # stamp of the odometry the last command used
         self._pending: np.ndarray | None = None  # a velocity waiting for its odometry (lockstep)

@@ -39,7 +39,7 @@ from choirbot.guidance.control_rounds import LAW_FAILING_S as LAW_FAILING_S
 from choirbot.guidance.figures import HELD_STEPS, REJECTED
 from choirbot.guidance.guidance import Guidance
 from choirbot.ros.cdr import vector3_bytes
-from choirbot.ros.params import declare, declare_law_parameters, require_positive
+from choirbot.ros.params import declare, declare_law_parameters, declare_positive
 from choirbot.ros.pose import POSE_TIMEOUT_SEC
 from choirbot.ros.signed import SIGNED_PARAMETER, CommandPublisher, declare_signed_output
 from choirbot.ros.spin import log_counts, log_published
@@ -118,9 +118,9 @@ class DistributedControlGuidance(Guidance):
         self.dims: int = declare(self, "dims", 2, "the robot moves in the plane (2) or flies (3)")
         if self.dims not in (2, 3):
             raise _refused(self, "dims", "2 or 3", self.dims)
-        self.update_frequency: float = _declare_positive(self, "update_frequency", float(update_frequency),
+        self.update_frequency: float = declare_positive(self, "update_frequency", float(update_frequency),
                                                          "control rate (Hz)")  # fmt: skip
-        self.communicator.timeout_sec = _declare_positive(self, "exchange_timeout_sec", 10.0 / self.update_frequency,
+        self.communicator.timeout_sec = declare_positive(self, "exchange_timeout_sec", 10.0 / self.update_frequency,
                                                           "longest wait for neighbours (wall s)")  # fmt: skip
         self.communicator.expected_shape = (6,) if self.shares_velocity else (3,)
         self._round_clock = RoundClock(self.update_frequency)
@@ -132,7 +132,7 @@ class DistributedControlGuidance(Guidance):
         #: Rounds the law gave a usable input for, and rounds held, by reason (HELD_*), and when.
         self._rounds = RoundOutcomes(self.get_namespace().strip("/"), self.update_frequency)
         self._notices = HoldNotices(self.get_logger())
-        self.pose_timeout_sec: float = _declare_positive(self, "pose_timeout_sec", POSE_TIMEOUT_SEC,
+        self.pose_timeout_sec: float = declare_positive(self, "pose_timeout_sec", POSE_TIMEOUT_SEC,
                                                          "older pose: hold (timers; wall s)")  # fmt: skip
         self.communicator.on_receive = lambda: self._collect(final=False)
         check_every = min(0.1, self.communicator.timeout_sec / 4)
@@ -289,11 +289,6 @@ class DistributedControlGuidance(Guidance):
         self.output.publish(vector3_bytes(*u.tolist()), self.published)  # serialized (choirbot.ros.cdr)
 
 
-def _declare_positive(node: DistributedControlGuidance, name: str, default: float, description: str) -> float:
-    """Declare a parameter that must be a positive number, and return its value."""
-    return require_positive(node, name, declare(node, name, default, description))
-
-
 def _declare_edges(node: DistributedControlGuidance) -> EdgeDraws:
     """The time-varying graph the node's rounds see: ROS parameters ``edge_probability``
     (1, the default: the graph as it is), ``edge_seed`` and ``edge_period_sec``."""
@@ -301,7 +296,7 @@ def _declare_edges(node: DistributedControlGuidance) -> EdgeDraws:
     if not 0 < probability <= 1:
         raise _refused(node, "edge_probability", "in (0, 1]", probability)
     seed = declare(node, "edge_seed", 0, "seed of the edges' draws (time-varying graph)")
-    period = _declare_positive(node, "edge_period_sec", DEFAULT_EDGE_PERIOD_S, "sim s between draws")
+    period = declare_positive(node, "edge_period_sec", DEFAULT_EDGE_PERIOD_S, "sim s between draws")
     return EdgeDraws(node.agent_id, node.in_neighbors, node.n_agents, probability, seed, period)
 
 

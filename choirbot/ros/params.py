@@ -85,6 +85,14 @@ def require_positive(node: Node, name: str, value: float) -> float:
     return value
 
 
+def declare_positive(node: Node, name: str, default: float, description: str) -> float:
+    """Declare parameter ``name`` (``default``, ``description``: :func:`declare`), which
+    must be a positive number, and return its value.
+
+    :raises ParameterError: unless it is (:func:`require_positive`)."""
+    return require_positive(node, name, declare(node, name, default, description))
+
+
 def require_non_negative(node: Node, name: str, value: float, zero: str) -> float:
     """:raises ParameterError: unless ``value`` is 0 (which means ``zero``) or a positive
     finite number."""

@@ -18,7 +18,7 @@ from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import codec_for, declare_stamped
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, declare_robot, require_positive
+from choirbot.ros.params import declare, declare_positive, declare_robot
 from choirbot.ros.pose import Pose, subscribe_pose
 from choirbot.ros.signed import CommandPublisher, CommandSubscription, declare_signed_output
 from choirbot.ros.spin import log_counts, log_published
@@ -51,9 +51,7 @@ class SafetyFilter(LeanNode):
         super().__init__("safety", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
         self.model = declare_robot(self)
-        self.distance: float = require_positive(
-            self, "safety_distance_m", declare(self, "safety_distance_m", 0.3, "centre-to-centre distance kept (m)")
-        )
+        self.distance: float = declare_positive(self, "safety_distance_m", 0.3, "centre-to-centre distance kept (m)")
         self.dims = self.model.dims
         law_input = declare(self, "input_topic", self.model.input, f"the law's input: one of {list(self.model.inputs)}")
         if law_input not in self.model.inputs:
@@ -62,23 +60,17 @@ class SafetyFilter(LeanNode):
         topic = self.model.filtered_topic(law_input)  # the robot's command, or a flyer's law's input
         gain = declare(self, "gain", 0.0, "barrier gain (0: the model's default)")
         limit = declare(self, "limit", 0.0, "largest velocity or acceleration of an integrator (0: the model's)")
-        projection = require_positive(
-            self,
-            "projection_distance_m",
-            declare(self, "projection_distance_m", PROJECTION_DISTANCE_M, "a unicycle's point ahead of the axle (m)"),
+        projection = declare_positive(
+            self, "projection_distance_m", PROJECTION_DISTANCE_M, "a unicycle's point ahead of the axle (m)"
         )
         #: What is kept safe, as the model says (:mod:`choirbot.core.safety_maps`).
         self.map = resolved(self.model.safety)(self.model, 2 if topic == "acceleration" else 1, self.distance, gain,
                                                limit, projection)  # fmt: skip
         self.rule = DeadlockRule(
-            detect_s=require_positive(
-                self, "deadlock_detect_s", declare(self, "deadlock_detect_s", 0.5, "blocked this long: deadlock (s)")
-            )
+            detect_s=declare_positive(self, "deadlock_detect_s", 0.5, "blocked this long: deadlock (s)")
         )
         self.lockstep: bool = declare(self, "lockstep", False, "filter each command with its own step's data")
-        self.stale_after = require_positive(
-            self, "stale_after_sec", declare(self, "stale_after_sec", 1.0, "older sensing stops the robot (wall s)")
-        )
+        self.stale_after = declare_positive(self, "stale_after_sec", 1.0, "older sensing stops the robot (wall s)")
         self.current_pose = Pose()
         self.sensed: SensedRobots | None = None
         self._received_at = {"pose": -np.inf, "sensed": -np.inf}  # wall (monotonic) time of the latest

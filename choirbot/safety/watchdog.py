@@ -26,7 +26,7 @@ from choirbot.core.robots import WATCHED_SUFFIX
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import codec_for, declare_stamped
 from choirbot.ros.node import LeanNode
-from choirbot.ros.params import declare, declare_robot, require_positive
+from choirbot.ros.params import declare_positive, declare_robot
 from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, publish_counted
 from choirbot.ros.signed import CommandSubscription
 from choirbot.ros.spin import log_counts, log_published
@@ -57,10 +57,8 @@ class CommandWatchdog(LeanNode):
         self.model = declare_robot(self)
         if self.model.watchdog is None:
             raise ParameterError(f"{name}: a {self.model.name} cannot be stopped by a zero command: no watchdog for it")
-        self.timeout_sec: float = require_positive(
-            self,
-            "timeout_sec",
-            declare(self, "timeout_sec", self.model.watchdog_timeout_s, "no command this long: stop (wall s)"),
+        self.timeout_sec: float = declare_positive(
+            self, "timeout_sec", self.model.watchdog_timeout_s, "no command this long: stop (wall s)"
         )
         self.stamped = declare_stamped(self) if self.model.stampable else False
         topic = self.model.command_topic
@@ -121,8 +119,7 @@ class FlyerWatchdog(CommandWatchdog):
 
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__(**node_kwargs)
-        self.land_duration = require_positive(self, "land_duration_sec", declare(
-            self, "land_duration_sec", LAND_DURATION_SEC, "a landing's duration (s)"))  # fmt: skip
+        self.land_duration = declare_positive(self, "land_duration_sec", LAND_DURATION_SEC, "a landing's duration (s)")
         self._notify = self.create_client(NotifySetpointsStop, "notify_setpoints_stop")
         self._land = self.create_client(Land, "land")
         self._landing: tuple[float, Any] | None = None  # when the landing was asked for, and its answer
