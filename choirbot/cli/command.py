@@ -112,10 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _main(argv)
     finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+        _take_stop_signals()
 
 
 def _take_stop_signals() -> None:
+    """From now on a stop signal is taken (a pending one at once)."""
     signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
 
