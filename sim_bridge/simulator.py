@@ -107,7 +107,7 @@ class Simulator(LeanNode):
         self.gate = LockstepGate(options.lockstep_timeout_sec, options.wall_per_tick)
         self._liveliness = Liveliness(self)  # lockstep: whether each robot's commands' sender is alive
         self._senders: dict[str, str] = {}  # robots whose sender is behind a watchdog: its topic
-        self._batches: dict[str, str] = {}  # robots whose commands come with their group's: its topic
+        self._command_batches: dict[str, str] = {}  # robots whose commands come with their group's: its topic
         self._state_batches: dict[str, str] = {}  # robots whose states go with their group's too: its topic
         self.pace = PaceLog() if options.real_time_factor > 0 else None  # a paced run: whether it kept its pace
         self.contacts = ContactLog()
@@ -207,7 +207,7 @@ class Simulator(LeanNode):
         if not self.lockstep:
             self.port.add(name, 10, {})  # see the class's docstring
             return
-        batch = self._batches.get(name)
+        batch = self._command_batches.get(name)
         if batch is not None:  # the group's, subscribed once, its liveliness the group's
             if batch not in self._liveliness:
                 self._liveliness.subscribe(batch, lambda events: self.create_subscription(
@@ -231,7 +231,8 @@ class Simulator(LeanNode):
         spawns = SpawnList.declared(self)
         if spawns is None:
             return
-        self._senders, self._batches, self._state_batches = spawns.senders, spawns.batches, spawns.state_batches
+        self._senders, self._state_batches = spawns.senders, spawns.state_batches
+        self._command_batches = spawns.command_batches
         fqn = self.get_fully_qualified_name()
         for request in spawns.requests(fqn, self.model.footprint_radius):
             response = self._spawn(request, SpawnRobot.Response(), check_overlap=False)
@@ -242,7 +243,7 @@ class Simulator(LeanNode):
         """A group's commands (:mod:`choirbot.ros.group_commands`), each as its robot's own."""
         width, values = msg.width, msg.values
         for k, name in enumerate(msg.names):
-            if name in self._batches:
+            if name in self._command_batches:
                 self.on_command(name, *values[k * width : (k + 1) * width])
             else:
                 self.rejected_commands += 1
@@ -251,7 +252,7 @@ class Simulator(LeanNode):
 
     def _sender_alive(self, name: str) -> bool:
         """Whether robot ``name``'s commands' sender is alive: its agent's node's, or its group's."""
-        return self._liveliness.alive(self._batches.get(name, name))
+        return self._liveliness.alive(self._command_batches.get(name, name))
 
     def on_command(self, name: str, *command: float) -> None:
         """A robot's command's numbers, as its port read them: (v, w) of a cmd_vel, the

@@ -65,7 +65,7 @@ class SpawnList:
     names: list[str]
     poses: np.ndarray  # a row (x, y, yaw) per robot
     senders: dict[str, str]
-    batches: dict[str, str]
+    command_batches: dict[str, str]
     state_batches: dict[str, str]
 
     @classmethod

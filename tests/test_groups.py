@@ -3,7 +3,6 @@ data pass in memory (choirbot.ros.local_exchange), each other agent's over DDS."
 
 import os
 import re
-import struct
 import subprocess
 from pathlib import Path
 
@@ -14,8 +13,11 @@ from conftest import spin_until
 
 from choirbot.communicator import Communicator
 from choirbot.core.naming import agent_namespace
+from choirbot.core.robots import SINGLE_INTEGRATOR
 from choirbot.core.scenario import load_scenario, save_scenario, team_scenario
 from choirbot.errors import ScenarioError
+from choirbot.ros.cdr import vector3_bytes
+from choirbot.ros.commands import codec_for
 from choirbot.ros.group_commands import GroupCommands
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
@@ -90,7 +92,7 @@ def test_a_group_s_commands_go_once_every_robot_s_is_in_or_its_wait_is_over(cont
     waited for; one that is slow does not hold the others back past FLUSH_SEC."""
     from choirbot_interfaces.msg import TeamCommand
 
-    commands = GroupCommands(4, {0: "agent_0", 1: "agent_1", 2: "agent_2"}, width=2)
+    commands = GroupCommands(4, {0: "agent_0", 1: "agent_1", 2: "agent_2"}, codec_for(SINGLE_INTEGRATOR, "velocity"))
     local = LocalExchange([0, 1, 2], commands)
     node = local.node(context=context)
     heard: list[tuple[list[str], list[float]]] = []
@@ -99,20 +101,20 @@ def test_a_group_s_commands_go_once_every_robot_s_is_in_or_its_wait_is_over(cont
                                  list(m.values))), TEAM_QOS)  # fmt: skip
     for n in (node, listener):
         executor.add_node(n)
-    send = [commands.sender(i, lambda data: tuple(struct.unpack("<2d", data))) for i in range(3)]
+    send = [commands.sender(i, stamped=False) for i in range(3)]
     try:
-        send[1](struct.pack("<2d", 1.0, -1.0))
-        send[0](struct.pack("<2d", 0.5, 0.0))
+        send[1](vector3_bytes(1.0, -1.0, 0.0))
+        send[0](vector3_bytes(0.5, 0.0, 0.0))
         assert not heard and node.published[commands.topic] == 0  # agent_2's is not in yet
-        send[2](struct.pack("<2d", 2.0, 2.5))
+        send[2](vector3_bytes(2.0, 2.5, 0.0))
         spin_until(executor, lambda: len(heard) == 1, 10.0, "the group's commands")
         assert heard[0] == (["agent_1", "agent_0", "agent_2"], [1.0, -1.0, 0.5, 0.0, 2.0, 2.5])
-        send[0](struct.pack("<2d", 0.0, 0.0))  # agent_1 is slow, agent_2 has gone
+        send[0](vector3_bytes(0.0, 0.0, 0.0))  # agent_1 is slow, agent_2 has gone
         local.leave(2)
         spin_until(executor, lambda: len(heard) == 2, 10.0, "what is in, past its wait")
         assert heard[1] == (["agent_0"], [0.0, 0.0])
-        send[1](struct.pack("<2d", 3.0, 3.0))
-        send[0](struct.pack("<2d", 4.0, 4.0))
+        send[1](vector3_bytes(3.0, 3.0, 0.0))
+        send[0](vector3_bytes(4.0, 4.0, 0.0))
         spin_until(executor, lambda: len(heard) == 3, 10.0, "the two left, at once")
         assert heard[2] == (["agent_1", "agent_0"], [3.0, 3.0, 4.0, 4.0]) and node.published[commands.topic] == 3
     finally:

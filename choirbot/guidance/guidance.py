@@ -55,10 +55,9 @@ class Guidance(LeanNode):
         self.exchange = exchange
         self.current_pose = Pose()
         if pos_handler is not None:
-            self._states = None if exchange is None else exchange.states  # a group's robots' states come together
+            states = None if exchange is None else exchange.states  # a group's robots' states come together
             self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose,
-                                               states=self._states)  # fmt: skip
-            self._pos_topic = pos_topic
+                                               states=states)  # fmt: skip
         # Never blocking: one executor carries the agent's nodes, and nothing waits in a callback.
         self.communicator = Communicator(self, self.agent_id, self.in_neighbors, wire=self.wire, blocking=False,
                                          local=exchange)  # fmt: skip
@@ -69,8 +68,6 @@ class Guidance(LeanNode):
 
     def destroy_node(self) -> None:
         self.report_once()  # while the communicator's counts are there
-        if getattr(self, "_states", None) is not None and self.subscription is None:
-            self._states.drop(self._pos_topic)  # its robot's states come to it no more
         if getattr(self, "communicator", None) is not None:
             self.communicator.destroy()
             self.communicator = None

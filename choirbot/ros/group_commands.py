@@ -22,7 +22,9 @@ from collections.abc import Callable, Mapping, Sequence
 from choirbot_interfaces.msg import TeamCommand
 from rclpy.node import Node
 from rclpy.publisher import Publisher
+from rclpy.serialization import serialize_message
 
+from choirbot.ros.commands import Codec
 from choirbot.ros.qos import TEAM_QOS, publish_counted
 
 #: Wall seconds a group's message waits for its last robots' commands.
@@ -36,12 +38,13 @@ def group_command_topic(group: int) -> str:
 
 class GroupCommands:
     """The commands of group ``group``'s robots (``robots``: by agent id, each agent's),
-    ``width`` numbers each, sent together from the node :meth:`attach` gives it."""
+    read by their model's ``codec``, sent together from the node :meth:`attach` gives it."""
 
-    def __init__(self, group: int, robots: Mapping[int, str], width: int) -> None:
+    def __init__(self, group: int, robots: Mapping[int, str], codec: Codec) -> None:
         self.topic = group_command_topic(group)
-        self.width = width
-        self.robots = dict(robots)
+        self.codec, self.robots = codec, dict(robots)
+        zero = codec.zero(False, None)  # how many numbers a command has
+        self.width = len(codec.read(zero if isinstance(zero, bytes) else serialize_message(zero), False))
         self._waiting = set(self.robots.values())  # those whose agents are here
         self._pending: dict[str, Sequence[float]] = {}
         self._first_at = 0.0
@@ -53,11 +56,11 @@ class GroupCommands:
         self._publisher = node.create_publisher(TeamCommand, self.topic, TEAM_QOS)
         self._published = published
 
-    def sender(self, agent: int, read: Callable[[bytes], Sequence[float]]) -> Callable[[bytes], None]:
+    def sender(self, agent: int, stamped: bool) -> Callable[[bytes], None]:
         """What agent ``agent``'s last stage hands its robot's serialized command to
-        (``read`` gives its numbers)."""
-        robot = self.robots[agent]
-        return lambda data: self.put(robot, read(data))
+        (TwistStamped, if ``stamped``)."""
+        robot, read = self.robots[agent], self.codec.read
+        return lambda data: self.put(robot, read(data, stamped))
 
     def put(self, robot: str, command: Sequence[float]) -> None:
         """Robot ``robot``'s newest command; the group's go once every robot's is in."""

@@ -10,7 +10,7 @@ process once per robot and step.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 from choirbot_interfaces.msg import TeamState
@@ -38,10 +38,12 @@ def odometry_values(x: float, y: float, yaw: float, v: float, vy: float, w: floa
 
 
 class GroupStates:
-    """Group ``group``'s robots' states, each to the receivers of its robot."""
+    """Group ``group``'s robots' states (``robots``: by agent id, each agent's), each to
+    the receivers of its robot."""
 
-    def __init__(self, group: int) -> None:
+    def __init__(self, group: int, robots: Mapping[int, str]) -> None:
         self.topic = group_state_topic(group)
+        self.robots = dict(robots)
         self._receivers: dict[str, list[StateReceiver]] = {}
 
     def attach(self, node: Node) -> None:
@@ -50,15 +52,15 @@ class GroupStates:
     def receive(self, odom_topic: str, receiver: StateReceiver) -> bool:
         """Hand ``receiver`` at every step the state of the robot whose odometry goes
         on ``odom_topic`` (``/<robot>/odom``); False for another topic (none of a robot's)."""
-        robot = _robot(odom_topic)
-        if robot is None:
+        parts = odom_topic.strip("/").split("/")
+        if len(parts) != 2 or parts[1] != "odom":
             return False
-        self._receivers.setdefault(robot, []).append(receiver)
+        self._receivers.setdefault(parts[0], []).append(receiver)
         return True
 
-    def drop(self, odom_topic: str) -> None:
-        """Hand that robot's state to nobody any more (its agent has gone)."""
-        self._receivers.pop(_robot(odom_topic), None)
+    def gone(self, agent: int) -> None:
+        """Agent ``agent`` has gone (a fault): its robot's state goes to nobody any more."""
+        self._receivers.pop(self.robots.get(agent), None)
 
     def _on_state(self, msg: TeamState) -> None:
         stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
@@ -66,9 +68,3 @@ class GroupStates:
         for k, name in enumerate(msg.names):
             for receiver in self._receivers.get(name, ()):
                 receiver(stamp_ns, odometry_values(*(float(c[k]) for c in columns)))
-
-
-def _robot(odom_topic: str) -> str | None:
-    """The robot of an odometry topic, ``/<robot>/odom`` (None: not one)."""
-    parts = odom_topic.strip("/").split("/")
-    return parts[0] if len(parts) == 2 and parts[1] == "odom" else None

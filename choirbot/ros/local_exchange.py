@@ -104,8 +104,9 @@ class LocalExchange:
         """Agent ``agent`` has gone: it sends and takes nothing more."""
         self._receivers.pop(agent, None)
         self._ticks.pop(agent, None)
-        if self.commands is not None:
-            self.commands.gone(agent)
+        for batch in (self.commands, self.states):
+            if batch is not None:
+                batch.gone(agent)
 
     def alive(self, agent: int) -> bool:
         return agent in self._receivers

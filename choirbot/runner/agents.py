@@ -33,13 +33,12 @@ from functools import partial
 
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
 from rclpy.utilities import remove_ros_args
 
 from choirbot.core.auth import KEY_FILE_VARIABLE
 from choirbot.core.pipeline import ROLES  # an agent's nodes, and (last) the node that runs on its robot
 from choirbot.core.references import resolved
-from choirbot.core.scenario import Scenario, load_scenario
+from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.ros.commands import codec_for
 from choirbot.ros.group_commands import GroupCommands
@@ -71,8 +70,11 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
             nodes.append(TaskTableNode)
     doomed: list[int] = []
     # --in-memory (the groups layout): the agents started here hear each other in memory
-    commands = None if args.batch is None else _group_commands(args.batch, scenario, args.id)
-    states = None if args.batch is None else GroupStates(args.batch)
+    commands = states = None
+    if args.batch is not None:  # their robots' commands and states go as group G's
+        robots = {i: scenario.robots[i] for i in args.id}
+        commands = GroupCommands(args.batch, robots, codec_for(scenario.model, scenario.model.command_topic))
+        states = GroupStates(args.batch, robots)
     exchange = {"exchange": LocalExchange(args.id, commands, states)} if args.in_memory else {}
     if exchange:
         nodes.append(exchange["exchange"].node)  # before its agents: they share its timer
@@ -99,27 +101,18 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
             pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": f"/{scenario.robots[i]}/odom"}
             factory = partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
                               cli_args=["--ros-args", *rules] if rules else None)  # fmt: skip
-            nodes.append(factory if commands is None or role != last else _batched(factory, commands, i, scenario))
+            nodes.append(factory if commands is None or role != last else _batched(factory, commands, i))
     if not nodes:
         raise ChoirbotError(f"nothing to start: a {scenario.robot} has no {args.node}")
     return nodes, doomed
 
 
-def _group_commands(group: int, scenario: Scenario, ids: list[int]) -> GroupCommands:
-    """The commands of the robots of ``ids``, group ``group``'s, sent together."""
-    codec = codec_for(scenario.model, scenario.model.command_topic)
-    zero = codec.zero(False, None)  # how many numbers the robot's command has
-    width = len(codec.read(zero if isinstance(zero, bytes) else serialize_message(zero), False))
-    return GroupCommands(group, {i: scenario.robots[i] for i in ids}, width)
-
-
-def _batched(factory: NodeFactory, commands: GroupCommands, agent: int, scenario: Scenario) -> NodeFactory:
+def _batched(factory: NodeFactory, commands: GroupCommands, agent: int) -> NodeFactory:
     """``factory``'s node, its robot's commands also handed to its group's batch."""
 
     def make() -> Node:
         node = factory()
-        codec, stamped = codec_for(scenario.model, scenario.model.command_topic), getattr(node, "stamped", False)
-        node.output.batch = commands.sender(agent, lambda data: codec.read(data, stamped))
+        node.output.batch = commands.sender(agent, getattr(node, "stamped", False))
         return node
 
     return make
