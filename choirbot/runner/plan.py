@@ -118,6 +118,13 @@ class Plan:
         group = self.group_of(agent)
         return (group_command_topic(group), group_state_topic(group)) if self.batches else ("", "")
 
+    @cached_property
+    def group_topics(self) -> tuple[str, ...]:
+        """Every group's commands' and states' topics, when they go batched (none else)."""
+        if not self.batches:
+            return ()
+        return tuple(t for g in range(len(self.groups)) for t in (group_command_topic(g), group_state_topic(g)))
+
     @property
     def convergence(self):
         """The law's convergence metric (None: it names none)."""

@@ -19,11 +19,13 @@ from choirbot.viz.markers import MARKERS_TOPIC
 
 
 def graph_complete(plan: Plan, monitor: TeamMonitor, *, viewer: bool, recorded: Sequence[str] = ()) -> bool:
-    """Every agent's topics are linked; the team state (what the monitor records) is
-    published; the window (``viewer``) draws the markers, and nothing is published before
-    the recorder listens to every ``recorded`` topic."""
+    """Every agent's topics are linked, and each group's commands and states (once a
+    group, not once an agent); the team state (what the monitor records) is published;
+    the window (``viewer``) draws the markers, and nothing is published before the
+    recorder listens to every ``recorded`` topic."""
     return (
         all(_agent_linked(plan, monitor, i) for i in range(plan.scenario.n))
+        and all(linked(monitor, topic) for topic in plan.group_topics)  # the groups' commands and states
         and (plan.rehearsal or monitor.count_publishers(TEAM_STATE_TOPIC) >= 1)
         and (not viewer or heard_by(monitor, MARKERS_TOPIC, "viewer"))  # the run starts in view
         and all(heard_by(monitor, topic, "bag_recorder") for topic in recorded)
@@ -42,18 +44,16 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     command = f"/{robot}/{model.command_topic}"  # the robot's
     pipeline = plan.pipeline
     nominal = f"/{ns}/{pipeline.input_of('safety')}"  # with a safety filter, what it filters
-    batch, states = plan.batch_topics(i)  # the robot's commands and state with its group's
-    takes_input = controller or not batch  # the controller, or the robot itself
+    batched = plan.batches  # the robot's commands and state go with its group's (graph_complete checks those)
+    takes_input = controller or not batched  # the controller, or the robot itself
     return not (
         m.count_publishers(f"/{robot}/odom") < 1  # the robot, spawned with the world
         # the guidance (but with its group's states), the controller, this monitor (rehearsal)
-        or m.count_subscribers(pose_topic) < (not states) + controller + plan.rehearsal
-        or (states and not linked(m, states))
+        or m.count_subscribers(pose_topic) < (not batched) + controller + plan.rehearsal
         or m.count_publishers(f"/{ns}/{scenario.input}") < 1
         # the controller or the robot itself (and this monitor)
         or m.count_subscribers(f"/{ns}/{scenario.input}") < takes_input + bool(m.records_inputs)
-        or (controller and not batch and not linked(m, command))
-        or (batch and not linked(m, batch))
+        or (controller and not batched and not linked(m, command))
         or m.count_subscribers(plan.law.guidance.wire.topic(i)) < len(remote)
         or (scenario.safety is not None and not linked(m, nominal, f"/{robot}/sensed_robots"))
         or (scenario.watchdog_s is not None and not linked(m, f"/{ns}/{pipeline.input_of('watchdog')}"))
