@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 import pybullet as pb
+from scipy.spatial import cKDTree
 
 from choirbot.core.metrics import contacts_until
 
@@ -26,13 +27,18 @@ def contact_pairs(client: int, names_by_body: dict[int, str]) -> list[tuple[str,
 
 
 def close_pairs(names: list[str], xy: np.ndarray, distance: float) -> list[tuple[str, str]]:
-    """Pairs of names whose points are closer than ``distance``."""
+    """Pairs of names whose points are closer than ``distance``, by index (a < b), in
+    order. Candidates from a k-d tree (a thousand robots' every pair, each step, was
+    most of a large team's simulator), each then held to the strict distance."""
     if len(names) < 2:
         return []
-    dx = np.subtract.outer(xy[:, 0], xy[:, 0])
-    dy = np.subtract.outer(xy[:, 1], xy[:, 1])
-    i, j = np.nonzero(dx * dx + dy * dy < distance * distance)
-    return [(names[a], names[b]) for a, b in zip(i, j, strict=True) if a < b]
+    pairs = cKDTree(xy[:, :2]).query_pairs(distance, output_type="ndarray")
+    if not len(pairs):
+        return []
+    i, j = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))].T
+    dx, dy = xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1]
+    near = dx * dx + dy * dy < distance * distance
+    return [(names[a], names[b]) for a, b in zip(i[near].tolist(), j[near].tolist(), strict=True)]
 
 
 class ContactLog:

@@ -45,7 +45,9 @@ class Publishers:
     """The simulator's publishers on ``node``, as its ``options`` ask, each message
     counted in ``published``. Odometry is in the robot's ``odom`` frame (the world's,
     or with ``odom_from_start`` the spawn pose's, as a real robot's starts at zero),
-    twist in the body frame; frames prefixed by the namespace with ``frame_prefix``."""
+    twist in the body frame; frames prefixed by the namespace with ``frame_prefix``. A
+    robot added without ``own_topics`` (a large team's, whose state goes with its
+    group's alone: :meth:`batch`) has no odometry, ground truth or transform of its own."""
 
     def __init__(self, node: LeanNode, world: World, options: SimulatorOptions, published: Counter[str]) -> None:
         self.node, self.world, self.options, self.published = node, world, options, published
@@ -57,7 +59,7 @@ class Publishers:
         self._truth: dict[str, Publisher] = {}
         self._sensed: dict[str, Publisher] = {}
         self._writers: dict[str, tuple[OdometryWriter, OdometryWriter]] = {}  # odom, ground truth
-        self._start: dict[str, tuple[float, float, float]] = {}  # spawn poses (odom_from_start)
+        self._start: dict[str, tuple[float, float, float]] = {}  # every robot's spawn pose, in spawn order
         self._groups: dict[str, tuple[Publisher, list[str]]] = {}  # by topic: its robots' states go together
         self._group_of: dict[str, str] = {}
 
@@ -72,24 +74,27 @@ class Publishers:
     @property
     def names(self) -> list[str]:
         """The robots published, in the order they were spawned."""
-        return list(self._odom)
+        return list(self._start)
 
     def __contains__(self, name: object) -> bool:
-        return name in self._odom
+        return name in self._start
 
-    def add(self, name: str, x: float, y: float, yaw: float) -> None:
-        """A robot spawned at (``x``, ``y``, ``yaw``): its publishers."""
+    def add(self, name: str, x: float, y: float, yaw: float, own_topics: bool = True) -> None:
+        """A robot spawned at (``x``, ``y``, ``yaw``): its publishers (with
+        ``own_topics``, its odometry's; with sensing, what it senses, which its safety
+        filter reads, always)."""
         node, options = self.node, self.options
 
         def publisher(kind: type, topic: str) -> Publisher:
             return node.create_publisher(kind, f"/{name}/{topic}", PUBLISHER_DEPTH, qos_overriding_options=OVERRIDABLE)
 
-        self._odom[name] = publisher(Odometry, "odom")
         self._start[name] = (x, y, yaw)
-        child = self.frame(name, "base_footprint")
-        self._writers[name] = (OdometryWriter(self.frame(name, "odom"), child), OdometryWriter(WORLD_FRAME, child))
-        if options.ground_truth:
-            self._truth[name] = publisher(Odometry, GROUND_TRUTH_TOPIC)
+        if own_topics:
+            self._odom[name] = publisher(Odometry, "odom")
+            child = self.frame(name, "base_footprint")
+            self._writers[name] = (OdometryWriter(self.frame(name, "odom"), child), OdometryWriter(WORLD_FRAME, child))
+            if options.ground_truth:
+                self._truth[name] = publisher(Odometry, GROUND_TRUTH_TOPIC)
         if options.sensing_range > 0:
             self._sensed[name] = publisher(SensedRobots, "sensed_robots")
 
@@ -102,9 +107,10 @@ class Publishers:
 
     def robots(self, names: list[str], sim_time_ns: int) -> None:
         """Odometry (and, with sensing, sensed robots) of ``names`` at the current step."""
-        states = {name: self.world.state(name) for name in self._odom}
+        states = {name: self.world.state(name) for name in self._start}
         for name in names:
-            self._publish_odom(name, states[name], sim_time_ns)
+            if name in self._odom:
+                self._publish_odom(name, states[name], sim_time_ns)
         for topic in {self._group_of[n] for n in names if n in self._group_of}:
             publisher, robots = self._groups[topic]
             msg = self._team_state(robots, [states[n] for n in robots], sim_time_ns)

@@ -85,7 +85,9 @@ class Simulator(LeanNode):
     commands come on in one message, choirbot_interfaces/TeamCommand, instead of its own:
     :mod:`choirbot.ros.group_commands`; that topic's liveliness is then its sender's) and
     ``state_batches`` (per robot, the topic its state goes on with its group's at every
-    step, choirbot_interfaces/TeamState, besides its odometry: :mod:`choirbot.ros.group_states`).
+    step, choirbot_interfaces/TeamState, besides its odometry: :mod:`choirbot.ros.group_states`)
+    and ``exposed`` (of those, the robots that have odometry of their own: the others'
+    state goes with their group's alone, as their commands come).
     In lockstep the command readers are the team's
     (:data:`choirbot.ros.qos.TEAM_QOS`, transient local: a first command is never lost
     to discovery), so only writers that offer as much are heard (the toolbox's nodes);
@@ -109,6 +111,7 @@ class Simulator(LeanNode):
         self._senders: dict[str, str] = {}  # robots whose sender is behind a watchdog: its topic
         self._command_batches: dict[str, str] = {}  # robots whose commands come with their group's: its topic
         self._state_batches: dict[str, str] = {}  # robots whose states go with their group's too: its topic
+        self._hidden: frozenset[str] = frozenset()  # of those, robots without odometry of their own
         self.pace = PaceLog() if options.real_time_factor > 0 else None  # a paced run: whether it kept its pace
         self.contacts = ContactLog()
         self._last_cmd_ns: dict[str, int] = {}
@@ -190,7 +193,7 @@ class Simulator(LeanNode):
         name = request.robot_namespace.strip("/")
         self.world.add_robot(name, request.x, request.y, request.yaw)
         self._last_cmd_ns[name] = self.sim_time_ns
-        self.outputs.add(name, request.x, request.y, request.yaw)
+        self.outputs.add(name, request.x, request.y, request.yaw, own_topics=name not in self._hidden)
         if name in self._state_batches:
             self.outputs.batch(name, self._state_batches[name])
         if self.mocap is not None:
@@ -232,7 +235,7 @@ class Simulator(LeanNode):
         if spawns is None:
             return
         self._senders, self._state_batches = spawns.senders, spawns.state_batches
-        self._command_batches = spawns.command_batches
+        self._command_batches, self._hidden = spawns.command_batches, spawns.hidden
         fqn = self.get_fully_qualified_name()
         for request in spawns.requests(fqn, self.model.footprint_radius):
             response = self._spawn(request, SpawnRobot.Response(), check_overlap=False)

@@ -1,6 +1,7 @@
 """Which robots the simulator may spawn, and where: a ``/spawn_robot`` request's checks,
 and the team its parameters spawn with the world (``spawn_namespaces``,
-``spawn_poses``, ``lockstep_senders``, ``command_batches``, ``state_batches``), as a
+``spawn_poses``, ``lockstep_senders``, ``command_batches``, ``state_batches``,
+``exposed``), as a
 Gazebo world file's models are: a team of a thousand costs no thousand service calls,
 and its overlaps are checked at once.
 """
@@ -60,13 +61,17 @@ class SpawnList:
     between them), and the topics its commands come on and its state goes on with its
     group's, when they do (``command_batches``: choirbot_interfaces/TeamCommand,
     :mod:`choirbot.ros.group_commands`; ``state_batches``: TeamState,
-    :mod:`choirbot.ros.group_states`)."""
+    :mod:`choirbot.ros.group_states`); of those whose state goes with their group's,
+    the robots whose odometry also goes on its own topic (``exposed``: a large team's
+    few, so that ``topic echo`` hears them; the others' odometry is their group's
+    alone, ``hidden``)."""
 
     names: list[str]
     poses: np.ndarray  # a row (x, y, yaw) per robot
     senders: dict[str, str]
     command_batches: dict[str, str]
     state_batches: dict[str, str]
+    hidden: frozenset[str] = frozenset()
 
     @classmethod
     def declared(cls, node: Node) -> SpawnList | None:
@@ -94,7 +99,9 @@ class SpawnList:
                 ("state_batches", "per robot: the topic of its group's states, if any"),
             )
         ]
-        return cls(list(names), np.reshape(poses, (-1, 3)), senders, *batches)
+        exposed = declare(node, "exposed", [""], "of the robots with a state batch, those with odometry of their own")
+        hidden = frozenset(batches[1]) - frozenset(exposed)
+        return cls(list(names), np.reshape(poses, (-1, 3)), senders, *batches, hidden=hidden)
 
     def requests(self, fqn: str, radius: float) -> Iterator[SpawnRobot.Request]:
         """Each robot's request in turn, once checked against the spawn poses of those

@@ -11,6 +11,7 @@ several worlds can live in one process.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from importlib import resources
 from typing import Protocol
@@ -341,11 +342,12 @@ class IntegratorWorld:
         world frame, clamped to the model's limit; returns what is applied."""
         k = self._index[name]
         limit = self.model.max_speed if self.order == 1 else self.model.max_acceleration
-        u = _clamp_rows(np.array([[ux, uy]]), limit)[0]
-        if u[0] != ux or u[1] != uy:
+        norm = math.sqrt(ux * ux + uy * uy)  # as _clamp_rows, a number at a time: a command a robot
+        if norm > limit:
+            ux, uy = ux * (limit / norm), uy * (limit / norm)
             self.clamped_commands += 1
-        self._command[k], self._braking[k] = u, False
-        return self.command(name)
+        self._command[k, 0], self._command[k, 1], self._braking[k] = ux, uy, False
+        return ux, uy
 
     def stop(self, name: str) -> bool:
         k = self._index[name]

@@ -18,6 +18,7 @@ from choirbot.core.scenario import load_scenario, save_scenario, team_scenario
 from choirbot.errors import ScenarioError
 from choirbot.ros.cdr import vector3_bytes
 from choirbot.ros.commands import codec_for
+from choirbot.ros.figures import PUBLISHED, read_figures
 from choirbot.ros.group_commands import GroupCommands
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.node import LeanNode
@@ -167,6 +168,26 @@ def test_a_large_team_runs_in_groups_one_a_core_unless_told_otherwise():
     assert make_plan(team_scenario(24), RunOptions()).layout == "single"  # the threshold: LARGE_TEAM
 
 
+def test_a_large_team_s_robots_have_their_own_topics_where_exposed_alone():
+    """Batched, a team of more than LARGE_TEAM exposes none unless told; a fault's
+    report reads every agent's input, and another layout sends every robot's data on
+    them: then every robot's are there (said, if the scenario named a few)."""
+    assert make_plan(team_scenario(30), RunOptions(groups=2)).exposed == frozenset()
+    assert make_plan(SCENARIOS / "hexagon.yaml", RunOptions(groups=2)).exposed == frozenset(range(6))
+    few = team_scenario(30)
+    few.expose = [17, 0]
+    plan = make_plan(few, RunOptions(groups=2))
+    assert plan.batches and plan.exposed == {0, 17} and not plan.warnings
+    assert plan.node_parameters()["/simulator"]["exposed"] == ["agent_0", "agent_17"]
+    for options, why in (({"groups": 2, "kill_agent": 3}, "a fault's report"), ({"layout": "single"}, "layout single")):
+        every = make_plan(few, RunOptions(**options))
+        assert every.exposed == frozenset(range(30))
+        assert [w for w in every.warnings if "expose lists 2 of the 30 robots" in w and why in w], every.warnings
+    few.expose = [30]
+    with pytest.raises(ScenarioError, match=re.escape("expose holds [30], not agent ids (0..29): no such robot")):
+        make_plan(few, RunOptions(groups=2))
+
+
 @pytest.mark.parametrize(("name", "world"), [("task_assignment", {"/simulator", "/task_table"}),
                                              ("octahedron", {"/simulator"})])  # fmt: skip
 def test_an_agent_host_is_given_the_world_s_parameters_alone(name, world):
@@ -187,15 +208,23 @@ def test_groups_are_blocks_of_contiguous_agents():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["hexagon", "containment", "bearing_formation", "task_assignment"])
 def test_groups_run_to_the_last_bit_as_a_single_process_does(tmp_path, name):
-    runs = {}
+    """And so with robot 0's odometry and commands alone on their own topics (G = 3:
+    ``expose``), the others' going with their groups' only."""
+    runs, exposed = {}, load_scenario(SCENARIOS / f"{name}.yaml")
+    exposed.expose = [0]
     for layout, groups in (("single", None), ("groups", 2), ("groups", 3)):
         out = tmp_path / f"{layout}{groups}"
-        result = run(SCENARIOS / f"{name}.yaml", out=out, plots=False, layout=layout, groups=groups)
+        scenario = exposed if groups == 3 else SCENARIOS / f"{name}.yaml"
+        result = run(scenario, out=out, plots=False, layout=layout, groups=groups)
         assert result.succeeded, (layout, groups)
         runs[layout, groups] = (out / "trajectories.csv").read_bytes()
         if groups:
             assert result.metrics["processes"] == 2 + groups  # the runner, the simulator, the groups
     assert runs["single", None] == runs["groups", 2] == runs["groups", 3]
+    command = exposed.model.command_topic
+    published = read_figures(tmp_path / "groups3" / "logs" / "figures")[PUBLISHED]
+    for topic in ("odom", command):
+        assert [t for t in published if t.endswith(f"/{topic}")] == [f"/{exposed.robots[0]}/{topic}"], topic
 
 
 @pytest.mark.slow

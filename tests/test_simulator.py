@@ -386,6 +386,22 @@ def test_the_team_state_reaches_the_monitor_in_its_order(context, executor):
         node.destroy_node()
 
 
+def test_close_pairs_are_every_pair_nearer_than_the_distance_in_order():
+    """Against every pair's distance, on a crowd with pairs at the distance exactly
+    (not close: strictly nearer) and points in 3-D (the plane's distance)."""
+    from sim_bridge.contacts import close_pairs
+
+    rng = np.random.default_rng(3)
+    points = np.vstack([rng.uniform(0, 6, (400, 3)), [[10.0, 10.0, 0.0], [10.25, 10.0, 5.0], [10.0, 10.25, 0.0]]])
+    names = [f"r{k}" for k in range(len(points))]
+    d = 0.25
+    every = [(names[a], names[b]) for a in range(len(points)) for b in range(a + 1, len(points))
+             if (points[a, 0] - points[b, 0]) ** 2 + (points[a, 1] - points[b, 1]) ** 2 < d * d]  # fmt: skip
+    found = close_pairs(names, points, d)
+    assert found == every and len(every) > 20
+    assert ("r400", "r401") not in found and close_pairs(names[:1], points[:1], d) == []
+
+
 def test_the_contact_log_keeps_each_pairs_runs_of_consecutive_ticks():
     """A pair's contacts as runs of ticks, new pairs named once, and the figures cut at
     the run's end: what the simulator touched after it is not the run's."""

@@ -17,7 +17,7 @@ from choirbot.core.scenario import Scenario, team_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.runner.api import RunResult, run
 from choirbot.runner.events import RunEvent
-from choirbot.runner.options import LAYOUTS, OptionError, RunOptions
+from choirbot.runner.options import LAYOUTS, OptionError, RunOptions, agent_ids
 from choirbot.runner.plan import FLAGSHIP
 
 DESCRIPTION = "Run a scenario end to end, in place of ``ros2 launch``: ``choirbot run SCENARIO``."
@@ -40,6 +40,9 @@ def parser(flagship: bool) -> argparse.ArgumentParser:
     p.add_argument("--layout", choices=LAYOUTS, help="how nodes map onto processes (default single)")
     p.add_argument("--groups", type=int, metavar="G",
                    help="layout groups: G processes, each a block of agents exchanging in memory")  # fmt: skip
+    p.add_argument("--expose", type=agent_ids, metavar="IDS",
+                   help="a large team's robots whose odometry and commands also go on their own topics "
+                        "(comma-separated agent ids; scenario's expose)")  # fmt: skip
     p.add_argument("--L", type=float, help="hexagon side (m) of a hexagon target; the seed's is 3.0")
     p.add_argument("--seed", type=int, help="seed of the start perturbation; the seed's is 1")
     p.add_argument("--tol", type=float, help="convergence tolerance of the law's metric (m); scenario's or law's")

@@ -14,6 +14,7 @@ from choirbot.core.unicycle import BURGER, UnicycleLimits, create_si_to_uni_map
 from choirbot.errors import ParameterError
 from choirbot.ros.cdr import read_vector3
 from choirbot.ros.commands import STAMPED_PARAMETER, declare_stamped, twist_message, twist_type
+from choirbot.ros.group_states import GroupStates
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_law_parameters, declare_positive
 from choirbot.ros.pose import POSE_PARAMETERS, POSE_TIMEOUT_SEC, Pose, subscribe_pose
@@ -31,18 +32,21 @@ class Controller(LeanNode):
     ROS parameter ``agent_id`` (int), and the class's
     :class:`~choirbot.core.parameters.LawParameter` attributes (which a scenario sets
     under ``controller: {parameters: ...}``). Attribute ``current_pose`` is kept up to
-    date from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`;
+    date from ``pos_handler``/``pos_topic`` as in :class:`~choirbot.guidance.Guidance`
+    (with ``states``, a batched group's: from its robots' states);
     :meth:`on_pose` is called after each update.
     """
 
     ros_parameters = ("agent_id", *POSE_PARAMETERS)
 
-    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, **node_kwargs: Any) -> None:
+    def __init__(self, pos_handler: str | None = None, pos_topic: str | None = None, *,
+                 states: GroupStates | None = None, **node_kwargs: Any) -> None:  # fmt: skip
         super().__init__("controller", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
         self.current_pose = Pose()
         if pos_handler is not None:
-            self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose)
+            self.subscription = subscribe_pose(self, self.current_pose, pos_handler, pos_topic, callback=self.on_pose,
+                                               states=states)  # fmt: skip
         declare_law_parameters(self)  # last: the node's own names are taken by now
 
     def on_pose(self) -> None:

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from choirbot.core.graphs import edges
+from choirbot.core.graphs import edge_ends
 
 
 def displacement_errors(positions: np.ndarray, targets: np.ndarray, adjacency: np.ndarray) -> np.ndarray:
     """``|(p_j - p_i) - (t_j - t_i)|`` for every edge i < j, in the order of
     :func:`~choirbot.core.graphs.edges` (m): how far each edge is from the formation's."""
-    i, j = np.array(edges(adjacency)).T
+    i, j = edge_ends(adjacency)
     d = positions.shape[1]
     relative = (positions[j] - positions[i]) - (targets[j, :d] - targets[i, :d])
     return np.linalg.norm(relative, axis=1)

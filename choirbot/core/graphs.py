@@ -25,9 +25,16 @@ def neighbors(adjacency: np.ndarray, agent_id: int) -> tuple[list[int], list[int
     return in_neigh, out_neigh
 
 
+def edge_ends(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ends (i, j) of the undirected edges (i < j) of an adjacency or
+    desired-distance matrix (entries > 0), as two arrays in the order of :func:`edges`."""
+    return np.nonzero(np.triu(np.asarray(matrix) > 0, 1))
+
+
 def edges(matrix: np.ndarray) -> list[tuple[int, int]]:
-    """The undirected edges (i < j) of an adjacency or desired-distance matrix (entries > 0)."""
-    return [(int(i), int(j)) for i, j in np.argwhere(np.triu(np.asarray(matrix) > 0, 1))]
+    """The undirected edges (i < j) of an adjacency or desired-distance matrix (entries > 0), row by row."""
+    i, j = edge_ends(matrix)
+    return list(zip(i.tolist(), j.tolist(), strict=True))
 
 
 def edge_path(points: np.ndarray, adjacency: np.ndarray) -> np.ndarray:

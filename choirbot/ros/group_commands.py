@@ -1,10 +1,12 @@
 """A group's robots' commands, to the simulator in one message a step: the ``groups``
 layout's batched command (choirbot_interfaces/TeamCommand on ``/group_<g>/commands``).
 
-Each agent's last stage still publishes its robot's standard command on the robot's own
-topic (``topic echo`` hears it); it also hands it here, read into numbers by the
-robot's codec. Once every robot of the group whose agent is still here has given one,
-the group sends them all; so the simulator takes a message per group and step instead
+Each agent's last stage hands its robot's command here (:class:`CommandBatch`), read
+into numbers by the robot's codec; an exposed robot's (every robot's of a small team,
+the chosen few of a large one: :attr:`choirbot.runner.plan.Plan.exposed`) also goes on
+the robot's own topic, as its standard message, so that ``topic echo`` hears it. Once
+every robot of the group whose agent is still here has given one, the group sends
+them all; so the simulator takes a message per group and step instead
 of one per robot (each a wake-up of its executor, whose wait set held every robot's
 command subscription and its liveliness handler). A robot that has not commanded
 within :data:`FLUSH_SEC` of the first of its group does not hold the others back: what
@@ -18,6 +20,7 @@ from __future__ import annotations
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 
 from choirbot_interfaces.msg import TeamCommand
 from rclpy.node import Node
@@ -88,3 +91,18 @@ class GroupCommands:
         msg.values = [v for command in self._pending.values() for v in command]
         self._pending.clear()
         publish_counted(self._publisher, msg, self._published)
+
+
+@dataclass(frozen=True)
+class CommandBatch:
+    """What agent ``agent``'s last stage hands its robot's commands to: group
+    ``commands``; with ``own_topic``, the robot's own topic has them too (a node given
+    one makes no publisher of its robot's command otherwise:
+    :class:`choirbot.ros.signed.CommandPublisher`)."""
+
+    commands: GroupCommands
+    agent: int
+    own_topic: bool = True
+
+    def sender(self, stamped: bool) -> Callable[[bytes], None]:
+        return self.commands.sender(self.agent, stamped)

@@ -18,11 +18,14 @@ type-description service (Jazzy's, for tools that fetch message definitions) is 
 from __future__ import annotations
 
 import os
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+
+if TYPE_CHECKING:
+    from choirbot.ros.group_commands import CommandBatch
 
 #: Set to 0, the toolbox's nodes start without parameter services (see the module docstring).
 PARAMETER_SERVICES_VARIABLE = "CHOIRBOT_PARAMETER_SERVICES"
@@ -30,7 +33,11 @@ PARAMETER_SERVICES_VARIABLE = "CHOIRBOT_PARAMETER_SERVICES"
 
 class LeanNode(Node):
     """:class:`rclpy.node.Node` whose publishers and subscriptions (rclpy's own
-    /parameter_events and /clock included) have no default event handlers unless asked."""
+    /parameter_events and /clock included) have no default event handlers unless asked.
+
+    ``command_batch``: the node is the last stage of an agent of a batched group, and
+    its robot's commands go with the group's (:class:`choirbot.ros.group_commands.CommandBatch`,
+    which its :class:`~choirbot.ros.signed.CommandPublisher` takes); None otherwise."""
 
     #: The ROS parameters this class's own ``__init__`` declares (LeanNode: rclpy's). A
     #: guidance or controller class (what a law subclasses) that declares more lists them
@@ -45,7 +52,8 @@ class LeanNode(Node):
         ``qos_overrides.*``, which no law's name can be): its own class's and its bases'."""
         return frozenset(name for klass in cls.__mro__ for name in vars(klass).get("ros_parameters", ()))
 
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, *args: Any, command_batch: CommandBatch | None = None, **kwargs: Any) -> None:
+        self.command_batch = command_batch
         kwargs.setdefault("start_parameter_services", os.environ.get(PARAMETER_SERVICES_VARIABLE, "1") != "0")
         overrides = list(kwargs.get("parameter_overrides") or [])
         overrides.append(Parameter("start_type_description_service", value=False))

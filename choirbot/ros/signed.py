@@ -32,6 +32,7 @@ from rclpy.serialization import serialize_message
 from choirbot.core.auth import SequenceNumbers, TopicMac, Verifier, sign, team_key
 from choirbot.ros.cdr import with_trailer
 from choirbot.ros.figures import REJECTED_COMMANDS
+from choirbot.ros.group_commands import CommandBatch
 from choirbot.ros.params import declare
 from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, publish_counted
 from choirbot.ros.spin import log_counts
@@ -54,15 +55,21 @@ def declare_signed_output(node: Node, default: bool = False) -> bool:
 
 class CommandPublisher:
     """Publishes a node's commands on ``topic``: the standard ``kind``, or with
-    ``signed`` its signed twin (``kind`` a TwistStamped, not a Twist, then)."""
+    ``signed`` its signed twin (``kind`` a TwistStamped, not a Twist, then).
+
+    A node made with a ``command_batch`` (the last stage of an agent of a batched group:
+    :class:`choirbot.ros.group_commands.CommandBatch`) also hands each command to its
+    group's, and publishes it itself only if its robot is exposed (else ``publisher`` is
+    None: a large team's thousand unread topics are not made)."""
 
     def __init__(self, node: Node, kind: type, topic: str, signed: bool) -> None:
         self.signed = signed
-        #: Also handed each serialized command (the groups layout's batch:
-        #: :meth:`choirbot.ros.group_commands.GroupCommands.sender`); None: only published.
-        self.batch: Callable[[bytes], None] | None = None
+        batch: CommandBatch | None = getattr(node, "command_batch", None)
+        #: Also handed each serialized command (the group's); None: only published.
+        self.batch = None if batch is None else batch.sender(stamped=kind is TwistStamped)
+        own = signed or batch is None or batch.own_topic  # a signed command goes to the agent's next stage
         self.publisher = node.create_publisher(TWINS[kind] if signed else kind, topic, TEAM_QOS,
-                                               qos_overriding_options=OVERRIDABLE)  # fmt: skip
+                                               qos_overriding_options=OVERRIDABLE) if own else None  # fmt: skip
         key = team_key() if signed else None
         self._mac = None if key is None else TopicMac(key, self.publisher.topic_name)
         self._sequence = SequenceNumbers()
@@ -72,7 +79,8 @@ class CommandPublisher:
         if self.signed:
             data = msg if isinstance(msg, bytes) else serialize_message(msg)
             msg = sign(self._mac, with_trailer(data, self._sequence.take()))
-        publish_counted(self.publisher, msg, counts)
+        if self.publisher is not None:
+            publish_counted(self.publisher, msg, counts)
         if self.batch is not None:
             self.batch(msg if isinstance(msg, bytes) else serialize_message(msg))
 

@@ -15,8 +15,10 @@ robots' nodes, not the agents'; on a real robot, ``--node watchdog`` starts its 
 ``--in-memory`` (the ``groups`` layout) makes the agents it starts exchange their
 neighbour data in memory (:mod:`choirbot.ros.local_exchange`), each other agent's over
 DDS; ``--batch G`` also sends their robots' commands together, as group G's, and
-gives their guidance their robots' states from the group's
-(:mod:`choirbot.ros.group_commands`, :mod:`choirbot.ros.group_states`).
+gives their nodes their robots' states from the group's
+(:mod:`choirbot.ros.group_commands`, :mod:`choirbot.ros.group_states`); ``--expose
+IDS`` (comma-separated agent ids, none if empty) names those among them whose robots'
+commands also go on their own topics (by default all).
 ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1 (the runner's
 ``--kill-agent`` in that layout). It ends when its run ends
 (:mod:`choirbot.ros.run_end`), with exit code 0 when the run succeeded and 1 otherwise,
@@ -31,7 +33,6 @@ import os
 import sys
 from functools import partial
 
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
@@ -41,11 +42,12 @@ from choirbot.core.references import resolved
 from choirbot.core.scenario import load_scenario
 from choirbot.errors import ChoirbotError
 from choirbot.ros.commands import codec_for
-from choirbot.ros.group_commands import GroupCommands
+from choirbot.ros.group_commands import CommandBatch, GroupCommands
 from choirbot.ros.group_states import GroupStates
 from choirbot.ros.local_exchange import LocalExchange
 from choirbot.ros.spin import NodeFactory, run_nodes
 from choirbot.runner.laws import resolve_law
+from choirbot.runner.options import agent_ids
 from choirbot.runner.parameters import agent_pipeline, node_parameters, remappings
 
 
@@ -99,23 +101,15 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
                 doomed.append(len(nodes))
             rules = [arg for rule in remaps.get(role, []) for arg in ("-r", rule)]
             pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": f"/{scenario.robots[i]}/odom"}
-            factory = partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
-                              cli_args=["--ros-args", *rules] if rules else None)  # fmt: skip
-            nodes.append(factory if commands is None or role != last else _batched(factory, commands, i))
+            if states is not None and role in ("controller", "safety"):  # the guidance's come with its exchange
+                pose["states"] = states
+            if commands is not None and role == last:
+                pose["command_batch"] = CommandBatch(commands, i, own_topic=args.expose is None or i in args.expose)
+            nodes.append(partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
+                                 cli_args=["--ros-args", *rules] if rules else None))  # fmt: skip
     if not nodes:
         raise ChoirbotError(f"nothing to start: a {scenario.robot} has no {args.node}")
     return nodes, doomed
-
-
-def _batched(factory: NodeFactory, commands: GroupCommands, agent: int) -> NodeFactory:
-    """``factory``'s node, its robot's commands also handed to its group's batch."""
-
-    def make() -> Node:
-        node = factory()
-        node.output.batch = commands.sender(agent, getattr(node, "stamped", False))
-        return node
-
-    return make
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="the agents started here hear each other in memory (the groups layout)")  # fmt: skip
     parser.add_argument("--batch", type=int, metavar="G",
                         help="with --in-memory: their robots' commands and states go as group G's")  # fmt: skip
+    parser.add_argument("--expose", type=agent_ids, metavar="IDS",
+                        help="with --batch: the agents whose robots' commands also go on their own topics")  # fmt: skip
     args = parser.parse_args(remove_ros_args(argv)[1:])
     if not args.id and not args.with_simulator:
         parser.error("give at least one --id (or --with-simulator)")

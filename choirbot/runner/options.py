@@ -4,6 +4,7 @@ scenario too is :func:`choirbot.runner.plan.make_plan`'s."""
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 from collections.abc import Mapping
@@ -51,6 +52,7 @@ class RunOptions:
 
     layout: str | None = None  # "single" unless rehearsing (then "per-agent"), or "groups" with groups
     groups: int | None = None  # the groups layout's processes (docs/speed.md#groups)
+    expose: tuple[int, ...] | None = None  # the scenario's expose (agent ids: checked with the scenario)
     L: float | None = None
     seed: int | None = None
     tol: float | None = None
@@ -99,6 +101,10 @@ class RunOptions:
             value = getattr(self, name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
                 raise OptionError(f"--{name.replace('_', '-')} must be a whole number, got {value!r}")
+        if self.expose is not None:
+            if not isinstance(self.expose, (list, tuple)):
+                raise OptionError(f"--expose must be agent ids, got {self.expose!r}")
+            object.__setattr__(self, "expose", tuple(self.expose))
         if self.rtf is not None:
             try:
                 object.__setattr__(self, "rtf", real_time_factor(self.rtf))
@@ -134,6 +140,14 @@ class RunOptions:
         if unknown:
             raise OptionError(f"unknown runner option(s) {unknown}; the options are {sorted(known)}")
         return cls(**options)
+
+
+def agent_ids(text: str) -> list[int]:
+    """A command line's comma-separated agent ids (``--expose 0,17,512``; "": none)."""
+    try:
+        return [int(i) for i in text.split(",") if i.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"agent ids separated by commas, got {text!r}") from None
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> None:

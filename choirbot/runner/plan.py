@@ -11,31 +11,28 @@ process or touches ROS.
 from __future__ import annotations
 
 import copy
-import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from choirbot.core.groups import Groups, agent_groups
+from choirbot.core.groups import Groups
 from choirbot.core.pipeline import AgentPipeline
 from choirbot.core.references import resolved
 from choirbot.core.scenario import LARGE_TEAM, Scenario, default_safety, load_scenario
-from choirbot.errors import ChoirbotError, ScenarioError
+from choirbot.errors import ChoirbotError
 from choirbot.ros.group_commands import group_command_topic
 from choirbot.ros.group_states import group_state_topic
+from choirbot.runner.choices import choose_groups, rehearse
 from choirbot.runner.laws import Law, resolve_law
 from choirbot.runner.options import OptionError, RunOptions
 from choirbot.runner.parameters import agent_pipeline, node_parameters
 
 #: The seed's flagship: what ``run_formation.py`` runs unless told otherwise.
 FLAGSHIP = Path(str(resources.files("choirbot_examples") / "scenarios" / "hexagon.yaml"))
-#: A rehearsal's guidance rate unless ``rate`` says otherwise: a real TurtleBot3's
-#: odometry comes at about 20 Hz, and its commands go out over Wi-Fi.
-REHEARSAL_RATE_HZ = 20.0
 
 
 #: The faults a run can inject (:mod:`choirbot.runner.faults`).
@@ -119,6 +116,20 @@ class Plan:
         return (group_command_topic(group), group_state_topic(group)) if self.batches else ("", "")
 
     @cached_property
+    def exposed(self) -> frozenset[int]:
+        """The agents whose robot's odometry and command are on its own topics
+        (``/agent_i/odom``, its command's): every one unless the run batches (then those
+        are how a robot's data go), and with a fault (its report reads every agent's
+        input). Batched, the scenario's ``expose``; without one, every robot of a team of
+        up to ``LARGE_TEAM``, none of a larger (docs/large-teams.md)."""
+        sc, everyone = self.scenario, frozenset(range(self.scenario.n))
+        if not self.batches or self.fault is not None:
+            return everyone
+        if sc.expose is not None:
+            return frozenset(sc.expose)
+        return everyone if sc.n <= LARGE_TEAM else frozenset()
+
+    @cached_property
     def group_topics(self) -> tuple[str, ...]:
         """Every group's commands' and states' topics, when they go batched (none else)."""
         if not self.batches:
@@ -145,7 +156,8 @@ class Plan:
             params["/viewer"] = {"robot": scenario.robot}
         if self.batches:
             commands, states = zip(*(self.batch_topics(i) for i in range(scenario.n)), strict=True)
-            params["/simulator"].update(command_batches=list(commands), state_batches=list(states))
+            params["/simulator"].update(command_batches=list(commands), state_batches=list(states),
+                                        exposed=[scenario.robots[i] for i in sorted(self.exposed)] or [""])  # fmt: skip
         return params
 
 
@@ -167,10 +179,12 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
     where = f"{source}: " if source else ""
     if o.rate is not None:
         sc.guidance.rate_hz = o.rate
+    if o.expose is not None:
+        sc.expose = list(o.expose)  # checked with the scenario, as its own
     if o.mode is not None:
         sc.simulator_mode = o.mode
     if o.rehearsal:
-        _rehearse(sc, rate_given=o.rate is not None)
+        rehearse(sc, rate_given=o.rate is not None)
     if o.safety == "off":
         sc.safety = None
     elif o.safety == "on" and sc.safety is None:
@@ -195,14 +209,14 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         sc.duration_s = o.duration
     fault = _fault(o, sc)
     layout = "per-agent" if o.rehearsal and o.layout in (None, "single") else (o.layout or "single")
-    groups = _groups(o, sc, layout)
+    groups = choose_groups(o, sc, layout)
     notes, facts = law.guidance.scenario_notes(sc)
     if groups and o.groups is None and sc.groups is None:
         notes = [*notes, f"{sc.n} robots: layout groups, {len(groups)} processes, one a core (--layout single: one)"]
     alone = [ns for i, ns in enumerate(sc.namespaces) if not any(sc.neighbors(i))]
     warnings = [f"warning: {', '.join(alone)} hear{'s' if len(alone) == 1 else ''} and tell nobody: "
                 "the graph leaves them out"] if alone else []  # fmt: skip
-    return Plan(
+    plan = Plan(
         scenario=sc,
         law=law,
         layout="groups" if groups else layout,
@@ -226,32 +240,15 @@ def make_plan(scenario: str | Path | Scenario, options: RunOptions) -> Plan:
         duration_from="--duration" if o.duration is not None else "duration_s",
         groups=groups,
     )
-
-
-def _groups(o: RunOptions, sc: Scenario, layout: str) -> Groups:
-    """``--groups G`` (the ``groups`` layout: :func:`~choirbot.core.groups.agent_groups`),
-    else the scenario's ``groups``; unless told otherwise, a team of more than
-    ``LARGE_TEAM`` robots runs in one group a core (measured: docs/speed.md#groups).
-
-    :raises OptionError: for a G that is not 1..N, or another layout."""
-    if o.groups is not None:
-        if o.layout not in (None, "groups"):
-            raise OptionError(f"--groups is the groups layout's; --layout {o.layout} hosts its agents otherwise")
-        try:
-            return agent_groups(sc.n, o.groups, "--groups")
-        except ScenarioError as exc:
-            raise OptionError(str(exc)) from None
-    if layout == "groups" and sc.groups is None:
-        raise OptionError(
-            "--layout groups needs --groups G (or the scenario's groups): how many processes host the agents"
+    if sc.expose is not None and len(plan.exposed) == sc.n > len(sc.expose):
+        why = (
+            "a fault's report reads every agent's input"
+            if plan.batches
+            else (f"in layout {plan.layout} they carry every robot's data")
         )
-    if sc.groups is not None and (o.layout == "groups" or (o.layout is None and not o.rehearsal
-                                                           and not o.external_agents)):  # fmt: skip
-        return agent_groups(sc.n, sc.groups)  # checked with the scenario
-    cores = os.cpu_count() or 1
-    if o.layout is not None or o.rehearsal or o.external_agents or sc.n <= LARGE_TEAM or cores < 2:
-        return ()
-    return agent_groups(sc.n, min(cores, sc.n))  # a large team, on cores it can share
+        plan = replace(plan, warnings=(*plan.warnings, f"warning: expose lists {len(sc.expose)} of the {sc.n} robots, "
+                                       f"but every robot's own topics are there ({why})"))  # fmt: skip
+    return plan
 
 
 def _fault(o: RunOptions, sc: Scenario) -> Fault | None:
@@ -270,17 +267,3 @@ def _fault(o: RunOptions, sc: Scenario) -> Fault | None:
     if not 0 <= o.at < sc.duration_s:
         raise OptionError(f"--at {o.at:g} must be within the run's duration (0 to {sc.duration_s:g} s)")
     return fault
-
-
-def _rehearse(scenario: Scenario, *, rate_given: bool) -> None:
-    """What a real deployment changes: TurtleBot3s take TwistStamped, agents take their
-    poses from motion capture, every robot (that a zero command stops, or a flyer, which
-    its watchdog lands) has a watchdog, and the guidance of a ground robot runs at
-    :data:`REHEARSAL_RATE_HZ` (docs/real-robots.md, docs/quadrotors.md)."""
-    model = scenario.model
-    scenario.enable_stamped_cmd_vel = scenario.enable_stamped_cmd_vel or model.stampable
-    scenario.pose_source = "mocap"
-    if scenario.watchdog_s is None and model.watchdog is not None:
-        scenario.watchdog_s = model.watchdog_timeout_s
-    if not rate_given and not model.rehearsal_keeps_rate:  # a flyer's setpoints come at its scenario's rate
-        scenario.guidance.rate_hz = REHEARSAL_RATE_HZ

@@ -45,12 +45,14 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     pipeline = plan.pipeline
     nominal = f"/{ns}/{pipeline.input_of('safety')}"  # with a safety filter, what it filters
     batched = plan.batches  # the robot's commands and state go with its group's (graph_complete checks those)
+    own = i in plan.exposed  # its odometry and command on its own topics too
     takes_input = controller or not batched  # the controller, or the robot itself
     return not (
-        m.count_publishers(f"/{robot}/odom") < 1  # the robot, spawned with the world
-        # the guidance (but with its group's states), the controller, this monitor (rehearsal)
-        or m.count_subscribers(pose_topic) < (not batched) + controller + plan.rehearsal
-        or m.count_publishers(f"/{ns}/{scenario.input}") < 1
+        m.count_publishers(f"/{robot}/odom") < own  # the robot, spawned with the world
+        # the guidance and the controller (but with their group's states), this monitor (rehearsal)
+        or m.count_subscribers(pose_topic) < (not batched) * (1 + controller) + plan.rehearsal
+        # the guidance, unless that is the robot's command, and the robot's is its group's alone
+        or m.count_publishers(f"/{ns}/{scenario.input}") < (own or controller)
         # the controller or the robot itself (and this monitor)
         or m.count_subscribers(f"/{ns}/{scenario.input}") < takes_input + bool(m.records_inputs)
         or (controller and not batched and not linked(m, command))

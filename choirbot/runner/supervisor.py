@@ -91,7 +91,8 @@ class Supervisor:
         for g, ids in enumerate(plan.groups):
             doomed = plan.fault is not None and plan.fault.kind == KILL_AGENT and plan.fault.agent in ids
             options = [arg for i in ids for arg in ("--id", str(i))] + ["--in-memory"]
-            options += ["--batch", str(g)] if plan.batches else []
+            if plan.batches:  # the group's robots' commands together, the exposed ones' on their own topics too
+                options += ["--batch", str(g), f"--expose={','.join(str(i) for i in ids if i in plan.exposed)}"]
             options += ["--doomed-agent", str(plan.fault.agent)] if doomed else []
             self.groups.append(self.procs.start(f"group_{g}", self.agent_argv(*options)))
         for i, ns in enumerate(plan.scenario.namespaces):

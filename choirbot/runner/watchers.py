@@ -136,7 +136,8 @@ class Recorder:
 def recorded_topics(plan: Plan) -> list[str]:
     """Topics ``record`` writes: /clock, every agent's topics (its odometry, its
     guidance's input, its robot's command, its neighbour data, and with a safety filter
-    the nominal command and the sensed robots), and the team's view."""
+    the nominal command and the sensed robots: of a robot that is not exposed, only
+    those that are there), and the team's view."""
     sc = plan.scenario
     model = sc.model
     names = [sc.input, *([plan.pipeline.input_of("safety")] if sc.safety is not None else [])]
@@ -145,4 +146,6 @@ def recorded_topics(plan: Plan) -> list[str]:
     agents = [f"/{ns}/{name}" for ns in sc.namespaces for name in names]
     agents += [plan.law.guidance.wire.topic(i) for i in range(sc.n)]  # the neighbour data
     agents += [f"/{robot}/{name}" for robot in sc.robots for name in robots]
-    return ["/clock", *agents, MARKERS_TOPIC, METRIC_TOPIC]
+    hidden = {f"/{sc.robots[i]}/{name}" for i in set(range(sc.n)) - plan.exposed
+              for name in ("odom", model.command_topic)}  # fmt: skip
+    return ["/clock", *(t for t in agents if t not in hidden), MARKERS_TOPIC, METRIC_TOPIC]

@@ -17,6 +17,7 @@ from choirbot.core.safety import BRAKE, PROJECTION_DISTANCE_M, DeadlockRule, Fil
 from choirbot.core.unicycle import yaw_from_quaternion
 from choirbot.errors import ParameterError
 from choirbot.ros.commands import codec_for, declare_stamped
+from choirbot.ros.group_states import GroupStates
 from choirbot.ros.node import LeanNode
 from choirbot.ros.params import declare, declare_positive, declare_robot
 from choirbot.ros.pose import Pose, subscribe_pose
@@ -44,10 +45,12 @@ class SafetyFilter(LeanNode):
     unicycle's), ``deadlock_detect_s`` (sim s), ``lockstep`` (each command is filtered
     with the odometry and sensed robots of its own step, waiting for them if need be;
     otherwise the latest, stopping the robot when they are older than
-    ``stale_after_sec`` wall seconds).
+    ``stale_after_sec`` wall seconds). With ``states`` (a batched group's:
+    :mod:`choirbot.ros.group_states`) its pose comes with its group's robots' states.
     """
 
-    def __init__(self, pos_handler: str | None = "pubsub", pos_topic: str | None = None, **node_kwargs: Any) -> None:
+    def __init__(self, pos_handler: str | None = "pubsub", pos_topic: str | None = None, *,
+                 states: GroupStates | None = None, **node_kwargs: Any) -> None:  # fmt: skip
         super().__init__("safety", **node_kwargs)
         self.agent_id: int = declare(self, "agent_id", Parameter.Type.INTEGER, "id of this agent", read_only=True)
         self.model = declare_robot(self)
@@ -88,7 +91,7 @@ class SafetyFilter(LeanNode):
         self.input = CommandSubscription(self, self.codec.twin_of, topic + NOMINAL_SUFFIX, self._on_command)
         self.create_subscription(SensedRobots, "sensed_robots", self._on_sensed, 10)
         self.subscription = subscribe_pose(
-            self, self.current_pose, pos_handler or "odom", pos_topic, callback=self._on_pose
+            self, self.current_pose, pos_handler or "odom", pos_topic, callback=self._on_pose, states=states
         )
         self.get_logger().info(
             f"safety filter {self.agent_id}: {topic}{NOMINAL_SUFFIX} -> {topic}, keeping {self.distance:g} m"

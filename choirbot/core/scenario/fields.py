@@ -62,6 +62,7 @@ FILE_FIELDS: tuple[FileField, ...] = (
     FileField("takeoff_height_m", Kind.SECTION),
     FileField("robot_names", Kind.COPIED),
     FileField("groups", Kind.COPIED),
+    FileField("expose", Kind.COPIED),
 )
 
 #: The names of the top-level fields: a scenario file holds no others.

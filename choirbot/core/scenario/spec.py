@@ -138,6 +138,11 @@ class Scenario:
     #: The ``groups`` layout's processes: a number of groups, or the groups as lists of
     #: agent ids (:func:`choirbot.core.groups.agent_groups`); None: the runner's choice.
     groups: int | list[list[int]] | None = None
+    #: In a large team's groups, the robots (agent ids) whose odometry and commands are
+    #: also on their own topics (``/agent_i/odom``, ``cmd_vel``), besides their group's;
+    #: None: every robot's in a team of up to ``LARGE_TEAM``, none in a larger one
+    #: (:attr:`choirbot.runner.plan.Plan.exposed`).
+    expose: list[int] | None = None
     #: What the law computes, when the model takes more than one input (the runner sets
     #: it from the law: :attr:`input`).
     law_input: str | None = None
@@ -242,6 +247,8 @@ class Scenario:
         if not (np.isfinite(self.edge_period_s) and self.edge_period_s > 0):
             raise ScenarioError(f"graph.time_varying.period_s must be positive, got {self.edge_period_s}")
         self._validate_leaders()
+        if self.expose is not None:
+            self.expose = self._agent_ids("expose")
         if self.groups is not None:
             agent_groups(self.n, self.groups)
         if self.safety is not None:
@@ -271,16 +278,22 @@ class Scenario:
         """Each flyer's takeoff height (N,), m."""
         return np.broadcast_to(np.asarray(self.takeoff_height_m, dtype=float), (self.n,)).copy()
 
-    def _validate_leaders(self) -> None:
-        leaders = self.leaders
-        ids = isinstance(leaders, list) and all(isinstance(k, Integral) and not isinstance(k, bool) for k in leaders)
+    def _agent_ids(self, name: str) -> list[int]:
+        """Field ``name``, a list of agent ids, each once, as ints.
+
+        :raises ScenarioError: for anything else, naming the field."""
+        value = getattr(self, name)
+        ids = isinstance(value, list) and all(isinstance(k, Integral) and not isinstance(k, bool) for k in value)
         if not ids:
-            raise ScenarioError(f"leaders must be a list of agent ids, got {leaders!r}")
-        self.leaders = [int(k) for k in leaders]
-        outside = [k for k in leaders if not 0 <= k < self.n]
+            raise ScenarioError(f"{name} must be a list of agent ids, got {value!r}")
+        outside = [k for k in value if not 0 <= k < self.n]
         if outside:
-            raise ScenarioError(f"leaders holds {outside}, not agent ids (0..{self.n - 1})")
-        if len(set(leaders)) != len(leaders):
-            raise ScenarioError(f"leaders lists an agent twice: {leaders}")
-        if len(leaders) == self.n:
-            raise ScenarioError(f"leaders lists every agent ({leaders}): a team needs a follower")
+            raise ScenarioError(f"{name} holds {outside}, not agent ids (0..{self.n - 1}): no such robot")
+        if len(set(value)) != len(value):
+            raise ScenarioError(f"{name} lists an agent twice: {value}")
+        return [int(k) for k in value]
+
+    def _validate_leaders(self) -> None:
+        self.leaders = self._agent_ids("leaders")
+        if len(self.leaders) == self.n:
+            raise ScenarioError(f"leaders lists every agent ({self.leaders}): a team needs a follower")
