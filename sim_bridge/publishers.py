@@ -8,6 +8,7 @@ that what goes out, in which frame, is in one place; what comes in is the ports'
 from __future__ import annotations
 
 import math
+from array import array
 from collections import Counter
 
 import numpy as np
@@ -62,6 +63,7 @@ class Publishers:
         self._start: dict[str, tuple[float, float, float]] = {}  # every robot's spawn pose, in spawn order
         self._groups: dict[str, tuple[Publisher, list[str]]] = {}  # by topic: its robots' states go together
         self._group_of: dict[str, str] = {}
+        self._states: tuple[tuple[int, int], dict[str, RobotState]] = ((-1, 0), {})  # :meth:`states`
 
     def batch(self, name: str, topic: str) -> None:
         """Robot ``name``'s state goes on ``topic`` with its group's too, at every step
@@ -105,9 +107,18 @@ class Publishers:
     def clock(self, sim_time_ns: int) -> None:
         publish_counted(self._clock, clock_bytes(sim_time_ns), self.published)
 
+    def states(self, sim_time_ns: int) -> dict[str, RobotState]:
+        """Every robot's state at ``sim_time_ns``, read from the world once a step: the
+        robots' odometry, their groups' and the team's messages all take it (a
+        thousand robots' reads, twice, were a fifth of a large team's simulator)."""
+        key = (sim_time_ns, len(self._start))  # a robot spawned since: read again
+        if self._states[0] != key:
+            self._states = (key, {name: self.world.state(name) for name in self._start})
+        return self._states[1]
+
     def robots(self, names: list[str], sim_time_ns: int) -> None:
         """Odometry (and, with sensing, sensed robots) of ``names`` at the current step."""
-        states = {name: self.world.state(name) for name in self._start}
+        states = self.states(sim_time_ns)
         for name in names:
             if name in self._odom:
                 self._publish_odom(name, states[name], sim_time_ns)
@@ -133,17 +144,17 @@ class Publishers:
         if not due or self._team_tick == ticks:
             return
         self._team_tick = ticks
-        names = self.names
-        publish_counted(self._team, self._team_state(names, [self.world.state(n) for n in names], sim_time_ns),
-                        self.published)  # fmt: skip
+        names, states = self.names, self.states(sim_time_ns)
+        publish_counted(self._team, self._team_state(names, [states[n] for n in names], sim_time_ns), self.published)
 
     @staticmethod
     def _team_state(names: list[str], states: list[RobotState], sim_time_ns: int) -> TeamState:
-        """Robots ``names`` at ``states``, in the world frame."""
+        """Robots ``names`` at ``states``, in the world frame (each column an array of
+        doubles, which the message takes and serializes as it is, not number by number)."""
         msg = TeamState(names=names)
         msg.header.stamp, msg.header.frame_id = stamp(sim_time_ns), WORLD_FRAME
         for field in ("x", "y", "yaw", "v", "vy", "w", "z", "vz"):
-            setattr(msg, field, [getattr(s, field) for s in states])
+            setattr(msg, field, array("d", [getattr(s, field) for s in states]))
         return msg
 
     def _publish_odom(self, name: str, s: RobotState, sim_time_ns: int) -> None:

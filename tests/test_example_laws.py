@@ -18,7 +18,7 @@ from choirbot.core.bearing import (
 )
 from choirbot.core.containment import containment_velocity, convex_hull, hull_distance, max_hull_distance
 from choirbot.core.displacement import displacement_errors, max_displacement_error
-from choirbot.core.graphs import active_in_neighbors, draw_number, neighbors, unreached
+from choirbot.core.graphs import active_in_neighbors, draw_number, edge_ends, neighbors, unreached
 from choirbot.core.leader_follower import leader_follower_errors, next_waypoint, waypoint_velocity
 from choirbot.core.scenario import load_scenario, scenario_from_dict
 from choirbot.errors import ScenarioError
@@ -120,22 +120,22 @@ def test_the_displacement_law_takes_a_connected_team_to_its_formation_moved_by_t
     assert n == 30 and not unreached(adjacency, [0])
     p = target + np.random.default_rng(3).uniform(-0.5, 0.5, target.shape) * [1, 1, 0]
     mean_offset = (p - target).mean(axis=0)
-    assert max_displacement_error(p, target, adjacency) > 0.3
+    assert max_displacement_error(p, target, edge_ends(adjacency)) > 0.3
     for _ in range(2000):  # 100 s
         s = p - target
         p = p + 0.05 * np.array([containment_velocity(s[i], {j: s[j] for j in neighbors(adjacency, i)[0]}, 0.5)
                                  for i in range(n)])  # fmt: skip
     np.testing.assert_allclose(p, target + mean_offset, atol=1e-6)
-    assert max_displacement_error(p, target, adjacency) < 1e-6
+    assert max_displacement_error(p, target, edge_ends(adjacency)) < 1e-6
 
 
 def test_displacement_errors_are_zero_for_the_formation_anywhere_and_measure_each_edge():
     target = SQUARE
     adjacency = np.array([[0, 1, 0, 1], [1, 0, 1, 0], [0, 1, 0, 1], [1, 0, 1, 0]])
-    np.testing.assert_allclose(displacement_errors(target[:, :2] + [5.0, -2.0], target, adjacency), 0.0)
+    np.testing.assert_allclose(displacement_errors(target[:, :2] + [5.0, -2.0], target, edge_ends(adjacency)), 0.0)
     moved = target[:, :2].copy()
     moved[2] += [0.3, 0.4]  # agent 2 half a metre off: its two edges are
-    np.testing.assert_allclose(displacement_errors(moved, target, adjacency), [0.0, 0.0, 0.5, 0.5])
+    np.testing.assert_allclose(displacement_errors(moved, target, edge_ends(adjacency)), [0.0, 0.0, 0.5, 0.5])
 
 
 def test_the_displacement_law_without_a_formation_is_refused():

@@ -154,3 +154,13 @@ def test_generated_grid_team_is_rigid_with_bounded_degree():
     target, adjacency = grid(10, 10, 1.0), triangulated_grid_graph(10, 10)
     assert rigidity(target, distances_from_shape(adjacency, target))["rigid"]
     assert adjacency.sum(axis=1).max() <= 6
+
+
+def test_the_smallest_distance_is_that_of_the_nearest_pair_of_all():
+    """Against every pair's distance, in the plane and in 3-D, with two robots at one point."""
+    rng = np.random.default_rng(0)
+    for n, d in ((2, 2), (7, 3), (300, 2), (300, 3)):
+        points = rng.uniform(-5, 5, (n, d))
+        every = min(float(np.linalg.norm(points[i] - points[j])) for i in range(n) for j in range(i + 1, n))
+        assert min_pairwise_distance(points) == every
+    assert min_pairwise_distance(np.array([[0.0, 0.0], [1.0, 1.0], [0.0, 0.0]])) == 0.0

@@ -14,18 +14,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from choirbot.core.graphs import edge_ends
 
-
-def displacement_errors(positions: np.ndarray, targets: np.ndarray, adjacency: np.ndarray) -> np.ndarray:
-    """``|(p_j - p_i) - (t_j - t_i)|`` for every edge i < j, in the order of
-    :func:`~choirbot.core.graphs.edges` (m): how far each edge is from the formation's."""
-    i, j = edge_ends(adjacency)
+def displacement_errors(positions: np.ndarray, targets: np.ndarray, ends: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """``|(p_j - p_i) - (t_j - t_i)|`` for every edge (i, j) of ``ends`` (the graph's:
+    :func:`~choirbot.core.graphs.edge_ends`), in their order (m): how far each edge is
+    from the formation's."""
+    i, j = ends
     d = positions.shape[1]
     relative = (positions[j] - positions[i]) - (targets[j, :d] - targets[i, :d])
     return np.linalg.norm(relative, axis=1)
 
 
-def max_displacement_error(positions: np.ndarray, targets: np.ndarray, adjacency: np.ndarray) -> float:
+def max_displacement_error(positions: np.ndarray, targets: np.ndarray, ends: tuple[np.ndarray, np.ndarray]) -> float:
     """The largest edge's error (m): zero when the team is the formation, translated."""
-    return float(np.max(displacement_errors(positions, targets, adjacency)))
+    return float(np.max(displacement_errors(positions, targets, ends)))

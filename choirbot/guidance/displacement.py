@@ -38,9 +38,9 @@ class DisplacementFormationGuidance(DistributedControlGuidance):
     convergence = Convergence(
         name="max displacement error",
         key="max_displacement_error_m",
-        metric=lambda positions, scenario: max_displacement_error(positions, scenario.target, scenario.adjacency),
+        metric=lambda positions, scenario: max_displacement_error(positions, scenario.target, scenario.edge_ends),
         components=lambda positions, scenario: (
-            displacement_errors(positions, scenario.target, scenario.adjacency),
+            displacement_errors(positions, scenario.target, scenario.edge_ends),
             [f"{i}-{j}" for i, j in edges(scenario.adjacency)],
         ),
         report=lambda positions, scenario: {

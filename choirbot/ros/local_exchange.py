@@ -56,6 +56,7 @@ class LocalExchange:
         self.commands, self.states = commands, states
         self._receivers: dict[int, tuple[Callable[[int, bytes], None], deque, object]] = {}
         self._hearers: dict[int, list[int]] = {}  # by sender: the hosted agents that hear it
+        self._triggered: set[int] = set()  # receivers whose guard is triggered, not yet taken
         self._node: Node | None = None  # the exchange's own (:meth:`node`)
         self._ticks: dict[Hashable, Callable[[], None]] = {}  # by agent: what it checks on the shared timer
         self._timer: Timer | None = None
@@ -112,13 +113,17 @@ class LocalExchange:
         return agent in self._receivers
 
     def send(self, sender: int, data: bytes) -> None:
-        """A message of ``sender``'s, to every hosted agent that hears it (and has not gone)."""
+        """A message of ``sender``'s, to every hosted agent that hears it (and has not gone).
+        A receiver's guard is triggered once until its callback takes what came: a round
+        of a thousand agents' messages was a trigger each, a tenth of a group's time."""
         for agent in self._hearers.get(sender, ()):
             receiver = self._receivers.get(agent)
             if receiver is not None:
                 _, inbox, guard = receiver
                 inbox.append((sender, data))
-                guard.trigger()
+                if agent not in self._triggered:
+                    self._triggered.add(agent)
+                    guard.trigger()
 
     def take(self, agent: int, senders: Collection[int] | None = None) -> None:
         """Hand ``agent`` what came for it (only from ``senders``, if given: a round being
@@ -126,6 +131,8 @@ class LocalExchange:
         receiver = self._receivers.get(agent)
         if receiver is None:
             return
+        if senders is None:  # the guard's callback: what comes from now on triggers it again
+            self._triggered.discard(agent)
         on_data, inbox, _ = receiver
         kept: deque[tuple[int, bytes]] = deque()
         while inbox:

@@ -146,6 +146,8 @@ class Scenario:
     #: What the law computes, when the model takes more than one input (the runner sets
     #: it from the law: :attr:`input`).
     law_input: str | None = None
+    _edge_ends: tuple[np.ndarray, tuple[np.ndarray, np.ndarray]] | None = field(default=None, init=False, repr=False,
+                                                                               compare=False)  # fmt: skip
 
     def __post_init__(self) -> None:
         if self.initial_yaws is None:
@@ -191,6 +193,16 @@ class Scenario:
     def rate_hz(self) -> float:
         """The guidance rate, which is also the lockstep clock's."""
         return float(self.guidance.rate_hz)
+
+    @property
+    def edge_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """The graph's undirected edges (i < j), their ends as two arrays
+        (:func:`choirbot.core.graphs.edge_ends`), worked out once for an adjacency: a
+        law's metric takes them at every sample, and a thousand robots' matrix is a
+        million entries to look through."""
+        if self._edge_ends is None or self._edge_ends[0] is not self.adjacency:
+            self._edge_ends = (self.adjacency, graphs.edge_ends(self.adjacency))
+        return self._edge_ends[1]
 
     def neighbors(self, agent_id: int) -> tuple[list[int], list[int]]:
         return graphs.neighbors(self.adjacency, agent_id)
