@@ -90,7 +90,8 @@ def test_a_group_s_agents_check_their_waits_on_one_timer_of_the_exchange_s_node(
 
 def test_a_group_s_commands_go_once_every_robot_s_is_in_or_its_wait_is_over(context, executor):
     """One message a step for the group's robots; a robot whose agent has gone is not
-    waited for; one that is slow does not hold the others back past FLUSH_SEC."""
+    waited for; one that is slow does not hold the others back past FLUSH_SEC, and its
+    command goes as soon as it comes: the step's are all out then."""
     from choirbot_interfaces.msg import TeamCommand
 
     commands = GroupCommands(4, {0: "agent_0", 1: "agent_1", 2: "agent_2"}, codec_for(SINGLE_INTEGRATOR, "velocity"))
@@ -114,10 +115,14 @@ def test_a_group_s_commands_go_once_every_robot_s_is_in_or_its_wait_is_over(cont
         local.leave(2)
         spin_until(executor, lambda: len(heard) == 2, 10.0, "what is in, past its wait")
         assert heard[1] == (["agent_0"], [0.0, 0.0])
-        send[1](vector3_bytes(3.0, 3.0, 0.0))
-        send[0](vector3_bytes(4.0, 4.0, 0.0))
-        spin_until(executor, lambda: len(heard) == 3, 10.0, "the two left, at once")
-        assert heard[2] == (["agent_1", "agent_0"], [3.0, 3.0, 4.0, 4.0]) and node.published[commands.topic] == 3
+        send[1](vector3_bytes(3.0, 3.0, 0.0))  # the slow one's
+        spin_until(executor, lambda: len(heard) == 3, 10.0, "the slow one's, at once")
+        assert heard[2] == (["agent_1"], [3.0, 3.0])
+        send[0](vector3_bytes(4.0, 4.0, 0.0))  # the next step's: together again
+        assert len(heard) == 3
+        send[1](vector3_bytes(5.0, 5.0, 0.0))
+        spin_until(executor, lambda: len(heard) == 4, 10.0, "the next step's")
+        assert heard[3] == (["agent_0", "agent_1"], [4.0, 4.0, 5.0, 5.0]) and node.published[commands.topic] == 4
     finally:
         for n in (node, listener):
             executor.remove_node(n)

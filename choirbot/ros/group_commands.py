@@ -8,9 +8,11 @@ the robot's own topic, as its standard message, so that ``topic echo`` hears it.
 every robot of the group whose agent is still here has given one, the group sends
 them all; so the simulator takes a message per group and step instead
 of one per robot (each a wake-up of its executor, whose wait set held every robot's
-command subscription and its liveliness handler). A robot that has not commanded
-within :data:`FLUSH_SEC` of the first of its group does not hold the others back: what
-is in goes, and its command follows in a message of its own. In lockstep the simulator
+command subscription and its liveliness handler). A robot that holds the others back
+(no command of the group's has come for :data:`FLUSH_SEC`) lets what is in go, and the
+rest of the step's go as soon as they are in. (Timed from the first command of a step
+instead, a group of a thousand agents that took longer than that to command sent
+every step in two parts, the second one a timer's period later.) In lockstep the simulator
 integrates a step once every robot's command for it is in, however they came, so
 trajectories are those of any layout.
 """
@@ -30,7 +32,7 @@ from rclpy.serialization import serialize_message
 from choirbot.ros.commands import Codec
 from choirbot.ros.qos import TEAM_QOS, publish_counted
 
-#: Wall seconds a group's message waits for its last robots' commands.
+#: Wall seconds a group's message waits for another robot's command before what is in goes.
 FLUSH_SEC = 0.05
 
 
@@ -50,7 +52,8 @@ class GroupCommands:
         self.width = len(codec.read(zero if isinstance(zero, bytes) else serialize_message(zero), False))
         self._waiting = set(self.robots.values())  # those whose agents are here
         self._pending: dict[str, Sequence[float]] = {}
-        self._first_at = 0.0
+        self._sent: set[str] = set()  # the robots whose commands of this step went already
+        self._last_at = 0.0
         self._publisher: Publisher | None = None
         self._published: Counter[str] = Counter()
 
@@ -66,22 +69,27 @@ class GroupCommands:
         return lambda data: self.put(robot, read(data, stamped))
 
     def put(self, robot: str, command: Sequence[float]) -> None:
-        """Robot ``robot``'s newest command; the group's go once every robot's is in."""
-        if not self._pending:
-            self._first_at = time.monotonic()
+        """Robot ``robot``'s newest command; the group's go once every robot's of the
+        step is in or out (a robot whose command went already has begun the next step)."""
+        if robot in self._sent:
+            self._sent.clear()
+        self._last_at = time.monotonic()
         self._pending[robot] = command
-        if self._waiting <= self._pending.keys():
+        if self._complete():
             self.flush()
+
+    def _complete(self) -> bool:
+        return self._waiting <= self._pending.keys() | self._sent
 
     def gone(self, agent: int) -> None:
         """Agent ``agent`` has gone (a fault): its robot is not waited for any more."""
         self._waiting.discard(self.robots.get(agent))
-        if self._pending and self._waiting <= self._pending.keys():
+        if self._pending and self._complete():
             self.flush()
 
     def tick(self) -> None:
-        """What is in goes once the first of it has waited :data:`FLUSH_SEC`."""
-        if self._pending and time.monotonic() - self._first_at >= FLUSH_SEC:
+        """What is in goes once no command has come for :data:`FLUSH_SEC`."""
+        if self._pending and time.monotonic() - self._last_at >= FLUSH_SEC:
             self.flush()
 
     def flush(self) -> None:
@@ -89,6 +97,9 @@ class GroupCommands:
             raise RuntimeError("GroupCommands.flush: no node yet (GroupCommands.attach)")
         msg = TeamCommand(names=list(self._pending), width=self.width)
         msg.values = [v for command in self._pending.values() for v in command]
+        self._sent |= self._pending.keys()
+        if self._waiting <= self._sent:  # the step's are all out
+            self._sent.clear()
         self._pending.clear()
         publish_counted(self._publisher, msg, self._published)
 
