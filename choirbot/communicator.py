@@ -131,6 +131,9 @@ class Communicator:
     :param blocking: whether :meth:`neighbors_exchange` waits (see the module docstring).
     :param local: the agents hosted in this process whose data come in memory, not
         over DDS (:mod:`choirbot.ros.local_exchange`: the ``groups`` layout); None: all over DDS.
+    :param out_neighbors: who hears this agent; with ``local``, its data go on DDS only
+        if one of them is in another process or it is shown
+        (:meth:`~choirbot.ros.local_exchange.LocalExchange.on_dds`); None: always.
     """
 
     # The exchange's settings and state, kept by its ExchangeRounds (what each means: there).
@@ -151,6 +154,7 @@ class Communicator:
         wire: Wire = NEIGHBOR_WIRE,
         blocking: bool = True,
         local: LocalExchange | None = None,
+        out_neighbors: Sequence[int] | None = None,
     ) -> None:
         self.agent_id = agent_id
         self.timeout_sec = timeout_sec
@@ -179,7 +183,9 @@ class Communicator:
         # The owner's node publishes (only receiving needs the private node): its QoS
         # overrides come from the owner's parameters, and its process delivers what it
         # published before going down (choirbot.ros.spin.deliver_published).
-        self._publisher = node.create_publisher(wire.msg_type, self._topic, QOS, qos_overriding_options=OVERRIDABLE)
+        on_dds = local is None or out_neighbors is None or local.on_dds(agent_id, out_neighbors)
+        self._publisher = node.create_publisher(wire.msg_type, self._topic, QOS,
+                                                qos_overriding_options=OVERRIDABLE) if on_dds else None  # fmt: skip
         # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
         self._liveliness = Liveliness(self._node)
         self._local = local
@@ -244,7 +250,8 @@ class Communicator:
             self._publish(self._message(np.asarray(data[j], dtype=float), j, stamp, header))
 
     def _publish(self, msg: bytes) -> None:
-        publish_counted(self._publisher, msg, self.published)
+        if self._publisher is not None:
+            publish_counted(self._publisher, msg, self.published)
         if self._local is not None:
             self._local.send(self.agent_id, msg)
 
@@ -313,7 +320,7 @@ class Communicator:
     @property
     def subscriber_count(self) -> int:
         """How many agents currently subscribe to this agent's data (for readiness checks)."""
-        return self._publisher.get_subscription_count()
+        return 0 if self._publisher is None else self._publisher.get_subscription_count()
 
     def destroy(self) -> None:
         if self._local is not None:

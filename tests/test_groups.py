@@ -230,6 +230,10 @@ def test_groups_run_to_the_last_bit_as_a_single_process_does(tmp_path, name):
     published = read_figures(tmp_path / "groups3" / "logs" / "figures")[PUBLISHED]
     for topic in ("odom", command):
         assert [t for t in published if t.endswith(f"/{topic}")] == [f"/{exposed.robots[0]}/{topic}"], topic
+    group = {int(i): g for g, block in enumerate(np.array_split(np.arange(exposed.n), 3)) for i in block}
+    heard_elsewhere = {i for i in range(exposed.n) if any(group[j] != group[i] for j in exposed.neighbors(i)[1])}
+    wire = sorted(t for t in published if t.split("/")[-1] in ("communicator", "optimization"))
+    assert wire == sorted(f"/agent_{i}/{wire[0].split('/')[-1]}" for i in heard_elsewhere | {0})
 
 
 @pytest.mark.slow

@@ -1,5 +1,6 @@
 """A thousand robots: a user's law from a file runs on them in groups and ends where the
-same law integrated in plain numpy ends, to the last bit."""
+same law integrated in plain numpy ends, to the last bit; the robots exposed alone have
+topics of their own."""
 
 import csv
 from pathlib import Path
@@ -9,6 +10,7 @@ import pytest
 import yaml
 
 from choirbot.core.recording import STATE_COLUMNS
+from choirbot.ros.figures import PUBLISHED, read_figures
 from choirbot.runner import run
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios"
@@ -64,6 +66,7 @@ def test_a_law_from_a_file_runs_on_a_thousand_robots_in_groups_exactly_as_in_num
     doc = yaml.safe_load((SCENARIOS / "large_team.yaml").read_text())
     doc["guidance"] = {"class": "place_consensus:PlaceConsensus", "rate_hz": 10.0, "parameters": {"gain": 0.1}}
     doc["duration_s"] = 1.0
+    doc["expose"] = [0, 999]
     (tmp_path / "team.yaml").write_text(yaml.safe_dump(doc))
     events = []
     result = run(tmp_path / "team.yaml", out=tmp_path / "run", plots=False, startup_timeout=300,
@@ -79,3 +82,12 @@ def test_a_law_from_a_file_runs_on_a_thousand_robots_in_groups_exactly_as_in_num
     for k in range(len(times)):
         np.testing.assert_array_equal(states[k, :, :2], expected[k], err_msg=f"step {k}")
     assert np.abs(expected[-1] - expected[0]).max() > 0.01  # they moved
+    # robots 0 and 999 alone have their own topics; an agent's data go on DDS if another group hears it
+    published = read_figures(tmp_path / "run" / "logs" / "figures")[PUBLISHED]
+    for topic in ("odom", "velocity"):
+        assert sorted(t for t in published if t.endswith(f"/{topic}")) == [f"/agent_0/{topic}", f"/agent_999/{topic}"]
+    group = {i: g for g, ids in enumerate(result.plan.groups) for i in ids}
+    elsewhere = {i for i in range(scenario.n) if any(group[j] != group[i] for j in scenario.neighbors(i)[1])}
+    assert 0 < len(elsewhere) < 200
+    wire = {f"/agent_{i}/communicator" for i in elsewhere | {0, 999}}
+    assert {t for t in published if t.endswith("/communicator")} == wire

@@ -435,3 +435,19 @@ def test_an_agent_s_name_is_read_back_as_it_is_written():
     assert agent_namespace(3) == "agent_3"  # the nodes' namespaces, and the keys of the results files
     assert [agent_index(agent_namespace(i)) for i in (0, 3, 12)] == [0, 3, 12]
     assert [agent_index(name) for name in ("cf0", "all", "agent_", "agent_3_guidance", "/agent_3")] == [None] * 5
+
+
+def test_of_robots_that_would_overlap_the_first_pair_by_ids_is_named():
+    """Robots 4 and 1 at one point, 2 and 5 just under two footprints apart (0.21 m for
+    a Burger): the first pair by ids, (1, 4), is the one named; a little further, none is."""
+    scenario = seed_hexagon()
+    xy = scenario.initial_positions
+    xy[4, :2] = xy[1, :2]
+    xy[5, :2] = xy[2, :2] + [0.2099, 0.0]
+    with pytest.raises(ScenarioError, match=r"initial.positions of agent_1 and agent_4 are 0.000 m apart"):
+        scenario.validate()
+    xy[4, :2] = xy[1, :2] + [0.0, 0.25]
+    with pytest.raises(ScenarioError, match=r"agent_2 and agent_5 are 0.210 m apart: robots would overlap"):
+        scenario.validate()
+    xy[5, :2] = xy[2, :2] + [0.25, 0.0]
+    scenario.validate()

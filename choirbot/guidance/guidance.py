@@ -60,7 +60,7 @@ class Guidance(LeanNode):
                                                states=states)  # fmt: skip
         # Never blocking: one executor carries the agent's nodes, and nothing waits in a callback.
         self.communicator = Communicator(self, self.agent_id, self.in_neighbors, wire=self.wire, blocking=False,
-                                         local=exchange)  # fmt: skip
+                                         local=exchange, out_neighbors=self.out_neighbors)  # fmt: skip
 
     def on_pose(self) -> None:
         """Called after each new pose; subclasses that compute on data rather than on a

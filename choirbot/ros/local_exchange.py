@@ -48,11 +48,14 @@ class GroupNode(LeanNode):
 
 class LocalExchange:
     """The agents ``hosted`` in this process, and the messages on their way between
-    them; with ``commands`` and ``states``, their robots' commands and states too."""
+    them; with ``commands`` and ``states``, their robots' commands and states too.
+    ``shown``: the agents whose data go on DDS even when no agent of another process
+    hears them (a large team's exposed few; None: every agent's)."""
 
     def __init__(self, hosted: Iterable[int], commands: GroupCommands | None = None,
-                 states: GroupStates | None = None) -> None:  # fmt: skip
+                 states: GroupStates | None = None, shown: Iterable[int] | None = None) -> None:  # fmt: skip
         self.hosted = frozenset(hosted)
+        self.shown = None if shown is None else frozenset(shown)
         self.commands, self.states = commands, states
         self._receivers: dict[int, tuple[Callable[[int, bytes], None], deque, object]] = {}
         self._hearers: dict[int, list[int]] = {}  # by sender: the hosted agents that hear it
@@ -108,6 +111,12 @@ class LocalExchange:
         for batch in (self.commands, self.states):
             if batch is not None:
                 batch.gone(agent)
+
+    def on_dds(self, agent: int, out_neighbors: Iterable[int]) -> bool:
+        """Whether ``agent``'s data go on DDS too: an out-neighbour of it is in another
+        process, or it is shown (a thousand agents' topics that only their own process
+        hears were a publisher each to make and to announce, and a message a round)."""
+        return self.shown is None or agent in self.shown or any(j not in self.hosted for j in out_neighbors)
 
     def alive(self, agent: int) -> bool:
         return agent in self._receivers

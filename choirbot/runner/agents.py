@@ -18,7 +18,8 @@ DDS; ``--batch G`` also sends their robots' commands together, as group G's, and
 gives their nodes their robots' states from the group's
 (:mod:`choirbot.ros.group_commands`, :mod:`choirbot.ros.group_states`); ``--expose
 IDS`` (comma-separated agent ids, none if empty) names those among them whose robots'
-commands also go on their own topics (by default all).
+commands also go on their own topics, and whose neighbour data go on DDS though only
+agents of this process hear them (by default all).
 ``--doomed-agent ID`` names an agent whose nodes it destroys on SIGUSR1 (the runner's
 ``--kill-agent`` in that layout). It ends when its run ends
 (:mod:`choirbot.ros.run_end`), with exit code 0 when the run succeeded and 1 otherwise,
@@ -77,7 +78,7 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
         robots = {i: scenario.robots[i] for i in args.id}
         commands = GroupCommands(args.batch, robots, codec_for(scenario.model, scenario.model.command_topic))
         states = GroupStates(args.batch, robots)
-    exchange = {"exchange": LocalExchange(args.id, commands, states)} if args.in_memory else {}
+    exchange = {"exchange": LocalExchange(args.id, commands, states, shown=args.expose)} if args.in_memory else {}
     if exchange:
         nodes.append(exchange["exchange"].node)  # before its agents: they share its timer
     last = agent_pipeline(scenario, law).last.role  # the stage that commands the robot

@@ -129,6 +129,13 @@ class Plan:
             return frozenset(sc.expose)
         return everyone if sc.n <= LARGE_TEAM else frozenset()
 
+    def data_on_dds(self, agent: int) -> bool:
+        """Whether agent ``agent``'s neighbour data go on DDS (its wire topic has a
+        publisher): in every layout but a batched group's, and there if it is exposed or
+        an agent of another group hears it (:meth:`choirbot.ros.local_exchange.LocalExchange.on_dds`)."""
+        group = self.group_of(agent)
+        return agent in self.exposed or any(self.group_of(j) != group for j in self.scenario.neighbors(agent)[1])
+
     @cached_property
     def group_topics(self) -> tuple[str, ...]:
         """Every group's commands' and states' topics, when they go batched (none else)."""

@@ -144,7 +144,7 @@ def recorded_topics(plan: Plan) -> list[str]:
     robots = ["odom", *([model.command_topic] if model.needs_controller else [])]
     robots += ["sensed_robots"] if sc.safety is not None else []
     agents = [f"/{ns}/{name}" for ns in sc.namespaces for name in names]
-    agents += [plan.law.guidance.wire.topic(i) for i in range(sc.n)]  # the neighbour data
+    agents += [plan.law.guidance.wire.topic(i) for i in range(sc.n) if plan.data_on_dds(i)]  # the neighbour data
     agents += [f"/{robot}/{name}" for robot in sc.robots for name in robots]
     hidden = {f"/{sc.robots[i]}/{name}" for i in set(range(sc.n)) - plan.exposed
               for name in ("odom", model.command_topic)}  # fmt: skip

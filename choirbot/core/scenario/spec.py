@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from choirbot.core import graphs
 from choirbot.core.frames import POSE_SOURCES
@@ -242,14 +243,19 @@ class Scenario:
         model.refuse(self)
         radius = model.footprint_radius
         xy = self.initial_positions[:, :2]
-        for i in range(n):
-            for j in range(i + 1, n):
-                gap = float(np.linalg.norm(xy[i] - xy[j]))
-                if gap < 2 * radius:
-                    raise ScenarioError(
-                        f"initial.positions of {self.namespaces[i]} and {self.namespaces[j]} are {gap:.3f} m apart: "
-                        f"robots would overlap (less than two footprint radii of {self.robot}, {2 * radius:g} m)"
-                    )
+        # the first pair (by ids) nearer than two radii: candidates from a k-d tree (every
+        # pair, in Python, was half a minute for ten thousand robots)
+        pairs = cKDTree(xy).query_pairs(2 * radius, output_type="ndarray")
+        gaps = np.linalg.norm(xy[pairs[:, 0]] - xy[pairs[:, 1]], axis=1) if len(pairs) else np.zeros(0)
+        close = pairs[gaps < 2 * radius]
+        if len(close):
+            k = np.lexsort((close[:, 1], close[:, 0]))[0]
+            i, j = (int(v) for v in close[k])
+            gap = float(np.linalg.norm(xy[i] - xy[j]))
+            raise ScenarioError(
+                f"initial.positions of {agent_namespace(i)} and {agent_namespace(j)} are {gap:.3f} m apart: "
+                f"robots would overlap (less than two footprint radii of {self.robot}, {2 * radius:g} m)"
+            )
         if self.controller is None and model.needs_controller:
             raise ScenarioError(f"a {self.robot} needs a controller (it takes {model.command_topic})")
         if self.controller is not None and not model.needs_controller:
