@@ -11,7 +11,11 @@ the lean executor waits for them every 50 ms, and then they cost nothing measura
 (``scripts/bench_formation.py --parameter-services``). With
 ``CHOIRBOT_PARAMETER_SERVICES=0`` in the environment they start none, as the runner
 does for teams of more than 24 robots: each node's six services are twelve more DDS
-endpoints to create and discover, and they doubled a 100-robot team's start-up. The
+endpoints to create and discover, and they doubled a 100-robot team's start-up. With
+``CHOIRBOT_ROSOUT=0`` they log to their process's console (the run's ``logs/``) but not
+to ``/rosout``, as the runner does for such teams too: a node's ``/rosout`` publisher
+is one more endpoint (2,500 nodes made in one process: 2.7 s with theirs, 1.7 s
+without; a 2,000-robot run started in 16.6-18.1 s with them, 12.5-16.2 s without). The
 type-description service (Jazzy's, for tools that fetch message definitions) is off.
 """
 
@@ -29,6 +33,8 @@ if TYPE_CHECKING:
 
 #: Set to 0, the toolbox's nodes start without parameter services (see the module docstring).
 PARAMETER_SERVICES_VARIABLE = "CHOIRBOT_PARAMETER_SERVICES"
+#: Set to 0, they log to their process's console alone, not to ``/rosout`` too.
+ROSOUT_VARIABLE = "CHOIRBOT_ROSOUT"
 
 
 class LeanNode(Node):
@@ -55,6 +61,7 @@ class LeanNode(Node):
     def __init__(self, *args: Any, command_batch: CommandBatch | None = None, **kwargs: Any) -> None:
         self.command_batch = command_batch
         kwargs.setdefault("start_parameter_services", os.environ.get(PARAMETER_SERVICES_VARIABLE, "1") != "0")
+        kwargs.setdefault("enable_rosout", os.environ.get(ROSOUT_VARIABLE, "1") != "0")
         overrides = list(kwargs.get("parameter_overrides") or [])
         overrides.append(Parameter("start_type_description_service", value=False))
         kwargs["parameter_overrides"] = overrides

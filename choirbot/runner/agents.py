@@ -38,6 +38,7 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from choirbot.core.auth import KEY_FILE_VARIABLE
+from choirbot.core.naming import agent_namespace
 from choirbot.core.pipeline import ROLES  # an agent's nodes, and (last) the node that runs on its robot
 from choirbot.core.references import resolved
 from choirbot.core.scenario import load_scenario
@@ -75,7 +76,7 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
     # --in-memory (the groups layout): the agents started here hear each other in memory
     commands = states = None
     if args.batch is not None:  # their robots' commands and states go as group G's
-        robots = {i: scenario.robots[i] for i in args.id}
+        robots = {i: scenario.robot_name(i) for i in args.id}
         commands = GroupCommands(args.batch, robots, codec_for(scenario.model, scenario.model.command_topic))
         states = GroupStates(args.batch, robots)
     exchange = {"exchange": LocalExchange(args.id, commands, states, shown=args.expose)} if args.in_memory else {}
@@ -93,7 +94,7 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
     for i in args.id:
         if not 0 <= i < scenario.n:
             raise ChoirbotError(f"--id {i} is not an agent of {args.scenario} (0..{scenario.n - 1})")
-        ns, remaps = scenario.namespaces[i], remappings(scenario, law, i)
+        ns, remaps = agent_namespace(i), remappings(scenario, law, i)
         for role in roles if args.node is None else (args.node,):
             if classes.get(role) is None:
                 continue  # a robot that takes the guidance's input itself, or no safety filter or watchdog
@@ -101,7 +102,7 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
             if i == args.doomed_agent:
                 doomed.append(len(nodes))
             rules = [arg for rule in remaps.get(role, []) for arg in ("-r", rule)]
-            pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": f"/{scenario.robots[i]}/odom"}
+            pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": f"/{scenario.robot_name(i)}/odom"}
             if states is not None and role in ("controller", "safety"):  # the guidance's come with its exchange
                 pose["states"] = states
             if commands is not None and role == last:

@@ -17,6 +17,7 @@ import numpy as np
 
 from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.graphs import diameter
+from choirbot.core.naming import agent_namespace
 from choirbot.core.parameters import law_parameters
 from choirbot.core.pipeline import AgentPipeline
 from choirbot.core.recording import SAMPLE_RATE_HZ
@@ -156,7 +157,7 @@ def remappings(scenario: Scenario, law: Law, agent: int) -> dict[str, list[str]]
     watchdog on the robot, the agent's last node publishes ``cmd_vel_agent``...; a robot
     outside its agent's namespace (a Crazyflie's ``cf0``) gets the command on its own
     (``/cf0/cmd_full_state``)."""
-    return agent_pipeline(scenario, law).remaps(scenario.namespaces[agent], scenario.robots[agent],
+    return agent_pipeline(scenario, law).remaps(agent_namespace(agent), scenario.robot_name(agent),
                                                 scenario.model.stop_services)  # fmt: skip
 
 

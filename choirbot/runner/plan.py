@@ -163,8 +163,8 @@ class Plan:
             params["/viewer"] = {"robot": scenario.robot}
         if self.batches:
             commands, states = zip(*(self.batch_topics(i) for i in range(scenario.n)), strict=True)
-            params["/simulator"].update(command_batches=list(commands), state_batches=list(states),
-                                        exposed=[scenario.robots[i] for i in sorted(self.exposed)] or [""])  # fmt: skip
+            exposed = [scenario.robot_name(i) for i in sorted(self.exposed)] or [""]
+            params["/simulator"].update(command_batches=list(commands), state_batches=list(states), exposed=exposed)
         return params
 
 

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 
 from rclpy.node import Node
 
+from choirbot.core.naming import agent_namespace
 from choirbot.ros.pose import TEAM_STATE_TOPIC
 from choirbot.runner.monitor import TeamMonitor
 from choirbot.runner.plan import Plan
@@ -34,7 +35,7 @@ def graph_complete(plan: Plan, monitor: TeamMonitor, *, viewer: bool, recorded: 
 
 def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     scenario, model = plan.scenario, plan.scenario.model
-    ns, robot = scenario.namespaces[i], scenario.robots[i]
+    ns, robot = agent_namespace(i), scenario.robot_name(i)
     controller = int(plan.law.controller is not None)
     _, out_neigh = scenario.neighbors(i)
     group = plan.group_of(i)  # its group's agents hear it in memory (groups): the others over DDS

@@ -14,7 +14,7 @@ from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, solve_report, task_report
 from choirbot.guidance.figures import LAW_ERRORS, LAW_FIGURES, LAW_HOLDS, SOLVES, TASKS
 from choirbot.ros.figures import FIGURES_VARIABLE, NODES_UP, PUBLISHED, FiguresTail
-from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE
+from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE, ROSOUT_VARIABLE
 from choirbot.runner.drawing import Drawing, draw_samples
 from choirbot.runner.events import Events
 from choirbot.runner.faults import FaultInjector
@@ -99,14 +99,17 @@ class Session:
     def _child_env(self, env: dict[str, str]) -> dict[str, str]:
         """The processes' environment: the run's, where to hand over their figures, and
         for a team of more than ``LARGE_TEAM`` robots, nodes without parameter services
-        (unless the user says otherwise): their endpoints doubled a 100-robot team's
-        start-up (docs/speed.md)."""
+        or ``/rosout`` (unless the user says otherwise): their endpoints doubled a
+        100-robot team's start-up (docs/speed.md)."""
         env = {**env, FIGURES_VARIABLE: str(self.figures_dir)}
         n = self.plan.scenario.n
         if n > LARGE_TEAM and PARAMETER_SERVICES_VARIABLE not in env:
             env[PARAMETER_SERVICES_VARIABLE] = "0"
             self.events.note(f"{n} robots: the nodes start without parameter services, for a faster start-up "
                              f"({PARAMETER_SERVICES_VARIABLE}=1 keeps them)")  # fmt: skip
+        if n > LARGE_TEAM and ROSOUT_VARIABLE not in env:
+            env[ROSOUT_VARIABLE] = "0"
+            self.events.note(f"{n} robots: the nodes log to logs/ alone, not to /rosout ({ROSOUT_VARIABLE}=1 keeps it)")
         return env
 
     def check(self) -> None:

@@ -146,6 +146,6 @@ def recorded_topics(plan: Plan) -> list[str]:
     agents = [f"/{ns}/{name}" for ns in sc.namespaces for name in names]
     agents += [plan.law.guidance.wire.topic(i) for i in range(sc.n) if plan.data_on_dds(i)]  # the neighbour data
     agents += [f"/{robot}/{name}" for robot in sc.robots for name in robots]
-    hidden = {f"/{sc.robots[i]}/{name}" for i in set(range(sc.n)) - plan.exposed
+    hidden = {f"/{sc.robot_name(i)}/{name}" for i in set(range(sc.n)) - plan.exposed
               for name in ("odom", model.command_topic)}  # fmt: skip
     return ["/clock", *(t for t in agents if t not in hidden), MARKERS_TOPIC, METRIC_TOPIC]

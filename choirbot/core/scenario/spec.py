@@ -179,6 +179,13 @@ class Scenario:
         pattern = self.model.robot_names
         return [pattern.format(i) for i in range(self.n)] if pattern else self.namespaces
 
+    def robot_name(self, i: int) -> str:
+        """Robot i's, as :attr:`robots` (a look per agent at a list of a large team's N was N squared)."""
+        if self.robot_names is not None:
+            return self.robot_names[i]
+        pattern = self.model.robot_names
+        return pattern.format(i) if pattern else agent_namespace(i)
+
     @property
     def model(self) -> RobotModel:
         """The robot model ``robot`` names (:func:`choirbot.core.robots.robot_model`)."""
