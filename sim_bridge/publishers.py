@@ -75,7 +75,7 @@ class Publishers:
 
     @property
     def names(self) -> list[str]:
-        """The robots published, in the order they were spawned."""
+        """Every robot spawned, in the order it was (its own topics or not)."""
         return list(self._start)
 
     def __contains__(self, name: object) -> bool:
