@@ -158,6 +158,20 @@ def test_non_positive_options_are_refused(flag):
     assert f"{flag} must be positive, got 0.0" in out.stderr
 
 
+@pytest.mark.parametrize(
+    ("ids", "named"),
+    [
+        ("0,6", "expose holds [6], not agent ids (0..5): no such robot"),
+        ("0,x", "argument --expose: agent ids separated by commas, got '0,x'"),
+    ],
+)
+def test_exposing_a_robot_that_is_not_there_is_refused(tmp_path, ids, named):
+    out = subprocess.run([sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--expose", ids, "--groups", "2",
+                          "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert out.returncode == 2 and named in out.stderr, out.stderr
+    assert not (tmp_path / "x").exists()
+
+
 @pytest.mark.parametrize("value", ["0", "-1", "fast", "inf"])
 def test_rtf_is_max_or_a_positive_number(value):
     out = subprocess.run(

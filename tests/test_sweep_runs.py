@@ -131,7 +131,9 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_runs_equal_runs_alone(tmp_pa
     assert proc.returncode == 0, output
     rows = rows_file(out)
     assert sorted(r["run"] for r in rows) == list(range(8)), output  # every run once: the lost one run again
-    assert held and all(r["worker"] != lost for r in rows if r["run"] in held)  # ... by the other worker
+    # ... by the other worker: of the runs the scheduler said the lost one held, at least one
+    # has its row from another (one may have ended between the answer and the kill)
+    assert held - {r["run"] for r in rows if r["worker"] == lost}, (held, rows)
     assert {r["outcome"] for r in rows} == {"not converged"} and all(r["failure_reason"] for r in rows)
     table = pq.read_table(out / "results.parquet").to_pylist()
     assert [r["initial.perturbation.seed"] for r in table] == list(range(1, 9))
