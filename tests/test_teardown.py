@@ -182,3 +182,22 @@ def test_a_runner_killed_while_its_team_is_stopped_leaves_nothing_behind(tmp_pat
     while run_processes(out) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert run_processes(out) == [], "the stopped team outlived its killed runner"
+
+
+def test_the_runner_has_no_reader_left_when_it_tells_the_run_s_end(tmp_path):
+    """Its subscriptions and clients are destroyed while the team is still up, not as the
+    team's writers go away (Fast DDS 2.14 then deadlocks: MonitorLink._forget_the_team)."""
+    from std_srvs.srv import Empty
+
+    from choirbot.runner.monitor import MonitorLink
+
+    link = MonitorLink({"namespaces": ["agent_0", "agent_1"]}, int(os.environ["ROS_DOMAIN_ID"]), lambda: None)
+    link.monitor.create_client(Empty, "/pause_physics")
+    link.executor.spin_once(timeout_sec=0.05)  # the wait set holds them
+    count = lambda: (len(list(link.monitor.subscriptions)), len(list(link.monitor.clients)))  # noqa: E731
+    assert min(count()) > 0
+    readers = []
+    publish = link._run_end.publish
+    link._run_end.publish = lambda msg: (readers.append(count()), publish(msg))
+    assert link.close(True, "done", tmp_path / "stacks.txt", exit_when_stuck=False)
+    assert readers == [(0, 0)]

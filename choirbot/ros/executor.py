@@ -74,7 +74,7 @@ class LeanExecutor(SingleThreadedExecutor):
         subs, timers, services, clients, guards = self._entities  # by handle pointer
         ready = wait_set.get_ready_entities("guard_condition")
         if self._guard.handle.pointer in ready:
-            self._release()  # entities came or went: collect them again; what is ready stays ready
+            self.release()  # entities came or went: collect them again; what is ready stays ready
             return
         for pointer in ready:
             gc = guards[pointer]
@@ -142,19 +142,21 @@ class LeanExecutor(SingleThreadedExecutor):
         self._handles_but_services = tuple(h for h in self._handles if h[0] != ws.add_service)
         self._services_due = 0.0
 
-    def _release(self) -> None:
+    def release(self) -> None:
+        """Let go of the wait set's entities now: one destroyed since is destroyed at once
+        (rclpy defers it while a wait set holds it), not whenever the executor lets go."""
         if self._stack is not None:
             self._stack.close()
         self._stack, self._wait_set = None, None
 
     def add_node(self, node: Node) -> bool:
-        self._release()
+        self.release()
         return super().add_node(node)
 
     def remove_node(self, node: Node) -> None:
-        self._release()
+        self.release()
         super().remove_node(node)
 
     def shutdown(self, timeout_sec: float | None = None) -> bool:
-        self._release()
+        self.release()
         return super().shutdown(timeout_sec)

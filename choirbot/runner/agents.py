@@ -79,7 +79,8 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
         robots = {i: scenario.robot_name(i) for i in args.id}
         commands = GroupCommands(args.batch, robots, codec_for(scenario.model, scenario.model.command_topic))
         states = GroupStates(args.batch, robots)
-    exchange = {"exchange": LocalExchange(args.id, commands, states, shown=args.expose)} if args.in_memory else {}
+    exposed = None if args.expose is None else frozenset(args.expose)
+    exchange = {"exchange": LocalExchange(args.id, commands, states, shown=exposed)} if args.in_memory else {}
     if exchange:
         nodes.append(exchange["exchange"].node)  # before its agents: they share its timer
     last = agent_pipeline(scenario, law).last.role  # the stage that commands the robot
@@ -102,12 +103,14 @@ def agent_nodes(args: argparse.Namespace) -> tuple[list[NodeFactory], list[int]]
             if i == args.doomed_agent:
                 doomed.append(len(nodes))
             rules = [arg for rule in remaps.get(role, []) for arg in ("-r", rule)]
-            pose = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": f"/{scenario.robot_name(i)}/odom"}
+            # where the node's pose comes from, and (the last) where its commands go too
+            odom = f"/{scenario.robot_name(i)}/odom"
+            wiring = {} if role == "watchdog" else {"pos_handler": "odom", "pos_topic": odom}
             if states is not None and role in ("controller", "safety"):  # the guidance's come with its exchange
-                pose["states"] = states
+                wiring["states"] = states
             if commands is not None and role == last:
-                pose["command_batch"] = CommandBatch(commands, i, own_topic=args.expose is None or i in args.expose)
-            nodes.append(partial(classes[role], **pose, namespace=ns, parameter_overrides=overrides,
+                wiring["command_batch"] = CommandBatch(commands, i, own_topic=exposed is None or i in exposed)
+            nodes.append(partial(classes[role], **wiring, namespace=ns, parameter_overrides=overrides,
                                  cli_args=["--ros-args", *rules] if rules else None))  # fmt: skip
     if not nodes:
         raise ChoirbotError(f"nothing to start: a {scenario.robot} has no {args.node}")

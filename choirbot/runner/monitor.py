@@ -207,7 +207,7 @@ class MonitorLink:
                 if not any(f.done() for f in futures):
                     futures.append(client.call_async(srv_type.Request()))
         finally:
-            self.monitor.destroy_client(client)
+            self._destroy_client(client)
 
     def pause_physics(self) -> None:
         """Best effort, bounded, no checks: the simulator may already be gone."""
@@ -216,10 +216,17 @@ class MonitorLink:
         deadline = time.monotonic() + 2.0
         while future is not None and not future.done() and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.05)
+        self._destroy_client(client)
+
+    def _destroy_client(self, client: Any) -> None:
+        """Destroyed now, while the team is up, not when the executor lets go of it at
+        the run's end: see :meth:`_forget_the_team`."""
         self.monitor.destroy_client(client)
+        self.executor.release()
 
     def close(self, succeeded: bool, reason: str, stacks: Path, exit_when_stuck: bool) -> bool:
-        """Tell every agent, here or on other machines, that the run has ended, whether it
+        """Destroy the runner's readers (:meth:`_forget_the_team`), then tell every
+        agent, here or on other machines, that the run has ended, whether it
         ``succeeded`` and why (:mod:`choirbot.ros.run_end`; waiting up to
         :data:`RUN_END_DELIVERY_SEC` for them to have heard), destroy the node and shut the
         context down: all within :data:`CLOSE_DEADLINE_SEC`. False if that did not end by
@@ -237,9 +244,9 @@ class MonitorLink:
 
         def teardown() -> None:
             try:
+                self._forget_the_team()
                 self._run_end.publish(run_end_message(succeeded, reason))
                 self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
-                self.executor.shutdown(timeout_sec=0)
                 self.monitor.destroy_node()
                 self.context.try_shutdown()
             finally:
@@ -257,3 +264,20 @@ class MonitorLink:
         if closed:
             stacks.unlink()
         return closed
+
+    def _forget_the_team(self) -> None:
+        """Destroy every reader of the runner's (its subscriptions, its clients'
+        answers) before the run's end is told, while the team's writers are all still
+        there. Fast DDS 2.14 deadlocks a participant when a reader of it is unmatched
+        from a writer going away (the team's, at the run's end: the receiving thread
+        holds the discovery lock and waits for the event thread) just as the event
+        thread wants that lock (eProsima/Fast-DDS#6502); rclpy holds the GIL in the
+        destroy that then waits too, and the runner's process hung for good (seen twice
+        in the suite, destroying a client's reader). With no reader left, a writer going
+        away has nothing of the runner's to unmatch."""
+        self.executor.shutdown(timeout_sec=0)
+        node = self.monitor
+        for sub in list(node.subscriptions):
+            node.destroy_subscription(sub)
+        for client in list(node.clients):
+            node.destroy_client(client)
