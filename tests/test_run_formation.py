@@ -88,7 +88,7 @@ def test_flagship_converges_and_its_topics_are_visible(tmp_path, context):
         deadline = time.monotonic() + 90.0
         while time.monotonic() < deadline and proc.poll() is None:
             seen = dict(observer.get_topic_names_and_types())
-            if all(topic in seen for topic in wanted):
+            if all(topic in seen for topic in [*wanted, "/clock"]):  # each endpoint is discovered on its own
                 break
             time.sleep(0.2)
         missing = {t for t in wanted if t not in seen}

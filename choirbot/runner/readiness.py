@@ -8,6 +8,7 @@ matched every publisher (:mod:`choirbot.ros.figures`).
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Sequence
 
 from rclpy.node import Node
@@ -19,18 +20,32 @@ from choirbot.runner.plan import Plan
 from choirbot.viz.markers import MARKERS_TOPIC
 
 
-def graph_complete(plan: Plan, monitor: TeamMonitor, *, viewer: bool, recorded: Sequence[str] = ()) -> bool:
-    """Every agent's topics are linked, and each group's commands and states (once a
-    group, not once an agent); the team state (what the monitor records) is published;
-    the window (``viewer``) draws the markers, and nothing is published before the
-    recorder listens to every ``recorded`` topic."""
-    return (
-        all(_agent_linked(plan, monitor, i) for i in range(plan.scenario.n))
-        and all(linked(monitor, topic) for topic in plan.group_topics)  # the groups' commands and states
-        and (plan.rehearsal or monitor.count_publishers(TEAM_STATE_TOPIC) >= 1)
-        and (not viewer or heard_by(monitor, MARKERS_TOPIC, "viewer"))  # the run starts in view
-        and all(heard_by(monitor, topic, "bag_recorder") for topic in recorded)
-    )
+class GraphReadiness:
+    """Whether the run may start (:meth:`complete`), looked at again and again as the
+    team comes up. An agent found linked is not looked at again: endpoints only come
+    during a start-up (a process that fails is the supervisor's), and each look at every
+    agent was a dozen graph queries an agent, each through the whole graph, so that a
+    team of 10,000's looks grew with the square of the team."""
+
+    def __init__(self, plan: Plan, monitor: TeamMonitor, *, viewer: bool, recorded: Sequence[str] = ()) -> None:
+        self.plan, self.monitor, self.viewer, self.recorded = plan, monitor, viewer, recorded
+        self._waiting = deque(range(plan.scenario.n))  # the agents not found linked yet, in order
+
+    def complete(self) -> bool:
+        """Every agent's topics are linked, and each group's commands and states (once a
+        group, not once an agent); the team state (what the monitor records) is
+        published; the window (``viewer``) draws the markers, and nothing is published
+        before the recorder listens to every ``recorded`` topic."""
+        plan, monitor, waiting = self.plan, self.monitor, self._waiting
+        while waiting and _agent_linked(plan, monitor, waiting[0]):
+            waiting.popleft()
+        return (
+            not waiting
+            and all(linked(monitor, topic) for topic in plan.group_topics)  # the groups' commands and states
+            and (plan.rehearsal or monitor.count_publishers(TEAM_STATE_TOPIC) >= 1)
+            and (not self.viewer or heard_by(monitor, MARKERS_TOPIC, "viewer"))  # the run starts in view
+            and all(heard_by(monitor, topic, "bag_recorder") for topic in self.recorded)
+        )
 
 
 def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
@@ -45,7 +60,7 @@ def _agent_linked(plan: Plan, m: TeamMonitor, i: int) -> bool:
     command = f"/{robot}/{model.command_topic}"  # the robot's
     pipeline = plan.pipeline
     nominal = f"/{ns}/{pipeline.input_of('safety')}"  # with a safety filter, what it filters
-    batched = plan.batches  # the robot's commands and state go with its group's (graph_complete checks those)
+    batched = plan.batches  # the robot's commands and state go with its group's (complete() checks those)
     own = i in plan.exposed  # its odometry and command on its own topics too
     takes_input = controller or not batched  # the controller, or the robot itself
     return not (

@@ -21,7 +21,7 @@ from choirbot.runner.faults import FaultInjector
 from choirbot.runner.flight import land_team
 from choirbot.runner.monitor import CLOSE_DEADLINE_SEC, Interrupted, MonitorLink
 from choirbot.runner.plan import Plan
-from choirbot.runner.readiness import graph_complete
+from choirbot.runner.readiness import GraphReadiness
 from choirbot.runner.report import (
     CpuClock,
     flight_report,
@@ -154,8 +154,8 @@ class Session:
         if plan.plots:  # they load while the team starts up (one core is free while it runs)
             self.drawing = Drawing(self.folder)
         recorded = self.recorder.topics if self.recorder is not None else ()
-        complete = lambda: graph_complete(plan, link.monitor, viewer=self.window is not None, recorded=recorded)  # noqa: E731
-        link.spin_until(complete, deadline, "every agent's nodes and topics", bound)
+        readiness = GraphReadiness(plan, link.monitor, viewer=self.window is not None, recorded=recorded)
+        link.spin_until(readiness.complete, deadline, "every agent's nodes and topics", bound)
         self.discovery_s = time.monotonic() - max(self.figures().get(NODES_UP, {}).values(), default=t0)
         if self.recorder is not None:
             # A volatile writer owes nothing to a reader it has not matched: the recorder
