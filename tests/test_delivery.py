@@ -60,7 +60,8 @@ PROBE = textwrap.dedent("""
     while len(found) < n and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.2)
         found = {name for name in node.get_node_names() if name.startswith("probe_")}
-    print(len(found), *sorted(set(f"probe_{k}" for k in range(n)) - found), flush=True)  # how many, who is missing
+    # how many, who is missing (after "found": Fast DDS logs to the same stdout)
+    print("found", len(found), *sorted(set(f"probe_{k}" for k in range(n)) - found), flush=True)
     sys.stdin.read()
 """)
 
@@ -84,11 +85,17 @@ def test_more_than_32_processes_on_one_machine_all_find_each_other():
                                stdout=subprocess.PIPE, text=True, env=env) for k in range(n)]  # fmt: skip
     deadline = time.monotonic() + PROBES_DEADLINE_SEC
     try:
-        found, missing = [], {}
+        found, missing, logged = [], {}, []
         for k, p in enumerate(probes):
-            ready, _, _ = select.select([p.stdout], [], [], max(0.0, deadline - time.monotonic()))
-            assert ready, f"probe {k} did not report within {PROBES_DEADLINE_SEC:g} s"
-            count, *unheard = p.stdout.readline().split()
+            line = ""
+            while not line.startswith("found "):  # what Fast DDS logged before the report, kept
+                if line:
+                    logged.append(line.strip())
+                ready, _, _ = select.select([p.stdout], [], [], max(0.0, deadline - time.monotonic()))
+                assert ready, f"probe {k} did not report within {PROBES_DEADLINE_SEC:g} s; logged: {logged}"
+                line = p.stdout.readline()
+                assert line, f"probe {k} ended without a report; logged: {logged}"
+            _, count, *unheard = line.split()
             found.append(int(count))
             missing.update({f"probe_{k}": unheard} if unheard else {})
     finally:
@@ -98,7 +105,7 @@ def test_more_than_32_processes_on_one_machine_all_find_each_other():
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.communicate()
-    assert found == [n] * n, f"who did not find whom: {missing}"
+    assert found == [n] * n, f"who did not find whom: {missing}; logged: {logged}"
 
 
 def test_deliver_published_waits_for_a_live_reader_and_names_the_topic_of_a_dead_one(context):
