@@ -186,7 +186,7 @@ def test_a_runner_killed_while_its_team_is_stopped_leaves_nothing_behind(tmp_pat
 
 def test_the_runner_has_no_reader_left_when_it_tells_the_run_s_end(tmp_path):
     """Its subscriptions and clients are destroyed while the team is still up, not as the
-    team's writers go away (Fast DDS 2.14 then deadlocks: MonitorLink._forget_the_team)."""
+    team's writers go away (Fast DDS 2.14 then deadlocks: MonitorLink.forget_the_team)."""
     from std_srvs.srv import Empty
 
     from choirbot.runner.monitor import MonitorLink

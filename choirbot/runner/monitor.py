@@ -175,6 +175,7 @@ class MonitorLink:
             self.context.try_shutdown()
             raise
         self.check = check
+        self._forgotten = False  # :meth:`forget_the_team`
 
     def spin_once(self) -> None:
         self.check()
@@ -220,12 +221,12 @@ class MonitorLink:
 
     def _destroy_client(self, client: Any) -> None:
         """Destroyed now, while the team is up, not when the executor lets go of it at
-        the run's end: see :meth:`_forget_the_team`."""
+        the run's end: see :meth:`forget_the_team`."""
         self.monitor.destroy_client(client)
         self.executor.release()
 
     def close(self, succeeded: bool, reason: str, stacks: Path, exit_when_stuck: bool) -> bool:
-        """Destroy the runner's readers (:meth:`_forget_the_team`), then tell every
+        """Destroy the runner's readers (:meth:`forget_the_team`), if not done, then tell every
         agent, here or on other machines, that the run has ended, whether it
         ``succeeded`` and why (:mod:`choirbot.ros.run_end`; waiting up to
         :data:`RUN_END_DELIVERY_SEC` for them to have heard), destroy the node and shut the
@@ -244,7 +245,7 @@ class MonitorLink:
 
         def teardown() -> None:
             try:
-                self._forget_the_team()
+                self.forget_the_team()  # done already, unless the run's processes were not stopped
                 self._run_end.publish(run_end_message(succeeded, reason))
                 self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
                 self.monitor.destroy_node()
@@ -265,9 +266,10 @@ class MonitorLink:
             stacks.unlink()
         return closed
 
-    def _forget_the_team(self) -> None:
+    def forget_the_team(self) -> None:
         """Destroy every reader of the runner's (its subscriptions, its clients'
-        answers) before the run's end is told, while the team's writers are all still
+        answers), once, before the team's processes are stopped (the session's close)
+        and before the run's end is told, while the team's writers are all still
         there. Fast DDS 2.14 deadlocks a participant when a reader of it is unmatched
         from a writer going away (the team's, at the run's end: the receiving thread
         holds the discovery lock and waits for the event thread) just as the event
@@ -275,6 +277,9 @@ class MonitorLink:
         destroy that then waits too, and the runner's process hung for good (seen twice
         in the suite, destroying a client's reader). With no reader left, a writer going
         away has nothing of the runner's to unmatch."""
+        if self._forgotten:
+            return
+        self._forgotten = True
         self.executor.shutdown(timeout_sec=0)
         node = self.monitor
         for sub in list(node.subscriptions):

@@ -197,6 +197,7 @@ class Session:
                 self.fault.resume()  # a process stopped by the fault, if the run ended meanwhile
             if self.supervisor.simulator_alive:
                 self.link.pause_physics()
+            self.link.forget_the_team()  # while the team's writers are up (MonitorLink.forget_the_team)
             self.supervisor.stop_team()
             if self.recorder is not None:  # the team's markers and metric, in the bag too
                 from choirbot.ros.spin import deliver_published
