@@ -1,11 +1,11 @@
 """A group's robots' states, from the simulator in one message a step: the ``groups``
 layout's batched odometry (choirbot_interfaces/TeamState on ``/group_<g>/state``).
 
-The simulator still publishes every robot's odometry; to a group it also sends its
-robots' states of the step together, and the group's node hands each agent's guidance
-its robot's, as the odometry would have given it (:func:`odometry_values`: the same
-numbers, so the same trajectories), instead of each guidance's subscription waking the
-process once per robot and step.
+The simulator sends a group its robots' states of the step together (an exposed
+robot's odometry goes on its own topic too: :attr:`choirbot.runner.plan.Plan.exposed`),
+and the group's node hands each agent's nodes their robot's, as the odometry would
+have given it (:func:`odometry_values`: the same numbers, so the same trajectories),
+instead of each node's subscription waking the process once per robot and step.
 """
 
 from __future__ import annotations
