@@ -17,7 +17,11 @@ Prints a table (wall and sim time, start-up, command to prompt, real-time factor
 achieved guidance rate, messages per second, CPU, ratio to the limit) and writes
 ``bench.json`` and ``scaling.png``. Options add configurations, each taking turns with
 the others: ``--layouts`` runs the flagship in each process layout (what the default
-layout was chosen on); ``--heartbeats 0.1 3`` each writer heartbeat period in the
+layout was chosen on), one group (``groups-1``: every hop inside the process a call)
+among them; ``--layout`` gives the ``--robots`` teams another layout than ``single``
+(``groups-2``: ``--groups 2``), and ``--mode dynamic`` puts them in the wheels world,
+whose physics alone (the same robots stepped for as long, with no ROS) the table adds
+beside the run; ``--heartbeats 0.1 3`` each writer heartbeat period in the
 toolbox's Fast DDS profile (what 0.25 s was chosen on); ``--parameter-services``
 with and without the nodes' parameter services; ``--observer`` with and without a
 foreign process subscribed to every robot's odometry; ``--kernels`` with numpy's kernels
@@ -54,7 +58,13 @@ from choirbot.ros.spin import PROFILE_VARIABLE
 from choirbot.runner.kernels import NUMPY_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
-LAYOUTS = ("single", "per-agent", "per-node")
+#: The flagship's layouts with ``--layouts``; ``groups-G`` is ``--groups G``.
+LAYOUTS = ("single", "per-agent", "per-node", "groups-1")
+
+
+def layout_args(layout: str) -> list[str]:
+    """The runner's command line for a layout of :data:`LAYOUTS` (or ``groups-G``)."""
+    return ["--groups", layout.removeprefix("groups-")] if layout.startswith("groups-") else ["--layout", layout]
 
 
 #: The machine-speed reference: this many iterations of a plain Python loop.
@@ -89,14 +99,14 @@ def heartbeat_profile(period_s: float, folder: Path) -> Path:
 
 
 def run_team(n: int, folder: Path, layout: str, env: dict[str, str], observer: bool = False,
-             auth: bool = True, plots: bool = True) -> dict:  # fmt: skip
+             auth: bool = True, plots: bool = True, mode: str | None = None) -> dict:  # fmt: skip
     """One orchestrated run as a user starts it (``python3 run.py formation``; ``env``
     added to its environment), with ``observer``: a foreign process on its domain
     subscribed to every robot's odometry and /clock meanwhile; its metrics
     (``metrics.json``), its exit code and its wall time from the command to the prompt."""
     team = [] if n == 6 else ["--robots", str(n)]  # N = 6 is the flagship itself
-    argv = [sys.executable, str(ROOT / "run.py"), "formation", "--out", str(folder), "--layout", layout, *team]
-    argv += ([] if auth else ["--no-auth"]) + ([] if plots else ["--no-plots"])
+    argv = [sys.executable, str(ROOT / "run.py"), "formation", "--out", str(folder), *layout_args(layout), *team]
+    argv += ([] if auth else ["--no-auth"]) + ([] if plots else ["--no-plots"]) + (["--mode", mode] if mode else [])
     started = time.monotonic()
     run = subprocess.Popen(
         [*argv, "--startup-timeout", "300"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -165,6 +175,28 @@ def numpy_limit(scenario: Scenario, sim_time_s: float, repeats: int = 3) -> tupl
     return best, out[-1, :, :2]
 
 
+def physics_alone(scenario: Scenario, sim_time_s: float) -> float | None:
+    """Wall seconds of the wheels world (``dynamic``) stepping the scenario's robots
+    for ``sim_time_s`` at the simulator's physics rate, every robot driven forward and
+    turning, with no ROS: the limit of a wheeled run. None for other modes."""
+    if scenario.simulator_mode != "dynamic":
+        return None
+    from choirbot.runner.laws import resolve_law
+    from choirbot.runner.parameters import node_parameters
+    from sim_bridge.world import DiffDriveWorld
+
+    rate = node_parameters(scenario, resolve_law(scenario))["/simulator"]["physics_rate_hz"]
+    world = DiffDriveWorld(1.0 / rate, scenario.model)
+    for i, ((x, y), yaw) in enumerate(zip(scenario.initial_positions[:, :2], scenario.initial_yaws, strict=True)):
+        world.add_robot(agent_namespace(i), float(x), float(y), float(yaw))
+        world.set_command(agent_namespace(i), 0.1, 0.2)
+    started = time.perf_counter()
+    world.step(round(sim_time_s * rate))
+    elapsed = time.perf_counter() - started
+    world.close()
+    return elapsed
+
+
 def measure(
     n: int,
     folder: Path,
@@ -176,6 +208,7 @@ def measure(
     auth: bool = True,
     pinned: bool = True,
     plots: bool = True,
+    mode: str | None = None,
 ) -> dict:
     """One configuration's row; ``services`` None: parameter services as the runner
     decides them (on, but for teams of more than 24 robots); ``pinned``: numpy's AVX2
@@ -189,11 +222,12 @@ def measure(
         env[PROFILE_VARIABLE] = str(folder / "profiles" / "process")
     if heartbeat_s is not None:
         env[PROFILES_VARIABLE] = str(heartbeat_profile(heartbeat_s, folder))
-    m = run_team(n, folder, layout, env, observer, auth, plots)
+    m = run_team(n, folder, layout, env, observer, auth, plots, mode)
     perf = m["performance"]
     scenario = load_scenario(folder / "scenario.yaml")
     limit_s, limit_final = numpy_limit(scenario, perf["sim_time_s"])
     final = np.array(m["final_positions_m"])
+    physics_s = physics_alone(scenario, perf["sim_time_s"])
     return {
         "N": n,
         "layout": layout,
@@ -216,6 +250,8 @@ def measure(
         "cpu_cores": round(perf["cpu_s"] / m["wall_time_s"], 2),
         "numpy_limit_wall_s": round(limit_s, 4),
         "ratio_to_numpy_limit": round(perf["stepping_wall_time_s"] / limit_s, 1),
+        "physics_alone_s": None if physics_s is None else round(physics_s, 3),
+        "ratio_to_physics": None if physics_s is None else round(perf["stepping_wall_time_s"] / physics_s, 1),
         # Kinematic runs integrate exactly what the limit integrates; dynamic ones add wheels.
         "max_deviation_from_limit_m": float(np.abs(final - limit_final).max()),
         "profile": step_shares(folder / "profiles") if profile else None,
@@ -283,6 +319,8 @@ COLUMNS = (
     ("CPU cores", "cpu_cores", "{:.2f}"),
     ("numpy s", "numpy_limit_wall_s", "{:.3f}"),
     ("x limit", "ratio_to_numpy_limit", "{:.0f}"),
+    ("physics s", "physics_alone_s", "{:.2f}"),
+    ("x physics", "ratio_to_physics", "{:.1f}"),
     ("vs limit m", "max_deviation_from_limit_m", "{:.2g}"),
 )
 
@@ -348,6 +386,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--robots", type=int, nargs="+", default=[6, 24, 100], metavar="N", help="team sizes")
     parser.add_argument("--layouts", action="store_true", help="the flagship in every layout instead")
+    parser.add_argument("--layout", default="single", help="the --robots teams' layout: single (default), "
+                        "per-agent, per-node, or groups-G (--groups G)")  # fmt: skip
+    parser.add_argument("--mode", choices=("dynamic", "kinematic"), help="the simulator mode (default: by N); "
+                        "a dynamic run also steps the wheels world alone, its physics' limit")  # fmt: skip
     parser.add_argument(
         "--heartbeats", type=float, nargs="+", metavar="S", help="writer heartbeat periods to compare (s)"
     )
@@ -370,7 +412,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--heartbeats must be positive periods in seconds, got {args.heartbeats}")
     out = args.out or Path("results") / datetime.now().strftime("bench-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    configs = [(6, layout) for layout in LAYOUTS] if args.layouts else [(n, "single") for n in args.robots]
+    if args.layout not in LAYOUTS[:-1] and not re.fullmatch(r"groups-[1-9]\d*", args.layout):
+        parser.error(f"--layout: one of {', '.join(LAYOUTS[:-1])} or groups-G (G a whole number), got {args.layout!r}")
+    configs = [(6, layout) for layout in LAYOUTS] if args.layouts else [(n, args.layout) for n in args.robots]
     speed = machine_speed()
     print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s", flush=True)
     rows = []
@@ -389,7 +433,8 @@ def main(argv: list[str] | None = None) -> int:
             tag += ("" if auth else "-no-auth") + ("" if pinned else "-own-kernels") + ("" if plots else "-no-plots")
             print(f"N = {n}, {tag} ...", flush=True)
             folder = out / f"N{n}-{tag}-{k}"
-            rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile, auth, pinned, plots))
+            rows.append(measure(n, folder, layout, heartbeat, services, observer, args.profile, auth, pinned, plots,
+                                args.mode))  # fmt: skip
     print(table(rows))
     if args.plots:
         print(plots_ratios(rows))

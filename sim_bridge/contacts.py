@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 import pybullet as pb
-from scipy.spatial import cKDTree
 
 from choirbot.core.metrics import contacts_until
+from choirbot.core.proximity import close_pairs
 
 
 def contact_pairs(client: int, names_by_body: dict[int, str]) -> list[tuple[str, str]]:
@@ -26,19 +26,10 @@ def contact_pairs(client: int, names_by_body: dict[int, str]) -> list[tuple[str,
     return sorted(pairs)
 
 
-def close_pairs(names: list[str], xy: np.ndarray, distance: float) -> list[tuple[str, str]]:
-    """Pairs of names whose points are closer than ``distance``, by index (a < b), in
-    order. Candidates from a k-d tree (a thousand robots' every pair, each step, was
-    most of a large team's simulator), each then held to the strict distance."""
-    if len(names) < 2:
-        return []
-    pairs = cKDTree(xy[:, :2]).query_pairs(distance, output_type="ndarray")
-    if not len(pairs):
-        return []
-    i, j = pairs[np.lexsort((pairs[:, 1], pairs[:, 0]))].T
-    dx, dy = xy[i, 0] - xy[j, 0], xy[i, 1] - xy[j, 1]
-    near = dx * dx + dy * dy < distance * distance
-    return [(names[a], names[b]) for a, b in zip(i[near].tolist(), j[near].tolist(), strict=True)]
+def close_names(names: list[str], xy: np.ndarray, distance: float) -> list[tuple[str, str]]:
+    """Pairs of names whose points are closer than ``distance`` in the plane, by index
+    (a < b), in order (:func:`choirbot.core.proximity.close_pairs`)."""
+    return [(names[a], names[b]) for a, b in close_pairs(xy, distance).tolist()]
 
 
 class ContactLog:

@@ -23,7 +23,7 @@ from choirbot.core.integrators import unicycle_step
 from choirbot.core.robots import RobotModel
 from choirbot.core.unicycle import UnicycleLimits, clamp_command, wheel_speeds, yaw_from_quaternion
 
-from .contacts import close_pairs, contact_pairs
+from .contacts import close_names, contact_pairs
 
 WHEEL_TORQUE_NM = 0.1  # below what the tyres' friction carries, so wheels do not slip
 
@@ -291,7 +291,7 @@ class KinematicWorld(UnicycleWorld):
         xy = np.array([self._poses[n][:2] for n in names])
         return [
             (a, b)
-            for a, b in close_pairs(names, xy, 2 * self.model.footprint_radius + 1e-3)
+            for a, b in close_names(names, xy, 2 * self.model.footprint_radius + 1e-3)
             if pb.getClosestPoints(self._bodies[a], self._bodies[b], 0.0, physicsClientId=self._client)
         ]
 
@@ -385,7 +385,7 @@ class IntegratorWorld:
 
     def touching(self) -> list[tuple[str, str]]:
         """Pairs of robots whose footprints (discs) overlap."""
-        return close_pairs(self.names, self._position, 2 * self.model.footprint_radius)
+        return close_names(self.names, self._position, 2 * self.model.footprint_radius)
 
     def close(self) -> None:
         """Nothing to release (the other worlds hold a pybullet client)."""

@@ -12,6 +12,7 @@ import yaml
 from conftest import spin_until
 
 from choirbot.communicator import Communicator
+from choirbot.core.groups import id_ranges
 from choirbot.core.naming import agent_namespace
 from choirbot.core.robots import SINGLE_INTEGRATOR
 from choirbot.core.scenario import load_scenario, save_scenario, team_scenario
@@ -248,6 +249,34 @@ def test_an_agent_killed_in_its_group_is_gone_its_neighbours_hold_and_its_group_
                                                                        "agent_4": True}  # fmt: skip
     assert all(n["held_after_s"] < 0.5 for n in fault["neighbors"].values())
     assert fault["others"] == {"agent_3": {"kept_going": True}, "agent_5": {"kept_going": True}}
+
+
+def test_a_group_s_agents_are_named_as_runs_of_ids():
+    assert id_ranges(range(500)) == "0-499"
+    assert id_ranges([20, 3, 0, 1, 2, 30, 31, 9]) == "0-3, 9, 20, 30-31"
+
+
+@pytest.mark.slow
+def test_the_busiest_group_is_named_with_its_share_of_the_stepping_time(tmp_path):
+    """Five of the flagship's six agents in group 1, one in group 0: group 1 does five
+    times the work a step, and the report says it was the busier, by how much."""
+    path, notes = tmp_path / "uneven.yaml", []
+    path.write_text(yaml.safe_dump({**yaml.safe_load((SCENARIOS / "hexagon.yaml").read_text()),
+                                    "groups": [[0], [1, 2, 3, 4, 5]]}))  # fmt: skip
+
+    def note(event: RunEvent) -> None:
+        if event.kind == "note":
+            notes.append(event.message)
+
+    result = run(path, out=tmp_path / "run", plots=False, duration=3.0, on_event=note)
+    groups = result.metrics["performance"]["groups"]
+    assert [(name, g["agents"]) for name, g in groups.items()] == [("group_0", "0"), ("group_1", "1-5")]
+    assert 0 < groups["group_0"]["busy_share"] < groups["group_1"]["busy_share"] <= 1, groups
+    assert all(g["stepping_wall_s"] > 0 for g in groups.values())
+    assert [n for n in notes if n.startswith("the busiest group")] == [
+        f"the busiest group: group_1 (agents 1-5), at work {groups['group_1']['busy_share']:.0%} of its stepping's "
+        f"wall time (group_0: {groups['group_0']['busy_share']:.0%})"
+    ]
 
 
 @pytest.mark.slow

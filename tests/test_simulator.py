@@ -386,20 +386,27 @@ def test_the_team_state_reaches_the_monitor_in_its_order(context, executor):
         node.destroy_node()
 
 
-def test_close_pairs_are_every_pair_nearer_than_the_distance_in_order():
+@pytest.mark.parametrize("n", [40, 400], ids=["every pair", "a k-d tree's candidates"])
+def test_close_pairs_and_the_smallest_distance_are_every_pair_s(n):
     """Against every pair's distance, on a crowd with pairs at the distance exactly
-    (not close: strictly nearer) and points in 3-D (the plane's distance)."""
-    from sim_bridge.contacts import close_pairs
+    (not close: strictly nearer) and points in 3-D (the plane's distance for the pairs,
+    all three for the smallest distance), small enough for every pair and not."""
+    from choirbot.core.proximity import EVERY_PAIR_UP_TO, close_pairs, min_pairwise_distance
+    from sim_bridge.contacts import close_names
 
     rng = np.random.default_rng(3)
-    points = np.vstack([rng.uniform(0, 6, (400, 3)), [[10.0, 10.0, 0.0], [10.25, 10.0, 5.0], [10.0, 10.25, 0.0]]])
+    points = np.vstack([rng.uniform(0, 0.4 * np.sqrt(n), (n, 3)),
+                        [[50.0, 50.0, 0.0], [50.25, 50.0, 5.0], [50.0, 50.25, 0.0]]])  # fmt: skip
+    assert (len(points) > EVERY_PAIR_UP_TO) == (n == 400)
     names = [f"r{k}" for k in range(len(points))]
     d = 0.25
-    every = [(names[a], names[b]) for a in range(len(points)) for b in range(a + 1, len(points))
+    every = [(a, b) for a in range(len(points)) for b in range(a + 1, len(points))
              if (points[a, 0] - points[b, 0]) ** 2 + (points[a, 1] - points[b, 1]) ** 2 < d * d]  # fmt: skip
-    found = close_pairs(names, points, d)
-    assert found == every and len(every) > 20
-    assert ("r400", "r401") not in found and close_pairs(names[:1], points[:1], d) == []
+    assert close_pairs(points, d).tolist() == [list(pair) for pair in every] and len(every) > 3
+    assert close_names(names, points, d) == [(names[a], names[b]) for a, b in every]
+    assert (n, n + 1) not in every and close_pairs(points[:1], d).shape == (0, 2)
+    closest = min(np.linalg.norm(points[a] - points[b]) for a in range(len(points)) for b in range(a))
+    assert min_pairwise_distance(points) == closest
 
 
 def test_the_contact_log_keeps_each_pairs_runs_of_consecutive_ticks():

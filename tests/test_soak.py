@@ -91,11 +91,27 @@ def test_a_fault_that_did_not_come_about_is_judged_as_none():
     assert judge(full, reference, 60).effective_fault == FULL_DISK and judge(full, reference, 60).passed
 
 
+#: The seed's first 20 runs in two halves of ten, one of mpc's runs and one of the other
+#: scenarios': each half runs the idle reference of each of its scenarios once, so
+#: the two run four references, not one of each scenario each.
+HALVES = {"mpc": lambda stem: stem == "mpc", "the others": lambda stem: stem != "mpc"}
+
+
+def half(name: str) -> list[int]:
+    return [k for k in range(20) if HALVES[name](draw_run(SEED, k, FACTS, 3.0).scenario.stem)]
+
+
+def test_the_soak_s_halves_are_the_seed_s_first_twenty_runs_in_two_tens():
+    assert sorted(half("mpc") + half("the others")) == list(range(20))
+    assert len(half("mpc")) == len(half("the others")) == 10
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("runs", [range(0, 10), range(10, 20)], ids=["runs 0-9", "runs 10-19"])
-def test_twenty_runs_under_every_fault_pass_and_leave_nothing_behind(tmp_path, runs):
+@pytest.mark.parametrize("which", list(HALVES))
+def test_twenty_runs_under_every_fault_pass_and_leave_nothing_behind(tmp_path, which):
     """The seed's first 20 runs (every fault, every layout: the draws' test above), in
     two halves that the suite's workers run side by side, beside the suite's own load."""
+    runs = half(which)
     argv = [sys.executable, str(ROOT / "scripts" / "soak.py"), "--seed", str(SEED), "--busy", "0", "--duration", "3",
             "--out", str(tmp_path), "--only", *map(str, runs), "--scenarios", *map(str, SCENARIOS)]  # fmt: skip
     done = subprocess.run(argv, capture_output=True, text=True, timeout=1500)

@@ -49,3 +49,15 @@ def agent_groups(n: int, spec: Any, where: str = "groups") -> Groups:
         which = f"agent {missing[0]} is" if len(missing) == 1 else f"agents {', '.join(map(str, missing))} are"
         raise ScenarioError(f"{where}: {which} in no group")
     return tuple(tuple(int(i) for i in group) for group in spec)
+
+
+def id_ranges(ids: Any) -> str:
+    """Agent ids as a reader takes them in: runs of consecutive ids as ``first-last``
+    (``0-499``, ``0-9, 20, 30-39``), not five hundred numbers."""
+    runs: list[list[int]] = []
+    for i in sorted(ids):
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    return ", ".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)

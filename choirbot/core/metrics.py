@@ -8,7 +8,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+from choirbot.core.proximity import min_pairwise_distance
 
 #: A metric of the team: positions (N, 2), or (N, 3) for a flying team, and the scenario -> a number (m).
 Metric = Callable[[np.ndarray, Any], float]
@@ -114,16 +115,6 @@ class ConvergenceWatch:
         elif self.since is None:
             self.since = t
         return self.since is not None and t - self.since >= self.hold_sec
-
-
-def min_pairwise_distance(positions: np.ndarray) -> float:
-    """Smallest distance between any two robots (m): each robot's nearest other from a
-    k-d tree (every pair of a thousand robots, at every sample, was most of a large
-    team's runner), the distances then numpy's norms."""
-    positions = np.asarray(positions, dtype=float)
-    _, nearest = cKDTree(positions).query(positions, k=2)
-    others = nearest[:, 1]
-    return float(np.min(np.linalg.norm(positions - positions[others], axis=1)))
 
 
 def procrustes_error(positions: np.ndarray, target: np.ndarray) -> float:

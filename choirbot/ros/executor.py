@@ -43,6 +43,9 @@ class LeanExecutor(SingleThreadedExecutor):
         self._services_due = 0.0  # when (monotonic) the services are next waited for
         self._wait_set = None
         self._events: list[EventHandler] = []  # QoS event handlers, waited for as subscriptions are
+        #: Wall seconds spent waiting for work, summed: the rest of the time the process
+        #: was at work (or wanted a core), what tells a group that cannot keep up.
+        self.idle_s = 0.0
 
     @staticmethod
     def supports(node: Node) -> bool:
@@ -68,7 +71,9 @@ class LeanExecutor(SingleThreadedExecutor):
             self._services_due = now + SERVICE_POLL_SEC
         elif timeout_sec is None or timeout_sec < 0 or timeout_sec > SERVICE_POLL_SEC:
             timeout_sec = SERVICE_POLL_SEC  # back in time for the services
+        before = time.monotonic()
         wait_set.wait(-1 if timeout_sec is None else int(timeout_sec * 1e9))
+        self.idle_s += time.monotonic() - before
         if self._is_shutdown or not self._context.ok():
             raise ExternalShutdownException()
         subs, timers, services, clients, guards = self._entities  # by handle pointer

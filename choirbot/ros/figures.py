@@ -35,6 +35,9 @@ REJECTED_COMMANDS = "rejected commands"
 #: the nodes a fault destroyed in a process that goes on (``single``), by namespace:
 #: the runner's sign that they are gone, which the graph gives only as discovery allows;
 DESTROYED = "destroyed nodes"
+#: in lockstep groups, by the group's states' topic: the wall seconds from its first
+#: step's states to its last's, and those its process was not waiting for work;
+GROUP_BUSY = "group busy"
 #: The kind of figures that say a process is ready (``{"recorder": true}``, ...).
 READY = "ready"
 #: ... and when each process had created its nodes (by pid: monotonic seconds, the

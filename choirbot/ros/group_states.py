@@ -10,6 +10,7 @@ instead of each node's subscription waking the process once per robot and step.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -45,9 +46,23 @@ class GroupStates:
         self.topic = group_state_topic(group)
         self.robots = dict(robots)
         self._receivers: dict[str, list[StateReceiver]] = {}
+        self._node: Node | None = None
+        self._first: tuple[float, float] | None = None  # (wall, its executor's idle s) at the first state
+        self._last: tuple[float, float] | None = None  # ... and at the last
 
     def attach(self, node: Node) -> None:
+        self._node = node
         node.create_subscription(TeamState, self.topic, self._on_state, PUBLISHER_DEPTH)
+
+    def busy(self) -> dict[str, float] | None:
+        """From the first step's states to the last's: the wall seconds, and those the
+        process was not waiting for work (its executor's
+        :attr:`~choirbot.ros.executor.LeanExecutor.idle_s`); None before two steps, or
+        under another executor."""
+        if self._first is None or self._last is None or self._last[0] <= self._first[0]:
+            return None
+        wall = self._last[0] - self._first[0]
+        return {"wall_s": round(wall, 3), "busy_s": round(wall - (self._last[1] - self._first[1]), 3)}
 
     def receive(self, odom_topic: str, receiver: StateReceiver) -> bool:
         """Hand ``receiver`` at every step the state of the robot whose odometry goes
@@ -63,6 +78,10 @@ class GroupStates:
         self._receivers.pop(self.robots.get(agent), None)
 
     def _on_state(self, msg: TeamState) -> None:
+        idle = getattr(self._node.executor, "idle_s", None)
+        if idle is not None:
+            self._last = (time.monotonic(), idle)
+            self._first = self._first or self._last
         stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
         columns = (msg.x, msg.y, msg.yaw, msg.v, msg.vy, msg.w, msg.z, msg.vz)
         for k, name in enumerate(msg.names):

@@ -28,22 +28,28 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.timer import Timer
 
+from choirbot.ros.figures import GROUP_BUSY
 from choirbot.ros.group_commands import FLUSH_SEC, GroupCommands
 from choirbot.ros.group_states import GroupStates
 from choirbot.ros.node import LeanNode
-from choirbot.ros.spin import log_published
+from choirbot.ros.spin import log_counts, log_published
 
 
 class GroupNode(LeanNode):
-    """The exchange's node: the shared timer and, batched, the group's commands and states."""
+    """The exchange's node: the shared timer and, batched, the group's commands and
+    states, and how busy the group was as it stepped (by its states' topic)."""
 
-    def __init__(self, **node_kwargs) -> None:
+    def __init__(self, states: GroupStates | None = None, **node_kwargs) -> None:
         super().__init__(f"local_exchange_{os.getpid()}", start_parameter_services=False, enable_rosout=False,
                          **node_kwargs)  # fmt: skip
         self.published: Counter[str] = Counter()
+        self.states = states
 
     def report(self) -> None:
         log_published(self, self.published)
+        busy = None if self.states is None else self.states.busy()
+        if busy is not None:
+            log_counts(self, GROUP_BUSY, {self.states.topic: busy})
 
 
 class LocalExchange:
@@ -69,7 +75,7 @@ class LocalExchange:
         """The exchange's own node, made once, before its agents' (a factory for
         :func:`choirbot.ros.spin.run_nodes`): its timer is theirs (:meth:`every`), and
         it sends the group's commands and takes its states."""
-        self._node = GroupNode(**node_kwargs)
+        self._node = GroupNode(self.states, **node_kwargs)
         if self.commands is not None:
             self.commands.attach(self._node, self._node.published)
             self.every("commands", FLUSH_SEC, self.commands.tick)

@@ -9,12 +9,14 @@ from collections import Counter
 
 import numpy as np
 
+from choirbot.core.groups import id_ranges
 from choirbot.core.metrics import contacts_until, summarize
 from choirbot.core.recording import positions_of
 from choirbot.core.rounds import counts_until
 from choirbot.guidance.distributed_control import HELD_RAISED, LAW_REASONS
 from choirbot.guidance.figures import HELD_STEPS, LAW_HOLDS, REJECTED
-from choirbot.ros.figures import PUBLISHED, REJECTED_COMMANDS
+from choirbot.ros.figures import GROUP_BUSY, PUBLISHED, REJECTED_COMMANDS
+from choirbot.ros.group_states import group_state_topic
 from choirbot.runner.events import Events
 from choirbot.runner.plan import Plan
 from choirbot.runner.stepping import Stepped
@@ -84,6 +86,25 @@ def performance(plan: Plan, stepped: Stepped, clock_hz: float, figures: dict, cp
         "cpu_s": round(cpu_s, 2),
         "late_steps": figures.get(LATE_STEPS, {}),
     }
+
+
+def group_busy_report(plan: Plan, figures: dict, events: Events) -> dict:
+    """In lockstep groups, by group: its agents, and the share of its stepping's wall
+    time its process was at work (not waiting for data: its executor's idle time left
+    out). With two groups or more the busiest is named: the others wait for its agents'
+    commands and data, so a group that cannot keep up, with more agents or a busier
+    core than the others, is what the whole team steps at."""
+    topics = {group_state_topic(g): g for g in range(len(plan.groups))}
+    busy = {topics[t]: b for t, b in figures.get(GROUP_BUSY, {}).items() if t in topics and b["wall_s"] > 0}
+    report = {f"group_{g}": {"agents": id_ranges(plan.groups[g]), "busy_share": round(b["busy_s"] / b["wall_s"], 3),
+                             "stepping_wall_s": b["wall_s"]} for g, b in sorted(busy.items())}  # fmt: skip
+    if len(report) > 1:
+        ranked = sorted(report.items(), key=lambda item: -item[1]["busy_share"])
+        (name, worst), others = ranked[0], ranked[1:]
+        rest = ", ".join(f"{n}: {g['busy_share']:.0%}" for n, g in others)
+        events.note(f"the busiest group: {name} (agents {worst['agents']}), at work {worst['busy_share']:.0%} of its "
+                    f"stepping's wall time ({rest})")  # fmt: skip
+    return report
 
 
 def rounds_until(figures: dict, until_s: float, period_s: float) -> dict[str, dict]:

@@ -13,7 +13,7 @@ from choirbot.core.pace import pace_line, pace_report
 from choirbot.core.scenario import LARGE_TEAM, save_scenario
 from choirbot.core.task_metrics import distance_driven, solve_report, task_report
 from choirbot.guidance.figures import LAW_ERRORS, LAW_FIGURES, LAW_HOLDS, SOLVES, TASKS
-from choirbot.ros.figures import FIGURES_VARIABLE, NODES_UP, PUBLISHED, FiguresTail
+from choirbot.ros.figures import FIGURES_VARIABLE, GROUP_BUSY, NODES_UP, PUBLISHED, FiguresTail
 from choirbot.ros.node import PARAMETER_SERVICES_VARIABLE, ROSOUT_VARIABLE
 from choirbot.runner.drawing import Drawing, draw_samples
 from choirbot.runner.events import Events
@@ -25,6 +25,7 @@ from choirbot.runner.readiness import GraphReadiness
 from choirbot.runner.report import (
     CpuClock,
     flight_report,
+    group_busy_report,
     held_report,
     performance,
     rehearsal_report,
@@ -242,6 +243,8 @@ class Session:
         metrics = sample_metrics(plan, times, states, figures) if len(times) else {"samples": 0}
         metrics.update(extra)
         metrics["performance"] = performance(plan, self.stepped, self.clock_hz, figures, self.cpu.elapsed())
+        if figures.get(GROUP_BUSY):
+            metrics["performance"]["groups"] = group_busy_report(plan, figures, self.events)
         if self.supervisor.crashes:
             metrics["crashed"] = self.supervisor.crashes
         metrics.update(held_report(figures, self.stepped.sim_s, 1.0 / plan.scenario.rate_hz, self.events))

@@ -12,7 +12,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from choirbot.core.metrics import ConvergenceWatch, min_pairwise_distance
+from choirbot.core.metrics import ConvergenceWatch
+from choirbot.core.proximity import min_pairwise_distance
 from choirbot.core.recording import positions_of
 from choirbot.core.scenario import Scenario
 from choirbot.core.task_metrics import served_tasks

@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from choirbot.core.graphs import edges
-from choirbot.core.metrics import Series, align_target, min_pairwise_distance
+from choirbot.core.metrics import Series, align_target
+from choirbot.core.proximity import min_pairwise_distance
 from choirbot.core.run_data import RunData
 
 LEGEND_MAX = 12  # robots or edges named in a legend

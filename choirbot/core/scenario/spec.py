@@ -17,12 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from choirbot.core import graphs
 from choirbot.core.frames import POSE_SOURCES
 from choirbot.core.groups import agent_groups
 from choirbot.core.naming import agent_namespace
+from choirbot.core.proximity import close_pairs
 from choirbot.core.robots import RobotModel, robot_model
 from choirbot.core.scenario.fields import TIMES
 from choirbot.core.tasks import TaskSpec
@@ -250,14 +250,9 @@ class Scenario:
         model.refuse(self)
         radius = model.footprint_radius
         xy = self.initial_positions[:, :2]
-        # the first pair (by ids) nearer than two radii: candidates from a k-d tree (every
-        # pair, in Python, was half a minute for ten thousand robots)
-        pairs = cKDTree(xy).query_pairs(2 * radius, output_type="ndarray")
-        gaps = np.linalg.norm(xy[pairs[:, 0]] - xy[pairs[:, 1]], axis=1) if len(pairs) else np.zeros(0)
-        close = pairs[gaps < 2 * radius]
+        close = close_pairs(xy, 2 * radius)  # the first pair (by ids) nearer than two radii
         if len(close):
-            k = np.lexsort((close[:, 1], close[:, 0]))[0]
-            i, j = (int(v) for v in close[k])
+            i, j = (int(v) for v in close[0])
             gap = float(np.linalg.norm(xy[i] - xy[j]))
             raise ScenarioError(
                 f"initial.positions of {agent_namespace(i)} and {agent_namespace(j)} are {gap:.3f} m apart: "
