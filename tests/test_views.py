@@ -105,3 +105,28 @@ def test_nothing_is_published_until_somebody_subscribes(context, executor):
     assert len(robots) == 6 and robots[0].header.frame_id == "world"
     assert (robots[0].header.stamp.sec, robots[0].header.stamp.nanosec) == (2, 0)
     assert publisher.published[MARKERS_TOPIC] >= 1
+
+
+def test_a_large_team_s_series_are_drawn_as_their_spread_a_small_one_s_a_line_each():
+    """A few robots' speeds: a line each, named; a thousand's: their range, median and
+    largest at each time, three artists and their legend, not a thousand lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from choirbot.viz.plots import SPREAD_OVER, draw_lines
+
+    t = np.linspace(0.0, 1.0, 11)
+    for k in (3, 1000):
+        values = np.random.default_rng(k).uniform(0, 1, (len(t), k))
+        ax = Figure().add_subplot()
+        draw_lines(ax, t, values, [f"agent {i}" for i in range(k)])
+        labels = ax.get_legend_handles_labels()[1]
+        if k <= SPREAD_OVER:
+            assert len(ax.lines) == k and labels == ["agent 0", "agent 1", "agent 2"]
+            continue
+        assert labels == ["range of the 1000", "median", "largest"] and len(ax.lines) == 2
+        median, largest = (line.get_ydata() for line in ax.lines)
+        np.testing.assert_array_equal(median, np.median(values, axis=1))
+        np.testing.assert_array_equal(largest, values.max(axis=1))

@@ -22,6 +22,22 @@ from choirbot.core.proximity import min_pairwise_distance
 from choirbot.core.run_data import RunData
 
 LEGEND_MAX = 12  # robots or edges named in a legend
+#: More series than this (a large team's robots or edges) are drawn as their spread:
+#: the range, the median and the largest, not a line each nobody can tell apart.
+SPREAD_OVER = 50
+
+
+def draw_lines(ax, t: np.ndarray, values: np.ndarray, labels: list[str], lw: float = 0.9) -> None:
+    """One line per column of ``values`` (T, K), each labelled while a legend of them
+    stays readable; more than :data:`SPREAD_OVER`, their spread at each time instead."""
+    if values.shape[1] <= SPREAD_OVER:
+        for k, label in enumerate(labels):
+            ax.plot(t, values[:, k], lw=lw, label=_label(label, len(labels)))
+        return
+    low, mid, high = np.min(values, axis=1), np.median(values, axis=1), np.max(values, axis=1)
+    ax.fill_between(t, low, high, color="C0", alpha=0.25, lw=0, label=f"range of the {values.shape[1]}")
+    ax.plot(t, mid, color="C0", lw=1.0, label="median")
+    ax.plot(t, high, color="C3", lw=1.0, label="largest")
 
 
 def draw_trajectories(ax, run: RunData) -> None:
@@ -48,7 +64,8 @@ def draw_trajectories(ax, run: RunData) -> None:
         ax.plot(*aligned.T, "kx", label="target (aligned)")
     ends = "o start, ● end" + (", ■ leader" if scenario.leaders else "")
     ax.set(aspect="equal", title=f"trajectories ({ends})", xlabel="x (m)", ylabel="y (m)")
-    ax.legend(fontsize=7)
+    # matplotlib's "best" place looks at every point of every line: 4 s for a thousand robots' paths
+    ax.legend(fontsize=7, loc="best" if positions.shape[1] <= SPREAD_OVER else "upper right")
 
 
 def draw_tasks(ax, run: RunData, colours: list[str]) -> None:
@@ -78,9 +95,8 @@ def draw_convergence(ax, run: RunData) -> None:
     positions = run.positions
     if c.components is not None:
         series = [c.parts(p, run.scenario, t) for p, t in zip(positions, run.times, strict=True)]
-        values, labels = np.array([v for v, _ in series]), series[0][1]
-        for k, label in enumerate(labels):
-            ax.semilogy(run.t, values[:, k], lw=0.9, label=_label(label, len(labels)))
+        ax.set_yscale("log")
+        draw_lines(ax, run.t, np.array([v for v, _ in series]), series[0][1])
     else:
         metric = [c.value(p, run.scenario, t) for p, t in zip(positions, run.times, strict=True)]
         ax.semilogy(run.t, metric, lw=1.2, label=c.name)
@@ -92,8 +108,7 @@ def draw_convergence(ax, run: RunData) -> None:
 def draw_series(ax, run: RunData, panel: Series) -> None:
     """One panel of the law's own time series (:attr:`Convergence.series`)."""
     title, unit, values, labels = panel
-    for k, label in enumerate(labels):
-        ax.plot(run.t, values[:, k], lw=0.9, label=_label(label, len(labels)))
+    draw_lines(ax, run.t, values, labels)
     ax.axhline(0.0, color="k", ls=":", lw=0.6)
     ax.set(title=title, xlabel="sim time (s)", ylabel=unit)
     ax.legend(fontsize=7, ncol=2)
@@ -126,8 +141,7 @@ def draw_commands(axes, run: RunData) -> None:
     rows = [("v", "m/s", model.max_speed)] + ([("w", "rad/s", model.max_angular)] if heading else [])
     for k, (name, unit, limit) in enumerate(rows):
         ax = axes[k]
-        for i in range(run.states.shape[1]):
-            ax.plot(run.t, run.states[:, i, 3 + k], lw=0.8, label=_label(f"agent {i}", run.states.shape[1]))
+        draw_lines(ax, run.t, run.states[:, :, 3 + k], [f"agent {i}" for i in range(run.states.shape[1])], lw=0.8)
         for sign in (1, -1) if heading else (1,):
             ax.axhline(sign * limit, color="r", ls=":", label=f"limit {limit:g} {unit}" if sign > 0 else None)
         title = f"{name} of each robot" if heading else "speed of each robot"
