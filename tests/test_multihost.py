@@ -2,7 +2,8 @@
 
 Host A runs the runner with the simulator (``--external-agents``); agents 0-2 run
 on B and 3-5 on C, each started from the scenario file as a user would on a real
-machine. Discovery by multicast, and by ``ROS_STATIC_PEERS`` where multicast is blocked.
+machine. Discovery by multicast, each host's agents a group (``--in-memory``: in memory
+inside a host, over DDS across), and by ``ROS_STATIC_PEERS`` where multicast is blocked.
 """
 
 import json
@@ -33,6 +34,7 @@ ORCHESTRATOR_TIMEOUT_S = 150
 @pytest.mark.parametrize("discovery", ["multicast", "static-peers"])
 def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
     block = discovery == "static-peers"
+    grouped = ["--in-memory"] if discovery == "multicast" else []  # each host's agents a group
     with netns_hosts.hosts(["A", "B", "C"], block_multicast=block) as net:
         env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="SUBNET")
         if block:
@@ -40,12 +42,13 @@ def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
         agents = []
         for host, ids in (("B", (0, 1, 2)), ("C", (3, 4, 5))):
             argv = [sys.executable, "-m", "choirbot.runner.agents", "--scenario", str(SCENARIO)]
-            argv += [arg for i in ids for arg in ("--id", str(i))]
+            argv += [arg for i in ids for arg in ("--id", str(i))] + grouped
             log = open(tmp_path / f"agents_{host}.log", "w")
             agents.append((subprocess.Popen(["ip", "netns", "exec", net[host][0], *argv], stdout=log,
                                             stderr=subprocess.STDOUT, env=env), log))  # fmt: skip
         out = tmp_path / "run"
         orchestrator = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--external-agents"]
+        orchestrator += ["--groups", "2"] if grouped else []  # which agents hear each other in memory
         result = subprocess.Popen(["ip", "netns", "exec", net["A"][0], *orchestrator, "--out", str(out)],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                   env={**env, "PYTHONFAULTHANDLER": "1"})  # fmt: skip
@@ -68,5 +71,7 @@ def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
     assert metrics["converged"] and metrics["final_max_edge_error_m"] <= 0.05
     assert not left, f"processes left in the hosts: {left}"
     assert all(proc.returncode == 0 for proc, _ in agents), [proc.returncode for proc, _ in agents]
+    if grouped:  # each host's exchange node there, with its agents'
+        assert all("local_exchange_" in (tmp_path / f"agents_{host}.log").read_text() for host in "BC")
     remaining = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
     assert f"cb{os.getpid() % 10000:04d}" not in remaining
