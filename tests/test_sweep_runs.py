@@ -118,7 +118,9 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_runs_equal_runs_alone(tmp_pa
     # paced (2 s of wall time a run at least): after two rows the other six keep both
     # workers busy for 6 s or more, however fast the machine (unpaced, they were all done
     # before the scheduler was asked, and the test waited for a busy worker for ever)
-    proc = sweep(str(sweep_file(tmp_path, 8, options=[{"rtf": 1.0}])), "--scheduler", address, "--out", str(out))
+    # in groups (two processes of three agents): what a large team's runs are, the same numbers as single's
+    proc = sweep(str(sweep_file(tmp_path, 8, options=[{"rtf": 1.0, "groups": 2}])), "--scheduler", address, "--out",
+                 str(out))  # fmt: skip
     try:
         wait_for(lambda: len(rows_file(out)) >= 2, 180, "two runs' rows")
         pid, lost, held = busy_worker(address)  # the worker process, under its nanny (the dask worker command)
@@ -139,7 +141,8 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_runs_equal_runs_alone(tmp_pa
     assert [r["initial.perturbation.seed"] for r in table] == list(range(1, 9))
     assert all(0 < r["sim_time_s"] <= 2.05 and r["min_distance_m"] > 0 for r in table)
     assert "converged: 0 of 8 runs (0 %)" in output
-    same_run_alone(tmp_path, 3, Path(table[2]["folder"]))
+    assert json.loads((Path(table[2]["folder"]) / "metrics.json").read_text())["layout"] == "groups"
+    same_run_alone(tmp_path, 3, Path(table[2]["folder"]))  # the single run's, to the bit
 
 
 def worker_pids(nanny: int) -> set[int]:
