@@ -15,18 +15,20 @@ from pathlib import Path
 from typing import BinaryIO
 
 import numpy as np
+from choirbot_interfaces.msg import TeamState
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy
+from rclpy.serialization import deserialize_message
 
 from choirbot.core.recording import Recording
 from choirbot.errors import ChoirbotError
 from choirbot.ros.figures import READY, hand_over
 from choirbot.ros.introspection import matching_qos, message_class
-from choirbot.ros.pose import odometry_state
+from choirbot.ros.pose import TEAM_STATE_TOPIC, odometry_state, team_states
 
 PRIMITIVES = {
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32",
@@ -144,16 +146,28 @@ class BagRecorder(Node):
 def odometry_samples(
     path: Path, namespaces: list[str], rate_hz: float = 20.0, *, holonomic: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Every robot's state from a bag's ``/<ns>/odom``, sampled as the monitor does.
+    """Every robot's state from a bag's ``/<ns>/odom``, sampled as the monitor does; or,
+    in a bag with the team's states (``/team/state``: a large team's, whose robots do
+    not all have their own odometry), from those.
 
-    :return: ``times`` (T,) in s of the odometry stamps, ``states`` (T, N, 7: the columns of
+    :return: ``times`` (T,) in s of the stamps, ``states`` (T, N, 7: the columns of
         :data:`~choirbot.core.recording.STATE_COLUMNS`).
     """
     index = {f"/{ns}/odom": i for i, ns in enumerate(namespaces)}
     recording = Recording(len(namespaces), round(1e9 / rate_hz))
     with open(path, "rb") as f:
-        for _, channel, message in make_reader(f).iter_messages(topics=list(index), log_time_order=True):
-            recording.add(index[channel.topic], *odometry_state(message.data, holonomic))
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        whole = summary is not None and any(ch.topic == TEAM_STATE_TOPIC for ch in summary.channels.values())
+        for _, channel, message in reader.iter_messages(topics=[TEAM_STATE_TOPIC] if whole else list(index),
+                                                        log_time_order=True):  # fmt: skip
+            if whole:
+                msg = deserialize_message(message.data, TeamState)
+                where = {name: k for k, name in enumerate(msg.names)}
+                if all(ns in where for ns in namespaces):
+                    recording.add_team(*team_states(msg, [where[ns] for ns in namespaces], holonomic))
+            else:
+                recording.add(index[channel.topic], *odometry_state(message.data, holonomic))
     if not recording.times:
         raise ChoirbotError(f"{path} holds no odometry of {namespaces[0]}..{namespaces[-1]}")
     return recording.arrays()

@@ -199,6 +199,19 @@ def mocap_state(differ: PoseDifferentiator, msg: PoseStamped, holonomic: bool = 
     return _state(*differ.update(msg), holonomic)
 
 
+#: A team state message's columns, as :func:`team_states` reads them.
+TEAM_STATE_COLUMNS = ("x", "y", "yaw", "v", "vy", "w", "z", "vz")
+
+
+def team_states(msg, where: list[int], holonomic: bool = False) -> tuple[int, np.ndarray]:
+    """The stamp (ns) and the states, as every recording holds them (one row per robot,
+    :data:`~choirbot.core.recording.STATE_COLUMNS`), of the robots at ``where`` in a
+    team's message (choirbot_interfaces/TeamState: each robot's numbers in columns)."""
+    x, y, yaw, v, vy, w, z, vz = (np.asarray(getattr(msg, c))[where] for c in TEAM_STATE_COLUMNS)
+    states = np.column_stack([x, y, yaw, np.hypot(v, vy) if holonomic else v, w, z, vz])
+    return Time.from_msg(msg.header.stamp).nanoseconds, states
+
+
 def _state(stamp: int, v: np.ndarray, holonomic: bool) -> tuple[int, tuple[float, ...]]:
     speed = float(np.hypot(v[7], v[8])) if holonomic else v[7]
     return stamp, (v[0], v[1], yaw_from_quaternion(*v[3:7]), speed, v[12], v[2], v[9])

@@ -16,7 +16,6 @@ from choirbot_interfaces.msg import TeamState
 from geometry_msgs.msg import PoseStamped, Vector3
 from rclpy.duration import Duration
 from rclpy.qos import qos_profile_sensor_data
-from rclpy.time import Time
 from std_msgs.msg import String
 from std_srvs.srv import Empty
 
@@ -24,7 +23,7 @@ from choirbot.core.frames import MOCAP_TOPIC
 from choirbot.core.recording import SAMPLE_RATE_HZ, Recording
 from choirbot.errors import ChoirbotError
 from choirbot.ros.node import LeanNode
-from choirbot.ros.pose import TEAM_STATE_QOS, TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state
+from choirbot.ros.pose import TEAM_STATE_QOS, TEAM_STATE_TOPIC, PoseDifferentiator, mocap_state, team_states
 from choirbot.ros.qos import PUBLISHER_DEPTH
 from choirbot.ros.run_end import QOS as RUN_END_QOS
 from choirbot.ros.run_end import RUN_END_TOPIC, run_end_message
@@ -119,12 +118,7 @@ class TeamMonitor(LeanNode):
                 )
                 return
             self._order = (msg.names, [where[robot] for robot in self.robots])
-        k = self._order[1]
-        v, vy = np.asarray(msg.v)[k], np.asarray(msg.vy)[k]
-        speed = np.hypot(v, vy) if self.holonomic else v
-        states = np.column_stack([np.asarray(msg.x)[k], np.asarray(msg.y)[k], np.asarray(msg.yaw)[k], speed,
-                                  np.asarray(msg.w)[k], np.asarray(msg.z)[k], np.asarray(msg.vz)[k]])  # fmt: skip
-        stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
+        stamp_ns, states = team_states(msg, self._order[1], self.holonomic)
         self.latest_stamp_ns = [stamp_ns] * len(self.namespaces)
         if self.recording.add_team(stamp_ns, states):
             self.new_samples += 1

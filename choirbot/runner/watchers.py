@@ -16,6 +16,7 @@ import numpy as np
 from choirbot.core.view import team_view
 from choirbot.errors import ChoirbotError
 from choirbot.ros.figures import FAILED, READY
+from choirbot.ros.pose import TEAM_STATE_TOPIC
 from choirbot.runner.events import Events
 from choirbot.runner.monitor import Interrupted, RunError, TeamMonitor
 from choirbot.runner.plan import Plan
@@ -137,7 +138,8 @@ def recorded_topics(plan: Plan) -> list[str]:
     """Topics ``record`` writes: /clock, every agent's topics (its odometry, its
     guidance's input, its robot's command, its neighbour data, and with a safety filter
     the nominal command and the sensed robots: of a robot that is not exposed, only
-    those that are there), and the team's view."""
+    those that are there), and the team's view; and, when a robot is not exposed, the
+    team's states (``/team/state``), which a bag's trajectories are read from then."""
     sc = plan.scenario
     model = sc.model
     names = [sc.input, *([plan.pipeline.input_of("safety")] if sc.safety is not None else [])]
@@ -148,4 +150,5 @@ def recorded_topics(plan: Plan) -> list[str]:
     agents += [f"/{robot}/{name}" for robot in sc.robots for name in robots]
     hidden = {f"/{sc.robot_name(i)}/{name}" for i in set(range(sc.n)) - plan.exposed
               for name in ("odom", model.command_topic)}  # fmt: skip
-    return ["/clock", *(t for t in agents if t not in hidden), MARKERS_TOPIC, METRIC_TOPIC]
+    team = [TEAM_STATE_TOPIC] if hidden else []
+    return ["/clock", *(t for t in agents if t not in hidden), *team, MARKERS_TOPIC, METRIC_TOPIC]
