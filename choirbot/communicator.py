@@ -165,7 +165,11 @@ class Communicator:
         self._topic = wire.topic(agent_id)
         self._mac = None if key is None else TopicMac(key, self._topic)
         self._sequence = SequenceNumbers()
-        self._verifiers = {} if key is None else {j: Verifier(key, wire.topic(j)) for j in in_neighbors}
+        # Authenticated where a message crosses processes: a neighbour of this process
+        # (``local``) hands its data over in memory, where nobody else can put any.
+        near = frozenset(j for j in in_neighbors if local is not None and j in local.hosted)
+        self._verifiers = {} if key is None else {j: Verifier(key, wire.topic(j)) for j in in_neighbors
+                                                  if j not in near}  # fmt: skip
         self.published: Counter[str] = Counter()
         self._owner = node
         #: Called after each accepted message (non-blocking use: see whether the round is complete).
@@ -189,7 +193,7 @@ class Communicator:
         # Serialized both ways (choirbot.ros.cdr): a message per agent and round.
         self._liveliness = Liveliness(self._node)
         self._local = local
-        self._near = frozenset(j for j in in_neighbors if local is not None and j in local.hosted)
+        self._near = near
         self._subscriptions = {
             j: self._liveliness.subscribe(j, lambda events, j=j: self._node.create_subscription(
                 wire.msg_type, wire.topic(j), lambda data, j=j: self._on_data(j, data), QOS, raw=True,
@@ -331,21 +335,23 @@ class Communicator:
             self._node.destroy_node()
 
     def _message(self, array: np.ndarray, recipient: int, stamp_ns: int, header: tuple[int, ...]) -> bytes:
-        """A message of the wire's type, serialized, and signed with the team's key."""
+        """A message of the wire's type, serialized, and signed with the team's key if it
+        goes on DDS (one that stays in its process is not checked: see ``_verifiers``)."""
         shape, payload = array.shape, array.ravel().tolist()
         sequence = 0 if self._mac is None else self._sequence.take()
         data = self.wire.pack(
             self.agent_id, recipient, max(self._rounds.round, 0), stamp_ns, shape, payload, header, sequence
         )
-        return sign(self._mac, data)
+        return data if self._publisher is None else sign(self._mac, data)
 
     def header(self, j: int) -> tuple[int, ...]:
         """The header fields of neighbour ``j``'s latest accepted message (see :class:`Wire`)."""
         return self._rounds.header(j)
 
     def _on_data(self, j: int, data: bytes) -> None:
-        if self._verifiers:  # first: a message not from the team costs its tag's check, no more
-            why = self._verifiers[j].check(data)
+        verifier = self._verifiers.get(j)
+        if verifier is not None:  # first: a message not from the team costs its tag's check, no more
+            why = verifier.check(data)
             if why:
                 self._reject(j, why, why)
                 return

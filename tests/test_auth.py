@@ -131,6 +131,41 @@ def exchange_with_a_rogue(executor, comms: dict, captured: list[bytes], rogue) -
     assert comms[2].rejected == 0
 
 
+def test_in_a_group_what_stays_in_the_process_is_not_signed_and_what_crosses_is(context, executor, key_file):
+    """Agents 0 and 1 share a process's exchange, agent 2 is elsewhere: 1 tells only 0
+    (in memory), so its data are not signed, and 0 takes them unchecked; 0's go to 2
+    too (over DDS), signed, and 2 checks them; a round completes at each."""
+    from choirbot.ros.local_exchange import LocalExchange
+
+    local = LocalExchange([0, 1], shown=[])  # a large team's: no agent's data on DDS but what another process hears
+    owners = [Node("guidance", namespace=agent_namespace(i), context=context) for i in range(3)]
+    hears = {0: [1, 2], 1: [0], 2: [0]}
+    tells = {0: [1, 2], 1: [0], 2: [0]}
+    comms = [Communicator(owners[i], i, hears[i], timeout_sec=10.0, blocking=False,
+                          local=local if i < 2 else None, out_neighbors=tells[i]) for i in range(3)]  # fmt: skip
+    for node in owners:
+        executor.add_node(node)
+    try:
+        assert comms[1]._publisher is None and comms[0]._publisher is not None  # 1's data stay in the process
+        assert set(comms[0]._verifiers) == {2} and set(comms[2]._verifiers) == {0}
+        spin_until(executor, lambda: comms[0].subscriber_count == 1, 10.0, "agent 2 to hear 0")
+        sent = []
+        local.send = lambda sender, data, send=local.send: (sent.append((sender, data)), send(sender, data))
+        for i, c in enumerate(comms):
+            c.neighbors_send(np.array([float(i), 0.0]), tells[i], round_number=1)
+        unsigned = {sender: data[-auth.TAG_BYTES :] == auth.UNSIGNED for sender, data in sent}
+        assert unsigned == {0: False, 1: True}
+        for i in range(3):
+            spin_until(executor, lambda i=i: comms[i].round_result(hears[i], False) is not None, 10.0, f"{i}'s round")
+        assert all(c.rejected == 0 for c in comms)
+    finally:
+        for c in comms:
+            c.destroy()
+        for node in owners:
+            executor.remove_node(node)
+            node.destroy_node()
+
+
 def test_a_rehearsal_and_a_deployment_are_never_without_the_key(monkeypatch, capsys):
     from choirbot.runner.agents import main as agent
     from choirbot.runner.options import OptionError, RunOptions
