@@ -83,7 +83,7 @@ class GroupStates:
             self._last = (time.monotonic(), idle)
             self._first = self._first or self._last
         stamp_ns = Time.from_msg(msg.header.stamp).nanoseconds
-        columns = (msg.x, msg.y, msg.yaw, msg.v, msg.vy, msg.w, msg.z, msg.vz)
-        for k, name in enumerate(msg.names):
+        rows = zip(msg.x, msg.y, msg.yaw, msg.v, msg.vy, msg.w, msg.z, msg.vz, strict=True)  # each robot's floats
+        for name, row in zip(msg.names, rows, strict=True):
             for receiver in self._receivers.get(name, ()):
-                receiver(stamp_ns, odometry_values(*(float(c[k]) for c in columns)))
+                receiver(stamp_ns, odometry_values(*row))  # each its own array
