@@ -35,7 +35,7 @@ from choirbot.ros.cdr import (
     read_optimization_data,
 )
 from choirbot.ros.executor import LeanExecutor
-from choirbot.ros.local_exchange import LocalExchange
+from choirbot.ros.local_exchange import LocalExchange, Parcel
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import OVERRIDABLE, TEAM_QOS, Liveliness, publish_counted
 
@@ -201,7 +201,7 @@ class Communicator:
             for j in in_neighbors if j not in self._near
         }  # fmt: skip
         if local is not None:
-            local.join(agent_id, self._near, self._node, self._on_data)
+            local.join(agent_id, self._near, self._node, self._on_parcel)
         self._draining = False
 
     def neighbors_exchange(
@@ -349,14 +349,23 @@ class Communicator:
         return self._rounds.header(j)
 
     def _on_data(self, j: int, data: bytes) -> None:
+        """A message on neighbour ``j``'s topic, over DDS."""
         verifier = self._verifiers.get(j)
         if verifier is not None:  # first: a message not from the team costs its tag's check, no more
             why = verifier.check(data)
             if why:
                 self._reject(j, why, why)
                 return
+        self._on_message(j, lambda: self.wire.read(data))
+
+    def _on_parcel(self, j: int, parcel: Parcel) -> None:
+        """A message of neighbour ``j``'s, in memory (the agents of one process: its
+        bytes read once for all of them)."""
+        self._on_message(j, lambda: parcel.read(self.wire.read))
+
+    def _on_message(self, j: int, read: Callable[[], ExchangeMessage]) -> None:
         try:
-            msg = self.wire.read(data)
+            msg = read()
         except struct.error:  # lengths that run past its end
             self._reject(j, MALFORMED, "malformed: its lengths run past its end")
             return

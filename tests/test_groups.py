@@ -14,9 +14,11 @@ from conftest import spin_until
 from choirbot.communicator import Communicator
 from choirbot.core.groups import id_ranges
 from choirbot.core.naming import agent_namespace
+from choirbot.core.recording import positions_of
 from choirbot.core.robots import SINGLE_INTEGRATOR
 from choirbot.core.scenario import load_scenario, save_scenario, team_scenario
 from choirbot.errors import ScenarioError
+from choirbot.ros.bag import odometry_samples
 from choirbot.ros.cdr import vector3_bytes
 from choirbot.ros.commands import codec_for
 from choirbot.ros.figures import PUBLISHED, read_figures
@@ -131,20 +133,28 @@ def test_a_group_s_commands_go_once_every_robot_s_is_in_or_its_wait_is_over(cont
 
 
 def test_a_process_s_messages_come_in_the_order_sent_and_a_closing_round_takes_only_its_own():
-    taken = []
+    """And each is read once, however many of the process's agents hear its sender."""
+    taken, heard_by_1, read = [], [], []
 
     class Node:  # what LocalExchange asks of a node: guard conditions, triggered later
         def create_guard_condition(self, callback):
             return type("Guard", (), {"trigger": lambda self: None})()
 
+    def reader(data: bytes) -> str:
+        read.append(data)
+        return data.decode()
+
     local = LocalExchange([0, 1, 2])
-    local.join(0, {1, 2}, Node(), lambda j, data: taken.append((j, data)))
+    local.join(0, {1, 2}, Node(), lambda j, parcel: taken.append((j, parcel.read(reader))))
+    local.join(1, {2}, Node(), lambda j, parcel: heard_by_1.append(parcel.read(reader)))
     for j, data in ((1, b"a"), (2, b"b"), (1, b"c"), (0, b"not to itself")):
         local.send(j, data)
     local.take(0, senders={2})
-    assert taken == [(2, b"b")]
+    assert taken == [(2, "b")]
     local.take(0)
-    assert taken == [(2, b"b"), (1, b"a"), (1, b"c")]
+    local.take(1)
+    assert taken == [(2, "b"), (1, "a"), (1, "c")] and heard_by_1 == ["b"]
+    assert read == [b"b", b"a", b"c"]  # 2's message read once, by agent 0, for agent 1 too
     local.leave(0)
     local.send(1, b"d")
     local.take(0)
@@ -215,18 +225,25 @@ def test_groups_are_blocks_of_contiguous_agents():
 @pytest.mark.parametrize("name", ["hexagon", "containment", "bearing_formation", "task_assignment"])
 def test_groups_run_to_the_last_bit_as_a_single_process_does(tmp_path, name):
     """And so with robot 0's odometry and commands alone on their own topics (G = 3:
-    ``expose``), the others' going with their groups' only."""
+    ``expose``), the others' going with their groups' only; recorded then, the bag's
+    trajectories (from the team's states, the hidden robots having no odometry) are
+    the run's."""
     runs, exposed = {}, load_scenario(SCENARIOS / f"{name}.yaml")
     exposed.expose = [0]
+    bag = tmp_path / "run.mcap"
     for layout, groups in (("single", None), ("groups", 2), ("groups", 3)):
         out = tmp_path / f"{layout}{groups}"
         scenario = exposed if groups == 3 else SCENARIOS / f"{name}.yaml"
-        result = run(scenario, out=out, plots=False, layout=layout, groups=groups)
+        result = run(scenario, out=out, plots=False, layout=layout, groups=groups, record=bag if groups == 3 else None)
         assert result.succeeded, (layout, groups)
         runs[layout, groups] = (out / "trajectories.csv").read_bytes()
         if groups:
             assert result.metrics["processes"] == 2 + groups  # the runner, the simulator, the groups
     assert runs["single", None] == runs["groups", 2] == runs["groups", 3]
+    assert result.metrics["recording"]["lost"] == 0 and "/team/state" in result.metrics["recording"]["topics"]
+    times, states = odometry_samples(bag, exposed.namespaces, exposed.rate_hz, holonomic=exposed.model.holonomic)
+    k = int(np.flatnonzero(np.isclose(times, result.metrics["sim_time_s"]))[0])
+    np.testing.assert_array_equal(positions_of(states, exposed.model.dims)[k], result.metrics["final_positions_m"])
     command = exposed.model.command_topic
     published = read_figures(tmp_path / "groups3" / "logs" / "figures")[PUBLISHED]
     for topic in ("odom", command):

@@ -10,7 +10,6 @@ import pytest
 import yaml
 
 from choirbot.core.recording import STATE_COLUMNS
-from choirbot.ros.bag import odometry_samples
 from choirbot.ros.figures import PUBLISHED, read_figures
 from choirbot.runner import run
 
@@ -70,9 +69,8 @@ def test_a_law_from_a_file_runs_on_a_thousand_robots_in_groups_exactly_as_in_num
     doc["expose"] = [0, 999]
     (tmp_path / "team.yaml").write_text(yaml.safe_dump(doc))
     events = []
-    bag = tmp_path / "run.mcap"
     result = run(tmp_path / "team.yaml", out=tmp_path / "run", plots=False, startup_timeout=300,
-                 on_event=events.append, record=bag)  # fmt: skip
+                 on_event=events.append)  # fmt: skip
     assert result.complete and result.metrics["layout"] == "groups", result.metrics.get("end_reason")
     assert any("1000 robots: layout groups" in e.message for e in events)
     scenario = result.plan.scenario
@@ -84,11 +82,6 @@ def test_a_law_from_a_file_runs_on_a_thousand_robots_in_groups_exactly_as_in_num
     for k in range(len(times)):
         np.testing.assert_array_equal(states[k, :, :2], expected[k], err_msg=f"step {k}")
     assert np.abs(expected[-1] - expected[0]).max() > 0.01  # they moved
-    # recorded, the team's states (its robots have no odometry of their own) are the run's, every digit
-    assert result.metrics["recording"]["lost"] == 0
-    bag_times, bag_states = odometry_samples(bag, scenario.namespaces, 10.0, holonomic=scenario.model.holonomic)
-    k = int(np.flatnonzero(np.isclose(bag_times, times[-1]))[0])
-    np.testing.assert_array_equal(bag_states[k, :, :2], states[-1, :, :2])
     # robots 0 and 999 alone have their own topics; an agent's data go on DDS if another group hears it
     published = read_figures(tmp_path / "run" / "logs" / "figures")[PUBLISHED]
     for topic in ("odom", "velocity"):

@@ -1,11 +1,12 @@
 """Neighbour data between agents of one process, in memory: the ``groups`` layout's
 exchange inside a group.
 
-Each message is the one the sender would publish (serialized, signed under the team's
-key), handed to each in-neighbour hosted in the process through a guard condition of
-the receiver's node: taken in a callback of the receiver's executor, in the order
-sent, and checked as if it had come over DDS (:meth:`choirbot.communicator.Communicator`'s
-``_on_data``). Rounds, waits and timeouts are the same; only the transport is a call,
+Each message is the one the sender would publish (serialized; signed under the team's
+key if it goes on DDS too), handed to each in-neighbour hosted in the process through
+a guard condition of the receiver's node: taken in a callback of the receiver's
+executor, in the order sent, read once for all of them (:class:`Parcel`) and checked
+as if it had come over DDS (:meth:`choirbot.communicator.Communicator`'s
+``_on_parcel``). Rounds, waits and timeouts are the same; only the transport is a call,
 and no DDS endpoint is made for it. A neighbour in another process is heard over DDS
 as in every layout. An agent whose communicator is destroyed (its nodes, by a fault)
 has gone: its neighbours hold, as when a process dies.
@@ -23,6 +24,7 @@ from __future__ import annotations
 import os
 from collections import Counter, deque
 from collections.abc import Callable, Collection, Hashable, Iterable
+from typing import Any
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -50,6 +52,24 @@ class GroupNode(LeanNode):
         busy = None if self.states is None else self.states.busy()
         if busy is not None:
             log_counts(self, GROUP_BUSY, {self.states.topic: busy})
+
+
+class Parcel:
+    """A message on its way to the hosted agents that hear its sender: its bytes, and
+    what they read of them, read once for all of them (each read it anew, six times a
+    message in a grid's team)."""
+
+    __slots__ = ("_read", "data")
+
+    def __init__(self, data: bytes) -> None:
+        self.data = data
+        self._read: Any = None
+
+    def read(self, reader: Callable[[bytes], Any]) -> Any:
+        """``reader(data)``, the first time (every hearer's reader is its wire's: the same)."""
+        if self._read is None:
+            self._read = reader(self.data)
+        return self._read
 
 
 class LocalExchange:
@@ -101,10 +121,10 @@ class LocalExchange:
             check()
 
     def join(self, agent: int, in_neighbors: Collection[int], node: Node,
-             on_data: Callable[[int, bytes], None]) -> None:  # fmt: skip
+             on_data: Callable[[int, Parcel], None]) -> None:  # fmt: skip
         """Agent ``agent`` takes its local in-neighbours' messages through ``on_data(j,
-        data)``, in callbacks of ``node``'s executor."""
-        inbox: deque[tuple[int, bytes]] = deque()
+        parcel)``, in callbacks of ``node``'s executor."""
+        inbox: deque[tuple[int, Parcel]] = deque()
         guard = node.create_guard_condition(lambda: self.take(agent))
         self._receivers[agent] = (on_data, inbox, guard)
         for j in in_neighbors:
@@ -131,11 +151,12 @@ class LocalExchange:
         """A message of ``sender``'s, to every hosted agent that hears it (and has not gone).
         A receiver's guard is triggered once until its callback takes what came: a round
         of a thousand agents' messages was a trigger each, a tenth of a group's time."""
+        parcel = Parcel(data)
         for agent in self._hearers.get(sender, ()):
             receiver = self._receivers.get(agent)
             if receiver is not None:
                 _, inbox, guard = receiver
-                inbox.append((sender, data))
+                inbox.append((sender, parcel))
                 if agent not in self._triggered:
                     self._triggered.add(agent)
                     guard.trigger()
@@ -149,11 +170,11 @@ class LocalExchange:
         if senders is None:  # the guard's callback: what comes from now on triggers it again
             self._triggered.discard(agent)
         on_data, inbox, _ = receiver
-        kept: deque[tuple[int, bytes]] = deque()
+        kept: deque[tuple[int, Parcel]] = deque()
         while inbox:
-            sender, data = inbox.popleft()
+            sender, parcel = inbox.popleft()
             if senders is None or sender in senders:
-                on_data(sender, data)
+                on_data(sender, parcel)
             else:
-                kept.append((sender, data))
+                kept.append((sender, parcel))
         inbox.extend(kept)
