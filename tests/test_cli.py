@@ -54,7 +54,7 @@ def live_run(tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     proc = subprocess.Popen(
         [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out),
-         "--tol", "1e-6", "--duration", "300", "--rtf", "1"],
+         "--tol", "1e-6", "--duration", "300", "--rtf", "1", "--no-plots"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
     )  # fmt: skip
     for line in proc.stdout:
@@ -63,7 +63,7 @@ def live_run(tmp_path_factory):
     assert proc.poll() is None, "the run ended early"
     yield out
     proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=120)  # it writes its plots and video first
+    proc.communicate(timeout=120)  # it writes its results first
 
 
 def cli(run: Path, *args: str, spin_time: float = 1.0, timeout: float = 60) -> str:

@@ -105,7 +105,7 @@ def test_the_window_shows_robots_and_edges_and_closing_it_ends_the_run(display, 
     log = open(tmp_path / "stdout.log", "w")
     proc = subprocess.Popen(
         [sys.executable, "-u", "-m", "choirbot.cli", "run", str(FLAGSHIP), "--gui", "--out", str(out),
-         "--tol", "1e-6", "--duration", "300"],
+         "--tol", "1e-6", "--duration", "300", "--no-plots"],  # the window is what is looked at
         stdout=log, stderr=subprocess.STDOUT, env={**os.environ, "DISPLAY": display},
     )  # fmt: skip
     try:

@@ -47,7 +47,7 @@ def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
             agents.append((subprocess.Popen(["ip", "netns", "exec", net[host][0], *argv], stdout=log,
                                             stderr=subprocess.STDOUT, env=env), log))  # fmt: skip
         out = tmp_path / "run"
-        orchestrator = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--external-agents"]
+        orchestrator = [sys.executable, str(ROOT / "scripts" / "run_formation.py"), "--external-agents", "--no-plots"]
         orchestrator += ["--groups", "2"] if grouped else []  # which agents hear each other in memory
         result = subprocess.Popen(["ip", "netns", "exec", net["A"][0], *orchestrator, "--out", str(out)],
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,

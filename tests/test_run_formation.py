@@ -184,13 +184,13 @@ def test_rtf_is_max_or_a_positive_number(value):
 @pytest.mark.slow
 def test_sigterm_stops_every_child_and_marks_results_incomplete(tmp_path):
     out = tmp_path / "run"
-    with orchestrator(out) as proc:
+    with orchestrator(out, "--no-plots") as proc:
         for line in proc.stdout:
             if " t = " in line:  # running: the first progress line
                 break
         assert proc.poll() is None, "the run ended before it could be interrupted"
         proc.send_signal(signal.SIGTERM)
-        output, _ = proc.communicate(timeout=120)  # results, plots and video written first
+        output, _ = proc.communicate(timeout=120)  # results written first
     assert proc.returncode == 1, output
     assert "interrupted (SIGTERM): stopping every process" in output, output
     metrics = json.loads((out / "metrics.json").read_text())
