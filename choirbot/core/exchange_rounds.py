@@ -100,13 +100,7 @@ class ExchangeRounds:
     def complete(self, in_neighbors: Sequence[int]) -> bool:
         """Whether the open round has all it waits for: no neighbour left :meth:`unanswered`.
         Asked after every message an agent takes, so it stops at the first one missing."""
-        oldest, latest, missing = self.round - self.round_lag, self._latest, self.missing
-        for j in in_neighbors:
-            if j not in missing:
-                last = latest.get(j)
-                if last is None or last.round < oldest:
-                    return False
-        return True
+        return all(j in self.missing or self.fresh(j) for j in in_neighbors)
 
     def close(self, in_neighbors: Sequence[int]) -> dict[int, np.ndarray]:
         """The open round's data, ``{j: data_j}`` for the fresh ones of ``in_neighbors``.

@@ -159,13 +159,16 @@ def odometry_samples(
         reader = make_reader(f)
         summary = reader.get_summary()
         whole = summary is not None and any(ch.topic == TEAM_STATE_TOPIC for ch in summary.channels.values())
+        names, where = None, None  # a team state's names, and where each robot is in them (None: not all there)
         for _, channel, message in reader.iter_messages(topics=[TEAM_STATE_TOPIC] if whole else list(index),
                                                         log_time_order=True):  # fmt: skip
             if whole:
                 msg = deserialize_message(message.data, TeamState)
-                where = {name: k for k, name in enumerate(msg.names)}
-                if all(ns in where for ns in namespaces):
-                    recording.add_team(*team_states(msg, [where[ns] for ns in namespaces], holonomic))
+                if msg.names != names:  # the same in every message but where the team changed
+                    names, k = msg.names, {name: k for k, name in enumerate(msg.names)}
+                    where = [k[ns] for ns in namespaces] if all(ns in k for ns in namespaces) else None
+                if where is not None:
+                    recording.add_team(*team_states(msg, where, holonomic))
             else:
                 recording.add(index[channel.topic], *odometry_state(message.data, holonomic))
     if not recording.times:
