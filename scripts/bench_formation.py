@@ -59,7 +59,8 @@ from choirbot.runner.kernels import NUMPY_VARIABLE
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The flagship's layouts with ``--layouts``; ``groups-G`` is ``--groups G``.
-LAYOUTS = ("single", "per-agent", "per-node", "groups-1")
+PROCESS_LAYOUTS = ("single", "per-agent", "per-node")  # --layout's own
+LAYOUTS = (*PROCESS_LAYOUTS, "groups-1")
 
 
 def layout_args(layout: str) -> list[str]:
@@ -412,8 +413,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--heartbeats must be positive periods in seconds, got {args.heartbeats}")
     out = args.out or Path("results") / datetime.now().strftime("bench-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
-    if args.layout not in LAYOUTS[:-1] and not re.fullmatch(r"groups-[1-9]\d*", args.layout):
-        parser.error(f"--layout: one of {', '.join(LAYOUTS[:-1])} or groups-G (G a whole number), got {args.layout!r}")
+    if args.layout not in PROCESS_LAYOUTS and not re.fullmatch(r"groups-[1-9]\d*", args.layout):
+        names = ", ".join(PROCESS_LAYOUTS)
+        parser.error(f"--layout: one of {names} or groups-G (G a whole number), got {args.layout!r}")
     configs = [(6, layout) for layout in LAYOUTS] if args.layouts else [(n, args.layout) for n in args.robots]
     speed = machine_speed()
     print(f"machine speed: {SPEED_LOOP:,} iterations of a Python loop in {speed:.2f} s", flush=True)
