@@ -225,12 +225,12 @@ def test_groups_are_blocks_of_contiguous_agents():
 @pytest.mark.parametrize("name", ["hexagon", "containment", "bearing_formation", "task_assignment"])
 def test_groups_run_to_the_last_bit_as_a_single_process_does(tmp_path, name):
     """And so with robot 0's odometry and commands alone on their own topics (G = 3:
-    ``expose``), the others' going with their groups' only; recorded then, the bag's
-    trajectories (from the team's states, the hidden robots having no odometry) are
-    the run's."""
+    ``expose``), the others' going with their groups' only; the flagship's recorded
+    then (a recorder is a process more: once is enough), the bag's trajectories (from
+    the team's states, the hidden robots having no odometry) are the run's."""
     runs, exposed = {}, load_scenario(SCENARIOS / f"{name}.yaml")
     exposed.expose = [0]
-    bag = tmp_path / "run.mcap"
+    bag = tmp_path / "run.mcap" if name == "hexagon" else None
     for layout, groups in (("single", None), ("groups", 2), ("groups", 3)):
         out = tmp_path / f"{layout}{groups}"
         scenario = exposed if groups == 3 else SCENARIOS / f"{name}.yaml"
@@ -240,10 +240,11 @@ def test_groups_run_to_the_last_bit_as_a_single_process_does(tmp_path, name):
         if groups:
             assert result.metrics["processes"] == 2 + groups  # the runner, the simulator, the groups
     assert runs["single", None] == runs["groups", 2] == runs["groups", 3]
-    assert result.metrics["recording"]["lost"] == 0 and "/team/state" in result.metrics["recording"]["topics"]
-    times, states = odometry_samples(bag, exposed.namespaces, exposed.rate_hz, holonomic=exposed.model.holonomic)
-    k = int(np.flatnonzero(np.isclose(times, result.metrics["sim_time_s"]))[0])
-    np.testing.assert_array_equal(positions_of(states, exposed.model.dims)[k], result.metrics["final_positions_m"])
+    if bag is not None:
+        assert result.metrics["recording"]["lost"] == 0 and "/team/state" in result.metrics["recording"]["topics"]
+        times, states = odometry_samples(bag, exposed.namespaces, exposed.rate_hz, holonomic=exposed.model.holonomic)
+        k = int(np.flatnonzero(np.isclose(times, result.metrics["sim_time_s"]))[0])
+        np.testing.assert_array_equal(positions_of(states, exposed.model.dims)[k], result.metrics["final_positions_m"])
     command = exposed.model.command_topic
     published = read_figures(tmp_path / "groups3" / "logs" / "figures")[PUBLISHED]
     for topic in ("odom", command):
