@@ -23,9 +23,9 @@ WHY_NOT = netns_hosts.cannot_create_namespaces()
 
 #: A run here takes 15 s alone, 45 s beside two busy loops. One full suite once saw a
 #: run hang after its end (the simulator and the agents had ended, no metrics written):
-#: the runner now writes its results before it closes its own DDS participant, and
-#: closes it within a deadline (choirbot.runner.monitor.CLOSE_DEADLINE_SEC), so a
-#: teardown stuck in Fast DDS costs neither the results nor the exit.
+#: the runner now closes its own DDS participant before any of its team goes down, the
+#: agents it told leave after it, and it closes within a deadline
+#: (choirbot.runner.monitor.CLOSE_DEADLINE_SEC).
 ORCHESTRATOR_TIMEOUT_S = 150
 
 

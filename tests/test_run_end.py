@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 from conftest import spin_until
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from choirbot.ros import run_end
@@ -41,6 +42,43 @@ def test_the_listener_hears_the_end_and_tells_a_runner_gone_without_a_word(conte
     assert gone.ended[0] == 1 and "left without a word" in gone.ended[1]
     for node in (runner, agent):
         node.destroy_node()
+
+
+#: A host of one idle node, as an agent host: it ends with its run.
+IDLE_HOST = """
+import sys
+from rclpy.duration import Duration
+from rclpy.node import Node
+from choirbot.ros.spin import run_nodes
+sys.exit(run_nodes([lambda: Node("idle")], until_run_ends=True))
+"""
+
+
+def test_a_host_told_the_run_s_end_leaves_after_the_runner(context, executor, tmp_path):
+    """Fast DDS 2.14 can deadlock a participant that hears another's writers go
+    (eProsima/Fast-DDS#6502): the runner closes its participant once it has told, and
+    the agents it told go only after it."""
+    from std_msgs.msg import String
+
+    host = subprocess.Popen([sys.executable, "-c", IDLE_HOST], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)  # fmt: skip
+    runner = Node("runner", context=context)
+    executor.add_node(runner)
+    try:
+        publisher = runner.create_publisher(String, RUN_END_TOPIC, QOS)
+        spin_until(executor, lambda: publisher.get_subscription_count() > 0, 30.0, "the host's listener")
+        publisher.publish(run_end_message(True, "converged"))
+        assert publisher.wait_for_all_acked(Duration(seconds=10.0))
+        time.sleep(1.5)
+        assert host.poll() is None  # told, and waiting for the runner to go
+        runner.destroy_node()
+        left = time.monotonic()
+        assert host.wait(timeout=run_end.RUNNER_LEAVES_SEC + 10) == 0
+        assert time.monotonic() - left < run_end.RUNNER_LEAVES_SEC - 1.0  # by the runner gone, not the bound
+    finally:
+        if host.poll() is None:
+            host.kill()
+        host.wait()
 
 
 @pytest.mark.slow

@@ -56,34 +56,36 @@ def test_a_process_that_cannot_go_down_ends_by_its_deadline_with_every_threads_s
     assert "Timeout" in err and "in stop_robot" in err, err  # faulthandler's dump, the stuck frame in it
 
 
-#: The runner's command line, its announcement of the run's end stuck in a call that
-#: holds the GIL, as rclpy's publish into Fast DDS does (seen in the soak: 100 s).
+#: The runner's command line, its node's destroy stuck in a call that holds the GIL, as
+#: rclpy's calls into a deadlocked Fast DDS participant do (eProsima/Fast-DDS#6502).
 STUCK_RUNNER = textwrap.dedent("""
     import ctypes, sys
     import choirbot.runner.monitor as monitor
     from choirbot.cli import main
 
-    monitor.run_end_message = lambda *args: ctypes.PyDLL(None).sleep(600)
+    monitor.TeamMonitor.destroy_node = lambda self: ctypes.PyDLL(None).sleep(600)
     sys.exit(main(sys.argv[1:]))
 """)
 
 
 @pytest.mark.slow
-def test_a_runner_whose_dds_teardown_is_stuck_holding_the_gil_ends_by_its_deadline_its_results_written(tmp_path):
+def test_a_runner_whose_dds_teardown_is_stuck_holding_the_gil_ends_by_its_deadline_leaving_nothing(tmp_path):
     script, out = tmp_path / "stuck_runner.py", tmp_path / "run"
     script.write_text(STUCK_RUNNER)
     argv = [sys.executable, "-u", str(script), "run", str(FLAGSHIP), "--out", str(out), "--no-plots",
             "--duration", "1"]  # fmt: skip
     runner = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     for line in runner.stdout:
-        if line.startswith("ran the whole") or "not converged" in line or line.startswith("results"):
+        if line.startswith("ran the whole") or "not converged" in line:
             break
     start = time.monotonic()
     runner.communicate(timeout=CLOSE_DEADLINE_SEC + STUCK_GRACE_SEC + 30)
     assert runner.returncode == 1 and time.monotonic() - start < CLOSE_DEADLINE_SEC + STUCK_GRACE_SEC + 10
-    assert json.loads((out / "metrics.json").read_text())["complete"]  # the results, before the teardown
     stacks = (out / "logs" / "runner-stacks.txt").read_text()
     assert "Timeout" in stacks and "in <lambda>" in stacks and "in close" in stacks, stacks
+    deadline = time.monotonic() + STOP_DEADLINE_SEC + 10  # the team, up still, dies with its runner
+    while run_processes(out) and time.monotonic() < deadline:
+        time.sleep(0.2)
     assert run_processes(out) == []
 
 
@@ -184,20 +186,25 @@ def test_a_runner_killed_while_its_team_is_stopped_leaves_nothing_behind(tmp_pat
     assert run_processes(out) == [], "the stopped team outlived its killed runner"
 
 
-def test_the_runner_has_no_reader_left_when_it_tells_the_run_s_end(tmp_path):
-    """Its subscriptions and clients are destroyed while the team is still up, not as the
-    team's writers go away (Fast DDS 2.14 then deadlocks: MonitorLink.forget_the_team)."""
-    from std_srvs.srv import Empty
-
+@pytest.mark.slow
+def test_the_runner_s_participant_is_closed_before_any_process_of_the_team_goes_down(tmp_path, monkeypatch):
+    """A participant that hears a writer of another go can deadlock in Fast DDS 2.14
+    (eProsima/Fast-DDS#6502; a library run hung so at its end): the runner's hears none."""
+    from choirbot.runner import run
     from choirbot.runner.monitor import MonitorLink
+    from choirbot.runner.supervisor import Supervisor
 
-    link = MonitorLink({"namespaces": ["agent_0", "agent_1"]}, int(os.environ["ROS_DOMAIN_ID"]), lambda: None)
-    link.monitor.create_client(Empty, "/pause_physics")
-    link.executor.spin_once(timeout_sec=0.05)  # the wait set holds them
-    count = lambda: (len(list(link.monitor.subscriptions)), len(list(link.monitor.clients)))  # noqa: E731
-    assert min(count()) > 0
-    readers = []
-    publish = link._run_end.publish
-    link._run_end.publish = lambda msg: (readers.append(count()), publish(msg))
-    assert link.close(True, "done", tmp_path / "stacks.txt", exit_when_stuck=False)
-    assert readers == [(0, 0)]
+    order = []
+    close, stop_team = MonitorLink.close, Supervisor.stop_team
+
+    def closing(link, *args):
+        closed = close(link, *args)
+        order.append(("runner closed", closed, link.context.ok()))
+        return closed
+
+    monkeypatch.setattr(MonitorLink, "close", closing)
+    monkeypatch.setattr(Supervisor, "stop_team", lambda sup: (order.append(("team stopped", sup.simulator_alive)),
+                                                               stop_team(sup)))  # fmt: skip
+    result = run(FLAGSHIP, out=tmp_path / "run", duration=1.0, plots=False)
+    assert result.complete
+    assert order == [("runner closed", True, False), ("team stopped", True)]

@@ -37,6 +37,10 @@ QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=Dur
                  liveliness_lease_duration=Duration(seconds=LIVELINESS_LEASE_SEC))  # fmt: skip
 #: Wall seconds without the runner's publisher, once seen, after which its run is over.
 GONE_SEC = 5.0
+#: Wall seconds an agent told the run's end waits, at most, for the runner to leave
+#: first: a participant that hears another's writers go can deadlock in Fast DDS 2.14
+#: (eProsima/Fast-DDS#6502), and the runner closes its own as soon as it has told.
+RUNNER_LEAVES_SEC = 5.0
 
 
 _PR_GET_PDEATHSIG = 2
@@ -66,7 +70,7 @@ class RunEndListener:
         self.ended: tuple[int, str] | None = None
         self._seen_at: float | None = None  # when the runner's publisher was last seen alive
         self._liveliness = Liveliness(node)
-        self._liveliness.subscribe(RUN_END_TOPIC, lambda callbacks: node.create_subscription(
+        self._reader = self._liveliness.subscribe(RUN_END_TOPIC, lambda callbacks: node.create_subscription(
             String, RUN_END_TOPIC, self._on_end, QOS, event_callbacks=callbacks))  # fmt: skip
         if watch_runner:
             node.create_timer(1.0, self._check_runner)
@@ -80,6 +84,10 @@ class RunEndListener:
             return
         self.ended = (code, reason)
         self.node.get_logger().info(f"the run ended ({reason}): stopping")
+
+    def runner_left(self) -> bool:
+        """Whether the runner's publisher is gone from the graph (its participant closed)."""
+        return self._reader.get_publisher_count() == 0
 
     def _check_runner(self) -> None:
         if self._liveliness.alive(RUN_END_TOPIC):

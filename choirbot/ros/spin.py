@@ -30,7 +30,7 @@ from choirbot.ros.executor import LeanExecutor
 from choirbot.ros.figures import DESTROYED, NODES_UP, PUBLISHED, hand_over
 from choirbot.ros.node import LeanNode
 from choirbot.ros.qos import use_toolbox_dds_profile
-from choirbot.ros.run_end import RunEndListener, dies_with_its_parent
+from choirbot.ros.run_end import RUNNER_LEAVES_SEC, RunEndListener, dies_with_its_parent
 
 NodeFactory = Callable[[], Node]
 
@@ -175,6 +175,10 @@ def run_nodes(
             if hasattr(node, "stop_robot"):
                 node.stop_robot()
         deliver_published(nodes, DELIVER_TIMEOUT_SEC, give_up=lambda: len(stop) > 1)  # a second signal: now
+        if ended is not None:  # told by the runner: it leaves first (run_end.RUNNER_LEAVES_SEC)
+            leave_by = time.monotonic() + RUNNER_LEAVES_SEC
+            while not run_end.runner_left() and not stop and time.monotonic() < leave_by:
+                executor.spin_once(timeout_sec=0.05)
     except ChoirbotError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -108,10 +108,11 @@ def run(
         handlers found are put back afterwards; the main thread only). Without it, a
         KeyboardInterrupt during the run ends it the same way.
     :param progress_period_s: wall seconds between progress events.
-    :param exit_when_stuck: end the process (exit code 1) if, the results written, the
-        runner's own DDS teardown is stuck in a call that holds the GIL, as rclpy's calls
-        into Fast DDS do (:meth:`~choirbot.runner.monitor.MonitorLink.close`); without it
-        such a stall is only dumped to ``logs/runner-stacks.txt``. The command line does.
+    :param exit_when_stuck: end the process (exit code 1) if the runner's own DDS
+        teardown is stuck in a call that holds the GIL, as rclpy's calls into a
+        deadlocked Fast DDS do (:meth:`~choirbot.runner.monitor.MonitorLink.close`);
+        without it such a stall is only dumped to ``logs/runner-stacks.txt``. The
+        command line does.
     :raises ChoirbotError: for a scenario, law or option that does not fit, before
         anything starts (:class:`~choirbot.errors.ScenarioError`, :class:`OptionError`).
     """
@@ -195,18 +196,15 @@ def _run(plan: Plan, folder: Path, domain_id: int, env: dict[str, str], events: 
         extra["end_reason"] = str(exc)
         events.emit("ended", str(exc), outcome="failed")
     finally:
-        if session is not None:
-            session.close()  # signals meanwhile only add to ``stop``
+        if session is not None and not session.close(achieved, extra.get("end_reason", ""), exit_when_stuck):
+            extra["runner_teardown_stuck"] = True  # for the command line, which then exits at once
         extra["wall_time_s"] = round(time.monotonic() - wall_start, 3)
-        metrics = extra
-        try:  # the results first, then the runner's own DDS participant (its teardown is Fast DDS's)
+        try:
             metrics = session.report(extra) if session is not None else _report_nothing(folder, extra, events)
         finally:
-            laws_failed = bool(metrics.get("law_never_usable") or metrics.get("law_raised"))
-            released = session is None or session.release(achieved and not laws_failed,
-                                                          extra.get("end_reason", ""), exit_when_stuck)  # fmt: skip
-            if not released:
-                metrics["runner_teardown_stuck"] = True  # for the command line, which then exits at once
+            if session is not None:
+                session.release()
+    laws_failed = bool(metrics.get("law_never_usable") or metrics.get("law_raised"))
     judged = (plan.convergence is None or bool(metrics.get("converged"))) and not laws_failed
     return RunResult(metrics, folder, achieved and judged and "results_error" not in metrics, plan)
 

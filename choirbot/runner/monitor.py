@@ -169,7 +169,6 @@ class MonitorLink:
             self.context.try_shutdown()
             raise
         self.check = check
-        self._forgotten = False  # :meth:`forget_the_team`
 
     def spin_once(self) -> None:
         self.check()
@@ -214,34 +213,41 @@ class MonitorLink:
         self._destroy_client(client)
 
     def _destroy_client(self, client: Any) -> None:
-        """Destroyed now, while the team is up, not when the executor lets go of it at
-        the run's end: see :meth:`forget_the_team`."""
+        """Destroyed now, not when the executor lets go of it."""
         self.monitor.destroy_client(client)
         self.executor.release()
 
-    def close(self, succeeded: bool, reason: str, stacks: Path, exit_when_stuck: bool) -> bool:
-        """Destroy the runner's readers (:meth:`forget_the_team`), if not done, then tell every
-        agent, here or on other machines, that the run has ended, whether it
-        ``succeeded`` and why (:mod:`choirbot.ros.run_end`; waiting up to
-        :data:`RUN_END_DELIVERY_SEC` for them to have heard), destroy the node and shut the
-        context down: all within :data:`CLOSE_DEADLINE_SEC`. False if that did not end by
-        then: Fast DDS stuck in its teardown (eProsima/Fast-DDS#6502; the soak saw a
-        publish hang here). The results are written already; every thread's stack goes to
-        ``stacks``.
+    def close(self, end: tuple[bool, str] | None, stacks: Path, exit_when_stuck: bool) -> bool:
+        """Close the runner's own DDS participant, while every process of the team is
+        still up: first, with ``end`` (whether the run succeeded, and why), tell the
+        agents started elsewhere that the run has ended (:mod:`choirbot.ros.run_end`;
+        waiting up to :data:`RUN_END_DELIVERY_SEC` for them to have heard: they leave
+        only after this participant has), then destroy the node and shut the context
+        down, all within :data:`CLOSE_DEADLINE_SEC`.
 
-        rclpy holds the GIL inside such calls (its ``Publisher::publish``), and then no
-        Python thread runs again: only faulthandler's own thread keeps the deadline. It
-        dumps the stacks :data:`STUCK_GRACE_SEC` after the deadline and, with
-        ``exit_when_stuck`` (the command line), ends the process with exit code 1. A stall
-        that lets Python run is seen at the deadline: the teardown's thread is left where
-        it is stuck, and the caller goes on."""
+        Fast DDS 2.14 deadlocks a participant that hears a remote writer go away (its
+        receiving thread holds the discovery lock and waits for the event thread) just
+        as its event thread wants that lock (eProsima/Fast-DDS#6502); rclpy holds the GIL
+        in the destroy that waits then, and the runner's process hung for good (seen in
+        the suite at a run's end, as the team went down and the runner's readers of
+        discovery data unmatched their writers). Closed first, the runner's participant
+        hears no team writer go. False if the close did not end by the deadline anyway
+        (a participant that had deadlocked on a process dead in the middle of the run);
+        every thread's stack then goes to ``stacks``.
+
+        Only faulthandler's own thread runs while a call holds the GIL: it dumps the
+        stacks :data:`STUCK_GRACE_SEC` after the deadline and, with ``exit_when_stuck``
+        (the command line), ends the process with exit code 1. A stall that lets Python
+        run is seen at the deadline: the teardown's thread is left where it is stuck,
+        and the caller goes on."""
         done = threading.Event()
 
         def teardown() -> None:
             try:
-                self.forget_the_team()  # done already, unless the run's processes were not stopped
-                self._run_end.publish(run_end_message(succeeded, reason))
-                self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
+                self.executor.shutdown(timeout_sec=0)
+                if end is not None:
+                    self._run_end.publish(run_end_message(*end))
+                    self._run_end.wait_for_all_acked(Duration(seconds=RUN_END_DELIVERY_SEC))
                 self.monitor.destroy_node()
                 self.context.try_shutdown()
             finally:
@@ -259,24 +265,3 @@ class MonitorLink:
         if closed:
             stacks.unlink()
         return closed
-
-    def forget_the_team(self) -> None:
-        """Destroy every reader of the runner's (its subscriptions, its clients'
-        answers), once, before the team's processes are stopped (the session's close)
-        and before the run's end is told, while the team's writers are all still
-        there. Fast DDS 2.14 deadlocks a participant when a reader of it is unmatched
-        from a writer going away (the team's, at the run's end: the receiving thread
-        holds the discovery lock and waits for the event thread) just as the event
-        thread wants that lock (eProsima/Fast-DDS#6502); rclpy holds the GIL in the
-        destroy that then waits too, and the runner's process hung for good (seen twice
-        in the suite, destroying a client's reader). With no reader left, a writer going
-        away has nothing of the runner's to unmatch."""
-        if self._forgotten:
-            return
-        self._forgotten = True
-        self.executor.shutdown(timeout_sec=0)
-        node = self.monitor
-        for sub in list(node.subscriptions):
-            node.destroy_subscription(sub)
-        for client in list(node.clients):
-            node.destroy_client(client)

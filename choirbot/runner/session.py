@@ -24,11 +24,13 @@ from choirbot.runner.plan import Plan
 from choirbot.runner.readiness import GraphReadiness
 from choirbot.runner.report import (
     CpuClock,
+    failed_laws,
     flight_report,
     group_busy_report,
     held_report,
     performance,
     rehearsal_report,
+    rounds_until,
     sample_metrics,
     traffic_report,
 )
@@ -187,48 +189,50 @@ class Session:
         if self.plan.scenario.model.lands and self.supervisor.simulator_alive:
             land_team(self.plan, self.link, self.events)
 
-    def close(self) -> None:
-        """Stop every process: physics first (robots stand still, and nothing publishes,
-        while the nodes go down), the team, then the recorder, which closes its file. The
-        agents started elsewhere hear of the end in :meth:`release`, once the results are
-        written."""
+    def close(self, achieved: bool, reason: str, exit_when_stuck: bool) -> bool:
+        """Stop every process, the runner's own DDS participant first: physics paused
+        (robots stand still, and nothing publishes), the runner's views closed, and its
+        participant (:meth:`MonitorLink.close`: the agents started elsewhere told the
+        run's end, whether it succeeded by what is known now: it ``achieved`` what it
+        had to, no law failed; ``reason``) while the whole team is up; then the team,
+        then the recorder, which closes its file. False if the runner's participant did
+        not close in time."""
         self.closing = True
         try:
             if self.fault is not None:
                 self.fault.resume()  # a process stopped by the fault, if the run ended meanwhile
             if self.supervisor.simulator_alive:
                 self.link.pause_physics()
-            self.link.forget_the_team()  # while the team's writers are up (MonitorLink.forget_the_team)
-            self.supervisor.stop_team()
-            if self.recorder is not None:  # the team's markers and metric, in the bag too
+            if self.recorder is not None:  # the runner's markers and metric, in the bag too
                 from choirbot.ros.spin import deliver_published
 
                 recorder = self.recorder.child
                 deliver_published([self.link.monitor], timeout_sec=5.0, give_up=lambda: recorder.returncode is not None)
+            if self.views is not None:
+                self.views.close()
+            end = (achieved and not self._laws_failed(), reason) if self.plan.external_agents else None
+            stacks = self.folder / LOGS / STACKS_FILE
+            closed = self.link.close(end, stacks, exit_when_stuck)
+            if not closed:
+                self.events.warning(f"warning: the runner's DDS participant did not close within "
+                                    f"{CLOSE_DEADLINE_SEC:g} s (Fast DDS, eProsima/Fast-DDS#6502): left behind, "
+                                    f"every thread's stack in {stacks}")  # fmt: skip
+            self.supervisor.stop_team()
             self.supervisor.stop_all()
         except BaseException:  # a clean-up cut short (a second Ctrl-C): no process is left
             self.supervisor.kill_all()
             raise
-
-    def release(self, succeeded: bool, reason: str, exit_when_stuck: bool) -> bool:
-        """After the results are written: the runner's views; the end of the run told
-        to the agents started elsewhere (whether it ``succeeded``: achieved what it had
-        to, and no law of the team failed; ``reason``), which end by it; and the
-        runner's own DDS participant closed. False if that did not end in time
-        (:meth:`MonitorLink.close`)."""
-        try:
-            if self.drawing is not None:
-                self.drawing.cancel()
-            if self.views is not None:
-                self.views.close()
-        finally:
-            closed = self.link.close(succeeded, reason,
-                                     self.folder / LOGS / STACKS_FILE, exit_when_stuck)  # fmt: skip
-        if not closed:
-            self.events.warning(f"warning: the runner's DDS participant did not close within {CLOSE_DEADLINE_SEC:g} "
-                                f"s (Fast DDS, eProsima/Fast-DDS#6502): left behind, every thread's stack in "
-                                f"{self.folder / LOGS / STACKS_FILE}; the results are written")  # fmt: skip
         return closed
+
+    def _laws_failed(self) -> bool:
+        """Whether a law of the team failed, by what its processes have handed over so far."""
+        figures, until_s = self.figures(), self.stepped.sim_s
+        return bool(failed_laws(figures, rounds_until(figures, until_s, 1.0 / self.plan.scenario.rate_hz), until_s))
+
+    def release(self) -> None:
+        """After the results are written: the processes that drew them."""
+        if self.drawing is not None:
+            self.drawing.cancel()
 
     def report(self, extra: dict) -> dict:
         """Write ``metrics.json`` and the trajectories once closed, then the plots and
