@@ -47,15 +47,17 @@ def test_fast_dds_loads_the_toolbox_profile_unless_the_user_names_one(tmp_path):
     assert "XMLPARSER" in theirs.stdout + theirs.stderr
 
 
-#: A toolbox process among ``n``: prints how many of their nodes it found (all, or at its
-#: deadline) and which it did not, then stays on the graph (for the others still
-#: looking) until told to go.
+#: A toolbox process among ``n``: says when its participant is up, prints how many of
+#: their nodes it found (all, or at its deadline) and which it did not, then stays on
+#: the graph (for the others still looking) until told to go.
 PROBE = textwrap.dedent("""
     import sys, time, rclpy
     from choirbot.ros.spin import init_with_stop_signals
 
     init_with_stop_signals()
-    n, node = int(sys.argv[1]), rclpy.create_node(f"probe_{sys.argv[2]}")
+    n = int(sys.argv[1])  # a node with no endpoints of its own but one: discovery is what is tested
+    node = rclpy.create_node(f"probe_{sys.argv[2]}", start_parameter_services=False, enable_rosout=False)
+    print("up", flush=True)
     found, end = set(), time.monotonic() + 90
     while len(found) < n and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.2)
@@ -70,32 +72,40 @@ PROBE = textwrap.dedent("""
 PROBES_DEADLINE_SEC = 150.0
 
 
+def read_until(proc: subprocess.Popen, word: str, deadline: float, logged: list[str]) -> str:
+    """The first line of ``proc``'s that starts with ``word``; what came before, kept in ``logged``."""
+    while True:
+        ready, _, _ = select.select([proc.stdout], [], [], max(0.0, deadline - time.monotonic()))
+        assert ready, f"no {word!r} within {PROBES_DEADLINE_SEC:g} s; logged: {logged}"
+        line = proc.stdout.readline()
+        assert line, f"ended without {word!r}; logged: {logged}"
+        if line.startswith(word):
+            return line
+        logged.append(line.strip())
+
+
 @pytest.mark.slow
 def test_more_than_32_processes_on_one_machine_all_find_each_other():
     """Discovery on localhost reaches participant ids 0-31 alone unless the profile
     widens it (choirbot/ros/fastdds.xml): of 36 processes, at least four have ids of 32
     or more, which would never have found each other.
 
-    The probes use UDP alone, the transport under test: a shared-memory port that a
-    process killed earlier in the suite left locked hung a probe in Fast DDS 2.14
-    (``SharedMemManager::Port::regenerate_port``, for good), and the test with it."""
+    Each probe starts once the one before has its participant: Fast DDS 2.14 gives a
+    process 2 s to open a shared-memory port that others are opening too, then breaks
+    the port's lock (eProsima/Fast-DDS#6117), and 36 participants made at once on a
+    busy machine were seen to lose one (its log: a shared-memory port it failed to open)."""
     n = 36
-    env = {**os.environ, "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
-    probes = [subprocess.Popen([sys.executable, "-c", PROBE, str(n), str(k)], stdin=subprocess.PIPE,
-                               stdout=subprocess.PIPE, text=True, env=env) for k in range(n)]  # fmt: skip
     deadline = time.monotonic() + PROBES_DEADLINE_SEC
+    probes: list[subprocess.Popen] = []
+    logged: list[str] = []
     try:
-        found, missing, logged = [], {}, []
+        for k in range(n):
+            probes.append(subprocess.Popen([sys.executable, "-c", PROBE, str(n), str(k)], stdin=subprocess.PIPE,
+                                           stdout=subprocess.PIPE, text=True))  # fmt: skip
+            read_until(probes[-1], "up", deadline, logged)
+        found, missing = [], {}
         for k, p in enumerate(probes):
-            line = ""
-            while not line.startswith("found "):  # what Fast DDS logged before the report, kept
-                if line:
-                    logged.append(line.strip())
-                ready, _, _ = select.select([p.stdout], [], [], max(0.0, deadline - time.monotonic()))
-                assert ready, f"probe {k} did not report within {PROBES_DEADLINE_SEC:g} s; logged: {logged}"
-                line = p.stdout.readline()
-                assert line, f"probe {k} ended without a report; logged: {logged}"
-            _, count, *unheard = line.split()
+            _, count, *unheard = read_until(p, "found ", deadline, logged).split()
             found.append(int(count))
             missing.update({f"probe_{k}": unheard} if unheard else {})
     finally:

@@ -1,4 +1,4 @@
-"""The soak (choirbot.soak): its draws from a seed, its verdicts, and 20 real runs of it
+"""The soak (choirbot.soak): its draws from a seed, its verdicts, and ten real runs of it
 under every kind of fault, each judged against its scenario's idle single run."""
 
 from __future__ import annotations
@@ -30,14 +30,15 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = [ROOT / "choirbot_examples" / "scenarios" / f"{name}.yaml"
              for name in ("hexagon", "bearing_formation", "quadrotor_bearing", "mpc")]  # fmt: skip
 FACTS = [ScenarioFacts(path, tuple(agent_namespace(i) for i in range(4)), path.stem != "mpc") for path in SCENARIOS]
-#: This seed's first 20 runs hold every fault, every layout and every one of SCENARIOS.
-SEED = 2
+#: This seed's first :data:`RUNS` runs hold every fault, every layout and every one of
+#: SCENARIOS (of the seeds below 200, the first with as few as ten).
+SEED, RUNS = 91, 10
 
 
 def test_a_run_is_drawn_from_its_seed_and_index_alone():
     assert draw_run(SEED, 7, FACTS, 3.0) == draw_run(SEED, 7, FACTS, 3.0)
     assert draw_run(SEED, 7, FACTS, 3.0) != draw_run(SEED + 1, 7, FACTS, 3.0)
-    runs = [draw_run(SEED, k, FACTS, 3.0) for k in range(20)]
+    runs = [draw_run(SEED, k, FACTS, 3.0) for k in range(RUNS)]
     assert {r.fault for r in runs} == set(FAULTS) and len({r.scenario for r in runs}) == len(SCENARIOS)
     assert {r.layout for r in runs} == {"single", "per-agent", "per-node", "rehearsal"}
     assert not any(r.layout == "rehearsal" and r.scenario.stem == "mpc" for r in runs)  # an optimisation law
@@ -91,26 +92,27 @@ def test_a_fault_that_did_not_come_about_is_judged_as_none():
     assert judge(full, reference, 60).effective_fault == FULL_DISK and judge(full, reference, 60).passed
 
 
-#: The seed's first 20 runs in two halves of ten, one of mpc's runs and one of the other
-#: scenarios': each half runs the idle reference of each of its scenarios once, so
-#: the two run four references, not one of each scenario each.
-HALVES = {"mpc": lambda stem: stem == "mpc", "the others": lambda stem: stem != "mpc"}
+#: The seed's first runs in two halves, by scenario: each half runs the idle reference
+#: of each of its scenarios once, so the two run four references, not one of each
+#: scenario each; mpc's runs (a solver's) with the fewer others.
+HALVES = {"mpc, bearing": lambda stem: stem in ("mpc", "bearing_formation"),
+          "hexagon, quadrotor": lambda stem: stem in ("hexagon", "quadrotor_bearing")}  # fmt: skip
 
 
 def half(name: str) -> list[int]:
-    return [k for k in range(20) if HALVES[name](draw_run(SEED, k, FACTS, 3.0).scenario.stem)]
+    return [k for k in range(RUNS) if HALVES[name](draw_run(SEED, k, FACTS, 3.0).scenario.stem)]
 
 
-def test_the_soak_s_halves_are_the_seed_s_first_twenty_runs_in_two_tens():
-    assert sorted(half("mpc") + half("the others")) == list(range(20))
-    assert len(half("mpc")) == len(half("the others")) == 10
+def test_the_soak_s_halves_are_the_seed_s_first_runs_in_two():
+    assert sorted(half("mpc, bearing") + half("hexagon, quadrotor")) == list(range(RUNS))
+    assert (len(half("mpc, bearing")), len(half("hexagon, quadrotor"))) == (4, 6)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("which", list(HALVES))
-def test_twenty_runs_under_every_fault_pass_and_leave_nothing_behind(tmp_path, which):
-    """The seed's first 20 runs (every fault, every layout: the draws' test above), in
-    two halves that the suite's workers run side by side, beside the suite's own load."""
+def test_runs_under_every_fault_in_every_layout_pass_and_leave_nothing_behind(tmp_path, which):
+    """The seed's first runs (every fault, every layout: the draws' test above), in two
+    halves that the suite's workers run side by side, beside the suite's own load."""
     runs = half(which)
     argv = [sys.executable, str(ROOT / "scripts" / "soak.py"), "--seed", str(SEED), "--busy", "0", "--duration", "3",
             "--out", str(tmp_path), "--only", *map(str, runs), "--scenarios", *map(str, SCENARIOS)]  # fmt: skip

@@ -68,6 +68,7 @@ class RunEndListener:
     def __init__(self, node: Node, watch_runner: bool = True) -> None:
         self.node = node
         self.ended: tuple[int, str] | None = None
+        self.told = False  # the end came in the runner's own words (not the runner missed)
         self._seen_at: float | None = None  # when the runner's publisher was last seen alive
         self._liveliness = Liveliness(node)
         self._reader = self._liveliness.subscribe(RUN_END_TOPIC, lambda callbacks: node.create_subscription(
@@ -82,7 +83,7 @@ class RunEndListener:
         except (ValueError, KeyError, TypeError):
             self.node.get_logger().warning(f"{RUN_END_TOPIC}: not a run's end, ignored: {msg.data[:80]!r}")
             return
-        self.ended = (code, reason)
+        self.ended, self.told = (code, reason), True
         self.node.get_logger().info(f"the run ended ({reason}): stopping")
 
     def runner_left(self) -> bool:

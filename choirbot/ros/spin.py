@@ -175,7 +175,7 @@ def run_nodes(
             if hasattr(node, "stop_robot"):
                 node.stop_robot()
         deliver_published(nodes, DELIVER_TIMEOUT_SEC, give_up=lambda: len(stop) > 1)  # a second signal: now
-        if ended is not None:  # told by the runner: it leaves first (run_end.RUNNER_LEAVES_SEC)
+        if ended is not None and run_end.told:  # the runner leaves first (run_end.RUNNER_LEAVES_SEC)
             leave_by = time.monotonic() + RUNNER_LEAVES_SEC
             while not run_end.runner_left() and not stop and time.monotonic() < leave_by:
                 executor.spin_once(timeout_sec=0.05)
