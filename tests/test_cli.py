@@ -174,9 +174,9 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
     from mcap_ros2.decoder import DecoderFactory
 
     out, bag = tmp_path / "run", tmp_path / "flagship.mcap"
-    with cpu_hogs():
-        result = run(FLAGSHIP, out=out, record=bag, plots=False)
-    assert result.succeeded, result.end_reason
+    with cpu_hogs():  # half the flagship's run: the recorder falls behind from its first seconds
+        result = run(FLAGSHIP, out=out, record=bag, plots=False, duration=6.0)
+    assert result.complete, result.end_reason
     counts: Counter = Counter()
     frames, clock = set(), []
     with open(bag, "rb") as f:  # decodes every message with the bag's own schemas

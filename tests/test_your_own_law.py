@@ -85,14 +85,15 @@ def test_a_law_from_a_file_outside_the_repository_runs_from_its_scenario(
     folder.mkdir()
     write_scenario(folder, robot, law)
     out = tmp_path / "run"
-    metrics = run(command, folder, out, "--layout", layout)
+    drawn = layout == "single"  # the pictures once: they are drawn from the results alone
+    metrics = run(command, folder, out, "--layout", layout, *([] if drawn else ["--no-plots"]))
     assert metrics["converged"] and metrics["law"].endswith(f"my_research/displacement.py:{law}")
     assert metrics["final_max_displacement_error_m"] < 0.05 < metrics["initial_max_displacement_error_m"]
     assert_displacements_within(final_odometry(out), 0.1)
     assert (metrics["processes"], metrics["layout"], metrics["robot"]) == (processes, layout, robot)
     saved = yaml.safe_load((out / "scenario.yaml").read_text())
     assert saved["controller"] == ("none" if robot != "turtlebot3_burger" else saved["controller"])
-    for name in ("trajectories.png", "convergence.png", "min_distance.png", "commands.png"):
+    for name in ("trajectories.png", "convergence.png", "min_distance.png", "commands.png") if drawn else ():
         assert (out / name).read_bytes()[:4] == b"\x89PNG", name
 
 
