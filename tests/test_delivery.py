@@ -47,9 +47,9 @@ def test_fast_dds_loads_the_toolbox_profile_unless_the_user_names_one(tmp_path):
     assert "XMLPARSER" in theirs.stdout + theirs.stderr
 
 
-#: A toolbox process among ``n``: says when its participant is up, prints how many of
-#: their nodes it found (all, or at its deadline) and which it did not, then stays on
-#: the graph (for the others still looking) until told to go.
+#: A toolbox process among ``n``: says when its participant is up and, told that every
+#: one is, prints how many of their nodes it found (all, or at its deadline) and which it
+#: did not, then stays on the graph (for the others still looking) until told to go.
 PROBE = textwrap.dedent("""
     import sys, time, rclpy
     from choirbot.ros.spin import init_with_stop_signals
@@ -58,6 +58,7 @@ PROBE = textwrap.dedent("""
     n = int(sys.argv[1])  # a node with no endpoints of its own but one: discovery is what is tested
     node = rclpy.create_node(f"probe_{sys.argv[2]}", start_parameter_services=False, enable_rosout=False)
     print("up", flush=True)
+    sys.stdin.readline()  # every probe is up
     found, end = set(), time.monotonic() + 90
     while len(found) < n and time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.2)
@@ -68,8 +69,10 @@ PROBE = textwrap.dedent("""
 """)
 
 
-#: Wall seconds the probes have to report, their own 90 s deadline included.
-PROBES_DEADLINE_SEC = 150.0
+#: Probes started at once.
+BATCH = 6
+#: Wall seconds the probes have to start and report, their own 90 s deadline included.
+PROBES_DEADLINE_SEC = 300.0
 
 
 def read_until(proc: subprocess.Popen, word: str, deadline: float, logged: list[str]) -> str:
@@ -90,19 +93,26 @@ def test_more_than_32_processes_on_one_machine_all_find_each_other():
     widens it (choirbot/ros/fastdds.xml): of 36 processes, at least four have ids of 32
     or more, which would never have found each other.
 
-    Each probe starts once the one before has its participant: Fast DDS 2.14 gives a
-    process 2 s to open a shared-memory port that others are opening too, then breaks
-    the port's lock (eProsima/Fast-DDS#6117), and 36 participants made at once on a
-    busy machine were seen to lose one (its log: a shared-memory port it failed to open)."""
+    The probes start :data:`BATCH` at a time, each batch once the one before has its
+    participants: Fast DDS 2.14 gives a process 2 s to open a shared-memory port that
+    others are opening too, then breaks the port's lock (eProsima/Fast-DDS#6117), and 36
+    participants made at once on a busy machine were seen to lose one (its log: a
+    shared-memory port it failed to open)."""
     n = 36
     deadline = time.monotonic() + PROBES_DEADLINE_SEC
     probes: list[subprocess.Popen] = []
     logged: list[str] = []
     try:
-        for k in range(n):
-            probes.append(subprocess.Popen([sys.executable, "-c", PROBE, str(n), str(k)], stdin=subprocess.PIPE,
-                                           stdout=subprocess.PIPE, text=True))  # fmt: skip
-            read_until(probes[-1], "up", deadline, logged)
+        for first in range(0, n, BATCH):
+            batch = [subprocess.Popen([sys.executable, "-c", PROBE, str(n), str(k)], stdin=subprocess.PIPE,
+                                      stdout=subprocess.PIPE, text=True)
+                     for k in range(first, min(first + BATCH, n))]  # fmt: skip
+            probes += batch
+            for p in batch:
+                read_until(p, "up", deadline, logged)
+        for p in probes:
+            p.stdin.write("look\n")
+            p.stdin.flush()
         found, missing = [], {}
         for k, p in enumerate(probes):
             _, count, *unheard = read_until(p, "found ", deadline, logged).split()

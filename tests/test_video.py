@@ -210,3 +210,35 @@ def test_a_script_without_a_main_guard_runs_once_and_gets_every_picture(tmp_path
     assert pictures <= {p.name for p in out.iterdir()}
     summary = Image.open(out / "plot.png")
     assert summary.height == 550 and summary.width > 3 * 550  # three views side by side, each 5 in high
+
+
+def test_a_large_team_is_drawn_as_its_density():
+    """Two hundred robots on their grid, the first hundred on one spot for the first
+    second: each robot's cell light blue, that spot's the darkest, and nothing drawn
+    where nobody is (a triangle each, and each one's path, are a smear at this size)."""
+    from choirbot.core.recording import STATE_COLUMNS
+    from choirbot.core.scenario.presets import team_scenario
+    from choirbot.viz.video import DENSITY_CELLS, Frames
+
+    scenario = team_scenario(200)
+    grid = scenario.target[:, :2]
+    times = np.arange(20) / 10.0
+    states = np.zeros((20, scenario.n, len(STATE_COLUMNS)))
+    states[..., :2] = grid
+    states[:10, :100, :2] = grid[0]
+    frames = Frames(RunData(times, states, scenario, resolve_law(scenario).convergence, 0.05), size_px=480, fps=10,
+                    max_frames=100)  # fmt: skip
+    assert frames.density is not None and frames.density.norm.vmax == 100
+    assert Frames(flagship_run(samples=2), size_px=480, fps=10, max_frames=100).density is None  # six: triangles
+
+    def colour(pixels: np.ndarray, xy: np.ndarray) -> np.ndarray:
+        px, py = frames.figure.axes[0].transData.transform(xy)
+        return pixels[frames.size[1] - round(py), round(px)]
+
+    cell = (frames.extent[1] - frames.extent[0]) / DENSITY_CELLS
+    first, last = (np.asarray(frames.draw(k)).reshape(frames.size[1], frames.size[0], 4)[..., :3].astype(int)
+                   for k in (0, len(frames) - 1))  # fmt: skip
+    spot, lone, nobody = colour(first, grid[0]), colour(last, grid[0]), colour(last, grid[0] - [0, 2 * cell + 2])
+    assert spot[2] > spot[0] + 80 and spot.sum() < 200  # a dark blue
+    assert lone[2] > lone[0] + 40 and lone.sum() > spot.sum() + 150  # a light one
+    assert nobody.min() > 200  # the white (or the axes' light grid)

@@ -21,11 +21,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
-from matplotlib import font_manager
+from matplotlib import colormaps, font_manager
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection, PolyCollection
-from matplotlib.colors import to_rgb
+from matplotlib.colors import ListedColormap, to_rgb
 from matplotlib.figure import Figure
+from matplotlib.image import AxesImage
 from PIL import Image, ImageDraw, ImageFont
 
 from choirbot.core.graphs import edge_path
@@ -58,6 +59,13 @@ TRIANGLE = np.array([[1.0, 0.0], [-0.6, 0.55], [-0.6, -0.55]])
 CROSS = (0.35, 0.35, 0.35, 1.0)
 #: The caption's font size (pt).
 CAPTION_PT = 9
+#: A team larger than this is drawn as its density: robots per cell of a square grid of
+#: :data:`DENSITY_CELLS` a side, over its edges drawn thin, with no paths and no target
+#: (a thousand triangles, paths and crosses are a smear, and cost each frame what the
+#: team's size does; the edges' colours say how far from the target it is).
+DENSITY_OVER, DENSITY_CELLS = 100, 96
+#: The edges' width (px): a small team's, and a dense one's.
+EDGE_PX, DENSE_EDGE_PX = 1.8, 0.6
 
 Encoder = Literal["auto", "ffmpeg", "gif"]
 
@@ -125,6 +133,8 @@ class Frames:
         (x0, x1), (y0, y1), width = _frame(run, self.targets)
         ax.set(xlim=(x0, x1), ylim=(y0, y1), aspect="equal")
         n = run.states.shape[1]
+        self.extent = (x0, x1, y0, y1)
+        self.density = self._density_artist(ax) if n > DENSITY_OVER else None
         leaders = set(scenario.leaders)
         colours = [ROBOT_COLOURS[i % len(ROBOT_COLOURS)] for i in range(n)]
         self.marker = max(scenario.model.footprint_radius, 0.022 * width) * np.array(
@@ -143,10 +153,13 @@ class Frames:
         # a task assignment's tasks: open ones hollow, served ones in the colour of the robot that served them
         self.tasks = ax.scatter(np.empty(0), np.empty(0), marker="D", s=30, linewidths=0.7, zorder=2)
         self.task_colours = colours
-        self.animated = [self.target_lines, self.tasks, self.lines, self.robots]
+        dense = self.density is not None  # the image is in the axes already
+        self.animated = [self.tasks, self.lines, self.density] if dense else [self.target_lines, self.tasks,
+                                                                             self.lines, self.robots]  # fmt: skip
         for artist in [self.paths, *self.animated]:
             artist.set_animated(True)
-            ax.add_collection(artist)
+            if artist is not self.density:
+                ax.add_collection(artist)
         self.side = None
         if flies:
             side = self.figure.add_axes((0.22, 0.06, 0.6, 0.22), sharex=ax)
@@ -158,12 +171,14 @@ class Frames:
             legend = "grey: the graph's edges"
         else:  # the scale error_colours uses
             legend = f"edges: green under {run.tol or 0.05:g} m, red at {RED_AT_TOLERANCES:g}× that"
-        if any(len(target) for target in self.targets):
+        if any(len(target) for target in self.targets) and self.density is None:
             legend += " · --x target"
         if leaders:
             legend += " · black outline: leader"
         if run.tasks:
             legend += " · ◇ open task, ◆ served (by the robot of its colour)"
+        if self.density is not None:
+            legend += f" · robots per cell, darker: more (up to {self.density.norm.vmax:g})"
         self.figure.text(0.02, 0.935, legend, fontsize=6.5, color="0.35", va="center")
 
     def draw(self, frame: int) -> memoryview:
@@ -173,19 +188,25 @@ class Frames:
         if k < self.trails_to:
             self.trails, self.trails_to = self.axes_only, 0
         self.canvas.restore_region(self.trails)
-        if k > self.trails_to:
+        if self.density is not None:
+            self.density.set_data(self._counts(view.positions, masked=True))
+        elif k > self.trails_to:
             self.paths.set_segments(list(self.run.states[self.trails_to : k + 1, :, :2].transpose(1, 0, 2)))
             self.figure.draw_artist(self.paths)
             if self.side is not None:
                 self.side.draw_trails(self.figure, self.run.states[self.trails_to : k + 1])
             self.trails, self.trails_to = self.canvas.copy_from_bbox(self.figure.bbox), k
-        self.target_lines.set_segments(_pieces(self.targets[frame]))
         edges = [view.positions[[i, j]] for i, j in view.edges]
-        crosses = list((view.target_points[:, None, None, :] + self.cross).reshape(-1, 2, 2))
+        if self.density is None:
+            self.target_lines.set_segments(_pieces(self.targets[frame]))
+            crosses = list((view.target_points[:, None, None, :] + self.cross).reshape(-1, 2, 2))
+            self.robots.set_verts(self._triangles(view))
+        else:
+            crosses = []
         self.lines.set_segments(edges + crosses)
         self.lines.set_color(view.edge_colours() + [CROSS] * len(crosses))
-        self.lines.set_linewidth([1.8] * len(edges) + [1.0] * len(crosses))
-        self.robots.set_verts(self._triangles(view))
+        self.lines.set_linewidth([EDGE_PX if self.density is None else DENSE_EDGE_PX] * len(edges)
+                                 + [1.0] * len(crosses))  # fmt: skip
         if self.run.tasks:
             self._show_tasks(view.elapsed)
         for artist in self.animated:
@@ -207,6 +228,21 @@ class Frames:
         self.tasks.set_facecolors([self.task_colours[m.robot] if done else "none"
                                    for m, done in zip(shown, served, strict=True)])  # fmt: skip
         self.tasks.set_edgecolors(["k"] * len(shown))
+
+    def _density_artist(self, ax) -> AxesImage:
+        """The team's density: a cell with one robot light, the most any cell holds in
+        any frame darkest; empty cells blank."""
+        most = max(int(self._counts(v.positions).max()) for v in self.views)
+        cmap = ListedColormap(colormaps["Blues"](np.linspace(0.45, 1.0, 256))).with_extremes(bad=(0, 0, 0, 0))
+        return ax.imshow(self._counts(self.views[0].positions, masked=True), extent=self.extent, origin="lower",
+                         interpolation="nearest", cmap=cmap, vmin=1, vmax=max(most, 2))  # fmt: skip
+
+    def _counts(self, positions: np.ndarray, *, masked: bool = False) -> np.ndarray:
+        """Robots per cell (rows: y), with ``masked`` the empty cells masked."""
+        x0, x1, y0, y1 = self.extent
+        counts, _, _ = np.histogram2d(positions[:, 0], positions[:, 1], bins=DENSITY_CELLS,
+                                      range=((x0, x1), (y0, y1)))  # fmt: skip
+        return np.ma.masked_equal(counts.T, 0) if masked else counts.T
 
     def _triangles(self, view: TeamView) -> np.ndarray:
         """Each robot as a triangle pointing along its yaw, leaders a size larger."""
