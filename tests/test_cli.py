@@ -45,7 +45,7 @@ def test_types_by_name_and_messages_as_data():
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
     """A flagship run kept going (tolerance it cannot reach), paced to the wall clock
-    (``--rtf 1``), while the CLI looks at it.
+    (``--rtf 0.5``: half the CPU of real time), while the CLI looks at it.
 
     It runs while other tests start runs of their own, so it claims a DDS domain of its
     own (no ROS_DOMAIN_ID given); the CLI joins it with ``--run``.
@@ -54,7 +54,7 @@ def live_run(tmp_path_factory):
     env = {k: v for k, v in os.environ.items() if k != "ROS_DOMAIN_ID"}
     proc = subprocess.Popen(
         [sys.executable, "-u", str(ROOT / "scripts" / "run_formation.py"), "--out", str(out),
-         "--tol", "1e-6", "--duration", "300", "--rtf", "1", "--no-plots"],
+         "--tol", "1e-6", "--duration", "300", "--rtf", "0.5", "--no-plots"],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
     )  # fmt: skip
     for line in proc.stdout:
