@@ -86,10 +86,19 @@ class Spinner:
         self.executor.shutdown(timeout_sec=0)
 
 
+#: The busy loops' niceness: CFS weighs a nice-5 loop at a third of a nice-0 process.
+HOG_NICE = 5
+
+
 @contextmanager
 def cpu_hogs() -> Iterator[None]:
-    """Busy loops for the block's time, one per core: as much CPU as the machine has."""
-    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 2)]
+    """Busy loops for the block's time, one per core: every core the run does not use,
+    and a share of those it does. At nice :data:`HOG_NICE`: beside a run alone a loop
+    takes a quarter of a core the run wants, and beside the suite's other workers it
+    takes little of theirs (at nice 0 each loop took its fair share from those too,
+    for the minute and more the three tests that use them last)."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"], preexec_fn=lambda: os.nice(HOG_NICE))
+            for _ in range(os.cpu_count() or 2)]  # fmt: skip
     try:
         yield
     finally:
