@@ -204,8 +204,14 @@ def test_recorded_flagship_beside_cpu_hogs_reads_back_with_another_reader_and_no
     assert (tmp_path / "plots" / "trajectories.png").read_bytes()[:4] == b"\x89PNG"
 
 
+#: A bound against a hang, not a speed: the bag's plots take 2.4 CPU s (15.6 s of wall
+#: time beside 12 busy loops), and at the suite's busiest moment they took over 60 s.
+OFFLINE_TIMEOUT_S = 300
+
+
 def cli_offline(*args: str) -> str:
-    result = subprocess.run([sys.executable, "-m", "choirbot.cli", *args], capture_output=True, text=True, timeout=60)
+    result = subprocess.run([sys.executable, "-m", "choirbot.cli", *args], capture_output=True, text=True,
+                            timeout=OFFLINE_TIMEOUT_S)  # fmt: skip
     assert result.returncode == 0, result.stderr
     return result.stdout
 
