@@ -31,7 +31,8 @@ SCENARIOS = [ROOT / "choirbot_examples" / "scenarios" / f"{name}.yaml"
              for name in ("hexagon", "bearing_formation", "quadrotor_bearing", "mpc")]  # fmt: skip
 FACTS = [ScenarioFacts(path, tuple(agent_namespace(i) for i in range(4)), path.stem != "mpc") for path in SCENARIOS]
 #: This seed's first :data:`RUNS` runs hold every fault, every layout and every one of
-#: SCENARIOS (of the seeds below 200, the first with as few as ten).
+#: SCENARIOS (of the seeds below 200, three do in ten: 13, 91 and 117; 91 has mpc's
+#: solver under a read-only disk and a killed simulator).
 SEED, RUNS = 91, 10
 
 
