@@ -8,6 +8,7 @@ inside a host, over DDS across), and by ``ROS_STATIC_PEERS`` where multicast is 
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -27,6 +28,18 @@ WHY_NOT = netns_hosts.cannot_create_namespaces()
 #: agents it told leave after it, and it closes within a deadline
 #: (choirbot.runner.monitor.CLOSE_DEADLINE_SEC).
 ORCHESTRATOR_TIMEOUT_S = 150
+
+
+def native_stacks(pid: int) -> str:
+    """Every thread's native stack in process ``pid`` (gdb's), or why there are none:
+    a runner whose DDS has stalled (seen twice: it heard nothing more while its
+    simulator stepped on) shows where Fast DDS's threads wait."""
+    if shutil.which("gdb") is None:
+        return "\n(no gdb: no native stacks)"
+    argv = ["gdb", "-p", str(pid), "-batch", "-ex", "thread apply all bt 12"]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    frames = [line for line in done.stdout.splitlines() if line.startswith(("#", "Thread"))]
+    return "\nnative stacks (gdb):\n" + "\n".join(frames)
 
 
 @pytest.mark.slow
@@ -54,9 +67,11 @@ def test_three_hosts_converge_and_leave_nothing_behind(tmp_path, discovery):
                                   env={**env, "PYTHONFAULTHANDLER": "1"})  # fmt: skip
         try:
             result.stdout, result.stderr = result.communicate(timeout=ORCHESTRATOR_TIMEOUT_S)
-        except subprocess.TimeoutExpired:  # where it hangs: every thread's stack (faulthandler, on SIGABRT)
-            result.send_signal(signal.SIGABRT)
+        except subprocess.TimeoutExpired:  # where it hangs: every thread's stack, Fast DDS's too, then Python's
+            native = native_stacks(result.pid)
+            result.send_signal(signal.SIGABRT)  # faulthandler's
             result.stdout, result.stderr = result.communicate(timeout=20)
+            result.stderr += native
         for proc, log in agents:  # they end with their run (choirbot.ros.run_end)
             try:
                 proc.wait(timeout=20)

@@ -14,7 +14,9 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 
 from choirbot.ros import run_end
+from choirbot.ros.qos import LIVELINESS_LEASE_SEC
 from choirbot.ros.run_end import QOS, RUN_END_TOPIC, RunEndListener, run_end_message
+from choirbot.ros.spin import STOP_DEADLINE_SEC
 from choirbot.runner import run
 
 SCENARIO = Path(__file__).resolve().parents[1] / "choirbot_examples" / "scenarios" / "bearing_formation.yaml"
@@ -111,7 +113,9 @@ def test_agents_started_elsewhere_end_with_their_run(tmp_path):
 def test_agents_started_elsewhere_end_soon_after_their_runner_is_killed(tmp_path):
     """A runner killed with SIGKILL says nothing, and its participant's end reaches
     nobody (discovery would keep it for its 20 s lease): its publisher's DDS liveliness
-    lapses after 1 s, and the agents end ``GONE_SEC`` later."""
+    lapses after 1 s, and the agents end ``GONE_SEC`` later (checked each second), their
+    going down bounded by its own deadline (6-7 s in all, idle; 11.3 s once in a loaded
+    suite, past the 11 s this bound was before it counted the deadline)."""
     argv = [sys.executable, "-m", "choirbot.runner.agents", "--scenario", str(SCENARIO)]
     log = open(tmp_path / "agents.log", "w")
     agents = subprocess.Popen([*argv, *(a for i in range(4) for a in ("--id", str(i)))], stdout=log,
@@ -127,7 +131,7 @@ def test_agents_started_elsewhere_end_soon_after_their_runner_is_killed(tmp_path
         runner.wait()
         killed = time.monotonic()
         code = agents.wait(timeout=60)
-        assert time.monotonic() - killed < run_end.GONE_SEC + 6.0
+        assert time.monotonic() - killed < LIVELINESS_LEASE_SEC + run_end.GONE_SEC + 1.0 + STOP_DEADLINE_SEC
     finally:
         for proc in (agents, runner):
             if proc.poll() is None:
